@@ -1,0 +1,407 @@
+//! Every hyperparameter of a run, documented, with the paper's defaults (Table 3).
+//!
+//! A run's configuration is one TOML file with a section per concern; every key is optional
+//! (missing keys take the defaults below) and unknown keys are errors. [`RunConfig::load`]
+//! parses and then validates, and every error names the file and the field.
+
+use crate::MAX_AGENTS;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The room, the robots and their sensor: the simulator's parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimConfig {
+    /// Side of the square walled room in metres; walls at ±half of it (Section 5.1: 10 m).
+    pub room_size: f32,
+    /// Robots sharing one training scene (Section 5.1: 3).
+    pub robots: usize,
+    /// Radius of each robot's disc in metres; the other robots' lidars see this disc.
+    pub robot_radius: f32,
+    /// Simulation time step in seconds (the ROS pipeline acted every 0.1 s).
+    pub dt: f32,
+    /// Minimum linear velocity v_min in m/s (Table 3).
+    pub v_min: f32,
+    /// Maximum linear velocity v_max in m/s (Table 3).
+    pub v_max: f32,
+    /// Minimum angular velocity ω_min in rad/s (Table 3).
+    pub omega_min: f32,
+    /// Maximum angular velocity ω_max in rad/s (Table 3).
+    pub omega_max: f32,
+    /// Lidar range cap in metres.
+    pub lidar_range: f32,
+    /// Goal reached when the distance to it is below this, η_δ in metres.
+    pub goal_threshold: f32,
+    /// Episode length limit in scene steps (Table 3: 500).
+    pub max_episode_steps: u32,
+    /// Number of randomly placed boxes per episode.
+    pub boxes: usize,
+    /// Range of a box's half extent along each of its axes, metres.
+    pub box_half_extent: [f32; 2],
+    /// Number of randomly placed cylinders per episode.
+    pub cylinders: usize,
+    /// Range of a cylinder's radius, metres.
+    pub cylinder_radius: [f32; 2],
+    /// Free space required around a start position: distance from the robot's centre to any
+    /// obstacle or wall surface, metres. Above η_c so that no robot starts in collision.
+    pub start_clearance: f32,
+    /// Free space required around a goal: distance from the goal to any obstacle or wall, m.
+    pub goal_clearance: f32,
+    /// Minimum distance between the centres of two robots' starts, and between two goals, m.
+    pub agent_spacing: f32,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            room_size: 10.0,
+            robots: 3,
+            robot_radius: 0.2,
+            dt: 0.1,
+            v_min: 0.0,
+            v_max: 0.5,
+            omega_min: -1.0,
+            omega_max: 1.0,
+            lidar_range: 10.0,
+            goal_threshold: 0.3,
+            max_episode_steps: 500,
+            boxes: 3,
+            box_half_extent: [0.25, 0.75],
+            cylinders: 3,
+            cylinder_radius: [0.2, 0.5],
+            start_clearance: 0.6,
+            goal_clearance: 0.5,
+            agent_spacing: 1.0,
+        }
+    }
+}
+
+/// Reward of Eqs. (8)–(10), Table 3.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardConfig {
+    /// r_g: reward for reaching the goal (+100).
+    pub goal: f32,
+    /// r_c: reward for a collision (−100).
+    pub collision: f32,
+    /// η_c: collision when the minimum lidar value is below this, metres (0.35).
+    pub eta_c: f32,
+    /// η_l: width of the band beyond η_c in which closeness to obstacles is penalised, m (1).
+    pub eta_l: f32,
+    /// β_v: weight of the linear velocity in the immediate reward (1).
+    pub beta_v: f32,
+    /// β_ω: weight of |ω| in the immediate reward (0.5).
+    pub beta_omega: f32,
+    /// β_l: weight of the obstacle-closeness penalty r_l (0.5).
+    pub beta_l: f32,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self { goal: 100.0, collision: -100.0, eta_c: 0.35, eta_l: 1.0, beta_v: 1.0, beta_omega: 0.5, beta_l: 0.5 }
+    }
+}
+
+/// The goal-distance curriculum of Section 5.3.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CurriculumConfig {
+    /// Starting max goal distance from the robot's start, metres (1.5).
+    pub start: f32,
+    /// Final max goal distance, metres (4.5).
+    pub end: f32,
+    /// Increment of the max goal distance each time a robot reaches its goal, metres (0.1).
+    pub increment: f32,
+}
+
+impl Default for CurriculumConfig {
+    fn default() -> Self {
+        Self { start: 1.5, end: 4.5, increment: 0.1 }
+    }
+}
+
+/// Exploration of Section 5.3: decaying Gaussian noise plus occasional uniform actions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExplorationConfig {
+    /// p of Eq. (7): probability of a uniformly random action in a step (0.1).
+    pub random_action_prob: f32,
+    /// Starting variance of the Gaussian action noise, in normalised action units (1).
+    pub noise_start: f32,
+    /// Final variance of the Gaussian action noise (0.1).
+    pub noise_end: f32,
+    /// Decrement of the variance per scene step (0.0001).
+    pub noise_decrement: f32,
+}
+
+impl Default for ExplorationConfig {
+    fn default() -> Self {
+        Self { random_action_prob: 0.1, noise_start: 1.0, noise_end: 0.1, noise_decrement: 1e-4 }
+    }
+}
+
+/// The TD3 learner: networks, replay and update (Sections 4, 4.2, Table 3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Td3Config {
+    /// Use the edge embedder (YANA). `false` gives the ablation of Section 6 (YA(n)A, TD3):
+    /// the decoders see only the 400 node features.
+    pub edge_embedder: bool,
+    /// γ: discount factor (0.99).
+    pub gamma: f32,
+    /// Scenes per batch (60); each yields one ego sample per agent still driving.
+    pub batch_scenes: usize,
+    /// τ: soft target update rate (0.005).
+    pub tau: f32,
+    /// Standard deviation of the target policy smoothing noise (0.2).
+    pub policy_noise: f32,
+    /// Clip of the target policy smoothing noise (0.5, TD3's default).
+    pub noise_clip: f32,
+    /// The actor and the targets are updated every this many critic updates (2).
+    pub policy_delay: u32,
+    /// Adam learning rate of the actor. 1e-3: the authors' TD3 navigation code uses
+    /// PyTorch's Adam default for both networks; the paper names none.
+    pub actor_lr: f64,
+    /// Adam learning rate of the critics (1e-3, as the actor's).
+    pub critic_lr: f64,
+    /// Replay capacity in whole-scene transitions; the oldest are overwritten (1e6).
+    pub replay_capacity: usize,
+}
+
+impl Default for Td3Config {
+    fn default() -> Self {
+        Self {
+            edge_embedder: true,
+            gamma: 0.99,
+            batch_scenes: 60,
+            tau: 0.005,
+            policy_noise: 0.2,
+            noise_clip: 0.5,
+            policy_delay: 2,
+            actor_lr: 1e-3,
+            critic_lr: 1e-3,
+            replay_capacity: 1_000_000,
+        }
+    }
+}
+
+/// Schedule of a training run (Table 3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Seed of every random stream of the run (42).
+    pub seed: u64,
+    /// Number of epochs (100).
+    pub epochs: u32,
+    /// Scene steps per epoch (5000).
+    pub steps_per_epoch: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self { seed: 42, epochs: 100, steps_per_epoch: 5000 }
+    }
+}
+
+/// A whole run's configuration: one TOML file, one section per concern.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunConfig {
+    /// The simulator.
+    pub sim: SimConfig,
+    /// The reward.
+    pub reward: RewardConfig,
+    /// The goal-distance curriculum.
+    pub curriculum: CurriculumConfig,
+    /// Exploration noise.
+    pub exploration: ExplorationConfig,
+    /// The TD3 learner.
+    pub td3: Td3Config,
+    /// The schedule.
+    pub train: TrainConfig,
+}
+
+/// Why a configuration was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config file {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed, has an unknown key or a value of the wrong type.
+    #[error("config file {path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// The parser's message, which names the key and the line.
+        message: String,
+    },
+    /// A value is out of its range.
+    #[error("config {origin}: field `{field}` {problem}")]
+    Invalid {
+        /// The file, or `built-in defaults`.
+        origin: String,
+        /// Dotted path of the field, e.g. `sim.v_max`.
+        field: &'static str,
+        /// What is wrong with it.
+        problem: String,
+    },
+}
+
+impl RunConfig {
+    /// Reads, parses and validates a TOML file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ConfigError::Read { path: shown.clone(), source })?;
+        Self::from_toml(&text, &shown)
+    }
+
+    /// Parses and validates TOML text; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: Self = toml::from_str(text)
+            .map_err(|e| ConfigError::Parse { path: origin.to_string(), message: e.to_string() })?;
+        cfg.validate(origin)?;
+        Ok(cfg)
+    }
+
+    /// The configuration as TOML, as written into a run directory.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("a RunConfig always serialises")
+    }
+
+    /// Checks every range; `origin` names the source in errors.
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let err = |field: &'static str, problem: String| {
+            Err(ConfigError::Invalid { origin: origin.to_string(), field, problem })
+        };
+        let positive: [(&'static str, f32); 8] = [
+            ("sim.room_size", self.sim.room_size),
+            ("sim.robot_radius", self.sim.robot_radius),
+            ("sim.dt", self.sim.dt),
+            ("sim.lidar_range", self.sim.lidar_range),
+            ("sim.goal_threshold", self.sim.goal_threshold),
+            ("reward.eta_c", self.reward.eta_c),
+            ("curriculum.start", self.curriculum.start),
+            ("td3.tau", self.td3.tau),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return err(field, format!("must be a positive number, got {v}"));
+            }
+        }
+        let s = &self.sim;
+        if s.robots == 0 || s.robots > MAX_AGENTS {
+            return err("sim.robots", format!("must be in 1..={MAX_AGENTS}, got {}", s.robots));
+        }
+        if !(s.v_min <= s.v_max) {
+            return err("sim.v_min", format!("must not exceed sim.v_max ({} > {})", s.v_min, s.v_max));
+        }
+        if !(s.omega_min <= s.omega_max) {
+            return err("sim.omega_min", format!("must not exceed sim.omega_max ({} > {})", s.omega_min, s.omega_max));
+        }
+        if s.max_episode_steps == 0 {
+            return err("sim.max_episode_steps", "must be at least 1".into());
+        }
+        for (field, [lo, hi]) in [("sim.box_half_extent", s.box_half_extent), ("sim.cylinder_radius", s.cylinder_radius)] {
+            if !(lo > 0.0 && lo <= hi && hi < s.room_size / 4.0) {
+                return err(field, format!("must be [lo, hi] with 0 < lo <= hi < room_size/4, got [{lo}, {hi}]"));
+            }
+        }
+        if !(s.start_clearance >= self.reward.eta_c && s.start_clearance.is_finite()) {
+            return err("sim.start_clearance", format!("must be at least reward.eta_c ({}) so no robot starts in collision, got {}", self.reward.eta_c, s.start_clearance));
+        }
+        if !(s.agent_spacing > s.robot_radius + self.reward.eta_c && s.agent_spacing.is_finite()) {
+            return err("sim.agent_spacing", format!("must exceed robot_radius + reward.eta_c ({}) so no robot starts in collision, got {}", s.robot_radius + self.reward.eta_c, s.agent_spacing));
+        }
+        if !(s.goal_clearance >= 0.0 && s.goal_clearance.is_finite()) {
+            return err("sim.goal_clearance", format!("must be non-negative, got {}", s.goal_clearance));
+        }
+        let c = &self.curriculum;
+        if !(c.end >= c.start && c.increment >= 0.0 && c.end.is_finite()) {
+            return err("curriculum.end", format!("must be >= curriculum.start with a non-negative increment, got start {} end {} increment {}", c.start, c.end, c.increment));
+        }
+        let e = &self.exploration;
+        if !(0.0..=1.0).contains(&e.random_action_prob) {
+            return err("exploration.random_action_prob", format!("must be in [0, 1], got {}", e.random_action_prob));
+        }
+        if !(e.noise_start >= e.noise_end && e.noise_end >= 0.0 && e.noise_decrement >= 0.0) {
+            return err("exploration.noise_start", format!("need noise_start >= noise_end >= 0 and noise_decrement >= 0, got {} {} {}", e.noise_start, e.noise_end, e.noise_decrement));
+        }
+        let t = &self.td3;
+        if !(0.0..=1.0).contains(&t.gamma) {
+            return err("td3.gamma", format!("must be in [0, 1], got {}", t.gamma));
+        }
+        if t.tau > 1.0 {
+            return err("td3.tau", format!("must be in (0, 1], got {}", t.tau));
+        }
+        if t.batch_scenes == 0 {
+            return err("td3.batch_scenes", "must be at least 1".into());
+        }
+        if t.policy_delay == 0 {
+            return err("td3.policy_delay", "must be at least 1".into());
+        }
+        if !(t.policy_noise >= 0.0 && t.noise_clip >= 0.0) {
+            return err("td3.policy_noise", "policy_noise and noise_clip must be non-negative".into());
+        }
+        for (field, lr) in [("td3.actor_lr", t.actor_lr), ("td3.critic_lr", t.critic_lr)] {
+            if !(lr > 0.0 && lr.is_finite()) {
+                return err(field, format!("must be a positive number, got {lr}"));
+            }
+        }
+        if t.replay_capacity == 0 {
+            return err("td3.replay_capacity", "must be at least 1".into());
+        }
+        if self.train.steps_per_epoch == 0 {
+            return err("train.steps_per_epoch", "must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_table_3_and_valid() {
+        let c = RunConfig::default();
+        c.validate("defaults").expect("defaults are valid");
+        assert_eq!((c.reward.goal, c.reward.collision, c.reward.eta_l, c.reward.eta_c), (100.0, -100.0, 1.0, 0.35));
+        assert_eq!((c.reward.beta_v, c.reward.beta_omega, c.reward.beta_l), (1.0, 0.5, 0.5));
+        assert_eq!((c.train.epochs, c.train.steps_per_epoch, c.sim.max_episode_steps, c.train.seed), (100, 5000, 500, 42));
+        assert_eq!((c.td3.gamma, c.td3.batch_scenes, c.td3.tau, c.td3.policy_noise), (0.99, 60, 0.005, 0.2));
+        assert_eq!((c.sim.v_min, c.sim.v_max, c.sim.omega_min, c.sim.omega_max), (0.0, 0.5, -1.0, 1.0));
+        assert_eq!((c.exploration.random_action_prob, c.curriculum.start, c.curriculum.end, c.curriculum.increment), (0.1, 1.5, 4.5, 0.1));
+        assert_eq!((c.exploration.noise_start, c.exploration.noise_end, c.exploration.noise_decrement), (1.0, 0.1, 1e-4));
+    }
+
+    #[test]
+    fn toml_round_trip_and_partial_files() {
+        let c = RunConfig::default();
+        assert_eq!(RunConfig::from_toml(&c.to_toml(), "x").expect("round trip"), c);
+        let p = RunConfig::from_toml("[sim]\nrobots = 4\n", "p.toml").expect("partial");
+        assert_eq!(p.sim.robots, 4);
+        assert_eq!(p.td3, Td3Config::default());
+    }
+
+    #[test]
+    fn bad_files_name_the_file_and_the_field() {
+        let e = RunConfig::from_toml("[sim]\nrobotz = 4\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("robotz"), "{e}");
+        let e = RunConfig::from_toml("[td3]\nbatch_scenes = \"many\"\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("batch_scenes"), "{e}");
+        let e = RunConfig::from_toml("[sim]\nv_min = 1.0\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("sim.v_min"), "{e}");
+        let e = RunConfig::from_toml("[sim]\nrobots = 9\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("sim.robots"), "{e}");
+        let e = RunConfig::from_toml("[td3]\nbatch_scenes = -1\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("batch_scenes"), "{e}");
+        let e = RunConfig::load(Path::new("/nonexistent/run.toml")).unwrap_err().to_string();
+        assert!(e.contains("/nonexistent/run.toml"), "{e}");
+    }
+}

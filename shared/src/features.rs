@@ -1,0 +1,165 @@
+//! Ego-frame features, Eqs. (3)–(6): one function for the actor at run time and for the
+//! learner on replayed transitions, so the two can never disagree.
+//!
+//! No scaling is applied: lidar and distances stay in metres, velocities in m/s and rad/s,
+//! angles as cosine/sine pairs, as in the authors' TD3 code. The node features are the first
+//! 25 values of the stored record; the edge features are computed from the ego's and the other
+//! agent's stored pose and last velocities, and depend only on their relative pose, so they
+//! are invariant to any rotation and translation of the whole scene.
+
+use crate::state::AgentRecord;
+use crate::{EDGE_DIM, LIDAR_SECTORS, NODE_DIM};
+
+/// Node features N, Eq. (5): `(l, d, cos θ, sin θ, v_{t−1}, ω_{t−1})`.
+pub fn node_features(rec: &AgentRecord) -> [f32; NODE_DIM] {
+    let mut n = [0.0; NODE_DIM];
+    n[..LIDAR_SECTORS].copy_from_slice(&rec.lidar);
+    n[LIDAR_SECTORS] = rec.goal_dist;
+    n[LIDAR_SECTORS + 1] = rec.cos_theta;
+    n[LIDAR_SECTORS + 2] = rec.sin_theta;
+    n[LIDAR_SECTORS + 3] = rec.v_prev;
+    n[LIDAR_SECTORS + 4] = rec.omega_prev;
+    n
+}
+
+/// cos and sin of the angle from the unit heading `(hx, hy)` to the vector `(tx, ty)`,
+/// Eqs. (3)–(4). A zero-length target gives (1, 0): straight ahead.
+pub fn relative_bearing(hx: f32, hy: f32, tx: f32, ty: f32) -> (f32, f32) {
+    let norm = (tx * tx + ty * ty).sqrt();
+    if norm < 1e-6 {
+        return (1.0, 0.0);
+    }
+    ((hx * tx + hy * ty) / norm, (hx * ty - hy * tx) / norm)
+}
+
+/// Edge features E_i, Eq. (6), of agent `other` seen from `ego`:
+/// `(v_i, ω_i, d_i, cos θ_o, sin θ_o, cos θ_α, sin θ_α)` where θ_o is the bearing of the other
+/// agent from the ego's heading and θ_α the other's heading minus the ego's.
+pub fn edge_features(ego: &AgentRecord, other: &AgentRecord) -> [f32; EDGE_DIM] {
+    let (hs, hc) = ego.heading.sin_cos();
+    let (dx, dy) = (other.x - ego.x, other.y - ego.y);
+    let dist = (dx * dx + dy * dy).sqrt();
+    let (cos_o, sin_o) = relative_bearing(hc, hs, dx, dy);
+    let (os, oc) = other.heading.sin_cos();
+    let cos_a = hc * oc + hs * os;
+    let sin_a = hc * os - hs * oc;
+    [other.v_prev, other.omega_prev, dist, cos_o, sin_o, cos_a, sin_a]
+}
+
+/// The ego sample of agent `ego` in a scene: its node features and one edge per other agent,
+/// in scene order, appended to `edges` (which is cleared first).
+pub fn ego_sample(
+    scene: &[AgentRecord],
+    ego: usize,
+    edges: &mut Vec<[f32; EDGE_DIM]>,
+) -> [f32; NODE_DIM] {
+    edges.clear();
+    let me = &scene[ego];
+    edges.extend(
+        scene
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| i != ego)
+            .map(|(_, other)| edge_features(me, other)),
+    );
+    node_features(me)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn random_record(rng: &mut Rng) -> AgentRecord {
+        let mut r = AgentRecord::default();
+        for l in &mut r.lidar {
+            *l = rng.range(0.0, 10.0);
+        }
+        r.goal_dist = rng.range(0.0, 5.0);
+        let th = rng.range(-3.1, 3.1);
+        r.cos_theta = th.cos();
+        r.sin_theta = th.sin();
+        r.v_prev = rng.range(0.0, 0.5);
+        r.omega_prev = rng.range(-1.0, 1.0);
+        r.x = rng.range(-5.0, 5.0);
+        r.y = rng.range(-5.0, 5.0);
+        r.heading = rng.range(-3.1, 3.1);
+        r
+    }
+
+    /// Rotates by `phi` about the origin, then translates by (tx, ty).
+    fn transform(r: &AgentRecord, phi: f32, tx: f32, ty: f32) -> AgentRecord {
+        let (s, c) = phi.sin_cos();
+        AgentRecord {
+            x: c * r.x - s * r.y + tx,
+            y: s * r.x + c * r.y + ty,
+            heading: r.heading + phi,
+            ..*r
+        }
+    }
+
+    #[test]
+    fn node_features_are_the_first_25_record_values_in_order() {
+        let r = random_record(&mut Rng::new(1));
+        let n = node_features(&r);
+        assert_eq!(&n[..20], &r.lidar);
+        assert_eq!(n[20..], [r.goal_dist, r.cos_theta, r.sin_theta, r.v_prev, r.omega_prev]);
+    }
+
+    #[test]
+    fn edge_of_an_agent_ahead_and_to_the_left() {
+        let ego = AgentRecord { x: 1.0, y: 1.0, heading: std::f32::consts::FRAC_PI_2, ..Default::default() };
+        // Other at (0, 1): 1 m to the ego's left... the ego faces +y, so -x is its left.
+        let other = AgentRecord { x: 0.0, y: 1.0, heading: std::f32::consts::PI, v_prev: 0.3, omega_prev: -0.2, ..Default::default() };
+        let e = edge_features(&ego, &other);
+        let want = [0.3, -0.2, 1.0, 0.0, 1.0, 0.0, 1.0];
+        for (a, b) in e.iter().zip(want) {
+            assert!((a - b).abs() < 1e-6, "{e:?}");
+        }
+    }
+
+    #[test]
+    fn features_are_invariant_to_rotating_and_translating_the_scene() {
+        let mut rng = Rng::new(3);
+        let mut e1 = Vec::new();
+        let mut e2 = Vec::new();
+        for _ in 0..200 {
+            let n = 2 + rng.below(6);
+            let scene: Vec<_> = (0..n).map(|_| random_record(&mut rng)).collect();
+            let (phi, tx, ty) = (rng.range(-6.0, 6.0), rng.range(-20.0, 20.0), rng.range(-20.0, 20.0));
+            let moved: Vec<_> = scene.iter().map(|r| transform(r, phi, tx, ty)).collect();
+            for ego in 0..n {
+                let n1 = ego_sample(&scene, ego, &mut e1);
+                let n2 = ego_sample(&moved, ego, &mut e2);
+                assert_eq!(n1, n2);
+                for (a, b) in e1.iter().flatten().zip(e2.iter().flatten()) {
+                    assert!((a - b).abs() < 1e-4, "ego {ego}: {a} vs {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn permuting_the_others_permutes_the_edges_and_nothing_else() {
+        let mut rng = Rng::new(5);
+        let scene: Vec<_> = (0..5).map(|_| random_record(&mut rng)).collect();
+        let perm = [0usize, 3, 1, 4, 2]; // ego 0 stays first
+        let permuted: Vec<_> = perm.iter().map(|&i| scene[i]).collect();
+        let (mut e1, mut e2) = (Vec::new(), Vec::new());
+        let n1 = ego_sample(&scene, 0, &mut e1);
+        let n2 = ego_sample(&permuted, 0, &mut e2);
+        assert_eq!(n1, n2);
+        // Edge k of the permuted scene is the edge of agent perm[k + 1] of the original.
+        for (k, e) in e2.iter().enumerate() {
+            assert_eq!(*e, e1[perm[k + 1] - 1]);
+        }
+    }
+
+    #[test]
+    fn an_agent_alone_has_no_edges() {
+        let scene = [random_record(&mut Rng::new(9))];
+        let mut e = vec![[1.0; EDGE_DIM]];
+        ego_sample(&scene, 0, &mut e);
+        assert!(e.is_empty());
+    }
+}

@@ -1,0 +1,25 @@
+//! The contract between yana's processes.
+//!
+//! Everything more than one process needs lives here, once: the run configuration with the
+//! paper's defaults ([`config`]), the per-agent state record of Eq. (2) and the whole-scene
+//! transition of Eq. (1) ([`state`]), the ego-frame node and edge features of Eqs. (3)–(6)
+//! ([`features`]), and the deterministic random number generator every process seeds from
+//! ([`rng`]).
+
+pub mod config;
+pub mod features;
+pub mod rng;
+pub mod state;
+
+/// Number of lidar values per robot: 20 sectors of 9° over a 180° field of view (Section 4.1).
+pub const LIDAR_SECTORS: usize = 20;
+/// Node feature width, Eq. (5): 20 lidar values, d, cos θ, sin θ, v_{t−1}, ω_{t−1}.
+pub const NODE_DIM: usize = LIDAR_SECTORS + 5;
+/// Edge feature width, Eq. (6): v, ω, distance, cos/sin of the bearing, cos/sin of the heading
+/// difference.
+pub const EDGE_DIM: usize = 7;
+/// Action width: linear and angular velocity, both normalised to [−1, 1].
+pub const ACTION_DIM: usize = 2;
+/// The most robots one scene (and so one transition) can hold. Fixed so that a transition is
+/// a plain fixed-size record that shared memory can carry without serialisation.
+pub const MAX_AGENTS: usize = 8;

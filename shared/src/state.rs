@@ -1,0 +1,228 @@
+//! The records the paper stores: one per agent (Eq. (2)) and one per scene step (Eq. (1)).
+//!
+//! Both are plain `#[repr(C)]` values of fixed size, so that the same bytes serve the
+//! simulator, the shared-memory transport and the replay buffer without conversion.
+
+use crate::{ACTION_DIM, LIDAR_SECTORS, MAX_AGENTS};
+use serde::{Deserialize, Serialize};
+
+/// One agent's observation at time t, Eq. (2):
+/// `(l_t, d_t, cos θ_t, sin θ_t, v_{t−1}, ω_{t−1}, x_t, y_t, α_t)`.
+///
+/// Everything is in SI units and unscaled: lidar and distances in metres, velocities in m/s
+/// and rad/s (the physical command last executed, not the normalised action), pose in the
+/// world frame. The first 25 values are the node features of Eq. (5) in order.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AgentRecord {
+    /// Lidar: the minimum range over each 9° sector, index 0 the rightmost sector
+    /// (−90°..−81° from the heading), index 19 the leftmost (81°..90°); capped at the range.
+    pub lidar: [f32; LIDAR_SECTORS],
+    /// Distance to the goal d_t in metres.
+    pub goal_dist: f32,
+    /// cos θ, Eq. (3): θ is the angle from the heading to the direction of the goal.
+    pub cos_theta: f32,
+    /// sin θ, Eq. (4): positive when the goal is to the left.
+    pub sin_theta: f32,
+    /// Linear velocity executed in the previous step, m/s.
+    pub v_prev: f32,
+    /// Angular velocity executed in the previous step, rad/s (positive turns left).
+    pub omega_prev: f32,
+    /// World x in metres.
+    pub x: f32,
+    /// World y in metres.
+    pub y: f32,
+    /// World heading α in radians, counter-clockwise from +x.
+    pub heading: f32,
+}
+
+impl AgentRecord {
+    /// The smallest lidar value: the l_min of Eqs. (8) and (10).
+    pub fn lidar_min(&self) -> f32 {
+        self.lidar.iter().copied().fold(f32::INFINITY, f32::min)
+    }
+
+    /// Whether every value is finite (a record from outside the process must be checked).
+    pub fn is_finite(&self) -> bool {
+        self.lidar.iter().all(|v| v.is_finite())
+            && [
+                self.goal_dist,
+                self.cos_theta,
+                self.sin_theta,
+                self.v_prev,
+                self.omega_prev,
+                self.x,
+                self.y,
+                self.heading,
+            ]
+            .iter()
+            .all(|v| v.is_finite())
+    }
+}
+
+/// Where a transition came from: which actor, which of its steps, which policy chose the
+/// actions. Sample Factory's "every transition knows the policy version that made it".
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TransitionMeta {
+    /// Index of the actor process that simulated the scene.
+    pub actor_id: u32,
+    /// Number of agents in the scene, 1..=MAX_AGENTS; slots beyond it are unused.
+    pub n_agents: u32,
+    /// Version of the actor weights that chose the actions (0: the initial weights).
+    pub policy_version: u64,
+    /// Sequence number of this transition within its actor, from 0, without gaps.
+    pub seq: u64,
+}
+
+/// One whole-scene transition, Eq. (1): `(s, a, r, τ, c, s')`, each element holding every
+/// agent of the scene.
+///
+/// Agent `i` is an ego sample for learning only when `completed[i] == 0`: it was still
+/// driving, so it acted, got `reward[i]`, and `terminal[i]` says whether `next_state[i]`
+/// ended its episode (goal or collision). Agents with `completed[i] == 1` finished earlier;
+/// they stay in the scene, their records still feed the others' edge features, and their
+/// action, reward and terminal flag are zero.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SceneTransition {
+    /// Origin and size of the scene.
+    pub meta: TransitionMeta,
+    /// s: every agent's record before the step.
+    pub state: [AgentRecord; MAX_AGENTS],
+    /// a: every agent's normalised action in [−1, 1]², as the actor network outputs it.
+    pub action: [[f32; ACTION_DIM]; MAX_AGENTS],
+    /// r: every agent's reward, Eqs. (8)–(10).
+    pub reward: [f32; MAX_AGENTS],
+    /// τ: 1 where this step ended the agent's episode (goal reached or collision).
+    pub terminal: [u8; MAX_AGENTS],
+    /// c: 1 where the agent had already finished before this step.
+    pub completed: [u8; MAX_AGENTS],
+    /// s': every agent's record after the step.
+    pub next_state: [AgentRecord; MAX_AGENTS],
+}
+
+impl Default for SceneTransition {
+    fn default() -> Self {
+        Self {
+            meta: TransitionMeta::default(),
+            state: [AgentRecord::default(); MAX_AGENTS],
+            action: [[0.0; ACTION_DIM]; MAX_AGENTS],
+            reward: [0.0; MAX_AGENTS],
+            terminal: [0; MAX_AGENTS],
+            completed: [0; MAX_AGENTS],
+            next_state: [AgentRecord::default(); MAX_AGENTS],
+        }
+    }
+}
+
+/// Why a transition from outside the process cannot be trained on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TransitionError {
+    /// The agent count is 0 or above [`MAX_AGENTS`].
+    #[error("transition from actor {actor_id} has {n_agents} agents; expected 1..={MAX_AGENTS}")]
+    AgentCount {
+        /// Sending actor.
+        actor_id: u32,
+        /// The count it claimed.
+        n_agents: u32,
+    },
+    /// A state, action or reward value is NaN or infinite.
+    #[error("transition {seq} from actor {actor_id} holds a non-finite value in {field}")]
+    NonFinite {
+        /// Sending actor.
+        actor_id: u32,
+        /// Its sequence number.
+        seq: u64,
+        /// Which element of the tuple.
+        field: &'static str,
+    },
+    /// A flag is neither 0 nor 1.
+    #[error("transition {seq} from actor {actor_id} has a {field} flag that is not 0 or 1")]
+    BadFlag {
+        /// Sending actor.
+        actor_id: u32,
+        /// Its sequence number.
+        seq: u64,
+        /// `terminal` or `completed`.
+        field: &'static str,
+    },
+}
+
+impl SceneTransition {
+    /// Number of agents in the scene.
+    pub fn n_agents(&self) -> usize {
+        self.meta.n_agents as usize
+    }
+
+    /// Indices of the agents that are ego samples (completion flag c unset).
+    pub fn active_agents(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.n_agents()).filter(|&i| self.completed[i] == 0)
+    }
+
+    /// Checks what a receiver must check before training on a transition.
+    pub fn validate(&self) -> Result<(), TransitionError> {
+        let (actor_id, seq) = (self.meta.actor_id, self.meta.seq);
+        let n = self.meta.n_agents as usize;
+        if n == 0 || n > MAX_AGENTS {
+            return Err(TransitionError::AgentCount { actor_id, n_agents: self.meta.n_agents });
+        }
+        let bad = |field| TransitionError::NonFinite { actor_id, seq, field };
+        if !self.state[..n].iter().all(AgentRecord::is_finite) {
+            return Err(bad("state"));
+        }
+        if !self.next_state[..n].iter().all(AgentRecord::is_finite) {
+            return Err(bad("next_state"));
+        }
+        if !self.action[..n].iter().flatten().all(|v| v.is_finite()) {
+            return Err(bad("action"));
+        }
+        if !self.reward[..n].iter().all(|v| v.is_finite()) {
+            return Err(bad("reward"));
+        }
+        for (field, flags) in [("terminal", &self.terminal), ("completed", &self.completed)] {
+            if flags[..n].iter().any(|&f| f > 1) {
+                return Err(TransitionError::BadFlag { actor_id, seq, field });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn valid() -> SceneTransition {
+        let mut t = SceneTransition::default();
+        t.meta.n_agents = 3;
+        t.completed[1] = 1;
+        t
+    }
+
+    #[test]
+    fn active_agents_are_those_with_c_unset() {
+        assert_eq!(valid().active_agents().collect::<Vec<_>>(), vec![0, 2]);
+    }
+
+    #[test]
+    fn validation_rejects_bad_counts_non_finite_values_and_flags() {
+        assert_eq!(valid().validate(), Ok(()));
+        let mut t = valid();
+        t.meta.n_agents = MAX_AGENTS as u32 + 1;
+        assert!(matches!(t.validate(), Err(TransitionError::AgentCount { .. })));
+        let mut t = valid();
+        t.next_state[2].lidar[4] = f32::NAN;
+        assert!(matches!(t.validate(), Err(TransitionError::NonFinite { field: "next_state", .. })));
+        let mut t = valid();
+        t.reward[0] = f32::INFINITY;
+        assert!(matches!(t.validate(), Err(TransitionError::NonFinite { field: "reward", .. })));
+        let mut t = valid();
+        t.terminal[0] = 7;
+        assert!(matches!(t.validate(), Err(TransitionError::BadFlag { field: "terminal", .. })));
+        // Slots beyond n_agents are not looked at.
+        let mut t = valid();
+        t.reward[5] = f32::NAN;
+        assert_eq!(t.validate(), Ok(()));
+    }
+}
