@@ -8,6 +8,7 @@
 
 pub mod config;
 pub mod features;
+pub mod model;
 pub mod rng;
 pub mod state;
 

@@ -1,0 +1,528 @@
+//! The networks of Section 4.2: the actor (Table 1) and the twin critics (Table 2), one
+//! definition for training (the learner, on an autodiff device) and inference (the actor
+//! process, on a plain device).
+//!
+//! # Edge embedder and padding
+//! A batch of ego samples has a different number of other agents per sample. Edges are padded
+//! to the batch's largest count `K` ([`ObsBatch`]). [`ObsBatch::pack`] pads a sample that
+//! has at least one other agent with *copies of its first edge*: max is idempotent, so the
+//! copies cannot change the aggregated embedding (nor its gradient, since every copy is the
+//! same function of the weights), and no mask is needed. A sample with no other agents gets
+//! zero rows and a mask row of zeros, and the masked-out slots are set to −1 before the max.
+//!
+//! **An ego with no other robots gets an edge embedding of −1 in all 80 entries.** CELU
+//! outputs lie in (−1, ∞), so −1 is the identity of max over that range: the embedding of the
+//! empty set is the limit below every set's embedding, and adding an agent can only raise it.
+//!
+//! # Twin critics in one pass
+//! [`TwinCritic`] holds both critics of TD3 with their weights stacked on a leading axis of
+//! size 2 (`[2, in, out]`). Slice `g` of every parameter is exactly the network of Table 2;
+//! stacking only lets one batched matrix product and one CELU serve both critics, which halves
+//! the number of tensor operations in the critic update (see `learner/PERF.md`).
+
+use burn::module::{Module, Param};
+use burn::nn::{Initializer, Linear, LinearConfig};
+use burn::tensor::activation::relu;
+use burn::tensor::{Bytes, Device, Tensor, TensorData};
+use burn::store::{ModuleRecord, RecordError};
+
+use crate::{ACTION_DIM, EDGE_DIM, NODE_DIM};
+
+/// Width of the edge encoder's hidden layer (Table 1: 40).
+pub const EDGE_HIDDEN: usize = 40;
+/// Width of one agent's edge embedding (Table 1: 80).
+pub const EDGE_EMBED: usize = 80;
+/// Width of the node encoder (Table 1: 400).
+pub const NODE_EMBED: usize = 400;
+/// Width of the decoders' hidden layer (Tables 1–2: 300).
+pub const DECODER_HIDDEN: usize = 300;
+
+/// CELU with α = 1, written as `relu(x) + exp(−relu(−x)) − 1`.
+///
+/// Equal to burn's `celu(x, 1)` (`max(0, x) + min(0, exp(x) − 1)`), but measured faster on the
+/// flex backend because it needs no comparison mask (`../NOTES.md`).
+pub fn celu<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+    relu(x.clone()) + relu(-x).neg().exp() - 1.0
+}
+
+/// A batch of ego observations: node features and padded edge features.
+///
+/// Built from plain `f32` buffers with [`ObsBatch::pack`] (or by hand), then moved to a device
+/// with [`ObsBatch::to_tensors`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ObsBatch {
+    /// Number of ego samples B.
+    pub n: usize,
+    /// Edge slots per sample K, at least 1.
+    pub k: usize,
+    /// Node features, row-major `[B, 25]`.
+    pub node: Vec<f32>,
+    /// Edge features, row-major `[B, K, 7]`.
+    pub edges: Vec<f32>,
+    /// `[B, K]`: 1 for a slot whose content takes part in the max, 0 for one that does not.
+    /// `None` means every slot takes part (the packer pads with copies, so it is only needed
+    /// when some sample has no other agents at all).
+    pub mask: Option<Vec<f32>>,
+}
+
+impl ObsBatch {
+    /// Packs ego samples `(node features, edges of the other agents)`; see the module docs
+    /// for the padding rule.
+    pub fn pack<'a>(samples: impl IntoIterator<Item = (&'a [f32; NODE_DIM], &'a [[f32; EDGE_DIM]])>) -> Self {
+        let samples: Vec<_> = samples.into_iter().collect();
+        let k = samples.iter().map(|(_, e)| e.len()).max().unwrap_or(0).max(1);
+        let mut out = Self::with_capacity(samples.len(), k);
+        for (node, edges) in samples {
+            out.push(node, edges);
+        }
+        out
+    }
+
+    /// An empty batch with room for `n` samples of `k` edge slots.
+    pub fn with_capacity(n: usize, k: usize) -> Self {
+        Self {
+            n: 0,
+            k: k.max(1),
+            node: Vec::with_capacity(n * NODE_DIM),
+            edges: Vec::with_capacity(n * k.max(1) * EDGE_DIM),
+            mask: None,
+        }
+    }
+
+    /// Appends one sample. `edges.len()` must not exceed `self.k`.
+    pub fn push(&mut self, node: &[f32; NODE_DIM], edges: &[[f32; EDGE_DIM]]) {
+        assert!(edges.len() <= self.k, "{} edges in a batch of {} slots", edges.len(), self.k);
+        self.node.extend_from_slice(node);
+        if let Some(first) = edges.first() {
+            for e in edges {
+                self.edges.extend_from_slice(e);
+            }
+            for _ in edges.len()..self.k {
+                self.edges.extend_from_slice(first);
+            }
+            if let Some(mask) = &mut self.mask {
+                mask.extend(std::iter::repeat_n(1.0, self.k));
+            }
+        } else {
+            self.edges.extend(std::iter::repeat_n(0.0, self.k * EDGE_DIM));
+            let n = self.n;
+            let k = self.k;
+            let mask = self.mask.get_or_insert_with(|| vec![1.0; n * k]);
+            mask.extend(std::iter::repeat_n(0.0, k));
+        }
+        self.n += 1;
+    }
+
+    /// The batch as tensors on `device`.
+    pub fn to_tensors(&self, device: &Device) -> Obs {
+        let (n, k) = (self.n, self.k);
+        Obs {
+            node: Tensor::from_data(TensorData::new(self.node.clone(), [n, NODE_DIM]), device),
+            edges: Tensor::from_data(TensorData::new(self.edges.clone(), [n, k, EDGE_DIM]), device),
+            mask: self
+                .mask
+                .as_ref()
+                .map(|m| Tensor::from_data(TensorData::new(m.clone(), [n, k, 1]), device)),
+        }
+    }
+}
+
+/// A batch of ego observations as tensors.
+#[derive(Clone, Debug)]
+pub struct Obs {
+    /// `[B, 25]` node features.
+    pub node: Tensor<2>,
+    /// `[B, K, 7]` edge features.
+    pub edges: Tensor<3>,
+    /// `[B, K, 1]`: 1 where a slot takes part in the max, 0 where not; `None`: all take part.
+    pub mask: Option<Tensor<3>>,
+}
+
+/// Sets the masked-out slots of `h` (`[.., B, K, C]`, CELU outputs) to −1, the identity of
+/// the max over CELU's range. `mask` is `[B, K, 1]`.
+fn apply_mask<const D: usize>(h: Tensor<D>, mask: &Option<Tensor<3>>) -> Tensor<D> {
+    match mask {
+        None => h,
+        Some(m) => {
+            let m: Tensor<D> = m.clone().unsqueeze();
+            h * m.clone() + (m - 1.0)
+        }
+    }
+}
+
+/// Which network variant: with the edge embedder (YANA) or without it (YA(n)A and TD3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NetConfig {
+    /// Use the edge embedder; `false` drops it and the decoder sees only the 400 node features.
+    pub edge_embedder: bool,
+}
+
+impl NetConfig {
+    /// Width of the state embedding the decoders see: 480 with the edge embedder, 400 without.
+    pub fn state_width(&self) -> usize {
+        NODE_EMBED + if self.edge_embedder { EDGE_EMBED } else { 0 }
+    }
+
+    /// A freshly initialised actor (PyTorch's default `nn.Linear` initialisation).
+    pub fn init_actor(&self, device: &Device) -> Actor {
+        let lin = |i, o| LinearConfig::new(i, o).init(device);
+        Actor {
+            edge1: self.edge_embedder.then(|| lin(EDGE_DIM, EDGE_HIDDEN)),
+            edge2: self.edge_embedder.then(|| lin(EDGE_HIDDEN, EDGE_EMBED)),
+            node: lin(NODE_DIM, NODE_EMBED),
+            hidden: lin(self.state_width(), DECODER_HIDDEN),
+            out: lin(DECODER_HIDDEN, ACTION_DIM),
+        }
+    }
+
+    /// Freshly initialised twin critics, independently initialised.
+    pub fn init_critics(&self, device: &Device) -> TwinCritic {
+        let w = self.state_width();
+        TwinCritic {
+            edge1: self.edge_embedder.then(|| TwinLinear::init(EDGE_DIM, EDGE_HIDDEN, true, device)),
+            edge2: self.edge_embedder.then(|| TwinLinear::init(EDGE_HIDDEN, EDGE_EMBED, true, device)),
+            node: TwinLinear::init(NODE_DIM, NODE_EMBED, true, device),
+            state: TwinLinear::init(w, DECODER_HIDDEN, true, device),
+            // The TFC sum has one bias: the state path's. The action path has none.
+            action: TwinLinear::init_fan_in(ACTION_DIM, DECODER_HIDDEN, false, w + ACTION_DIM, device),
+            out: TwinLinear::init(DECODER_HIDDEN, 1, true, device),
+        }
+    }
+}
+
+/// The actor, Table 1: edge encoder 7→40→80 (CELU, shared over agents, max), node encoder
+/// 25→400 (CELU), decoder 480→300 (CELU) →2 (tanh). Without the edge embedder the decoder
+/// starts at 400.
+#[derive(Module, Debug)]
+pub struct Actor {
+    /// Edge encoder, first layer (7→40).
+    pub edge1: Option<Linear>,
+    /// Edge encoder, second layer (40→80).
+    pub edge2: Option<Linear>,
+    /// Node encoder (25→400).
+    pub node: Linear,
+    /// Action decoder, hidden layer (480→300 or 400→300).
+    pub hidden: Linear,
+    /// Action decoder, output layer (300→2).
+    pub out: Linear,
+}
+
+impl Actor {
+    /// Which variant this actor is.
+    pub fn net_config(&self) -> NetConfig {
+        NetConfig { edge_embedder: self.edge1.is_some() }
+    }
+
+    /// The normalised action of each ego sample.
+    ///
+    /// # Shapes
+    /// - `obs.node`: `[B, 25]`, `obs.edges`: `[B, K, 7]`, `obs.mask`: `[B, K, 1]`
+    /// - output: `[B, 2]`, every value in [−1, 1]
+    pub fn forward(&self, obs: &Obs) -> Tensor<2> {
+        let node = celu(self.node.forward(obs.node.clone()));
+        let state = match self.edge_embedding(obs) {
+            Some(e) => Tensor::cat(vec![node, e], 1),
+            None => node,
+        };
+        self.out.forward(celu(self.hidden.forward(state))).tanh()
+    }
+
+    /// The aggregated edge embedding (max over the other agents), `None` without the edge
+    /// embedder.
+    ///
+    /// # Shapes
+    /// - `obs` as in [`Actor::forward`]; output `[B, 80]`, −1 everywhere for an ego alone
+    pub fn edge_embedding(&self, obs: &Obs) -> Option<Tensor<2>> {
+        let (e1, e2) = (self.edge1.as_ref()?, self.edge2.as_ref()?);
+        let [b, _, _] = obs.edges.dims();
+        let h = celu(e1.forward(obs.edges.clone()));
+        let h = apply_mask(celu(e2.forward(h)), &obs.mask);
+        Some(h.max_dim(1).reshape([b, EDGE_EMBED]))
+    }
+
+    /// The weights as bytes (burnpack), for broadcasting to actors and for checkpoints.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, RecordError> {
+        module_to_bytes(self)
+    }
+
+    /// These weights replaced by `bytes` from [`Actor::to_bytes`]. Fails, leaving nothing
+    /// changed, if the bytes are malformed or hold another variant's tensors.
+    pub fn load_bytes(self, bytes: &[u8]) -> Result<Self, RecordError> {
+        module_from_bytes(self, bytes)
+    }
+}
+
+/// A module's parameters as burnpack bytes.
+pub fn module_to_bytes<M: Module>(m: &M) -> Result<Vec<u8>, RecordError> {
+    Ok(m.clone().into_record().into_bytes()?.to_vec())
+}
+
+/// `m` with its parameters (and parameter ids) replaced by those in `bytes`.
+pub fn module_from_bytes<M: Module>(m: M, bytes: &[u8]) -> Result<M, RecordError> {
+    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))?;
+    m.try_load_record(record)
+}
+
+/// A linear layer for both critics at once: `x[g] · W[g] + b[g]` for g ∈ {0, 1}.
+#[derive(Module, Debug)]
+pub struct TwinLinear {
+    /// `[2, in, out]`.
+    pub weight: Param<Tensor<3>>,
+    /// `[2, 1, out]`, or none.
+    pub bias: Option<Param<Tensor<3>>>,
+}
+
+impl TwinLinear {
+    fn init(d_in: usize, d_out: usize, bias: bool, device: &Device) -> Self {
+        Self::init_fan_in(d_in, d_out, bias, d_in, device)
+    }
+
+    /// PyTorch's `nn.Linear` initialisation, U(±1/√fan_in), for weight and bias.
+    fn init_fan_in(d_in: usize, d_out: usize, bias: bool, fan_in: usize, device: &Device) -> Self {
+        let init = Initializer::KaimingUniform { gain: 1.0 / 3f64.sqrt(), fan_out_only: false };
+        Self {
+            weight: init.init_with([2, d_in, d_out], Some(fan_in), Some(d_out), device),
+            bias: bias.then(|| init.init_with([2, 1, d_out], Some(fan_in), Some(d_out), device)),
+        }
+    }
+
+    /// # Shapes
+    /// - `x`: `[2, N, in]` (or `[1, N, in]`, shared by both critics)
+    /// - output: `[2, N, out]`
+    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+        let y = x.matmul(self.weight.val());
+        match &self.bias {
+            Some(b) => y + b.val(),
+            None => y,
+        }
+    }
+
+    /// Only critic `g`'s layer. # Shapes: `x` `[1, N, in]` → `[1, N, out]`.
+    pub fn forward_one(&self, x: Tensor<3>, g: usize) -> Tensor<3> {
+        let y = x.matmul(self.weight.val().narrow(0, g, 1));
+        match &self.bias {
+            Some(b) => y + b.val().narrow(0, g, 1),
+            None => y,
+        }
+    }
+}
+
+/// Both critics of TD3, Table 2, stacked (see the module docs): edge encoder 7→40→80, node
+/// encoder 25→400, state path 480→300 plus action path 2→300 summed with one bias (the TFC
+/// layer), CELU, then 300→1.
+#[derive(Module, Debug)]
+pub struct TwinCritic {
+    /// Edge encoder, first layer (7→40).
+    pub edge1: Option<TwinLinear>,
+    /// Edge encoder, second layer (40→80).
+    pub edge2: Option<TwinLinear>,
+    /// Node encoder (25→400).
+    pub node: TwinLinear,
+    /// Q decoder, state path (480→300 or 400→300), with the TFC layer's bias.
+    pub state: TwinLinear,
+    /// Q decoder, action path (2→300), no bias.
+    pub action: TwinLinear,
+    /// Q decoder output (300→1).
+    pub out: TwinLinear,
+}
+
+impl TwinCritic {
+    /// Which variant these critics are.
+    pub fn net_config(&self) -> NetConfig {
+        NetConfig { edge_embedder: self.edge1.is_some() }
+    }
+
+    /// Both critics' Q values.
+    ///
+    /// # Shapes
+    /// - `obs` as in [`Actor::forward`], `action`: `[B, 2]`
+    /// - output: `[2, B, 1]`: `[0]` is Q1, `[1]` is Q2
+    pub fn forward(&self, obs: &Obs, action: Tensor<2>) -> Tensor<3> {
+        self.forward_impl(obs, action, None)
+    }
+
+    /// Only critic `g`'s Q values (TD3's actor loss uses Q1).
+    ///
+    /// # Shapes
+    /// - as [`TwinCritic::forward`]; output `[B, 1]`
+    pub fn forward_one(&self, obs: &Obs, action: Tensor<2>, g: usize) -> Tensor<2> {
+        let q = self.forward_impl(obs, action, Some(g));
+        let [_, b, _] = q.dims();
+        q.reshape([b, 1])
+    }
+
+    fn forward_impl(&self, obs: &Obs, action: Tensor<2>, g: Option<usize>) -> Tensor<3> {
+        let lin = |l: &TwinLinear, x: Tensor<3>| match g {
+            None => l.forward(x),
+            Some(g) => l.forward_one(x, g),
+        };
+        let groups = if g.is_some() { 1 } else { 2 };
+        let [b, _] = obs.node.dims();
+        let node = celu(lin(&self.node, obs.node.clone().unsqueeze()));
+        let state = match (&self.edge1, &self.edge2) {
+            (Some(e1), Some(e2)) => {
+                let [_, k, _] = obs.edges.dims();
+                let x: Tensor<3> = obs.edges.clone().reshape([1, b * k, EDGE_DIM]);
+                let h = celu(lin(e1, x));
+                let h: Tensor<4> = celu(lin(e2, h)).reshape([groups, b, k, EDGE_EMBED]);
+                let h = apply_mask(h, &obs.mask);
+                let e: Tensor<3> = h.max_dim(2).reshape([groups, b, EDGE_EMBED]);
+                Tensor::cat(vec![node, e], 2)
+            }
+            _ => node,
+        };
+        let h = celu(lin(&self.state, state) + lin(&self.action, action.unsqueeze()));
+        lin(&self.out, h)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn dev() -> Device {
+        Device::flex()
+    }
+
+    fn values(t: Tensor<2>) -> Vec<f32> {
+        t.into_data().try_to_vec::<f32>().expect("f32 tensor")
+    }
+
+    fn random_sample(rng: &mut Rng, others: usize) -> ([f32; NODE_DIM], Vec<[f32; EDGE_DIM]>) {
+        let mut node = [0.0; NODE_DIM];
+        node.iter_mut().for_each(|v| *v = rng.range(-2.0, 5.0));
+        let edges = (0..others)
+            .map(|_| std::array::from_fn(|_| rng.range(-3.0, 3.0)))
+            .collect();
+        (node, edges)
+    }
+
+    fn close(a: &[f32], b: &[f32], tol: f32) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
+    }
+
+    #[test]
+    fn celu_matches_its_definition() {
+        let xs = [-30.0f32, -2.0, -0.5, 0.0, 0.3, 4.0];
+        let t = Tensor::<1>::from_data(TensorData::new(xs.to_vec(), [xs.len()]), &dev());
+        let got = celu(t).into_data().try_to_vec::<f32>().expect("f32");
+        for (x, y) in xs.iter().zip(got) {
+            let want = x.max(0.0) + (x.min(0.0).exp() - 1.0);
+            assert!((y - want).abs() < 1e-6, "celu({x}) = {y}, want {want}");
+        }
+    }
+
+    #[test]
+    fn shapes_and_actor_range() {
+        let mut rng = Rng::new(1);
+        for edge_embedder in [true, false] {
+            let cfg = NetConfig { edge_embedder };
+            let actor = cfg.init_actor(&dev());
+            let critics = cfg.init_critics(&dev());
+            let samples: Vec<_> = (0..7).map(|i| random_sample(&mut rng, i % 4)).collect();
+            let mut batch = ObsBatch::pack(samples.iter().map(|(n, e)| (n, e.as_slice())));
+            // Huge inputs saturate tanh but must stay in range.
+            batch.node.iter_mut().step_by(3).for_each(|v| *v *= 1e4);
+            let obs = batch.to_tensors(&dev());
+            let a = actor.forward(&obs);
+            assert_eq!(a.dims(), [7, ACTION_DIM]);
+            assert!(values(a.clone()).iter().all(|v| (-1.0..=1.0).contains(v)));
+            let q = critics.forward(&obs, a.clone());
+            assert_eq!(q.dims(), [2, 7, 1]);
+            let q = q.into_data().try_to_vec::<f32>().expect("f32");
+            for g in 0..2 {
+                let q1 = values(critics.forward_one(&obs, a.clone(), g));
+                assert!(close(&q1, &q[g * 7..(g + 1) * 7], 1e-4), "{q1:?} vs {q:?}");
+            }
+            assert_eq!(actor.hidden.weight.dims(), [cfg.state_width(), DECODER_HIDDEN]);
+            assert_eq!(critics.state.weight.dims(), [2, cfg.state_width(), DECODER_HIDDEN]);
+            assert!(critics.action.bias.is_none() && critics.state.bias.is_some());
+        }
+    }
+
+    #[test]
+    fn padding_never_changes_the_result() {
+        let mut rng = Rng::new(2);
+        let cfg = NetConfig { edge_embedder: true };
+        let actor = cfg.init_actor(&dev());
+        let critics = cfg.init_critics(&dev());
+        let (node, edges) = random_sample(&mut rng, 2);
+        let alone = ObsBatch::pack([(&node, edges.as_slice())]);
+        // Same sample in a batch padded to 6 slots (by copies), and by hand with garbage
+        // padding and an explicit mask.
+        let (n2, e2) = random_sample(&mut rng, 6);
+        let padded = ObsBatch::pack([(&node, edges.as_slice()), (&n2, e2.as_slice())]);
+        let mut garbage = padded.clone();
+        garbage.edges[2 * EDGE_DIM..6 * EDGE_DIM].iter_mut().for_each(|v| *v = 1e3);
+        let mut mask = vec![1.0; 12];
+        mask[2..6].iter_mut().for_each(|m| *m = 0.0);
+        garbage.mask = Some(mask);
+        let act = |b: &ObsBatch| values(actor.forward(&b.to_tensors(&dev())))[..2].to_vec();
+        let q = |b: &ObsBatch| {
+            let o = b.to_tensors(&dev());
+            let a = Tensor::from_data(TensorData::new(vec![0.3f32, -0.7].repeat(b.n), [b.n, 2]), &dev());
+            let q = critics.forward(&o, a).into_data().try_to_vec::<f32>().expect("f32");
+            vec![q[0], q[b.n]]
+        };
+        for other in [&padded, &garbage] {
+            assert!(close(&act(&alone), &act(other), 1e-6));
+            assert!(close(&q(&alone), &q(other), 1e-5));
+        }
+    }
+
+    #[test]
+    fn order_of_the_other_agents_does_not_matter() {
+        let mut rng = Rng::new(3);
+        let cfg = NetConfig { edge_embedder: true };
+        let actor = cfg.init_actor(&dev());
+        let critics = cfg.init_critics(&dev());
+        let (node, edges) = random_sample(&mut rng, 4);
+        let perm: Vec<_> = [2, 0, 3, 1].iter().map(|&i| edges[i]).collect();
+        let b = ObsBatch::pack([(&node, edges.as_slice()), (&node, perm.as_slice())]);
+        let o = b.to_tensors(&dev());
+        let a = values(actor.forward(&o));
+        assert_eq!(a[..2], a[2..]);
+        let q = critics.forward(&o, actor.forward(&o)).into_data().try_to_vec::<f32>().expect("f32");
+        // `[2, B, 1]`: each critic gives both samples the same value.
+        assert!(q[0] == q[1] && q[2] == q[3], "{q:?}");
+    }
+
+    #[test]
+    fn an_ego_alone_gets_an_edge_embedding_of_minus_one() {
+        let mut rng = Rng::new(4);
+        let actor = NetConfig { edge_embedder: true }.init_actor(&dev());
+        let (n1, _) = random_sample(&mut rng, 0);
+        let (n2, e2) = random_sample(&mut rng, 3);
+        let b = ObsBatch::pack([(&n1, &[][..]), (&n2, e2.as_slice())]);
+        assert_eq!(b.mask.as_deref(), Some(&[0.0, 0.0, 0.0, 1.0, 1.0, 1.0][..]));
+        let e = values(actor.edge_embedding(&b.to_tensors(&dev())).expect("edge embedder"));
+        assert!(e[..EDGE_EMBED].iter().all(|&v| v == -1.0));
+        assert!(e[EDGE_EMBED..].iter().all(|&v| v > -1.0));
+        // A batch of only lone egos (the single-robot TD3 baseline) works too.
+        let b = ObsBatch::pack([(&n1, &[][..])]);
+        assert_eq!((b.k, b.mask.as_deref()), (1, Some(&[0.0][..])));
+        let a = values(actor.forward(&b.to_tensors(&dev())));
+        assert!(a.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn weights_round_trip_through_bytes_bit_identically() {
+        let mut rng = Rng::new(5);
+        let cfg = NetConfig { edge_embedder: true };
+        let trained = cfg.init_actor(&dev().autodiff());
+        let bytes = trained.to_bytes().expect("serialise");
+        let inference = cfg.init_actor(&dev()).load_bytes(&bytes).expect("load");
+        let samples: Vec<_> = (0..5).map(|i| random_sample(&mut rng, i)).collect();
+        let b = ObsBatch::pack(samples.iter().map(|(n, e)| (n, e.as_slice())));
+        let want = values(trained.forward(&b.to_tensors(&dev().autodiff())).inner());
+        let got = values(inference.forward(&b.to_tensors(&dev())));
+        assert_eq!(want, got);
+        // Another variant's weights, or garbage, are refused.
+        let ablated = NetConfig { edge_embedder: false }.init_actor(&dev());
+        assert!(ablated.load_bytes(&bytes).is_err());
+        let garbage: Vec<u8> = (0..4096).map(|_| rng.below(256) as u8).collect();
+        assert!(cfg.init_actor(&dev()).load_bytes(&garbage).is_err());
+        assert!(cfg.init_actor(&dev()).load_bytes(&bytes[..bytes.len() / 2]).is_err());
+    }
+}
