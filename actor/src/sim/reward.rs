@@ -1,0 +1,50 @@
+//! The reward of Eqs. (8)–(10).
+
+use yana_shared::config::RewardConfig;
+
+/// What a step did for one robot, in the priority order of Eq. (8).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepEvent {
+    /// d_t < η_δ: the goal was reached (checked first).
+    Goal,
+    /// l_min < η_c, or the robot's disc overlaps a wall, an obstacle or another robot.
+    Collision,
+    /// Neither: the immediate reward applies.
+    Moving,
+}
+
+/// r_l of Eq. (10): how far the closest obstacle is inside the band η_c + η_l.
+pub fn closeness(cfg: &RewardConfig, lidar_min: f32) -> f32 {
+    let band = cfg.eta_l + cfg.eta_c;
+    if lidar_min < band { band - lidar_min } else { 0.0 }
+}
+
+/// r(s_t, a_t) of Eq. (8), with the immediate reward of Eq. (9) for executed command (v, ω).
+pub fn reward(cfg: &RewardConfig, event: StepEvent, v: f32, omega: f32, lidar_min: f32) -> f32 {
+    match event {
+        StepEvent::Goal => cfg.goal,
+        StepEvent::Collision => cfg.collision,
+        StepEvent::Moving => {
+            cfg.beta_v * v - cfg.beta_omega * omega.abs() - cfg.beta_l * closeness(cfg, lidar_min)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_branch_of_eqs_8_to_10() {
+        let c = RewardConfig::default();
+        assert_eq!(reward(&c, StepEvent::Goal, 0.5, 1.0, 0.1), 100.0);
+        assert_eq!(reward(&c, StepEvent::Collision, 0.5, 1.0, 5.0), -100.0);
+        // Far from everything: r_l = 0, r = 1·0.4 − 0.5·|−0.6|.
+        assert!((reward(&c, StepEvent::Moving, 0.4, -0.6, 3.0) - 0.1).abs() < 1e-6);
+        // Inside the band: l_min = 0.85 < 1.35, r_l = 0.5, r = 0.5 − 0 − 0.5·0.5.
+        assert!((closeness(&c, 0.85) - 0.5).abs() < 1e-6);
+        assert!((reward(&c, StepEvent::Moving, 0.5, 0.0, 0.85) - 0.25).abs() < 1e-6);
+        // At the band's edge the penalty is zero.
+        assert_eq!(closeness(&c, 1.35), 0.0);
+    }
+}

@@ -1,0 +1,433 @@
+//! A multi-robot scene: the room, its robots, and `step`, which turns every robot's action
+//! into the whole-scene transition of Eq. (1).
+//!
+//! Pure and deterministic: no clocks, no I/O; all randomness (layouts, optional lidar noise)
+//! comes from the scene's own generator, seeded at construction.
+
+use super::curriculum::Curriculum;
+use super::layout::{Layout, LayoutError, random_layout};
+use super::lidar::{Disc, scan};
+use super::reward::{StepEvent, reward};
+use super::robot::{Pose, Robot, Status, command_from_action, integrate};
+use super::world::World;
+use yana_shared::config::{RewardConfig, RunConfig, SimConfig};
+use yana_shared::features::relative_bearing;
+use yana_shared::rng::Rng;
+use yana_shared::state::{AgentRecord, SceneTransition};
+use yana_shared::{ACTION_DIM, MAX_AGENTS};
+
+/// How one robot's episode ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ending {
+    /// Reached its goal.
+    Goal,
+    /// Collided.
+    Collision,
+    /// Still driving when the episode hit its step limit.
+    Timeout,
+}
+
+/// One robot's account of an episode so far.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotStats {
+    /// Sum of its rewards.
+    pub episode_return: f32,
+    /// Steps it drove (including the step that ended its episode).
+    pub steps: u32,
+    /// Path length in metres.
+    pub distance: f32,
+    /// How it ended; `None` while still driving.
+    pub ending: Option<Ending>,
+}
+
+/// What one call to [`Scene::step`] produced.
+#[derive(Clone, Debug)]
+pub struct StepOutcome {
+    /// The whole-scene transition, Eq. (1); its `meta` other than `n_agents` is left for the
+    /// worker to stamp (actor id, policy version, sequence number).
+    pub transition: SceneTransition,
+    /// The event of each robot that drove in this step (`None` for robots already done).
+    pub events: [Option<StepEvent>; MAX_AGENTS],
+    /// The episode is over: every robot is done, or the step limit was hit.
+    pub episode_over: bool,
+}
+
+/// A scene of robots in a room.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    sim: SimConfig,
+    reward: RewardConfig,
+    rng: Rng,
+    curriculum: Curriculum,
+    lidar_noise: f32,
+    world: World,
+    layout: Layout,
+    robots: Vec<Robot>,
+    records: Vec<AgentRecord>,
+    stats: Vec<RobotStats>,
+    step: u32,
+    episodes: u64,
+}
+
+impl Scene {
+    /// A scene with `cfg.sim.robots` robots whose episodes are drawn from `seed`; the first
+    /// episode is drawn at once.
+    pub fn new(cfg: &RunConfig, seed: u64) -> Result<Self, LayoutError> {
+        let mut scene = Self {
+            sim: cfg.sim.clone(),
+            reward: cfg.reward.clone(),
+            rng: Rng::new(seed),
+            curriculum: Curriculum::new(&cfg.curriculum),
+            lidar_noise: 0.0,
+            world: World::new(cfg.sim.room_size),
+            layout: Layout { room_size: cfg.sim.room_size, obstacles: Vec::new(), robots: Vec::new() },
+            robots: Vec::new(),
+            records: Vec::new(),
+            stats: Vec::new(),
+            step: 0,
+            episodes: 0,
+        };
+        scene.reset()?;
+        Ok(scene)
+    }
+
+    /// Adds zero-mean Gaussian noise of this standard deviation (metres) to every lidar value,
+    /// drawn from the scene's generator: the seeded perturbation evaluations use.
+    pub fn set_lidar_noise(&mut self, std_m: f32) {
+        self.lidar_noise = std_m;
+    }
+
+    /// Starts a new random episode under the current curriculum.
+    pub fn reset(&mut self) -> Result<(), LayoutError> {
+        let layout = random_layout(&self.sim, self.curriculum.max_distance(), &mut self.rng)?;
+        self.reset_to(layout);
+        Ok(())
+    }
+
+    /// Starts an episode from a given layout (an evaluation scenario). The number of robots is
+    /// the layout's, up to [`MAX_AGENTS`].
+    pub fn reset_to(&mut self, layout: Layout) {
+        assert!(!layout.robots.is_empty() && layout.robots.len() <= MAX_AGENTS, "1..={MAX_AGENTS} robots");
+        self.world = layout.world();
+        self.robots = layout
+            .robots
+            .iter()
+            .map(|s| Robot { pose: s.start, goal: s.goal, last_command: (0.0, 0.0), status: Status::Driving })
+            .collect();
+        self.stats = vec![RobotStats { episode_return: 0.0, steps: 0, distance: 0.0, ending: None }; self.robots.len()];
+        self.layout = layout;
+        self.step = 0;
+        self.episodes += 1;
+        self.observe();
+    }
+
+    /// The records of Eq. (2) of every robot, as of now.
+    pub fn records(&self) -> &[AgentRecord] {
+        &self.records
+    }
+
+    /// The robots.
+    pub fn robots(&self) -> &[Robot] {
+        &self.robots
+    }
+
+    /// The room and obstacles of the current episode.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The layout the current episode started from.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Each robot's account of the current episode.
+    pub fn stats(&self) -> &[RobotStats] {
+        &self.stats
+    }
+
+    /// Steps taken in the current episode.
+    pub fn episode_step(&self) -> u32 {
+        self.step
+    }
+
+    /// Episodes started so far, the current one included.
+    pub fn episodes(&self) -> u64 {
+        self.episodes
+    }
+
+    /// The goal-distance curriculum.
+    pub fn curriculum(&self) -> &Curriculum {
+        &self.curriculum
+    }
+
+    /// Replaces the curriculum (to resume a run where it stood).
+    pub fn set_curriculum(&mut self, c: Curriculum) {
+        self.curriculum = c;
+    }
+
+    /// Whether every robot is done or the step limit is reached.
+    pub fn episode_over(&self) -> bool {
+        self.step >= self.sim.max_episode_steps || self.robots.iter().all(|r| !r.is_driving())
+    }
+
+    /// Advances every driving robot by its action (normalised, in [−1, 1]², clamped), then
+    /// senses, detects goals and collisions and rewards, Eqs. (8)–(10). Robots already done
+    /// ignore their action, stay where they are and keep being sensed and reported.
+    ///
+    /// `actions` holds at least one entry per robot. Call [`Self::reset`] once the outcome
+    /// says the episode is over.
+    pub fn step(&mut self, actions: &[[f32; ACTION_DIM]]) -> StepOutcome {
+        let n = self.robots.len();
+        assert!(actions.len() >= n, "one action per robot");
+        debug_assert!(!self.episode_over(), "step after the episode ended");
+        let mut t = SceneTransition::default();
+        t.meta.n_agents = n as u32;
+        t.state[..n].copy_from_slice(&self.records);
+
+        for (i, robot) in self.robots.iter_mut().enumerate() {
+            if robot.is_driving() {
+                let a = [actions[i][0].clamp(-1.0, 1.0), actions[i][1].clamp(-1.0, 1.0)];
+                let (v, omega) = command_from_action(a, &self.sim);
+                let before = robot.pose.position();
+                robot.pose = integrate(robot.pose, v, omega, self.sim.dt);
+                robot.last_command = (v, omega);
+                self.stats[i].distance += (robot.pose.position() - before).norm();
+                t.action[i] = a;
+            } else {
+                robot.last_command = (0.0, 0.0);
+                t.completed[i] = 1;
+            }
+        }
+        self.observe();
+
+        let mut events = [None; MAX_AGENTS];
+        for i in 0..n {
+            if !self.robots[i].is_driving() {
+                continue;
+            }
+            let rec = &self.records[i];
+            let lidar_min = rec.lidar_min();
+            let event = if rec.goal_dist < self.sim.goal_threshold {
+                StepEvent::Goal
+            } else if lidar_min < self.reward.eta_c || self.overlaps(i) {
+                StepEvent::Collision
+            } else {
+                StepEvent::Moving
+            };
+            let (v, omega) = self.robots[i].last_command;
+            let r = reward(&self.reward, event, v, omega, lidar_min);
+            t.reward[i] = r;
+            let stats = &mut self.stats[i];
+            stats.episode_return += r;
+            stats.steps += 1;
+            match event {
+                StepEvent::Goal => {
+                    self.robots[i].status = Status::ReachedGoal;
+                    stats.ending = Some(Ending::Goal);
+                    t.terminal[i] = 1;
+                    self.curriculum.goal_reached();
+                }
+                StepEvent::Collision => {
+                    self.robots[i].status = Status::Collided;
+                    stats.ending = Some(Ending::Collision);
+                    t.terminal[i] = 1;
+                }
+                StepEvent::Moving => {}
+            }
+            events[i] = Some(event);
+        }
+        self.step += 1;
+        t.next_state[..n].copy_from_slice(&self.records);
+        let episode_over = self.episode_over();
+        if episode_over {
+            for s in self.stats.iter_mut().filter(|s| s.ending.is_none()) {
+                s.ending = Some(Ending::Timeout);
+            }
+        }
+        StepOutcome { transition: t, events, episode_over }
+    }
+
+    /// Whether robot `i`'s disc overlaps a wall, an obstacle or another robot's disc.
+    fn overlaps(&self, i: usize) -> bool {
+        let p = self.robots[i].pose.position();
+        let r = self.sim.robot_radius;
+        self.world.disc_overlaps(&p, r)
+            || self
+                .robots
+                .iter()
+                .enumerate()
+                .any(|(j, o)| j != i && (o.pose.position() - p).norm() < 2.0 * r)
+    }
+
+    /// Recomputes every robot's record of Eq. (2) from the current poses.
+    fn observe(&mut self) {
+        let n = self.robots.len();
+        let mut discs = [Disc { center: nalgebra::Point2::origin(), radius: 0.0 }; MAX_AGENTS];
+        self.records.resize(n, AgentRecord::default());
+        for i in 0..n {
+            let mut k = 0;
+            for (j, o) in self.robots.iter().enumerate() {
+                if j != i {
+                    discs[k] = Disc { center: o.pose.position(), radius: self.sim.robot_radius };
+                    k += 1;
+                }
+            }
+            let robot = &self.robots[i];
+            let Pose { x, y, heading } = robot.pose;
+            let mut lidar = scan(&self.world, &discs[..k], robot.pose.position(), heading, self.sim.lidar_range);
+            if self.lidar_noise > 0.0 {
+                for l in &mut lidar {
+                    *l = (*l + self.lidar_noise * self.rng.normal()).clamp(0.0, self.sim.lidar_range);
+                }
+            }
+            let to_goal = robot.goal - robot.pose.position();
+            let (hs, hc) = heading.sin_cos();
+            let (cos_theta, sin_theta) = relative_bearing(hc, hs, to_goal.x, to_goal.y);
+            self.records[i] = AgentRecord {
+                lidar,
+                goal_dist: to_goal.norm(),
+                cos_theta,
+                sin_theta,
+                v_prev: robot.last_command.0,
+                omega_prev: robot.last_command.1,
+                x,
+                y,
+                heading,
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::layout::Spawn;
+    use crate::sim::world::ObstacleSpec;
+    use nalgebra::Point2;
+
+    const FAST: [f32; 2] = [1.0, 0.0]; // v = 0.5 m/s, ω = 0: 5 cm per step
+    const STILL: [f32; 2] = [-1.0, 0.0]; // v = 0, ω = 0
+
+    fn scene_with(robots: &[(f32, f32, f32, f32, f32)], obstacles: Vec<ObstacleSpec>) -> Scene {
+        let mut s = Scene::new(&RunConfig::default(), 0).expect("default layout");
+        let robots = robots
+            .iter()
+            .map(|&(x, y, h, gx, gy)| Spawn { start: Pose { x, y, heading: h }, goal: Point2::new(gx, gy) })
+            .collect();
+        s.reset_to(Layout { room_size: 10.0, obstacles, robots });
+        s
+    }
+
+    #[test]
+    fn reaching_the_goal_ends_the_robot_with_r_g() {
+        let mut s = scene_with(&[(0.0, 0.0, 0.0, 0.33, 0.0), (-3.0, 3.0, 0.0, 3.0, 3.0)], vec![]);
+        let out = s.step(&[FAST, STILL]);
+        assert_eq!(out.events[0], Some(StepEvent::Goal));
+        assert_eq!(out.transition.reward[0], 100.0);
+        assert_eq!((out.transition.terminal[0], out.transition.completed[0]), (1, 0));
+        assert_eq!(out.events[1], Some(StepEvent::Moving));
+        assert_eq!(out.transition.terminal[1], 0);
+        assert!(!out.episode_over);
+        assert_eq!(s.stats()[0].ending, Some(Ending::Goal));
+        // The curriculum grew by one increment.
+        assert!((s.curriculum().max_distance() - 1.6).abs() < 1e-6);
+    }
+
+    #[test]
+    fn lidar_below_eta_c_is_a_collision_with_r_c() {
+        // Facing the wall x = 5 from 0.38 m: after 5 cm the lidar reads 0.33 < 0.35.
+        let mut s = scene_with(&[(4.62, 0.0, 0.0, 2.0, 0.0)], vec![]);
+        let out = s.step(&[FAST]);
+        assert_eq!(out.events[0], Some(StepEvent::Collision));
+        assert_eq!(out.transition.reward[0], -100.0);
+        assert_eq!(out.transition.terminal[0], 1);
+        assert!(out.episode_over, "its only robot is done");
+        // An obstacle works the same way.
+        let mut s = scene_with(&[(0.0, 0.0, 0.0, -2.0, 0.0)], vec![ObstacleSpec::Cylinder { center: [0.88, 0.0], radius: 0.5 }]);
+        assert_eq!(s.step(&[FAST]).events[0], Some(StepEvent::Collision));
+    }
+
+    #[test]
+    fn a_disc_overlap_the_lidar_cannot_see_is_a_collision_too() {
+        // Robot 1 drives into robot 0 from behind; robot 0's lidar faces away.
+        let mut s = scene_with(&[(0.0, 0.0, 0.0, 3.0, 3.0), (-0.43, 0.0, 0.0, -3.0, -3.0)], vec![]);
+        let out = s.step(&[STILL, FAST]);
+        assert!(s.records()[0].lidar_min() > 0.35);
+        assert_eq!(out.events[0], Some(StepEvent::Collision), "overlap counts for robot 0");
+        assert_eq!(out.events[1], Some(StepEvent::Collision));
+    }
+
+    #[test]
+    fn moving_freely_earns_the_immediate_reward() {
+        let mut s = scene_with(&[(0.0, 0.0, 0.0, -3.0, 0.0)], vec![]);
+        let out = s.step(&[[1.0, 0.5]]); // v = 0.5, ω = 0.5, nothing within 1.35 m
+        assert_eq!(out.events[0], Some(StepEvent::Moving));
+        assert!((out.transition.reward[0] - (0.5 - 0.5 * 0.5)).abs() < 1e-6);
+        assert_eq!(out.transition.action[0], [1.0, 0.5]);
+        assert_eq!((out.transition.next_state[0].v_prev, out.transition.next_state[0].omega_prev), (0.5, 0.5));
+    }
+
+    #[test]
+    fn done_robots_stay_act_no_more_and_are_still_seen() {
+        // Robot 0 reaches its goal right ahead of robot 1, which faces it from 2 m.
+        let mut s = scene_with(&[(0.0, 0.0, 0.0, 0.33, 0.0), (2.5, 0.0, std::f32::consts::PI, 2.5, 3.0)], vec![]);
+        s.step(&[FAST, STILL]);
+        let parked = s.robots()[0].pose;
+        for _ in 0..5 {
+            let out = s.step(&[FAST, STILL]);
+            let t = out.transition;
+            assert_eq!(s.robots()[0].pose, parked, "a done robot does not move");
+            assert_eq!((t.completed[0], t.terminal[0], t.reward[0], t.action[0]), (1, 0, 0.0, [0.0, 0.0]));
+            assert_eq!(out.events[0], None);
+            assert_eq!(t.meta.n_agents, 2, "still reported");
+            assert_eq!((t.next_state[0].v_prev, t.next_state[0].omega_prev), (0.0, 0.0));
+            // Robot 1 sees the parked robot ahead: its front sectors read 2.5 − 0.05 − 0.2.
+            let l = t.next_state[1].lidar;
+            assert!((l[9] - 2.25).abs() < 1e-3 && (l[10] - 2.25).abs() < 1e-3, "{l:?}");
+            // And gets its edge features from the stored records.
+            let mut edges = Vec::new();
+            yana_shared::features::ego_sample(&t.next_state[..2], 1, &mut edges);
+            assert_eq!(edges.len(), 1);
+            assert!((edges[0][2] - 2.45).abs() < 1e-4 && edges[0][0] == 0.0, "{:?}", edges[0]);
+        }
+    }
+
+    #[test]
+    fn an_episode_ends_at_the_step_limit_without_a_terminal_flag() {
+        let mut s = scene_with(&[(0.0, 0.0, 0.0, 3.0, 3.0)], vec![]);
+        for k in 1..=500 {
+            let out = s.step(&[STILL]);
+            assert_eq!(out.transition.terminal[0], 0);
+            assert_eq!(out.episode_over, k == 500, "step {k}");
+        }
+        assert_eq!(s.stats()[0].ending, Some(Ending::Timeout));
+    }
+
+    fn rollout(seed: u64, steps: usize) -> Vec<SceneTransition> {
+        let mut s = Scene::new(&RunConfig::default(), seed).expect("layout");
+        let mut policy = Rng::new(seed ^ 0xabc);
+        let mut out = Vec::with_capacity(steps);
+        for _ in 0..steps {
+            let actions: Vec<[f32; 2]> = (0..3).map(|_| [policy.range(-1.0, 1.0), policy.range(-1.0, 1.0)]).collect();
+            let o = s.step(&actions);
+            out.push(o.transition);
+            if o.episode_over {
+                s.reset().expect("layout");
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_same_seed_gives_identical_episodes_and_another_seed_differs() {
+        let a = rollout(11, 3000);
+        let b = rollout(11, 3000);
+        let c = rollout(12, 3000);
+        assert!(a.iter().zip(&b).all(|(x, y)| x == y), "same seed, same transitions");
+        // Bit-identical, not merely equal: compare raw f32 bits of every record.
+        let bits = |t: &SceneTransition| t.next_state.iter().flat_map(|r| r.lidar.iter().chain([&r.x, &r.y, &r.heading])).map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert!(a.iter().zip(&b).all(|(x, y)| bits(x) == bits(y)));
+        assert!(a.iter().zip(&c).any(|(x, y)| x != y));
+    }
+}
