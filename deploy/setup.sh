@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Everything a fresh machine needs before yana builds: a Rust toolchain (expected on PATH)
+# and the system packages the build and the tests use. Idempotent; safe to rerun.
+set -euo pipefail
+command -v cargo >/dev/null || { echo "setup: cargo not found; install Rust (rustup) first" >&2; exit 1; }
+need=()
+command -v cc >/dev/null || need+=(gcc)
+if [ ${#need[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"
+  else
+    echo "setup: please install: ${need[*]}" >&2; exit 1
+  fi
+fi

@@ -1,0 +1,69 @@
+//! `launcher sim`: episodes driven by a hand-written controller, to see the simulator work.
+//!
+//! The controller turns towards the goal and slows down when the lidar sees something close
+//! ahead; it is a sanity check of the scene, not a baseline.
+
+use crate::cli::SimArgs;
+use anyhow::{Context, Result};
+use std::time::Instant;
+use yana_actor::sim::{Ending, Scene};
+use yana_shared::config::RunConfig;
+use yana_shared::state::AgentRecord;
+
+/// The normalised action of a go-to-goal controller with a crude brake.
+fn controller(r: &AgentRecord) -> [f32; 2] {
+    let heading_error = r.sin_theta.atan2(r.cos_theta);
+    let ahead = r.lidar[7..13].iter().copied().fold(f32::INFINITY, f32::min);
+    let speed = if heading_error.abs() > 0.6 || ahead < 0.7 { -0.6 } else { 1.0 };
+    [speed, (2.0 * heading_error).clamp(-1.0, 1.0)]
+}
+
+/// Runs the episodes and prints one line per episode.
+pub fn run(args: &SimArgs) -> Result<()> {
+    let mut cfg = match &args.config {
+        Some(p) => RunConfig::load(p)?,
+        None => RunConfig::default(),
+    };
+    if let Some(n) = args.robots {
+        cfg.sim.robots = n;
+    }
+    if let Some(s) = args.seed {
+        cfg.train.seed = s;
+    }
+    cfg.validate("command line").context("--robots/--seed")?;
+    let mut scene = Scene::new(&cfg, cfg.train.seed)?;
+    let start = Instant::now();
+    let mut total_steps = 0u64;
+    for episode in 1..=args.episodes {
+        if episode > 1 {
+            scene.reset()?;
+        }
+        loop {
+            let actions: Vec<[f32; 2]> = scene.records().iter().map(controller).collect();
+            total_steps += 1;
+            if scene.step(&actions).episode_over {
+                break;
+            }
+        }
+        let endings: Vec<String> = scene
+            .stats()
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let e = match s.ending {
+                    Some(Ending::Goal) => "goal",
+                    Some(Ending::Collision) => "collision",
+                    Some(Ending::Timeout) | None => "timeout",
+                };
+                format!("robot {i}: {e} after {} steps, {:.2} m, return {:.1}", s.steps, s.distance, s.episode_return)
+            })
+            .collect();
+        println!("episode {episode} ({} scene steps): {}", scene.episode_step(), endings.join("; "));
+    }
+    println!(
+        "{total_steps} scene steps of {} robots in {:.3} s",
+        cfg.sim.robots,
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
