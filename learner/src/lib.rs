@@ -1,1 +1,8 @@
-//! x
+//! The learning core of yana, as pure code the learner process drives: a replay buffer of
+//! whole-scene transitions ([`replay`]), their expansion into batches of ego samples
+//! ([`batch`]), the TD3 update ([`td3`]) and checkpoints ([`checkpoint`]). No IPC, no clocks.
+
+pub mod batch;
+pub mod checkpoint;
+pub mod replay;
+pub mod td3;

@@ -1,1 +1,3 @@
-fn main(){}
+//! The learner process (the worker that drives `yana_learner` over IPC comes later).
+
+fn main() {}

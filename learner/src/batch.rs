@@ -1,0 +1,136 @@
+//! Sampled scenes into ego samples (Section 5.2, Figure 2): every agent of a scene whose
+//! completion flag c is unset becomes one ego sample, with its node features and the edges of
+//! all the other agents of the scene (completed agents still broadcast, so they stay edges).
+
+use yana_shared::features::{edge_features, node_features};
+use yana_shared::model::ObsBatch;
+use yana_shared::state::{AgentRecord, SceneTransition};
+use yana_shared::{ACTION_DIM, EDGE_DIM, MAX_AGENTS};
+
+/// A training batch of ego samples as flat buffers, ready for [`crate::td3::Td3::update`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EgoBatch {
+    /// Scenes the samples came from (the batch size of Table 3 counts these).
+    pub scenes: usize,
+    /// Observations s: node and padded edge features.
+    pub obs: ObsBatch,
+    /// Normalised actions a, `[B, 2]`.
+    pub action: Vec<f32>,
+    /// Rewards r, `[B]`.
+    pub reward: Vec<f32>,
+    /// Terminal flags τ as 0.0/1.0, `[B]`: 1 stops the bootstrap.
+    pub terminal: Vec<f32>,
+    /// Next observations s'.
+    pub next_obs: ObsBatch,
+}
+
+impl EgoBatch {
+    /// Number of ego samples B.
+    pub fn len(&self) -> usize {
+        self.obs.n
+    }
+
+    /// Whether there are no ego samples (every sampled agent had completed).
+    pub fn is_empty(&self) -> bool {
+        self.obs.n == 0
+    }
+}
+
+fn edges_of(scene: &[AgentRecord], ego: usize, out: &mut Vec<[f32; EDGE_DIM]>) {
+    out.clear();
+    let me = &scene[ego];
+    out.extend(scene.iter().enumerate().filter(|&(i, _)| i != ego).map(|(_, o)| edge_features(me, o)));
+}
+
+/// The ego samples of `scenes`, edges padded to the largest scene's `n − 1` (at least 1).
+/// Transitions must have passed [`SceneTransition::validate`].
+pub fn build(scenes: &[&SceneTransition]) -> EgoBatch {
+    let egos: usize = scenes.iter().map(|t| t.active_agents().count()).sum();
+    let k = scenes.iter().map(|t| t.n_agents().saturating_sub(1)).max().unwrap_or(0).max(1);
+    let mut b = EgoBatch {
+        scenes: scenes.len(),
+        obs: ObsBatch::with_capacity(egos, k),
+        action: Vec::with_capacity(egos * ACTION_DIM),
+        reward: Vec::with_capacity(egos),
+        terminal: Vec::with_capacity(egos),
+        next_obs: ObsBatch::with_capacity(egos, k),
+    };
+    let mut edges = Vec::with_capacity(MAX_AGENTS);
+    for t in scenes {
+        let n = t.n_agents();
+        let (state, next) = (&t.state[..n], &t.next_state[..n]);
+        for i in t.active_agents() {
+            edges_of(state, i, &mut edges);
+            b.obs.push(&node_features(&state[i]), &edges);
+            edges_of(next, i, &mut edges);
+            b.next_obs.push(&node_features(&next[i]), &edges);
+            b.action.extend_from_slice(&t.action[i]);
+            b.reward.push(t.reward[i]);
+            b.terminal.push(f32::from(t.terminal[i]));
+        }
+    }
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use yana_shared::NODE_DIM;
+    use yana_shared::rng::Rng;
+
+    fn scene(rng: &mut Rng, n: usize) -> SceneTransition {
+        let mut t = SceneTransition::default();
+        t.meta.n_agents = n as u32;
+        for i in 0..n {
+            for rec in [&mut t.state[i], &mut t.next_state[i]] {
+                rec.lidar.iter_mut().for_each(|l| *l = rng.range(0.0, 10.0));
+                rec.goal_dist = rng.range(0.0, 5.0);
+                rec.x = rng.range(-5.0, 5.0);
+                rec.y = rng.range(-5.0, 5.0);
+                rec.heading = rng.range(-3.0, 3.0);
+                rec.v_prev = rng.range(0.0, 0.5);
+            }
+            t.action[i] = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
+            t.reward[i] = 10.0 * i as f32 + rng.range(0.0, 1.0);
+        }
+        t
+    }
+
+    #[test]
+    fn only_agents_with_c_unset_become_ego_samples() {
+        let mut rng = Rng::new(1);
+        let mut a = scene(&mut rng, 3);
+        a.completed[1] = 1;
+        a.terminal[2] = 1;
+        let mut b = scene(&mut rng, 2);
+        b.completed = [1; MAX_AGENTS];
+        let c = scene(&mut rng, 1);
+        let batch = build(&[&a, &b, &c]);
+        assert_eq!(batch.scenes, 3);
+        // Scene a gives agents 0 and 2, scene b none, scene c its lone agent.
+        assert_eq!(batch.len(), 3);
+        assert_eq!(batch.reward, vec![a.reward[0], a.reward[2], c.reward[0]]);
+        assert_eq!(batch.terminal, vec![0.0, 1.0, 0.0]);
+        assert_eq!(batch.action, [a.action[0], a.action[2], c.action[0]].concat());
+        assert_eq!(&batch.obs.node[NODE_DIM..2 * NODE_DIM], &node_features(&a.state[2])[..]);
+        assert_eq!(&batch.next_obs.node[..NODE_DIM], &node_features(&a.next_state[0])[..]);
+        // Edges padded to 2 slots; the completed agent 1 is still an edge of agent 2.
+        assert_eq!(batch.obs.k, 2);
+        let e = &batch.obs.edges[2 * EDGE_DIM * 1..];
+        assert_eq!(&e[..EDGE_DIM], &edge_features(&a.state[2], &a.state[0])[..]);
+        assert_eq!(&e[EDGE_DIM..2 * EDGE_DIM], &edge_features(&a.state[2], &a.state[1])[..]);
+        // The lone agent has no edges: its row is masked out.
+        assert_eq!(batch.obs.mask.as_deref(), Some(&[1.0, 1.0, 1.0, 1.0, 0.0, 0.0][..]));
+    }
+
+    #[test]
+    fn sixty_scenes_of_three_robots_give_180_samples() {
+        let mut rng = Rng::new(2);
+        let scenes: Vec<_> = (0..60).map(|_| scene(&mut rng, 3)).collect();
+        let refs: Vec<_> = scenes.iter().collect();
+        let b = build(&refs);
+        assert_eq!((b.len(), b.obs.k, b.obs.mask.is_none()), (180, 2, true));
+        assert_eq!(b.obs.edges.len(), 180 * 2 * EDGE_DIM);
+        assert_eq!(b.next_obs.edges.len(), 180 * 2 * EDGE_DIM);
+    }
+}

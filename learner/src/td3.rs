@@ -1,0 +1,390 @@
+//! TD3 (Fujimoto et al. 2018) with the networks of Section 4.2, written to read top to bottom
+//! like CleanRL's `td3_continuous_action.py`: target actions with clipped noise, the min of the
+//! twin target critics, the critic loss, then every `policy_delay` updates the actor loss and
+//! the soft target updates. Pure: no IPC, no clocks; randomness from the seeded [`Rng`].
+//!
+//! Learning rates: 1e-3 for both networks (`Td3Config::actor_lr`, `critic_lr`). The paper
+//! names none; the authors' TD3 navigation code uses PyTorch Adam's default, 1e-3, as does
+//! CleanRL's TD3 (3e-4 there for MuJoCo, 1e-3 in the original TD3 code). Adam's ε is PyTorch's
+//! 1e-8 (burn's default is 1e-5).
+
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use yana_shared::config::Td3Config;
+use yana_shared::model::{Actor, NetConfig, Obs, TwinCritic};
+use yana_shared::rng::Rng;
+use yana_shared::ACTION_DIM;
+
+use crate::batch::EgoBatch;
+
+/// What one update measured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateStats {
+    /// `losses/qf_loss`: MSE of Q1 plus MSE of Q2 against the TD target.
+    pub critic_loss: f32,
+    /// `losses/actor_loss`: −mean Q1(s, π(s)); only on the updates that train the actor.
+    pub actor_loss: Option<f32>,
+    /// `losses/q_values`: mean of both critics' Q(s, a) over the batch.
+    pub q_mean: f32,
+    /// Ego samples in the batch.
+    pub samples: usize,
+}
+
+/// Why an update was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Td3Error {
+    /// A loss was NaN or infinite; the step it would have taken was not applied. Non-finite
+    /// weights show up here too, at the first update that uses them.
+    #[error("update {update}: {what} is not finite ({value}); the step was not applied")]
+    NonFinite {
+        /// Index of the refused update (counting from 0).
+        update: u64,
+        /// `critic loss` or `actor loss`.
+        what: &'static str,
+        /// The value.
+        value: f32,
+    },
+    /// The batch holds no ego samples.
+    #[error("update {update}: the batch holds no ego samples")]
+    EmptyBatch {
+        /// Index of the refused update.
+        update: u64,
+    },
+}
+
+/// TD3's networks, optimizers and counters.
+pub struct Td3 {
+    pub(crate) cfg: Td3Config,
+    pub(crate) seed: u64,
+    pub(crate) device: Device,
+    pub(crate) actor: Slot<Actor>,
+    pub(crate) critic: Slot<TwinCritic>,
+    /// Target networks live on the plain (non-autodiff) device: nothing differentiates them.
+    pub(crate) target_actor: Slot<Actor>,
+    pub(crate) target_critic: Slot<TwinCritic>,
+    pub(crate) actor_optim: ModuleOptimizer,
+    pub(crate) critic_optim: ModuleOptimizer,
+    /// Critic updates done.
+    pub(crate) updates: u64,
+    /// Actor (and target) updates done.
+    pub(crate) actor_updates: u64,
+}
+
+/// Adam as PyTorch's defaults (β = (0.9, 0.999), ε = 1e-8).
+pub(crate) fn adam() -> ModuleOptimizer {
+    AdamConfig::new().with_epsilon(1e-8).init()
+}
+
+impl Td3 {
+    /// Fresh networks (targets equal to the online networks) seeded by `seed`, on the
+    /// autodiff version of `device` (pass `Device::flex()`).
+    pub fn new(cfg: Td3Config, seed: u64, device: &Device) -> Self {
+        let device = device.clone().inner().autodiff();
+        device.seed(seed);
+        let net = NetConfig { edge_embedder: cfg.edge_embedder };
+        let actor = net.init_actor(&device);
+        let critic = net.init_critics(&device);
+        Self {
+            target_actor: Slot::new(actor.valid()),
+            target_critic: Slot::new(critic.valid()),
+            actor: Slot::new(actor),
+            critic: Slot::new(critic),
+            actor_optim: adam(),
+            critic_optim: adam(),
+            cfg,
+            seed,
+            device,
+            updates: 0,
+            actor_updates: 0,
+        }
+    }
+
+    /// One TD3 step on a batch of ego samples: a critic update, and on every
+    /// `policy_delay`-th call an actor update and soft target updates.
+    pub fn update(&mut self, batch: &EgoBatch) -> Result<UpdateStats, Td3Error> {
+        let update = self.updates;
+        if batch.is_empty() {
+            return Err(Td3Error::EmptyBatch { update });
+        }
+        let cfg = &self.cfg;
+        let b = batch.len();
+        let obs = batch.obs.to_tensors(&self.device);
+        let plain = self.device.clone().inner();
+        let next_obs = batch.next_obs.to_tensors(&plain);
+        let column = |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [b, 1]), &plain);
+        let actions = Tensor::<2>::from_data(TensorData::new(batch.action.clone(), [b, ACTION_DIM]), &self.device);
+
+        // Target policy smoothing: a' = clip(π_targ(s') + clip(ε, ±c), −1, 1), ε ~ N(0, σ²).
+        // The noise of update i comes from stream i of the seed, so a resumed run draws the same.
+        let mut rng = Rng::stream(self.seed, update);
+        let noise: Vec<f32> = (0..b * ACTION_DIM)
+            .map(|_| (rng.normal() * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip))
+            .collect();
+        let noise = Tensor::<2>::from_data(TensorData::new(noise, [b, ACTION_DIM]), &plain);
+        let next_action = (self.target_actor.forward(&next_obs) + noise).clamp(-1.0, 1.0);
+
+        // y = r + γ (1 − τ) min(Q1_targ, Q2_targ)(s', a').
+        let q_next = self.target_critic.forward(&next_obs, next_action); // [2, B, 1]
+        let q_next: Tensor<2> = q_next.min_dim(0).reshape([b, 1]);
+        let not_done = column(&batch.terminal).neg() + 1.0;
+        let y = column(&batch.reward) + not_done * q_next * cfg.gamma;
+        let y: Tensor<3> = Tensor::from_inner(y).unsqueeze(); // [1, B, 1]
+
+        // Critic loss: MSE(Q1, y) + MSE(Q2, y), both critics in one stacked pass.
+        let q = self.critic.forward(&obs, actions); // [2, B, 1]
+        let q_mean = q.clone().inner().mean().into_scalar::<f32>();
+        let critic_loss = (q - y).square().mean() * 2.0;
+        let critic_loss_value = critic_loss.clone().inner().into_scalar::<f32>();
+        if !(critic_loss_value.is_finite() && q_mean.is_finite()) {
+            return Err(Td3Error::NonFinite { update, what: "critic loss", value: critic_loss_value });
+        }
+        let grads = GradientsParams::from_grads(critic_loss.backward(), &*self.critic);
+        let optim = &mut self.critic_optim;
+        self.critic.apply(|critic| optim.step(cfg.critic_lr, critic, grads));
+        self.updates += 1;
+
+        let mut actor_loss_value = None;
+        if update % u64::from(cfg.policy_delay) == 0 {
+            // Actor loss: −mean Q1(s, π(s)). The critic is frozen for this backward pass, so
+            // no gradient of its weights is computed, only the one through it to the action.
+            let frozen = self.critic.clone().no_grad();
+            let actor_loss = -frozen.forward_one(&obs, self.actor.forward(&obs), 0).mean();
+            let value = actor_loss.clone().inner().into_scalar::<f32>();
+            if !value.is_finite() {
+                return Err(Td3Error::NonFinite { update, what: "actor loss", value });
+            }
+            let grads = GradientsParams::from_grads(actor_loss.backward(), &*self.actor);
+            let optim = &mut self.actor_optim;
+            self.actor.apply(|actor| optim.step(cfg.actor_lr, actor, grads));
+            self.actor_updates += 1;
+            actor_loss_value = Some(value);
+
+            // Soft updates: θ_targ ← τ θ + (1 − τ) θ_targ.
+            let tau = f64::from(cfg.tau);
+            let (actor, critic) = (&*self.actor, &*self.critic);
+            self.target_actor.apply(|t| soft_update(t, actor, tau));
+            self.target_critic.apply(|t| soft_update(t, critic, tau));
+        }
+        Ok(UpdateStats { critic_loss: critic_loss_value, actor_loss: actor_loss_value, q_mean, samples: b })
+    }
+
+    /// Critic updates done.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// Actor updates done.
+    pub fn actor_updates(&self) -> u64 {
+        self.actor_updates
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Td3Config {
+        &self.cfg
+    }
+
+    /// The online actor (on the autodiff device).
+    pub fn actor(&self) -> &Actor {
+        &self.actor
+    }
+
+    /// The online twin critics (on the autodiff device).
+    pub fn critic(&self) -> &TwinCritic {
+        &self.critic
+    }
+
+    /// The online actor's weights as burnpack bytes, for broadcasting to actor processes:
+    /// `NetConfig::init_actor(&Device::flex()).load_bytes(&bytes)` rebuilds it there.
+    pub fn actor_weights_bytes(&self) -> Result<Vec<u8>, burn::store::RecordError> {
+        self.actor.to_bytes()
+    }
+
+    /// The online actor's actions for a batch, without autodiff.
+    pub fn act(&self, obs: &Obs) -> Tensor<2> {
+        self.actor.valid().forward(obs)
+    }
+}
+
+/// A module the optimizer can consume and give back without a clone: holding the only
+/// reference lets the backend update weight buffers in place.
+pub(crate) struct Slot<M>(Option<M>);
+
+impl<M> Slot<M> {
+    pub(crate) fn new(m: M) -> Self {
+        Self(Some(m))
+    }
+
+    /// Replaces the module by `f(module)`.
+    pub(crate) fn apply(&mut self, f: impl FnOnce(M) -> M) {
+        let m = self.0.take().expect("a slot is refilled before anyone reads it");
+        self.0 = Some(f(m));
+    }
+}
+
+impl<M> std::ops::Deref for Slot<M> {
+    type Target = M;
+    fn deref(&self) -> &M {
+        self.0.as_ref().expect("a slot is refilled before anyone reads it")
+    }
+}
+
+/// Collects a module's float parameters, flattened, in traversal order, without autodiff.
+struct Collect(Vec<Tensor<1>>);
+
+impl ModuleVisitor for Collect {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        self.0.push(param.val().inner().flatten(0, D - 1));
+    }
+}
+
+/// Moves each float parameter a fraction `tau` towards the collected online values.
+struct Lerp {
+    online: std::vec::IntoIter<Tensor<1>>,
+    tau: f64,
+}
+
+impl ModuleMapper for Lerp {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let online = self.online.next().expect("target and online networks have the same parameters");
+        let tau = self.tau;
+        param.map(|t| {
+            let shape = t.shape();
+            t.clone() + (online.reshape(shape) - t) * tau
+        })
+    }
+}
+
+/// `target ← target + τ (online − target)` for every parameter: TD3's soft update.
+pub fn soft_update<M: Module>(target: M, online: &M, tau: f64) -> M {
+    let mut c = Collect(Vec::new());
+    online.visit(&mut c);
+    target.map(&mut Lerp { online: c.0.into_iter(), tau })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use yana_shared::model::ObsBatch;
+    use yana_shared::{EDGE_DIM, NODE_DIM};
+
+    fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+        t.inner().into_data().try_to_vec::<f32>().expect("f32 tensor")
+    }
+
+    /// The best action of the one-step task: a smooth function of the node features.
+    fn best_action(node: &[f32; NODE_DIM]) -> [f32; 2] {
+        [0.6 * node[0], 0.5 * node[1] - 0.3 * node[2]]
+    }
+
+    /// `n` samples of a one-step task (τ = 1) with reward −|a − a*(s)|², a uniform.
+    fn one_step_batch(rng: &mut Rng, n: usize) -> EgoBatch {
+        let mut nodes = Vec::with_capacity(n);
+        let mut edges = Vec::with_capacity(n);
+        let mut b = EgoBatch { scenes: n, ..Default::default() };
+        for _ in 0..n {
+            let node: [f32; NODE_DIM] = std::array::from_fn(|_| rng.range(-1.0, 1.0));
+            let k = rng.below(3);
+            let e: Vec<[f32; EDGE_DIM]> = (0..k).map(|_| std::array::from_fn(|_| rng.range(-1.0, 1.0))).collect();
+            let a = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
+            let best = best_action(&node);
+            b.action.extend_from_slice(&a);
+            b.reward.push(-((a[0] - best[0]).powi(2) + (a[1] - best[1]).powi(2)));
+            b.terminal.push(1.0);
+            nodes.push(node);
+            edges.push(e);
+        }
+        b.obs = ObsBatch::pack(nodes.iter().zip(&edges).map(|(n, e)| (n, e.as_slice())));
+        b.next_obs = b.obs.clone();
+        b
+    }
+
+    /// Mean |π(s) − a*(s)| and mean (Q(s, a) − r)² over both critics on `batch`.
+    fn errors(td3: &Td3, batch: &EgoBatch) -> (f32, f32) {
+        let plain = Device::flex();
+        let obs = batch.obs.to_tensors(&plain);
+        let a = values(td3.act(&obs));
+        let mut act_err = 0.0;
+        for (i, node) in batch.obs.node.chunks(NODE_DIM).enumerate() {
+            let best = best_action(node.try_into().expect("25 values"));
+            act_err += (a[2 * i] - best[0]).abs() + (a[2 * i + 1] - best[1]).abs();
+        }
+        let n = batch.len();
+        let actions = Tensor::<2>::from_data(TensorData::new(batch.action.clone(), [n, 2]), &plain);
+        let q = values(td3.critic.valid().forward(&obs, actions));
+        let q_err: f32 = q.iter().enumerate().map(|(i, q)| (q - batch.reward[i % n]).powi(2)).sum();
+        (act_err / (2 * n) as f32, q_err / (2 * n) as f32)
+    }
+
+    /// A one-step task with a known answer. Stated tolerance: after 1,500 updates the actor's
+    /// mean absolute error to a*(s) on held-out states is below 0.1 (actions span [−1, 1]),
+    /// and the critics' mean squared value error has fallen by at least 10×.
+    #[test]
+    fn learns_a_one_step_task_with_a_known_best_action() {
+        let mut rng = Rng::new(11);
+        let held_out = one_step_batch(&mut rng, 400);
+        let mut td3 = Td3::new(Td3Config::default(), 3, &Device::flex());
+        let (act0, q0) = errors(&td3, &held_out);
+        for _ in 0..1_500 {
+            td3.update(&one_step_batch(&mut rng, 128)).expect("finite update");
+        }
+        let (act, q) = errors(&td3, &held_out);
+        eprintln!("actor |a - a*|: {act0:.3} -> {act:.3}; critic (Q - r)^2: {q0:.4} -> {q:.4}");
+        assert!(act < 0.1, "actor error {act0} -> {act}");
+        assert!(q < q0 / 10.0, "critic error {q0} -> {q}");
+        assert_eq!((td3.updates(), td3.actor_updates()), (1_500, 750));
+    }
+
+    #[test]
+    fn soft_update_moves_each_weight_tau_of_the_way() {
+        let dev = Device::flex();
+        let net = NetConfig { edge_embedder: true };
+        dev.seed(1);
+        let (target, online) = (net.init_actor(&dev), net.init_actor(&dev));
+        let (t0, o0) = (values(target.hidden.weight.val()), values(online.hidden.weight.val()));
+        let moved = soft_update(target, &online, 0.25);
+        let t1 = values(moved.hidden.weight.val());
+        for ((t0, o0), t1) in t0.iter().zip(&o0).zip(&t1) {
+            assert!((t1 - (0.75 * t0 + 0.25 * o0)).abs() < 1e-7);
+        }
+        let critics = (net.init_critics(&dev), net.init_critics(&dev));
+        let (c0, d0) = (values(critics.0.state.weight.val()), values(critics.1.state.weight.val()));
+        let moved = soft_update(critics.0, &critics.1, 1.0);
+        let moved = values(moved.state.weight.val());
+        assert!(moved.iter().zip(&d0).all(|(m, d)| (m - d).abs() < 1e-7), "τ = 1 copies");
+        assert_ne!(c0, d0);
+    }
+
+    #[test]
+    fn targets_follow_by_tau_only_on_policy_delay_steps() {
+        let mut rng = Rng::new(5);
+        let mut td3 = Td3::new(Td3Config::default(), 9, &Device::flex());
+        let w = |td3: &Td3| (values(td3.actor.out.weight.val()), values(td3.target_actor.out.weight.val()));
+        let (a0, t0) = w(&td3);
+        assert_eq!(a0, t0);
+        let batch = one_step_batch(&mut rng, 32);
+        let s = td3.update(&batch).expect("update 0");
+        assert!(s.actor_loss.is_some(), "update 0 trains the actor (0 % 2 == 0)");
+        let (a1, t1) = w(&td3);
+        for ((t0, a1), t1) in t0.iter().zip(&a1).zip(&t1) {
+            assert!((t1 - (0.995 * t0 + 0.005 * a1)).abs() < 1e-7);
+        }
+        let s = td3.update(&batch).expect("update 1");
+        assert!(s.actor_loss.is_none());
+        assert_eq!(w(&td3), (a1, t1), "a critic-only update leaves actor and targets alone");
+    }
+
+    #[test]
+    fn non_finite_losses_are_refused_without_applying_the_step() {
+        let mut rng = Rng::new(6);
+        let mut td3 = Td3::new(Td3Config::default(), 1, &Device::flex());
+        let mut batch = one_step_batch(&mut rng, 16);
+        batch.reward[3] = f32::NAN;
+        let before = values(td3.critic.out.weight.val());
+        let err = td3.update(&batch).expect_err("NaN reward");
+        assert!(matches!(err, Td3Error::NonFinite { update: 0, what: "critic loss", .. }), "{err}");
+        assert_eq!(values(td3.critic.out.weight.val()), before);
+        assert_eq!(td3.updates(), 0);
+        assert!(matches!(td3.update(&EgoBatch::default()), Err(Td3Error::EmptyBatch { .. })));
+    }
+}
