@@ -5,6 +5,8 @@ set -euo pipefail
 command -v cargo >/dev/null || { echo "setup: cargo not found; install Rust (rustup) first" >&2; exit 1; }
 need=()
 command -v cc >/dev/null || need+=(gcc)
+# iceoryx2's POSIX layer generates its bindings with bindgen, which loads libclang.
+ldconfig -p 2>/dev/null | grep -q 'libclang[-0-9.]*\.so' || need+=(libclang-dev)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"

@@ -1,4 +1,9 @@
-//! yana's actor: the multi-robot simulator ([`sim`]) and, later, the worker that acts with
-//! the latest policy and publishes whole-scene transitions.
+//! yana's actor: the multi-robot simulator ([`sim`]), the policy with its exploration
+//! ([`policy`]), the seeded evaluation ([`evaluate`]) and the worker that runs an actor
+//! process ([`worker`]) or the evaluator process ([`evaluator`]).
 
+pub mod evaluate;
+pub mod evaluator;
+pub mod policy;
 pub mod sim;
+pub mod worker;

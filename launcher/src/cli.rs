@@ -4,20 +4,64 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 /// yana: multi-robot navigation policies trained with TD3 and an edge embedder (YANA).
+///
+/// Without a subcommand, trains (same options as `launcher train`).
 #[derive(Debug, Parser)]
-#[command(name = "launcher", version, about)]
+#[command(name = "launcher", version, about, args_conflicts_with_subcommands = true)]
 pub struct Cli {
-    /// What to do.
+    /// What to do; `train` when absent.
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
+    /// Options of `train` when no subcommand is given.
+    #[command(flatten)]
+    pub train: TrainArgs,
 }
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Train: start a learner, an evaluator and N actors, supervise them, stop them cleanly.
+    Train(TrainArgs),
     /// Run simulated episodes with a hand-written go-to-goal controller and print how each
     /// robot's episode ended: a quick look at the simulator, no learning involved.
     Sim(SimArgs),
+    /// (internal) Run one actor process of a run.
+    #[command(hide = true)]
+    Actor(RoleArgs),
+    /// (internal) Run the learner process of a run.
+    #[command(hide = true)]
+    Learner(RoleArgs),
+    /// (internal) Run the evaluator process of a run.
+    #[command(hide = true)]
+    Evaluator(RoleArgs),
+}
+
+/// Arguments of `launcher train`.
+#[derive(Debug, Args, Clone, Default)]
+pub struct TrainArgs {
+    /// Actor processes (overrides `runner.actors`; default 2).
+    #[arg(long)]
+    pub actors: Option<usize>,
+    /// Run configuration (TOML); the embedded defaults (Table 3 of the paper) if absent.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Total scene steps to train for (overrides `train.total_steps`).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Seed of the run (overrides `train.seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Where the run writes its config, metrics, checkpoints and models
+    /// (default: runs/<run id>).
+    #[arg(long)]
+    pub run_dir: Option<PathBuf>,
+    /// Override one config key, e.g. `--set td3.batch_scenes=30` (repeatable). The value is
+    /// TOML: numbers, booleans, "strings", [arrays].
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
+    /// No progress bar, one status line every few seconds instead.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Arguments of `launcher sim`.
@@ -35,4 +79,21 @@ pub struct SimArgs {
     /// Seed of the episodes (overrides `train.seed`).
     #[arg(long)]
     pub seed: Option<u64>,
+}
+
+/// Arguments of the internal role subcommands.
+#[derive(Debug, Args)]
+pub struct RoleArgs {
+    /// The run directory.
+    #[arg(long)]
+    pub run_dir: PathBuf,
+    /// The run id.
+    #[arg(long)]
+    pub run_id: String,
+    /// Actor index (actors only).
+    #[arg(long, default_value_t = 0)]
+    pub actor_id: u32,
+    /// Restart count of this actor index (actors only).
+    #[arg(long, default_value_t = 0)]
+    pub incarnation: u32,
 }

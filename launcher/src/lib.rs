@@ -1,7 +1,12 @@
-//! yana's launcher: the command line and what each subcommand does.
+//! yana's launcher: the command line and what each subcommand does. `supervise` starts and
+//! watches the processes of a training run; the process roles themselves live in the actor
+//! and learner crates and are reached through hidden subcommands of this same binary, so one
+//! `cargo run -p yana-launcher` builds everything a run needs.
 
 pub mod cli;
 pub mod demo;
+pub mod overrides;
+pub mod supervise;
 
 use anyhow::Result;
 use cli::{Cli, Command};
@@ -9,6 +14,18 @@ use cli::{Cli, Command};
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Sim(args) => demo::run(&args),
+        None => supervise::train(&cli.train),
+        Some(Command::Train(args)) => supervise::train(&args),
+        Some(Command::Sim(args)) => demo::run(&args),
+        Some(Command::Actor(a)) => yana_actor::worker::run(&yana_actor::worker::ActorArgs {
+            run_dir: a.run_dir,
+            run_id: a.run_id,
+            actor_id: a.actor_id,
+            incarnation: a.incarnation,
+        }),
+        Some(Command::Learner(a)) => {
+            yana_learner::worker::run(&yana_learner::worker::LearnerArgs { run_dir: a.run_dir, run_id: a.run_id })
+        }
+        Some(Command::Evaluator(a)) => yana_actor::evaluator::run(&a.run_dir, &a.run_id),
     }
 }

@@ -195,11 +195,76 @@ pub struct TrainConfig {
     pub epochs: u32,
     /// Scene steps per epoch (5000).
     pub steps_per_epoch: u64,
+    /// Total scene steps of the run; `epochs × steps_per_epoch` when absent.
+    pub total_steps: Option<u64>,
+}
+
+impl TrainConfig {
+    /// Scene steps the run trains for.
+    pub fn total_steps(&self) -> u64 {
+        self.total_steps.unwrap_or(self.epochs as u64 * self.steps_per_epoch)
+    }
+
+    /// Epochs the run has: `epochs`, or as many (the last possibly partial) as `total_steps`
+    /// makes.
+    pub fn epochs_total(&self) -> u32 {
+        match self.total_steps {
+            None => self.epochs,
+            Some(t) => t.div_ceil(self.steps_per_epoch).max(1) as u32,
+        }
+    }
 }
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        Self { seed: 42, epochs: 100, steps_per_epoch: 5000 }
+        Self { seed: 42, epochs: 100, steps_per_epoch: 5000, total_steps: None }
+    }
+}
+
+/// Keeps learning and acting in step: the ratio of learner updates to scene steps inserted
+/// into replay stays within a tolerance of a target, whichever process is faster.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RateConfig {
+    /// Enforce the ratio. Off, actors and learner each run as fast as they can (benchmarks).
+    pub enabled: bool,
+    /// Target TD3 updates per inserted scene step (1: the paper trains one batch per step).
+    pub updates_per_step: f64,
+    /// How many scene steps either side may run ahead of the target before it waits.
+    pub tolerance_steps: u64,
+    /// Scene steps in replay before the first update.
+    pub learning_starts: u64,
+}
+
+impl Default for RateConfig {
+    fn default() -> Self {
+        Self { enabled: true, updates_per_step: 1.0, tolerance_steps: 1000, learning_starts: 500 }
+    }
+}
+
+/// How the processes of a run work together.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunnerConfig {
+    /// Actor processes.
+    pub actors: usize,
+    /// The learner broadcasts actor weights every this many updates (K).
+    pub weights_every: u64,
+    /// An actor publishes its transitions in batches of up to this many scene steps (it also
+    /// flushes before it waits, at the end of an episode and when it stops).
+    pub flush_steps: usize,
+    /// The learner logs update metrics every this many updates.
+    pub metrics_every: u64,
+    /// Seeded episodes of the evaluation after each epoch (deterministic policy, goals at the
+    /// curriculum's final distance).
+    pub eval_episodes: u32,
+    /// A process that sends nothing for this many seconds is treated as hung.
+    pub heartbeat_timeout_s: f64,
+}
+
+impl Default for RunnerConfig {
+    fn default() -> Self {
+        Self { actors: 2, weights_every: 50, flush_steps: 16, metrics_every: 100, eval_episodes: 10, heartbeat_timeout_s: 30.0 }
     }
 }
 
@@ -219,6 +284,10 @@ pub struct RunConfig {
     pub td3: Td3Config,
     /// The schedule.
     pub train: TrainConfig,
+    /// The update-to-step ratio.
+    pub rate: RateConfig,
+    /// Processes and their cadence.
+    pub runner: RunnerConfig,
 }
 
 /// Why a configuration was refused.
@@ -358,6 +427,32 @@ impl RunConfig {
         }
         if self.train.steps_per_epoch == 0 {
             return err("train.steps_per_epoch", "must be at least 1".into());
+        }
+        if self.train.total_steps() == 0 {
+            return err("train.total_steps", "the run must have at least 1 step (train.epochs or train.total_steps)".into());
+        }
+        let r = &self.rate;
+        if !(r.updates_per_step > 0.0 && r.updates_per_step.is_finite()) {
+            return err("rate.updates_per_step", format!("must be a positive number, got {}", r.updates_per_step));
+        }
+        if r.learning_starts < self.td3.batch_scenes as u64 {
+            return err("rate.learning_starts", format!("must be at least td3.batch_scenes ({}), got {}", self.td3.batch_scenes, r.learning_starts));
+        }
+        if r.enabled && r.tolerance_steps < r.learning_starts {
+            return err("rate.tolerance_steps", format!("must be at least rate.learning_starts ({}) or the run cannot start, got {}", r.learning_starts, r.tolerance_steps));
+        }
+        let n = &self.runner;
+        if n.actors == 0 || n.actors > crate::ipc::MAX_ACTORS {
+            return err("runner.actors", format!("must be in 1..={}, got {}", crate::ipc::MAX_ACTORS, n.actors));
+        }
+        if n.weights_every == 0 || n.metrics_every == 0 {
+            return err("runner.weights_every", "runner.weights_every and runner.metrics_every must be at least 1".into());
+        }
+        if n.flush_steps == 0 || n.flush_steps > crate::ipc::MAX_TRANSITION_BATCH {
+            return err("runner.flush_steps", format!("must be in 1..={}, got {}", crate::ipc::MAX_TRANSITION_BATCH, n.flush_steps));
+        }
+        if !(n.heartbeat_timeout_s > 0.0) {
+            return err("runner.heartbeat_timeout_s", format!("must be positive, got {}", n.heartbeat_timeout_s));
         }
         Ok(())
     }

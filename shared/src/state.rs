@@ -4,6 +4,7 @@
 //! simulator, the shared-memory transport and the replay buffer without conversion.
 
 use crate::{ACTION_DIM, LIDAR_SECTORS, MAX_AGENTS};
+use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 /// One agent's observation at time t, Eq. (2):
@@ -13,7 +14,8 @@ use serde::{Deserialize, Serialize};
 /// and rad/s (the physical command last executed, not the normalised action), pose in the
 /// world frame. The first 25 values are the node features of Eq. (5) in order.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("yana::AgentRecord.v1")]
 pub struct AgentRecord {
     /// Lidar: the minimum range over each 9° sector, index 0 the rightmost sector
     /// (−90°..−81° from the heading), index 19 the leftmost (81°..90°); capped at the range.
@@ -63,7 +65,8 @@ impl AgentRecord {
 /// Where a transition came from: which actor, which of its steps, which policy chose the
 /// actions. Sample Factory's "every transition knows the policy version that made it".
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("yana::TransitionMeta.v1")]
 pub struct TransitionMeta {
     /// Index of the actor process that simulated the scene.
     pub actor_id: u32,
@@ -84,7 +87,8 @@ pub struct TransitionMeta {
 /// they stay in the scene, their records still feed the others' edge features, and their
 /// action, reward and terminal flag are zero.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("yana::SceneTransition.v1")]
 pub struct SceneTransition {
     /// Origin and size of the scene.
     pub meta: TransitionMeta,

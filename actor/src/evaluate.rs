@@ -1,0 +1,90 @@
+//! Evaluation on a fixed set of seeded episodes: the deterministic policy (no exploration),
+//! goals at the curriculum's final distance. The same seeds every epoch, so epochs compare.
+
+use crate::policy::Policy;
+use crate::sim::layout::{LayoutError, random_layout};
+use crate::sim::{Ending, Scene};
+use yana_shared::config::RunConfig;
+use yana_shared::rng::Rng;
+
+/// Stream ids of evaluation layouts start here, far from any actor's stream.
+const EVAL_STREAM: u64 = 1 << 40;
+
+/// What an evaluation found, summed over its episodes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EvalSummary {
+    /// Episodes run.
+    pub episodes: u32,
+    /// Robot-episodes (episodes × robots).
+    pub robot_episodes: u32,
+    /// Robots that reached their goal.
+    pub goals: u32,
+    /// Robots that collided.
+    pub collisions: u32,
+    /// Robots still driving at the step limit.
+    pub timeouts: u32,
+    /// Mean over robot-episodes of the return.
+    pub mean_return: f32,
+}
+
+impl EvalSummary {
+    /// Fraction of robot-episodes that reached the goal.
+    pub fn success_rate(&self) -> f32 {
+        self.goals as f32 / self.robot_episodes.max(1) as f32
+    }
+
+    /// Fraction of robot-episodes that ended in a collision.
+    pub fn collision_rate(&self) -> f32 {
+        self.collisions as f32 / self.robot_episodes.max(1) as f32
+    }
+
+    /// The figure "best model" is judged by: success rate minus collision rate.
+    pub fn score(&self) -> f32 {
+        self.success_rate() - self.collision_rate()
+    }
+}
+
+/// Runs `episodes` seeded episodes with `cfg.sim.robots` robots, every robot driven by the
+/// policy's deterministic action.
+pub fn evaluate(policy: &mut Policy, cfg: &RunConfig, episodes: u32) -> Result<EvalSummary, LayoutError> {
+    let mut s = EvalSummary { episodes, ..EvalSummary::default() };
+    let mut scene = Scene::new(cfg, cfg.train.seed)?;
+    let mut return_sum = 0.0f64;
+    for i in 0..episodes {
+        let mut rng = Rng::stream(cfg.train.seed, EVAL_STREAM + i as u64);
+        scene.reset_to(random_layout(&cfg.sim, cfg.curriculum.end, &mut rng)?);
+        while !scene.episode_over() {
+            let actions = policy.act(scene.records());
+            scene.step(&actions);
+        }
+        for r in scene.stats() {
+            s.robot_episodes += 1;
+            return_sum += r.episode_return as f64;
+            match r.ending {
+                Some(Ending::Goal) => s.goals += 1,
+                Some(Ending::Collision) => s.collisions += 1,
+                Some(Ending::Timeout) | None => s.timeouts += 1,
+            }
+        }
+    }
+    s.mean_return = (return_sum / s.robot_episodes.max(1) as f64) as f32;
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use yana_shared::model::NetConfig;
+
+    #[test]
+    fn evaluation_is_repeatable_and_accounts_for_every_robot() {
+        let mut cfg = RunConfig::default();
+        cfg.sim.max_episode_steps = 60;
+        let mut p = Policy::new(NetConfig { edge_embedder: true });
+        let a = evaluate(&mut p, &cfg, 3).expect("layouts");
+        let b = evaluate(&mut p, &cfg, 3).expect("layouts");
+        assert_eq!(a, b);
+        assert_eq!(a.robot_episodes, 9);
+        assert_eq!(a.goals + a.collisions + a.timeouts, 9);
+    }
+}

@@ -1,0 +1,171 @@
+//! Acting: the actor network's inference on a scene's records, plus the exploration of
+//! Section 5.3 (decaying Gaussian noise, and with probability p a uniformly random action).
+
+use burn::tensor::Device;
+use yana_shared::config::ExplorationConfig;
+use yana_shared::features::ego_sample;
+use yana_shared::model::{Actor, NetConfig, ObsBatch};
+use yana_shared::rng::Rng;
+use yana_shared::state::AgentRecord;
+use yana_shared::{ACTION_DIM, EDGE_DIM};
+
+/// Weights could not be adopted.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot load actor weights version {version}: {message}")]
+pub struct LoadError {
+    /// The version offered.
+    pub version: u64,
+    /// Why.
+    pub message: String,
+}
+
+/// The deterministic policy: an inference copy of the actor network and its version.
+pub struct Policy {
+    actor: Option<Actor>,
+    device: Device,
+    version: u64,
+    edges: Vec<[f32; EDGE_DIM]>,
+}
+
+impl Policy {
+    /// A policy of the given variant with freshly initialised weights, version 0.
+    pub fn new(net: NetConfig) -> Self {
+        let device = Device::flex();
+        Self { actor: Some(net.init_actor(&device)), device, version: 0, edges: Vec::new() }
+    }
+
+    /// The version of the weights in use (0: not yet received from the learner).
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+
+    /// Which variant it is.
+    pub fn net_config(&self) -> NetConfig {
+        self.actor().net_config()
+    }
+
+    fn actor(&self) -> &Actor {
+        self.actor.as_ref().expect("actor is always present between calls")
+    }
+
+    /// Adopts weights broadcast by the learner. On failure the old weights stay in use.
+    pub fn load(&mut self, version: u64, bytes: &[u8]) -> Result<(), LoadError> {
+        let current = self.actor.take().expect("actor present");
+        let fallback = current.clone();
+        match current.load_bytes(bytes) {
+            Ok(a) => {
+                self.actor = Some(a);
+                self.version = version;
+                Ok(())
+            }
+            Err(e) => {
+                self.actor = Some(fallback);
+                Err(LoadError { version, message: e.to_string() })
+            }
+        }
+    }
+
+    /// The network's normalised action for every agent of the scene, each in [−1, 1]².
+    pub fn act(&mut self, records: &[AgentRecord]) -> Vec<[f32; ACTION_DIM]> {
+        let mut batch = ObsBatch::with_capacity(records.len(), records.len().saturating_sub(1));
+        for ego in 0..records.len() {
+            let node = ego_sample(records, ego, &mut self.edges);
+            batch.push(&node, &self.edges);
+        }
+        let out = self.actor().forward(&batch.to_tensors(&self.device));
+        let flat = out.into_data().try_to_vec::<f32>().unwrap_or_default();
+        flat.chunks_exact(ACTION_DIM).map(|c| [c[0], c[1]]).collect()
+    }
+}
+
+/// Exploration noise of Section 5.3, with its own seeded generator.
+#[derive(Clone, Debug)]
+pub struct Exploration {
+    cfg: ExplorationConfig,
+    variance: f32,
+    rng: Rng,
+}
+
+impl Exploration {
+    /// Starts at the configured initial variance.
+    pub fn new(cfg: &ExplorationConfig, rng: Rng) -> Self {
+        Self { cfg: cfg.clone(), variance: cfg.noise_start, rng }
+    }
+
+    /// Current standard deviation of the Gaussian noise.
+    pub fn noise_std(&self) -> f32 {
+        self.variance.sqrt()
+    }
+
+    /// The action to execute for policy action `a`: with probability p (Eq. (7)) a uniformly
+    /// random action, otherwise `a` plus zero-mean Gaussian noise of the current variance,
+    /// clipped to [−1, 1].
+    pub fn perturb(&mut self, a: [f32; ACTION_DIM]) -> [f32; ACTION_DIM] {
+        if (self.rng.uniform() as f32) < self.cfg.random_action_prob {
+            return [self.rng.range(-1.0, 1.0), self.rng.range(-1.0, 1.0)];
+        }
+        let std = self.noise_std();
+        [(a[0] + std * self.rng.normal()).clamp(-1.0, 1.0), (a[1] + std * self.rng.normal()).clamp(-1.0, 1.0)]
+    }
+
+    /// One scene step passed: lower the variance by the decrement, down to the final value.
+    pub fn step(&mut self) {
+        self.variance = (self.variance - self.cfg.noise_decrement).max(self.cfg.noise_end);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exploration_decays_from_start_to_end_variance() {
+        let cfg = ExplorationConfig::default();
+        let mut e = Exploration::new(&cfg, Rng::new(1));
+        assert_eq!(e.noise_std(), 1.0);
+        for _ in 0..4500 {
+            e.step();
+        }
+        assert!((e.variance - 0.55).abs() < 1e-3, "{}", e.variance);
+        for _ in 0..10_000 {
+            e.step();
+        }
+        assert_eq!(e.variance, 0.1);
+    }
+
+    #[test]
+    fn random_actions_come_at_rate_p_and_noise_stays_in_range() {
+        let cfg = ExplorationConfig { noise_start: 0.0, noise_end: 0.0, ..ExplorationConfig::default() };
+        let mut e = Exploration::new(&cfg, Rng::new(2));
+        let n = 20_000;
+        let changed = (0..n).filter(|_| e.perturb([0.3, -0.3]) != [0.3, -0.3]).count();
+        let rate = changed as f64 / n as f64;
+        assert!((rate - 0.1).abs() < 0.01, "{rate}");
+        let mut e = Exploration::new(&ExplorationConfig::default(), Rng::new(3));
+        for _ in 0..1000 {
+            let a = e.perturb([0.9, -0.9]);
+            assert!(a.iter().all(|v| (-1.0..=1.0).contains(v)));
+        }
+    }
+
+    #[test]
+    fn the_policy_acts_for_every_agent_and_adopts_new_weights() {
+        let mut p = Policy::new(NetConfig { edge_embedder: true });
+        let recs = vec![AgentRecord { x: 1.0, ..Default::default() }, AgentRecord::default(), AgentRecord { y: 2.0, ..Default::default() }];
+        let a = p.act(&recs);
+        assert_eq!(a.len(), 3);
+        assert!(a.iter().flatten().all(|v| (-1.0..=1.0).contains(v)));
+        // Weights of another network: adopting them changes the actions and the version.
+        let other = NetConfig { edge_embedder: true }.init_actor(&Device::flex());
+        p.load(7, &other.to_bytes().expect("bytes")).expect("load");
+        assert_eq!(p.version(), 7);
+        assert_ne!(p.act(&recs), a);
+        // Garbage is refused and the weights in use stay.
+        let before = p.act(&recs);
+        assert!(p.load(8, b"not weights").is_err());
+        assert_eq!(p.version(), 7);
+        assert_eq!(p.act(&recs), before);
+        // A single robot (no edges) works too.
+        assert_eq!(p.act(&recs[..1]).len(), 1);
+    }
+}

@@ -1,0 +1,193 @@
+//! The actor process: simulates its scene with the latest policy and publishes every
+//! whole-scene transition. All side effects (shared memory, signals, time) live here; the
+//! scene and the policy are pure.
+//!
+//! Life of an actor: open the run's services; say hello until the learner acknowledges this
+//! incarnation (so that no transition is published before the learner listens to it); wait for
+//! the first weights; then act, step, publish, throttled by the learner's progress, adopting
+//! newer weights as they arrive, until told to stop; flush and say goodbye with the final count.
+
+use crate::policy::{Exploration, Policy};
+use crate::sim::{Ending, Scene};
+use anyhow::{Context, Result, bail};
+use std::time::{Duration, Instant};
+use yana_shared::config::RunConfig;
+use yana_shared::ipc::{self, ActorReport, Progress, ReportKind, RunServices};
+use yana_shared::model::NetConfig;
+use yana_shared::rng::Rng;
+use yana_shared::run::RunPaths;
+use yana_shared::state::SceneTransition;
+
+/// Who this actor is within its run.
+#[derive(Clone, Debug)]
+pub struct ActorArgs {
+    /// The run directory (holds `config.toml`).
+    pub run_dir: std::path::PathBuf,
+    /// The run id (names the services).
+    pub run_id: String,
+    /// Index of this actor, 0-based.
+    pub actor_id: u32,
+    /// Restart count of this index: a fresh seed stream per incarnation.
+    pub incarnation: u32,
+}
+
+/// How long to wait for the learner's hello acknowledgement before giving up.
+const HELLO_TIMEOUT: Duration = Duration::from_secs(120);
+/// Longest a blocking wait lasts before the loop looks at control and signals again.
+const WAIT_SLICE: Duration = Duration::from_millis(50);
+/// A heartbeat report goes out when nothing was reported for this long.
+const HEARTBEAT: Duration = Duration::from_secs(1);
+
+/// The seed of an actor incarnation's scene and exploration streams.
+pub fn actor_seed(run_seed: u64, actor_id: u32, incarnation: u32) -> u64 {
+    Rng::stream(run_seed, ((actor_id as u64) << 32) | incarnation as u64).next_u64()
+}
+
+/// Runs the actor until the run stops. Returns an error if the run's services cannot be
+/// opened, the learner never answers, or a send fails.
+pub fn run(args: &ActorArgs) -> Result<()> {
+    let paths = RunPaths::new(&args.run_dir);
+    let cfg = RunConfig::load(&paths.config())?;
+    ipc::quiet_logs();
+    let node = ipc::node(&format!("actor-{}", args.actor_id))?;
+    let svc = RunServices::open(&node, &args.run_id)?;
+    let transitions = ipc::transition_publisher(&svc.transitions)?;
+    let reports = ipc::report_publisher(&svc.reports)?;
+    let weights = ipc::weights_subscriber(&svc.weights)?;
+    let progress_sub = ipc::progress_subscriber(&svc.progress)?;
+    let control = ipc::control_subscriber(&svc.control)?;
+    let wake_learner = svc.wake_learner.notifier_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let wake_me = svc.wake_actors.listener_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+
+    let seed = actor_seed(cfg.train.seed, args.actor_id, args.incarnation);
+    let mut scene = Scene::new(&cfg, seed)?;
+    let mut exploration = Exploration::new(&cfg.exploration, Rng::stream(seed, 1));
+    let mut policy = Policy::new(NetConfig { edge_embedder: cfg.td3.edge_embedder });
+    let mut report = ActorReport {
+        actor_id: args.actor_id,
+        incarnation: args.incarnation,
+        robots: cfg.sim.robots as u32,
+        ..ActorReport::default()
+    };
+    let send_report = |r: &ActorReport, kind: ReportKind| -> Result<()> {
+        reports.send_copy(ActorReport { kind: kind as u32, ..*r }).map_err(|e| anyhow::anyhow!("send report: {e:?}"))?;
+        let _ = wake_learner.notify();
+        Ok(())
+    };
+    let stop_requested = || -> Result<bool> {
+        let mut stop = false;
+        while let Some(c) = control.receive().map_err(|e| anyhow::anyhow!("{e:?}"))? {
+            stop |= c.stop != 0;
+        }
+        Ok(stop || node.wait(Duration::ZERO).is_err())
+    };
+    let mut progress = Progress::default();
+    let latest_progress = |p: &mut Progress| -> Result<()> {
+        while let Some(s) = progress_sub.receive().map_err(|e| anyhow::anyhow!("{e:?}"))? {
+            *p = *s;
+        }
+        Ok(())
+    };
+
+    // Hello until acknowledged: proves the learner's subscribers are connected to us.
+    let id = args.actor_id as usize;
+    let started = Instant::now();
+    loop {
+        if stop_requested()? {
+            return Ok(());
+        }
+        send_report(&report, ReportKind::Hello)?;
+        let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(100));
+        latest_progress(&mut progress)?;
+        if progress.acked[id] == 1 && progress.incarnation[id] == args.incarnation {
+            break;
+        }
+        if started.elapsed() > HELLO_TIMEOUT {
+            bail!("actor {}: the learner of run {} did not answer within {HELLO_TIMEOUT:?}", args.actor_id, args.run_id);
+        }
+    }
+
+    let mut pending: Vec<SceneTransition> = Vec::with_capacity(cfg.runner.flush_steps);
+    let mut sent = 0u64;
+    let mut last_report = Instant::now();
+    let n_actors = cfg.runner.actors.max(1) as f64;
+    let flush = |pending: &mut Vec<SceneTransition>, sent: &mut u64| -> Result<()> {
+        if pending.is_empty() {
+            return Ok(());
+        }
+        let sample = transitions.loan_slice_uninit(pending.len()).map_err(|e| anyhow::anyhow!("loan: {e:?}"))?;
+        sample.write_from_slice(pending).send().map_err(|e| anyhow::anyhow!("send transitions: {e:?}"))?;
+        *sent += pending.len() as u64;
+        pending.clear();
+        let _ = wake_learner.notify();
+        Ok(())
+    };
+
+    loop {
+        if stop_requested()? {
+            break;
+        }
+        // Adopt the newest weights, if any arrived.
+        let mut newest = None;
+        while let Some(s) = weights.receive().map_err(|e| anyhow::anyhow!("{e:?}"))? {
+            if s.user_header().version > policy.version() {
+                newest = Some((s.user_header().version, s.payload().to_vec()));
+            }
+        }
+        if let Some((version, bytes)) = newest {
+            policy.load(version, &bytes).with_context(|| format!("actor {}", args.actor_id))?;
+        }
+        latest_progress(&mut progress)?;
+        // Throttle: this actor's share of the steps the learner's updates allow.
+        let total = cfg.train.total_steps() as f64;
+        let allowed = if cfg.rate.enabled {
+            ((progress.updates as f64 / cfg.rate.updates_per_step + cfg.rate.tolerance_steps as f64).min(total) / n_actors).ceil() as u64
+        } else {
+            (total / n_actors).ceil() as u64
+        };
+        if policy.version() == 0 || sent + pending.len() as u64 >= allowed {
+            flush(&mut pending, &mut sent)?;
+            if last_report.elapsed() > HEARTBEAT {
+                send_report(&ActorReport { sent, ..report }, ReportKind::Heartbeat)?;
+                last_report = Instant::now();
+            }
+            let _ = wake_me.timed_wait(|_| {}, WAIT_SLICE);
+            continue;
+        }
+
+        let greedy = policy.act(scene.records());
+        let actions: Vec<[f32; 2]> = greedy.into_iter().map(|a| exploration.perturb(a)).collect();
+        exploration.step();
+        let out = scene.step(&actions);
+        let mut t = out.transition;
+        t.meta.actor_id = args.actor_id;
+        t.meta.policy_version = policy.version();
+        t.meta.seq = sent + pending.len() as u64;
+        pending.push(t);
+        if pending.len() >= cfg.runner.flush_steps {
+            flush(&mut pending, &mut sent)?;
+        }
+        if out.episode_over {
+            flush(&mut pending, &mut sent)?;
+            let stats = scene.stats();
+            report.sent = sent;
+            report.episode_steps = scene.episode_step();
+            report.goals = stats.iter().filter(|s| s.ending == Some(Ending::Goal)).count() as u32;
+            report.collisions = stats.iter().filter(|s| s.ending == Some(Ending::Collision)).count() as u32;
+            report.timeouts = stats.iter().filter(|s| s.ending == Some(Ending::Timeout)).count() as u32;
+            report.episode_return = stats.iter().map(|s| s.episode_return).sum();
+            report.max_goal_distance = scene.curriculum().max_distance();
+            report.noise_std = exploration.noise_std();
+            report.policy_version = policy.version();
+            send_report(&report, ReportKind::Episode)?;
+            last_report = Instant::now();
+            scene.reset()?;
+        } else if last_report.elapsed() > HEARTBEAT {
+            send_report(&ActorReport { sent: sent + pending.len() as u64, ..report }, ReportKind::Heartbeat)?;
+            last_report = Instant::now();
+        }
+    }
+    flush(&mut pending, &mut sent)?;
+    send_report(&ActorReport { sent, ..report }, ReportKind::Goodbye)?;
+    Ok(())
+}

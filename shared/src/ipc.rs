@@ -1,0 +1,420 @@
+//! Every shared-memory service of a run, in one place: names, payload types, capacities.
+//!
+//! A run is isolated by its run id, which prefixes every service name
+//! (`yana/<run id>/<service>`), so two runs on one machine never see each other. The launcher
+//! creates every service first and holds it for the run's lifetime (so history such as the
+//! latest weights survives any child's restart); actors and the learner open them with the
+//! same settings through the functions below, which are the only place those settings live.
+//!
+//! | service | pattern | direction | payload | delivery |
+//! |---|---|---|---|---|
+//! | `transitions` | publish–subscribe | actors → learner | `[SceneTransition]` slices | lossless: no overflow, publishers wait |
+//! | `reports` | publish–subscribe | actors → learner | [`ActorReport`] | lossless |
+//! | `weights` | publish–subscribe | learner → actors, evaluator | `[u8]` burn record, [`WeightsHeader`] | latest wins, history 1 for late joiners |
+//! | `progress` | publish–subscribe | learner → everyone | [`Progress`] | latest wins, history 1 |
+//! | `control` | publish–subscribe | launcher, learner → everyone | [`Control`] | latest wins, history 1 |
+//! | `wake/learner` | event | actors → learner | — | wakes the learner when data arrived |
+//! | `wake/actors` | event | learner, launcher → actors | — | wakes actors on progress, weights, control |
+
+use crate::state::SceneTransition;
+use iceoryx2::node::Node;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+/// The most actor processes one run can have (on one host, or bridged in from others).
+pub const MAX_ACTORS: usize = 32;
+/// The most transitions one `transitions` sample carries: actors batch consecutive steps.
+pub const MAX_TRANSITION_BATCH: usize = 64;
+/// Samples a subscriber of `transitions` buffers before its publishers have to wait.
+pub const TRANSITION_BUFFER: usize = 64;
+/// Samples a subscriber of `reports` buffers before its publishers have to wait.
+pub const REPORT_BUFFER: usize = 256;
+/// Subscribers of the broadcast services: every actor plus learner, launcher, evaluator and a
+/// gateway.
+pub const MAX_LISTENERS: usize = MAX_ACTORS + 4;
+/// Publishers of the actor services: every actor plus a restarted one overlapping a dying
+/// one, plus a gateway or bench publisher.
+pub const MAX_SENDERS: usize = MAX_ACTORS + 4;
+/// Nodes (processes) that may attach to one service.
+pub const MAX_NODES: usize = MAX_ACTORS + 8;
+/// Initial room for a weights blob; a larger one grows the publisher's segment (power of two).
+pub const WEIGHTS_INITIAL_BYTES: usize = 1 << 20;
+
+/// The iceoryx2 service flavour yana uses: inter-process.
+pub type Ipc = ipc::Service;
+
+/// Header of a `weights` sample.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("yana::WeightsHeader.v1")]
+pub struct WeightsHeader {
+    /// Version of these weights; the learner's first broadcast is 1, each later one larger.
+    pub version: u64,
+    /// The epoch these weights close (1, 2, ...), or 0 for an ordinary mid-epoch broadcast.
+    /// The evaluator evaluates closing weights.
+    pub epoch: u32,
+    /// 1 if the network has the edge embedder (YANA), 0 for the ablation.
+    pub edge_embedder: u32,
+    /// Learner updates done when these weights were taken.
+    pub updates: u64,
+}
+
+/// What an [`ActorReport`] reports.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReportKind {
+    /// The actor is up, its publishers exist, and it waits for the learner's ack.
+    Hello = 1,
+    /// An episode ended; the episode fields are set.
+    Episode = 2,
+    /// The actor stopped cleanly; `sent` is final.
+    Goodbye = 3,
+    /// Still alive (sent when nothing else was sent for a while).
+    Heartbeat = 4,
+}
+
+/// A message from an actor to the learner.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("yana::ActorReport.v1")]
+pub struct ActorReport {
+    /// A [`ReportKind`] as u32.
+    pub kind: u32,
+    /// The actor's index.
+    pub actor_id: u32,
+    /// Which start of this actor index this is (0 first, +1 per restart).
+    pub incarnation: u32,
+    /// Robots in the episode.
+    pub robots: u32,
+    /// Transitions this incarnation has published so far.
+    pub sent: u64,
+    /// Scene steps of the episode.
+    pub episode_steps: u32,
+    /// Robots that reached their goal.
+    pub goals: u32,
+    /// Robots that collided.
+    pub collisions: u32,
+    /// Robots still driving at the step limit.
+    pub timeouts: u32,
+    /// Sum of all robots' returns.
+    pub episode_return: f32,
+    /// The curriculum's max goal distance after the episode, metres.
+    pub max_goal_distance: f32,
+    /// Standard deviation of the exploration noise at the end of the episode.
+    pub noise_std: f32,
+    /// Policy version in use.
+    pub policy_version: u64,
+}
+
+impl ActorReport {
+    /// The kind, if it is a known one.
+    pub fn kind(&self) -> Option<ReportKind> {
+        match self.kind {
+            1 => Some(ReportKind::Hello),
+            2 => Some(ReportKind::Episode),
+            3 => Some(ReportKind::Goodbye),
+            4 => Some(ReportKind::Heartbeat),
+            _ => None,
+        }
+    }
+}
+
+/// The learner's progress, broadcast after every update batch; actors throttle on it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("yana::Progress.v1")]
+pub struct Progress {
+    /// TD3 updates done (critic steps).
+    pub updates: u64,
+    /// Scene steps inserted into replay so far.
+    pub inserted: u64,
+    /// Scene steps of the whole run's budget.
+    pub total_steps: u64,
+    /// Current epoch (1-based).
+    pub epoch: u32,
+    /// Episodes reported so far.
+    pub episodes: u32,
+    /// Success rate (robots reaching their goal) over recent episodes.
+    pub success_rate: f32,
+    /// Collision rate over recent episodes.
+    pub collision_rate: f32,
+    /// Latest weights version published.
+    pub weights_version: u64,
+    /// Per actor index, the transitions of its current incarnation received so far.
+    pub received: [u64; MAX_ACTORS],
+    /// Per actor index, the incarnation those counts belong to.
+    pub incarnation: [u32; MAX_ACTORS],
+    /// Per actor index, 1 once the learner has accepted its hello.
+    pub acked: [u8; MAX_ACTORS],
+}
+
+/// A command to every process of the run.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("yana::Control.v1")]
+pub struct Control {
+    /// 0: keep going; 1: stop now (flush, say goodbye, exit).
+    pub stop: u32,
+    /// Why, for the logs: 0 unspecified, 1 budget reached, 2 interrupted, 3 error.
+    pub reason: u32,
+}
+
+/// Why yana's shared memory could not be set up or used.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    /// The run id makes an invalid service name.
+    #[error("invalid service name {name:?}: {message}")]
+    Name {
+        /// The name.
+        name: String,
+        /// iceoryx2's reason.
+        message: String,
+    },
+    /// iceoryx2 refused an operation.
+    #[error("iceoryx2: {what}: {message}")]
+    Iceoryx {
+        /// What was attempted, e.g. "open service yana/ab12/transitions".
+        what: String,
+        /// iceoryx2's reason.
+        message: String,
+    },
+}
+
+fn ice<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> IpcError {
+    move |e| IpcError::Iceoryx { what: what.into(), message: format!("{e:?}") }
+}
+
+/// The full name of one of a run's services.
+pub fn service_name(run_id: &str, service: &str) -> String {
+    format!("yana/{run_id}/{service}")
+}
+
+fn name(run_id: &str, service: &str) -> Result<ServiceName, IpcError> {
+    let n = service_name(run_id, service);
+    ServiceName::new(&n).map_err(|e| IpcError::Name { name: n, message: format!("{e:?}") })
+}
+
+/// Silences iceoryx2's "no config file" warning and info chatter; errors still print.
+pub fn quiet_logs() {
+    set_log_level(LogLevel::Error);
+}
+
+/// A node for this process, named after its role (e.g. `actor-3`). Termination requests
+/// (SIGINT, SIGTERM) are caught by iceoryx2 and reported by [`Node::wait`], so that every
+/// process can shut down cleanly and remove its shared memory.
+pub fn node(role: &str) -> Result<Node<Ipc>, IpcError> {
+    let name = NodeName::new(role).map_err(|e| IpcError::Name { name: role.into(), message: format!("{e:?}") })?;
+    NodeBuilder::new()
+        .name(&name)
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<Ipc>()
+        .map_err(ice(format!("create node {role}")))
+}
+
+/// The `transitions` service.
+pub fn transitions(node: &Node<Ipc>, run_id: &str) -> Result<publish_subscribe::PortFactory<Ipc, [SceneTransition], ()>, IpcError> {
+    node.service_builder(&name(run_id, "transitions")?)
+        .publish_subscribe::<[SceneTransition]>()
+        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(TRANSITION_BUFFER)
+        .history_size(0)
+        .max_publishers(MAX_SENDERS)
+        .max_subscribers(4)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(ice(service_name(run_id, "transitions")))
+}
+
+/// A publisher of transitions: lossless (waits for room rather than dropping).
+pub fn transition_publisher(
+    svc: &publish_subscribe::PortFactory<Ipc, [SceneTransition], ()>,
+) -> Result<Publisher<Ipc, [SceneTransition], ()>, IpcError> {
+    svc.publisher_builder()
+        .initial_max_slice_len(MAX_TRANSITION_BATCH)
+        .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+        .max_loaned_samples(2)
+        .create()
+        .map_err(ice("create transitions publisher"))
+}
+
+/// The learner's subscriber of transitions.
+pub fn transition_subscriber(
+    svc: &publish_subscribe::PortFactory<Ipc, [SceneTransition], ()>,
+) -> Result<Subscriber<Ipc, [SceneTransition], ()>, IpcError> {
+    svc.subscriber_builder().buffer_size(TRANSITION_BUFFER).create().map_err(ice("create transitions subscriber"))
+}
+
+/// The `reports` service.
+pub fn reports(node: &Node<Ipc>, run_id: &str) -> Result<publish_subscribe::PortFactory<Ipc, ActorReport, ()>, IpcError> {
+    node.service_builder(&name(run_id, "reports")?)
+        .publish_subscribe::<ActorReport>()
+        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(REPORT_BUFFER)
+        .history_size(0)
+        .max_publishers(MAX_SENDERS)
+        .max_subscribers(4)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(ice(service_name(run_id, "reports")))
+}
+
+/// A publisher of reports: lossless.
+pub fn report_publisher(svc: &publish_subscribe::PortFactory<Ipc, ActorReport, ()>) -> Result<Publisher<Ipc, ActorReport, ()>, IpcError> {
+    svc.publisher_builder()
+        .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+        .create()
+        .map_err(ice("create reports publisher"))
+}
+
+/// A subscriber of reports.
+pub fn report_subscriber(svc: &publish_subscribe::PortFactory<Ipc, ActorReport, ()>) -> Result<Subscriber<Ipc, ActorReport, ()>, IpcError> {
+    svc.subscriber_builder().buffer_size(REPORT_BUFFER).create().map_err(ice("create reports subscriber"))
+}
+
+/// The `weights` service.
+pub fn weights(node: &Node<Ipc>, run_id: &str) -> Result<publish_subscribe::PortFactory<Ipc, [u8], WeightsHeader>, IpcError> {
+    node.service_builder(&name(run_id, "weights")?)
+        .publish_subscribe::<[u8]>()
+        .user_header::<WeightsHeader>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(2)
+        .history_size(1)
+        .max_publishers(4)
+        .max_subscribers(MAX_LISTENERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(ice(service_name(run_id, "weights")))
+}
+
+/// The learner's publisher of weights.
+pub fn weights_publisher(svc: &publish_subscribe::PortFactory<Ipc, [u8], WeightsHeader>) -> Result<Publisher<Ipc, [u8], WeightsHeader>, IpcError> {
+    svc.publisher_builder()
+        .initial_max_slice_len(WEIGHTS_INITIAL_BYTES)
+        .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .create()
+        .map_err(ice("create weights publisher"))
+}
+
+/// A subscriber of weights that asks for the latest published version on joining.
+pub fn weights_subscriber(svc: &publish_subscribe::PortFactory<Ipc, [u8], WeightsHeader>) -> Result<Subscriber<Ipc, [u8], WeightsHeader>, IpcError> {
+    svc.subscriber_builder().buffer_size(2).history_request(1).create().map_err(ice("create weights subscriber"))
+}
+
+macro_rules! latest_wins_service {
+    ($fn_name:ident, $pub_name:ident, $sub_name:ident, $ty:ty, $svc:literal) => {
+        #[doc = concat!("The `", $svc, "` service: the latest value wins; late joiners get it.")]
+        pub fn $fn_name(node: &Node<Ipc>, run_id: &str) -> Result<publish_subscribe::PortFactory<Ipc, $ty, ()>, IpcError> {
+            node.service_builder(&name(run_id, $svc)?)
+                .publish_subscribe::<$ty>()
+                .enable_safe_overflow(true)
+                .subscriber_max_buffer_size(4)
+                .history_size(1)
+                .max_publishers(4)
+                .max_subscribers(MAX_LISTENERS)
+                .max_nodes(MAX_NODES)
+                .open_or_create()
+                .map_err(ice(service_name(run_id, $svc)))
+        }
+
+        #[doc = concat!("A publisher of `", $svc, "`.")]
+        pub fn $pub_name(svc: &publish_subscribe::PortFactory<Ipc, $ty, ()>) -> Result<Publisher<Ipc, $ty, ()>, IpcError> {
+            svc.publisher_builder()
+                .backpressure_strategy(BackpressureStrategy::DiscardData)
+                .create()
+                .map_err(ice(concat!("create ", $svc, " publisher")))
+        }
+
+        #[doc = concat!("A subscriber of `", $svc, "` that receives the latest value on joining.")]
+        pub fn $sub_name(svc: &publish_subscribe::PortFactory<Ipc, $ty, ()>) -> Result<Subscriber<Ipc, $ty, ()>, IpcError> {
+            svc.subscriber_builder()
+                .buffer_size(4)
+                .history_request(1)
+                .create()
+                .map_err(ice(concat!("create ", $svc, " subscriber")))
+        }
+    };
+}
+
+latest_wins_service!(progress, progress_publisher, progress_subscriber, Progress, "progress");
+latest_wins_service!(control, control_publisher, control_subscriber, Control, "control");
+
+/// Which side an event wakes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wake {
+    /// The learner: new transitions or reports.
+    Learner,
+    /// The actors (and evaluator): new progress, weights or control.
+    Actors,
+}
+
+/// One of the run's two wake-up event services.
+pub fn wake(node: &Node<Ipc>, run_id: &str, which: Wake) -> Result<event::PortFactory<Ipc>, IpcError> {
+    let svc = match which {
+        Wake::Learner => "wake/learner",
+        Wake::Actors => "wake/actors",
+    };
+    node.service_builder(&name(run_id, svc)?)
+        .event()
+        .max_notifiers(MAX_SENDERS)
+        .max_listeners(MAX_LISTENERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(ice(service_name(run_id, svc)))
+}
+
+/// Every service of a run, opened (or created) by one process; the launcher holds one of
+/// these for the whole run so the services, and their history, outlive any child.
+pub struct RunServices {
+    /// `transitions`.
+    pub transitions: publish_subscribe::PortFactory<Ipc, [SceneTransition], ()>,
+    /// `reports`.
+    pub reports: publish_subscribe::PortFactory<Ipc, ActorReport, ()>,
+    /// `weights`.
+    pub weights: publish_subscribe::PortFactory<Ipc, [u8], WeightsHeader>,
+    /// `progress`.
+    pub progress: publish_subscribe::PortFactory<Ipc, Progress, ()>,
+    /// `control`.
+    pub control: publish_subscribe::PortFactory<Ipc, Control, ()>,
+    /// `wake/learner`.
+    pub wake_learner: event::PortFactory<Ipc>,
+    /// `wake/actors`.
+    pub wake_actors: event::PortFactory<Ipc>,
+}
+
+impl RunServices {
+    /// Opens or creates every service of run `run_id`.
+    pub fn open(node: &Node<Ipc>, run_id: &str) -> Result<Self, IpcError> {
+        Ok(Self {
+            transitions: transitions(node, run_id)?,
+            reports: reports(node, run_id)?,
+            weights: weights(node, run_id)?,
+            progress: progress(node, run_id)?,
+            control: control(node, run_id)?,
+            wake_learner: wake(node, run_id, Wake::Learner)?,
+            wake_actors: wake(node, run_id, Wake::Actors)?,
+        })
+    }
+}
+
+/// Removes the shared-memory resources of every dead yana (or other iceoryx2) node on this
+/// machine: what a process killed with SIGKILL left behind. Returns how many were cleaned.
+pub fn clean_dead_nodes() -> Result<usize, IpcError> {
+    let mut dead = Vec::new();
+    Node::<Ipc>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(ice("list nodes"))?;
+    let mut cleaned = 0;
+    for view in dead {
+        if view.try_remove_stale_resources().is_ok() {
+            cleaned += 1;
+        }
+    }
+    Ok(cleaned)
+}
