@@ -1,8 +1,12 @@
 //! The learning core of yana, as pure code the learner process drives: a replay buffer of
 //! whole-scene transitions ([`replay`]), their expansion into batches of ego samples
 //! ([`batch`]), the TD3 update ([`td3`]) and checkpoints ([`checkpoint`]). No IPC, no clocks.
+//! The process around them — ingest, rate limiting, weight broadcasts, epochs, metrics — is
+//! [`worker`].
 
 pub mod batch;
 pub mod checkpoint;
+pub mod metrics;
 pub mod replay;
 pub mod td3;
+pub mod worker;

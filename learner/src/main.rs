@@ -1,3 +1,24 @@
-//! The learner process (the worker that drives `yana_learner` over IPC comes later).
+//! The learner process. Normally started by `launcher`; runnable by hand for debugging:
+//! `learner --run-dir DIR --run-id ID`.
 
-fn main() {}
+use clap::Parser;
+use std::path::PathBuf;
+
+/// yana's learner process.
+#[derive(Parser)]
+struct Args {
+    /// The run directory (holds config.toml).
+    #[arg(long)]
+    run_dir: PathBuf,
+    /// The run id that names the shared-memory services.
+    #[arg(long)]
+    run_id: String,
+}
+
+fn main() {
+    let a = Args::parse();
+    if let Err(e) = yana_learner::worker::run(&yana_learner::worker::LearnerArgs { run_dir: a.run_dir, run_id: a.run_id }) {
+        eprintln!("learner: error: {e:#}");
+        std::process::exit(1);
+    }
+}

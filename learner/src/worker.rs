@@ -1,0 +1,372 @@
+//! The learner process: ingests whole-scene transitions into replay, trains TD3 at the
+//! configured update-to-step ratio, broadcasts actor weights, closes epochs (checkpoint and
+//! weights for the evaluator), and ends the run. All side effects live here; the replay, the
+//! batches and the TD3 update are pure.
+
+use crate::batch;
+use crate::checkpoint;
+use crate::metrics::Metrics;
+use crate::replay::Replay;
+use crate::td3::Td3;
+use anyhow::{Context, Result, anyhow};
+use burn::tensor::Device;
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+use yana_shared::config::RunConfig;
+use yana_shared::ipc::{self, Control, MAX_ACTORS, Progress, ReportKind, RunServices, WeightsHeader};
+use yana_shared::rng::Rng;
+use yana_shared::run::{RunPaths, write_atomic};
+
+/// Where the learner works.
+#[derive(Clone, Debug)]
+pub struct LearnerArgs {
+    /// The run directory.
+    pub run_dir: PathBuf,
+    /// The run id (names the services).
+    pub run_id: String,
+}
+
+/// Episodes the success and collision rates are averaged over.
+const RATE_WINDOW: usize = 50;
+/// How long the learner waits for the actors' goodbyes at the end of a run.
+const GOODBYE_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// Per actor index: what arrived from its current incarnation, and from earlier ones.
+#[derive(Clone, Copy, Debug, Default)]
+struct ActorCounts {
+    incarnation: u32,
+    acked: bool,
+    received: u64,
+    /// The count the actor last reported having sent.
+    sent: u64,
+    goodbye: bool,
+    /// Transitions rejected by validation.
+    rejected: u64,
+    /// Sent and received of incarnations that ended before this one.
+    past_sent: u64,
+    past_received: u64,
+}
+
+/// Counters of the learner that a restart must continue from.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LearnerState {
+    /// Scene steps inserted into replay.
+    pub inserted: u64,
+    /// Epochs closed.
+    pub epoch: u32,
+    /// Latest weights version broadcast.
+    pub weights_version: u64,
+    /// Seconds of training before this process started.
+    pub time_s: f64,
+}
+
+impl LearnerState {
+    fn to_toml(self) -> String {
+        format!(
+            "# learner counters at the last checkpoint\ninserted = {}\nepoch = {}\nweights_version = {}\ntime_s = {}\n",
+            self.inserted, self.epoch, self.weights_version, self.time_s
+        )
+    }
+
+    fn from_toml(text: &str) -> Option<Self> {
+        let mut s = Self::default();
+        for line in text.lines() {
+            let Some((k, v)) = line.split_once(" = ") else { continue };
+            match k {
+                "inserted" => s.inserted = v.parse().ok()?,
+                "epoch" => s.epoch = v.parse().ok()?,
+                "weights_version" => s.weights_version = v.parse().ok()?,
+                "time_s" => s.time_s = v.parse().ok()?,
+                _ => {}
+            }
+        }
+        Some(s)
+    }
+}
+
+fn state_path(paths: &RunPaths) -> PathBuf {
+    paths.checkpoint().with_file_name("learner_state.toml")
+}
+
+/// Runs the learner of a run until its budget is spent or it is told to stop.
+pub fn run(args: &LearnerArgs) -> Result<()> {
+    let paths = RunPaths::new(&args.run_dir);
+    let cfg = RunConfig::load(&paths.config())?;
+    ipc::quiet_logs();
+    let node = ipc::node("learner")?;
+    let svc = RunServices::open(&node, &args.run_id)?;
+    let transitions = ipc::transition_subscriber(&svc.transitions)?;
+    let reports = ipc::report_subscriber(&svc.reports)?;
+    let weights_pub = ipc::weights_publisher(&svc.weights)?;
+    let progress_pub = ipc::progress_publisher(&svc.progress)?;
+    let control_pub = ipc::control_publisher(&svc.control)?;
+    let control_sub = ipc::control_subscriber(&svc.control)?;
+    let wake_actors = svc.wake_actors.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+    let wake_me = svc.wake_learner.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+
+    let device = Device::flex();
+    let ckpt = paths.checkpoint();
+    let (mut td3, mut state) = if ckpt.exists() {
+        let td3 = checkpoint::load(&ckpt, &cfg.td3, &device)?;
+        let text = std::fs::read_to_string(state_path(&paths)).unwrap_or_default();
+        let state = LearnerState::from_toml(&text)
+            .with_context(|| format!("{}: malformed learner state", state_path(&paths).display()))?;
+        eprintln!("learner: resumed from {} at {} scene steps, {} updates", ckpt.display(), state.inserted, td3.updates());
+        (td3, state)
+    } else {
+        (Td3::new(cfg.td3.clone(), cfg.train.seed, &device), LearnerState::default())
+    };
+    let mut metrics = Metrics::open(&paths.metrics(), state.time_s)
+        .with_context(|| format!("cannot open {}", paths.metrics().display()))?;
+    let mut replay = Replay::new(cfg.td3.replay_capacity);
+    let mut rng = Rng::stream(cfg.train.seed, 0x1ea2_0000 + td3.updates());
+    let mut counts = [ActorCounts::default(); MAX_ACTORS];
+    let mut window: VecDeque<(u32, u32, u32)> = VecDeque::with_capacity(RATE_WINDOW);
+    let mut episodes = 0u32;
+    let total = cfg.train.total_steps();
+    let ratio = cfg.rate.updates_per_step;
+    let (mut lag_sum, mut lag_n) = (0u64, 0u64);
+    let mut last_rates = (Instant::now(), state.inserted, td3.updates());
+
+    let publish_weights = |td3: &Td3, state: &mut LearnerState, epoch: u32| -> Result<()> {
+        let bytes = td3.actor_weights_bytes().map_err(|e| anyhow!("serialise actor weights: {e}"))?;
+        state.weights_version += 1;
+        let mut sample = weights_pub.loan_slice_uninit(bytes.len()).map_err(|e| anyhow!("loan weights: {e:?}"))?;
+        *sample.user_header_mut() = WeightsHeader {
+            version: state.weights_version,
+            epoch,
+            edge_embedder: cfg.td3.edge_embedder as u32,
+            updates: td3.updates(),
+        };
+        sample.write_from_slice(&bytes).send().map_err(|e| anyhow!("send weights: {e:?}"))?;
+        let _ = wake_actors.notify();
+        Ok(())
+    };
+    let save = |td3: &Td3, state: &LearnerState, elapsed: f64| -> Result<()> {
+        if let Some(dir) = ckpt.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        }
+        checkpoint::save(td3, &ckpt)?;
+        let s = LearnerState { time_s: elapsed, ..*state };
+        write_atomic(&state_path(&paths), s.to_toml().as_bytes())
+            .with_context(|| format!("cannot write {}", state_path(&paths).display()))
+    };
+
+    publish_weights(&td3, &mut state, 0)?;
+    let mut interrupted = false;
+    loop {
+        // Stop requests: a signal to this process, or the launcher's control message.
+        if node.wait(Duration::ZERO).is_err() {
+            interrupted = true;
+        }
+        while let Some(c) = control_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
+            interrupted |= c.stop != 0;
+        }
+        if interrupted {
+            break;
+        }
+
+        let mut acked_new = false;
+        while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
+            let Some(c) = counts.get_mut(r.actor_id as usize) else { continue };
+            if r.incarnation != c.incarnation || !c.acked {
+                if c.acked {
+                    c.past_sent += c.sent;
+                    c.past_received += c.received;
+                }
+                *c = ActorCounts { incarnation: r.incarnation, past_sent: c.past_sent, past_received: c.past_received, rejected: c.rejected, ..ActorCounts::default() };
+            }
+            c.sent = c.sent.max(r.sent);
+            match r.kind() {
+                Some(ReportKind::Hello) if !c.acked => {
+                    c.acked = true;
+                    acked_new = true;
+                }
+                Some(ReportKind::Episode) => {
+                    episodes += 1;
+                    if window.len() == RATE_WINDOW {
+                        window.pop_front();
+                    }
+                    window.push_back((r.goals, r.collisions, r.robots));
+                    let (st, up) = (state.inserted, td3.updates());
+                    metrics.log(st, up, "charts/episodic_return", (r.episode_return / r.robots.max(1) as f32) as f64)?;
+                    metrics.log(st, up, "charts/episode_steps", r.episode_steps as f64)?;
+                    metrics.log(st, up, "charts/max_goal_distance", r.max_goal_distance as f64)?;
+                    metrics.log(st, up, "charts/noise_std", r.noise_std as f64)?;
+                }
+                Some(ReportKind::Goodbye) => c.goodbye = true,
+                _ => {}
+            }
+        }
+
+        let mut arrived = 0u64;
+        while let Some(sample) = transitions.receive().map_err(|e| anyhow!("{e:?}"))? {
+            for t in sample.payload() {
+                let Some(c) = counts.get_mut(t.meta.actor_id as usize) else { continue };
+                c.received += 1;
+                if t.validate().is_err() {
+                    c.rejected += 1;
+                    continue;
+                }
+                lag_sum += state.weights_version.saturating_sub(t.meta.policy_version);
+                lag_n += 1;
+                replay.push(*t);
+                state.inserted += 1;
+                arrived += 1;
+            }
+        }
+
+        // Close every epoch whose steps have all arrived.
+        while state.inserted >= (state.epoch as u64 + 1) * cfg.train.steps_per_epoch && state.epoch < cfg.train.epochs_total() {
+            state.epoch += 1;
+            let (success, collision) = rates(&window);
+            let (st, up) = (state.inserted, td3.updates());
+            metrics.log(st, up, "charts/epoch", state.epoch as f64)?;
+            metrics.log(st, up, "charts/success_rate", success)?;
+            metrics.log(st, up, "charts/collision_rate", collision)?;
+            let epoch = state.epoch;
+            publish_weights(&td3, &mut state, epoch)?;
+            save(&td3, &state, metrics.elapsed())?;
+            metrics.flush()?;
+        }
+
+        let budget_spent = state.inserted >= total;
+        let data_allows = replay.len() as u64 >= cfg.rate.learning_starts
+            && (!cfg.rate.enabled || (td3.updates() as f64) < ratio * state.inserted.min(total) as f64);
+        let mut updated = false;
+        if data_allows {
+            let mut sampled = Vec::with_capacity(cfg.td3.batch_scenes);
+            replay.sample(cfg.td3.batch_scenes, &mut rng, &mut sampled);
+            let b = batch::build(&sampled);
+            let stats = td3.update(&b).map_err(|e| anyhow!("update {} stopped: {e}", td3.updates() + 1))?;
+            updated = true;
+            let up = td3.updates();
+            if up % cfg.runner.weights_every == 0 {
+                publish_weights(&td3, &mut state, 0)?;
+            }
+            if up % cfg.runner.metrics_every == 0 {
+                let st = state.inserted;
+                metrics.log(st, up, "losses/critic_loss", stats.critic_loss as f64)?;
+                if let Some(a) = stats.actor_loss {
+                    metrics.log(st, up, "losses/actor_loss", a as f64)?;
+                }
+                metrics.log(st, up, "losses/q_mean", stats.q_mean as f64)?;
+                metrics.log(st, up, "charts/ego_samples", stats.samples as f64)?;
+                let dt = last_rates.0.elapsed().as_secs_f64().max(1e-9);
+                metrics.log(st, up, "charts/SPS", (st - last_rates.1) as f64 / dt)?;
+                metrics.log(st, up, "charts/updates_per_s", (up - last_rates.2) as f64 / dt)?;
+                if lag_n > 0 {
+                    metrics.log(st, up, "charts/policy_lag", lag_sum as f64 / lag_n as f64)?;
+                }
+                metrics.log(st, up, "charts/replay_size", replay.len() as f64)?;
+                last_rates = (Instant::now(), st, up);
+                (lag_sum, lag_n) = (0, 0);
+            }
+        }
+        let (success, collision) = rates(&window);
+        let mut p = Progress {
+            updates: td3.updates(),
+            inserted: state.inserted,
+            total_steps: total,
+            epoch: state.epoch + 1,
+            episodes,
+            success_rate: success as f32,
+            collision_rate: collision as f32,
+            weights_version: state.weights_version,
+            ..Progress::default()
+        };
+        for (i, c) in counts.iter().enumerate() {
+            p.received[i] = c.received;
+            p.incarnation[i] = c.incarnation;
+            p.acked[i] = c.acked as u8;
+        }
+        if updated || arrived > 0 || acked_new {
+            progress_pub.send_copy(p).map_err(|e| anyhow!("send progress: {e:?}"))?;
+            let _ = wake_actors.notify();
+        }
+        // Done once every step of the budget arrived and (with the ratio enforced) every
+        // update those steps allow was made.
+        if budget_spent && (!cfg.rate.enabled || !data_allows) {
+            break;
+        }
+        if !updated {
+            let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(50));
+        }
+    }
+
+    // End of the run: stop the actors, collect their goodbyes and last transitions, save.
+    control_pub
+        .send_copy(Control { stop: 1, reason: if interrupted { 2 } else { 1 } })
+        .map_err(|e| anyhow!("send stop: {e:?}"))?;
+    let _ = wake_actors.notify();
+    let deadline = Instant::now() + GOODBYE_TIMEOUT;
+    loop {
+        while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
+            if let Some(c) = counts.get_mut(r.actor_id as usize) {
+                if r.incarnation == c.incarnation {
+                    c.sent = c.sent.max(r.sent);
+                    c.goodbye |= r.kind() == Some(ReportKind::Goodbye);
+                }
+            }
+        }
+        while let Some(sample) = transitions.receive().map_err(|e| anyhow!("{e:?}"))? {
+            for t in sample.payload() {
+                if let Some(c) = counts.get_mut(t.meta.actor_id as usize) {
+                    c.received += 1;
+                    if t.validate().is_ok() {
+                        replay.push(*t);
+                        state.inserted += 1;
+                    } else {
+                        c.rejected += 1;
+                    }
+                }
+            }
+        }
+        let all_done = counts.iter().filter(|c| c.acked).all(|c| c.goodbye && c.received >= c.sent);
+        if all_done || Instant::now() > deadline {
+            break;
+        }
+        let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(50));
+    }
+    if state.epoch < cfg.train.epochs_total() && !interrupted && state.inserted >= total {
+        // A budget that is not a whole number of epochs: close the last, partial one.
+        state.epoch += 1;
+        let epoch = state.epoch;
+            publish_weights(&td3, &mut state, epoch)?;
+    }
+    save(&td3, &state, metrics.elapsed())?;
+    write_counts(&paths, &counts)?;
+    let (st, up) = (state.inserted, td3.updates());
+    let received: u64 = counts.iter().map(|c| c.received + c.past_received).sum();
+    let sent: u64 = counts.iter().map(|c| c.sent + c.past_sent).sum();
+    metrics.log(st, up, "counts/sent", sent as f64)?;
+    metrics.log(st, up, "counts/received", received as f64)?;
+    metrics.log(st, up, "counts/rejected", counts.iter().map(|c| c.rejected).sum::<u64>() as f64)?;
+    metrics.flush()?;
+    eprintln!(
+        "learner: {} after {st} scene steps and {up} updates; transitions sent {sent}, received {received}",
+        if interrupted { "interrupted" } else { "done" }
+    );
+    Ok(())
+}
+
+fn rates(window: &VecDeque<(u32, u32, u32)>) -> (f64, f64) {
+    let robots: u32 = window.iter().map(|w| w.2).sum();
+    if robots == 0 {
+        return (0.0, 0.0);
+    }
+    let goals: u32 = window.iter().map(|w| w.0).sum();
+    let collisions: u32 = window.iter().map(|w| w.1).sum();
+    (goals as f64 / robots as f64, collisions as f64 / robots as f64)
+}
+
+fn write_counts(paths: &RunPaths, counts: &[ActorCounts]) -> Result<()> {
+    let mut text = String::from("actor,incarnation,sent,received,rejected,lost\n");
+    for (i, c) in counts.iter().enumerate().filter(|(_, c)| c.acked || c.past_sent > 0) {
+        let sent = c.sent + c.past_sent;
+        let received = c.received + c.past_received;
+        text += &format!("{i},{},{sent},{received},{},{}\n", c.incarnation, c.rejected, sent.saturating_sub(received));
+    }
+    write_atomic(&paths.counts(), text.as_bytes()).with_context(|| format!("cannot write {}", paths.counts().display()))
+}
