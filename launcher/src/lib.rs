@@ -11,6 +11,16 @@ pub mod supervise;
 use anyhow::Result;
 use cli::{Cli, Command};
 
+/// The whole binary: parses the command line, runs it, prints an error with its causes and
+/// exits non-zero on failure. Shared by `launcher` and the test harness's copy of it.
+pub fn main_entry() {
+    use clap::Parser;
+    if let Err(e) = run(Cli::parse()) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {

@@ -43,6 +43,8 @@ struct ActorCounts {
     goodbye: bool,
     /// Transitions rejected by validation.
     rejected: u64,
+    /// Newest policy version seen in this actor's transitions.
+    newest_policy: u64,
     /// Sent and received of incarnations that ended before this one.
     past_sent: u64,
     past_received: u64,
@@ -175,7 +177,14 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
                     c.past_sent += c.sent;
                     c.past_received += c.received;
                 }
-                *c = ActorCounts { incarnation: r.incarnation, past_sent: c.past_sent, past_received: c.past_received, rejected: c.rejected, ..ActorCounts::default() };
+                *c = ActorCounts {
+                    incarnation: r.incarnation,
+                    past_sent: c.past_sent,
+                    past_received: c.past_received,
+                    rejected: c.rejected,
+                    newest_policy: c.newest_policy,
+                    ..ActorCounts::default()
+                };
             }
             c.sent = c.sent.max(r.sent);
             match r.kind() {
@@ -209,6 +218,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
                     c.rejected += 1;
                     continue;
                 }
+                c.newest_policy = c.newest_policy.max(t.meta.policy_version);
                 lag_sum += state.weights_version.saturating_sub(t.meta.policy_version);
                 lag_n += 1;
                 replay.push(*t);
@@ -362,11 +372,11 @@ fn rates(window: &VecDeque<(u32, u32, u32)>) -> (f64, f64) {
 }
 
 fn write_counts(paths: &RunPaths, counts: &[ActorCounts]) -> Result<()> {
-    let mut text = String::from("actor,incarnation,sent,received,rejected,lost\n");
+    let mut text = String::from("actor,incarnation,sent,received,rejected,lost,newest_policy_version\n");
     for (i, c) in counts.iter().enumerate().filter(|(_, c)| c.acked || c.past_sent > 0) {
         let sent = c.sent + c.past_sent;
         let received = c.received + c.past_received;
-        text += &format!("{i},{},{sent},{received},{},{}\n", c.incarnation, c.rejected, sent.saturating_sub(received));
+        text += &format!("{i},{},{sent},{received},{},{},{}\n", c.incarnation, c.rejected, sent.saturating_sub(received), c.newest_policy);
     }
     write_atomic(&paths.counts(), text.as_bytes()).with_context(|| format!("cannot write {}", paths.counts().display()))
 }

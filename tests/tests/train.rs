@@ -1,0 +1,111 @@
+//! `launcher --actors 2` end to end, as separate OS processes over shared memory.
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+use yana_shared::config::RunConfig;
+use yana_shared::run::RunPaths;
+use yana_tests::{exclusive, iceoryx_files, read_csv, temp_dir};
+
+fn launcher() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+}
+
+/// A small budget: 3 epochs of 400 scene steps, weights every 20 updates.
+const SMALL: [&str; 8] = [
+    "--set", "train.steps_per_epoch=400",
+    "--set", "runner.eval_episodes=1",
+    "--set", "runner.weights_every=20",
+    "--set", "rate.tolerance_steps=600",
+];
+
+#[test]
+fn two_actors_train_end_to_end_and_every_transition_arrives() {
+    let _lock = exclusive();
+    let before = iceoryx_files();
+    let dir = temp_dir("e2e");
+    let out = launcher()
+        .args(["--actors", "2", "--steps", "1200", "--quiet", "--run-dir"])
+        .arg(&dir)
+        .args(SMALL)
+        .output()
+        .expect("launcher runs");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "launcher failed:\n{log}");
+    let paths = RunPaths::new(&dir);
+
+    // Transitions arrived from both actors, and every one that was sent was received.
+    let counts = read_csv(&paths.counts());
+    assert_eq!(counts.len(), 2, "{counts:?}");
+    let mut total = 0;
+    for row in &counts {
+        let sent: u64 = row["sent"].parse().expect("sent");
+        let received: u64 = row["received"].parse().expect("received");
+        assert!(sent > 0, "actor {} sent nothing", row["actor"]);
+        assert_eq!(sent, received, "actor {} lost transitions", row["actor"]);
+        assert_eq!(row["lost"], "0");
+        // A weights version newer than the first (1) reached both actors and was used.
+        let newest: u64 = row["newest_policy_version"].parse().expect("version");
+        assert!(newest > 1, "actor {} never adopted new weights", row["actor"]);
+        total += received;
+    }
+    assert!(total >= 1200, "{total} transitions for a 1200-step budget");
+
+    // Updates happened, at the configured ratio (one per scene step, within the tolerance).
+    let metrics = read_csv(&paths.metrics());
+    let updates: u64 = metrics.last().expect("metrics rows")["updates"].parse().expect("updates");
+    assert!(updates >= 1200 - 600 && updates <= 1200, "{updates} updates for 1200 steps");
+    assert!(metrics.iter().any(|r| r["name"] == "losses/critic_loss"));
+    assert!(metrics.iter().any(|r| r["name"] == "charts/episodic_return"));
+
+    // A loadable checkpoint, the config in force, an evaluation per epoch, a best model.
+    let cfg = RunConfig::load(&paths.config()).expect("config in the run dir");
+    assert_eq!((cfg.runner.actors, cfg.train.total_steps()), (2, 1200));
+    let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");
+    assert_eq!(td3.updates(), updates);
+    assert_eq!(read_csv(&paths.eval()).len(), 3, "one evaluation per epoch");
+    assert!(paths.best_actor().exists() && paths.best_info().exists());
+
+    // No shared memory of the run is left behind.
+    let after = iceoryx_files();
+    let leaked: Vec<_> = after.difference(&before).collect();
+    assert!(leaked.is_empty(), "left behind: {leaked:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sigint_stops_the_run_with_a_loadable_checkpoint_and_no_shared_memory() {
+    let _lock = exclusive();
+    let before = iceoryx_files();
+    let dir = temp_dir("sigint");
+    let child = launcher()
+        .args(["--actors", "2", "--steps", "1000000", "--quiet", "--run-dir"])
+        .arg(&dir)
+        .args(SMALL)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("launcher starts");
+    let paths = RunPaths::new(&dir);
+    // Wait until training is under way: the first epoch's checkpoint exists.
+    let t0 = Instant::now();
+    while !paths.checkpoint().exists() {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint after 120 s");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill");
+    assert!(status.success());
+    let out = child.wait_with_output().expect("launcher exits");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "launcher after SIGINT:\n{log}");
+    assert!(log.contains("interrupted"), "{log}");
+
+    let cfg = RunConfig::load(&paths.config()).expect("config");
+    let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");
+    assert!(td3.updates() > 0);
+    let state = std::fs::read_to_string(paths.checkpoint().with_file_name("learner_state.toml")).expect("learner state");
+    assert!(state.contains("inserted = "), "{state}");
+    let after = iceoryx_files();
+    let leaked: Vec<_> = after.difference(&before).collect();
+    assert!(leaked.is_empty(), "left behind: {leaked:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
