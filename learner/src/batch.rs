@@ -116,7 +116,7 @@ mod tests {
         assert_eq!(&batch.next_obs.node[..NODE_DIM], &node_features(&a.next_state[0])[..]);
         // Edges padded to 2 slots; the completed agent 1 is still an edge of agent 2.
         assert_eq!(batch.obs.k, 2);
-        let e = &batch.obs.edges[2 * EDGE_DIM * 1..];
+        let e = &batch.obs.edges[2 * EDGE_DIM..];
         assert_eq!(&e[..EDGE_DIM], &edge_features(&a.state[2], &a.state[0])[..]);
         assert_eq!(&e[EDGE_DIM..2 * EDGE_DIM], &edge_features(&a.state[2], &a.state[1])[..]);
         // The lone agent has no edges: its row is masked out.

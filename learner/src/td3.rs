@@ -145,7 +145,7 @@ impl Td3 {
         self.updates += 1;
 
         let mut actor_loss_value = None;
-        if update % u64::from(cfg.policy_delay) == 0 {
+        if update.is_multiple_of(u64::from(cfg.policy_delay)) {
             // Actor loss: −mean Q1(s, π(s)). The critic is frozen for this backward pass, so
             // no gradient of its weights is computed, only the one through it to the action.
             let frozen = self.critic.clone().no_grad();

@@ -461,7 +461,7 @@ mod tests {
         let act = |b: &ObsBatch| values(actor.forward(&b.to_tensors(&dev())))[..2].to_vec();
         let q = |b: &ObsBatch| {
             let o = b.to_tensors(&dev());
-            let a = Tensor::from_data(TensorData::new(vec![0.3f32, -0.7].repeat(b.n), [b.n, 2]), &dev());
+            let a = Tensor::from_data(TensorData::new([0.3f32, -0.7].repeat(b.n), [b.n, 2]), &dev());
             let q = critics.forward(&o, a).into_data().try_to_vec::<f32>().expect("f32");
             vec![q[0], q[b.n]]
         };
