@@ -84,6 +84,13 @@ fn spawn(exe: &Path, paths: &RunPaths, run_id: &str, role: Role, incarnation: u3
         Role::Actor(i) => cmd.arg("actor").args(["--actor-id", &i.to_string(), "--incarnation", &incarnation.to_string()]),
     };
     cmd.arg("--run-dir").arg(&paths.dir).args(["--run-id", run_id]);
+    if role == Role::Learner {
+        // Measured in learner/PERF.md: a second burn thread gains nothing on the update (so
+        // the core is better left to an actor), and keeping glibc from returning every large
+        // buffer to the OS saves about 1 ms per update.
+        cmd.env("RAYON_NUM_THREADS", "1");
+        cmd.env("GLIBC_TUNABLES", "glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=268435456");
+    }
     cmd.stdin(Stdio::null()).stdout(log.try_clone()?).stderr(log);
     cmd.spawn().with_context(|| format!("cannot start {} ({})", role.name(), exe.display()))
 }

@@ -130,6 +130,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
     let ratio = cfg.rate.updates_per_step;
     let (mut lag_sum, mut lag_n) = (0u64, 0u64);
     let mut last_rates = (Instant::now(), state.inserted, td3.updates());
+    let mut last_actor_loss = None;
 
     let publish_weights = |td3: &Td3, state: &mut LearnerState, epoch: u32| -> Result<()> {
         let bytes = td3.actor_weights_bytes().map_err(|e| anyhow!("serialise actor weights: {e}"))?;
@@ -251,6 +252,9 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             let b = batch::build(&sampled);
             let stats = td3.update(&b).map_err(|e| anyhow!("update {} stopped: {e}", td3.updates() + 1))?;
             updated = true;
+            if stats.actor_loss.is_some() {
+                last_actor_loss = stats.actor_loss;
+            }
             let up = td3.updates();
             if up % cfg.runner.weights_every == 0 {
                 publish_weights(&td3, &mut state, 0)?;
@@ -258,7 +262,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             if up % cfg.runner.metrics_every == 0 {
                 let st = state.inserted;
                 metrics.log(st, up, "losses/critic_loss", stats.critic_loss as f64)?;
-                if let Some(a) = stats.actor_loss {
+                if let Some(a) = last_actor_loss {
                     metrics.log(st, up, "losses/actor_loss", a as f64)?;
                 }
                 metrics.log(st, up, "losses/q_mean", stats.q_mean as f64)?;
