@@ -6,4 +6,5 @@ pub mod evaluate;
 pub mod evaluator;
 pub mod policy;
 pub mod sim;
+pub mod trial;
 pub mod worker;

@@ -25,6 +25,9 @@ pub enum Command {
     /// Run simulated episodes with a hand-written go-to-goal controller and print how each
     /// robot's episode ended: a quick look at the simulator, no learning involved.
     Sim(SimArgs),
+    /// Evaluate trained models on the experiment scenarios (Tables 4–6 of the paper):
+    /// every scenario with each robot count, repeated with a seeded perturbation.
+    Eval(EvalArgs),
     /// (internal) Run one actor process of a run.
     #[command(hide = true)]
     Actor(RoleArgs),
@@ -79,6 +82,33 @@ pub struct SimArgs {
     /// Seed of the episodes (overrides `train.seed`).
     #[arg(long)]
     pub seed: Option<u64>,
+}
+
+/// Arguments of `launcher eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// A model: `NAME=DIR` or `DIR`, where DIR holds `actor.bpk` and `model.toml` or is a run
+    /// directory (its `best/` is used). Repeat to compare methods.
+    #[arg(long = "model", required = true)]
+    pub models: Vec<String>,
+    /// Directory of scenario files (`*.toml`, in file-name order).
+    #[arg(long, default_value = "deploy/scenarios")]
+    pub scenarios: PathBuf,
+    /// Robot counts, comma-separated; experiment k uses each scenario's first k robots.
+    #[arg(long, value_delimiter = ',', default_value = "2,3,4")]
+    pub robots: Vec<usize>,
+    /// Repeats of each experiment.
+    #[arg(long, default_value_t = 20)]
+    pub repeats: usize,
+    /// Seed of the perturbations.
+    #[arg(long, default_value_t = 42)]
+    pub seed: u64,
+    /// Simulator configuration (step limit, radii, thresholds); defaults if absent.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Where `eval.csv`, `eval.md` and the figures go.
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
 }
 
 /// Arguments of the internal role subcommands.

@@ -5,7 +5,9 @@
 
 pub mod cli;
 pub mod demo;
+pub mod eval;
 pub mod overrides;
+pub mod plot;
 pub mod supervise;
 
 use anyhow::Result;
@@ -27,6 +29,7 @@ pub fn run(cli: Cli) -> Result<()> {
         None => supervise::train(&cli.train),
         Some(Command::Train(args)) => supervise::train(&args),
         Some(Command::Sim(args)) => demo::run(&args),
+        Some(Command::Eval(args)) => eval_command(&args),
         Some(Command::Actor(a)) => yana_actor::worker::run(&yana_actor::worker::ActorArgs {
             run_dir: a.run_dir,
             run_id: a.run_id,
@@ -38,4 +41,37 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Some(Command::Evaluator(a)) => yana_actor::evaluator::run(&a.run_dir, &a.run_id),
     }
+}
+
+fn eval_command(args: &cli::EvalArgs) -> Result<()> {
+    use anyhow::bail;
+    let cfg = match &args.config {
+        Some(p) => yana_shared::config::RunConfig::load(p)?,
+        None => yana_shared::config::RunConfig::default(),
+    };
+    if args.repeats == 0 {
+        bail!("--repeats must be at least 1");
+    }
+    if let Some(&k) = args.robots.iter().find(|&&k| k == 0 || k > yana_shared::MAX_AGENTS) {
+        bail!("--robots {k}: each count must be in 1..={}", yana_shared::MAX_AGENTS);
+    }
+    let models = args.models.iter().map(|m| eval::Model::load(m)).collect::<Result<Vec<_>>>()?;
+    let scenarios = eval::load_scenarios(&args.scenarios, &cfg)?;
+    let start = std::time::Instant::now();
+    let rows = eval::evaluate(&eval::EvalPlan {
+        models: &models,
+        scenarios: &scenarios,
+        robots: &args.robots,
+        repeats: args.repeats,
+        seed: args.seed,
+        cfg: &cfg,
+        out: &args.out,
+    })?;
+    let names: Vec<String> = scenarios.iter().map(|s| s.name.clone()).collect();
+    println!("{}", eval::to_markdown(&rows, &names));
+    eprintln!(
+        "eval: {} experiments x {} repeats in {:.1} s; eval.csv, eval.md and trajectories_*.png in {}",
+        rows.len(), args.repeats, start.elapsed().as_secs_f64(), args.out.display()
+    );
+    Ok(())
 }

@@ -149,7 +149,12 @@ impl Td3 {
             // Actor loss: −mean Q1(s, π(s)). The critic is frozen for this backward pass, so
             // no gradient of its weights is computed, only the one through it to the action.
             let frozen = self.critic.clone().no_grad();
-            let actor_loss = -frozen.forward_one(&obs, self.actor.forward(&obs), 0).mean();
+            let pre = self.actor.forward_preactivation(&obs);
+            let mut actor_loss = -frozen.forward_one(&obs, pre.clone().tanh(), 0).mean();
+            if cfg.preactivation_l2 > 0.0 {
+                // Keeps the tanh out of saturation, where no gradient could bring it back.
+                actor_loss = actor_loss + pre.square().mean() * cfg.preactivation_l2;
+            }
             let value = actor_loss.clone().inner().into_scalar::<f32>();
             if !value.is_finite() {
                 return Err(Td3Error::NonFinite { update, what: "actor loss", value });

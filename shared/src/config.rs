@@ -166,6 +166,11 @@ pub struct Td3Config {
     pub critic_lr: f64,
     /// Replay capacity in whole-scene transitions; the oldest are overwritten (1e6).
     pub replay_capacity: usize,
+    /// Weight of a penalty on the squared actor output before its tanh, added to the actor
+    /// loss. Not in the paper (0 there). Without it, Adam drives the tanh into saturation
+    /// within a few thousand updates, where its gradient vanishes and the policy is stuck at
+    /// the action bounds.
+    pub preactivation_l2: f32,
 }
 
 impl Default for Td3Config {
@@ -181,6 +186,7 @@ impl Default for Td3Config {
             actor_lr: 1e-3,
             critic_lr: 1e-3,
             replay_capacity: 1_000_000,
+            preactivation_l2: 0.0,
         }
     }
 }

@@ -219,12 +219,20 @@ impl Actor {
     /// - `obs.node`: `[B, 25]`, `obs.edges`: `[B, K, 7]`, `obs.mask`: `[B, K, 1]`
     /// - output: `[B, 2]`, every value in [−1, 1]
     pub fn forward(&self, obs: &Obs) -> Tensor<2> {
+        self.forward_preactivation(obs).tanh()
+    }
+
+    /// The output layer's values before the final tanh (what [`Actor::forward`] squashes).
+    ///
+    /// # Shapes
+    /// - `obs` as in [`Actor::forward`]; output `[B, 2]`, unbounded
+    pub fn forward_preactivation(&self, obs: &Obs) -> Tensor<2> {
         let node = celu(self.node.forward(obs.node.clone()));
         let state = match self.edge_embedding(obs) {
             Some(e) => Tensor::cat(vec![node, e], 1),
             None => node,
         };
-        self.out.forward(celu(self.hidden.forward(state))).tanh()
+        self.out.forward(celu(self.hidden.forward(state)))
     }
 
     /// The aggregated edge embedding (max over the other agents), `None` without the edge

@@ -8,6 +8,7 @@ pub mod layout;
 pub mod lidar;
 pub mod reward;
 pub mod robot;
+pub mod scenario;
 pub mod scene;
 pub mod world;
 

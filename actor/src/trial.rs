@@ -1,0 +1,117 @@
+//! One evaluation trial of a scenario: every robot driven by the deterministic policy, up to
+//! the step limit, with a seeded perturbation so that repeats differ (the paper's repeats
+//! differed by ROS message timing; ours by this documented noise).
+//!
+//! Perturbation of repeat r: each robot's start moves by N(0, σ_pos²) along x and y and turns
+//! by N(0, σ_heading²); every lidar value gets N(0, σ_lidar²) noise. All drawn from
+//! `Rng::new(seed)`, so a trial is reproducible from its seed.
+
+use crate::policy::Policy;
+use crate::sim::{Ending, Layout, Scene};
+use yana_shared::config::RunConfig;
+use yana_shared::rng::Rng;
+
+/// The seeded perturbation that makes repeats of a scenario differ.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Perturbation {
+    /// Standard deviation of the start position jitter along each axis, metres (2 cm).
+    pub start_std_m: f32,
+    /// Standard deviation of the start heading jitter, degrees (2°).
+    pub heading_std_deg: f32,
+    /// Standard deviation of the lidar noise, metres (1 cm).
+    pub lidar_std_m: f32,
+}
+
+impl Default for Perturbation {
+    fn default() -> Self {
+        Self { start_std_m: 0.02, heading_std_deg: 2.0, lidar_std_m: 0.01 }
+    }
+}
+
+/// What one trial did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trial {
+    /// Each robot's positions, start first, one per step it drove.
+    pub paths: Vec<Vec<[f32; 2]>>,
+    /// Each robot's goal.
+    pub goals: Vec<[f32; 2]>,
+    /// How each robot's episode ended.
+    pub endings: Vec<Ending>,
+    /// Combined distance travelled by all robots, metres.
+    pub distance: f32,
+    /// Scene steps until the last robot finished (goal or collision), or the step limit.
+    pub steps: u32,
+    /// Robots that collided.
+    pub collisions: u32,
+    /// Robots that reached their goal.
+    pub reached: u32,
+}
+
+/// Runs `layout` once with the perturbation drawn from `seed`.
+pub fn run_trial(policy: &mut Policy, cfg: &RunConfig, layout: &Layout, seed: u64, p: &Perturbation) -> Trial {
+    let mut rng = Rng::new(seed);
+    let mut layout = layout.clone();
+    for s in &mut layout.robots {
+        s.start.x += p.start_std_m * rng.normal();
+        s.start.y += p.start_std_m * rng.normal();
+        s.start.heading = crate::sim::robot::wrap_angle(s.start.heading + p.heading_std_deg.to_radians() * rng.normal());
+    }
+    let mut scene = Scene::new(cfg, seed).expect("the default layout of a valid config");
+    scene.set_lidar_noise(p.lidar_std_m);
+    scene.reset_to(layout);
+    let mut paths: Vec<Vec<[f32; 2]>> = scene.robots().iter().map(|r| vec![[r.pose.x, r.pose.y]]).collect();
+    while !scene.episode_over() {
+        let actions = policy.act(scene.records());
+        let driving: Vec<bool> = scene.robots().iter().map(|r| r.is_driving()).collect();
+        scene.step(&actions);
+        for (i, r) in scene.robots().iter().enumerate() {
+            if driving[i] {
+                paths[i].push([r.pose.x, r.pose.y]);
+            }
+        }
+    }
+    let stats = scene.stats();
+    let endings: Vec<Ending> = stats.iter().map(|s| s.ending.unwrap_or(Ending::Timeout)).collect();
+    Trial {
+        goals: scene.robots().iter().map(|r| [r.goal.x, r.goal.y]).collect(),
+        distance: stats.iter().map(|s| s.distance).sum(),
+        steps: scene.episode_step(),
+        collisions: endings.iter().filter(|e| **e == Ending::Collision).count() as u32,
+        reached: endings.iter().filter(|e| **e == Ending::Goal).count() as u32,
+        endings,
+        paths,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::layout::Spawn;
+    use crate::sim::robot::Pose;
+    use nalgebra::Point2;
+    use yana_shared::model::NetConfig;
+
+    #[test]
+    fn trials_are_reproducible_from_their_seed_and_repeats_differ() {
+        let layout = Layout {
+            room_size: 10.0,
+            obstacles: vec![],
+            robots: vec![
+                Spawn { start: Pose { x: -2.0, y: 0.0, heading: 0.0 }, goal: Point2::new(2.0, 0.0) },
+                Spawn { start: Pose { x: 2.0, y: 0.0, heading: 3.14 }, goal: Point2::new(-2.0, 0.0) },
+            ],
+        };
+        let mut cfg = RunConfig::default();
+        cfg.sim.max_episode_steps = 40;
+        let mut p = Policy::new(NetConfig { edge_embedder: true });
+        let a = run_trial(&mut p, &cfg, &layout, 1, &Perturbation::default());
+        let b = run_trial(&mut p, &cfg, &layout, 1, &Perturbation::default());
+        let c = run_trial(&mut p, &cfg, &layout, 2, &Perturbation::default());
+        assert_eq!(a, b);
+        assert_ne!(a.paths, c.paths);
+        assert_eq!(a.paths.len(), 2);
+        assert!(a.steps <= 40 && a.endings.len() == 2);
+        let walked: f32 = a.paths.iter().map(|p| p.windows(2).map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt()).sum::<f32>()).sum();
+        assert!((walked - a.distance).abs() < 1e-3, "the path adds up to the distance");
+    }
+}

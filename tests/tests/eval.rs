@@ -1,0 +1,50 @@
+//! `launcher eval` on a tiny (untrained) model: tables, CSV and figures come out well-formed.
+
+use std::process::Command;
+use yana_shared::model::NetConfig;
+use yana_tests::{read_csv, temp_dir};
+
+#[test]
+fn eval_smoke_run_writes_tables_csv_and_figures() {
+    let dir = temp_dir("eval");
+    let model = dir.join("model");
+    std::fs::create_dir_all(&model).expect("model dir");
+    let actor = NetConfig { edge_embedder: true }.init_actor(&burn::tensor::Device::flex());
+    std::fs::write(model.join("actor.bpk"), actor.to_bytes().expect("bytes")).expect("weights");
+    std::fs::write(model.join("model.toml"), "edge_embedder = true\n").expect("info");
+    let scenarios = concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/scenarios");
+    let out = dir.join("out");
+    let run = Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+        .args(["eval", "--robots", "2,4", "--repeats", "2", "--scenarios", scenarios, "--model"])
+        .arg(format!("tiny={}", model.display()))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("launcher runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let rows = read_csv(&out.join("eval.csv"));
+    assert_eq!(rows.len(), 12, "6 scenarios x 2 robot counts");
+    for r in &rows {
+        assert_eq!((r["method"].as_str(), r["runs"].as_str()), ("tiny", "2"));
+        let steps: f64 = r["mean_steps"].parse().expect("steps");
+        assert!((1.0..=500.0).contains(&steps));
+        let success: f64 = r["success_rate"].parse().expect("rate");
+        assert!((0.0..=1.0).contains(&success));
+    }
+    let md = std::fs::read_to_string(out.join("eval.md")).expect("markdown");
+    assert!(md.contains("### Experiments with 2 robots") && md.contains("### Experiments with 4 robots"));
+    assert!(md.contains("Exp. 6: parallel lanes"));
+    for k in [2, 4] {
+        let png = std::fs::read(out.join(format!("trajectories_tiny_{k}robots.png"))).expect("figure");
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    }
+    // A model directory without weights is a clear error naming the file.
+    let bad = Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+        .args(["eval", "--scenarios", scenarios, "--model"])
+        .arg(dir.join("nowhere"))
+        .output()
+        .expect("runs");
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("actor.bpk"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
