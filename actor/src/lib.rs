@@ -2,6 +2,7 @@
 //! ([`policy`]), the seeded evaluation ([`evaluate`]) and the worker that runs an actor
 //! process ([`worker`]) or the evaluator process ([`evaluator`]).
 
+pub mod bench;
 pub mod evaluate;
 pub mod evaluator;
 pub mod policy;

@@ -28,6 +28,15 @@ pub enum Command {
     /// Evaluate trained models on the experiment scenarios (Tables 4–6 of the paper):
     /// every scenario with each robot count, repeated with a seeded perturbation.
     Eval(EvalArgs),
+    /// Measure the simulator, the transport, the learner, the weight broadcast and end-to-end
+    /// training on this machine; print a table, write bench.csv and bench.png.
+    Bench(crate::bench::BenchArgs),
+    /// (internal) A publisher process of the transport bench.
+    #[command(hide = true)]
+    BenchPublisher(crate::bench::PublisherArgs),
+    /// (internal) An actor process of the weights-latency bench.
+    #[command(hide = true)]
+    BenchWeightsActor(crate::bench::WeightsActorArgs),
     /// (internal) Run one actor process of a run.
     #[command(hide = true)]
     Actor(RoleArgs),

@@ -3,6 +3,7 @@
 //! and learner crates and are reached through hidden subcommands of this same binary, so one
 //! `cargo run -p yana-launcher` builds everything a run needs.
 
+pub mod bench;
 pub mod cli;
 pub mod demo;
 pub mod eval;
@@ -30,6 +31,9 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Train(args)) => supervise::train(&args),
         Some(Command::Sim(args)) => demo::run(&args),
         Some(Command::Eval(args)) => eval_command(&args),
+        Some(Command::Bench(args)) => bench::run(&args),
+        Some(Command::BenchPublisher(a)) => bench::publisher(&a),
+        Some(Command::BenchWeightsActor(a)) => bench::weights_actor(&a),
         Some(Command::Actor(a)) => yana_actor::worker::run(&yana_actor::worker::ActorArgs {
             run_dir: a.run_dir,
             run_id: a.run_id,

@@ -5,6 +5,7 @@
 //! [`worker`].
 
 pub mod batch;
+pub mod bench;
 pub mod checkpoint;
 pub mod metrics;
 pub mod replay;

@@ -1,0 +1,45 @@
+//! Simulator and acting throughput, shared by `cargo bench -p yana-actor` and
+//! `launcher bench`: robot-steps per second on the calling thread, random actions or the
+//! actor's real step (policy inference plus exploration), lidar included.
+
+use crate::policy::{Exploration, Policy};
+use crate::sim::Scene;
+use std::time::Instant;
+use yana_shared::config::RunConfig;
+use yana_shared::model::NetConfig;
+use yana_shared::rng::Rng;
+
+/// Robot-steps per second of `scene_steps` steps of an `robots`-robot scene (resetting as
+/// episodes end); with `inference`, every step's actions come from the actor network plus
+/// exploration, as in an actor process.
+pub fn robot_steps_per_second(robots: usize, scene_steps: usize, seed: u64, inference: bool) -> f64 {
+    let mut cfg = RunConfig::default();
+    cfg.sim.robots = robots;
+    let mut scene = Scene::new(&cfg, seed).expect("layout");
+    let mut rng = Rng::new(seed);
+    let mut policy = inference.then(|| Policy::new(NetConfig { edge_embedder: true }));
+    let mut exploration = Exploration::new(&cfg.exploration, Rng::new(seed ^ 1));
+    let mut actions = vec![[0.0f32; 2]; robots];
+    let start = Instant::now();
+    for _ in 0..scene_steps {
+        match policy.as_mut() {
+            Some(p) => {
+                for (a, g) in actions.iter_mut().zip(p.act(scene.records())) {
+                    *a = exploration.perturb(g);
+                }
+                exploration.step();
+            }
+            None => {
+                for a in &mut actions {
+                    *a = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
+                }
+            }
+        }
+        let out = scene.step(&actions);
+        if out.episode_over {
+            scene.reset().expect("layout");
+        }
+        std::hint::black_box(&out.transition);
+    }
+    (scene_steps * robots) as f64 / start.elapsed().as_secs_f64()
+}
