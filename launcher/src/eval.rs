@@ -32,6 +32,8 @@ pub struct Model {
     pub weights: Vec<u8>,
     /// The variant.
     pub net: NetConfig,
+    /// The training run's per-epoch evaluations, when DIR is (or is inside) a run directory.
+    pub curve: Option<PathBuf>,
 }
 
 impl Model {
@@ -55,7 +57,8 @@ impl Model {
             .find_map(|l| l.strip_prefix("edge_embedder = "))
             .ok_or_else(|| anyhow!("{}: field `edge_embedder` missing", info_path.display()))?;
         let edge_embedder = edge.trim().parse::<bool>().map_err(|_| anyhow!("{}: field `edge_embedder` is not true/false", info_path.display()))?;
-        let model = Self { name, weights, net: NetConfig { edge_embedder } };
+        let curve = [dir.join("eval.csv"), dir.join("..").join("eval.csv")].into_iter().find(|p| p.exists());
+        let model = Self { name, weights, net: NetConfig { edge_embedder }, curve };
         Policy::new(model.net).load(1, &model.weights).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
         Ok(model)
     }
@@ -236,11 +239,49 @@ pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
             trajectory_figure(&fig, &panels).with_context(|| format!("cannot write {}", fig.display()))?;
         }
     }
+    learning_curves(plan.models, plan.out)?;
     let csv = plan.out.join("eval.csv");
     yana_shared::run::write_atomic(&csv, to_csv(&rows).as_bytes()).with_context(|| format!("cannot write {}", csv.display()))?;
     let md = plan.out.join("eval.md");
     yana_shared::run::write_atomic(&md, to_markdown(&rows, &names).as_bytes()).with_context(|| format!("cannot write {}", md.display()))?;
     Ok(rows)
+}
+
+/// Learning curves of the models that came from run directories: `learning_success.png` and
+/// `learning_collisions.png`, rate per epoch of the seeded evaluation, one line per model in
+/// [`ROBOT_COLOURS`] order.
+pub fn learning_curves(models: &[Model], out: &Path) -> Result<()> {
+    let mut success = Vec::new();
+    let mut collisions = Vec::new();
+    for (i, m) in models.iter().enumerate() {
+        let Some(path) = &m.curve else { continue };
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name).ok_or_else(|| anyhow!("{}: no column {name}", path.display()));
+        let (e, s, c) = (col("epoch")?, col("success_rate")?, col("collision_rate")?);
+        let mut sp = Vec::new();
+        let mut cp = Vec::new();
+        for l in lines {
+            let f: Vec<&str> = l.split(',').collect();
+            let get = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok());
+            if let (Some(x), Some(y), Some(z)) = (get(e), get(s), get(c)) {
+                sp.push((x, y));
+                cp.push((x, z));
+            }
+        }
+        let colour = ROBOT_COLOURS[i % ROBOT_COLOURS.len()];
+        success.push((colour, sp));
+        collisions.push((colour, cp));
+    }
+    if success.is_empty() {
+        return Ok(());
+    }
+    for (name, series) in [("learning_success.png", success), ("learning_collisions.png", collisions)] {
+        let p = out.join(name);
+        crate::plot::line_chart(&p, &series, 0.0, 1.0).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    Ok(())
 }
 
 /// Reads every `*.toml` of a directory (sorted by file name) as a scenario.

@@ -167,9 +167,11 @@ pub struct Td3Config {
     /// Replay capacity in whole-scene transitions; the oldest are overwritten (1e6).
     pub replay_capacity: usize,
     /// Weight of a penalty on the squared actor output before its tanh, added to the actor
-    /// loss. Not in the paper (0 there). Without it, Adam drives the tanh into saturation
-    /// within a few thousand updates, where its gradient vanishes and the policy is stuck at
-    /// the action bounds.
+    /// loss (0.01). Not in the paper, which trains with 0: without it, Adam drove the tanh
+    /// into saturation within about 2,000 updates here (mean |pre-tanh| 9 after 2,000 and 24
+    /// after 4,500 updates), where its gradient vanishes and the policy stays at the action
+    /// bounds for good (a paper-exact run evaluated 0 % success, 100 % timeouts, for 6 epochs;
+    /// with 0.01, 87 % success and no collision at epoch 9). Set 0 for the paper's loss.
     pub preactivation_l2: f32,
 }
 
@@ -186,7 +188,7 @@ impl Default for Td3Config {
             actor_lr: 1e-3,
             critic_lr: 1e-3,
             replay_capacity: 1_000_000,
-            preactivation_l2: 0.0,
+            preactivation_l2: 0.01,
         }
     }
 }
