@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, RunServices, WeightsHeader};
 use yana_shared::model::NetConfig;
-use yana_shared::run::{RunPaths, write_atomic};
+use yana_shared::run::{ParentWatch, RunPaths, write_atomic};
 
 /// Runs the evaluator of run `run_id` in `run_dir` until the run stops.
 pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
@@ -24,6 +24,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
     let wake = svc.wake_actors.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
     let mut policy = Policy::new(NetConfig { edge_embedder: cfg.td3.edge_embedder });
     let start = Instant::now();
+    let parent = ParentWatch::new();
     let mut last_epoch = 0u32;
     let mut best = f32::NEG_INFINITY;
     if let Ok(text) = std::fs::read_to_string(paths.best_info()) {
@@ -37,7 +38,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
         while let Some(c) = control.receive().map_err(|e| anyhow!("{e:?}"))? {
             stop |= c.stop != 0;
         }
-        stop |= node.wait(Duration::ZERO).is_err();
+        stop |= node.wait(Duration::ZERO).is_err() || parent.parent_gone();
         let mut closing: Option<(WeightsHeader, Vec<u8>)> = None;
         while let Some(s) = weights.receive().map_err(|e| anyhow!("{e:?}"))? {
             let h = *s.user_header();

@@ -6,6 +6,11 @@
 //! incarnation (so that no transition is published before the learner listens to it); wait for
 //! the first weights; then act, step, publish, throttled by the learner's progress, adopting
 //! newer weights as they arrive, until told to stop; flush and say goodbye with the final count.
+//!
+//! Faults: when a restarted learner takes over (its progress carries another `learner_id`)
+//! the actor says hello again and adopts that learner's weights whatever their version; its
+//! throttle counts only what the current learner has not yet received from it, so transitions
+//! lost with a dead learner never hold it back. It stops when the launcher that started it dies.
 
 use crate::policy::{Exploration, Policy};
 use crate::sim::{Ending, Scene};
@@ -15,7 +20,7 @@ use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, ActorReport, Progress, ReportKind, RunServices};
 use yana_shared::model::NetConfig;
 use yana_shared::rng::Rng;
-use yana_shared::run::RunPaths;
+use yana_shared::run::{ParentWatch, RunPaths};
 use yana_shared::state::SceneTransition;
 
 /// Who this actor is within its run.
@@ -74,12 +79,13 @@ pub fn run(args: &ActorArgs) -> Result<()> {
         let _ = wake_learner.notify();
         Ok(())
     };
+    let parent = ParentWatch::new();
     let stop_requested = || -> Result<bool> {
         let mut stop = false;
         while let Some(c) = control.receive().map_err(|e| anyhow::anyhow!("{e:?}"))? {
             stop |= c.stop != 0;
         }
-        Ok(stop || node.wait(Duration::ZERO).is_err())
+        Ok(stop || node.wait(Duration::ZERO).is_err() || parent.parent_gone())
     };
     let mut progress = Progress::default();
     let latest_progress = |p: &mut Progress| -> Result<()> {
@@ -89,26 +95,36 @@ pub fn run(args: &ActorArgs) -> Result<()> {
         Ok(())
     };
 
-    // Hello until acknowledged: proves the learner's subscribers are connected to us.
+    // Hello until acknowledged: proves the learner's subscribers are connected to us. Returns
+    // the acknowledging learner, or None when told to stop first.
     let id = args.actor_id as usize;
-    let started = Instant::now();
-    loop {
-        if stop_requested()? {
-            return Ok(());
+    let hello = report;
+    let handshake = |progress: &mut Progress, sent: u64| -> Result<Option<u32>> {
+        let started = Instant::now();
+        loop {
+            if stop_requested()? {
+                return Ok(None);
+            }
+            send_report(&ActorReport { sent, ..hello }, ReportKind::Hello)?;
+            let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(100));
+            latest_progress(progress)?;
+            if progress.acked[id] == 1 && progress.incarnation[id] == args.incarnation {
+                return Ok(Some(progress.learner_id));
+            }
+            if started.elapsed() > HELLO_TIMEOUT {
+                bail!("actor {}: the learner of run {} did not answer within {HELLO_TIMEOUT:?}", args.actor_id, args.run_id);
+            }
         }
-        send_report(&report, ReportKind::Hello)?;
-        let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(100));
-        latest_progress(&mut progress)?;
-        if progress.acked[id] == 1 && progress.incarnation[id] == args.incarnation {
-            break;
-        }
-        if started.elapsed() > HELLO_TIMEOUT {
-            bail!("actor {}: the learner of run {} did not answer within {HELLO_TIMEOUT:?}", args.actor_id, args.run_id);
-        }
-    }
+    };
+    let Some(mut learner) = handshake(&mut progress, 0)? else { return Ok(()) };
 
     let mut pending: Vec<SceneTransition> = Vec::with_capacity(cfg.runner.flush_steps);
     let mut sent = 0u64;
+    // Transitions sent before the current learner acknowledged us and not counted by it:
+    // in flight = sent - base - progress.received[id].
+    let mut base = sent.saturating_sub(progress.received[id]);
+    // Weights above this version are adopted; reset when another learner takes over.
+    let mut adopt_above = 0u64;
     let mut last_report = Instant::now();
     let n_actors = cfg.runner.actors.max(1) as f64;
     let flush = |pending: &mut Vec<SceneTransition>, sent: &mut u64| -> Result<()> {
@@ -127,25 +143,39 @@ pub fn run(args: &ActorArgs) -> Result<()> {
         if stop_requested()? {
             break;
         }
+        latest_progress(&mut progress)?;
+        if progress.learner_id != learner && progress.learner_id != 0 {
+            // A restarted learner: it knows nothing of what was in flight to the old one.
+            flush(&mut pending, &mut sent)?;
+            eprintln!("actor {}: learner {} took over from {learner}; saying hello again", args.actor_id, progress.learner_id);
+            let Some(l) = handshake(&mut progress, sent)? else { break };
+            learner = l;
+            base = sent.saturating_sub(progress.received[id]);
+            adopt_above = 0;
+        }
         // Adopt the newest weights, if any arrived.
         let mut newest = None;
         while let Some(s) = weights.receive().map_err(|e| anyhow::anyhow!("{e:?}"))? {
-            if s.user_header().version > policy.version() {
-                newest = Some((s.user_header().version, s.payload().to_vec()));
+            let v = s.user_header().version;
+            if v > adopt_above && newest.as_ref().is_none_or(|(n, _)| v >= *n) {
+                newest = Some((v, s.payload().to_vec()));
             }
         }
         if let Some((version, bytes)) = newest {
             policy.load(version, &bytes).with_context(|| format!("actor {}", args.actor_id))?;
+            adopt_above = version;
         }
-        latest_progress(&mut progress)?;
-        // Throttle: this actor's share of the steps the learner's updates allow.
+        // Throttle: this actor's share of the steps the learner's updates allow that are
+        // neither in replay nor on their way there.
         let total = cfg.train.total_steps() as f64;
-        let allowed = if cfg.rate.enabled {
-            ((progress.updates as f64 / cfg.rate.updates_per_step + cfg.rate.tolerance_steps as f64).min(total) / n_actors).ceil() as u64
+        let ceiling = if cfg.rate.enabled {
+            (progress.updates as f64 / cfg.rate.updates_per_step + cfg.rate.tolerance_steps as f64).min(total)
         } else {
-            (total / n_actors).ceil() as u64
+            total
         };
-        if policy.version() == 0 || sent + pending.len() as u64 >= allowed {
+        let share = ((ceiling - progress.inserted as f64).max(0.0) / n_actors).ceil() as u64;
+        let in_flight = (sent - base).saturating_sub(progress.received[id]);
+        if policy.version() == 0 || in_flight + pending.len() as u64 >= share {
             flush(&mut pending, &mut sent)?;
             if last_report.elapsed() > HEARTBEAT {
                 send_report(&ActorReport { sent, ..report }, ReportKind::Heartbeat)?;

@@ -74,6 +74,10 @@ pub struct TrainArgs {
     /// No progress bar, one status line every few seconds instead.
     #[arg(long)]
     pub quiet: bool,
+    /// Continue the run in RUN_DIR (after a crash, a kill or Ctrl-C) with its config.toml and
+    /// its latest checkpoint, under a new run id. Config options cannot be combined with it.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub resume: Option<PathBuf>,
 }
 
 /// Arguments of `launcher sim`.

@@ -20,7 +20,9 @@ pub fn main_entry() {
     use clap::Parser;
     if let Err(e) = run(Cli::parse()) {
         eprintln!("error: {e:#}");
-        std::process::exit(1);
+        // A diverged learner says so, so that the launcher does not restart it.
+        let diverged = e.downcast_ref::<yana_learner::worker::Diverged>().is_some();
+        std::process::exit(if diverged { yana_learner::worker::EXIT_DIVERGED } else { 1 });
     }
 }
 

@@ -3,6 +3,15 @@
 //! shows progress, and on Ctrl-C (SIGINT) or SIGTERM stops them all cleanly: the learner
 //! checkpoints, every process removes its shared memory, and whatever a killed child left
 //! behind is cleaned up.
+//!
+//! Supervision: every process is restarted when it fails (the learner from its latest
+//! checkpoint), at most `runner.max_restarts` times per process within
+//! `runner.restart_window_s`; past that the run stops with an error. A process that gives no
+//! sign of life for `runner.heartbeat_timeout_s` (the learner: its progress messages, sent at
+//! least every 250 ms; an actor: its reports, at least every second, judged only while the
+//! learner is alive) is killed and restarted like a crashed one. A learner that diverged
+//! (non-finite loss or weights) is not restarted: the run stops with its error. The evaluator
+//! is restarted on a crash but not watched for hangs. See docs/FAULTS.md.
 
 use crate::cli::TrainArgs;
 use crate::overrides;
@@ -15,12 +24,12 @@ use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, Control, Progress, RunServices};
 use yana_shared::run::{RunPaths, write_atomic};
 
-/// Actor restarts allowed within [`RESTART_WINDOW`] before the run is given up.
-const MAX_RESTARTS: usize = 5;
-/// The window of [`MAX_RESTARTS`].
-const RESTART_WINDOW: Duration = Duration::from_secs(60);
 /// How long children get to stop after the stop message before they are killed.
 const STOP_GRACE: Duration = Duration::from_secs(60);
+/// The learner counts as alive (so actors can be judged by their own heartbeats) while its
+/// last progress message is at most this old: while the learner is down, actors block on
+/// their lossless sends and cannot report.
+const LEARNER_FRESH: Duration = Duration::from_secs(2);
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Role {
@@ -43,6 +52,11 @@ struct Proc {
     role: Role,
     incarnation: u32,
     child: Option<Child>,
+    /// When the current child started, and when it last gave a sign of life.
+    started: Instant,
+    last_beat: Instant,
+    /// Restarts within the restart window.
+    restarts: Vec<Instant>,
 }
 
 /// A fresh run id: seconds since the epoch and the launcher's pid, in hex.
@@ -71,6 +85,21 @@ pub fn config_from_args(args: &TrainArgs) -> Result<RunConfig> {
     Ok(cfg)
 }
 
+/// The run directory and configuration of `--resume RUN_DIR`: its own config.toml, and a
+/// checkpoint that loads (checked here, so that a damaged one is one clear error rather than
+/// a learner that fails at every restart).
+fn resume_config(dir: &Path, args: &TrainArgs) -> Result<RunConfig> {
+    if args.config.is_some() || args.actors.is_some() || args.steps.is_some() || args.seed.is_some() || args.run_dir.is_some() || !args.overrides.is_empty() {
+        bail!("--resume {}: reuses that run's config.toml; --config, --actors, --steps, --seed, --set and --run-dir cannot be combined with it", dir.display());
+    }
+    let paths = RunPaths::new(dir);
+    let cfg = RunConfig::load(&paths.config()).with_context(|| format!("--resume {}", dir.display()))?;
+    if paths.checkpoint().exists() {
+        yana_learner::checkpoint::verify(&paths.checkpoint(), &cfg.td3).with_context(|| format!("--resume {}", dir.display()))?;
+    }
+    Ok(cfg)
+}
+
 fn spawn(exe: &Path, paths: &RunPaths, run_id: &str, role: Role, incarnation: u32) -> Result<Child> {
     let logs = paths.dir.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
@@ -95,15 +124,35 @@ fn spawn(exe: &Path, paths: &RunPaths, run_id: &str, role: Role, incarnation: u3
     cmd.spawn().with_context(|| format!("cannot start {} ({})", role.name(), exe.display()))
 }
 
+/// The last line of a log that says what went wrong, for the launcher's own error.
+fn last_error_line(path: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    text.lines().rev().find(|l| l.contains("error")).map(|l| l.trim().to_string())
+}
+
 /// Trains: the whole life of a run.
 pub fn train(args: &TrainArgs) -> Result<()> {
-    let cfg = config_from_args(args)?;
+    let (cfg, dir) = match &args.resume {
+        Some(d) => (resume_config(d, args)?, d.clone()),
+        None => {
+            let cfg = config_from_args(args)?;
+            let dir = args.run_dir.clone().unwrap_or_else(|| PathBuf::from("runs").join(new_run_id()));
+            (cfg, dir)
+        }
+    };
     let run_id = new_run_id();
-    let dir = args.run_dir.clone().unwrap_or_else(|| PathBuf::from("runs").join(&run_id));
     let paths = RunPaths::new(&dir);
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create run directory {}", dir.display()))?;
-    write_atomic(&paths.config(), cfg.to_toml().as_bytes()).with_context(|| format!("cannot write {}", paths.config().display()))?;
+    if args.resume.is_none() {
+        write_atomic(&paths.config(), cfg.to_toml().as_bytes()).with_context(|| format!("cannot write {}", paths.config().display()))?;
+    }
     write_atomic(&paths.run_id(), run_id.as_bytes()).with_context(|| format!("cannot write {}", paths.run_id().display()))?;
+    // Each launch of a run gets its own range of actor incarnations, so a resumed run's actors
+    // draw fresh seed streams rather than replaying the first launch's.
+    let launches_path = dir.join("launches");
+    let launch: u32 = std::fs::read_to_string(&launches_path).ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0);
+    write_atomic(&launches_path, (launch + 1).to_string().as_bytes()).with_context(|| format!("cannot write {}", launches_path.display()))?;
+    let first_incarnation = launch << 16;
 
     ipc::quiet_logs();
     let cleaned = ipc::clean_dead_nodes()?;
@@ -114,27 +163,35 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     let svc = RunServices::open(&node, &run_id)?;
     let control = ipc::control_publisher(&svc.control)?;
     let progress_sub = ipc::progress_subscriber(&svc.progress)?;
+    let report_sub = ipc::report_subscriber(&svc.reports)?;
     let wake_actors = svc.wake_actors.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
     let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
 
     eprintln!(
-        "launcher: run {run_id} in {}: {} actor(s) x {} robots, {} scene steps, edge embedder {}",
-        dir.display(), cfg.runner.actors, cfg.sim.robots, cfg.train.total_steps(), if cfg.td3.edge_embedder { "on (YANA)" } else { "off" }
+        "launcher: run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}",
+        dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots, cfg.train.total_steps(), if cfg.td3.edge_embedder { "on (YANA)" } else { "off" }
     );
-    let mut procs = vec![Proc { role: Role::Learner, incarnation: 0, child: None }, Proc { role: Role::Evaluator, incarnation: 0, child: None }];
-    procs.extend((0..cfg.runner.actors as u32).map(|i| Proc { role: Role::Actor(i), incarnation: 0, child: None }));
+    let now = Instant::now();
+    let proc = |role, incarnation| Proc { role, incarnation, child: None, started: now, last_beat: now, restarts: Vec::new() };
+    let mut procs = vec![proc(Role::Learner, 0), proc(Role::Evaluator, 0)];
+    procs.extend((0..cfg.runner.actors as u32).map(|i| proc(Role::Actor(i), first_incarnation)));
     for p in &mut procs {
         p.child = Some(spawn(&exe, &paths, &run_id, p.role, p.incarnation)?);
     }
 
+    let hang = Duration::from_secs_f64(cfg.runner.heartbeat_timeout_s);
+    let window = Duration::from_secs_f64(cfg.runner.restart_window_s);
+    let max_restarts = cfg.runner.max_restarts as usize;
     let tty = std::io::stderr().is_terminal() && !args.quiet;
     let started = Instant::now();
     let mut last_line = Instant::now();
     let mut progress = Progress::default();
-    let mut restarts: Vec<Instant> = Vec::new();
     let mut stopping: Option<Instant> = None;
     let mut learner_done = false;
     let mut failure: Option<String> = None;
+    // Actors are judged by their heartbeats only from this moment: the learner was alive.
+    let mut actors_judged_from = Instant::now();
+    let mut learner_was_fresh = true;
     let send_stop = |reason: u32| {
         let _ = control.send_copy(Control { stop: 1, reason });
         let _ = wake_actors.notify();
@@ -149,33 +206,78 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             send_stop(2);
             stopping = Some(Instant::now());
         }
+        // Signs of life: the learner's progress (its heartbeat), the actors' reports.
+        let learner_pid = procs[0].child.as_ref().map(Child::id);
+        while let Some(s) = progress_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
+            progress = *s;
+            if Some(progress.learner_id) == learner_pid {
+                procs[0].last_beat = Instant::now();
+            }
+        }
+        while let Some(r) = report_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
+            if let Some(p) = procs.iter_mut().find(|p| p.role == Role::Actor(r.actor_id) && p.incarnation == r.incarnation) {
+                p.last_beat = Instant::now();
+            }
+        }
+        let learner_fresh = procs[0].child.is_some() && procs[0].last_beat.elapsed() < LEARNER_FRESH;
+        if learner_fresh && !learner_was_fresh {
+            actors_judged_from = Instant::now();
+        }
+        learner_was_fresh = learner_fresh;
+        if stopping.is_none() {
+            for p in procs.iter_mut() {
+                let Some(child) = p.child.as_mut() else { continue };
+                let since = match p.role {
+                    Role::Learner => p.last_beat.max(p.started),
+                    Role::Actor(_) if learner_fresh => p.last_beat.max(p.started).max(actors_judged_from),
+                    _ => continue,
+                };
+                if since.elapsed() > hang {
+                    eprintln!(
+                        "launcher: {} sent no heartbeat for {:.1} s (runner.heartbeat_timeout_s = {}); killing it, to be restarted like a crashed one",
+                        p.role.name(), since.elapsed().as_secs_f64(), cfg.runner.heartbeat_timeout_s
+                    );
+                    let _ = child.kill();
+                }
+            }
+        }
         for p in procs.iter_mut() {
             let Some(child) = p.child.as_mut() else { continue };
             let Some(status) = child.try_wait()? else { continue };
             p.child = None;
-            match p.role {
-                Role::Learner if status.success() => learner_done = true,
-                Role::Learner => {
-                    failure.get_or_insert(format!("the learner exited with {status}; see {}", dir.join("logs/learner.log").display()));
-                }
-                Role::Actor(i) if !status.success() && stopping.is_none() && !learner_done => {
-                    let now = Instant::now();
-                    restarts.retain(|t| now.duration_since(*t) < RESTART_WINDOW);
-                    if restarts.len() >= MAX_RESTARTS {
-                        failure.get_or_insert(format!("actor {i} failed ({status}) after {MAX_RESTARTS} restarts within {RESTART_WINDOW:?}; see {}", dir.join(format!("logs/actor-{i}.log")).display()));
-                        continue;
-                    }
-                    restarts.push(now);
-                    ipc::clean_dead_nodes()?;
-                    p.incarnation += 1;
-                    eprintln!("launcher: actor {i} exited with {status}; starting incarnation {}", p.incarnation);
-                    p.child = Some(spawn(&exe, &paths, &run_id, p.role, p.incarnation)?);
-                }
-                Role::Evaluator if !status.success() => {
-                    eprintln!("launcher: the evaluator exited with {status}; see {}", dir.join("logs/evaluator.log").display());
-                }
-                _ => {}
+            let log = dir.join(format!("logs/{}.log", p.role.name()));
+            if p.role == Role::Learner && status.success() {
+                learner_done = true;
+                continue;
             }
+            if status.success() || stopping.is_some() || learner_done {
+                continue;
+            }
+            // Reaped; now its shared memory can go, which also releases the others' ports
+            // that were waiting on it.
+            ipc::clean_dead_nodes()?;
+            if p.role == Role::Learner && status.code() == Some(yana_learner::worker::EXIT_DIVERGED) {
+                let why = last_error_line(&log).unwrap_or_else(|| "training diverged".into());
+                failure.get_or_insert(format!("the learner stopped: {why}; see {}", log.display()));
+                continue;
+            }
+            let now = Instant::now();
+            p.restarts.retain(|t| now.duration_since(*t) < window);
+            if p.restarts.len() >= max_restarts {
+                let why = last_error_line(&log).map(|l| format!(" ({l})")).unwrap_or_default();
+                failure.get_or_insert(format!(
+                    "{} failed ({status}){why} after {} restart(s) within {:.0} s, the limit (runner.max_restarts, runner.restart_window_s); see {}",
+                    p.role.name(), p.restarts.len(), window.as_secs_f64(), log.display()
+                ));
+                continue;
+            }
+            p.restarts.push(now);
+            if matches!(p.role, Role::Actor(_)) {
+                p.incarnation += 1;
+            }
+            eprintln!("launcher: {} exited with {status}; restarting it (incarnation {}, restart {} of {max_restarts} within {:.0} s)", p.role.name(), p.incarnation, p.restarts.len(), window.as_secs_f64());
+            p.child = Some(spawn(&exe, &paths, &run_id, p.role, p.incarnation)?);
+            (p.started, p.last_beat) = (now, now);
         }
         if failure.is_some() && stopping.is_none() {
             send_stop(3);
@@ -195,9 +297,6 @@ pub fn train(args: &TrainArgs) -> Result<()> {
                 }
             }
         }
-        while let Some(s) = progress_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
-            progress = *s;
-        }
         if tty || last_line.elapsed() > Duration::from_secs(10) {
             let line = status_line(&progress, &cfg, started.elapsed());
             if tty {
@@ -212,7 +311,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         eprintln!();
     }
     ipc::clean_dead_nodes()?;
-    drop((control, progress_sub, wake_actors, svc, node));
+    drop((control, progress_sub, report_sub, wake_actors, svc, node));
     if let Some(f) = failure {
         bail!("run {run_id} failed: {f}");
     }

@@ -176,9 +176,14 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
     result.map_err(io)
 }
 
-/// Reads a checkpoint written by [`save`] into a [`Td3`] configured by `cfg` on `device`
-/// (pass `Device::flex()`). The network variant must match `cfg.edge_embedder`.
-pub fn load(path: &Path, cfg: &Td3Config, device: &Device) -> Result<Td3, CheckpointError> {
+/// Checks that `path` is a whole, uncorrupted checkpoint of this format version and of the
+/// network variant `cfg` asks for, without building any network: what a launcher resuming a
+/// run checks before it starts anything.
+pub fn verify(path: &Path, cfg: &Td3Config) -> Result<(), CheckpointError> {
+    read_checked(path, cfg).map(|_| ())
+}
+
+fn read_checked(path: &Path, cfg: &Td3Config) -> Result<(Vec<u8>, [usize; 6]), CheckpointError> {
     let p = || path.to_path_buf();
     let io = |source| CheckpointError::Io { path: p(), source };
     let mut f = File::open(path).map_err(io)?;
@@ -224,6 +229,15 @@ pub fn load(path: &Path, cfg: &Td3Config, device: &Device) -> Result<Td3, Checkp
     if in_file != cfg.edge_embedder {
         return Err(CheckpointError::Variant { path: p(), in_file, configured: cfg.edge_embedder });
     }
+    Ok((bytes, lengths))
+}
+
+/// Reads a checkpoint written by [`save`] into a [`Td3`] configured by `cfg` on `device`
+/// (pass `Device::flex()`). The network variant must match `cfg.edge_embedder`.
+pub fn load(path: &Path, cfg: &Td3Config, device: &Device) -> Result<Td3, CheckpointError> {
+    let (bytes, lengths) = read_checked(path, cfg)?;
+    let p = || path.to_path_buf();
+    let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
     let (seed, updates, actor_updates) = (u64_at(16), u64_at(24), u64_at(32));
     let mut parts = Vec::with_capacity(6);
     let mut at = HEADER;

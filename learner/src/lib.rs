@@ -9,5 +9,6 @@ pub mod bench;
 pub mod checkpoint;
 pub mod metrics;
 pub mod replay;
+pub mod replay_file;
 pub mod td3;
 pub mod worker;

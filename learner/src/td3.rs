@@ -205,10 +205,36 @@ impl Td3 {
         self.actor.to_bytes()
     }
 
+    /// Whether every weight of the online actor is finite: checked before each broadcast, so
+    /// that no actor ever receives NaN or infinite weights.
+    pub fn actor_is_finite(&self) -> bool {
+        all_finite(&*self.actor)
+    }
+
+    /// Whether every weight of all four networks is finite: checked before each checkpoint,
+    /// so that a good checkpoint is never replaced by a diverged one.
+    pub fn is_finite(&self) -> bool {
+        all_finite(&*self.actor) && all_finite(&*self.critic) && all_finite(&*self.target_actor) && all_finite(&*self.target_critic)
+    }
+
     /// The online actor's actions for a batch, without autodiff.
     pub fn act(&self, obs: &Obs) -> Tensor<2> {
         self.actor.valid().forward(obs)
     }
+}
+
+fn all_finite<M: Module>(m: &M) -> bool {
+    struct Finite(bool);
+    impl ModuleVisitor for Finite {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            if self.0 {
+                self.0 = param.val().into_data().iter::<f32>().all(f32::is_finite);
+            }
+        }
+    }
+    let mut v = Finite(true);
+    m.visit(&mut v);
+    v.0
 }
 
 /// A module the optimizer can consume and give back without a clone: holding the only

@@ -2,21 +2,28 @@
 //! configured update-to-step ratio, broadcasts actor weights, closes epochs (checkpoint and
 //! weights for the evaluator), and ends the run. All side effects live here; the replay, the
 //! batches and the TD3 update are pure.
+//!
+//! Faults: a learner started where a checkpoint exists resumes from it (networks, optimiser
+//! state, counters, per-actor counts, and the replay buffer if one was saved); a non-finite
+//! loss or weight stops it with [`Diverged`] before anything non-finite is broadcast or
+//! checkpointed; its progress message doubles as a heartbeat for the launcher; it stops
+//! cleanly, with a checkpoint, when the launcher that started it dies.
 
 use crate::batch;
 use crate::checkpoint;
 use crate::metrics::Metrics;
 use crate::replay::Replay;
-use crate::td3::Td3;
+use crate::replay_file;
+use crate::td3::{Td3, Td3Error};
 use anyhow::{Context, Result, anyhow};
 use burn::tensor::Device;
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
-use yana_shared::ipc::{self, Control, MAX_ACTORS, Progress, ReportKind, RunServices, WeightsHeader};
+use yana_shared::ipc::{self, Control, MAX_ACTORS, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, WeightsHeader};
 use yana_shared::rng::Rng;
-use yana_shared::run::{RunPaths, write_atomic};
+use yana_shared::run::{ParentWatch, RunPaths, write_atomic};
 
 /// Where the learner works.
 #[derive(Clone, Debug)]
@@ -31,6 +38,28 @@ pub struct LearnerArgs {
 const RATE_WINDOW: usize = 50;
 /// How long the learner waits for the actors' goodbyes at the end of a run.
 const GOODBYE_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// The learner's exit status when training diverged: the launcher ends the run rather than
+/// restarting a learner that would diverge again.
+pub const EXIT_DIVERGED: i32 = 3;
+
+/// Training produced a non-finite loss or weight. Nothing non-finite was broadcast, and the
+/// last checkpoint (written before) is left as it was.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "training diverged at update {update} (scene step {step}): {what}; no non-finite weights were broadcast and the last good checkpoint {} was kept",
+    checkpoint.display()
+)]
+pub struct Diverged {
+    /// The update that failed (counting from 1).
+    pub update: u64,
+    /// Scene steps in replay when it failed.
+    pub step: u64,
+    /// What was non-finite.
+    pub what: String,
+    /// The checkpoint that is kept.
+    pub checkpoint: PathBuf,
+}
 
 /// Per actor index: what arrived from its current incarnation, and from earlier ones.
 #[derive(Clone, Copy, Debug, Default)]
@@ -64,14 +93,23 @@ pub struct LearnerState {
 }
 
 impl LearnerState {
-    fn to_toml(self) -> String {
-        format!(
+    /// The counters, and per actor index `incarnation sent received rejected past_sent
+    /// past_received newest_policy`, so that a restarted learner keeps counting.
+    fn to_toml(self, counts: &[ActorCounts]) -> String {
+        let mut text = format!(
             "# learner counters at the last checkpoint\ninserted = {}\nepoch = {}\nweights_version = {}\ntime_s = {}\n",
             self.inserted, self.epoch, self.weights_version, self.time_s
-        )
+        );
+        for (i, c) in counts.iter().enumerate().filter(|(_, c)| c.sent + c.received + c.past_sent + c.past_received + c.rejected > 0) {
+            text += &format!(
+                "actor_{i} = \"{} {} {} {} {} {} {}\"\n",
+                c.incarnation, c.sent, c.received, c.rejected, c.past_sent, c.past_received, c.newest_policy
+            );
+        }
+        text
     }
 
-    fn from_toml(text: &str) -> Option<Self> {
+    fn from_toml(text: &str, counts: &mut [ActorCounts]) -> Option<Self> {
         let mut s = Self::default();
         for line in text.lines() {
             let Some((k, v)) = line.split_once(" = ") else { continue };
@@ -80,7 +118,22 @@ impl LearnerState {
                 "epoch" => s.epoch = v.parse().ok()?,
                 "weights_version" => s.weights_version = v.parse().ok()?,
                 "time_s" => s.time_s = v.parse().ok()?,
-                _ => {}
+                _ => {
+                    let Some(i) = k.strip_prefix("actor_").and_then(|i| i.parse::<usize>().ok()) else { continue };
+                    let c = counts.get_mut(i)?;
+                    let v: Vec<u64> = v.trim_matches('"').split(' ').map(str::parse).collect::<Result<_, _>>().ok()?;
+                    let [inc, sent, received, rejected, past_sent, past_received, newest] = v[..] else { return None };
+                    *c = ActorCounts {
+                        incarnation: u32::try_from(inc).ok()?,
+                        sent,
+                        received,
+                        rejected,
+                        past_sent,
+                        past_received,
+                        newest_policy: newest,
+                        ..ActorCounts::default()
+                    };
+                }
             }
         }
         Some(s)
@@ -89,6 +142,11 @@ impl LearnerState {
 
 fn state_path(paths: &RunPaths) -> PathBuf {
     paths.checkpoint().with_file_name("learner_state.toml")
+}
+
+/// Where the replay buffer is checkpointed.
+pub fn replay_path(paths: &RunPaths) -> PathBuf {
+    paths.checkpoint().with_file_name("replay.bin")
 }
 
 /// Runs the learner of a run until its budget is spent or it is told to stop.
@@ -109,10 +167,11 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
 
     let device = Device::flex();
     let ckpt = paths.checkpoint();
+    let mut counts = [ActorCounts::default(); MAX_ACTORS];
     let (mut td3, mut state) = if ckpt.exists() {
         let td3 = checkpoint::load(&ckpt, &cfg.td3, &device)?;
         let text = std::fs::read_to_string(state_path(&paths)).unwrap_or_default();
-        let state = LearnerState::from_toml(&text)
+        let state = LearnerState::from_toml(&text, &mut counts)
             .with_context(|| format!("{}: malformed learner state", state_path(&paths).display()))?;
         eprintln!("learner: resumed from {} at {} scene steps, {} updates", ckpt.display(), state.inserted, td3.updates());
         (td3, state)
@@ -121,9 +180,29 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
     };
     let mut metrics = Metrics::open(&paths.metrics(), state.time_s)
         .with_context(|| format!("cannot open {}", paths.metrics().display()))?;
-    let mut replay = Replay::new(cfg.td3.replay_capacity);
+    let replay_file = replay_path(&paths);
+    let mut replay = if ckpt.exists() && replay_file.exists() {
+        // A damaged replay file costs its transitions, not the run: start with an empty buffer.
+        match replay_file::load(&replay_file, cfg.td3.replay_capacity) {
+            Ok(r) => {
+                eprintln!("learner: restored {} transitions into replay from {}", r.len(), replay_file.display());
+                r
+            }
+            Err(e) => {
+                eprintln!("learner: warning: {e}; starting with an empty replay buffer");
+                Replay::new(cfg.td3.replay_capacity)
+            }
+        }
+    } else {
+        Replay::new(cfg.td3.replay_capacity)
+    };
     let mut rng = Rng::stream(cfg.train.seed, 0x1ea2_0000 + td3.updates());
-    let mut counts = [ActorCounts::default(); MAX_ACTORS];
+    let parent = ParentWatch::new();
+    let learner_id = std::process::id();
+    let mut heartbeat = 0u32;
+    let mut last_progress = Instant::now();
+    // Transitions whose actor index no run can have: rejected, counted here.
+    let mut rejected_unknown = 0u64;
     let mut window: VecDeque<(u32, u32, u32)> = VecDeque::with_capacity(RATE_WINDOW);
     let mut episodes = 0u32;
     let total = cfg.train.total_steps();
@@ -132,7 +211,11 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
     let mut last_rates = (Instant::now(), state.inserted, td3.updates());
     let mut last_actor_loss = None;
 
+    let diverged = |td3: &Td3, state: &LearnerState, what: String| Diverged { update: td3.updates() + 1, step: state.inserted, what, checkpoint: ckpt.clone() };
     let publish_weights = |td3: &Td3, state: &mut LearnerState, epoch: u32| -> Result<()> {
+        if !td3.actor_is_finite() {
+            return Err(diverged(td3, state, "the actor's weights are not finite".into()).into());
+        }
         let bytes = td3.actor_weights_bytes().map_err(|e| anyhow!("serialise actor weights: {e}"))?;
         state.weights_version += 1;
         let mut sample = weights_pub.loan_slice_uninit(bytes.len()).map_err(|e| anyhow!("loan weights: {e:?}"))?;
@@ -146,21 +229,30 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         let _ = wake_actors.notify();
         Ok(())
     };
-    let save = |td3: &Td3, state: &LearnerState, elapsed: f64| -> Result<()> {
+    // The networks first, then the counters: each file is replaced atomically, and a failed
+    // write (full disk, unwritable directory) leaves the previous good one in place.
+    let save = |td3: &Td3, state: &LearnerState, counts: &[ActorCounts], replay: Option<&Replay>, elapsed: f64| -> Result<()> {
+        if !td3.is_finite() {
+            return Err(diverged(td3, state, "a network's weights are not finite".into()).into());
+        }
         if let Some(dir) = ckpt.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         }
+        if let Some(r) = replay {
+            replay_file::save(r, &replay_file)?;
+        }
         checkpoint::save(td3, &ckpt)?;
         let s = LearnerState { time_s: elapsed, ..*state };
-        write_atomic(&state_path(&paths), s.to_toml().as_bytes())
+        write_atomic(&state_path(&paths), s.to_toml(counts).as_bytes())
             .with_context(|| format!("cannot write {}", state_path(&paths).display()))
     };
+    let replay_every = cfg.runner.replay_checkpoint_every_epochs;
 
     publish_weights(&td3, &mut state, 0)?;
     let mut interrupted = false;
     loop {
         // Stop requests: a signal to this process, or the launcher's control message.
-        if node.wait(Duration::ZERO).is_err() {
+        if node.wait(Duration::ZERO).is_err() || parent.parent_gone() {
             interrupted = true;
         }
         while let Some(c) = control_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
@@ -173,15 +265,19 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         let mut acked_new = false;
         while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
             let Some(c) = counts.get_mut(r.actor_id as usize) else { continue };
-            if r.incarnation != c.incarnation || !c.acked {
-                if c.acked {
-                    c.past_sent += c.sent;
-                    c.past_received += c.received;
-                }
+            // A new incarnation of an actor index: what the old one sent and what arrived of
+            // it become history. The same incarnation saying hello to a restarted learner
+            // (counts restored from the checkpoint, not yet acked) keeps its counts.
+            if r.incarnation != c.incarnation {
+                eprintln!(
+                    "learner: actor {} incarnation {} replaces incarnation {} (sent {}, received {})",
+                    r.actor_id, r.incarnation, c.incarnation, c.sent, c.received
+                );
                 *c = ActorCounts {
                     incarnation: r.incarnation,
-                    past_sent: c.past_sent,
-                    past_received: c.past_received,
+                    // What arrived was sent, even if the old one died before reporting it.
+                    past_sent: c.past_sent + c.sent.max(c.received),
+                    past_received: c.past_received + c.received,
                     rejected: c.rejected,
                     newest_policy: c.newest_policy,
                     ..ActorCounts::default()
@@ -210,10 +306,20 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             }
         }
 
+        if acked_new {
+            // A restarted learner's versions count on from its checkpoint, below what the
+            // actors may hold: they take the next weights they see after a new ack whatever
+            // the version, and these are those.
+            publish_weights(&td3, &mut state, 0)?;
+        }
+
         let mut arrived = 0u64;
         while let Some(sample) = transitions.receive().map_err(|e| anyhow!("{e:?}"))? {
             for t in sample.payload() {
-                let Some(c) = counts.get_mut(t.meta.actor_id as usize) else { continue };
+                let Some(c) = counts.get_mut(t.meta.actor_id as usize) else {
+                    rejected_unknown += 1;
+                    continue;
+                };
                 c.received += 1;
                 if t.validate().is_err() {
                     c.rejected += 1;
@@ -238,7 +344,8 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             metrics.log(st, up, "charts/collision_rate", collision)?;
             let epoch = state.epoch;
             publish_weights(&td3, &mut state, epoch)?;
-            save(&td3, &state, metrics.elapsed())?;
+            let with_replay = replay_every > 0 && epoch.is_multiple_of(replay_every);
+            save(&td3, &state, &counts, with_replay.then_some(&replay), metrics.elapsed())?;
             metrics.flush()?;
         }
 
@@ -250,7 +357,17 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             let mut sampled = Vec::with_capacity(cfg.td3.batch_scenes);
             replay.sample(cfg.td3.batch_scenes, &mut rng, &mut sampled);
             let b = batch::build(&sampled);
-            let stats = td3.update(&b).map_err(|e| anyhow!("update {} stopped: {e}", td3.updates() + 1))?;
+            let stats = match td3.update(&b) {
+                Ok(s) => s,
+                Err(e @ Td3Error::NonFinite { .. }) => {
+                    let err = diverged(&td3, &state, e.to_string());
+                    eprintln!("learner: {err}");
+                    let _ = metrics.log(state.inserted, td3.updates(), "errors/diverged_at_update", (td3.updates() + 1) as f64);
+                    let _ = metrics.flush();
+                    return Err(err.into());
+                }
+                Err(e) => return Err(anyhow!("update {} stopped: {e}", td3.updates() + 1)),
+            };
             updated = true;
             if stats.actor_loss.is_some() {
                 last_actor_loss = stats.actor_loss;
@@ -279,7 +396,10 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             }
         }
         let (success, collision) = rates(&window);
+        let beat = last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS);
         let mut p = Progress {
+            learner_id,
+            heartbeat,
             updates: td3.updates(),
             inserted: state.inserted,
             total_steps: total,
@@ -295,8 +415,10 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             p.incarnation[i] = c.incarnation;
             p.acked[i] = c.acked as u8;
         }
-        if updated || arrived > 0 || acked_new {
+        if updated || arrived > 0 || acked_new || beat {
             progress_pub.send_copy(p).map_err(|e| anyhow!("send progress: {e:?}"))?;
+            heartbeat = heartbeat.wrapping_add(1);
+            last_progress = Instant::now();
             let _ = wake_actors.notify();
         }
         // Done once every step of the budget arrived and (with the ratio enforced) every
@@ -334,10 +456,25 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
                     } else {
                         c.rejected += 1;
                     }
+                } else {
+                    rejected_unknown += 1;
                 }
             }
         }
-        let all_done = counts.iter().filter(|c| c.acked).all(|c| c.goodbye && c.received >= c.sent);
+        if last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS) {
+            // Still the launcher's heartbeat while the actors say goodbye.
+            let mut p = Progress { learner_id, heartbeat, updates: td3.updates(), inserted: state.inserted, total_steps: total, epoch: state.epoch + 1, weights_version: state.weights_version, episodes, ..Progress::default() };
+            for (i, c) in counts.iter().enumerate() {
+                (p.received[i], p.incarnation[i], p.acked[i]) = (c.received, c.incarnation, c.acked as u8);
+            }
+            let _ = progress_pub.send_copy(p);
+            heartbeat = heartbeat.wrapping_add(1);
+            last_progress = Instant::now();
+        }
+        // An actor flushes its transitions before its goodbye, so once every goodbye was seen
+        // (reports are read before transitions) the drain above got the last of them; what
+        // is still missing was lost (in flight to a learner that died, say).
+        let all_done = counts.iter().filter(|c| c.acked).all(|c| c.goodbye);
         if all_done || Instant::now() > deadline {
             break;
         }
@@ -347,16 +484,16 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         // A budget that is not a whole number of epochs: close the last, partial one.
         state.epoch += 1;
         let epoch = state.epoch;
-            publish_weights(&td3, &mut state, epoch)?;
+        publish_weights(&td3, &mut state, epoch)?;
     }
-    save(&td3, &state, metrics.elapsed())?;
+    save(&td3, &state, &counts, (replay_every > 0).then_some(&replay), metrics.elapsed())?;
     write_counts(&paths, &counts)?;
     let (st, up) = (state.inserted, td3.updates());
     let received: u64 = counts.iter().map(|c| c.received + c.past_received).sum();
     let sent: u64 = counts.iter().map(|c| c.sent + c.past_sent).sum();
     metrics.log(st, up, "counts/sent", sent as f64)?;
     metrics.log(st, up, "counts/received", received as f64)?;
-    metrics.log(st, up, "counts/rejected", counts.iter().map(|c| c.rejected).sum::<u64>() as f64)?;
+    metrics.log(st, up, "counts/rejected", (counts.iter().map(|c| c.rejected).sum::<u64>() + rejected_unknown) as f64)?;
     metrics.flush()?;
     eprintln!(
         "learner: {} after {st} scene steps and {up} updates; transitions sent {sent}, received {received}",
@@ -377,7 +514,7 @@ fn rates(window: &VecDeque<(u32, u32, u32)>) -> (f64, f64) {
 
 fn write_counts(paths: &RunPaths, counts: &[ActorCounts]) -> Result<()> {
     let mut text = String::from("actor,incarnation,sent,received,rejected,lost,newest_policy_version\n");
-    for (i, c) in counts.iter().enumerate().filter(|(_, c)| c.acked || c.past_sent > 0) {
+    for (i, c) in counts.iter().enumerate().filter(|(_, c)| c.acked || c.past_sent + c.sent + c.received + c.past_received > 0) {
         let sent = c.sent + c.past_sent;
         let received = c.received + c.past_received;
         text += &format!("{i},{},{sent},{received},{},{},{}\n", c.incarnation, c.rejected, sent.saturating_sub(received), c.newest_policy);

@@ -266,13 +266,24 @@ pub struct RunnerConfig {
     /// Seeded episodes of the evaluation after each epoch (deterministic policy, goals at the
     /// curriculum's final distance).
     pub eval_episodes: u32,
-    /// A process that sends nothing for this many seconds is treated as hung.
+    /// A process that sends nothing for this many seconds is treated as hung: the launcher
+    /// kills it and restarts it like a crashed one (the learner's heartbeat is its progress
+    /// message, an actor's its reports).
     pub heartbeat_timeout_s: f64,
+    /// The replay buffer is checkpointed with the networks every this many epochs (and when
+    /// the learner stops); 0 never. A restarted learner refills replay from it; what arrived
+    /// after it was written is lost.
+    pub replay_checkpoint_every_epochs: u32,
+    /// Restarts of one process (the learner, the evaluator, or one actor index) allowed within
+    /// `restart_window_s`; one more failure stops the run with an error.
+    pub max_restarts: u32,
+    /// The window of `max_restarts`, seconds.
+    pub restart_window_s: f64,
 }
 
 impl Default for RunnerConfig {
     fn default() -> Self {
-        Self { actors: 2, weights_every: 50, flush_steps: 16, metrics_every: 100, eval_episodes: 10, heartbeat_timeout_s: 30.0 }
+        Self { actors: 2, weights_every: 50, flush_steps: 16, metrics_every: 100, eval_episodes: 10, heartbeat_timeout_s: 30.0, replay_checkpoint_every_epochs: 5, max_restarts: 5, restart_window_s: 60.0 }
     }
 }
 
@@ -461,6 +472,9 @@ impl RunConfig {
         }
         if !(n.heartbeat_timeout_s > 0.0) {
             return err("runner.heartbeat_timeout_s", format!("must be positive, got {}", n.heartbeat_timeout_s));
+        }
+        if !(n.restart_window_s > 0.0 && n.restart_window_s.is_finite()) {
+            return err("runner.restart_window_s", format!("must be a positive number, got {}", n.restart_window_s));
         }
         Ok(())
     }

@@ -42,6 +42,9 @@ pub const MAX_NODES: usize = MAX_ACTORS + 8;
 /// Initial room for a weights blob; a larger one grows the publisher's segment (power of two).
 pub const WEIGHTS_INITIAL_BYTES: usize = 1 << 20;
 
+/// The learner sends a progress message at least this often, as its heartbeat.
+pub const PROGRESS_HEARTBEAT_MS: u64 = 250;
+
 /// The iceoryx2 service flavour yana uses: inter-process.
 pub type Ipc = ipc::Service;
 
@@ -124,8 +127,14 @@ impl ActorReport {
 /// The learner's progress, broadcast after every update batch; actors throttle on it.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("yana::Progress.v1")]
+#[type_name("yana::Progress.v2")]
 pub struct Progress {
+    /// The publishing learner process (its pid): a change tells the actors that a restarted
+    /// learner took over and that they must say hello again.
+    pub learner_id: u32,
+    /// Incremented with every message; the learner sends one at least every
+    /// [`PROGRESS_HEARTBEAT_MS`] ms, so the launcher can tell a hung learner.
+    pub heartbeat: u32,
     /// TD3 updates done (critic steps).
     pub updates: u64,
     /// Scene steps inserted into replay so far.

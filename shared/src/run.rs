@@ -8,7 +8,7 @@
 //!   metrics.csv        time_s,scene_steps,updates,name,value (learner)
 //!   counts.csv         per actor: sent, received, lost (learner, at the end)
 //!   eval.csv           one row per epoch evaluation (evaluator)
-//!   checkpoint/        the latest learner checkpoint
+//!   checkpoint/        the latest learner checkpoint (learner.ckpt, learner_state.toml, replay.bin)
 //!   best/              the actor weights of the best evaluation so far
 //! ```
 
@@ -83,6 +83,31 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Tells a child process that the launcher that started it is gone (killed with SIGKILL, say):
+/// the child is then re-parented, and should stop cleanly rather than run on unsupervised.
+#[derive(Clone, Copy, Debug)]
+pub struct ParentWatch {
+    parent: u32,
+}
+
+impl ParentWatch {
+    /// Remembers the current parent.
+    pub fn new() -> Self {
+        Self { parent: std::os::unix::process::parent_id() }
+    }
+
+    /// Whether the parent this watch was made under has died.
+    pub fn parent_gone(&self) -> bool {
+        std::os::unix::process::parent_id() != self.parent
+    }
+}
+
+impl Default for ParentWatch {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 #[cfg(test)]

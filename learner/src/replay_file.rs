@@ -1,0 +1,320 @@
+//! The replay buffer on disk, so that a restarted learner does not start from an empty one.
+//!
+//! # Format (version 1), all integers little-endian
+//! ```text
+//! magic       8 bytes  "YANARPLY"
+//! version     u32      FORMAT_VERSION
+//! reserved    u32      zero
+//! count       u64      transitions that follow, oldest first
+//! per transition:
+//!   actor_id u32, n_agents u32, policy_version u64, seq u64
+//!   per agent i < n_agents: state (28 f32), action (2 f32), reward f32,
+//!                           terminal u8, completed u8, next_state (28 f32)
+//! checksum    u64      FNV-1a 64 of every byte before it
+//! ```
+//! Only the scene's agents are stored (a 3-robot scene takes 738 bytes, not the 1.9 KB of the
+//! in-memory record). Loading checks the size against the count before reading anything,
+//! validates every transition as a received one is, checks the checksum, and keeps at most
+//! the buffer's capacity (the newest), so a damaged or foreign file is a typed error naming
+//! the file, never a panic or an allocation sized by a number in the file. Saving streams to
+//! a temporary file, fsyncs and renames it: a crash or a full disk leaves the old file whole.
+
+use std::fs::{self, File};
+use std::io::{BufReader, BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+
+use yana_shared::state::{AgentRecord, SceneTransition};
+use yana_shared::{LIDAR_SECTORS, MAX_AGENTS};
+
+use crate::replay::Replay;
+
+/// The first 8 bytes of every replay file.
+pub const MAGIC: &[u8; 8] = b"YANARPLY";
+/// The version this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+const HEADER: u64 = 8 + 4 + 4 + 8;
+const META: u64 = 4 + 4 + 8 + 8;
+const RECORD_F32: usize = LIDAR_SECTORS + 8;
+const AGENT: u64 = (2 * RECORD_F32 as u64 + 3) * 4 + 2;
+
+/// Why a replay file could not be saved or loaded. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayFileError {
+    /// Reading, writing, syncing or renaming failed (a full disk is this).
+    #[error("replay file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Not a replay file of this format version.
+    #[error("{path} is not a yana replay file of format version {FORMAT_VERSION}")]
+    Foreign {
+        /// The file.
+        path: PathBuf,
+    },
+    /// Shorter or longer than its transitions, or a transition fails validation, or the
+    /// checksum does not match.
+    #[error("replay file {path} is corrupt: {why}")]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+struct Hashing<W> {
+    inner: W,
+    hash: u64,
+}
+
+impl<W> Hashing<W> {
+    fn new(inner: W) -> Self {
+        Self { inner, hash: 0xcbf2_9ce4_8422_2325 }
+    }
+    fn feed(&mut self, bytes: &[u8]) {
+        self.hash = bytes.iter().fold(self.hash, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3));
+    }
+}
+
+impl<W: Write> Hashing<W> {
+    fn put(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        self.feed(bytes);
+        self.inner.write_all(bytes)
+    }
+}
+
+impl<R: Read> Hashing<R> {
+    fn take<const N: usize>(&mut self) -> std::io::Result<[u8; N]> {
+        let mut b = [0u8; N];
+        self.inner.read_exact(&mut b)?;
+        self.feed(&b);
+        Ok(b)
+    }
+    fn u32(&mut self) -> std::io::Result<u32> {
+        self.take::<4>().map(u32::from_le_bytes)
+    }
+    fn u64(&mut self) -> std::io::Result<u64> {
+        self.take::<8>().map(u64::from_le_bytes)
+    }
+    fn f32(&mut self) -> std::io::Result<f32> {
+        self.take::<4>().map(f32::from_le_bytes)
+    }
+}
+
+fn record_values(r: &AgentRecord) -> [f32; RECORD_F32] {
+    let mut v = [0.0; RECORD_F32];
+    v[..LIDAR_SECTORS].copy_from_slice(&r.lidar);
+    v[LIDAR_SECTORS..].copy_from_slice(&[r.goal_dist, r.cos_theta, r.sin_theta, r.v_prev, r.omega_prev, r.x, r.y, r.heading]);
+    v
+}
+
+fn record_from(v: &[f32; RECORD_F32]) -> AgentRecord {
+    let mut r = AgentRecord::default();
+    r.lidar.copy_from_slice(&v[..LIDAR_SECTORS]);
+    let t = &v[LIDAR_SECTORS..];
+    (r.goal_dist, r.cos_theta, r.sin_theta, r.v_prev, r.omega_prev, r.x, r.y, r.heading) = (t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7]);
+    r
+}
+
+/// Writes every transition `replay` holds to `path`, atomically.
+pub fn save(replay: &Replay, path: &Path) -> Result<(), ReplayFileError> {
+    let io = |source| ReplayFileError::Io { path: path.to_path_buf(), source };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
+    let result = (|| {
+        let mut w = Hashing::new(BufWriter::with_capacity(1 << 20, File::create(&tmp)?));
+        w.put(MAGIC)?;
+        w.put(&FORMAT_VERSION.to_le_bytes())?;
+        w.put(&0u32.to_le_bytes())?;
+        w.put(&(replay.len() as u64).to_le_bytes())?;
+        for t in replay.iter() {
+            let m = &t.meta;
+            w.put(&m.actor_id.to_le_bytes())?;
+            w.put(&m.n_agents.to_le_bytes())?;
+            w.put(&m.policy_version.to_le_bytes())?;
+            w.put(&m.seq.to_le_bytes())?;
+            for i in 0..t.n_agents() {
+                for v in record_values(&t.state[i]).iter().chain(&t.action[i]).chain([&t.reward[i]]) {
+                    w.put(&v.to_le_bytes())?;
+                }
+                w.put(&[t.terminal[i], t.completed[i]])?;
+                for v in record_values(&t.next_state[i]) {
+                    w.put(&v.to_le_bytes())?;
+                }
+            }
+        }
+        let hash = w.hash;
+        let mut f = w.inner.into_inner().map_err(|e| e.into_error())?;
+        f.write_all(&hash.to_le_bytes())?;
+        f.sync_all()?;
+        drop(f);
+        fs::rename(&tmp, path)?;
+        if let Ok(d) = File::open(&dir) {
+            d.sync_all()?;
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result.map_err(io)
+}
+
+/// Reads a file written by [`save`] into a new buffer of `capacity`, keeping the newest
+/// transitions if the file holds more.
+pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
+    let io = |source| ReplayFileError::Io { path: path.to_path_buf(), source };
+    let corrupt = |why: String| ReplayFileError::Corrupt { path: path.to_path_buf(), why };
+    let f = File::open(path).map_err(io)?;
+    let size = f.metadata().map_err(io)?.len();
+    let mut r = Hashing::new(BufReader::with_capacity(1 << 20, f));
+    if size < HEADER + 8 {
+        return Err(ReplayFileError::Foreign { path: path.to_path_buf() });
+    }
+    let magic: [u8; 8] = r.take().map_err(io)?;
+    if &magic != MAGIC || r.u32().map_err(io)? != FORMAT_VERSION {
+        return Err(ReplayFileError::Foreign { path: path.to_path_buf() });
+    }
+    let _reserved = r.u32().map_err(io)?;
+    let count = r.u64().map_err(io)?;
+    // Every transition takes at least META + AGENT bytes: a count the size cannot hold is
+    // refused before anything is read or allocated.
+    if count.saturating_mul(META + AGENT) > size - HEADER - 8 {
+        return Err(corrupt(format!("{count} transitions cannot fit in {size} bytes")));
+    }
+    let mut replay = Replay::new(capacity);
+    let mut read = HEADER;
+    for k in 0..count {
+        let mut t = SceneTransition::default();
+        t.meta.actor_id = r.u32().map_err(io)?;
+        t.meta.n_agents = r.u32().map_err(io)?;
+        t.meta.policy_version = r.u64().map_err(io)?;
+        t.meta.seq = r.u64().map_err(io)?;
+        let n = t.meta.n_agents as usize;
+        if n == 0 || n > MAX_AGENTS {
+            return Err(corrupt(format!("transition {k} has {n} agents")));
+        }
+        read += META + n as u64 * AGENT;
+        if read + 8 > size {
+            return Err(corrupt(format!("truncated in transition {k}")));
+        }
+        for i in 0..n {
+            let mut v = [0.0; RECORD_F32];
+            for x in v.iter_mut() {
+                *x = r.f32().map_err(io)?;
+            }
+            t.state[i] = record_from(&v);
+            t.action[i] = [r.f32().map_err(io)?, r.f32().map_err(io)?];
+            t.reward[i] = r.f32().map_err(io)?;
+            [t.terminal[i], t.completed[i]] = r.take().map_err(io)?;
+            for x in v.iter_mut() {
+                *x = r.f32().map_err(io)?;
+            }
+            t.next_state[i] = record_from(&v);
+        }
+        t.validate().map_err(|e| corrupt(format!("transition {k}: {e}")))?;
+        replay.push(t);
+    }
+    let expected = r.hash;
+    let found = u64::from_le_bytes(r.take().map_err(io)?);
+    if read + 8 != size {
+        return Err(corrupt(format!("{} bytes after the last transition", size - read - 8)));
+    }
+    if found != expected {
+        return Err(corrupt("checksum mismatch".into()));
+    }
+    Ok(replay)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use yana_shared::rng::Rng;
+
+    fn transition(rng: &mut Rng, seq: u64) -> SceneTransition {
+        let mut t = SceneTransition::default();
+        t.meta = yana_shared::state::TransitionMeta { actor_id: 1, n_agents: 1 + (seq % 3) as u32, policy_version: seq / 2, seq };
+        for i in 0..t.n_agents() {
+            t.state[i].lidar = std::array::from_fn(|_| rng.range(0.0, 10.0));
+            t.state[i].x = rng.range(-5.0, 5.0);
+            t.next_state[i].heading = rng.range(-3.0, 3.0);
+            t.action[i] = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
+            t.reward[i] = rng.range(-100.0, 100.0);
+            t.terminal[i] = (seq % 5 == 0) as u8;
+        }
+        t
+    }
+
+    fn tmp(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("yana-replay-{}-{name}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).expect("temp dir");
+        dir
+    }
+
+    #[test]
+    fn round_trip_keeps_every_transition_in_order_and_the_newest_when_smaller() {
+        let dir = tmp("roundtrip");
+        let path = dir.join("replay.bin");
+        let mut rng = Rng::new(5);
+        let mut replay = Replay::new(50);
+        for s in 0..70 {
+            replay.push(transition(&mut rng, s));
+        }
+        save(&replay, &path).expect("save");
+        let back = load(&path, 50).expect("load");
+        assert_eq!(back.iter().collect::<Vec<_>>(), replay.iter().collect::<Vec<_>>());
+        let small = load(&path, 10).expect("load smaller");
+        assert_eq!(small.iter().map(|t| t.meta.seq).collect::<Vec<_>>(), (60..70).collect::<Vec<_>>());
+        assert_eq!(fs::read_dir(&dir).expect("dir").count(), 1, "no temporary left behind");
+        fs::remove_dir_all(&dir).expect("cleanup");
+    }
+
+    #[test]
+    fn damaged_files_give_typed_errors_naming_the_file() {
+        let dir = tmp("damaged");
+        let path = dir.join("replay.bin");
+        let mut rng = Rng::new(6);
+        let mut replay = Replay::new(20);
+        for s in 0..20 {
+            replay.push(transition(&mut rng, s));
+        }
+        save(&replay, &path).expect("save");
+        let good = fs::read(&path).expect("read");
+        let try_bytes = |name: &str, b: &[u8]| {
+            let p = dir.join(name);
+            fs::write(&p, b).expect("write");
+            let e = load(&p, 20).err().expect("must fail");
+            assert!(e.to_string().contains(name), "{e}");
+            e
+        };
+        assert!(matches!(try_bytes("empty", &[]), ReplayFileError::Foreign { .. }));
+        assert!(matches!(try_bytes("noise", &(0..5000).map(|_| rng.below(256) as u8).collect::<Vec<_>>()), ReplayFileError::Foreign { .. }));
+        let mut version = good.clone();
+        version[8] = 7;
+        assert!(matches!(try_bytes("version", &version), ReplayFileError::Foreign { .. }));
+        assert!(matches!(try_bytes("half", &good[..good.len() / 2]), ReplayFileError::Corrupt { .. }));
+        let mut huge = good.clone();
+        huge[16..24].copy_from_slice(&u64::MAX.to_le_bytes());
+        assert!(matches!(try_bytes("huge", &huge), ReplayFileError::Corrupt { .. }));
+        let mut flipped = good.clone();
+        let at = good.len() - 20;
+        flipped[at] ^= 0x01;
+        assert!(matches!(try_bytes("flipped", &flipped), ReplayFileError::Corrupt { .. }));
+        let mut extra = good.clone();
+        extra.extend_from_slice(b"trailing");
+        assert!(matches!(try_bytes("extra", &extra), ReplayFileError::Corrupt { .. }));
+        // A failed save (into a directory that does not exist) leaves the good file alone.
+        assert!(save(&replay, &dir.join("no/such/replay.bin")).is_err());
+        assert!(load(&path, 20).is_ok());
+        fs::remove_dir_all(&dir).expect("cleanup");
+    }
+}

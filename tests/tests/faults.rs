@@ -1,0 +1,416 @@
+//! Faults the system survives and bad input it refuses, end to end: each test starts the
+//! launcher (as separate OS processes over shared memory), injects one fault, and checks the
+//! run's outcome, its counts and that no shared memory is left behind. docs/FAULTS.md has the
+//! table of what survives what, row by row backed by these tests.
+
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+use yana_shared::config::RunConfig;
+use yana_shared::run::RunPaths;
+use yana_tests::{exclusive, iceoryx_files, read_csv, temp_dir};
+
+fn launcher() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+}
+
+/// A small budget: epochs of 400 scene steps, weights every 20 updates, quick hang detection.
+const SMALL: [&str; 10] = [
+    "--set", "train.steps_per_epoch=400",
+    "--set", "runner.eval_episodes=1",
+    "--set", "runner.weights_every=20",
+    "--set", "rate.tolerance_steps=600",
+    "--set", "runner.replay_checkpoint_every_epochs=1",
+];
+
+fn start(dir: &std::path::Path, steps: u64, extra: &[&str]) -> Child {
+    launcher()
+        .args(["--actors", "2", "--steps", &steps.to_string(), "--quiet", "--run-dir"])
+        .arg(dir)
+        .args(SMALL)
+        .args(extra)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("launcher starts")
+}
+
+/// The launcher's children whose command line contains `role` (e.g. "learner", "actor --actor-id 0").
+fn child_pid(launcher: u32, role: &str) -> Option<u32> {
+    let kids = std::fs::read_to_string(format!("/proc/{launcher}/task/{launcher}/children")).ok()?;
+    kids.split_whitespace().filter_map(|p| p.parse::<u32>().ok()).find(|p| {
+        std::fs::read(format!("/proc/{p}/cmdline")).map(|c| String::from_utf8_lossy(&c).replace('\0', " ").contains(role)).unwrap_or(false)
+    })
+}
+
+fn wait_until(what: &str, timeout: Duration, mut f: impl FnMut() -> bool) {
+    let t0 = Instant::now();
+    while !f() {
+        assert!(t0.elapsed() < timeout, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+fn signal(pid: u32, sig: &str) {
+    assert!(Command::new("kill").args([sig, &pid.to_string()]).status().expect("kill").success());
+}
+
+fn finish(child: Child) -> (Output, String) {
+    let out = child.wait_with_output().expect("launcher exits");
+    let log = String::from_utf8_lossy(&out.stderr).into_owned();
+    (out, log)
+}
+
+fn assert_no_leak(before: &std::collections::BTreeSet<String>) {
+    let after = iceoryx_files();
+    let leaked: Vec<_> = after.difference(before).collect();
+    assert!(leaked.is_empty(), "left behind: {leaked:?}");
+}
+
+fn counts(paths: &RunPaths) -> Vec<(u64, u64, u64, u64)> {
+    read_csv(&paths.counts())
+        .iter()
+        .map(|r| (r["sent"].parse().expect("sent"), r["received"].parse().expect("received"), r["rejected"].parse().expect("rejected"), r["lost"].parse().expect("lost")))
+        .collect()
+}
+
+fn final_updates(paths: &RunPaths) -> u64 {
+    read_csv(&paths.metrics()).last().expect("metrics rows")["updates"].parse().expect("updates")
+}
+
+#[test]
+fn actor_killed_with_sigkill_is_restarted_and_the_run_completes_with_counts() {
+    let _lock = exclusive();
+    let before = iceoryx_files();
+    let dir = temp_dir("kill-actor");
+    let paths = RunPaths::new(&dir);
+    let child = start(&dir, 1200, &[]);
+    let pid = child.id();
+    wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
+    let actor = child_pid(pid, "--actor-id 0").expect("actor 0 runs");
+    signal(actor, "-KILL");
+    let (out, log) = finish(child);
+    assert!(out.status.success(), "launcher after an actor's SIGKILL:\n{log}");
+    assert!(log.contains("actor-0 exited with signal: 9") && log.contains("incarnation 1"), "{log}");
+    let rows = read_csv(&paths.counts());
+    let a0 = rows.iter().find(|r| r["actor"] == "0").expect("actor 0 row");
+    assert_eq!(a0["incarnation"], "1", "{a0:?}");
+    let (sent, received): (u64, u64) = (a0["sent"].parse().expect("sent"), a0["received"].parse().expect("received"));
+    // The dead incarnation's transitions count too: what it delivered stays in replay,
+    // what was in flight when it died is lost.
+    assert!(sent >= received && received > 0, "{a0:?}");
+    assert_eq!(a0["lost"].parse::<u64>().expect("lost"), sent - received);
+    let total: u64 = counts(&paths).iter().map(|c| c.1).sum();
+    assert!(total >= 1200, "{total}");
+    assert_no_leak(&before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn learner_killed_with_sigkill_restarts_from_its_checkpoint_and_replay_and_the_run_completes() {
+    let _lock = exclusive();
+    let before = iceoryx_files();
+    let dir = temp_dir("kill-learner");
+    let paths = RunPaths::new(&dir);
+    let child = start(&dir, 1600, &[]);
+    let pid = child.id();
+    wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
+    std::thread::sleep(Duration::from_millis(1500));
+    let learner = child_pid(pid, " learner ").expect("learner runs");
+    signal(learner, "-KILL");
+    let (out, log) = finish(child);
+    assert!(out.status.success(), "launcher after the learner's SIGKILL:\n{log}");
+    assert!(log.contains("learner exited with signal: 9") && log.contains("restarting it"), "{log}");
+    let llog = std::fs::read_to_string(dir.join("logs/learner.log")).expect("learner log");
+    // Counters continue from the checkpoint, and the replay buffer came back with it.
+    let resumed = llog.lines().find(|l| l.contains("resumed from")).unwrap_or_else(|| panic!("{llog}"));
+    let at: u64 = resumed.split(" at ").nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse().ok()).expect("steps");
+    assert!(at >= 400, "{resumed}");
+    assert!(llog.contains("restored") && llog.contains("transitions into replay"), "{llog}");
+    // Both actors said hello again and their transitions were counted by the new learner.
+    for i in 0..2 {
+        let alog = std::fs::read_to_string(dir.join(format!("logs/actor-{i}.log"))).expect("actor log");
+        assert!(alog.contains("saying hello again"), "actor {i}: {alog}");
+    }
+    let cfg = RunConfig::load(&paths.config()).expect("config");
+    let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");
+    assert!(td3.updates() >= at.saturating_sub(600) && td3.updates() == final_updates(&paths), "{}", td3.updates());
+    let state = std::fs::read_to_string(paths.checkpoint().with_file_name("learner_state.toml")).expect("state");
+    let inserted: u64 = state.lines().find_map(|l| l.strip_prefix("inserted = ")).and_then(|v| v.parse().ok()).expect("inserted");
+    assert!(inserted >= 1600, "{state}");
+    for (sent, received, _, lost) in counts(&paths) {
+        assert!(received > 0 && sent >= received && lost == sent - received, "{sent} {received} {lost}");
+    }
+    assert_no_leak(&before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn non_finite_losses_stop_the_learner_keep_the_good_checkpoint_and_fail_the_run() {
+    let _lock = exclusive();
+    let before = iceoryx_files();
+    let dir = temp_dir("nan");
+    let paths = RunPaths::new(&dir);
+    // A learning rate this large makes the weights infinite within a few updates.
+    let out = launcher()
+        .args(["--actors", "1", "--steps", "2000", "--quiet", "--run-dir"])
+        .arg(&dir)
+        .args(SMALL)
+        .args(["--set", "td3.critic_lr=1e30", "--set", "td3.actor_lr=1e30"])
+        .output()
+        .expect("launcher runs");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{log}");
+    assert!(log.contains("diverged at update") && log.contains("scene step") && !log.contains("restarting it"), "{log}");
+    // No checkpoint was written with non-finite weights: either none exists yet, or it loads
+    // and is finite.
+    if paths.checkpoint().exists() {
+        let cfg = RunConfig::load(&paths.config()).expect("config");
+        let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("loads");
+        assert!(td3.is_finite());
+    }
+    assert_no_leak(&before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn hung_actor_is_killed_after_the_heartbeat_timeout_and_restarted() {
+    let _lock = exclusive();
+    let before = iceoryx_files();
+    let dir = temp_dir("hang");
+    let paths = RunPaths::new(&dir);
+    let child = start(&dir, 1200, &["--set", "runner.heartbeat_timeout_s=3"]);
+    let pid = child.id();
+    wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
+    let actor = child_pid(pid, "--actor-id 1").expect("actor 1 runs");
+    signal(actor, "-STOP");
+    let (out, log) = finish(child);
+    assert!(out.status.success(), "launcher after a hung actor:\n{log}");
+    assert!(log.contains("actor-1 sent no heartbeat") && log.contains("actor-1 exited with signal: 9"), "{log}");
+    assert_no_leak(&before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn launcher_killed_with_sigkill_leaves_files_the_next_start_removes_and_resume_continues() {
+    let _lock = exclusive();
+    let before = iceoryx_files();
+    let dir = temp_dir("kill-launcher");
+    let paths = RunPaths::new(&dir);
+    let child = start(&dir, 1200, &[]);
+    wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
+    let pid = child.id();
+    let kids: Vec<u32> = ["learner", "evaluator", "--actor-id 0", "--actor-id 1"].iter().filter_map(|r| child_pid(pid, r)).collect();
+    signal(pid, "-KILL");
+    let _ = finish(child);
+    // The children notice that their launcher is gone and stop cleanly (the learner with a
+    // checkpoint); the launcher's own shared memory stays behind.
+    wait_until("the orphaned children to stop", Duration::from_secs(60), || kids.iter().all(|k| !std::path::Path::new(&format!("/proc/{k}")).exists() || std::fs::read_to_string(format!("/proc/{k}/stat")).map(|s| s.contains(") Z")).unwrap_or(true)));
+    // Its files stay behind until some iceoryx2 process cleans dead nodes: the resumed
+    // launcher does at start (or any other process creating a node on this machine, first).
+    let resumed = launcher().arg("--resume").arg(&dir).arg("--quiet").output().expect("resume runs");
+    let log = String::from_utf8_lossy(&resumed.stderr);
+    assert!(resumed.status.success(), "resume:\n{log}");
+    assert!(log.contains("(resumed)"), "{log}");
+    let llog = std::fs::read_to_string(dir.join("logs/learner.log")).expect("learner log");
+    assert!(llog.contains("resumed from"), "{llog}");
+    let total: u64 = counts(&paths).iter().map(|c| c.1).sum();
+    assert!(total >= 400, "{total}");
+    assert_no_leak(&before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn restart_limit_stops_the_run_with_a_clear_error() {
+    let _lock = exclusive();
+    let before = iceoryx_files();
+    let dir = temp_dir("restart-limit");
+    let paths = RunPaths::new(&dir);
+    let child = start(&dir, 1_000_000, &["--set", "runner.max_restarts=1"]);
+    let pid = child.id();
+    wait_until("training under way", Duration::from_secs(120), || paths.metrics().exists());
+    for _ in 0..2 {
+        let mut actor = None;
+        wait_until("actor 0", Duration::from_secs(30), || {
+            actor = child_pid(pid, "--actor-id 0");
+            actor.is_some()
+        });
+        let a = actor.expect("actor 0");
+        // Not while it creates its iceoryx2 node: a process killed in the middle of that
+        // leaves a half-made node that no one can identify as dead (see docs/FAULTS.md).
+        std::thread::sleep(Duration::from_secs(2));
+        signal(a, "-KILL");
+        wait_until("actor 0 reaped", Duration::from_secs(30), || child_pid(pid, "--actor-id 0") != Some(a));
+    }
+    let (out, log) = finish(child);
+    assert!(!out.status.success(), "{log}");
+    assert!(log.contains("actor-0 failed") && log.contains("runner.max_restarts"), "{log}");
+    assert_no_leak(&before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_transitions_are_rejected_and_counted_and_shared_memory_is_owner_only() {
+    use std::os::unix::fs::PermissionsExt;
+    let _lock = exclusive();
+    let before = iceoryx_files();
+    let dir = temp_dir("bad-msg");
+    let paths = RunPaths::new(&dir);
+    let child = start(&dir, 1200, &[]);
+    let pid = child.id();
+    wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
+    // Every file of the run is readable and writable by its owner only.
+    for f in iceoryx_files().difference(&before) {
+        if let Ok(m) = std::fs::metadata(f) {
+            assert_eq!(m.permissions().mode() & 0o077, 0, "{f} is accessible to others: {:o}", m.permissions().mode());
+        }
+    }
+    // No process of the run listens on a network port.
+    let ours: Vec<u32> = std::iter::once(pid).chain(["learner", "evaluator", "--actor-id 0", "--actor-id 1"].iter().filter_map(|r| child_pid(pid, r))).collect();
+    let mut sockets = std::collections::BTreeSet::new();
+    for p in &ours {
+        for fd in std::fs::read_dir(format!("/proc/{p}/fd")).into_iter().flatten().flatten() {
+            if let Ok(t) = std::fs::read_link(fd.path()) {
+                if let Some(i) = t.to_string_lossy().strip_prefix("socket:[") {
+                    sockets.insert(i.trim_end_matches(']').to_string());
+                }
+            }
+        }
+    }
+    for table in ["tcp", "tcp6", "udp", "udp6"] {
+        for line in std::fs::read_to_string(format!("/proc/net/{table}")).unwrap_or_default().lines().skip(1) {
+            let inode = line.split_whitespace().nth(9).unwrap_or("");
+            assert!(!sockets.contains(inode), "a run process has a {table} socket: {line}");
+        }
+    }
+    // Publish bad transitions on the run's service, as a rogue or broken actor would.
+    let run_id = std::fs::read_to_string(paths.run_id()).expect("run id");
+    yana_shared::ipc::quiet_logs();
+    let node = yana_shared::ipc::node("faults-test").expect("node");
+    let svc = yana_shared::ipc::transitions(&node, &run_id).expect("service");
+    let publisher = yana_shared::ipc::transition_publisher(&svc).expect("publisher");
+    let mut nan = yana_shared::state::SceneTransition::default();
+    nan.meta.actor_id = 5;
+    nan.meta.n_agents = 1;
+    nan.reward[0] = f32::NAN;
+    let mut crowd = nan;
+    crowd.reward[0] = 0.0;
+    crowd.meta.n_agents = yana_shared::MAX_AGENTS as u32 + 1;
+    let mut inf = crowd;
+    inf.meta.n_agents = 1;
+    inf.state[0].x = f32::INFINITY;
+    std::thread::sleep(Duration::from_millis(300));
+    std::thread::sleep(Duration::from_millis(300));
+    publisher.loan_slice_uninit(3).expect("loan").write_from_slice(&[nan, crowd, inf]).send().expect("send");
+    drop((publisher, svc, node));
+    let (out, log) = finish(child);
+    assert!(out.status.success(), "{log}");
+    let row = read_csv(&paths.counts()).into_iter().find(|r| r["actor"] == "5").expect("a row for the rogue sender");
+    assert_eq!((row["received"].as_str(), row["rejected"].as_str()), ("3", "3"), "{row:?}");
+    let rejected = read_csv(&paths.metrics()).into_iter().rev().find(|r| r["name"] == "counts/rejected").expect("counts/rejected");
+    assert_eq!(rejected["value"], "3");
+    assert_no_leak(&before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn refused(args: &[&str], needles: &[&str]) {
+    let out = launcher().args(args).output().expect("launcher runs");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{args:?} must fail:\n{log}");
+    assert!(!log.contains("panicked"), "{args:?} panicked:\n{log}");
+    for n in needles {
+        assert!(log.contains(n), "{args:?}: the error should name {n:?}:\n{log}");
+    }
+}
+
+#[test]
+fn bad_configs_are_clear_errors_naming_the_file_or_flag_and_the_field() {
+    let dir = temp_dir("bad-config");
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).expect("write");
+        p.display().to_string()
+    };
+    let unknown = write("unknown.toml", "[sim]\nrobotz = 3\n");
+    refused(&["--config", &unknown], &["unknown.toml", "robotz"]);
+    let typ = write("type.toml", "[td3]\nbatch_scenes = \"many\"\n");
+    refused(&["--config", &typ], &["type.toml", "batch_scenes"]);
+    let neg = write("negative.toml", "[td3]\nbatch_scenes = -1\n");
+    refused(&["--config", &neg], &["negative.toml", "batch_scenes"]);
+    let v = write("v.toml", "[sim]\nv_min = 1.0\nv_max = 0.5\n");
+    refused(&["--config", &v], &["v.toml", "sim.v_min"]);
+    refused(&["--config", "/nonexistent/yana.toml"], &["/nonexistent/yana.toml"]);
+    refused(&["--actors", "0"], &["runner.actors"]);
+    refused(&["--set", "sim.robots=9"], &["sim.robots"]);
+    refused(&["--set", "runner.restart_window_s=0"], &["runner.restart_window_s"]);
+    refused(&["--resume", "/nonexistent/run"], &["--resume", "/nonexistent/run/config.toml"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_checkpoints_on_resume_are_clear_errors_naming_the_file() {
+    let dir = temp_dir("bad-ckpt");
+    let paths = RunPaths::new(&dir);
+    let cfg = RunConfig::default();
+    std::fs::write(paths.config(), cfg.to_toml()).expect("config");
+    let ckpt = paths.checkpoint();
+    std::fs::create_dir_all(ckpt.parent().expect("dir")).expect("mkdir");
+    let td3 = yana_learner::td3::Td3::new(cfg.td3.clone(), 1, &burn::tensor::Device::flex());
+    yana_learner::checkpoint::save(&td3, &ckpt).expect("save");
+    let good = std::fs::read(&ckpt).expect("read");
+    let d = dir.display().to_string();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("truncated", good[..good.len() / 2].to_vec(), "truncated"),
+        ("version", { let mut b = good.clone(); b[8] = 9; b }, "format version 9"),
+        ("random", (0..4096u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8).collect(), "not a yana checkpoint"),
+    ];
+    for (name, bytes, needle) in cases {
+        std::fs::write(&ckpt, &bytes).expect("write");
+        refused(&["--resume", &d], &["learner.ckpt", needle]);
+        let _ = name;
+    }
+    std::fs::write(&ckpt, &good).expect("write");
+    std::fs::write(paths.config(), RunConfig { td3: yana_shared::config::Td3Config { edge_embedder: false, ..cfg.td3.clone() }, ..cfg.clone() }.to_toml()).expect("config");
+    refused(&["--resume", &d], &["learner.ckpt", "edge_embedder"]);
+    refused(&["--resume", &d, "--actors", "3"], &["--resume", "--actors"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_scenarios_and_model_files_are_clear_errors() {
+    let dir = temp_dir("bad-scenario");
+    let model = dir.join("model");
+    std::fs::create_dir_all(&model).expect("mkdir");
+    let net = yana_shared::model::NetConfig { edge_embedder: true };
+    let bytes = net.init_actor(&burn::tensor::Device::flex()).to_bytes().expect("bytes");
+    std::fs::write(model.join("actor.bpk"), &bytes).expect("weights");
+    std::fs::write(model.join("model.toml"), "edge_embedder = true\n").expect("info");
+    let m = model.display().to_string();
+    let scen = |name: &str, text: &str| {
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).expect("mkdir");
+        std::fs::write(d.join("s.toml"), text).expect("write");
+        d.display().to_string()
+    };
+    let robot = |s: [f32; 2], g: [f32; 2]| format!("[[robots]]\nstart = [{}, {}]\ngoal = [{}, {}]\n", s[0], s[1], g[0], g[1]);
+    let overlap = scen("overlap", &format!("name = \"o\"\n{}{}", robot([0.0, 0.0], [3.0, 3.0]), robot([0.1, 0.0], [-3.0, -3.0])));
+    refused(&["eval", "--model", &m, "--scenarios", &overlap, "--robots", "2", "--repeats", "1"], &["s.toml", "robots[1]", "start", "overlaps"]);
+    let inside = scen("inside", &format!("name = \"i\"\n{}[[obstacles]]\nkind = \"cylinder\"\ncenter = [0.0, 0.0]\nradius = 0.5\n", robot([0.0, 0.0], [3.0, 3.0])));
+    let out = launcher().args(["eval", "--model", &m, "--scenarios", &inside, "--robots", "1", "--repeats", "1"]).output().expect("runs");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && log.contains("s.toml") && (log.contains("obstacles[0]") || log.contains("obstacles")), "{log}");
+    let outside = scen("outside", &format!("name = \"g\"\n{}", robot([0.0, 0.0], [30.0, 0.0])));
+    refused(&["eval", "--model", &m, "--scenarios", &outside, "--robots", "1", "--repeats", "1"], &["s.toml", "robots[0]", "goal", "outside the room"]);
+    // A truncated model file.
+    std::fs::write(model.join("actor.bpk"), &bytes[..bytes.len() / 3]).expect("truncate");
+    refused(&["eval", "--model", &m, "--scenarios", &outside, "--robots", "1"], &["actor.bpk"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_unwritable_run_directory_is_a_clear_error() {
+    let dir = temp_dir("unwritable");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "not a directory").expect("write");
+    let run = file.join("run");
+    refused(&["--steps", "10", "--run-dir", &run.display().to_string()], &["cannot create run directory", "a-file/run"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
