@@ -40,6 +40,8 @@ pub struct ActorArgs {
 const HELLO_TIMEOUT: Duration = Duration::from_secs(120);
 /// Longest a blocking wait lasts before the loop looks at control and signals again.
 const WAIT_SLICE: Duration = Duration::from_millis(50);
+/// Longest an actor waits, after its goodbye, for the learner to have received everything.
+const GOODBYE_WAIT: Duration = Duration::from_secs(5);
 /// A heartbeat report goes out when nothing was reported for this long.
 const HEARTBEAT: Duration = Duration::from_secs(1);
 
@@ -219,5 +221,16 @@ pub fn run(args: &ActorArgs) -> Result<()> {
     }
     flush(&mut pending, &mut sent)?;
     send_report(&ActorReport { sent, ..report }, ReportKind::Goodbye)?;
+    // This process's shared-memory segment goes away when it exits: stay until the learner
+    // has counted every transition sent to it (its progress says so), a learner took over,
+    // or a few seconds passed.
+    let deadline = Instant::now() + GOODBYE_WAIT;
+    while Instant::now() < deadline {
+        latest_progress(&mut progress)?;
+        if progress.learner_id != learner || progress.received[id] + base >= sent {
+            break;
+        }
+        let _ = wake_me.timed_wait(|_| {}, WAIT_SLICE);
+    }
     Ok(())
 }

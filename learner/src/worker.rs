@@ -461,8 +461,14 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
                 }
             }
         }
-        if last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS) {
-            // Still the launcher's heartbeat while the actors say goodbye.
+        // An actor flushes its transitions before its goodbye, so once every goodbye was seen
+        // (reports are read before transitions) the drain above got the last of them; what
+        // is still missing was lost (in flight to a learner that died, say).
+        let all_done = counts.iter().filter(|c| c.acked).all(|c| c.goodbye);
+        let past_deadline = Instant::now() > deadline;
+        if all_done || past_deadline || last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS) {
+            // Still the launcher's heartbeat while the actors say goodbye, and at the end the
+            // final counts each actor waits for before it exits.
             let mut p = Progress { learner_id, heartbeat, updates: td3.updates(), inserted: state.inserted, total_steps: total, epoch: state.epoch + 1, weights_version: state.weights_version, episodes, ..Progress::default() };
             for (i, c) in counts.iter().enumerate() {
                 (p.received[i], p.incarnation[i], p.acked[i]) = (c.received, c.incarnation, c.acked as u8);
@@ -471,11 +477,8 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             heartbeat = heartbeat.wrapping_add(1);
             last_progress = Instant::now();
         }
-        // An actor flushes its transitions before its goodbye, so once every goodbye was seen
-        // (reports are read before transitions) the drain above got the last of them; what
-        // is still missing was lost (in flight to a learner that died, say).
-        let all_done = counts.iter().filter(|c| c.acked).all(|c| c.goodbye);
-        if all_done || Instant::now() > deadline {
+        if all_done || past_deadline {
+            let _ = wake_actors.notify();
             break;
         }
         let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(50));
