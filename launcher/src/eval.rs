@@ -85,6 +85,11 @@ pub struct Summary {
     pub collisions: (f64, f64),
 }
 
+/// A model name as it appears in file names: letters, digits, `-` and `_` kept, the rest `_`.
+pub fn file_safe(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+}
+
 fn mean_std(v: &[f64]) -> (f64, f64) {
     let n = v.len().max(1) as f64;
     let m = v.iter().sum::<f64>() / n;
@@ -235,7 +240,7 @@ pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
                 firsts.push(of[0].clone());
             }
             let panels: Vec<(&Scenario, &Trial)> = plan.scenarios.iter().zip(firsts.iter()).collect();
-            let fig = plan.out.join(format!("trajectories_{}_{k}robots.png", model.name));
+            let fig = plan.out.join(format!("trajectories_{}_{k}robots.png", file_safe(&model.name)));
             trajectory_figure(&fig, &panels).with_context(|| format!("cannot write {}", fig.display()))?;
         }
     }
