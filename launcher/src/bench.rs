@@ -45,6 +45,9 @@ pub struct BenchArgs {
     /// Seconds of each end-to-end training run.
     #[arg(long)]
     pub e2e_seconds: Option<f64>,
+    /// Measure nothing: redraw `bench.png` from the `bench.csv` in `--out`.
+    #[arg(long)]
+    pub replot: bool,
 }
 
 /// Arguments of the internal publisher process of the transport bench.
@@ -451,14 +454,17 @@ struct E2e {
     cpu: Vec<(String, f64)>,
 }
 
-/// A training run with the rate limiter off for `seconds`, then SIGINT.
-fn e2e(actors: usize, seconds: f64) -> Result<E2e> {
+/// A training run with the rate limiter off for `seconds`, then SIGINT. With `ingest_only`
+/// the learner receives into replay but never updates (`rate.learning_starts` out of reach):
+/// the actors' and the transport's own scaling, with the learner not the limit.
+fn e2e(actors: usize, seconds: f64, ingest_only: bool) -> Result<E2e> {
     let dir = std::env::temp_dir().join(bench_id("e"));
     let exe = std::env::current_exe()?;
     let mut child = Command::new(exe)
         .args(["train", "--actors", &actors.to_string(), "--steps", "1000000000", "--quiet", "--run-dir"])
         .arg(&dir)
         .args(["--set", "rate.enabled=false", "--set", "train.steps_per_epoch=1000000000", "--set", "runner.metrics_every=20"])
+        .args(if ingest_only { &["--set", "rate.learning_starts=1000000000"][..] } else { &[][..] })
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -495,7 +501,30 @@ fn e2e(actors: usize, seconds: f64) -> Result<E2e> {
         let s = series(name);
         if s.is_empty() { f64::NAN } else { median(s) }
     };
-    let out = E2e { steps_per_s: pick("charts/SPS"), updates_per_s: pick("charts/updates_per_s"), policy_lag: pick("charts/policy_lag"), cpu };
+    let steps_per_s = if ingest_only {
+        // No updates, so no per-update metrics: the scene-step counter of the per-episode rows,
+        // from the first after the warm-up to the last before the stop.
+        let eps: Vec<(f64, f64)> = text
+            .lines()
+            .skip(1)
+            .filter_map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f.len() == 5 && f[3] == "charts/episodic_return").then(|| Some((f[0].parse().ok()?, f[1].parse().ok()?)))?
+            })
+            .filter(|(t, _)| *t >= warm)
+            .collect();
+        match (eps.first(), eps.last()) {
+            (Some(a), Some(b)) if b.0 > a.0 => (b.1 - a.1) / (b.0 - a.0),
+            // Too short a run for two episodes in the window (quick mode): the whole run.
+            _ => {
+                let last = rows.iter().rfind(|r| r.1 == "counts/received");
+                last.map(|r| r.2 / r.0.max(1e-9)).unwrap_or(f64::NAN)
+            }
+        }
+    } else {
+        pick("charts/SPS")
+    };
+    let out = E2e { steps_per_s, updates_per_s: pick("charts/updates_per_s"), policy_lag: pick("charts/policy_lag"), cpu };
     let _ = std::fs::remove_dir_all(&dir);
     Ok(out)
 }
@@ -509,6 +538,9 @@ fn cpu_model() -> String {
 
 /// Runs every bench and writes the table, CSV and plot.
 pub fn run(a: &BenchArgs) -> Result<()> {
+    if a.replot {
+        return plot_scaling(&a.out.join("bench.csv"), &a.out.join("bench.png"));
+    }
     let q = a.quick;
     let runs = if q { 1 } else { 5 };
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
@@ -573,16 +605,21 @@ pub fn run(a: &BenchArgs) -> Result<()> {
 
     eprintln!("5. end to end, rate limiter off ({cores} cores: learner, evaluator and actors share them)");
     let secs = a.e2e_seconds.unwrap_or(if q { 3.0 } else { 20.0 });
-    let mut scaling = Vec::new();
     for actors in [1usize, 2, 4] {
-        let e = e2e(actors, secs)?;
+        let e = e2e(actors, secs, false)?;
         push(&mut rows, format!("e2e_scene_steps_per_s_actors_{actors}"), e.steps_per_s, "scene steps/s");
         push(&mut rows, format!("e2e_updates_per_s_actors_{actors}"), e.updates_per_s, "updates/s");
         push(&mut rows, format!("e2e_policy_lag_actors_{actors}"), e.policy_lag, "versions");
         for (role, c) in &e.cpu {
             push(&mut rows, format!("e2e_cpu_{role}_actors_{actors}"), c * 100.0, "% of a core");
         }
-        scaling.push((actors as f64, e.steps_per_s, e.updates_per_s));
+    }
+    for actors in [1usize, 2] {
+        let e = e2e(actors, secs, true)?;
+        push(&mut rows, format!("e2e_ingest_only_scene_steps_per_s_actors_{actors}"), e.steps_per_s, "scene steps/s");
+        for (role, c) in &e.cpu {
+            push(&mut rows, format!("e2e_ingest_only_cpu_{role}_actors_{actors}"), c * 100.0, "% of a core");
+        }
     }
     push(&mut rows, "cores".into(), cores as f64, "cores");
 
@@ -593,18 +630,8 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     }
     let csv_path = a.out.join("bench.csv");
     yana_shared::run::write_atomic(&csv_path, csv.as_bytes()).with_context(|| format!("cannot write {}", csv_path.display()))?;
-    let top = scaling.iter().map(|s| s.1).fold(1.0f64, f64::max) * 1.1;
     let png = a.out.join("bench.png");
-    plot::line_chart(
-        &png,
-        &[
-            (plot::ROBOT_COLOURS[2], scaling.iter().map(|s| (s.0, s.1)).collect()),
-            (plot::ROBOT_COLOURS[0], scaling.iter().map(|s| (s.0, s.2)).collect()),
-        ],
-        0.0,
-        top,
-    )
-    .with_context(|| format!("cannot write {}", png.display()))?;
+    plot_scaling(&csv_path, &png)?;
     println!("| name | value | unit |\n|---|---|---|");
     for r in &rows {
         println!("| {} | {:.3} | {} |", r.name, r.value, r.unit);
@@ -639,4 +666,28 @@ pub fn check_csv(path: &Path) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `bench.png`: end-to-end speed-up over one actor, from a bench CSV. x = actors (1, 2, 4),
+/// y = 0 to 2.5 with grid lines every 0.25; grey: ideal (y = x); blue: scene steps/s while
+/// training; green: scene steps/s with the learner only ingesting; red: learner updates/s.
+pub fn plot_scaling(csv: &Path, png: &Path) -> Result<()> {
+    let text = std::fs::read_to_string(csv).with_context(|| format!("cannot read {}", csv.display()))?;
+    let get = |name: &str| -> Option<f64> {
+        text.lines().find_map(|l| l.strip_prefix(&format!("{name},"))?.split(',').next()?.parse().ok())
+    };
+    let speedup = |prefix: &str, actors: &[usize]| -> Vec<(f64, f64)> {
+        let base = get(&format!("{prefix}1"));
+        actors
+            .iter()
+            .filter_map(|&n| Some((n as f64, get(&format!("{prefix}{n}"))? / base?)))
+            .collect()
+    };
+    let series = [
+        ([160, 160, 160], vec![(1.0, 1.0), (2.0, 2.0), (2.5, 2.5)]),
+        (plot::ROBOT_COLOURS[2], speedup("e2e_scene_steps_per_s_actors_", &[1, 2, 4])),
+        (plot::ROBOT_COLOURS[1], speedup("e2e_ingest_only_scene_steps_per_s_actors_", &[1, 2])),
+        (plot::ROBOT_COLOURS[0], speedup("e2e_updates_per_s_actors_", &[1, 2, 4])),
+    ];
+    plot::line_chart(png, &series, 0.0, 2.5).with_context(|| format!("cannot write {}", png.display()))
 }
