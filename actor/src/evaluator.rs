@@ -21,7 +21,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
     let svc = RunServices::open(&node, run_id)?;
     let weights = ipc::weights_subscriber(&svc.weights)?;
     let control = ipc::control_subscriber(&svc.control)?;
-    let wake = svc.wake_actors.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+    let wake = ipc::wake_listener(&svc.wake_actors)?;
     let mut policy = Policy::new(NetConfig { edge_embedder: cfg.td3.edge_embedder });
     let start = Instant::now();
     let parent = ParentWatch::new();

@@ -63,8 +63,8 @@ pub fn run(args: &ActorArgs) -> Result<()> {
     let weights = ipc::weights_subscriber(&svc.weights)?;
     let progress_sub = ipc::progress_subscriber(&svc.progress)?;
     let control = ipc::control_subscriber(&svc.control)?;
-    let wake_learner = svc.wake_learner.notifier_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let wake_me = svc.wake_actors.listener_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let wake_learner = ipc::wake_notifier(&svc.wake_learner)?;
+    let wake_me = ipc::wake_listener(&svc.wake_actors)?;
 
     let seed = actor_seed(cfg.train.seed, args.actor_id, args.incarnation);
     let mut scene = Scene::new(&cfg, seed)?;

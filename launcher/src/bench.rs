@@ -96,6 +96,18 @@ fn spawn_self(args: &[String]) -> Result<Child> {
     Command::new(exe).args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::inherit()).spawn().context("spawn bench process")
 }
 
+/// `pubs` publisher processes of the transport bench, each sending `count` transitions.
+fn spawn_publishers(transport: &str, target: &str, pubs: usize, count: u64, batch: usize) -> Result<Vec<Child>> {
+    (0..pubs)
+        .map(|i| {
+            spawn_self(&[
+                "bench-publisher".into(), "--transport".into(), transport.into(), "--target".into(), target.into(),
+                "--actor-id".into(), i.to_string(), "--count".into(), count.to_string(), "--batch".into(), batch.to_string(),
+            ])
+        })
+        .collect()
+}
+
 fn wait_all(children: Vec<Child>) -> Result<()> {
     for mut c in children {
         let s = c.wait()?;
@@ -123,8 +135,8 @@ pub fn publisher(a: &PublisherArgs) -> Result<()> {
             let publisher = ipc::transition_publisher(&svc.transitions)?;
             let reports = ipc::report_publisher(&svc.reports)?;
             let progress = ipc::progress_subscriber(&svc.progress)?;
-            let wake = svc.wake_learner.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
-            let woken = svc.wake_actors.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+            let wake = ipc::wake_notifier(&svc.wake_learner)?;
+            let woken = ipc::wake_listener(&svc.wake_actors)?;
             let id = a.actor_id as usize;
             // The actors' handshake: hello until the receiver says it listens to us; at the
             // end, stay until it has received everything (our segment goes when we exit).
@@ -195,17 +207,10 @@ fn shm_transport(pubs: usize, count: u64, batch: usize) -> Result<f64> {
     let sub = ipc::transition_subscriber(&svc.transitions)?;
     let reports = ipc::report_subscriber(&svc.reports)?;
     let progress = ipc::progress_publisher(&svc.progress)?;
-    let wake = svc.wake_learner.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
-    let wake_pubs = svc.wake_actors.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+    let wake = ipc::wake_listener(&svc.wake_learner)?;
+    let wake_pubs = ipc::wake_notifier(&svc.wake_actors)?;
     let mut replay = Replay::new(100_000);
-    let children = (0..pubs)
-        .map(|i| {
-            spawn_self(&[
-                "bench-publisher".into(), "--transport".into(), "shm".into(), "--target".into(), id.clone(),
-                "--actor-id".into(), i.to_string(), "--count".into(), count.to_string(), "--batch".into(), batch.to_string(),
-            ])
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let children = spawn_publishers("shm", &id, pubs, count, batch)?;
     let total = count * pubs as u64;
     let mut state = yana_shared::ipc::Progress::default();
     let mut got = 0u64;
@@ -255,14 +260,7 @@ fn shm_transport(pubs: usize, count: u64, batch: usize) -> Result<f64> {
 fn uds_transport(pubs: usize, count: u64) -> Result<(f64, f64)> {
     let path = std::env::temp_dir().join(format!("{}.sock", bench_id("u")));
     let listener = UnixListener::bind(&path).with_context(|| format!("bind {}", path.display()))?;
-    let children = (0..pubs)
-        .map(|i| {
-            spawn_self(&[
-                "bench-publisher".into(), "--transport".into(), "uds".into(), "--target".into(), path.display().to_string(),
-                "--actor-id".into(), i.to_string(), "--count".into(), count.to_string(), "--batch".into(), "1".into(),
-            ])
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let children = spawn_publishers("uds", &path.display().to_string(), pubs, count, 1)?;
     let replay = std::sync::Mutex::new(Replay::new(100_000));
     let first = std::sync::Mutex::new(None::<Instant>);
     let bytes = std::sync::atomic::AtomicU64::new(0);
@@ -329,8 +327,8 @@ pub fn weights_actor(a: &WeightsActorArgs) -> Result<()> {
     let weights = ipc::weights_subscriber(&svc.weights)?;
     let control = ipc::control_subscriber(&svc.control)?;
     let reports = ipc::report_publisher(&svc.reports)?;
-    let wake_learner = svc.wake_learner.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
-    let wake = svc.wake_actors.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+    let wake_learner = ipc::wake_notifier(&svc.wake_learner)?;
+    let wake = ipc::wake_listener(&svc.wake_actors)?;
     let mut policy = Policy::new(NetConfig { edge_embedder: true });
     let report = |v: u64| -> Result<()> {
         reports
@@ -371,8 +369,8 @@ fn weights_latency(actors: usize, versions: u64) -> Result<Vec<f64>> {
     let publisher = ipc::weights_publisher(&svc.weights)?;
     let reports = ipc::report_subscriber(&svc.reports)?;
     let control = ipc::control_publisher(&svc.control)?;
-    let wake_actors = svc.wake_actors.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
-    let wake = svc.wake_learner.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+    let wake_actors = ipc::wake_notifier(&svc.wake_actors)?;
+    let wake = ipc::wake_listener(&svc.wake_learner)?;
     let bytes = NetConfig { edge_embedder: true }.init_actor(&burn::tensor::Device::flex()).to_bytes().map_err(|e| anyhow!("{e}"))?;
     let children = (0..actors)
         .map(|i| spawn_self(&["bench-weights-actor".into(), "--run-id".into(), id.clone(), "--actor-id".into(), i.to_string()]))

@@ -164,7 +164,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     let control = ipc::control_publisher(&svc.control)?;
     let progress_sub = ipc::progress_subscriber(&svc.progress)?;
     let report_sub = ipc::report_subscriber(&svc.reports)?;
-    let wake_actors = svc.wake_actors.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+    let wake_actors = ipc::wake_notifier(&svc.wake_actors)?;
     let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
 
     eprintln!(

@@ -162,8 +162,8 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
     let progress_pub = ipc::progress_publisher(&svc.progress)?;
     let control_pub = ipc::control_publisher(&svc.control)?;
     let control_sub = ipc::control_subscriber(&svc.control)?;
-    let wake_actors = svc.wake_actors.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
-    let wake_me = svc.wake_learner.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+    let wake_actors = ipc::wake_notifier(&svc.wake_actors)?;
+    let wake_me = ipc::wake_listener(&svc.wake_learner)?;
 
     let device = Device::flex();
     let ckpt = paths.checkpoint();

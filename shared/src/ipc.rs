@@ -18,6 +18,8 @@
 
 use crate::state::SceneTransition;
 use iceoryx2::node::Node;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -372,6 +374,16 @@ pub fn wake(node: &Node<Ipc>, run_id: &str, which: Wake) -> Result<event::PortFa
         .max_nodes(MAX_NODES)
         .open_or_create()
         .map_err(ice(service_name(run_id, svc)))
+}
+
+/// A notifier of a wake-up event service (`RunServices::wake_learner` or `wake_actors`).
+pub fn wake_notifier(svc: &event::PortFactory<Ipc>) -> Result<Notifier<Ipc>, IpcError> {
+    svc.notifier_builder().create().map_err(ice("create wake notifier"))
+}
+
+/// A listener of a wake-up event service: wait on it with `timed_wait`.
+pub fn wake_listener(svc: &event::PortFactory<Ipc>) -> Result<Listener<Ipc>, IpcError> {
+    svc.listener_builder().create().map_err(ice("create wake listener"))
 }
 
 /// Every service of a run, opened (or created) by one process; the launcher holds one of
