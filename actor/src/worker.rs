@@ -10,7 +10,7 @@
 //! Faults: when a restarted learner takes over (its progress carries another `learner_id`)
 //! the actor says hello again and adopts that learner's weights whatever their version; its
 //! throttle counts only what the current learner has not yet received from it, so transitions
-//! lost with a dead learner never hold it back. It stops when the launcher that started it dies.
+//! lost with a dead learner (or a broken link between hosts) never hold it back. It stops when the launcher that started it dies.
 
 use crate::policy::{Exploration, Policy};
 use crate::sim::{Ending, Scene};
@@ -122,13 +122,14 @@ pub fn run(args: &ActorArgs) -> Result<()> {
 
     let mut pending: Vec<SceneTransition> = Vec::with_capacity(cfg.runner.flush_steps);
     let mut sent = 0u64;
-    // Transitions sent before the current learner acknowledged us and not counted by it:
-    // in flight = sent - base - progress.received[id].
-    let mut base = sent.saturating_sub(progress.received[id]);
+    // What the current learner has accounted for: every transition below its next_seq
+    // arrived or is lost for good (a gap a network link left), and what was sent before it
+    // acknowledged us went to a learner that is gone. In flight = sent - accounted.
+    let mut handshake_sent = 0u64;
+    let accounted = |p: &Progress, handshake_sent: u64| p.next_seq[id].max(handshake_sent);
     // Weights above this version are adopted; reset when another learner takes over.
     let mut adopt_above = 0u64;
     let mut last_report = Instant::now();
-    let n_actors = cfg.runner.actors.max(1) as f64;
     let flush = |pending: &mut Vec<SceneTransition>, sent: &mut u64| -> Result<()> {
         if pending.is_empty() {
             return Ok(());
@@ -152,7 +153,7 @@ pub fn run(args: &ActorArgs) -> Result<()> {
             eprintln!("actor {}: learner {} took over from {learner}; saying hello again", args.actor_id, progress.learner_id);
             let Some(l) = handshake(&mut progress, sent)? else { break };
             learner = l;
-            base = sent.saturating_sub(progress.received[id]);
+            handshake_sent = sent;
             adopt_above = 0;
         }
         // Adopt the newest weights, if any arrived.
@@ -175,8 +176,10 @@ pub fn run(args: &ActorArgs) -> Result<()> {
         } else {
             total
         };
+        // Every live actor of the run, on this host and others, takes an equal share.
+        let n_actors = if progress.actors > 0 { progress.actors as f64 } else { cfg.runner.actors.max(1) as f64 };
         let share = ((ceiling - progress.inserted as f64).max(0.0) / n_actors).ceil() as u64;
-        let in_flight = (sent - base).saturating_sub(progress.received[id]);
+        let in_flight = sent.saturating_sub(accounted(&progress, handshake_sent));
         if policy.version() == 0 || in_flight + pending.len() as u64 >= share {
             flush(&mut pending, &mut sent)?;
             if last_report.elapsed() > HEARTBEAT {
@@ -193,6 +196,7 @@ pub fn run(args: &ActorArgs) -> Result<()> {
         let out = scene.step(&actions);
         let mut t = out.transition;
         t.meta.actor_id = args.actor_id;
+        t.meta.incarnation = args.incarnation;
         t.meta.policy_version = policy.version();
         t.meta.seq = sent + pending.len() as u64;
         pending.push(t);
@@ -227,7 +231,7 @@ pub fn run(args: &ActorArgs) -> Result<()> {
     let deadline = Instant::now() + GOODBYE_WAIT;
     while Instant::now() < deadline {
         latest_progress(&mut progress)?;
-        if progress.learner_id != learner || progress.received[id] + base >= sent {
+        if progress.learner_id != learner || accounted(&progress, handshake_sent) >= sent {
             break;
         }
         let _ = wake_me.timed_wait(|_| {}, WAIT_SLICE);

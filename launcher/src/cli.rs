@@ -46,6 +46,18 @@ pub enum Command {
     /// (internal) Run the evaluator process of a run.
     #[command(hide = true)]
     Evaluator(RoleArgs),
+    /// (internal) Run the gateway of a host of a multi-host run.
+    #[command(hide = true)]
+    Gateway(crate::gateway::GatewayArgs),
+}
+
+/// A host's part in a run that spans several machines.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum HostRole {
+    /// The learner, the evaluator and `--actors` local actors; actor hosts join at `--listen`.
+    Learner,
+    /// Only `--actors` actors, which join the learner host at `--connect`.
+    Actors,
 }
 
 /// Arguments of `launcher train`.
@@ -78,6 +90,30 @@ pub struct TrainArgs {
     /// its latest checkpoint, under a new run id. Config options cannot be combined with it.
     #[arg(long, value_name = "RUN_DIR")]
     pub resume: Option<PathBuf>,
+    /// This host's part in a run over several machines (see deploy/README.md): `learner`
+    /// (needs --listen) or `actors` (needs --connect). Without it, one host does everything
+    /// and no network port is opened.
+    #[arg(long, value_enum)]
+    pub role: Option<HostRole>,
+    /// Learner host: the Zenoh endpoint where actor hosts join, e.g. `tcp/0.0.0.0:7447`.
+    /// `--actors 0` then leaves all acting to the other hosts.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Option<String>,
+    /// Actor host: the learner host's endpoint, e.g. `tcp/10.0.0.1:7447`. The run's
+    /// configuration comes from there.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Option<String>,
+    /// Actor host: this host's name in the run (default: the machine's host name). A host
+    /// that comes back under the same name gets the same actor indices.
+    #[arg(long)]
+    pub host: Option<String>,
+    /// Actor host: join only the run with this id; a learner host running another one
+    /// refuses this host.
+    #[arg(long = "run", value_name = "RUN_ID")]
+    pub join_run: Option<String>,
+    /// Actor host: how long to wait for the learner host to answer, seconds (default 60).
+    #[arg(long, value_name = "SECONDS")]
+    pub connect_timeout: Option<f64>,
 }
 
 /// Arguments of `launcher sim`.

@@ -7,6 +7,7 @@ pub mod bench;
 pub mod cli;
 pub mod demo;
 pub mod eval;
+pub mod gateway;
 pub mod overrides;
 pub mod plot;
 pub mod supervise;
@@ -22,7 +23,15 @@ pub fn main_entry() {
         eprintln!("error: {e:#}");
         // A diverged learner says so, so that the launcher does not restart it.
         let diverged = e.downcast_ref::<yana_learner::worker::Diverged>().is_some();
-        std::process::exit(if diverged { yana_learner::worker::EXIT_DIVERGED } else { 1 });
+        // A gateway refused by the learner host says so, so that its host stops.
+        let refused = matches!(e.downcast_ref::<gateway::JoinError>(), Some(gateway::JoinError::Refused(_)));
+        std::process::exit(if diverged {
+            yana_learner::worker::EXIT_DIVERGED
+        } else if refused {
+            gateway::EXIT_REFUSED
+        } else {
+            1
+        });
     }
 }
 
@@ -46,6 +55,7 @@ pub fn run(cli: Cli) -> Result<()> {
             yana_learner::worker::run(&yana_learner::worker::LearnerArgs { run_dir: a.run_dir, run_id: a.run_id })
         }
         Some(Command::Evaluator(a)) => yana_actor::evaluator::run(&a.run_dir, &a.run_id),
+        Some(Command::Gateway(a)) => gateway::run(&a),
     }
 }
 

@@ -13,12 +13,13 @@
 //! (non-finite loss or weights) is not restarted: the run stops with its error. The evaluator
 //! is restarted on a crash but not watched for hangs. See docs/FAULTS.md.
 
-use crate::cli::TrainArgs;
+use crate::cli::{HostRole, TrainArgs};
+use crate::gateway::{self, GatewayArgs};
 use crate::overrides;
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, ChildStdin, Command, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, Control, Progress, RunServices};
@@ -35,6 +36,7 @@ const LEARNER_FRESH: Duration = Duration::from_secs(2);
 enum Role {
     Learner,
     Evaluator,
+    Gateway,
     Actor(u32),
 }
 
@@ -43,6 +45,7 @@ impl Role {
         match self {
             Role::Learner => "learner".into(),
             Role::Evaluator => "evaluator".into(),
+            Role::Gateway => "gateway".into(),
             Role::Actor(i) => format!("actor-{i}"),
         }
     }
@@ -52,11 +55,26 @@ struct Proc {
     role: Role,
     incarnation: u32,
     child: Option<Child>,
+    /// The gateway's standard input: closing it tells the gateway to stop.
+    stdin: Option<ChildStdin>,
     /// When the current child started, and when it last gave a sign of life.
     started: Instant,
     last_beat: Instant,
     /// Restarts within the restart window.
     restarts: Vec<Instant>,
+    /// Killed by the launcher to be restarted (not a failure of its own).
+    forced_restart: bool,
+}
+
+/// What one host of a run runs, and how its processes start.
+struct Host {
+    exe: PathBuf,
+    paths: RunPaths,
+    run_id: String,
+    /// Whether the learner (and the evaluator) run here.
+    learner: bool,
+    /// The gateway's arguments, on a host of a multi-host run.
+    gateway: Option<GatewayArgs>,
 }
 
 /// A fresh run id: seconds since the epoch and the launcher's pid, in hex.
@@ -100,19 +118,29 @@ fn resume_config(dir: &Path, args: &TrainArgs) -> Result<RunConfig> {
     Ok(cfg)
 }
 
-fn spawn(exe: &Path, paths: &RunPaths, run_id: &str, role: Role, incarnation: u32) -> Result<Child> {
+fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<ChildStdin>)> {
+    let paths = &host.paths;
     let logs = paths.dir.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
     let log_path = logs.join(format!("{}.log", role.name()));
     let log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path)
         .with_context(|| format!("cannot open {}", log_path.display()))?;
-    let mut cmd = Command::new(exe);
+    let mut cmd = Command::new(&host.exe);
     match role {
         Role::Learner => cmd.arg("learner"),
         Role::Evaluator => cmd.arg("evaluator"),
         Role::Actor(i) => cmd.arg("actor").args(["--actor-id", &i.to_string(), "--incarnation", &incarnation.to_string()]),
+        Role::Gateway => {
+            let g = host.gateway.as_ref().context("a gateway without gateway arguments")?;
+            let side = match g.side {
+                gateway::Side::Learner => "learner",
+                gateway::Side::Actors => "actors",
+            };
+            cmd.arg("gateway").args(["--side", side, "--endpoint", &g.endpoint, "--host", &g.host])
+                .args(["--launch", &g.launch.to_string(), "--actors", &g.actors.to_string()])
+        }
     };
-    cmd.arg("--run-dir").arg(&paths.dir).args(["--run-id", run_id]);
+    cmd.arg("--run-dir").arg(&paths.dir).args(["--run-id", &host.run_id]);
     if role == Role::Learner {
         // Measured in learner/PERF.md: a second burn thread gains nothing on the update (so
         // the core is better left to an actor), and keeping glibc from returning every large
@@ -120,8 +148,12 @@ fn spawn(exe: &Path, paths: &RunPaths, run_id: &str, role: Role, incarnation: u3
         cmd.env("RAYON_NUM_THREADS", "1");
         cmd.env("GLIBC_TUNABLES", "glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=268435456");
     }
-    cmd.stdin(Stdio::null()).stdout(log.try_clone()?).stderr(log);
-    cmd.spawn().with_context(|| format!("cannot start {} ({})", role.name(), exe.display()))
+    // The gateway runs until its standard input closes; the others need none.
+    cmd.stdin(if role == Role::Gateway { Stdio::piped() } else { Stdio::null() });
+    cmd.stdout(log.try_clone()?).stderr(log);
+    let mut child = cmd.spawn().with_context(|| format!("cannot start {} ({})", role.name(), host.exe.display()))?;
+    let stdin = child.stdin.take();
+    Ok((child, stdin))
 }
 
 /// The last line of a log that says what went wrong, for the launcher's own error.
@@ -130,8 +162,61 @@ fn last_error_line(path: &Path) -> Option<String> {
     text.lines().rev().find(|l| l.contains("error")).map(|l| l.trim().to_string())
 }
 
-/// Trains: the whole life of a run.
+/// Which part of a run this command line asks this host to play, checked: `None` for a
+/// single-host run.
+fn host_role(args: &TrainArgs) -> Result<Option<HostRole>> {
+    let role = args.role.or(if args.connect.is_some() {
+        Some(HostRole::Actors)
+    } else if args.listen.is_some() {
+        Some(HostRole::Learner)
+    } else {
+        None
+    });
+    let actor_host_flags = args.host.is_some() || args.join_run.is_some() || args.connect_timeout.is_some();
+    match role {
+        Some(HostRole::Actors) => {
+            let Some(c) = &args.connect else { bail!("--role actors needs --connect tcp/LEARNER_HOST:PORT, the learner host's --listen endpoint") };
+            gateway::check_endpoint("--connect", c)?;
+            if args.listen.is_some() {
+                bail!("--listen is for the learner host; an actor host connects to it (--connect)");
+            }
+            if args.config.is_some() || args.steps.is_some() || args.seed.is_some() || !args.overrides.is_empty() || args.resume.is_some() {
+                bail!("--config, --steps, --seed, --set and --resume belong on the learner host: an actor host runs the configuration of the run it joins");
+            }
+            if let Some(h) = &args.host {
+                if !gateway::wire::valid_name(h) {
+                    bail!("--host {h:?}: a host name is 1 to 64 letters, digits, '-', '_' or '.'");
+                }
+            }
+            if let Some(t) = args.connect_timeout {
+                if !(t > 0.0 && t.is_finite()) {
+                    bail!("--connect-timeout {t}: must be a positive number of seconds");
+                }
+            }
+        }
+        Some(HostRole::Learner) => {
+            let Some(l) = &args.listen else { bail!("--role learner needs --listen tcp/ADDRESS:PORT, where actor hosts join (e.g. tcp/0.0.0.0:7447)") };
+            gateway::check_endpoint("--listen", l)?;
+            if args.connect.is_some() || actor_host_flags {
+                bail!("--connect, --host, --run and --connect-timeout are for actor hosts (--role actors)");
+            }
+        }
+        None if actor_host_flags => bail!("--host, --run and --connect-timeout are for actor hosts: add --connect tcp/LEARNER_HOST:PORT"),
+        None => {}
+    }
+    Ok(role)
+}
+
+/// Trains: the whole life of a run on this host, whichever part it plays.
 pub fn train(args: &TrainArgs) -> Result<()> {
+    match host_role(args)? {
+        Some(HostRole::Actors) => actor_host(args),
+        _ => learner_host(args),
+    }
+}
+
+/// A single-host run, or the learner host of a multi-host one.
+fn learner_host(args: &TrainArgs) -> Result<()> {
     let (cfg, dir) = match &args.resume {
         Some(d) => (resume_config(d, args)?, d.clone()),
         None => {
@@ -140,6 +225,9 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             (cfg, dir)
         }
     };
+    if cfg.runner.actors == 0 && args.listen.is_none() {
+        bail!("runner.actors = 0: a single-host run needs at least one actor (0 is for a learner host whose actors join from other hosts: --role learner --listen tcp/0.0.0.0:7447)");
+    }
     let run_id = new_run_id();
     let paths = RunPaths::new(&dir);
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create run directory {}", dir.display()))?;
@@ -154,41 +242,139 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     write_atomic(&launches_path, (launch + 1).to_string().as_bytes()).with_context(|| format!("cannot write {}", launches_path.display()))?;
     let first_incarnation = launch << 16;
 
+    let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
+    let gateway = args.listen.as_ref().map(|l| GatewayArgs {
+        side: gateway::Side::Learner,
+        run_dir: dir.clone(),
+        run_id: run_id.clone(),
+        endpoint: l.clone(),
+        host: String::new(),
+        launch: 0,
+        actors: cfg.runner.actors as u32,
+    });
+    let host = Host { exe, paths: paths.clone(), run_id: run_id.clone(), learner: true, gateway };
+    eprintln!(
+        "launcher: run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}",
+        dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots, cfg.train.total_steps(),
+        if cfg.td3.edge_embedder { "on (YANA)" } else { "off" },
+        args.listen.as_ref().map(|l| format!("; actor hosts join at {l}")).unwrap_or_default()
+    );
+    let mut roles = vec![(Role::Learner, 0), (Role::Evaluator, 0)];
+    if host.gateway.is_some() {
+        roles.push((Role::Gateway, 0));
+    }
+    roles.extend((0..cfg.runner.actors as u32).map(|i| (Role::Actor(i), first_incarnation)));
+    let started = Instant::now();
+    let outcome = supervise(&host, &cfg, &roles, args.quiet)?;
+    if let Some(f) = outcome.failure {
+        bail!("run {run_id} failed: {f}");
+    }
+    eprintln!("launcher: run {run_id} {} in {:.1} s; results in {}", if outcome.learner_done { "finished" } else { "stopped" }, started.elapsed().as_secs_f64(), dir.display());
+    if let Ok(c) = std::fs::read_to_string(paths.counts()) {
+        eprintln!("launcher: transitions per actor (counts.csv):\n{}", c.trim_end());
+    }
+    if let Ok(b) = std::fs::read_to_string(paths.best_info()) {
+        let line: Vec<&str> = b.lines().filter(|l| !l.starts_with('#')).collect();
+        eprintln!("launcher: best model (best/): {}", line.join(", "));
+    }
+    Ok(())
+}
+
+/// An actor host: joins the learner host's run, then runs a gateway and `--actors` actors
+/// until the run ends (or Ctrl-C).
+fn actor_host(args: &TrainArgs) -> Result<()> {
+    use std::sync::atomic::AtomicBool;
+    let endpoint = args.connect.clone().context("--connect")?;
+    let host_name = args.host.clone().unwrap_or_else(gateway::default_host_name);
+    let actors = args.actors.unwrap_or(RunConfig::default().runner.actors);
+    if actors == 0 || actors > ipc::MAX_ACTORS {
+        bail!("--actors {actors}: an actor host runs 1..={} actors", ipc::MAX_ACTORS);
+    }
+    let nanos = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0);
+    let launch = nanos ^ ((std::process::id() as u64) << 40);
+    let request = gateway::wire::JoinRequest { host: host_name.clone(), launch, actors: actors as u32, run_id: args.join_run.clone() };
+    let timeout = Duration::from_secs_f64(args.connect_timeout.unwrap_or(60.0));
+    let never = AtomicBool::new(false);
+    let session = gateway::connect(&endpoint, Instant::now() + timeout, &never)?;
+    let grant = gateway::join(&session, &endpoint, &request, timeout)?;
+    {
+        use zenoh::Wait;
+        let _ = session.close().wait();
+    }
+    let run_id = grant.run_id.clone();
+    let mut cfg = RunConfig::from_toml(&grant.config_toml, "the learner host's config.toml")?;
+    cfg.runner.actors = actors;
+    let dir = args.run_dir.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{run_id}-{host_name}")));
+    let paths = RunPaths::new(&dir);
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create run directory {}", dir.display()))?;
+    write_atomic(&paths.config(), cfg.to_toml().as_bytes()).with_context(|| format!("cannot write {}", paths.config().display()))?;
+    write_atomic(&paths.run_id(), run_id.as_bytes()).with_context(|| format!("cannot write {}", paths.run_id().display()))?;
+    gateway::save_grant(&dir, &grant, &host_name, &endpoint)?;
+    eprintln!(
+        "launcher: host {host_name} joined run {run_id} at {endpoint}: actors {}..{} x {} robots; logs in {}",
+        grant.first_actor, grant.first_actor + actors as u32, cfg.sim.robots, dir.display()
+    );
+    let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
+    let gateway = GatewayArgs { side: gateway::Side::Actors, run_dir: dir.clone(), run_id: run_id.clone(), endpoint, host: host_name.clone(), launch, actors: actors as u32 };
+    let host = Host { exe, paths, run_id: run_id.clone(), learner: false, gateway: Some(gateway) };
+    let mut roles = vec![(Role::Gateway, 0)];
+    roles.extend((0..actors as u32).map(|i| (Role::Actor(grant.first_actor + i), grant.first_incarnation)));
+    let started = Instant::now();
+    let outcome = supervise(&host, &cfg, &roles, args.quiet)?;
+    if let Some(f) = outcome.failure {
+        bail!("host {host_name} of run {run_id} failed: {f}");
+    }
+    eprintln!("launcher: host {host_name}'s part of run {run_id} ended after {:.1} s; logs in {}", started.elapsed().as_secs_f64(), dir.display());
+    Ok(())
+}
+
+/// How a host's supervision ended.
+struct Outcome {
+    /// The learner finished its budget (learner host).
+    learner_done: bool,
+    /// What went wrong, if the run stopped on a failure.
+    failure: Option<String>,
+}
+
+/// Starts `roles` on `host` and supervises them until all have exited: restarts, hangs,
+/// signals, the end of the run.
+fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -> Result<Outcome> {
     ipc::quiet_logs();
     let cleaned = ipc::clean_dead_nodes()?;
     if cleaned > 0 {
         eprintln!("launcher: removed the shared memory of {cleaned} dead process(es) of earlier runs");
     }
     let node = ipc::node("launcher")?;
-    let svc = RunServices::open(&node, &run_id)?;
+    let svc = RunServices::open(&node, &host.run_id)?;
     let control = ipc::control_publisher(&svc.control)?;
     let progress_sub = ipc::progress_subscriber(&svc.progress)?;
     let report_sub = ipc::report_subscriber(&svc.reports)?;
     let wake_actors = ipc::wake_notifier(&svc.wake_actors)?;
-    let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
+    let dir = &host.paths.dir;
 
-    eprintln!(
-        "launcher: run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}",
-        dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots, cfg.train.total_steps(), if cfg.td3.edge_embedder { "on (YANA)" } else { "off" }
-    );
     let now = Instant::now();
-    let proc = |role, incarnation| Proc { role, incarnation, child: None, started: now, last_beat: now, restarts: Vec::new() };
-    let mut procs = vec![proc(Role::Learner, 0), proc(Role::Evaluator, 0)];
-    procs.extend((0..cfg.runner.actors as u32).map(|i| proc(Role::Actor(i), first_incarnation)));
+    let mut procs: Vec<Proc> = roles
+        .iter()
+        .map(|&(role, incarnation)| Proc { role, incarnation, child: None, stdin: None, started: now, last_beat: now, restarts: Vec::new(), forced_restart: false })
+        .collect();
     for p in &mut procs {
-        p.child = Some(spawn(&exe, &paths, &run_id, p.role, p.incarnation)?);
+        let (child, stdin) = spawn(host, p.role, p.incarnation)?;
+        (p.child, p.stdin) = (Some(child), stdin);
     }
 
     let hang = Duration::from_secs_f64(cfg.runner.heartbeat_timeout_s);
     let window = Duration::from_secs_f64(cfg.runner.restart_window_s);
     let max_restarts = cfg.runner.max_restarts as usize;
-    let tty = std::io::stderr().is_terminal() && !args.quiet;
+    let tty = std::io::stderr().is_terminal() && !quiet;
     let started = Instant::now();
     let mut last_line = Instant::now();
     let mut progress = Progress::default();
     let mut stopping: Option<Instant> = None;
     let mut learner_done = false;
     let mut failure: Option<String> = None;
+    // The learner's last sign of life: its own progress here, or (on an actor host) any
+    // progress the gateway brought.
+    let mut learner_beat = Instant::now();
     // Actors are judged by their heartbeats only from this moment: the learner was alive.
     let mut actors_judged_from = Instant::now();
     let mut learner_was_fresh = true;
@@ -202,24 +388,32 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             if tty {
                 eprintln!();
             }
-            eprintln!("launcher: interrupted; stopping the run (checkpoint, clean shutdown)");
+            eprintln!("launcher: interrupted; stopping {} (clean shutdown)", if host.learner { "the run (checkpoint)" } else { "this host's actors" });
             send_stop(2);
             stopping = Some(Instant::now());
         }
         // Signs of life: the learner's progress (its heartbeat), the actors' reports.
-        let learner_pid = procs[0].child.as_ref().map(Child::id);
+        let learner_pid = procs.iter().find(|p| p.role == Role::Learner).and_then(|p| p.child.as_ref()).map(Child::id);
         while let Some(s) = progress_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
+            let fresh = if host.learner { Some(s.learner_id) == learner_pid } else { s.heartbeat != progress.heartbeat || s.learner_id != progress.learner_id };
             progress = *s;
-            if Some(progress.learner_id) == learner_pid {
-                procs[0].last_beat = Instant::now();
+            if fresh {
+                learner_beat = Instant::now();
             }
+        }
+        if let Some(p) = procs.iter_mut().find(|p| p.role == Role::Learner) {
+            p.last_beat = p.last_beat.max(learner_beat);
         }
         while let Some(r) = report_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
             if let Some(p) = procs.iter_mut().find(|p| p.role == Role::Actor(r.actor_id) && p.incarnation == r.incarnation) {
                 p.last_beat = Instant::now();
             }
         }
-        let learner_fresh = procs[0].child.is_some() && procs[0].last_beat.elapsed() < LEARNER_FRESH;
+        let learner_fresh = if host.learner {
+            procs.iter().any(|p| p.role == Role::Learner && p.child.is_some() && p.last_beat.elapsed() < LEARNER_FRESH)
+        } else {
+            learner_beat.elapsed() < LEARNER_FRESH
+        };
         if learner_fresh && !learner_was_fresh {
             actors_judged_from = Instant::now();
         }
@@ -241,16 +435,24 @@ pub fn train(args: &TrainArgs) -> Result<()> {
                 }
             }
         }
+        let mut restart_actors = false;
         for p in procs.iter_mut() {
             let Some(child) = p.child.as_mut() else { continue };
             let Some(status) = child.try_wait()? else { continue };
             p.child = None;
+            let closing = p.role == Role::Gateway && p.stdin.is_none();
+            p.stdin = None;
             let log = dir.join(format!("logs/{}.log", p.role.name()));
             if p.role == Role::Learner && status.success() {
                 learner_done = true;
                 continue;
             }
-            if status.success() || stopping.is_some() || learner_done {
+            if p.role == Role::Gateway && status.code() == Some(gateway::EXIT_REFUSED) {
+                let why = last_error_line(&log).unwrap_or_else(|| "the learner host refused this host".into());
+                failure.get_or_insert(format!("{why}; see {}", log.display()));
+                continue;
+            }
+            if status.success() || closing || stopping.is_some() || learner_done {
                 continue;
             }
             // Reaped; now its shared memory can go, which also releases the others' ports
@@ -262,22 +464,38 @@ pub fn train(args: &TrainArgs) -> Result<()> {
                 continue;
             }
             let now = Instant::now();
-            p.restarts.retain(|t| now.duration_since(*t) < window);
-            if p.restarts.len() >= max_restarts {
-                let why = last_error_line(&log).map(|l| format!(" ({l})")).unwrap_or_default();
-                failure.get_or_insert(format!(
-                    "{} failed ({status}){why} after {} restart(s) within {:.0} s, the limit (runner.max_restarts, runner.restart_window_s); see {}",
-                    p.role.name(), p.restarts.len(), window.as_secs_f64(), log.display()
-                ));
-                continue;
+            if !std::mem::take(&mut p.forced_restart) {
+                p.restarts.retain(|t| now.duration_since(*t) < window);
+                if p.restarts.len() >= max_restarts {
+                    let why = last_error_line(&log).map(|l| format!(" ({l})")).unwrap_or_default();
+                    failure.get_or_insert(format!(
+                        "{} failed ({status}){why} after {} restart(s) within {:.0} s, the limit (runner.max_restarts, runner.restart_window_s); see {}",
+                        p.role.name(), p.restarts.len(), window.as_secs_f64(), log.display()
+                    ));
+                    continue;
+                }
+                p.restarts.push(now);
+                eprintln!("launcher: {} exited with {status}; restarting it (restart {} of {max_restarts} within {:.0} s)", p.role.name(), p.restarts.len(), window.as_secs_f64());
             }
-            p.restarts.push(now);
             if matches!(p.role, Role::Actor(_)) {
                 p.incarnation += 1;
             }
-            eprintln!("launcher: {} exited with {status}; restarting it (incarnation {}, restart {} of {max_restarts} within {:.0} s)", p.role.name(), p.incarnation, p.restarts.len(), window.as_secs_f64());
-            p.child = Some(spawn(&exe, &paths, &run_id, p.role, p.incarnation)?);
+            // An actor host's gateway held what its actors sent and the learner had not yet
+            // acknowledged: that is gone with it, so its actors start over as new incarnations
+            // (the learner counts the lost transitions as lost) rather than wait for it.
+            restart_actors |= p.role == Role::Gateway && !host.learner;
+            let (c, stdin) = spawn(host, p.role, p.incarnation)?;
+            (p.child, p.stdin) = (Some(c), stdin);
             (p.started, p.last_beat) = (now, now);
+        }
+        if restart_actors {
+            eprintln!("launcher: the gateway restarted; restarting this host's actors as new incarnations");
+            for p in procs.iter_mut().filter(|p| matches!(p.role, Role::Actor(_))) {
+                if let Some(c) = p.child.as_mut() {
+                    p.forced_restart = true;
+                    let _ = c.kill();
+                }
+            }
         }
         if failure.is_some() && stopping.is_none() {
             send_stop(3);
@@ -285,6 +503,14 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         }
         if learner_done && stopping.is_none() {
             stopping = Some(Instant::now());
+        }
+        // The gateway goes last: once every other process here is gone (the learner has had
+        // every remote goodbye; this host's actors have had their counts acknowledged).
+        if procs.iter().filter(|p| p.role != Role::Gateway).all(|p| p.child.is_none()) {
+            for p in procs.iter_mut().filter(|p| p.role == Role::Gateway) {
+                p.stdin = None;
+            }
+            stopping.get_or_insert_with(Instant::now);
         }
         if let Some(t) = stopping {
             if t.elapsed() > STOP_GRACE {
@@ -298,7 +524,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             }
         }
         if tty || last_line.elapsed() > Duration::from_secs(10) {
-            let line = status_line(&progress, &cfg, started.elapsed());
+            let line = status_line(&progress, cfg, started.elapsed());
             if tty {
                 eprint!("\r{line}\x1b[K");
             } else {
@@ -312,18 +538,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     }
     ipc::clean_dead_nodes()?;
     drop((control, progress_sub, report_sub, wake_actors, svc, node));
-    if let Some(f) = failure {
-        bail!("run {run_id} failed: {f}");
-    }
-    eprintln!("launcher: run {run_id} {} in {:.1} s; results in {}", if learner_done { "finished" } else { "stopped" }, started.elapsed().as_secs_f64(), dir.display());
-    if let Ok(c) = std::fs::read_to_string(paths.counts()) {
-        eprintln!("launcher: transitions per actor (counts.csv):\n{}", c.trim_end());
-    }
-    if let Ok(b) = std::fs::read_to_string(paths.best_info()) {
-        let line: Vec<&str> = b.lines().filter(|l| !l.starts_with('#')).collect();
-        eprintln!("launcher: best model (best/): {}", line.join(", "));
-    }
-    Ok(())
+    Ok(Outcome { learner_done, failure })
 }
 
 fn status_line(p: &Progress, cfg: &RunConfig, elapsed: Duration) -> String {

@@ -241,7 +241,7 @@ mod tests {
 
     fn transition(rng: &mut Rng, seq: u64) -> SceneTransition {
         let mut t = SceneTransition::default();
-        t.meta = yana_shared::state::TransitionMeta { actor_id: 1, n_agents: 1 + (seq % 3) as u32, policy_version: seq / 2, seq };
+        t.meta = yana_shared::state::TransitionMeta { actor_id: 1, n_agents: 1 + (seq % 3) as u32, policy_version: seq / 2, seq, ..Default::default() };
         for i in 0..t.n_agents() {
             t.state[i].lidar = std::array::from_fn(|_| rng.range(0.0, 10.0));
             t.state[i].x = rng.range(-5.0, 5.0);

@@ -24,6 +24,7 @@ use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, Control, MAX_ACTORS, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, WeightsHeader};
 use yana_shared::rng::Rng;
 use yana_shared::run::{ParentWatch, RunPaths, write_atomic};
+use yana_shared::state::SceneTransition;
 
 /// Where the learner works.
 #[derive(Clone, Debug)]
@@ -77,6 +78,49 @@ struct ActorCounts {
     /// Sent and received of incarnations that ended before this one.
     past_sent: u64,
     past_received: u64,
+    /// One past the highest sequence number received from the current incarnation.
+    next_seq: u64,
+    /// Copies of transitions that had arrived already (a gateway's resends), dropped.
+    duplicates: u64,
+    /// When this actor was last heard from (a report or a transition).
+    last_seen: Option<Instant>,
+}
+
+/// An actor counts as live (for the actors' shares of the steps) while it was heard from
+/// within this time and has not said goodbye.
+const LIVE_WINDOW: Duration = Duration::from_secs(5);
+
+/// Counts one arriving transition against its actor and says whether it goes into replay:
+/// a copy of one that arrived already is dropped, one that fails validation is rejected, a
+/// late one from an incarnation that ended counts for that incarnation.
+fn arrive(counts: &mut [ActorCounts], t: &SceneTransition, now: Instant) -> bool {
+    let Some(c) = counts.get_mut(t.meta.actor_id as usize) else { return false };
+    if t.meta.incarnation != c.incarnation {
+        c.past_received += 1;
+    } else if t.meta.seq < c.next_seq {
+        c.duplicates += 1;
+        return false;
+    } else {
+        c.next_seq = t.meta.seq + 1;
+        c.received += 1;
+        c.last_seen = Some(now);
+    }
+    if t.validate().is_err() {
+        c.rejected += 1;
+        return false;
+    }
+    c.newest_policy = c.newest_policy.max(t.meta.policy_version);
+    true
+}
+
+/// The learner's progress message: its counters and, per actor index, what arrived.
+fn progress_message(base: Progress, counts: &[ActorCounts], now: Instant) -> Progress {
+    let mut p = base;
+    for (i, c) in counts.iter().enumerate() {
+        (p.received[i], p.next_seq[i], p.incarnation[i], p.acked[i]) = (c.received, c.next_seq, c.incarnation, c.acked as u8);
+    }
+    p.actors = counts.iter().filter(|c| c.acked && !c.goodbye && c.last_seen.is_some_and(|t| now.duration_since(t) < LIVE_WINDOW)).count() as u32;
+    p
 }
 
 /// Counters of the learner that a restart must continue from.
@@ -94,7 +138,7 @@ pub struct LearnerState {
 
 impl LearnerState {
     /// The counters, and per actor index `incarnation sent received rejected past_sent
-    /// past_received newest_policy`, so that a restarted learner keeps counting.
+    /// past_received newest_policy next_seq`, so that a restarted learner keeps counting.
     fn to_toml(self, counts: &[ActorCounts]) -> String {
         let mut text = format!(
             "# learner counters at the last checkpoint\ninserted = {}\nepoch = {}\nweights_version = {}\ntime_s = {}\n",
@@ -102,8 +146,8 @@ impl LearnerState {
         );
         for (i, c) in counts.iter().enumerate().filter(|(_, c)| c.sent + c.received + c.past_sent + c.past_received + c.rejected > 0) {
             text += &format!(
-                "actor_{i} = \"{} {} {} {} {} {} {}\"\n",
-                c.incarnation, c.sent, c.received, c.rejected, c.past_sent, c.past_received, c.newest_policy
+                "actor_{i} = \"{} {} {} {} {} {} {} {}\"\n",
+                c.incarnation, c.sent, c.received, c.rejected, c.past_sent, c.past_received, c.newest_policy, c.next_seq
             );
         }
         text
@@ -122,8 +166,14 @@ impl LearnerState {
                     let Some(i) = k.strip_prefix("actor_").and_then(|i| i.parse::<usize>().ok()) else { continue };
                     let c = counts.get_mut(i)?;
                     let v: Vec<u64> = v.trim_matches('"').split(' ').map(str::parse).collect::<Result<_, _>>().ok()?;
-                    let [inc, sent, received, rejected, past_sent, past_received, newest] = v[..] else { return None };
+                    // Seven values: written before next_seq was counted.
+                    let (inc, sent, received, rejected, past_sent, past_received, newest, next_seq) = match v[..] {
+                        [a, b, c, d, e, f, g] => (a, b, c, d, e, f, g, 0),
+                        [a, b, c, d, e, f, g, h] => (a, b, c, d, e, f, g, h),
+                        _ => return None,
+                    };
                     *c = ActorCounts {
+                        next_seq,
                         incarnation: u32::try_from(inc).ok()?,
                         sent,
                         received,
@@ -279,11 +329,13 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
                     past_sent: c.past_sent + c.sent.max(c.received),
                     past_received: c.past_received + c.received,
                     rejected: c.rejected,
+                    duplicates: c.duplicates,
                     newest_policy: c.newest_policy,
                     ..ActorCounts::default()
                 };
             }
             c.sent = c.sent.max(r.sent);
+            c.last_seen = Some(Instant::now());
             match r.kind() {
                 Some(ReportKind::Hello) if !c.acked => {
                     c.acked = true;
@@ -315,22 +367,17 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
 
         let mut arrived = 0u64;
         while let Some(sample) = transitions.receive().map_err(|e| anyhow!("{e:?}"))? {
+            let now = Instant::now();
             for t in sample.payload() {
-                let Some(c) = counts.get_mut(t.meta.actor_id as usize) else {
+                if (t.meta.actor_id as usize) >= MAX_ACTORS {
                     rejected_unknown += 1;
-                    continue;
-                };
-                c.received += 1;
-                if t.validate().is_err() {
-                    c.rejected += 1;
-                    continue;
+                } else if arrive(&mut counts, t, now) {
+                    lag_sum += state.weights_version.saturating_sub(t.meta.policy_version);
+                    lag_n += 1;
+                    replay.push(*t);
+                    state.inserted += 1;
+                    arrived += 1;
                 }
-                c.newest_policy = c.newest_policy.max(t.meta.policy_version);
-                lag_sum += state.weights_version.saturating_sub(t.meta.policy_version);
-                lag_n += 1;
-                replay.push(*t);
-                state.inserted += 1;
-                arrived += 1;
             }
         }
 
@@ -397,7 +444,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         }
         let (success, collision) = rates(&window);
         let beat = last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS);
-        let mut p = Progress {
+        let p = Progress {
             learner_id,
             heartbeat,
             updates: td3.updates(),
@@ -410,11 +457,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             weights_version: state.weights_version,
             ..Progress::default()
         };
-        for (i, c) in counts.iter().enumerate() {
-            p.received[i] = c.received;
-            p.incarnation[i] = c.incarnation;
-            p.acked[i] = c.acked as u8;
-        }
+        let p = progress_message(p, &counts, Instant::now());
         if updated || arrived > 0 || acked_new || beat {
             progress_pub.send_copy(p).map_err(|e| anyhow!("send progress: {e:?}"))?;
             heartbeat = heartbeat.wrapping_add(1);
@@ -447,17 +490,13 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             }
         }
         while let Some(sample) = transitions.receive().map_err(|e| anyhow!("{e:?}"))? {
+            let now = Instant::now();
             for t in sample.payload() {
-                if let Some(c) = counts.get_mut(t.meta.actor_id as usize) {
-                    c.received += 1;
-                    if t.validate().is_ok() {
-                        replay.push(*t);
-                        state.inserted += 1;
-                    } else {
-                        c.rejected += 1;
-                    }
-                } else {
+                if (t.meta.actor_id as usize) >= MAX_ACTORS {
                     rejected_unknown += 1;
+                } else if arrive(&mut counts, t, now) {
+                    replay.push(*t);
+                    state.inserted += 1;
                 }
             }
         }
@@ -469,11 +508,8 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         if all_done || past_deadline || last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS) {
             // Still the launcher's heartbeat while the actors say goodbye, and at the end the
             // final counts each actor waits for before it exits.
-            let mut p = Progress { learner_id, heartbeat, updates: td3.updates(), inserted: state.inserted, total_steps: total, epoch: state.epoch + 1, weights_version: state.weights_version, episodes, ..Progress::default() };
-            for (i, c) in counts.iter().enumerate() {
-                (p.received[i], p.incarnation[i], p.acked[i]) = (c.received, c.incarnation, c.acked as u8);
-            }
-            let _ = progress_pub.send_copy(p);
+            let p = Progress { learner_id, heartbeat, updates: td3.updates(), inserted: state.inserted, total_steps: total, epoch: state.epoch + 1, weights_version: state.weights_version, episodes, ..Progress::default() };
+            let _ = progress_pub.send_copy(progress_message(p, &counts, Instant::now()));
             heartbeat = heartbeat.wrapping_add(1);
             last_progress = Instant::now();
         }
@@ -516,11 +552,11 @@ fn rates(window: &VecDeque<(u32, u32, u32)>) -> (f64, f64) {
 }
 
 fn write_counts(paths: &RunPaths, counts: &[ActorCounts]) -> Result<()> {
-    let mut text = String::from("actor,incarnation,sent,received,rejected,lost,newest_policy_version\n");
+    let mut text = String::from("actor,incarnation,sent,received,rejected,lost,newest_policy_version,duplicates\n");
     for (i, c) in counts.iter().enumerate().filter(|(_, c)| c.acked || c.past_sent + c.sent + c.received + c.past_received > 0) {
         let sent = c.sent + c.past_sent;
         let received = c.received + c.past_received;
-        text += &format!("{i},{},{sent},{received},{},{},{}\n", c.incarnation, c.rejected, sent.saturating_sub(received), c.newest_policy);
+        text += &format!("{i},{},{sent},{received},{},{},{},{}\n", c.incarnation, c.rejected, sent.saturating_sub(received), c.newest_policy, c.duplicates);
     }
     write_atomic(&paths.counts(), text.as_bytes()).with_context(|| format!("cannot write {}", paths.counts().display()))
 }

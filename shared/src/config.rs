@@ -254,7 +254,8 @@ impl Default for RateConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RunnerConfig {
-    /// Actor processes.
+    /// Actor processes on this host. 0 only on a learner host whose actors run on other
+    /// hosts (`launcher --role learner --listen ...`).
     pub actors: usize,
     /// The learner broadcasts actor weights every this many updates (K).
     pub weights_every: u64,
@@ -461,8 +462,10 @@ impl RunConfig {
             return err("rate.tolerance_steps", format!("must be at least rate.learning_starts ({}) or the run cannot start, got {}", r.learning_starts, r.tolerance_steps));
         }
         let n = &self.runner;
-        if n.actors == 0 || n.actors > crate::ipc::MAX_ACTORS {
-            return err("runner.actors", format!("must be in 1..={}, got {}", crate::ipc::MAX_ACTORS, n.actors));
+        // 0 is for a learner host whose actors all run on other hosts; the launcher refuses it
+        // for a single-host run.
+        if n.actors > crate::ipc::MAX_ACTORS {
+            return err("runner.actors", format!("must be in 0..={}, got {}", crate::ipc::MAX_ACTORS, n.actors));
         }
         if n.weights_every == 0 || n.metrics_every == 0 {
             return err("runner.weights_every", "runner.weights_every and runner.metrics_every must be at least 1".into());

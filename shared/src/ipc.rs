@@ -24,6 +24,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
+use serde::{Deserialize, Serialize};
 
 /// The most actor processes one run can have (on one host, or bridged in from others).
 pub const MAX_ACTORS: usize = 32;
@@ -52,7 +53,7 @@ pub type Ipc = ipc::Service;
 
 /// Header of a `weights` sample.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ZeroCopySend)]
 #[type_name("yana::WeightsHeader.v1")]
 pub struct WeightsHeader {
     /// Version of these weights; the learner's first broadcast is 1, each later one larger.
@@ -82,7 +83,7 @@ pub enum ReportKind {
 
 /// A message from an actor to the learner.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
 #[type_name("yana::ActorReport.v1")]
 pub struct ActorReport {
     /// A [`ReportKind`] as u32.
@@ -128,8 +129,8 @@ impl ActorReport {
 
 /// The learner's progress, broadcast after every update batch; actors throttle on it.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("yana::Progress.v2")]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("yana::Progress.v3")]
 pub struct Progress {
     /// The publishing learner process (its pid): a change tells the actors that a restarted
     /// learner took over and that they must say hello again.
@@ -153,8 +154,16 @@ pub struct Progress {
     pub collision_rate: f32,
     /// Latest weights version published.
     pub weights_version: u64,
+    /// Actors heard from recently that have not said goodbye, on every host: each actor
+    /// takes this share of the steps the learner allows (0 before any actor was heard).
+    pub actors: u32,
     /// Per actor index, the transitions of its current incarnation received so far.
     pub received: [u64; MAX_ACTORS],
+    /// Per actor index, one past the highest sequence number received from its current
+    /// incarnation: every transition below it has arrived or is lost for good, and a copy
+    /// of one that arrives again is dropped. A gateway resends from here what the network
+    /// may have lost.
+    pub next_seq: [u64; MAX_ACTORS],
     /// Per actor index, the incarnation those counts belong to.
     pub incarnation: [u32; MAX_ACTORS],
     /// Per actor index, 1 once the learner has accepted its hello.
@@ -163,7 +172,7 @@ pub struct Progress {
 
 /// A command to every process of the run.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ZeroCopySend)]
 #[type_name("yana::Control.v1")]
 pub struct Control {
     /// 0: keep going; 1: stop now (flush, say goodbye, exit).

@@ -66,15 +66,19 @@ impl AgentRecord {
 /// actions. Sample Factory's "every transition knows the policy version that made it".
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ZeroCopySend)]
-#[type_name("yana::TransitionMeta.v1")]
+#[type_name("yana::TransitionMeta.v2")]
 pub struct TransitionMeta {
     /// Index of the actor process that simulated the scene.
     pub actor_id: u32,
     /// Number of agents in the scene, 1..=MAX_AGENTS; slots beyond it are unused.
     pub n_agents: u32,
+    /// Which start of that actor index simulated it: `seq` counts within an incarnation, so
+    /// the two together name a transition within a run (a late one from a dead incarnation
+    /// is never taken for the new incarnation's).
+    pub incarnation: u32,
     /// Version of the actor weights that chose the actions (0: the initial weights).
     pub policy_version: u64,
-    /// Sequence number of this transition within its actor, from 0, without gaps.
+    /// Sequence number of this transition within its actor incarnation, from 0, without gaps.
     pub seq: u64,
 }
 
@@ -88,7 +92,7 @@ pub struct TransitionMeta {
 /// action, reward and terminal flag are zero.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend)]
-#[type_name("yana::SceneTransition.v1")]
+#[type_name("yana::SceneTransition.v2")]
 pub struct SceneTransition {
     /// Origin and size of the scene.
     pub meta: TransitionMeta,

@@ -1,0 +1,171 @@
+//! The learner host's gateway. Two threads, each with its own iceoryx2 node:
+//!
+//! - **up**: what actor hosts send (`yana/<run>/up/*`) into the local `transitions` and
+//!   `reports` services, as if the remote actors were local ones; each frame's
+//!   transitions before its reports, so the learner never sees a goodbye before the
+//!   transitions that preceded it;
+//! - **down**: the learner's progress (the latest, at most one per learner message),
+//!   control, and each new weights version out to every host; it also answers joins
+//!   ([`super::hosts`]) and requests for the latest weights, and logs hosts that come and go.
+
+use super::hosts::Hosts;
+use super::wire::{self, Down, Grant, JOIN_KEY, JoinReply, JoinRequest, Keys, Up};
+use super::{GatewayArgs, Side, zenoh_config};
+use anyhow::{Context, Result, anyhow};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+use yana_shared::ipc::{self, MAX_TRANSITION_BATCH, RunServices};
+use yana_shared::run::RunPaths;
+use zenoh::Wait;
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+
+/// Longest a wait lasts before a loop looks at its stop flag again.
+const SLICE: Duration = Duration::from_millis(50);
+
+/// Runs the learner host's gateway until `stop`.
+pub fn run(args: &GatewayArgs, stop: &Arc<AtomicBool>) -> Result<()> {
+    ipc::quiet_logs();
+    let paths = RunPaths::new(&args.run_dir);
+    let config_toml = std::fs::read_to_string(paths.config()).with_context(|| format!("cannot read {}", paths.config().display()))?;
+    let hosts_path = args.run_dir.join("hosts.toml");
+    let hosts = Hosts::load(&hosts_path, args.actors)?;
+    let cfg = zenoh_config(Side::Learner, &args.endpoint, Duration::ZERO)?;
+    let session = zenoh::open(cfg).wait().map_err(|e| anyhow!("cannot listen on {}: {e}", args.endpoint))?;
+    eprintln!("gateway: run {} listening on {} for actor hosts", args.run_id, args.endpoint);
+    let keys = Keys::new(&args.run_id);
+    let _alive = session.liveliness().declare_token(keys.learner_alive()).wait().map_err(|e| anyhow!("declare liveliness: {e}"))?;
+
+    let up = {
+        let (session, keys, run_id, stop) = (session.clone(), keys.clone(), args.run_id.clone(), stop.clone());
+        std::thread::Builder::new().name("gateway-up".into()).spawn(move || up_loop(&session, &keys, &run_id, &stop))?
+    };
+    let down = down_loop(&session, &keys, args, hosts, &hosts_path, &config_toml, stop);
+    stop.store(true, Ordering::SeqCst);
+    let up = up.join().map_err(|_| anyhow!("gateway up thread panicked"))?;
+    let _ = session.close().wait();
+    down.and(up)
+}
+
+/// Actor hosts → local services.
+fn up_loop(session: &zenoh::Session, keys: &Keys, run_id: &str, stop: &AtomicBool) -> Result<()> {
+    let node = ipc::node("gateway-up")?;
+    let svc = RunServices::open(&node, run_id)?;
+    let transitions = ipc::transition_publisher(&svc.transitions)?;
+    let reports = ipc::report_publisher(&svc.reports)?;
+    let wake_learner = ipc::wake_notifier(&svc.wake_learner)?;
+    let sub = session.declare_subscriber(keys.up_all()).wait().map_err(|e| anyhow!("subscribe {}: {e}", keys.up_all()))?;
+    let mut refused = 0u64;
+    while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
+        let Some(sample) = sub.recv_timeout(SLICE).map_err(|e| anyhow!("receive: {e}"))? else { continue };
+        let bytes = sample.payload().to_bytes();
+        match wire::decode_exact::<Up>(&bytes, "up") {
+            Ok(Up::Transitions(ts)) => {
+                for chunk in ts.chunks(MAX_TRANSITION_BATCH) {
+                    let s = transitions.loan_slice_uninit(chunk.len()).map_err(|e| anyhow!("loan: {e:?}"))?;
+                    s.write_from_slice(chunk).send().map_err(|e| anyhow!("send transitions: {e:?}"))?;
+                }
+            }
+            Ok(Up::Reports(rs)) => {
+                for r in rs {
+                    reports.send_copy(r).map_err(|e| anyhow!("send report: {e:?}"))?;
+                }
+            }
+            Err(e) => {
+                refused += 1;
+                if refused.is_power_of_two() {
+                    eprintln!("gateway: refused a frame from {} ({refused} so far): {e}", sample.key_expr());
+                }
+                continue;
+            }
+        }
+        let _ = wake_learner.notify();
+    }
+    Ok(())
+}
+
+/// Learner → actor hosts, joins, and the host register.
+fn down_loop(
+    session: &zenoh::Session,
+    keys: &Keys,
+    args: &GatewayArgs,
+    mut hosts: Hosts,
+    hosts_path: &std::path::Path,
+    config_toml: &str,
+    stop: &AtomicBool,
+) -> Result<()> {
+    let node = ipc::node("gateway-down")?;
+    let svc = RunServices::open(&node, &args.run_id)?;
+    let progress = ipc::progress_subscriber(&svc.progress)?;
+    let control = ipc::control_subscriber(&svc.control)?;
+    let weights = ipc::weights_subscriber(&svc.weights)?;
+    let wake_me = ipc::wake_listener(&svc.wake_actors)?;
+    let zerr = |what: String| move |e: zenoh::Error| anyhow!("{what}: {e}");
+    let publisher = |key: String| {
+        session.declare_publisher(key.clone()).congestion_control(CongestionControl::Block).wait().map_err(zerr(format!("declare publisher {key}")))
+    };
+    let (progress_pub, control_pub, weights_pub) = (publisher(keys.progress())?, publisher(keys.control())?, publisher(keys.weights())?);
+    let joins = session.declare_queryable(JOIN_KEY).wait().map_err(zerr(format!("declare queryable {JOIN_KEY}")))?;
+    let latest_q = session.declare_queryable(keys.weights_latest()).wait().map_err(zerr("declare queryable weights/latest".into()))?;
+    let hosts_alive = session.liveliness().declare_subscriber(keys.hosts_alive()).history(true).wait().map_err(zerr("liveliness".into()))?;
+    let mut latest_weights: Option<(u64, Vec<u8>)> = None;
+
+    while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
+        let _ = wake_me.timed_wait(|_| {}, SLICE);
+        // Only the newest of what arrived, and only if it is another version than the last
+        // one sent: each version crosses once.
+        let mut newest = None;
+        while let Some(s) = weights.receive().map_err(|e| anyhow!("{e:?}"))? {
+            newest = Some((s.user_header().version, wire::encode_weights(s.user_header(), s.payload())));
+        }
+        if let Some((version, frame)) = newest.filter(|(v, _)| latest_weights.as_ref().is_none_or(|(l, _)| l != v)) {
+            weights_pub.put(frame.clone()).wait().map_err(zerr("put weights".into()))?;
+            latest_weights = Some((version, frame));
+        }
+        let mut last = None;
+        while let Some(p) = progress.receive().map_err(|e| anyhow!("{e:?}"))? {
+            last = Some(*p);
+        }
+        if let Some(p) = last {
+            progress_pub.put(wire::encode(&Down::Progress(p))).wait().map_err(zerr("put progress".into()))?;
+        }
+        while let Some(c) = control.receive().map_err(|e| anyhow!("{e:?}"))? {
+            control_pub.put(wire::encode(&Down::Control(*c))).wait().map_err(zerr("put control".into()))?;
+        }
+        while let Ok(Some(q)) = joins.try_recv() {
+            let reply = match q.payload().map(|p| wire::decode_exact::<JoinRequest>(&p.to_bytes(), "join request")) {
+                Some(Ok(req)) => match hosts.join(&req, &args.run_id) {
+                    Ok(place) => {
+                        hosts.save(hosts_path)?;
+                        eprintln!(
+                            "gateway: host {} {} with {} actor(s): indices {}..{}, incarnations from {}",
+                            req.host, if place.new_launch { "joined" } else { "reconnected" }, req.actors, place.first_actor, place.first_actor + req.actors, place.first_incarnation
+                        );
+                        JoinReply::Accepted(Grant { run_id: args.run_id.clone(), first_actor: place.first_actor, first_incarnation: place.first_incarnation, config_toml: config_toml.to_string() })
+                    }
+                    Err(why) => {
+                        eprintln!("gateway: refused host {}: {why}", req.host);
+                        JoinReply::Refused(why)
+                    }
+                },
+                Some(Err(e)) => JoinReply::Refused(format!("{e}")),
+                None => JoinReply::Refused("a join request without a payload".into()),
+            };
+            let _ = q.reply(JOIN_KEY, wire::encode(&reply)).wait();
+        }
+        while let Ok(Some(q)) = latest_q.try_recv() {
+            if let Some((_, frame)) = latest_weights.as_ref() {
+                let _ = q.reply(keys.weights_latest(), frame.clone()).wait();
+            }
+        }
+        while let Ok(Some(s)) = hosts_alive.try_recv() {
+            let host = s.key_expr().as_str().rsplit('/').next().unwrap_or("?").to_string();
+            match s.kind() {
+                SampleKind::Put => eprintln!("gateway: host {host} is connected"),
+                SampleKind::Delete => eprintln!("gateway: host {host} left or lost its link; the learner trains on what arrives"),
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,270 @@
+//! The gateway: one process per host of a multi-host run that bridges the run's services
+//! between the host's iceoryx2 shared memory and Zenoh. Inside a host, data stays in shared
+//! memory; between hosts it travels on Zenoh (TCP), and only through gateways.
+//!
+//! ```text
+//!  actor host                                          learner host
+//!  ──────────                                          ────────────
+//!  actors ─ transitions, reports ─▶ gateway ══ up ══▶ gateway ─▶ learner
+//!         (iceoryx2)               (actors)   Zenoh  (learner)   (iceoryx2)
+//!  actors ◀─ progress, control, weights ─ gateway ◀══ down ══ gateway ◀─ learner
+//! ```
+//!
+//! - On an actor host ([`actor_host`]) the gateway is, to the local actors, the learner: it
+//!   subscribes to their transitions and reports and sends them up in batches of up to
+//!   [`wire::MAX_FRAME_TRANSITIONS`]; it republishes the learner's progress, control and
+//!   weights locally. It keeps every transition until the learner's progress acknowledges
+//!   it, and resends what a broken link lost ([`outbox`]).
+//! - On the learner host ([`learner_host`]) the gateway is, to the learner, more actors: it
+//!   publishes what arrives from every actor host into the local services, and sends the
+//!   learner's progress, control and weights down, each weights version once (Zenoh
+//!   delivers it once per host, however many actors the host runs). It answers joins
+//!   ([`hosts`]): run identity, wire version, actor indices, the run's configuration.
+//!
+//! A single-host run starts no gateway and opens no network port. The gateway stops when
+//! its standard input closes (the launcher closes it once the others are done, and it
+//! closes by itself if the launcher dies), on SIGINT or SIGTERM.
+
+pub mod actor_host;
+pub mod hosts;
+pub mod learner_host;
+pub mod outbox;
+pub mod wire;
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use wire::{Grant, JOIN_KEY, JoinReply, JoinRequest};
+
+/// The gateway's exit status when the learner host refused this host (another run, another
+/// version): the launcher stops the host with that message rather than restarting it.
+pub const EXIT_REFUSED: i32 = 4;
+
+/// A link is declared broken after this long without any message (Zenoh's lease); keep-alives
+/// go out four times as often.
+const LEASE_MS: u64 = 4000;
+
+/// Which end of the link a gateway is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Side {
+    /// On the learner host: listens.
+    Learner,
+    /// On an actor host: connects.
+    Actors,
+}
+
+/// Arguments of the internal `gateway` subcommand.
+#[derive(Clone, Debug, Args)]
+pub struct GatewayArgs {
+    /// Which end of the link.
+    #[arg(long, value_enum)]
+    pub side: Side,
+    /// The run directory on this host.
+    #[arg(long)]
+    pub run_dir: PathBuf,
+    /// The run id.
+    #[arg(long)]
+    pub run_id: String,
+    /// Zenoh endpoint: where to listen (learner side) or whom to connect to (actor side),
+    /// e.g. `tcp/0.0.0.0:7447`, `tcp/10.0.0.1:7447`.
+    #[arg(long)]
+    pub endpoint: String,
+    /// This host's name in the run (actor side).
+    #[arg(long, default_value = "")]
+    pub host: String,
+    /// This launch of the host (actor side).
+    #[arg(long, default_value_t = 0)]
+    pub launch: u64,
+    /// Actors of this host (actor side), or of the learner host itself (learner side).
+    #[arg(long, default_value_t = 0)]
+    pub actors: u32,
+}
+
+/// Runs a gateway until it is told to stop.
+pub fn run(args: &GatewayArgs) -> Result<()> {
+    let stop = stop_flag();
+    match args.side {
+        Side::Learner => learner_host::run(args, &stop),
+        Side::Actors => actor_host::run(args, &stop),
+    }
+}
+
+/// A flag that goes up when standard input closes (the launcher's way to stop a gateway,
+/// and what happens when the launcher dies).
+fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    std::thread::spawn(move || {
+        use std::io::Read;
+        let mut sink = [0u8; 64];
+        let mut stdin = std::io::stdin();
+        while matches!(stdin.read(&mut sink), Ok(n) if n > 0) {}
+        s.store(true, Ordering::SeqCst);
+    });
+    stop
+}
+
+/// The Zenoh configuration of one end: TCP only, no multicast or gossip scouting (hosts
+/// find each other by the endpoint they are given, and a run never talks to strangers on
+/// the LAN), a short lease so that a broken link is noticed within seconds.
+pub fn zenoh_config(side: Side, endpoint: &str, connect_timeout: Duration) -> Result<zenoh::Config> {
+    let mut c = zenoh::Config::default();
+    let set = |c: &mut zenoh::Config, k: &str, v: String| c.insert_json5(k, &v).map_err(|e| anyhow!("zenoh config {k} = {v}: {e}"));
+    let ep = serde_json_string(endpoint);
+    match side {
+        Side::Learner => {
+            set(&mut c, "mode", "\"peer\"".into())?;
+            set(&mut c, "listen/endpoints", format!("[{ep}]"))?;
+        }
+        Side::Actors => {
+            set(&mut c, "mode", "\"client\"".into())?;
+            set(&mut c, "connect/endpoints", format!("[{ep}]"))?;
+            set(&mut c, "connect/timeout_ms", connect_timeout.as_millis().to_string())?;
+            set(&mut c, "connect/exit_on_failure", "true".into())?;
+        }
+    }
+    set(&mut c, "scouting/multicast/enabled", "false".into())?;
+    set(&mut c, "scouting/gossip/enabled", "false".into())?;
+    set(&mut c, "transport/link/tx/lease", LEASE_MS.to_string())?;
+    Ok(c)
+}
+
+/// `s` as a JSON string literal.
+fn serde_json_string(s: &str) -> String {
+    let mut out = String::from("\"");
+    for ch in s.chars() {
+        match ch {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if c.is_control() => out.push_str(&format!("\\u{:04x}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// Checks an endpoint before Zenoh sees it, for a clear error: `tcp/HOST:PORT`.
+pub fn check_endpoint(flag: &str, endpoint: &str) -> Result<()> {
+    let Some(addr) = endpoint.strip_prefix("tcp/") else {
+        bail!("{flag} {endpoint}: expected tcp/HOST:PORT (TCP is the transport this build has), e.g. tcp/0.0.0.0:7447");
+    };
+    let Some((host, port)) = addr.rsplit_once(':') else { bail!("{flag} {endpoint}: no port; expected tcp/HOST:PORT") };
+    if host.is_empty() || port.parse::<u16>().is_err() {
+        bail!("{flag} {endpoint}: expected tcp/HOST:PORT with a port in 0..=65535");
+    }
+    Ok(())
+}
+
+/// Opens a session to the learner host at `endpoint`, trying until `deadline` (or `stop`).
+pub fn connect(endpoint: &str, deadline: Instant, stop: &AtomicBool) -> Result<zenoh::Session> {
+    use zenoh::Wait;
+    let mut said = false;
+    loop {
+        let cfg = zenoh_config(Side::Actors, endpoint, Duration::from_secs(2))?;
+        match zenoh::open(cfg).wait() {
+            Ok(s) => return Ok(s),
+            Err(e) => {
+                if Instant::now() >= deadline || stop.load(Ordering::SeqCst) {
+                    bail!("cannot reach the learner host at {endpoint}: {e}");
+                }
+                if !said {
+                    eprintln!("gateway: waiting for the learner host at {endpoint} ({e})");
+                    said = true;
+                }
+                std::thread::sleep(Duration::from_millis(500));
+            }
+        }
+    }
+}
+
+/// Why a join did not succeed.
+#[derive(Debug, thiserror::Error)]
+pub enum JoinError {
+    /// The learner host said no, and why.
+    #[error("the learner host refused this host: {0}")]
+    Refused(String),
+    /// No learner host answered.
+    #[error("no learner host answered the join at {endpoint} within {timeout:?} (is `launcher --role learner --listen ...` running there?)")]
+    NoAnswer {
+        /// Where it was asked.
+        endpoint: String,
+        /// How long it waited.
+        timeout: Duration,
+    },
+    /// An answer that is not a join reply of this version.
+    #[error("the learner host's answer: {0}")]
+    Wire(#[from] wire::WireError),
+    /// Zenoh failed.
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+}
+
+/// Asks the learner host behind `session` to admit `req`.
+pub fn join(session: &zenoh::Session, endpoint: &str, req: &JoinRequest, timeout: Duration) -> Result<Grant, JoinError> {
+    use zenoh::Wait;
+    let replies = session
+        .get(JOIN_KEY)
+        .payload(wire::encode(req))
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| JoinError::Zenoh(e.to_string()))?;
+    while let Ok(reply) = replies.recv() {
+        let bytes = match reply.result() {
+            Ok(sample) => sample.payload().to_bytes().into_owned(),
+            Err(e) => e.payload().to_bytes().into_owned(),
+        };
+        return match wire::decode_exact::<JoinReply>(&bytes, "join reply")? {
+            JoinReply::Accepted(g) => Ok(g),
+            JoinReply::Refused(why) => Err(JoinError::Refused(why)),
+        };
+    }
+    Err(JoinError::NoAnswer { endpoint: endpoint.to_string(), timeout })
+}
+
+/// A name for this host: the kernel's host name, made fit for a key expression.
+pub fn default_host_name() -> String {
+    let raw = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+    let name: String = raw.trim().chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' { c } else { '-' }).take(64).collect();
+    if name.is_empty() { "host".into() } else { name }
+}
+
+/// The run directory's file of a joined host: what the join granted.
+pub fn grant_path(run_dir: &std::path::Path) -> PathBuf {
+    run_dir.join("grant.toml")
+}
+
+/// Writes what `grant` gave this host, for the record (and the gateway's rejoin check).
+pub fn save_grant(run_dir: &std::path::Path, grant: &Grant, host: &str, endpoint: &str) -> Result<()> {
+    let text = format!(
+        "# this host's place in a multi-host run (written by the launcher at join)\nrun_id = \"{}\"\nhost = \"{host}\"\nlearner = \"{endpoint}\"\nfirst_actor = {}\nfirst_incarnation = {}\n",
+        grant.run_id, grant.first_actor, grant.first_incarnation
+    );
+    let p = grant_path(run_dir);
+    yana_shared::run::write_atomic(&p, text.as_bytes()).with_context(|| format!("cannot write {}", p.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn endpoints_are_checked_with_a_clear_message() {
+        check_endpoint("--listen", "tcp/0.0.0.0:7447").expect("ok");
+        check_endpoint("--connect", "tcp/[::1]:7447").expect("ok");
+        for bad in ["0.0.0.0:7447", "udp/1.2.3.4:1", "tcp/1.2.3.4", "tcp/:7447", "tcp/h:99999"] {
+            let e = check_endpoint("--connect", bad).unwrap_err().to_string();
+            assert!(e.starts_with("--connect "), "{e}");
+        }
+    }
+
+    #[test]
+    fn configs_build_for_both_sides() {
+        zenoh_config(Side::Learner, "tcp/127.0.0.1:0", Duration::ZERO).expect("learner");
+        zenoh_config(Side::Actors, "tcp/127.0.0.1:7447", Duration::from_secs(1)).expect("actors");
+        assert_eq!(serde_json_string("a\"b"), "\"a\\\"b\"");
+    }
+}
