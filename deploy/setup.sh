@@ -7,6 +7,9 @@ need=()
 command -v cc >/dev/null || need+=(gcc)
 # iceoryx2's POSIX layer generates its bindings with bindgen, which loads libclang.
 ldconfig -p 2>/dev/null | grep -q 'libclang[-0-9.]*\.so' || need+=(libclang-dev)
+# The multi-host tests put two hosts in network namespaces (ip netns, veth).
+command -v ip >/dev/null || need+=(iproute2)
+command -v unshare >/dev/null || need+=(util-linux)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"

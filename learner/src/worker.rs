@@ -9,6 +9,7 @@
 //! checkpointed; its progress message doubles as a heartbeat for the launcher; it stops
 //! cleanly, with a checkpoint, when the launcher that started it dies.
 
+use crate::arrivals::{self, ActorCounts, SeqSet, progress_message};
 use crate::batch;
 use crate::checkpoint;
 use crate::metrics::Metrics;
@@ -24,7 +25,6 @@ use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, Control, MAX_ACTORS, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, WeightsHeader};
 use yana_shared::rng::Rng;
 use yana_shared::run::{ParentWatch, RunPaths, write_atomic};
-use yana_shared::state::SceneTransition;
 
 /// Where the learner works.
 #[derive(Clone, Debug)]
@@ -62,67 +62,6 @@ pub struct Diverged {
     pub checkpoint: PathBuf,
 }
 
-/// Per actor index: what arrived from its current incarnation, and from earlier ones.
-#[derive(Clone, Copy, Debug, Default)]
-struct ActorCounts {
-    incarnation: u32,
-    acked: bool,
-    received: u64,
-    /// The count the actor last reported having sent.
-    sent: u64,
-    goodbye: bool,
-    /// Transitions rejected by validation.
-    rejected: u64,
-    /// Newest policy version seen in this actor's transitions.
-    newest_policy: u64,
-    /// Sent and received of incarnations that ended before this one.
-    past_sent: u64,
-    past_received: u64,
-    /// One past the highest sequence number received from the current incarnation.
-    next_seq: u64,
-    /// Copies of transitions that had arrived already (a gateway's resends), dropped.
-    duplicates: u64,
-    /// When this actor was last heard from (a report or a transition).
-    last_seen: Option<Instant>,
-}
-
-/// An actor counts as live (for the actors' shares of the steps) while it was heard from
-/// within this time and has not said goodbye.
-const LIVE_WINDOW: Duration = Duration::from_secs(5);
-
-/// Counts one arriving transition against its actor and says whether it goes into replay:
-/// a copy of one that arrived already is dropped, one that fails validation is rejected, a
-/// late one from an incarnation that ended counts for that incarnation.
-fn arrive(counts: &mut [ActorCounts], t: &SceneTransition, now: Instant) -> bool {
-    let Some(c) = counts.get_mut(t.meta.actor_id as usize) else { return false };
-    if t.meta.incarnation != c.incarnation {
-        c.past_received += 1;
-    } else if t.meta.seq < c.next_seq {
-        c.duplicates += 1;
-        return false;
-    } else {
-        c.next_seq = t.meta.seq + 1;
-        c.received += 1;
-        c.last_seen = Some(now);
-    }
-    if t.validate().is_err() {
-        c.rejected += 1;
-        return false;
-    }
-    c.newest_policy = c.newest_policy.max(t.meta.policy_version);
-    true
-}
-
-/// The learner's progress message: its counters and, per actor index, what arrived.
-fn progress_message(base: Progress, counts: &[ActorCounts], now: Instant) -> Progress {
-    let mut p = base;
-    for (i, c) in counts.iter().enumerate() {
-        (p.received[i], p.next_seq[i], p.incarnation[i], p.acked[i]) = (c.received, c.next_seq, c.incarnation, c.acked as u8);
-    }
-    p.actors = counts.iter().filter(|c| c.acked && !c.goodbye && c.last_seen.is_some_and(|t| now.duration_since(t) < LIVE_WINDOW)).count() as u32;
-    p
-}
-
 /// Counters of the learner that a restart must continue from.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LearnerState {
@@ -147,7 +86,7 @@ impl LearnerState {
         for (i, c) in counts.iter().enumerate().filter(|(_, c)| c.sent + c.received + c.past_sent + c.past_received + c.rejected > 0) {
             text += &format!(
                 "actor_{i} = \"{} {} {} {} {} {} {} {}\"\n",
-                c.incarnation, c.sent, c.received, c.rejected, c.past_sent, c.past_received, c.newest_policy, c.next_seq
+                c.incarnation, c.sent, c.received, c.rejected, c.past_sent, c.past_received, c.newest_policy, c.seqs.floor()
             );
         }
         text
@@ -173,7 +112,7 @@ impl LearnerState {
                         _ => return None,
                     };
                     *c = ActorCounts {
-                        next_seq,
+                        seqs: SeqSet::from_floor(next_seq),
                         incarnation: u32::try_from(inc).ok()?,
                         sent,
                         received,
@@ -217,7 +156,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
 
     let device = Device::flex();
     let ckpt = paths.checkpoint();
-    let mut counts = [ActorCounts::default(); MAX_ACTORS];
+    let mut counts: Vec<ActorCounts> = (0..MAX_ACTORS).map(|_| ActorCounts::default()).collect();
     let (mut td3, mut state) = if ckpt.exists() {
         let td3 = checkpoint::load(&ckpt, &cfg.td3, &device)?;
         let text = std::fs::read_to_string(state_path(&paths)).unwrap_or_default();
@@ -314,47 +253,23 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
 
         let mut acked_new = false;
         while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
-            let Some(c) = counts.get_mut(r.actor_id as usize) else { continue };
-            // A new incarnation of an actor index: what the old one sent and what arrived of
-            // it become history. The same incarnation saying hello to a restarted learner
-            // (counts restored from the checkpoint, not yet acked) keeps its counts.
-            if r.incarnation != c.incarnation {
-                eprintln!(
-                    "learner: actor {} incarnation {} replaces incarnation {} (sent {}, received {})",
-                    r.actor_id, r.incarnation, c.incarnation, c.sent, c.received
-                );
-                *c = ActorCounts {
-                    incarnation: r.incarnation,
-                    // What arrived was sent, even if the old one died before reporting it.
-                    past_sent: c.past_sent + c.sent.max(c.received),
-                    past_received: c.past_received + c.received,
-                    rejected: c.rejected,
-                    duplicates: c.duplicates,
-                    newest_policy: c.newest_policy,
-                    ..ActorCounts::default()
-                };
+            let before = counts.get(r.actor_id as usize).map(|c| (c.sent, c.received));
+            let did = arrivals::report(&mut counts, &r, Instant::now());
+            if let (Some(old), Some((sent, received))) = (did.replaced, before) {
+                eprintln!("learner: actor {} incarnation {} replaces incarnation {old} (sent {sent}, received {received})", r.actor_id, r.incarnation);
             }
-            c.sent = c.sent.max(r.sent);
-            c.last_seen = Some(Instant::now());
-            match r.kind() {
-                Some(ReportKind::Hello) if !c.acked => {
-                    c.acked = true;
-                    acked_new = true;
+            acked_new |= did.acked;
+            if r.kind() == Some(ReportKind::Episode) {
+                episodes += 1;
+                if window.len() == RATE_WINDOW {
+                    window.pop_front();
                 }
-                Some(ReportKind::Episode) => {
-                    episodes += 1;
-                    if window.len() == RATE_WINDOW {
-                        window.pop_front();
-                    }
-                    window.push_back((r.goals, r.collisions, r.robots));
-                    let (st, up) = (state.inserted, td3.updates());
-                    metrics.log(st, up, "charts/episodic_return", (r.episode_return / r.robots.max(1) as f32) as f64)?;
-                    metrics.log(st, up, "charts/episode_steps", r.episode_steps as f64)?;
-                    metrics.log(st, up, "charts/max_goal_distance", r.max_goal_distance as f64)?;
-                    metrics.log(st, up, "charts/noise_std", r.noise_std as f64)?;
-                }
-                Some(ReportKind::Goodbye) => c.goodbye = true,
-                _ => {}
+                window.push_back((r.goals, r.collisions, r.robots));
+                let (st, up) = (state.inserted, td3.updates());
+                metrics.log(st, up, "charts/episodic_return", (r.episode_return / r.robots.max(1) as f32) as f64)?;
+                metrics.log(st, up, "charts/episode_steps", r.episode_steps as f64)?;
+                metrics.log(st, up, "charts/max_goal_distance", r.max_goal_distance as f64)?;
+                metrics.log(st, up, "charts/noise_std", r.noise_std as f64)?;
             }
         }
 
@@ -371,7 +286,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             for t in sample.payload() {
                 if (t.meta.actor_id as usize) >= MAX_ACTORS {
                     rejected_unknown += 1;
-                } else if arrive(&mut counts, t, now) {
+                } else if arrivals::arrive(&mut counts, t, now) {
                     lag_sum += state.weights_version.saturating_sub(t.meta.policy_version);
                     lag_n += 1;
                     replay.push(*t);
@@ -482,11 +397,9 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
     let deadline = Instant::now() + GOODBYE_TIMEOUT;
     loop {
         while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
-            if let Some(c) = counts.get_mut(r.actor_id as usize) {
-                if r.incarnation == c.incarnation {
-                    c.sent = c.sent.max(r.sent);
-                    c.goodbye |= r.kind() == Some(ReportKind::Goodbye);
-                }
+            // Counts and goodbyes only: a hello this late is not acknowledged any more.
+            if counts.get(r.actor_id as usize).is_some_and(|c| c.incarnation == r.incarnation) && r.kind() != Some(ReportKind::Hello) {
+                arrivals::report(&mut counts, &r, Instant::now());
             }
         }
         while let Some(sample) = transitions.receive().map_err(|e| anyhow!("{e:?}"))? {
@@ -494,7 +407,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             for t in sample.payload() {
                 if (t.meta.actor_id as usize) >= MAX_ACTORS {
                     rejected_unknown += 1;
-                } else if arrive(&mut counts, t, now) {
+                } else if arrivals::arrive(&mut counts, t, now) {
                     replay.push(*t);
                     state.inserted += 1;
                 }

@@ -8,7 +8,7 @@
 //!   control, and each new weights version out to every host; it also answers joins
 //!   ([`super::hosts`]) and requests for the latest weights, and logs hosts that come and go.
 
-use super::hosts::Hosts;
+use super::hosts::{Hosts, Placement};
 use super::wire::{self, Down, Grant, JOIN_KEY, JoinReply, JoinRequest, Keys, Up};
 use super::{GatewayArgs, Side, zenoh_config};
 use anyhow::{Context, Result, anyhow};
@@ -23,6 +23,8 @@ use zenoh::sample::SampleKind;
 
 /// Longest a wait lasts before a loop looks at its stop flag again.
 const SLICE: Duration = Duration::from_millis(50);
+/// Tests only: the learner host's gateway drops every Nth transitions frame that arrives.
+pub const DROP_FRAMES_ENV: &str = "YANA_FAULT_DROP_FRAMES";
 
 /// Runs the learner host's gateway until `stop`.
 pub fn run(args: &GatewayArgs, stop: &Arc<AtomicBool>) -> Result<()> {
@@ -57,10 +59,18 @@ fn up_loop(session: &zenoh::Session, keys: &Keys, run_id: &str, stop: &AtomicBoo
     let wake_learner = ipc::wake_notifier(&svc.wake_learner)?;
     let sub = session.declare_subscriber(keys.up_all()).wait().map_err(|e| anyhow!("subscribe {}: {e}", keys.up_all()))?;
     let mut refused = 0u64;
+    // Fault injection for the tests (docs/FAULTS.md): drop every Nth transitions frame, as a
+    // link that breaks would, to exercise the actor hosts' resends.
+    let drop_every: Option<u64> = std::env::var(DROP_FRAMES_ENV).ok().and_then(|v| v.parse().ok()).filter(|&n| n > 0);
+    let mut frames = 0u64;
     while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
         let Some(sample) = sub.recv_timeout(SLICE).map_err(|e| anyhow!("receive: {e}"))? else { continue };
         let bytes = sample.payload().to_bytes();
         match wire::decode_exact::<Up>(&bytes, "up") {
+            Ok(Up::Transitions(_)) if drop_every.is_some_and(|n| { frames += 1; frames % n == 0 }) => {
+                eprintln!("gateway: dropped transitions frame {frames} ({DROP_FRAMES_ENV})");
+                continue;
+            }
             Ok(Up::Transitions(ts)) => {
                 for chunk in ts.chunks(MAX_TRANSITION_BATCH) {
                     let s = transitions.loan_slice_uninit(chunk.len()).map_err(|e| anyhow!("loan: {e:?}"))?;
@@ -134,25 +144,19 @@ fn down_loop(
             control_pub.put(wire::encode(&Down::Control(*c))).wait().map_err(zerr("put control".into()))?;
         }
         while let Ok(Some(q)) = joins.try_recv() {
-            let reply = match q.payload().map(|p| wire::decode_exact::<JoinRequest>(&p.to_bytes(), "join request")) {
-                Some(Ok(req)) => match hosts.join(&req, &args.run_id) {
-                    Ok(place) => {
-                        hosts.save(hosts_path)?;
-                        eprintln!(
-                            "gateway: host {} {} with {} actor(s): indices {}..{}, incarnations from {}",
-                            req.host, if place.new_launch { "joined" } else { "reconnected" }, req.actors, place.first_actor, place.first_actor + req.actors, place.first_incarnation
-                        );
-                        JoinReply::Accepted(Grant { run_id: args.run_id.clone(), first_actor: place.first_actor, first_incarnation: place.first_incarnation, config_toml: config_toml.to_string() })
-                    }
-                    Err(why) => {
-                        eprintln!("gateway: refused host {}: {why}", req.host);
-                        JoinReply::Refused(why)
-                    }
-                },
-                Some(Err(e)) => JoinReply::Refused(format!("{e}")),
-                None => JoinReply::Refused("a join request without a payload".into()),
-            };
-            let _ = q.reply(JOIN_KEY, wire::encode(&reply)).wait();
+            let payload = q.payload().map(|p| p.to_bytes().into_owned());
+            let reply = answer_join(payload.as_deref(), &mut hosts, &args.run_id);
+            match &reply {
+                Answer::Admitted { host, actors, place } => {
+                    hosts.save(hosts_path)?;
+                    eprintln!(
+                        "gateway: host {host} {} with {actors} actor(s): indices {}..{}, incarnations from {}",
+                        if place.new_launch { "joined" } else { "reconnected" }, place.first_actor, place.first_actor + actors, place.first_incarnation
+                    );
+                }
+                Answer::Refused { host, why } => eprintln!("gateway: refused host {host}: {why}"),
+            }
+            let _ = q.reply(JOIN_KEY, wire::encode(&reply.reply(&args.run_id, config_toml))).wait();
         }
         while let Ok(Some(q)) = latest_q.try_recv() {
             if let Some((_, frame)) = latest_weights.as_ref() {
@@ -168,4 +172,76 @@ fn down_loop(
         }
     }
     Ok(())
+}
+
+/// What the learner host makes of one join request.
+#[derive(Debug, PartialEq)]
+pub enum Answer {
+    /// The host may join, at `place`.
+    Admitted {
+        /// Its name.
+        host: String,
+        /// Its actors.
+        actors: u32,
+        /// Where they go.
+        place: Placement,
+    },
+    /// The host may not join.
+    Refused {
+        /// Its name, if the request could be read.
+        host: String,
+        /// Why not.
+        why: String,
+    },
+}
+
+impl Answer {
+    /// The reply that goes back to the host.
+    pub fn reply(&self, run_id: &str, config_toml: &str) -> JoinReply {
+        match self {
+            Answer::Admitted { place, .. } => JoinReply::Accepted(Grant {
+                run_id: run_id.to_string(),
+                first_actor: place.first_actor,
+                first_incarnation: place.first_incarnation,
+                config_toml: config_toml.to_string(),
+            }),
+            Answer::Refused { why, .. } => JoinReply::Refused(why.clone()),
+        }
+    }
+}
+
+/// Answers a join request (the query's payload): the wire version, the run, room for the
+/// host's actors.
+pub fn answer_join(payload: Option<&[u8]>, hosts: &mut Hosts, run_id: &str) -> Answer {
+    let req = match payload.map(|p| wire::decode_exact::<JoinRequest>(p, "join request")) {
+        Some(Ok(req)) => req,
+        Some(Err(e)) => return Answer::Refused { host: "?".into(), why: e.to_string() },
+        None => return Answer::Refused { host: "?".into(), why: "a join request without a payload".into() },
+    };
+    match hosts.join(&req, run_id) {
+        Ok(place) => Answer::Admitted { host: req.host, actors: req.actors, place },
+        Err(why) => Answer::Refused { host: req.host, why },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joins_of_another_version_or_run_are_refused_and_good_ones_placed() {
+        let mut hosts = Hosts::new(1);
+        let req = JoinRequest { host: "b".into(), launch: 1, actors: 2, run_id: None };
+        let mut frame = wire::encode(&req);
+        let a = answer_join(Some(&frame), &mut hosts, "run1");
+        assert!(matches!(a, Answer::Admitted { place: Placement { first_actor: 1, .. }, .. }), "{a:?}");
+        assert!(matches!(a.reply("run1", "[sim]"), JoinReply::Accepted(Grant { ref run_id, .. }) if run_id == "run1"));
+        frame[4] = 9;
+        let Answer::Refused { why, .. } = answer_join(Some(&frame), &mut hosts, "run1") else { panic!("version 9 admitted") };
+        assert!(why.contains("wire version 9"), "{why}");
+        let other = wire::encode(&JoinRequest { run_id: Some("run0".into()), ..req });
+        let Answer::Refused { why, .. } = answer_join(Some(&other), &mut hosts, "run1") else { panic!("other run admitted") };
+        assert!(why.contains("not run run0"), "{why}");
+        assert!(matches!(answer_join(None, &mut hosts, "run1"), Answer::Refused { .. }));
+    }
 }

@@ -1,0 +1,263 @@
+//! Two hosts on one machine that share nothing but a network: each runs in its own network
+//! namespace (a veth pair between them) and its own mount namespace with private
+//! `/dev/shm` and `/tmp/iceoryx2`, so that data can cross only over Zenoh, through the
+//! gateways. Needs root (CI runs as root) and iproute2 (`deploy/setup.sh` installs it).
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+use yana_tests::{exclusive, read_csv, temp_dir};
+
+/// A pair of network namespaces joined by a veth pair: `10.77.N.1` (learner host) and
+/// `10.77.N.2` (actor host). Removed on drop.
+struct Net {
+    learner: String,
+    actors: String,
+    actor_if: String,
+    learner_ip: String,
+}
+
+fn ip(args: &[&str]) {
+    let out = Command::new("ip").args(args).output().expect("ip runs (install iproute2)");
+    assert!(out.status.success(), "ip {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
+}
+
+impl Net {
+    fn new() -> Self {
+        static N: AtomicU32 = AtomicU32::new(0);
+        // Only root may create network namespaces.
+        let uid = std::fs::read_to_string("/proc/self/status")
+            .ok()
+            .and_then(|s| s.lines().find(|l| l.starts_with("Uid:")).map(|l| l.split_whitespace().nth(1).unwrap_or("").to_string()));
+        assert_eq!(uid.as_deref(), Some("0"), "the multi-host tests need root for network namespaces (CI runs as root)");
+        let n = N.fetch_add(1, Ordering::SeqCst);
+        let tag = format!("{}{n}", std::process::id() % 100_000);
+        let net = Net { learner: format!("yl{tag}"), actors: format!("ya{tag}"), actor_if: format!("va{tag}"), learner_ip: format!("10.77.{n}.1") };
+        let lif = format!("vl{tag}");
+        ip(&["netns", "add", &net.learner]);
+        ip(&["netns", "add", &net.actors]);
+        ip(&["link", "add", &lif, "type", "veth", "peer", "name", &net.actor_if]);
+        ip(&["link", "set", &lif, "netns", &net.learner]);
+        ip(&["link", "set", &net.actor_if, "netns", &net.actors]);
+        ip(&["-n", &net.learner, "addr", "add", &format!("{}/24", net.learner_ip), "dev", &lif]);
+        ip(&["-n", &net.actors, "addr", "add", &format!("10.77.{n}.2/24"), "dev", &net.actor_if]);
+        for (ns, dev) in [(&net.learner, &lif), (&net.actors, &net.actor_if)] {
+            ip(&["-n", ns, "link", "set", dev, "up"]);
+            ip(&["-n", ns, "link", "set", "lo", "up"]);
+        }
+        net
+    }
+
+    /// Takes the actor host's link down or up.
+    fn link(&self, up: bool) {
+        ip(&["-n", &self.actors, "link", "set", &self.actor_if, if up { "up" } else { "down" }]);
+    }
+}
+
+impl Drop for Net {
+    fn drop(&mut self) {
+        for ns in [&self.learner, &self.actors] {
+            let _ = Command::new("ip").args(["netns", "del", ns]).status();
+        }
+    }
+}
+
+/// The launcher in namespace `ns` with private shared memory; what iceoryx2 left behind there
+/// when it exited is listed in `leftovers`.
+fn launcher_in(ns: &str, leftovers: &Path, log: &Path, args: &[&str]) -> Child {
+    launcher_in_env(ns, leftovers, log, args, &[])
+}
+
+fn launcher_in_env(ns: &str, leftovers: &Path, log: &Path, args: &[&str], env: &[(&str, &str)]) -> Child {
+    std::fs::create_dir_all("/tmp/iceoryx2").expect("mount point");
+    let script = format!(
+        "mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp/iceoryx2 && \"$0\" \"$@\"; rc=$?; \
+         find /dev/shm /tmp/iceoryx2 -type f ! -name '*.global_mgmt' > '{}'; exit $rc",
+        leftovers.display()
+    );
+    let log = std::fs::File::create(log).expect("log");
+    Command::new("ip")
+        .args(["netns", "exec", ns, "unshare", "-m", "sh", "-c", &script, env!("CARGO_BIN_EXE_yana-test-launcher")])
+        .args(args)
+        .envs(env.iter().copied())
+        .stdin(Stdio::null())
+        .stdout(log.try_clone().expect("log"))
+        .stderr(log)
+        .spawn()
+        .expect("ip netns exec runs")
+}
+
+fn wait(child: &mut Child, limit: Duration, what: &str, log: &Path) -> std::process::ExitStatus {
+    let deadline = Instant::now() + limit;
+    loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            return s;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("{what} did not finish within {limit:?}:\n{}", read(log));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_default()
+}
+
+/// Waits until `path` exists and `pred` holds for its text.
+fn wait_for(path: &Path, limit: Duration, pred: impl Fn(&str) -> bool) -> bool {
+    let deadline = Instant::now() + limit;
+    while Instant::now() < deadline {
+        if pred(&read(path)) {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    false
+}
+
+const SMALL: [&str; 8] = [
+    "--set", "train.steps_per_epoch=400",
+    "--set", "runner.eval_episodes=1",
+    "--set", "runner.weights_every=20",
+    "--set", "rate.tolerance_steps=600",
+];
+
+struct Hosts {
+    dir: PathBuf,
+    learner_dir: PathBuf,
+    actor_dir: PathBuf,
+}
+
+fn dirs(tag: &str) -> Hosts {
+    let dir = temp_dir(tag);
+    Hosts { learner_dir: dir.join("learner"), actor_dir: dir.join("actors"), dir }
+}
+
+#[test]
+fn actors_on_another_host_train_over_zenoh_and_every_transition_crosses() {
+    let _lock = exclusive();
+    let net = Net::new();
+    let d = dirs("multihost");
+    let listen = format!("tcp/{}:7447", net.learner_ip);
+    let (llog, alog, blog) = (d.dir.join("learner.log"), d.dir.join("actors.log"), d.dir.join("stranger.log"));
+    let mut args = vec!["--role", "learner", "--listen", &listen, "--actors", "1", "--steps", "1600", "--quiet", "--run-dir"];
+    let ld = d.learner_dir.display().to_string();
+    args.push(&ld);
+    args.extend(SMALL);
+    // The learner host's gateway drops every 5th frame of transitions, as a breaking link
+    // would: the actor host must send them again.
+    let mut learner = launcher_in_env(&net.learner, &d.dir.join("learner.left"), &llog, &args, &[("YANA_FAULT_DROP_FRAMES", "5")]);
+
+    // A host that asks for another run is refused, with the reason, and stops.
+    let mut stranger = launcher_in(
+        &net.actors,
+        &d.dir.join("stranger.left"),
+        &blog,
+        &["--role", "actors", "--connect", &listen, "--run", "not-this-run", "--actors", "1", "--quiet"],
+    );
+    let status = wait(&mut stranger, Duration::from_secs(90), "the refused host", &blog);
+    assert!(!status.success(), "a host of another run was let in:\n{}", read(&blog));
+    assert!(read(&blog).contains("refused this host") && read(&blog).contains("not run not-this-run"), "{}", read(&blog));
+
+    let ad = d.actor_dir.display().to_string();
+    let mut actors = launcher_in(
+        &net.actors,
+        &d.dir.join("actors.left"),
+        &alog,
+        &["--role", "actors", "--connect", &listen, "--actors", "2", "--host", "hostb", "--quiet", "--run-dir", &ad],
+    );
+    let ls = wait(&mut learner, Duration::from_secs(240), "the learner host", &llog);
+    assert!(ls.success(), "learner host failed:\n{}", read(&llog));
+    let as_ = wait(&mut actors, Duration::from_secs(90), "the actor host", &alog);
+    assert!(as_.success(), "actor host failed:\n{}\n{}", read(&alog), read(&d.actor_dir.join("logs/gateway.log")));
+
+    let dropped = read(&d.learner_dir.join("logs/gateway.log")).matches("dropped transitions frame").count();
+    let gw = read(&d.actor_dir.join("logs/gateway.log"));
+    assert!(dropped > 0 && gw.contains("unacknowledged transition(s) again"), "no frame was dropped and sent again ({dropped} dropped):\n{gw}");
+
+    // Every transition of every actor, local and remote, arrived once (the drops were made
+    // good by resends, and copies were not counted twice); the remote actors got
+    // their indices from the join and adopted weights newer than the first.
+    let counts = read_csv(&d.learner_dir.join("counts.csv"));
+    let ids: Vec<&str> = counts.iter().map(|r| r["actor"].as_str()).collect();
+    assert_eq!(ids, ["0", "1", "2"], "{counts:?}");
+    for row in &counts {
+        let (sent, received): (u64, u64) = (row["sent"].parse().expect("sent"), row["received"].parse().expect("received"));
+        assert!(sent > 0, "actor {} sent nothing: {counts:?}", row["actor"]);
+        assert_eq!(sent, received, "actor {} lost transitions: {counts:?}", row["actor"]);
+        assert!(row["newest_policy_version"].parse::<u64>().expect("version") > 1, "actor {} kept the first weights: {counts:?}", row["actor"]);
+    }
+    let remote: u64 = counts[1..].iter().map(|r| r["received"].parse::<u64>().expect("received")).sum();
+    assert!(remote > 0);
+    assert!(read(&d.learner_dir.join("logs/gateway.log")).contains("host hostb joined with 2 actor(s): indices 1..3"));
+    let grant = read(&d.actor_dir.join("grant.toml"));
+    assert!(grant.contains("first_actor = 1"), "{grant}");
+    // The actor host ran the learner host's configuration, with its own actor count.
+    let cfg = read(&d.actor_dir.join("config.toml"));
+    assert!(cfg.contains("steps_per_epoch = 400") && cfg.contains("actors = 2"), "{cfg}");
+    // Neither host left shared memory behind.
+    for left in ["learner.left", "actors.left", "stranger.left"] {
+        assert_eq!(read(&d.dir.join(left)).trim(), "", "{left}: iceoryx2 files left behind");
+    }
+    std::fs::remove_dir_all(&d.dir).ok();
+}
+
+#[test]
+fn an_actor_host_that_loses_its_link_reconnects_and_the_run_completes() {
+    let _lock = exclusive();
+    let net = Net::new();
+    let d = dirs("relink");
+    let listen = format!("tcp/{}:7447", net.learner_ip);
+    let (llog, alog) = (d.dir.join("learner.log"), d.dir.join("actors.log"));
+    // No actors on the learner host: everything it trains on crosses the link.
+    let ld = d.learner_dir.display().to_string();
+    let mut args = vec!["--role", "learner", "--listen", &listen, "--actors", "0", "--steps", "2400", "--quiet", "--run-dir", &ld];
+    args.extend(SMALL);
+    let mut learner = launcher_in(&net.learner, &d.dir.join("learner.left"), &llog, &args);
+    let ad = d.actor_dir.display().to_string();
+    let mut actors = launcher_in(
+        &net.actors,
+        &d.dir.join("actors.left"),
+        &alog,
+        &["--role", "actors", "--connect", &listen, "--actors", "2", "--host", "hostb", "--quiet", "--run-dir", &ad],
+    );
+    // Once training is under way (the first epoch closed), cut the link for longer than
+    // the lease (4 s), so that both ends drop the session, then restore it.
+    let metrics = d.learner_dir.join("metrics.csv");
+    assert!(
+        wait_for(&metrics, Duration::from_secs(120), |m| m.contains("charts/epoch")),
+        "no epoch closed before the cut:\n{}\n{}",
+        read(&llog),
+        read(&d.actor_dir.join("logs/gateway.log"))
+    );
+    net.link(false);
+    std::thread::sleep(Duration::from_secs(7));
+    net.link(true);
+
+    let ls = wait(&mut learner, Duration::from_secs(240), "the learner host", &llog);
+    assert!(ls.success(), "learner host failed:\n{}", read(&llog));
+    let as_ = wait(&mut actors, Duration::from_secs(90), "the actor host", &alog);
+    assert!(as_.success(), "actor host failed:\n{}", read(&alog));
+    let gw = read(&d.actor_dir.join("logs/gateway.log"));
+    assert!(gw.contains("lost the learner host") && gw.contains("the learner host is back"), "the link never broke or never came back:\n{gw}");
+
+    // The run reached its budget, and nothing acknowledged or sent was lost: what the broken
+    // link dropped was sent again, and the copies were not counted twice.
+    let counts = read_csv(&d.learner_dir.join("counts.csv"));
+    assert_eq!(counts.len(), 2, "{counts:?}");
+    let mut total = 0;
+    for row in &counts {
+        let (sent, received): (u64, u64) = (row["sent"].parse().expect("sent"), row["received"].parse().expect("received"));
+        assert_eq!(sent, received, "actor {} lost transitions across the reconnect: {counts:?}\n{gw}", row["actor"]);
+        total += received;
+    }
+    assert!(total >= 2400, "{total} transitions for a 2400-step budget");
+    eprintln!("actor gateway:\n{gw}\nlearner gateway:\n{}\ncounts: {counts:?}", read(&d.learner_dir.join("logs/gateway.log")));
+    for left in ["learner.left", "actors.left"] {
+        assert_eq!(read(&d.dir.join(left)).trim(), "", "{left}: iceoryx2 files left behind");
+    }
+    std::fs::remove_dir_all(&d.dir).ok();
+}
