@@ -6,7 +6,8 @@
 //!    actor's real step (policy inference + exploration);
 //! 2. transport: whole-scene transitions/s from 1, 2, 4 publisher processes into a replay
 //!    buffer, lossless, zero-copy through iceoryx2; and the same traffic through a Unix domain
-//!    socket with bincode, as the baseline;
+//!    socket with bincode, as the baseline; and from one publisher across a Zenoh link on
+//!    loopback in the multi-host gateways' frames;
 //! 3. learner: TD3 updates/s and ego samples/s at the default batch, achieved GFLOP/s, and
 //!    burn's matrix-product rate in the same run;
 //! 4. weight broadcast: latency from publishing a version to every actor process having
@@ -118,8 +119,8 @@ fn wait_all(children: Vec<Child>) -> Result<()> {
     Ok(())
 }
 
-/// A transition whose sequence number is set per message (the payload written each time).
-fn template() -> SceneTransition {
+/// The transition every transport bench sends (its sequence number set per message).
+pub fn template() -> SceneTransition {
     random_scene(&mut Rng::new(3), 3)
 }
 
@@ -581,6 +582,14 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         push(&mut rows, format!("socket_transitions_per_s_{pubs}pub"), uds, "transitions/s");
     }
     push(&mut rows, "transport_vs_socket_ratio_1pub".into(), shm1 / uds1, "x");
+    // Between hosts: the gateways' frames over Zenoh, loopback TCP, one publisher process.
+    let zcount = if q { 2_000 } else { 200_000 };
+    let z: Vec<(f64, f64)> = (0..runs.min(3)).map(|_| crate::gateway::bench::transport(zcount)).collect::<Result<Vec<_>>>()?;
+    push(&mut rows, "zenoh_bytes_per_transition".into(), z[0].1, "bytes");
+    let z = median(z.into_iter().map(|z| z.0).collect());
+    push(&mut rows, "zenoh_transitions_per_s_1pub".into(), z, "transitions/s");
+    push(&mut rows, "zenoh_mb_per_s_1pub".into(), z * bytes / 1e6, "MB/s");
+    push(&mut rows, "transport_vs_zenoh_ratio_1pub".into(), shm1 / z, "x");
 
     eprintln!("3. learner");
     let r = td3_update(3, 60, runs, if q { 3 } else { 100 });
@@ -656,7 +665,7 @@ pub fn check_csv(path: &Path) -> Result<()> {
     }
     for n in [
         "sim_robot_steps_per_s_3robots", "actor_robot_steps_per_s_3robots", "transport_transitions_per_s_1pub",
-        "socket_transitions_per_s_1pub", "learner_ego_samples_per_s", "learner_gflops", "matmul_gflops",
+        "socket_transitions_per_s_1pub", "zenoh_transitions_per_s_1pub", "learner_ego_samples_per_s", "learner_gflops", "matmul_gflops",
         "weights_latency_ms_p50", "weights_latency_ms_p99", "e2e_scene_steps_per_s_actors_1", "e2e_scene_steps_per_s_actors_2",
     ] {
         if !names.contains(n) {

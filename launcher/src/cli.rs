@@ -34,6 +34,9 @@ pub enum Command {
     /// (internal) A publisher process of the transport bench.
     #[command(hide = true)]
     BenchPublisher(crate::bench::PublisherArgs),
+    /// (internal) A publisher process of the Zenoh link bench.
+    #[command(hide = true)]
+    BenchZenohPublisher(crate::gateway::bench::ZenohPublisherArgs),
     /// (internal) An actor process of the weights-latency bench.
     #[command(hide = true)]
     BenchWeightsActor(crate::bench::WeightsActorArgs),

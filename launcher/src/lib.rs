@@ -45,6 +45,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Bench(args)) => bench::run(&args),
         Some(Command::BenchPublisher(a)) => bench::publisher(&a),
         Some(Command::BenchWeightsActor(a)) => bench::weights_actor(&a),
+        Some(Command::BenchZenohPublisher(a)) => gateway::bench::publisher(&a, bench::template()),
         Some(Command::Actor(a)) => yana_actor::worker::run(&yana_actor::worker::ActorArgs {
             run_dir: a.run_dir,
             run_id: a.run_id,

@@ -475,10 +475,12 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
                     continue;
                 }
                 p.restarts.push(now);
-                eprintln!("launcher: {} exited with {status}; restarting it (restart {} of {max_restarts} within {:.0} s)", p.role.name(), p.restarts.len(), window.as_secs_f64());
             }
             if matches!(p.role, Role::Actor(_)) {
                 p.incarnation += 1;
+            }
+            if p.restarts.last() == Some(&now) {
+                eprintln!("launcher: {} exited with {status}; restarting it (incarnation {}, restart {} of {max_restarts} within {:.0} s)", p.role.name(), p.incarnation, p.restarts.len(), window.as_secs_f64());
             }
             // An actor host's gateway held what its actors sent and the learner had not yet
             // acknowledged: that is gone with it, so its actors start over as new incarnations

@@ -294,17 +294,21 @@ fn bad_transitions_are_rejected_and_counted_and_shared_memory_is_owner_only() {
     let mut crowd = nan;
     crowd.reward[0] = 0.0;
     crowd.meta.n_agents = yana_shared::MAX_AGENTS as u32 + 1;
+    crowd.meta.seq = 1;
     let mut inf = crowd;
     inf.meta.n_agents = 1;
+    inf.meta.seq = 2;
     inf.state[0].x = f32::INFINITY;
     std::thread::sleep(Duration::from_millis(300));
     std::thread::sleep(Duration::from_millis(300));
-    publisher.loan_slice_uninit(3).expect("loan").write_from_slice(&[nan, crowd, inf]).send().expect("send");
+    // The last is a copy of the one before (same actor, incarnation and sequence number): it
+    // is dropped as a duplicate, not counted twice.
+    publisher.loan_slice_uninit(4).expect("loan").write_from_slice(&[nan, crowd, inf, inf]).send().expect("send");
     drop((publisher, svc, node));
     let (out, log) = finish(child);
     assert!(out.status.success(), "{log}");
     let row = read_csv(&paths.counts()).into_iter().find(|r| r["actor"] == "5").expect("a row for the rogue sender");
-    assert_eq!((row["received"].as_str(), row["rejected"].as_str()), ("3", "3"), "{row:?}");
+    assert_eq!((row["received"].as_str(), row["rejected"].as_str(), row["duplicates"].as_str()), ("3", "3", "1"), "{row:?}");
     let rejected = read_csv(&paths.metrics()).into_iter().rev().find(|r| r["name"] == "counts/rejected").expect("counts/rejected");
     assert_eq!(rejected["value"], "3");
     assert_no_leak(&before);

@@ -26,6 +26,7 @@
 //! closes by itself if the launcher dies), on SIGINT or SIGTERM.
 
 pub mod actor_host;
+pub mod bench;
 pub mod hosts;
 pub mod learner_host;
 pub mod outbox;
