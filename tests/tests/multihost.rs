@@ -261,3 +261,26 @@ fn an_actor_host_that_loses_its_link_reconnects_and_the_run_completes() {
     }
     std::fs::remove_dir_all(&d.dir).ok();
 }
+
+#[test]
+fn host_role_flags_are_checked_with_clear_errors() {
+    let refused = |args: &[&str], needle: &str| {
+        let t = Instant::now();
+        let out = Command::new(env!("CARGO_BIN_EXE_yana-test-launcher")).args(args).output().expect("launcher runs");
+        let log = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?} must fail:\n{log}");
+        assert!(log.contains(needle) && !log.contains("panicked"), "{args:?}: expected {needle:?} in:\n{log}");
+        t.elapsed()
+    };
+    refused(&["--role", "actors"], "needs --connect");
+    refused(&["--role", "learner"], "needs --listen");
+    refused(&["--connect", "10.0.0.1:7447"], "--connect 10.0.0.1:7447: expected tcp/HOST:PORT");
+    refused(&["--listen", "tcp/0.0.0.0:77777"], "--listen tcp/0.0.0.0:77777");
+    refused(&["--connect", "tcp/10.0.0.1:7447", "--steps", "5"], "belong on the learner host");
+    refused(&["--listen", "tcp/0.0.0.0:7447", "--host", "b"], "are for actor hosts");
+    refused(&["--host", "b"], "add --connect");
+    refused(&["--connect", "tcp/10.0.0.1:7447", "--host", "a/b"], "--host \"a/b\"");
+    // Nobody listens there: a clear error once the timeout has passed, not a hang.
+    let took = refused(&["--connect", "tcp/127.0.0.1:1", "--connect-timeout", "2"], "cannot reach the learner host at tcp/127.0.0.1:1");
+    assert!(took < Duration::from_secs(30), "{took:?}");
+}
