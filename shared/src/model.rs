@@ -22,7 +22,6 @@
 
 use burn::module::{Module, Param};
 use burn::nn::{Initializer, Linear, LinearConfig};
-use burn::tensor::activation::relu;
 use burn::tensor::{Bytes, Device, Tensor, TensorData};
 use burn::store::{ModuleRecord, RecordError};
 
@@ -37,13 +36,8 @@ pub const NODE_EMBED: usize = 400;
 /// Width of the decoders' hidden layer (Tables 1–2: 300).
 pub const DECODER_HIDDEN: usize = 300;
 
-/// CELU with α = 1, written as `relu(x) + exp(−relu(−x)) − 1`.
-///
-/// Equal to burn's `celu(x, 1)` (`max(0, x) + min(0, exp(x) − 1)`), but measured faster on the
-/// flex backend because it needs no comparison mask (`../NOTES.md`).
-pub fn celu<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    relu(x.clone()) + relu(-x).neg().exp() - 1.0
-}
+/// CELU with α = 1: one backend operation with its own backward (`crate::celu`).
+pub use crate::celu::celu;
 
 /// A batch of ego observations: node features and padded edge features.
 ///
