@@ -4,6 +4,7 @@
 //! The process around them — ingest, rate limiting, weight broadcasts, epochs, metrics — is
 //! [`worker`].
 
+pub mod adam;
 pub mod arrivals;
 pub mod batch;
 pub mod bench;

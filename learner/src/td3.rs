@@ -9,7 +9,7 @@
 //! 1e-8 (burn's default is 1e-5).
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 use yana_shared::config::Td3Config;
 use yana_shared::model::{Actor, NetConfig, Obs, TwinCritic};
@@ -71,9 +71,10 @@ pub struct Td3 {
     pub(crate) actor_updates: u64,
 }
 
-/// Adam as PyTorch's defaults (β = (0.9, 0.999), ε = 1e-8).
+/// Adam as PyTorch's defaults (β = (0.9, 0.999), ε = 1e-8), fused into one pass per tensor
+/// (`crate::adam`; the same arithmetic and state record as burn's `AdamConfig` would give).
 pub(crate) fn adam() -> ModuleOptimizer {
-    AdamConfig::new().with_epsilon(1e-8).init()
+    ModuleOptimizer::from(crate::adam::FusedAdam::default())
 }
 
 impl Td3 {

@@ -218,14 +218,14 @@ mod tests {
         let w = Tensor::<1>::from_floats(&(0..n).map(|i| 1.0 + (i % 7) as f32).collect::<Vec<_>>()[..], &device).reshape([1, n]);
         let ya = celu(a.clone());
         let yb = reference(b.clone());
-        let (fa, fb): (Vec<f32>, Vec<f32>) = (ya.clone().into_data().to_vec().expect("f32"), yb.clone().into_data().to_vec().expect("f32"));
+        let (fa, fb): (Vec<f32>, Vec<f32>) = (ya.clone().into_data().try_to_vec::<f32>().expect("f32"), yb.clone().into_data().try_to_vec::<f32>().expect("f32"));
         for (i, (p, q)) in fa.iter().zip(&fb).enumerate() {
             assert!((p - q).abs() <= 1e-6 * (1.0 + q.abs()), "forward at {}: {p} vs {q}", v[i]);
         }
         let ga = (ya * w.clone()).sum().backward();
         let gb = (yb * w).sum().backward();
-        let da: Vec<f32> = a.grad(&ga).expect("grad").into_data().to_vec().expect("f32");
-        let db: Vec<f32> = b.grad(&gb).expect("grad").into_data().to_vec().expect("f32");
+        let da: Vec<f32> = a.grad(&ga).expect("grad").into_data().try_to_vec::<f32>().expect("f32");
+        let db: Vec<f32> = b.grad(&gb).expect("grad").into_data().try_to_vec::<f32>().expect("f32");
         for (i, (p, q)) in da.iter().zip(&db).enumerate() {
             if v[i] == 0.0 {
                 // CELU'(0) = 1 from both sides; the composed form's relu subgradients give 0.
@@ -244,8 +244,8 @@ mod tests {
         let t = x.transpose();
         let y = celu(t);
         // The input, still held, is unchanged; the transposed view's result is right.
-        assert_eq!(kept.into_data().to_vec::<f32>().expect("f32"), vec![-1.0, 2.0, -3.0, 4.0, -5.0, 6.0]);
-        let got: Vec<f32> = y.into_data().to_vec().expect("f32");
+        assert_eq!(kept.into_data().try_to_vec::<f32>().expect("f32"), vec![-1.0, 2.0, -3.0, 4.0, -5.0, 6.0]);
+        let got: Vec<f32> = y.into_data().try_to_vec::<f32>().expect("f32");
         let want: Vec<f32> = [-1.0f32, 4.0, 2.0, -5.0, -3.0, 6.0].iter().map(|&x| if x > 0.0 { x } else { x.exp() - 1.0 }).collect();
         for (g, w) in got.iter().zip(&want) {
             assert!((g - w).abs() < 1e-6, "{got:?} vs {want:?}");
