@@ -14,7 +14,7 @@ steps=${1:-3000}
 actors=${2:-2}
 [ "$(id -u)" = 0 ] || { echo "needs root (network namespaces)" >&2; exit 1; }
 command -v ip >/dev/null || { echo "needs iproute2 (bash deploy/setup.sh installs it)" >&2; exit 1; }
-cargo build --release -p yana-launcher
+cargo build --release --workspace
 exe=$PWD/target/release/launcher
 out=$PWD/runs/two-hosts
 rm -rf "$out" && mkdir -p "$out" /tmp/iceoryx2
