@@ -284,3 +284,60 @@ fn host_role_flags_are_checked_with_clear_errors() {
     let took = refused(&["--connect", "tcp/127.0.0.1:1", "--connect-timeout", "2"], "cannot reach the learner host at tcp/127.0.0.1:1");
     assert!(took < Duration::from_secs(30), "{took:?}");
 }
+
+/// The pid of a process whose command line contains every one of `parts`.
+fn find_process(parts: &[&str]) -> Option<u32> {
+    std::fs::read_dir("/proc").ok()?.flatten().filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok()).find(|p| {
+        std::fs::read(format!("/proc/{p}/cmdline"))
+            .map(|c| {
+                let c = String::from_utf8_lossy(&c).replace('\0', " ");
+                parts.iter().all(|x| c.contains(x))
+            })
+            .unwrap_or(false)
+    })
+}
+
+#[test]
+fn an_actor_hosts_gateway_killed_mid_run_is_restarted_with_its_actors_and_the_run_completes() {
+    let _lock = exclusive();
+    let net = Net::new();
+    let d = dirs("gwkill");
+    let listen = format!("tcp/{}:7447", net.learner_ip);
+    let (llog, alog) = (d.dir.join("learner.log"), d.dir.join("actors.log"));
+    let ld = d.learner_dir.display().to_string();
+    let mut args = vec!["--role", "learner", "--listen", &listen, "--actors", "0", "--steps", "2400", "--quiet", "--run-dir", &ld];
+    args.extend(SMALL);
+    let mut learner = launcher_in(&net.learner, &d.dir.join("learner.left"), &llog, &args);
+    let ad = d.actor_dir.display().to_string();
+    let mut actors = launcher_in(
+        &net.actors,
+        &d.dir.join("actors.left"),
+        &alog,
+        &["--role", "actors", "--connect", &listen, "--actors", "2", "--host", "hostb", "--quiet", "--run-dir", &ad],
+    );
+    let metrics = d.learner_dir.join("metrics.csv");
+    assert!(wait_for(&metrics, Duration::from_secs(120), |m| m.contains("charts/epoch")), "no epoch closed:\n{}", read(&llog));
+    // The actor host's gateway (its pid is global: only the network and mounts are private).
+    let gateway = find_process(&["gateway", "--side actors", &ad]).expect("the actor host's gateway runs");
+    assert!(Command::new("kill").args(["-KILL", &gateway.to_string()]).status().expect("kill").success());
+
+    let ls = wait(&mut learner, Duration::from_secs(240), "the learner host", &llog);
+    assert!(ls.success(), "learner host failed:\n{}", read(&llog));
+    let as_ = wait(&mut actors, Duration::from_secs(90), "the actor host", &alog);
+    assert!(as_.success(), "actor host failed:\n{}", read(&alog));
+    let log = read(&alog);
+    assert!(log.contains("gateway exited with signal: 9") && log.contains("restarting this host's actors"), "{log}");
+    // Both actors came back as new incarnations, and the run reached its budget on them.
+    let counts = read_csv(&d.learner_dir.join("counts.csv"));
+    assert_eq!(counts.len(), 2, "{counts:?}");
+    let mut total = 0;
+    for row in &counts {
+        assert_eq!(row["incarnation"], "65537", "{counts:?}");
+        total += row["received"].parse::<u64>().expect("received");
+    }
+    assert!(total >= 2400, "{total} transitions for a 2400-step budget: {counts:?}");
+    for left in ["learner.left", "actors.left"] {
+        assert_eq!(read(&d.dir.join(left)).trim(), "", "{left}: iceoryx2 files left behind");
+    }
+    std::fs::remove_dir_all(&d.dir).ok();
+}
