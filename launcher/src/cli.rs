@@ -28,6 +28,9 @@ pub enum Command {
     /// Evaluate trained models on the experiment scenarios (Tables 4–6 of the paper):
     /// every scenario with each robot count, repeated with a seeded perturbation.
     Eval(EvalArgs),
+    /// Write the actor of a run's latest checkpoint as a model directory (`actor.bpk`,
+    /// `model.toml`) for `launcher eval`, beside the best model the evaluator keeps in `best/`.
+    ExportModel(ExportArgs),
     /// Measure the simulator, the transport, the learner, the weight broadcast and end-to-end
     /// training on this machine; print a table, write bench.csv and bench.png.
     Bench(crate::bench::BenchArgs),
@@ -160,6 +163,17 @@ pub struct EvalArgs {
     pub config: Option<PathBuf>,
     /// Where `eval.csv`, `eval.md` and the figures go.
     #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+}
+
+/// Arguments of `launcher export-model`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The run directory (its `checkpoint/learner.ckpt` and `config.toml` are read).
+    #[arg(long)]
+    pub run_dir: PathBuf,
+    /// Where `actor.bpk` and `model.toml` go (created if missing).
+    #[arg(long)]
     pub out: PathBuf,
 }
 

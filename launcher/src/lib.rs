@@ -42,6 +42,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Train(args)) => supervise::train(&args),
         Some(Command::Sim(args)) => demo::run(&args),
         Some(Command::Eval(args)) => eval_command(&args),
+        Some(Command::ExportModel(args)) => export_model(&args),
         Some(Command::Bench(args)) => bench::run(&args),
         Some(Command::BenchPublisher(a)) => bench::publisher(&a),
         Some(Command::BenchWeightsActor(a)) => bench::weights_actor(&a),
@@ -90,5 +91,26 @@ fn eval_command(args: &cli::EvalArgs) -> Result<()> {
         "eval: {} experiments x {} repeats in {:.1} s; eval.csv, eval.md and trajectories_*.png in {}",
         rows.len(), args.repeats, start.elapsed().as_secs_f64(), args.out.display()
     );
+    Ok(())
+}
+
+fn export_model(args: &cli::ExportArgs) -> Result<()> {
+    use anyhow::Context;
+    let paths = yana_shared::run::RunPaths::new(&args.run_dir);
+    let cfg = yana_shared::config::RunConfig::load(&paths.config())?;
+    let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex())?;
+    let bytes = td3.actor_weights_bytes().map_err(|e| anyhow::anyhow!("serialise the actor of {}: {e}", paths.checkpoint().display()))?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let write = |name: &str, data: &[u8]| {
+        let p = args.out.join(name);
+        yana_shared::run::write_atomic(&p, data).with_context(|| format!("cannot write {}", p.display()))
+    };
+    write("actor.bpk", &bytes)?;
+    let info = format!(
+        "# the actor of the latest checkpoint of {}; weights in actor.bpk\nupdates = {}\nedge_embedder = {}\n",
+        args.run_dir.display(), td3.updates(), cfg.td3.edge_embedder
+    );
+    write("model.toml", info.as_bytes())?;
+    eprintln!("export-model: the actor after {} updates of {} in {}", td3.updates(), args.run_dir.display(), args.out.display());
     Ok(())
 }

@@ -65,6 +65,14 @@ fn two_actors_train_end_to_end_and_every_transition_arrives() {
     assert_eq!(read_csv(&paths.eval()).len(), 3, "one evaluation per epoch");
     assert!(paths.best_actor().exists() && paths.best_info().exists());
 
+    // The latest actor exports as a model that `launcher eval` loads, and it is the
+    // checkpoint's own actor, byte for byte.
+    let latest = dir.join("latest");
+    let out = launcher().args(["export-model", "--run-dir"]).arg(&dir).arg("--out").arg(&latest).output().expect("export runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read(latest.join("actor.bpk")).expect("exported"), td3.actor_weights_bytes().expect("bytes"));
+    yana_launcher::eval::Model::load(&latest.display().to_string()).expect("eval loads the export");
+
     // No shared memory of the run is left behind.
     let after = iceoryx_files();
     let leaked: Vec<_> = after.difference(&before).collect();
