@@ -205,48 +205,69 @@ fn actors_on_another_host_train_over_zenoh_and_every_transition_crosses() {
     std::fs::remove_dir_all(&d.dir).ok();
 }
 
+/// A run whose learner host has no actors of its own (everything it trains on crosses the
+/// link) and an actor host with 2 actors, started and trained until the first epoch closed.
+struct RemoteRun {
+    net: Net,
+    d: Hosts,
+    learner: Child,
+    actors: Child,
+    llog: PathBuf,
+    alog: PathBuf,
+}
+
+impl RemoteRun {
+    fn start(tag: &str) -> Self {
+        let net = Net::new();
+        let d = dirs(tag);
+        let listen = format!("tcp/{}:7447", net.learner_ip);
+        let (llog, alog) = (d.dir.join("learner.log"), d.dir.join("actors.log"));
+        let ld = d.learner_dir.display().to_string();
+        let mut args = vec!["--role", "learner", "--listen", &listen, "--actors", "0", "--steps", "2400", "--quiet", "--run-dir", &ld];
+        args.extend(SMALL);
+        let learner = launcher_in(&net.learner, &d.dir.join("learner.left"), &llog, &args);
+        let ad = d.actor_dir.display().to_string();
+        let host_args = ["--role", "actors", "--connect", &listen, "--actors", "2", "--host", "hostb", "--quiet", "--run-dir", &ad];
+        let actors = launcher_in(&net.actors, &d.dir.join("actors.left"), &alog, &host_args);
+        let run = Self { net, d, learner, actors, llog, alog };
+        let metrics = run.d.learner_dir.join("metrics.csv");
+        assert!(
+            wait_for(&metrics, Duration::from_secs(120), |m| m.contains("charts/epoch")),
+            "no epoch closed:\n{}\n{}",
+            read(&run.llog),
+            read(&run.d.actor_dir.join("logs/gateway.log"))
+        );
+        run
+    }
+
+    /// Waits for both hosts to finish successfully; the learner host's counts.csv.
+    fn finish(&mut self) -> Vec<std::collections::HashMap<String, String>> {
+        let ls = wait(&mut self.learner, Duration::from_secs(240), "the learner host", &self.llog);
+        assert!(ls.success(), "learner host failed:\n{}", read(&self.llog));
+        let as_ = wait(&mut self.actors, Duration::from_secs(90), "the actor host", &self.alog);
+        assert!(as_.success(), "actor host failed:\n{}", read(&self.alog));
+        for left in ["learner.left", "actors.left"] {
+            assert_eq!(read(&self.d.dir.join(left)).trim(), "", "{left}: iceoryx2 files left behind");
+        }
+        read_csv(&self.d.learner_dir.join("counts.csv"))
+    }
+}
+
 #[test]
 fn an_actor_host_that_loses_its_link_reconnects_and_the_run_completes() {
     let _lock = exclusive();
-    let net = Net::new();
-    let d = dirs("relink");
-    let listen = format!("tcp/{}:7447", net.learner_ip);
-    let (llog, alog) = (d.dir.join("learner.log"), d.dir.join("actors.log"));
-    // No actors on the learner host: everything it trains on crosses the link.
-    let ld = d.learner_dir.display().to_string();
-    let mut args = vec!["--role", "learner", "--listen", &listen, "--actors", "0", "--steps", "2400", "--quiet", "--run-dir", &ld];
-    args.extend(SMALL);
-    let mut learner = launcher_in(&net.learner, &d.dir.join("learner.left"), &llog, &args);
-    let ad = d.actor_dir.display().to_string();
-    let mut actors = launcher_in(
-        &net.actors,
-        &d.dir.join("actors.left"),
-        &alog,
-        &["--role", "actors", "--connect", &listen, "--actors", "2", "--host", "hostb", "--quiet", "--run-dir", &ad],
-    );
-    // Once training is under way (the first epoch closed), cut the link for longer than
-    // the lease (4 s), so that both ends drop the session, then restore it.
-    let metrics = d.learner_dir.join("metrics.csv");
-    assert!(
-        wait_for(&metrics, Duration::from_secs(120), |m| m.contains("charts/epoch")),
-        "no epoch closed before the cut:\n{}\n{}",
-        read(&llog),
-        read(&d.actor_dir.join("logs/gateway.log"))
-    );
-    net.link(false);
+    let mut run = RemoteRun::start("relink");
+    // Training is under way: cut the link for longer than the lease (4 s), so that both ends
+    // drop the session, then restore it.
+    run.net.link(false);
     std::thread::sleep(Duration::from_secs(7));
-    net.link(true);
-
-    let ls = wait(&mut learner, Duration::from_secs(240), "the learner host", &llog);
-    assert!(ls.success(), "learner host failed:\n{}", read(&llog));
-    let as_ = wait(&mut actors, Duration::from_secs(90), "the actor host", &alog);
-    assert!(as_.success(), "actor host failed:\n{}", read(&alog));
-    let gw = read(&d.actor_dir.join("logs/gateway.log"));
+    run.net.link(true);
+    let counts = run.finish();
+    let gw = read(&run.d.actor_dir.join("logs/gateway.log"));
     assert!(gw.contains("lost the learner host") && gw.contains("the learner host is back"), "the link never broke or never came back:\n{gw}");
 
     // The run reached its budget, and nothing acknowledged or sent was lost: what the broken
     // link dropped was sent again, and the copies were not counted twice.
-    let counts = read_csv(&d.learner_dir.join("counts.csv"));
     assert_eq!(counts.len(), 2, "{counts:?}");
     let mut total = 0;
     for row in &counts {
@@ -255,11 +276,7 @@ fn an_actor_host_that_loses_its_link_reconnects_and_the_run_completes() {
         total += received;
     }
     assert!(total >= 2400, "{total} transitions for a 2400-step budget");
-    eprintln!("actor gateway:\n{gw}\nlearner gateway:\n{}\ncounts: {counts:?}", read(&d.learner_dir.join("logs/gateway.log")));
-    for left in ["learner.left", "actors.left"] {
-        assert_eq!(read(&d.dir.join(left)).trim(), "", "{left}: iceoryx2 files left behind");
-    }
-    std::fs::remove_dir_all(&d.dir).ok();
+    std::fs::remove_dir_all(&run.d.dir).ok();
 }
 
 #[test]
@@ -300,35 +317,15 @@ fn find_process(parts: &[&str]) -> Option<u32> {
 #[test]
 fn an_actor_hosts_gateway_killed_mid_run_is_restarted_with_its_actors_and_the_run_completes() {
     let _lock = exclusive();
-    let net = Net::new();
-    let d = dirs("gwkill");
-    let listen = format!("tcp/{}:7447", net.learner_ip);
-    let (llog, alog) = (d.dir.join("learner.log"), d.dir.join("actors.log"));
-    let ld = d.learner_dir.display().to_string();
-    let mut args = vec!["--role", "learner", "--listen", &listen, "--actors", "0", "--steps", "2400", "--quiet", "--run-dir", &ld];
-    args.extend(SMALL);
-    let mut learner = launcher_in(&net.learner, &d.dir.join("learner.left"), &llog, &args);
-    let ad = d.actor_dir.display().to_string();
-    let mut actors = launcher_in(
-        &net.actors,
-        &d.dir.join("actors.left"),
-        &alog,
-        &["--role", "actors", "--connect", &listen, "--actors", "2", "--host", "hostb", "--quiet", "--run-dir", &ad],
-    );
-    let metrics = d.learner_dir.join("metrics.csv");
-    assert!(wait_for(&metrics, Duration::from_secs(120), |m| m.contains("charts/epoch")), "no epoch closed:\n{}", read(&llog));
+    let mut run = RemoteRun::start("gwkill");
     // The actor host's gateway (its pid is global: only the network and mounts are private).
+    let ad = run.d.actor_dir.display().to_string();
     let gateway = find_process(&["gateway", "--side actors", &ad]).expect("the actor host's gateway runs");
     assert!(Command::new("kill").args(["-KILL", &gateway.to_string()]).status().expect("kill").success());
-
-    let ls = wait(&mut learner, Duration::from_secs(240), "the learner host", &llog);
-    assert!(ls.success(), "learner host failed:\n{}", read(&llog));
-    let as_ = wait(&mut actors, Duration::from_secs(90), "the actor host", &alog);
-    assert!(as_.success(), "actor host failed:\n{}", read(&alog));
-    let log = read(&alog);
+    let counts = run.finish();
+    let log = read(&run.alog);
     assert!(log.contains("gateway exited with signal: 9") && log.contains("restarting this host's actors"), "{log}");
     // Both actors came back as new incarnations, and the run reached its budget on them.
-    let counts = read_csv(&d.learner_dir.join("counts.csv"));
     assert_eq!(counts.len(), 2, "{counts:?}");
     let mut total = 0;
     for row in &counts {
@@ -336,8 +333,5 @@ fn an_actor_hosts_gateway_killed_mid_run_is_restarted_with_its_actors_and_the_ru
         total += row["received"].parse::<u64>().expect("received");
     }
     assert!(total >= 2400, "{total} transitions for a 2400-step budget: {counts:?}");
-    for left in ["learner.left", "actors.left"] {
-        assert_eq!(read(&d.dir.join(left)).trim(), "", "{left}: iceoryx2 files left behind");
-    }
-    std::fs::remove_dir_all(&d.dir).ok();
+    std::fs::remove_dir_all(&run.d.dir).ok();
 }
