@@ -8,12 +8,12 @@
 //! `p ← p − lr · m·c / (√v + ε·√(1−β₂ᵗ))` with `c = √(1−β₂ᵗ) / (1−β₁ᵗ)`,
 //! which is burn's formulation of the bias-corrected update.
 
-use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension};
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::optim::{AdamState, AdaptiveMomentumState, LearningRate, Optimizer};
 use burn::tensor::{DType, Device, Tensor};
+use yana_shared::flex::dense_owned_f32;
 
 /// One fused Adam step as a backend operation: returns the new parameter and moments.
 #[backend_extension(Flex, Autodiff)]
@@ -71,21 +71,6 @@ fn step_in_place(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], lr: f32
     }
 }
 
-/// A contiguous f32 tensor whose storage is exactly its elements and owned only here
-/// (copied into such a tensor if it is not).
-fn owned_dense(t: FlexTensor) -> FlexTensor {
-    let n = t.layout().num_elements();
-    if t.is_unique() && t.layout().contiguous_offsets() == Some((0, n)) && t.bytes().len() == n * 4 {
-        return t;
-    }
-    let c = t.to_contiguous();
-    let mut out = FlexTensor::empty(c.layout().shape().clone(), DType::F32);
-    if let Some(src) = c.as_slice::<f32>() {
-        out.storage_mut::<f32>().copy_from_slice(src);
-    }
-    out
-}
-
 impl AdamBackend for Flex {
     fn adam_step(
         p: FloatTensor<Self>,
@@ -102,7 +87,7 @@ impl AdamBackend for Flex {
         if !same || [&p, &g, &m, &v].iter().any(|x| x.dtype() != DType::F32) {
             return composed_step::<Self>(p, g, m, v, lr, betas, eps, t);
         }
-        let (mut p, mut m, mut v) = (owned_dense(p), owned_dense(m), owned_dense(v));
+        let (mut p, mut m, mut v) = (dense_owned_f32(p), dense_owned_f32(m), dense_owned_f32(v));
         let g = g.to_contiguous();
         let Some(gs) = g.as_slice::<f32>() else { return composed_step::<Self>(p, g, m, v, lr, betas, eps, t) };
         step_in_place(p.storage_mut::<f32>(), gs, m.storage_mut::<f32>(), v.storage_mut::<f32>(), lr as f32, betas, eps, t);

@@ -13,10 +13,11 @@
 use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, unary};
-use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension};
 use burn::tensor::{DType, Tensor};
+
+use crate::flex::dense_owned_f32;
 
 /// CELU with α = 1 as a backend operation.
 #[backend_extension(Flex, Autodiff)]
@@ -99,53 +100,25 @@ pub fn celu_backward_in_place(y: &[f32], grad: &mut [f32]) {
     }
 }
 
-/// The elements of a contiguous, uniquely owned f32 tensor, to be written in place; `None`
-/// for anything else (a view, a shared buffer, another dtype).
-fn dense_f32(t: &mut FlexTensor) -> Option<&mut [f32]> {
-    let n = t.layout().num_elements();
-    if t.dtype() != DType::F32 || t.layout().contiguous_offsets() != Some((0, n)) {
-        return None;
-    }
-    t.try_storage_mut::<f32>().map(|s| &mut s[..n])
-}
-
-/// A fresh contiguous f32 copy of `t`'s elements.
-fn owned_f32(t: &FlexTensor) -> FlexTensor {
-    let c = t.to_contiguous();
-    let mut out = FlexTensor::empty(c.layout().shape().clone(), DType::F32);
-    if let Some(src) = c.as_slice::<f32>() {
-        out.storage_mut::<f32>().copy_from_slice(src);
-    }
-    out
-}
-
 impl CeluBackend for Flex {
-    fn celu(mut x: FloatTensor<Self>) -> FloatTensor<Self> {
+    fn celu(x: FloatTensor<Self>) -> FloatTensor<Self> {
         if x.dtype() != DType::F32 {
             return composed_celu::<Self>(x);
         }
-        if let Some(v) = dense_f32(&mut x) {
-            celu_in_place(v);
-            return x;
-        }
-        let mut out = owned_f32(&x);
-        celu_in_place(out.storage_mut::<f32>());
-        out
+        let mut x = dense_owned_f32(x);
+        celu_in_place(x.storage_mut::<f32>());
+        x
     }
 
-    fn celu_backward(y: FloatTensor<Self>, mut grad: FloatTensor<Self>) -> FloatTensor<Self> {
+    fn celu_backward(y: FloatTensor<Self>, grad: FloatTensor<Self>) -> FloatTensor<Self> {
         if y.dtype() != DType::F32 || grad.dtype() != DType::F32 || y.layout().shape() != grad.layout().shape() {
             return composed_backward::<Self>(y, grad);
         }
         let y = y.to_contiguous();
         let Some(ys) = y.as_slice::<f32>() else { return composed_backward::<Self>(y, grad) };
-        if let Some(g) = dense_f32(&mut grad) {
-            celu_backward_in_place(ys, g);
-            return grad;
-        }
-        let mut out = owned_f32(&grad);
-        celu_backward_in_place(ys, out.storage_mut::<f32>());
-        out
+        let mut grad = dense_owned_f32(grad);
+        celu_backward_in_place(ys, grad.storage_mut::<f32>());
+        grad
     }
 }
 

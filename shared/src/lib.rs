@@ -9,6 +9,7 @@
 pub mod celu;
 pub mod config;
 pub mod features;
+pub mod flex;
 pub mod ipc;
 pub mod model;
 pub mod rng;
