@@ -108,11 +108,22 @@ pub struct ActorCounts {
 /// within this time and has not said goodbye.
 pub const LIVE_WINDOW: Duration = Duration::from_secs(5);
 
+/// The incarnation a new one replaced, and what it had sent and what had arrived of it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Replaced {
+    /// The old incarnation.
+    pub incarnation: u32,
+    /// What it reported having sent.
+    pub sent: u64,
+    /// What arrived of it.
+    pub received: u64,
+}
+
 /// What a report changed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Reported {
     /// A new incarnation replaced the one counted before (its counts became history).
-    pub replaced: Option<u32>,
+    pub replaced: Option<Replaced>,
     /// The actor's hello was accepted now: it needs the ack, and weights.
     pub acked: bool,
 }
@@ -125,7 +136,7 @@ pub fn report(counts: &mut [ActorCounts], r: &ActorReport, now: Instant) -> Repo
     let mut out = Reported::default();
     let Some(c) = counts.get_mut(r.actor_id as usize) else { return out };
     if r.incarnation != c.incarnation {
-        out.replaced = Some(c.incarnation);
+        out.replaced = Some(Replaced { incarnation: c.incarnation, sent: c.sent, received: c.received });
         *c = ActorCounts {
             incarnation: r.incarnation,
             // What arrived was sent, even if the old one died before reporting it.
@@ -241,7 +252,7 @@ mod tests {
         // A new incarnation: the old one's counts become history, and a late transition of
         // the old one counts there rather than as the new one's.
         let r = report(&mut counts, &hello(3, 8, 0), now);
-        assert_eq!(r, Reported { replaced: Some(7), acked: true });
+        assert_eq!(r, Reported { replaced: Some(Replaced { incarnation: 7, sent: 0, received: 3 }), acked: true });
         assert!(arrive(&mut counts, &t(3, 7, 3), now));
         assert!(arrive(&mut counts, &t(3, 8, 0), now));
         assert_eq!((counts[3].received, counts[3].past_received, counts[3].seqs.floor()), (1, 4, 1));

@@ -253,10 +253,12 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
 
         let mut acked_new = false;
         while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
-            let before = counts.get(r.actor_id as usize).map(|c| (c.sent, c.received));
             let did = arrivals::report(&mut counts, &r, Instant::now());
-            if let (Some(old), Some((sent, received))) = (did.replaced, before) {
-                eprintln!("learner: actor {} incarnation {} replaces incarnation {old} (sent {sent}, received {received})", r.actor_id, r.incarnation);
+            if let Some(old) = did.replaced {
+                eprintln!(
+                    "learner: actor {} incarnation {} replaces incarnation {} (sent {}, received {})",
+                    r.actor_id, r.incarnation, old.incarnation, old.sent, old.received
+                );
             }
             acked_new |= did.acked;
             if r.kind() == Some(ReportKind::Episode) {
