@@ -302,6 +302,9 @@ fn actor_host(args: &TrainArgs) -> Result<()> {
         let _ = session.close().wait();
     }
     let run_id = grant.run_id.clone();
+    if !gateway::wire::valid_name(&run_id) {
+        bail!("the learner host at {endpoint} granted run id {run_id:?}, which cannot name services or keys");
+    }
     let mut cfg = RunConfig::from_toml(&grant.config_toml, "the learner host's config.toml")?;
     cfg.runner.actors = actors;
     let dir = args.run_dir.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{run_id}-{host_name}")));

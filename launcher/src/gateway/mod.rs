@@ -240,10 +240,16 @@ pub fn grant_path(run_dir: &std::path::Path) -> PathBuf {
 
 /// Writes what `grant` gave this host, for the record (and the gateway's rejoin check).
 pub fn save_grant(run_dir: &std::path::Path, grant: &Grant, host: &str, endpoint: &str) -> Result<()> {
-    let text = format!(
-        "# this host's place in a multi-host run (written by the launcher at join)\nrun_id = \"{}\"\nhost = \"{host}\"\nlearner = \"{endpoint}\"\nfirst_actor = {}\nfirst_incarnation = {}\n",
-        grant.run_id, grant.first_actor, grant.first_incarnation
-    );
+    #[derive(serde::Serialize)]
+    struct Record<'a> {
+        run_id: &'a str,
+        host: &'a str,
+        learner: &'a str,
+        first_actor: u32,
+        first_incarnation: u32,
+    }
+    let record = Record { run_id: &grant.run_id, host, learner: endpoint, first_actor: grant.first_actor, first_incarnation: grant.first_incarnation };
+    let text = format!("# this host's place in a multi-host run (written by the launcher at join)\n{}", toml::to_string(&record)?);
     let p = grant_path(run_dir);
     yana_shared::run::write_atomic(&p, text.as_bytes()).with_context(|| format!("cannot write {}", p.display()))
 }
