@@ -77,6 +77,14 @@ struct Host {
     gateway: Option<GatewayArgs>,
 }
 
+impl Host {
+    /// The processes of a host start as this very executable.
+    fn new(paths: RunPaths, run_id: String, learner: bool, gateway: Option<GatewayArgs>) -> Result<Self> {
+        let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
+        Ok(Self { exe, paths, run_id, learner, gateway })
+    }
+}
+
 /// A fresh run id: seconds since the epoch and the launcher's pid, in hex.
 pub fn new_run_id() -> String {
     let secs = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
@@ -242,7 +250,6 @@ fn learner_host(args: &TrainArgs) -> Result<()> {
     write_atomic(&launches_path, (launch + 1).to_string().as_bytes()).with_context(|| format!("cannot write {}", launches_path.display()))?;
     let first_incarnation = launch << 16;
 
-    let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
     let gateway = args.listen.as_ref().map(|l| GatewayArgs {
         side: gateway::Side::Learner,
         run_dir: dir.clone(),
@@ -252,7 +259,7 @@ fn learner_host(args: &TrainArgs) -> Result<()> {
         launch: 0,
         actors: cfg.runner.actors as u32,
     });
-    let host = Host { exe, paths: paths.clone(), run_id: run_id.clone(), learner: true, gateway };
+    let host = Host::new(paths.clone(), run_id.clone(), true, gateway)?;
     eprintln!(
         "launcher: run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}",
         dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots, cfg.train.total_steps(),
@@ -317,9 +324,8 @@ fn actor_host(args: &TrainArgs) -> Result<()> {
         "launcher: host {host_name} joined run {run_id} at {endpoint}: actors {}..{} x {} robots; logs in {}",
         grant.first_actor, grant.first_actor + actors as u32, cfg.sim.robots, dir.display()
     );
-    let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
     let gateway = GatewayArgs { side: gateway::Side::Actors, run_dir: dir.clone(), run_id: run_id.clone(), endpoint, host: host_name.clone(), launch, actors: actors as u32 };
-    let host = Host { exe, paths, run_id: run_id.clone(), learner: false, gateway: Some(gateway) };
+    let host = Host::new(paths, run_id.clone(), false, Some(gateway))?;
     let mut roles = vec![(Role::Gateway, 0)];
     roles.extend((0..actors as u32).map(|i| (Role::Actor(grant.first_actor + i), grant.first_incarnation)));
     let started = Instant::now();
