@@ -262,7 +262,7 @@ fn learner_host(args: &TrainArgs) -> Result<()> {
     let host = Host::new(paths.clone(), run_id.clone(), true, gateway)?;
     eprintln!(
         "launcher: run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}",
-        dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots, cfg.train.total_steps(),
+        dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots_label(), cfg.train.total_steps(),
         if cfg.td3.edge_embedder { "on (YANA)" } else { "off" },
         args.listen.as_ref().map(|l| format!("; actor hosts join at {l}")).unwrap_or_default()
     );
@@ -322,7 +322,7 @@ fn actor_host(args: &TrainArgs) -> Result<()> {
     gateway::save_grant(&dir, &grant, &host_name, &endpoint)?;
     eprintln!(
         "launcher: host {host_name} joined run {run_id} at {endpoint}: actors {}..{} x {} robots; logs in {}",
-        grant.first_actor, grant.first_actor + actors as u32, cfg.sim.robots, dir.display()
+        grant.first_actor, grant.first_actor + actors as u32, cfg.sim.robots_label(), dir.display()
     );
     let gateway = GatewayArgs { side: gateway::Side::Actors, run_dir: dir.clone(), run_id: run_id.clone(), endpoint, host: host_name.clone(), launch, actors: actors as u32 };
     let host = Host::new(paths, run_id.clone(), false, Some(gateway))?;

@@ -14,8 +14,13 @@ use std::path::Path;
 pub struct SimConfig {
     /// Side of the square walled room in metres; walls at ±half of it (Section 5.1: 10 m).
     pub room_size: f32,
-    /// Robots sharing one training scene (Section 5.1: 3).
+    /// Robots sharing one training scene (Section 5.1: 3); with `robots_min`, the most.
     pub robots: usize,
+    /// Not in the paper. When set, every episode draws its robot count uniformly from
+    /// `robots_min..=robots` (the in-training evaluation too, from its own seeded stream), so
+    /// one policy sees the 2-, 3- and 4-robot scenes it is evaluated on. Unset (the default):
+    /// every episode has exactly `robots` robots, as in the paper.
+    pub robots_min: Option<usize>,
     /// Radius of each robot's disc in metres; the other robots' lidars see this disc.
     pub robot_radius: f32,
     /// Simulation time step in seconds (the ROS pipeline acted every 0.1 s).
@@ -51,11 +56,22 @@ pub struct SimConfig {
     pub agent_spacing: f32,
 }
 
+impl SimConfig {
+    /// The robot count of a training episode for logs: `3`, or `2..=4` with `robots_min`.
+    pub fn robots_label(&self) -> String {
+        match self.robots_min {
+            Some(lo) if lo < self.robots => format!("{lo}..={}", self.robots),
+            _ => self.robots.to_string(),
+        }
+    }
+}
+
 impl Default for SimConfig {
     fn default() -> Self {
         Self {
             room_size: 10.0,
             robots: 3,
+            robots_min: None,
             robot_radius: 0.2,
             dt: 0.1,
             v_min: 0.0,
@@ -387,6 +403,11 @@ impl RunConfig {
         if s.robots == 0 || s.robots > MAX_AGENTS {
             return err("sim.robots", format!("must be in 1..={MAX_AGENTS}, got {}", s.robots));
         }
+        if let Some(lo) = s.robots_min
+            && !(1..=s.robots).contains(&lo)
+        {
+            return err("sim.robots_min", format!("must be in 1..=sim.robots ({}), got {lo}", s.robots));
+        }
         if !(s.v_min <= s.v_max) {
             return err("sim.v_min", format!("must not exceed sim.v_max ({} > {})", s.v_min, s.v_max));
         }
@@ -519,6 +540,10 @@ mod tests {
         assert!(e.contains("bad.toml") && e.contains("sim.v_min"), "{e}");
         let e = RunConfig::from_toml("[sim]\nrobots = 9\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("sim.robots"), "{e}");
+        let e = RunConfig::from_toml("[sim]\nrobots = 3\nrobots_min = 4\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("sim.robots_min"), "{e}");
+        let ok = RunConfig::from_toml("[sim]\nrobots = 4\nrobots_min = 2\n", "ok.toml").expect("range");
+        assert_eq!(ok.sim.robots_min, Some(2));
         let e = RunConfig::from_toml("[td3]\nbatch_scenes = -1\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("batch_scenes"), "{e}");
         let e = RunConfig::load(Path::new("/nonexistent/run.toml")).unwrap_err().to_string();

@@ -75,21 +75,27 @@ fn random_obstacle(sim: &SimConfig, rng: &mut Rng, is_box: bool) -> ObstacleSpec
 /// Draws a random layout: obstacles anywhere in the room, then starts with
 /// `sim.start_clearance` of free space and `sim.agent_spacing` between robots, then goals at
 /// most `max_goal_distance` from their starts with `sim.goal_clearance` of free space, apart
-/// from each other and from the other robots' starts. Deterministic in `rng`.
+/// from each other and from the other robots' starts. The robot count is `sim.robots`, or with
+/// `sim.robots_min` drawn uniformly from `robots_min..=robots` once per layout. Deterministic in
+/// `rng`.
 pub fn random_layout(sim: &SimConfig, max_goal_distance: f32, rng: &mut Rng) -> Result<Layout, LayoutError> {
+    let robots = match sim.robots_min {
+        Some(lo) if lo < sim.robots => lo + rng.below(sim.robots - lo + 1),
+        _ => sim.robots,
+    };
     let h = sim.room_size / 2.0;
     let min_goal = (MIN_GOAL_DISTANCE_IN_THRESHOLDS * sim.goal_threshold).min(max_goal_distance);
     'layout: for _ in 0..LAYOUT_ATTEMPTS {
         let obstacles: Vec<_> = (0..sim.boxes + sim.cylinders)
             .map(|i| random_obstacle(sim, rng, i < sim.boxes))
             .collect();
-        let mut layout = Layout { room_size: sim.room_size, obstacles, robots: Vec::with_capacity(sim.robots) };
+        let mut layout = Layout { room_size: sim.room_size, obstacles, robots: Vec::with_capacity(robots) };
         let world = layout.world();
         let spaced = |p: &Point2<f32>, others: &[Point2<f32>]| {
             others.iter().all(|q| (p - q).norm() >= sim.agent_spacing)
         };
-        let mut starts: Vec<Pose> = Vec::with_capacity(sim.robots);
-        for _ in 0..sim.robots {
+        let mut starts: Vec<Pose> = Vec::with_capacity(robots);
+        for _ in 0..robots {
             let found = (0..POINT_ATTEMPTS).find_map(|_| {
                 let p = Point2::new(rng.range(-h, h), rng.range(-h, h));
                 let heading = rng.range(-std::f32::consts::PI, std::f32::consts::PI);
@@ -124,7 +130,7 @@ pub fn random_layout(sim: &SimConfig, max_goal_distance: f32, rng: &mut Rng) -> 
         }
         return Ok(layout);
     }
-    Err(LayoutError { robots: sim.robots, obstacles: sim.boxes + sim.cylinders, attempts: LAYOUT_ATTEMPTS })
+    Err(LayoutError { robots, obstacles: sim.boxes + sim.cylinders, attempts: LAYOUT_ATTEMPTS })
 }
 
 #[cfg(test)]
@@ -152,6 +158,21 @@ mod tests {
                     assert!((o.start.position() - s.goal).norm() >= sim.agent_spacing, "seed {seed}: goal {i} on start {j}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn robots_min_draws_every_count_in_its_range_and_nothing_else() {
+        let sim = SimConfig { robots: 4, robots_min: Some(2), ..SimConfig::default() };
+        let mut seen = [0usize; 5];
+        for seed in 0..600 {
+            let l = random_layout(&sim, 4.5, &mut Rng::new(seed)).expect("layout");
+            assert_eq!(random_layout(&sim, 4.5, &mut Rng::new(seed)).expect("layout"), l, "deterministic in the seed");
+            seen[l.robots.len()] += 1;
+        }
+        assert_eq!((seen[0], seen[1]), (0, 0), "{seen:?}");
+        for n in 2..=4 {
+            assert!((150..=250).contains(&seen[n]), "each of 2, 3, 4 about a third of 600: {seen:?}");
         }
     }
 
