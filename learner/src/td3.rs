@@ -110,30 +110,40 @@ impl Td3 {
         }
         let cfg = &self.cfg;
         let b = batch.len();
-        let obs = batch.obs.to_tensors(&self.device);
         let plain = self.device.clone().inner();
-        let next_obs = batch.next_obs.to_tensors(&plain);
         let column = |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [b, 1]), &plain);
-        let actions = Tensor::<2>::from_data(TensorData::new(batch.action.clone(), [b, ACTION_DIM]), &self.device);
+        let (target_actor, target_critic, critic) = (&*self.target_actor, &*self.target_critic, &*self.critic);
 
-        // Target policy smoothing: a' = clip(π_targ(s') + clip(ε, ±c), −1, 1), ε ~ N(0, σ²).
-        // The noise of update i comes from stream i of the seed, so a resumed run draws the same.
-        let mut rng = Rng::stream(self.seed, update);
-        let noise: Vec<f32> = (0..b * ACTION_DIM)
-            .map(|_| (rng.normal() * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip))
-            .collect();
-        let noise = Tensor::<2>::from_data(TensorData::new(noise, [b, ACTION_DIM]), &plain);
-        let next_action = (self.target_actor.forward(&next_obs) + noise).clamp(-1.0, 1.0);
+        // The TD target needs only the target networks and the online critic's forward needs
+        // only the online critic, so the two run side by side on two rayon threads (with one
+        // thread, one after the other). Neither reads what the other writes.
+        let target = || {
+            // Target policy smoothing: a' = clip(π_targ(s') + clip(ε, ±c), −1, 1), ε ~ N(0, σ²).
+            // The noise of update i comes from stream i of the seed, so a resumed run draws the same.
+            let next_obs = batch.next_obs.to_tensors(&plain);
+            let mut rng = Rng::stream(self.seed, update);
+            let noise: Vec<f32> = (0..b * ACTION_DIM)
+                .map(|_| (rng.normal() * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip))
+                .collect();
+            let noise = Tensor::<2>::from_data(TensorData::new(noise, [b, ACTION_DIM]), &plain);
+            let next_action = (target_actor.forward(&next_obs) + noise).clamp(-1.0, 1.0);
 
-        // y = r + γ (1 − τ) min(Q1_targ, Q2_targ)(s', a').
-        let q_next = self.target_critic.forward(&next_obs, next_action); // [2, B, 1]
-        let q_next: Tensor<2> = q_next.min_dim(0).reshape([b, 1]);
-        let not_done = column(&batch.terminal).neg() + 1.0;
-        let y = column(&batch.reward) + not_done * q_next * cfg.gamma;
+            // y = r + γ (1 − τ) min(Q1_targ, Q2_targ)(s', a').
+            let q_next = target_critic.forward(&next_obs, next_action); // [2, B, 1]
+            let q_next: Tensor<2> = q_next.min_dim(0).reshape([b, 1]);
+            let not_done = column(&batch.terminal).neg() + 1.0;
+            column(&batch.reward) + not_done * q_next * cfg.gamma
+        };
+        let online = || {
+            let obs = batch.obs.to_tensors(&self.device);
+            let actions = Tensor::<2>::from_data(TensorData::new(batch.action.clone(), [b, ACTION_DIM]), &self.device);
+            let q = critic.forward(&obs, actions); // [2, B, 1]
+            (obs, q)
+        };
+        let (y, (obs, q)) = rayon::join(target, online);
         let y: Tensor<3> = Tensor::from_inner(y).unsqueeze(); // [1, B, 1]
 
         // Critic loss: MSE(Q1, y) + MSE(Q2, y), both critics in one stacked pass.
-        let q = self.critic.forward(&obs, actions); // [2, B, 1]
         let q_mean = q.clone().inner().mean().into_scalar::<f32>();
         let critic_loss = (q - y).square().mean() * 2.0;
         let critic_loss_value = critic_loss.clone().inner().into_scalar::<f32>();
@@ -149,28 +159,36 @@ impl Td3 {
         if update.is_multiple_of(u64::from(cfg.policy_delay)) {
             // Actor loss: −mean Q1(s, π(s)). The critic is frozen for this backward pass, so
             // no gradient of its weights is computed, only the one through it to the action.
-            let frozen = self.critic.clone().no_grad();
-            let pre = self.actor.forward_preactivation(&obs);
-            let mut actor_loss = -frozen.forward_one(&obs, pre.clone().tanh(), 0).mean();
-            if cfg.preactivation_l2 > 0.0 {
-                // Keeps the tanh out of saturation, where no gradient could bring it back.
-                actor_loss = actor_loss + pre.square().mean() * cfg.preactivation_l2;
-            }
-            let value = actor_loss.clone().inner().into_scalar::<f32>();
-            if !value.is_finite() {
-                return Err(Td3Error::NonFinite { update, what: "actor loss", value });
-            }
-            let grads = GradientsParams::from_grads(actor_loss.backward(), &*self.actor);
+            let (actor, critic) = (&*self.actor, &*self.critic);
+            let actor_step = || {
+                let frozen = critic.clone().no_grad();
+                let pre = actor.forward_preactivation(&obs);
+                let mut actor_loss = -frozen.forward_one(&obs, pre.clone().tanh(), 0).mean();
+                if cfg.preactivation_l2 > 0.0 {
+                    // Keeps the tanh out of saturation, where no gradient could bring it back.
+                    actor_loss = actor_loss + pre.square().mean() * cfg.preactivation_l2;
+                }
+                let value = actor_loss.clone().inner().into_scalar::<f32>();
+                if !value.is_finite() {
+                    return Err(Td3Error::NonFinite { update, what: "actor loss", value });
+                }
+                Ok((value, GradientsParams::from_grads(actor_loss.backward(), actor)))
+            };
+            // Soft updates: θ_targ ← τ θ + (1 − τ) θ_targ. The critic's already stepped, so its
+            // target moves beside the actor's backward pass (on a second rayon thread), and is
+            // kept only if the actor step is taken.
+            let tau = f64::from(cfg.tau);
+            let target_critic = &*self.target_critic;
+            let (actor_result, moved_target_critic) =
+                rayon::join(actor_step, || soft_update(target_critic.clone(), critic, tau));
+            let (value, grads) = actor_result?;
             let optim = &mut self.actor_optim;
             self.actor.apply(|actor| optim.step(cfg.actor_lr, actor, grads));
             self.actor_updates += 1;
             actor_loss_value = Some(value);
-
-            // Soft updates: θ_targ ← τ θ + (1 − τ) θ_targ.
-            let tau = f64::from(cfg.tau);
-            let (actor, critic) = (&*self.actor, &*self.critic);
+            let actor = &*self.actor;
             self.target_actor.apply(|t| soft_update(t, actor, tau));
-            self.target_critic.apply(|t| soft_update(t, critic, tau));
+            self.target_critic = Slot::new(moved_target_critic);
         }
         Ok(UpdateStats { critic_loss: critic_loss_value, actor_loss: actor_loss_value, q_mean, samples: b })
     }

@@ -18,6 +18,7 @@ use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension};
 use burn::tensor::{DType, Tensor};
 
 use crate::flex::dense_owned_f32;
+use crate::simd::vectorized;
 
 /// CELU with α = 1 as a backend operation.
 #[backend_extension(Flex, Autodiff)]
@@ -85,19 +86,23 @@ fn celu_value(x: f32) -> f32 {
     if x > 0.0 { x } else { e }
 }
 
-/// CELU over a slice, in place.
+/// CELU over a slice, in place, vectorised for this CPU (`crate::simd`).
 pub fn celu_in_place(v: &mut [f32]) {
-    for x in v.iter_mut() {
-        *x = celu_value(*x);
-    }
+    vectorized(|| {
+        for x in v.iter_mut() {
+            *x = celu_value(*x);
+        }
+    })
 }
 
-/// `grad · CELU'(x)` from the output `y`, in place in `grad`.
+/// `grad · CELU'(x)` from the output `y`, in place in `grad`, vectorised for this CPU.
 pub fn celu_backward_in_place(y: &[f32], grad: &mut [f32]) {
-    for (g, &y) in grad.iter_mut().zip(y) {
-        let d = if y > 0.0 { 1.0 } else { y + 1.0 };
-        *g *= d;
-    }
+    vectorized(|| {
+        for (g, &y) in grad.iter_mut().zip(y) {
+            let d = if y > 0.0 { 1.0 } else { y + 1.0 };
+            *g *= d;
+        }
+    })
 }
 
 impl CeluBackend for Flex {

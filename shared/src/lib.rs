@@ -14,6 +14,7 @@ pub mod ipc;
 pub mod model;
 pub mod rng;
 pub mod run;
+pub mod simd;
 pub mod state;
 
 /// Number of lidar values per robot: 20 sectors of 9° over a 180° field of view (Section 4.1).
