@@ -6,6 +6,7 @@
 //! ([`features`]), and the deterministic random number generator every process seeds from
 //! ([`rng`]).
 
+pub mod agent_max;
 pub mod celu;
 pub mod config;
 pub mod features;

@@ -38,6 +38,8 @@ pub const DECODER_HIDDEN: usize = 300;
 
 /// CELU with α = 1: one backend operation with its own backward (`crate::celu`).
 pub use crate::celu::celu;
+/// The max over other agents: one backend operation with its own backward (`crate::agent_max`).
+pub use crate::agent_max::agent_max;
 
 /// A batch of ego observations: node features and padded edge features.
 ///
@@ -239,7 +241,7 @@ impl Actor {
         let [b, _, _] = obs.edges.dims();
         let h = celu(e1.forward(obs.edges.clone()));
         let h = apply_mask(celu(e2.forward(h)), &obs.mask);
-        Some(h.max_dim(1).reshape([b, EDGE_EMBED]))
+        Some(agent_max(h).reshape([b, EDGE_EMBED]))
     }
 
     /// The weights as bytes (burnpack), for broadcasting to actors and for checkpoints.
@@ -368,7 +370,7 @@ impl TwinCritic {
                 let h = celu(lin(e1, x));
                 let h: Tensor<4> = celu(lin(e2, h)).reshape([groups, b, k, EDGE_EMBED]);
                 let h = apply_mask(h, &obs.mask);
-                let e: Tensor<3> = h.max_dim(2).reshape([groups, b, EDGE_EMBED]);
+                let e: Tensor<3> = agent_max(h).reshape([groups, b, EDGE_EMBED]);
                 Tensor::cat(vec![node, e], 2)
             }
             _ => node,
