@@ -75,39 +75,45 @@ fn split(dims: &[usize]) -> (usize, usize, usize) {
 }
 
 /// `y[o, c] = max_k x[o, k, c]` over row-major slices.
-fn max_rows(x: &[f32], y: &mut [f32], (outer, k, c): (usize, usize, usize)) {
-    vectorized(|| {
-        for o in 0..outer {
-            let rows = &x[o * k * c..(o + 1) * k * c];
-            let out = &mut y[o * c..(o + 1) * c];
-            out.copy_from_slice(&rows[..c]);
-            for row in rows.chunks_exact(c).skip(1) {
-                for (m, &v) in out.iter_mut().zip(row) {
-                    *m = if v > *m { v } else { *m };
-                }
+fn max_rows(x: &[f32], y: &mut [f32], dims: (usize, usize, usize)) {
+    vectorized(|| max_rows_body(x, y, dims))
+}
+
+#[inline(always)]
+fn max_rows_body(x: &[f32], y: &mut [f32], (outer, k, c): (usize, usize, usize)) {
+    for (rows, out) in x.chunks_exact(k * c).zip(y.chunks_exact_mut(c)).take(outer) {
+        out.copy_from_slice(&rows[..c]);
+        for row in rows.chunks_exact(c).skip(1) {
+            for (m, &v) in out.iter_mut().zip(row) {
+                *m = if v > *m { v } else { *m };
             }
         }
-    })
+    }
 }
 
 /// `dx[o, k, c] = g[o, c]` at the first `k` with `x[o, k, c] == y[o, c]`, else 0.
-fn route_rows(x: &[f32], y: &[f32], g: &[f32], dx: &mut [f32], (outer, k, c): (usize, usize, usize)) {
-    vectorized(|| {
-        let mut taken = vec![false; c];
-        for o in 0..outer {
-            let (y, g) = (&y[o * c..(o + 1) * c], &g[o * c..(o + 1) * c]);
-            taken.iter_mut().for_each(|t| *t = false);
-            for s in 0..k {
-                let base = (o * k + s) * c;
-                let (xs, ds) = (&x[base..base + c], &mut dx[base..base + c]);
-                for i in 0..c {
-                    let hit = !taken[i] && xs[i] == y[i];
-                    ds[i] = if hit { g[i] } else { 0.0 };
-                    taken[i] |= hit;
-                }
+fn route_rows(x: &[f32], y: &[f32], g: &[f32], dx: &mut [f32], dims: (usize, usize, usize)) {
+    let mut left = vec![0.0f32; dims.2];
+    vectorized(|| route_rows_body(x, y, g, dx, &mut left, dims))
+}
+
+/// `left[c]` is the gradient not yet routed: `g` until the first maximal slot takes it, then 0,
+/// so the loop is branch-free selects that vectorise.
+#[inline(always)]
+fn route_rows_body(x: &[f32], y: &[f32], g: &[f32], dx: &mut [f32], left: &mut [f32], (outer, k, c): (usize, usize, usize)) {
+    for o in 0..outer {
+        let (y, g) = (&y[o * c..(o + 1) * c], &g[o * c..(o + 1) * c]);
+        left.copy_from_slice(g);
+        for s in 0..k {
+            let base = (o * k + s) * c;
+            let (xs, ds) = (&x[base..base + c], &mut dx[base..base + c]);
+            for (((d, &xv), &yv), l) in ds.iter_mut().zip(xs).zip(y).zip(left.iter_mut()) {
+                let hit = xv == yv;
+                *d = if hit { *l } else { 0.0 };
+                *l = if hit { 0.0 } else { *l };
             }
         }
-    })
+    }
 }
 
 impl AgentMaxBackend for Flex {
