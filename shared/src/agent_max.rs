@@ -18,11 +18,11 @@
 use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, unary};
-use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, TensorMetadata, backend_extension};
 use burn::tensor::{DType, Tensor};
 
+use crate::flex::f32_tensor;
 use crate::simd::vectorized;
 
 /// The maximum over the second-to-last axis (the agent slots), that axis kept with size 1.
@@ -127,9 +127,9 @@ impl AgentMaxBackend for Flex {
         let dims = split(&shape);
         let d = shape.num_dims();
         shape[d - 2] = 1;
-        let mut y = FlexTensor::empty(shape, DType::F32);
-        max_rows(xs, y.storage_mut::<f32>(), dims);
-        y
+        let mut y = vec![0.0; dims.0 * dims.2];
+        max_rows(xs, &mut y, dims);
+        f32_tensor(y, shape)
     }
 
     fn agent_max_backward(x: FloatTensor<Self>, y: FloatTensor<Self>, grad: FloatTensor<Self>) -> FloatTensor<Self> {
@@ -142,9 +142,9 @@ impl AgentMaxBackend for Flex {
         };
         let shape = x.layout().shape().clone();
         let dims = split(&shape);
-        let mut dx = FlexTensor::empty(shape, DType::F32);
-        route_rows(xs, ys, gs, dx.storage_mut::<f32>(), dims);
-        dx
+        let mut dx = vec![0.0; xs.len()];
+        route_rows(xs, ys, gs, &mut dx, dims);
+        f32_tensor(dx, shape)
     }
 }
 

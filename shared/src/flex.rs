@@ -2,7 +2,7 @@
 //! fused Adam).
 
 use burn::backend::flex::FlexTensor;
-use burn::tensor::DType;
+use burn::tensor::{Shape, TensorData};
 
 /// `t` as a contiguous f32 tensor that owns exactly its elements, so that
 /// `storage_mut::<f32>()` is its elements and writes them without a copy: `t` itself when it
@@ -13,9 +13,16 @@ pub fn dense_owned_f32(t: FlexTensor) -> FlexTensor {
         return t;
     }
     let c = t.to_contiguous();
-    let mut out = FlexTensor::empty(c.layout().shape().clone(), DType::F32);
-    if let Some(src) = c.as_slice::<f32>() {
-        out.storage_mut::<f32>().copy_from_slice(src);
+    let shape = c.layout().shape().clone();
+    match c.as_slice::<f32>() {
+        Some(src) => f32_tensor(src.to_vec(), shape),
+        None => f32_tensor(vec![0.0; n], shape),
     }
-    out
+}
+
+/// A contiguous f32 tensor that takes `values` as its storage, without a copy.
+/// (`FlexTensor::empty` zeroes a byte buffer and then copies it once more into an aligned one,
+/// which was a memset and a memcpy of every new tensor in `perf`.)
+pub fn f32_tensor(values: Vec<f32>, shape: Shape) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(values, shape))
 }
