@@ -23,7 +23,7 @@ use burn::backend::{Autodiff, Backend, Dispatch, Flex, TensorMetadata, backend_e
 use burn::tensor::{DType, Tensor};
 
 use crate::flex::f32_tensor;
-use crate::simd::vectorized;
+use crate::simd::dispatch;
 
 /// The maximum over the second-to-last axis (the agent slots), that axis kept with size 1.
 #[backend_extension(Flex, Autodiff)]
@@ -76,7 +76,15 @@ fn split(dims: &[usize]) -> (usize, usize, usize) {
 
 /// `y[o, c] = max_k x[o, k, c]` over row-major slices.
 fn max_rows(x: &[f32], y: &mut [f32], dims: (usize, usize, usize)) {
-    vectorized(|| max_rows_body(x, y, dims))
+    struct Op<'a>(&'a [f32], &'a mut [f32], (usize, usize, usize));
+    impl pulp::WithSimd for Op<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) {
+            max_rows_body(self.0, self.1, self.2)
+        }
+    }
+    dispatch(Op(x, y, dims))
 }
 
 #[inline(always)]
@@ -93,8 +101,17 @@ fn max_rows_body(x: &[f32], y: &mut [f32], (outer, k, c): (usize, usize, usize))
 
 /// `dx[o, k, c] = g[o, c]` at the first `k` with `x[o, k, c] == y[o, c]`, else 0.
 fn route_rows(x: &[f32], y: &[f32], g: &[f32], dx: &mut [f32], dims: (usize, usize, usize)) {
+    struct Op<'a>([&'a [f32]; 3], &'a mut [f32], &'a mut [f32], (usize, usize, usize));
+    impl pulp::WithSimd for Op<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) {
+            let [x, y, g] = self.0;
+            route_rows_body(x, y, g, self.1, self.2, self.3)
+        }
+    }
     let mut left = vec![0.0f32; dims.2];
-    vectorized(|| route_rows_body(x, y, g, dx, &mut left, dims))
+    dispatch(Op([x, y, g], dx, &mut left, dims))
 }
 
 /// `left[c]` is the gradient not yet routed: `g` until the first maximal slot takes it, then 0,

@@ -5,7 +5,10 @@
 //! dispatch: on a CPU with AVX-512 (or AVX2 + FMA) the closure body is inlined into a function
 //! compiled for those features, so the same scalar Rust auto-vectorises 16 (or 8) wide. It
 //! stays safe code: `pulp` checks the CPU once and does the `target_feature` call itself.
-//! The closure, and every function it calls, must be `#[inline(always)]` to be recompiled.
+//! Every function the closure calls must be `#[inline(always)]` to be recompiled, and LLVM
+//! may still keep a large closure out of line (then it runs at baseline width): for a larger
+//! loop, implement `pulp::WithSimd` with an `#[inline(always)]` `with_simd` and pass it to
+//! [`dispatch`], which forces the body into the feature-compiled function.
 
 use std::sync::OnceLock;
 
@@ -19,6 +22,12 @@ fn arch() -> pulp::Arch {
 #[inline(always)]
 pub fn vectorized<R>(f: impl FnOnce() -> R) -> R {
     arch().dispatch(f)
+}
+
+/// `op`, compiled for the widest vector unit the CPU has (see the module docs).
+#[inline(always)]
+pub fn dispatch<Op: pulp::WithSimd>(op: Op) -> Op::Output {
+    arch().dispatch(op)
 }
 
 #[cfg(test)]
