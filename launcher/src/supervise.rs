@@ -75,13 +75,15 @@ struct Host {
     learner: bool,
     /// The gateway's arguments, on a host of a multi-host run.
     gateway: Option<GatewayArgs>,
+    /// `runner.learner_threads`, where the learner runs here.
+    learner_threads: usize,
 }
 
 impl Host {
     /// The processes of a host start as this very executable.
-    fn new(paths: RunPaths, run_id: String, learner: bool, gateway: Option<GatewayArgs>) -> Result<Self> {
+    fn new(paths: RunPaths, run_id: String, learner_threads: Option<usize>, gateway: Option<GatewayArgs>) -> Result<Self> {
         let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
-        Ok(Self { exe, paths, run_id, learner, gateway })
+        Ok(Self { exe, paths, run_id, learner: learner_threads.is_some(), gateway, learner_threads: learner_threads.unwrap_or(1) })
     }
 }
 
@@ -150,10 +152,9 @@ fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<Chi
     };
     cmd.arg("--run-dir").arg(&paths.dir).args(["--run-id", &host.run_id]);
     if role == Role::Learner {
-        // Measured in learner/PERF.md: a second burn thread gains nothing on the update (so
-        // the core is better left to an actor), and keeping glibc from returning every large
-        // buffer to the OS saves about 1 ms per update.
-        cmd.env("RAYON_NUM_THREADS", "1");
+        // runner.learner_threads (learner/PERF.md measures 1 and 2); keeping glibc from
+        // returning every large buffer to the OS saves about 1 ms per update.
+        cmd.env("RAYON_NUM_THREADS", host.learner_threads.to_string());
         cmd.env("GLIBC_TUNABLES", "glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=268435456");
     }
     // The gateway runs until its standard input closes; the others need none.
@@ -259,7 +260,7 @@ fn learner_host(args: &TrainArgs) -> Result<()> {
         launch: 0,
         actors: cfg.runner.actors as u32,
     });
-    let host = Host::new(paths.clone(), run_id.clone(), true, gateway)?;
+    let host = Host::new(paths.clone(), run_id.clone(), Some(cfg.runner.learner_threads), gateway)?;
     eprintln!(
         "launcher: run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}",
         dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots_label(), cfg.train.total_steps(),
@@ -325,7 +326,7 @@ fn actor_host(args: &TrainArgs) -> Result<()> {
         grant.first_actor, grant.first_actor + actors as u32, cfg.sim.robots_label(), dir.display()
     );
     let gateway = GatewayArgs { side: gateway::Side::Actors, run_dir: dir.clone(), run_id: run_id.clone(), endpoint, host: host_name.clone(), launch, actors: actors as u32 };
-    let host = Host::new(paths, run_id.clone(), false, Some(gateway))?;
+    let host = Host::new(paths, run_id.clone(), None, Some(gateway))?;
     let mut roles = vec![(Role::Gateway, 0)];
     roles.extend((0..actors as u32).map(|i| (Role::Actor(grant.first_actor + i), grant.first_incarnation)));
     let started = Instant::now();

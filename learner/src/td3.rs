@@ -174,7 +174,7 @@ impl Td3 {
                 }
                 Ok((value, GradientsParams::from_grads(actor_loss.backward(), actor)))
             };
-            // Soft updates: θ_targ ← τ θ + (1 − τ) θ_targ. The critic's already stepped, so its
+            // Soft updates: θ_targ ← τ θ + (1 − τ) θ_targ. The critic has already stepped, so its
             // target moves beside the actor's backward pass (on a second rayon thread), and is
             // kept only if the actor step is taken.
             let tau = f64::from(cfg.tau);

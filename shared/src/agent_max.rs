@@ -1,12 +1,12 @@
 //! The max over other agents of Section 4.2 (the edge embedder's aggregation) as one backend
 //! operation with its own backward.
 //!
-//! burn's `max_dim` under autodiff computes the maximum with its indices, and its backward
-//! scatters the incoming gradient into a zeroed tensor through those indices: a generic
-//! scatter that costs about 6 ns per element here (3.5 % of a TD3 update in `perf`). This
+//! burn's `max_dim` under autodiff computes the maximum with its indices (an argmax and a
+//! gather), and its backward scatters the incoming gradient into a zeroed tensor through those
+//! indices with a generic scatter (3.5 % of a TD3 update in `perf` alone). This
 //! operation reduces the agent axis in one pass, and its backward finds, for every output
 //! element, the first agent slot that equals the maximum and routes the gradient there, in one
-//! pass that writes the input gradient once.
+//! pass that writes the input gradient once. The TD3 update got 1.14× faster (`learner/PERF.md`).
 //!
 //! Ties (the padding copies of `ObsBatch::pack`) send the whole gradient to the first of the
 //! equal slots, as `max_dim` does: the copies are the same function of the weights, so the

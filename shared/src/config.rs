@@ -296,11 +296,16 @@ pub struct RunnerConfig {
     pub max_restarts: u32,
     /// The window of `max_restarts`, seconds.
     pub restart_window_s: f64,
+    /// Threads of the learner's TD3 update (its `RAYON_NUM_THREADS`). With 2, the TD target
+    /// is computed beside the online critic's forward pass and the target critic's soft update
+    /// beside the actor step (`learner/PERF.md`). 1 by default, leaving the other cores of a
+    /// small machine to the actors.
+    pub learner_threads: usize,
 }
 
 impl Default for RunnerConfig {
     fn default() -> Self {
-        Self { actors: 2, weights_every: 50, flush_steps: 16, metrics_every: 100, eval_episodes: 10, heartbeat_timeout_s: 30.0, replay_checkpoint_every_epochs: 5, max_restarts: 5, restart_window_s: 60.0 }
+        Self { actors: 2, weights_every: 50, flush_steps: 16, metrics_every: 100, eval_episodes: 10, heartbeat_timeout_s: 30.0, replay_checkpoint_every_epochs: 5, max_restarts: 5, restart_window_s: 60.0, learner_threads: 1 }
     }
 }
 
@@ -500,6 +505,9 @@ impl RunConfig {
         if !(n.restart_window_s > 0.0 && n.restart_window_s.is_finite()) {
             return err("runner.restart_window_s", format!("must be a positive number, got {}", n.restart_window_s));
         }
+        if !(1..=256).contains(&n.learner_threads) {
+            return err("runner.learner_threads", format!("must be in 1..=256, got {}", n.learner_threads));
+        }
         Ok(())
     }
 }
@@ -542,6 +550,8 @@ mod tests {
         assert!(e.contains("sim.robots"), "{e}");
         let e = RunConfig::from_toml("[sim]\nrobots = 3\nrobots_min = 4\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("sim.robots_min"), "{e}");
+        let e = RunConfig::from_toml("[runner]\nlearner_threads = 0\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("runner.learner_threads"), "{e}");
         let ok = RunConfig::from_toml("[sim]\nrobots = 4\nrobots_min = 2\n", "ok.toml").expect("range");
         assert_eq!(ok.sim.robots_min, Some(2));
         let e = RunConfig::from_toml("[td3]\nbatch_scenes = -1\n", "bad.toml").unwrap_err().to_string();
