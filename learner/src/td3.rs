@@ -150,19 +150,25 @@ impl Td3 {
         if !(critic_loss_value.is_finite() && q_mean.is_finite()) {
             return Err(Td3Error::NonFinite { update, what: "critic loss", value: critic_loss_value });
         }
-        let grads = GradientsParams::from_grads(critic_loss.backward(), &*self.critic);
-        let optim = &mut self.critic_optim;
-        self.critic.apply(|critic| optim.step(cfg.critic_lr, critic, grads));
+        // The critic's backward pass and Adam step. On the updates that train the actor, the
+        // actor's forward pass runs beside it: it reads only the actor, which this step does
+        // not touch (the loss through the critic comes after, with the stepped critic).
+        let actor_turn = update.is_multiple_of(u64::from(cfg.policy_delay));
+        let (critic, critic_optim, actor) = (&mut self.critic, &mut self.critic_optim, &*self.actor);
+        let critic_step = || {
+            let grads = GradientsParams::from_grads(critic_loss.backward(), &**critic);
+            critic.apply(|c| critic_optim.step(cfg.critic_lr, c, grads));
+        };
+        let ((), pre) = rayon::join(critic_step, || actor_turn.then(|| actor.forward_preactivation(&obs)));
         self.updates += 1;
 
         let mut actor_loss_value = None;
-        if update.is_multiple_of(u64::from(cfg.policy_delay)) {
+        if let Some(pre) = pre {
             // Actor loss: −mean Q1(s, π(s)). The critic is frozen for this backward pass, so
             // no gradient of its weights is computed, only the one through it to the action.
             let (actor, critic) = (&*self.actor, &*self.critic);
             let actor_step = || {
                 let frozen = critic.clone().no_grad();
-                let pre = actor.forward_preactivation(&obs);
                 let mut actor_loss = -frozen.forward_one(&obs, pre.clone().tanh(), 0).mean();
                 if cfg.preactivation_l2 > 0.0 {
                     // Keeps the tanh out of saturation, where no gradient could bring it back.
