@@ -297,8 +297,9 @@ pub struct RunnerConfig {
     /// The window of `max_restarts`, seconds.
     pub restart_window_s: f64,
     /// Threads of the learner's TD3 update (its `RAYON_NUM_THREADS`). With 2, the TD target
-    /// is computed beside the online critic's forward pass and the target critic's soft update
-    /// beside the actor step (`learner/PERF.md`). 1 by default, leaving the other cores of a
+    /// is computed beside the online critic's forward pass, the actor's forward pass beside the
+    /// critic's backward pass, and the target critic's soft update beside the actor step
+    /// (`learner/PERF.md`). 1 by default, leaving the other cores of a
     /// small machine to the actors.
     pub learner_threads: usize,
 }
