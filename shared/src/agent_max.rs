@@ -23,7 +23,7 @@ use burn::backend::{Autodiff, Backend, Dispatch, Flex, TensorMetadata, backend_e
 use burn::tensor::{DType, Tensor};
 
 use crate::flex::f32_tensor;
-use crate::simd::dispatch;
+use crate::simd::vectorized;
 
 /// The maximum over the second-to-last axis (the agent slots), that axis kept with size 1.
 #[backend_extension(Flex, Autodiff)]
@@ -84,7 +84,7 @@ fn max_rows(x: &[f32], y: &mut [f32], dims: (usize, usize, usize)) {
             max_rows_body(self.0, self.1, self.2)
         }
     }
-    dispatch(Op(x, y, dims))
+    vectorized(Op(x, y, dims))
 }
 
 #[inline(always)]
@@ -111,7 +111,7 @@ fn route_rows(x: &[f32], y: &[f32], g: &[f32], dx: &mut [f32], dims: (usize, usi
         }
     }
     let mut left = vec![0.0f32; dims.2];
-    dispatch(Op([x, y, g], dx, &mut left, dims))
+    vectorized(Op([x, y, g], dx, &mut left, dims))
 }
 
 /// `left[c]` is the gradient not yet routed: `g` until the first maximal slot takes it, then 0,

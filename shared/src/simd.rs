@@ -1,14 +1,15 @@
 //! Runs an elementwise loop compiled for the widest vector instructions this CPU has.
 //!
 //! The workspace is compiled for baseline x86-64 (SSE2), so a plain loop vectorises 4 floats
-//! wide even on an AVX-512 machine. [`vectorized`] runs a closure through `pulp`'s runtime
+//! wide even on an AVX-512 machine. [`vectorized`] runs a closure (or any `pulp::WithSimd`
+//! operation) through `pulp`'s runtime
 //! dispatch: on a CPU with AVX-512 (or AVX2 + FMA) the closure body is inlined into a function
 //! compiled for those features, so the same scalar Rust auto-vectorises 16 (or 8) wide. It
 //! stays safe code: `pulp` checks the CPU once and does the `target_feature` call itself.
 //! Every function the closure calls must be `#[inline(always)]` to be recompiled, and LLVM
 //! may still keep a large closure out of line (then it runs at baseline width): for a larger
-//! loop, implement `pulp::WithSimd` with an `#[inline(always)]` `with_simd` and pass it to
-//! [`dispatch`], which forces the body into the feature-compiled function.
+//! loop, pass a type implementing `pulp::WithSimd` with an `#[inline(always)]` `with_simd`
+//! instead, which forces the body into the feature-compiled function.
 
 use std::sync::OnceLock;
 
@@ -18,15 +19,10 @@ fn arch() -> pulp::Arch {
     *ARCH.get_or_init(pulp::Arch::new)
 }
 
-/// `f()`, compiled for the widest vector unit the CPU has (AVX-512, AVX2, or baseline).
+/// `op` (a closure `|| ...` or a `pulp::WithSimd` type), compiled for the widest vector unit
+/// the CPU has (AVX-512, AVX2, or baseline).
 #[inline(always)]
-pub fn vectorized<R>(f: impl FnOnce() -> R) -> R {
-    arch().dispatch(f)
-}
-
-/// `op`, compiled for the widest vector unit the CPU has (see the module docs).
-#[inline(always)]
-pub fn dispatch<Op: pulp::WithSimd>(op: Op) -> Op::Output {
+pub fn vectorized<Op: pulp::WithSimd>(op: Op) -> Op::Output {
     arch().dispatch(op)
 }
 
