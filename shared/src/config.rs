@@ -57,11 +57,17 @@ pub struct SimConfig {
 }
 
 impl SimConfig {
+    /// The fewest and the most robots of a training episode: `(robots, robots)` unless
+    /// `robots_min` is set.
+    pub fn robot_counts(&self) -> (usize, usize) {
+        (self.robots_min.unwrap_or(self.robots), self.robots)
+    }
+
     /// The robot count of a training episode for logs: `3`, or `2..=4` with `robots_min`.
     pub fn robots_label(&self) -> String {
-        match self.robots_min {
-            Some(lo) if lo < self.robots => format!("{lo}..={}", self.robots),
-            _ => self.robots.to_string(),
+        match self.robot_counts() {
+            (lo, hi) if lo < hi => format!("{lo}..={hi}"),
+            (_, hi) => hi.to_string(),
         }
     }
 }

@@ -79,9 +79,9 @@ fn random_obstacle(sim: &SimConfig, rng: &mut Rng, is_box: bool) -> ObstacleSpec
 /// `sim.robots_min` drawn uniformly from `robots_min..=robots` once per layout. Deterministic in
 /// `rng`.
 pub fn random_layout(sim: &SimConfig, max_goal_distance: f32, rng: &mut Rng) -> Result<Layout, LayoutError> {
-    let robots = match sim.robots_min {
-        Some(lo) if lo < sim.robots => lo + rng.below(sim.robots - lo + 1),
-        _ => sim.robots,
+    let robots = match sim.robot_counts() {
+        (lo, hi) if lo < hi => lo + rng.below(hi - lo + 1),
+        (_, hi) => hi,
     };
     let h = sim.room_size / 2.0;
     let min_goal = (MIN_GOAL_DISTANCE_IN_THRESHOLDS * sim.goal_threshold).min(max_goal_distance);
