@@ -71,19 +71,22 @@ struct Host {
     exe: PathBuf,
     paths: RunPaths,
     run_id: String,
-    /// Whether the learner (and the evaluator) run here.
-    learner: bool,
+    /// `Some(runner.learner_threads)` where the learner (and the evaluator) run here.
+    learner_threads: Option<usize>,
     /// The gateway's arguments, on a host of a multi-host run.
     gateway: Option<GatewayArgs>,
-    /// `runner.learner_threads`, where the learner runs here.
-    learner_threads: usize,
 }
 
 impl Host {
     /// The processes of a host start as this very executable.
     fn new(paths: RunPaths, run_id: String, learner_threads: Option<usize>, gateway: Option<GatewayArgs>) -> Result<Self> {
         let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
-        Ok(Self { exe, paths, run_id, learner: learner_threads.is_some(), gateway, learner_threads: learner_threads.unwrap_or(1) })
+        Ok(Self { exe, paths, run_id, learner_threads, gateway })
+    }
+
+    /// Whether the learner (and the evaluator) run here.
+    fn learner(&self) -> bool {
+        self.learner_threads.is_some()
     }
 }
 
@@ -151,10 +154,10 @@ fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<Chi
         }
     };
     cmd.arg("--run-dir").arg(&paths.dir).args(["--run-id", &host.run_id]);
-    if role == Role::Learner {
+    if let (Role::Learner, Some(threads)) = (role, host.learner_threads) {
         // runner.learner_threads (learner/PERF.md measures 1 and 2); keeping glibc from
         // returning every large buffer to the OS saves about 1 ms per update.
-        cmd.env("RAYON_NUM_THREADS", host.learner_threads.to_string());
+        cmd.env("RAYON_NUM_THREADS", threads.to_string());
         cmd.env("GLIBC_TUNABLES", "glibc.malloc.mmap_threshold=268435456:glibc.malloc.trim_threshold=268435456");
     }
     // The gateway runs until its standard input closes; the others need none.
@@ -398,14 +401,14 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
             if tty {
                 eprintln!();
             }
-            eprintln!("launcher: interrupted; stopping {} (clean shutdown)", if host.learner { "the run (checkpoint)" } else { "this host's actors" });
+            eprintln!("launcher: interrupted; stopping {} (clean shutdown)", if host.learner() { "the run (checkpoint)" } else { "this host's actors" });
             send_stop(2);
             stopping = Some(Instant::now());
         }
         // Signs of life: the learner's progress (its heartbeat), the actors' reports.
         let learner_pid = procs.iter().find(|p| p.role == Role::Learner).and_then(|p| p.child.as_ref()).map(Child::id);
         while let Some(s) = progress_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
-            let fresh = if host.learner { Some(s.learner_id) == learner_pid } else { s.heartbeat != progress.heartbeat || s.learner_id != progress.learner_id };
+            let fresh = if host.learner() { Some(s.learner_id) == learner_pid } else { s.heartbeat != progress.heartbeat || s.learner_id != progress.learner_id };
             progress = *s;
             if fresh {
                 learner_beat = Instant::now();
@@ -419,7 +422,7 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
                 p.last_beat = Instant::now();
             }
         }
-        let learner_fresh = if host.learner {
+        let learner_fresh = if host.learner() {
             procs.iter().any(|p| p.role == Role::Learner && p.child.is_some() && p.last_beat.elapsed() < LEARNER_FRESH)
         } else {
             learner_beat.elapsed() < LEARNER_FRESH
@@ -495,7 +498,7 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
             // An actor host's gateway held what its actors sent and the learner had not yet
             // acknowledged: that is gone with it, so its actors start over as new incarnations
             // (the learner counts the lost transitions as lost) rather than wait for it.
-            restart_actors |= p.role == Role::Gateway && !host.learner;
+            restart_actors |= p.role == Role::Gateway && !host.learner();
             let (c, stdin) = spawn(host, p.role, p.incarnation)?;
             (p.child, p.stdin) = (Some(c), stdin);
             (p.started, p.last_beat) = (now, now);
