@@ -21,6 +21,12 @@ pub struct SimConfig {
     /// one policy sees the 2-, 3- and 4-robot scenes it is evaluated on. Unset (the default):
     /// every episode has exactly `robots` robots, as in the paper.
     pub robots_min: Option<usize>,
+    /// Not in the paper. The probability that an episode is an encounter: every robot's
+    /// straight path to its goal runs through one meeting point, at about the same time
+    /// (`actor/src/sim/layout.rs`). In `[0, 1]`; 0 (the default) keeps the paper's free
+    /// placement and its random stream. The in-training evaluation draws encounters at the
+    /// same rate, so its episodes test what the runs are trained for.
+    pub encounter_rate: f32,
     /// Radius of each robot's disc in metres; the other robots' lidars see this disc.
     pub robot_radius: f32,
     /// Simulation time step in seconds (the ROS pipeline acted every 0.1 s).
@@ -78,6 +84,7 @@ impl Default for SimConfig {
             room_size: 10.0,
             robots: 3,
             robots_min: None,
+            encounter_rate: 0.0,
             robot_radius: 0.2,
             dt: 0.1,
             v_min: 0.0,
@@ -420,6 +427,9 @@ impl RunConfig {
         {
             return err("sim.robots_min", format!("must be in 1..=sim.robots ({}), got {lo}", s.robots));
         }
+        if !(0.0..=1.0).contains(&s.encounter_rate) {
+            return err("sim.encounter_rate", format!("must be a probability in [0, 1], got {}", s.encounter_rate));
+        }
         if !(s.v_min <= s.v_max) {
             return err("sim.v_min", format!("must not exceed sim.v_max ({} > {})", s.v_min, s.v_max));
         }
@@ -559,6 +569,10 @@ mod tests {
         assert!(e.contains("bad.toml") && e.contains("sim.robots_min"), "{e}");
         let e = RunConfig::from_toml("[runner]\nlearner_threads = 0\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("runner.learner_threads"), "{e}");
+        let e = RunConfig::from_toml("[sim]\nencounter_rate = 1.5\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("sim.encounter_rate"), "{e}");
+        let e = RunConfig::from_toml("[sim]\nencounter_rate = nan\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("sim.encounter_rate"), "{e}");
         let ok = RunConfig::from_toml("[sim]\nrobots = 4\nrobots_min = 2\n", "ok.toml").expect("range");
         assert_eq!(ok.sim.robots_min, Some(2));
         let e = RunConfig::from_toml("[td3]\nbatch_scenes = -1\n", "bad.toml").unwrap_err().to_string();

@@ -4,6 +4,7 @@
 use super::robot::Pose;
 use super::world::{Obstacle, ObstacleSpec, World};
 use nalgebra::Point2;
+use std::f32::consts::PI;
 use yana_shared::config::SimConfig;
 use yana_shared::rng::Rng;
 
@@ -72,65 +73,134 @@ fn random_obstacle(sim: &SimConfig, rng: &mut Rng, is_box: bool) -> ObstacleSpec
     }
 }
 
-/// Draws a random layout: obstacles anywhere in the room, then starts with
-/// `sim.start_clearance` of free space and `sim.agent_spacing` between robots, then goals at
-/// most `max_goal_distance` from their starts with `sim.goal_clearance` of free space, apart
-/// from each other and from the other robots' starts. The robot count is `sim.robots`, or with
-/// `sim.robots_min` drawn uniformly from `robots_min..=robots` once per layout. Deterministic in
-/// `rng`.
+/// Draws a random layout: obstacles anywhere in the room, then robots placed freely (the
+/// paper's episodes) or, with probability `sim.encounter_rate`, on an encounter (see
+/// [`encounter_spawns`]). Free placement: starts with `sim.start_clearance` of free space and
+/// `sim.agent_spacing` between robots, then goals at most `max_goal_distance` from their starts
+/// with `sim.goal_clearance` of free space, apart from each other and from the other robots'
+/// starts. The robot count is `sim.robots`, or with `sim.robots_min` drawn uniformly from
+/// `robots_min..=robots` once per layout. Deterministic in `rng`; with `encounter_rate` 0 (the
+/// default) no draw is spent on the choice, so the stream is the one earlier runs used.
 pub fn random_layout(sim: &SimConfig, max_goal_distance: f32, rng: &mut Rng) -> Result<Layout, LayoutError> {
     let robots = match sim.robot_counts() {
         (lo, hi) if lo < hi => lo + rng.below(hi - lo + 1),
         (_, hi) => hi,
     };
-    let h = sim.room_size / 2.0;
+    let encounter = sim.encounter_rate > 0.0 && rng.uniform() < f64::from(sim.encounter_rate);
     let min_goal = (MIN_GOAL_DISTANCE_IN_THRESHOLDS * sim.goal_threshold).min(max_goal_distance);
-    'layout: for _ in 0..LAYOUT_ATTEMPTS {
+    for _ in 0..LAYOUT_ATTEMPTS {
         let obstacles: Vec<_> = (0..sim.boxes + sim.cylinders)
             .map(|i| random_obstacle(sim, rng, i < sim.boxes))
             .collect();
-        let mut layout = Layout { room_size: sim.room_size, obstacles, robots: Vec::with_capacity(robots) };
+        let mut layout = Layout { room_size: sim.room_size, obstacles, robots: Vec::new() };
         let world = layout.world();
-        let spaced = |p: &Point2<f32>, others: &[Point2<f32>]| {
-            others.iter().all(|q| (p - q).norm() >= sim.agent_spacing)
+        let spawns = if encounter {
+            encounter_spawns(sim, &world, robots, max_goal_distance, rng)
+        } else {
+            free_spawns(sim, &world, robots, min_goal, max_goal_distance, rng)
         };
-        let mut starts: Vec<Pose> = Vec::with_capacity(robots);
-        for _ in 0..robots {
-            let found = (0..POINT_ATTEMPTS).find_map(|_| {
-                let p = Point2::new(rng.range(-h, h), rng.range(-h, h));
-                let heading = rng.range(-std::f32::consts::PI, std::f32::consts::PI);
-                (world.clearance(&p) >= sim.start_clearance
-                    && spaced(&p, &starts.iter().map(Pose::position).collect::<Vec<_>>()))
-                .then_some(Pose { x: p.x, y: p.y, heading })
-            });
-            match found {
-                Some(s) => starts.push(s),
-                None => continue 'layout,
-            }
+        if let Some(spawns) = spawns {
+            layout.robots = spawns;
+            return Ok(layout);
         }
-        for (i, start) in starts.iter().enumerate() {
-            let found = (0..POINT_ATTEMPTS).find_map(|_| {
-                let r = rng.range(min_goal, max_goal_distance);
-                let (s, c) = rng.range(-std::f32::consts::PI, std::f32::consts::PI).sin_cos();
-                let g = Point2::new(start.x + r * c, start.y + r * s);
-                let others: Vec<_> = starts
-                    .iter()
-                    .enumerate()
-                    .filter(|&(j, _)| j != i)
-                    .map(|(_, p)| p.position())
-                    .chain(layout.robots.iter().map(|s| s.goal))
-                    .collect();
-                (world.clearance(&g) >= sim.goal_clearance && spaced(&g, &others))
-                .then_some(g)
-            });
-            match found {
-                Some(goal) => layout.robots.push(Spawn { start: *start, goal }),
-                None => continue 'layout,
-            }
-        }
-        return Ok(layout);
     }
     Err(LayoutError { robots, obstacles: sim.boxes + sim.cylinders, attempts: LAYOUT_ATTEMPTS })
+}
+
+/// Whether `p` keeps `sim.agent_spacing` from every point of `others`.
+fn spaced(sim: &SimConfig, p: &Point2<f32>, others: impl IntoIterator<Item = Point2<f32>>) -> bool {
+    others.into_iter().all(|q| (p - q).norm() >= sim.agent_spacing)
+}
+
+/// The paper's placement: starts anywhere with a random heading, each goal in a random
+/// direction from its start. `None` when some point cannot be placed in `POINT_ATTEMPTS`.
+fn free_spawns(
+    sim: &SimConfig,
+    world: &World,
+    robots: usize,
+    min_goal: f32,
+    max_goal: f32,
+    rng: &mut Rng,
+) -> Option<Vec<Spawn>> {
+    let h = sim.room_size / 2.0;
+    let mut starts: Vec<Pose> = Vec::with_capacity(robots);
+    for _ in 0..robots {
+        let start = (0..POINT_ATTEMPTS).find_map(|_| {
+            let p = Point2::new(rng.range(-h, h), rng.range(-h, h));
+            let heading = rng.range(-PI, PI);
+            (world.clearance(&p) >= sim.start_clearance && spaced(sim, &p, starts.iter().map(Pose::position)))
+                .then_some(Pose { x: p.x, y: p.y, heading })
+        })?;
+        starts.push(start);
+    }
+    let mut spawns: Vec<Spawn> = Vec::with_capacity(robots);
+    for (i, start) in starts.iter().enumerate() {
+        let goal = (0..POINT_ATTEMPTS).find_map(|_| {
+            let r = rng.range(min_goal, max_goal);
+            let (s, c) = rng.range(-PI, PI).sin_cos();
+            let g = Point2::new(start.x + r * c, start.y + r * s);
+            let others = starts.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, p)| p.position());
+            (world.clearance(&g) >= sim.goal_clearance && spaced(sim, &g, others.chain(spawns.iter().map(|s| s.goal))))
+                .then_some(g)
+        })?;
+        spawns.push(Spawn { start: *start, goal });
+    }
+    Some(spawns)
+}
+
+/// The meeting point of an encounter keeps this far from the walls, metres.
+const ENCOUNTER_WALL_MARGIN: f32 = 1.5;
+/// Shortest approach to the meeting point, and shortest way on past it, metres.
+const ENCOUNTER_MIN_LEG: f32 = 0.5;
+/// A start heading is off the straight line to the goal by at most this, radians (30°).
+const ENCOUNTER_HEADING_SPREAD: f32 = PI / 6.0;
+/// Slack on the ring diameter of [`encounter_min_path`], so that random directions fit.
+const ENCOUNTER_RING_SLACK: f32 = 1.25;
+
+/// The shortest path limit an encounter of `robots` can be drawn with: `2 · robots` starts and
+/// goals around the meeting point, `sim.agent_spacing` apart, need a ring of at least this
+/// diameter (times `ENCOUNTER_RING_SLACK`). Early in the curriculum, when the goal distance
+/// limit is below it, encounters use it instead.
+pub fn encounter_min_path(sim: &SimConfig, robots: usize) -> f32 {
+    let points = 2 * robots.max(1);
+    ENCOUNTER_RING_SLACK * sim.agent_spacing / (PI / points as f32).sin()
+}
+
+/// Not in the paper: an encounter, where every robot's straight path to its goal runs through
+/// one meeting point. The paper's free placement rarely puts two robots on crossing paths at
+/// close range, which is what the head-on, crossing and *yield* scenarios test.
+///
+/// The meeting point is drawn in the room, at least `ENCOUNTER_WALL_MARGIN` from the walls.
+/// With `limit = max(max_goal, encounter_min_path)`, each robot draws a direction, an approach
+/// to the point in `[ENCOUNTER_MIN_LEG, limit − ENCOUNTER_MIN_LEG]`, a way on past it in
+/// `[ENCOUNTER_MIN_LEG, limit − approach]`, and a heading within `ENCOUNTER_HEADING_SPREAD` of
+/// its goal. Approaches are drawn apart, so robots reach the point together or in turn, as in
+/// *yield*, where two robots cross near it and two arrive later. Clearances and spacing are
+/// those of the free placement. `None` when some robot cannot be placed in `POINT_ATTEMPTS`.
+pub fn encounter_spawns(sim: &SimConfig, world: &World, robots: usize, max_goal: f32, rng: &mut Rng) -> Option<Vec<Spawn>> {
+    let m = (sim.room_size / 2.0 - ENCOUNTER_WALL_MARGIN).max(0.0);
+    let meet = Point2::new(rng.range(-m, m), rng.range(-m, m));
+    let limit = max_goal.max(encounter_min_path(sim, robots));
+    let mut spawns: Vec<Spawn> = Vec::with_capacity(robots);
+    for _ in 0..robots {
+        let spawn = (0..POINT_ATTEMPTS).find_map(|_| {
+            let (s, c) = rng.range(-PI, PI).sin_cos();
+            let dir = nalgebra::Vector2::new(c, s);
+            let a = rng.range(ENCOUNTER_MIN_LEG, limit - ENCOUNTER_MIN_LEG);
+            let b = rng.range(ENCOUNTER_MIN_LEG, limit - a);
+            let off = rng.range(-ENCOUNTER_HEADING_SPREAD, ENCOUNTER_HEADING_SPREAD);
+            let heading = (s.atan2(c) + off + PI).rem_euclid(2.0 * PI) - PI;
+            let (p, g) = (meet - a * dir, meet + b * dir);
+            let starts = spawns.iter().map(|s| s.start.position());
+            let ok = world.clearance(&p) >= sim.start_clearance
+                && world.clearance(&g) >= sim.goal_clearance
+                && spaced(sim, &p, starts.clone().chain(spawns.iter().map(|s| s.goal)))
+                && spaced(sim, &g, starts.chain(spawns.iter().map(|s| s.goal)));
+            ok.then_some(Spawn { start: Pose { x: p.x, y: p.y, heading }, goal: g })
+        })?;
+        spawns.push(spawn);
+    }
+    Some(spawns)
 }
 
 #[cfg(test)]
@@ -174,6 +244,59 @@ mod tests {
         for n in 2..=4 {
             assert!((150..=250).contains(&seen[n]), "each of 2, 3, 4 about a third of 600: {seen:?}");
         }
+    }
+
+    /// The point where the straight paths of spawns `a` and `b` cross, if they are not parallel.
+    fn crossing(a: &Spawn, b: &Spawn) -> Option<Point2<f32>> {
+        let (p, r) = (a.start.position(), a.goal - a.start.position());
+        let (q, s) = (b.start.position(), b.goal - b.start.position());
+        let den = r.x * s.y - r.y * s.x;
+        (den.abs() > 1e-3).then(|| p + r * (((q - p).x * s.y - (q - p).y * s.x) / den))
+    }
+
+    /// Whether all three robots' straight paths run through one point (within 1 cm).
+    fn is_encounter(l: &Layout) -> bool {
+        let Some(m) = crossing(&l.robots[0], &l.robots[1]) else { return false };
+        l.robots.iter().all(|s| {
+            let (p, d) = (s.start.position(), s.goal - s.start.position());
+            let t = (m - p).dot(&d) / d.norm_squared();
+            (0.0..=1.0).contains(&t) && (p + d * t - m).norm() < 0.01
+        })
+    }
+
+    #[test]
+    fn encounters_cross_at_one_point_with_the_free_placements_clearances() {
+        let sim = SimConfig { robots: 4, robots_min: Some(2), encounter_rate: 1.0, ..SimConfig::default() };
+        for seed in 0..300 {
+            let max_goal = 1.5 + (seed % 31) as f32 * 0.1;
+            let l = random_layout(&sim, max_goal, &mut Rng::new(seed)).unwrap_or_else(|e| panic!("seed {seed}, max_goal {max_goal}: {e}"));
+            assert_eq!(random_layout(&sim, max_goal, &mut Rng::new(seed)).expect("layout"), l, "deterministic in the seed");
+            assert!(is_encounter(&l), "seed {seed}: {l:?}");
+            let w = l.world();
+            for (i, s) in l.robots.iter().enumerate() {
+                let p = s.start.position();
+                assert!(w.clearance(&p) >= sim.start_clearance && w.clearance(&s.goal) >= sim.goal_clearance, "seed {seed}");
+                let path = s.goal - p;
+                let limit = max_goal.max(encounter_min_path(&sim, l.robots.len()));
+                assert!(path.norm() <= limit + 1e-4, "seed {seed}: path {} > {limit}", path.norm());
+                let off = (s.start.heading - path.y.atan2(path.x) + PI).rem_euclid(2.0 * PI) - PI;
+                assert!(off.abs() <= ENCOUNTER_HEADING_SPREAD + 1e-4, "seed {seed}: heading {off} off the goal");
+                for o in l.robots.iter().take(i) {
+                    for (x, y) in [(p, o.start.position()), (p, o.goal), (s.goal, o.start.position()), (s.goal, o.goal)] {
+                        assert!((x - y).norm() >= sim.agent_spacing, "seed {seed}: robots {i} too close");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn encounter_rate_sets_the_share_of_encounters() {
+        let half = SimConfig { encounter_rate: 0.5, ..SimConfig::default() };
+        let n = (0..400).filter(|&seed| is_encounter(&random_layout(&half, 4.5, &mut Rng::new(seed)).expect("layout"))).count();
+        assert!((150..=250).contains(&n), "about half of 400 are encounters: {n}");
+        let free = (0..400).filter(|&seed| is_encounter(&random_layout(&SimConfig::default(), 4.5, &mut Rng::new(seed)).expect("layout"))).count();
+        assert!(free < 10, "the paper's free placement rarely makes three paths meet: {free}");
     }
 
     #[test]
