@@ -379,9 +379,11 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
     let window = Duration::from_secs_f64(cfg.runner.restart_window_s);
     let max_restarts = cfg.runner.max_restarts as usize;
     let tty = std::io::stderr().is_terminal() && !quiet;
-    let started = Instant::now();
     let mut last_line = Instant::now();
     let mut progress = Progress::default();
+    // The first progress this launcher saw, and when: rates and the ETA count from it, so
+    // that a resumed run does not credit this launch with the updates of earlier ones.
+    let mut first_seen: Option<(Instant, Progress)> = None;
     let mut stopping: Option<Instant> = None;
     let mut learner_done = false;
     let mut failure: Option<String> = None;
@@ -410,6 +412,7 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
         while let Some(s) = progress_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
             let fresh = if host.learner() { Some(s.learner_id) == learner_pid } else { s.heartbeat != progress.heartbeat || s.learner_id != progress.learner_id };
             progress = *s;
+            first_seen.get_or_insert((Instant::now(), progress));
             if fresh {
                 learner_beat = Instant::now();
             }
@@ -539,7 +542,8 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
             }
         }
         if tty || last_line.elapsed() > Duration::from_secs(10) {
-            let line = status_line(&progress, cfg, started.elapsed());
+            let since = first_seen.map(|(t, p)| (p, t.elapsed()));
+            let line = status_line(&progress, since, cfg);
             if tty {
                 eprint!("\r{line}\x1b[K");
             } else {
@@ -556,17 +560,46 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
     Ok(Outcome { learner_done, failure })
 }
 
-fn status_line(p: &Progress, cfg: &RunConfig, elapsed: Duration) -> String {
+/// The progress line. `since` is the first progress of this launch and the time since it:
+/// the update rate and the ETA are measured over that stretch, not from the run's step 0.
+fn status_line(p: &Progress, since: Option<(Progress, Duration)>, cfg: &RunConfig) -> String {
     let total = cfg.train.total_steps().max(1);
     let frac = (p.inserted as f64 / total as f64).min(1.0);
     let width = 24;
     let filled = (frac * width as f64) as usize;
-    let secs = elapsed.as_secs_f64().max(1e-3);
-    let eta = if frac > 0.0 { secs * (1.0 - frac) / frac } else { f64::NAN };
+    let (rate, eta) = match since {
+        Some((p0, dt)) if dt.as_secs_f64() > 0.0 => {
+            let secs = dt.as_secs_f64();
+            let steps_rate = p.inserted.saturating_sub(p0.inserted) as f64 / secs;
+            let left = total.saturating_sub(p.inserted) as f64;
+            (p.updates.saturating_sub(p0.updates) as f64 / secs, if steps_rate > 0.0 { left / steps_rate } else { f64::NAN })
+        }
+        _ => (0.0, f64::NAN),
+    };
     let eta = if eta.is_finite() { format!("{}m{:02}s", (eta / 60.0) as u64, (eta % 60.0) as u64) } else { "--".into() };
     format!(
         "[{}{}] {}/{} steps | epoch {}/{} | {:.0} upd/s | success {:.2} | collisions {:.2} | ETA {eta}",
         "#".repeat(filled), ".".repeat(width - filled), p.inserted, total, p.epoch.min(cfg.train.epochs_total()), cfg.train.epochs_total(),
-        p.updates as f64 / secs, p.success_rate, p.collision_rate
+        rate, p.success_rate, p.collision_rate
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_resumed_run_counts_its_rate_and_eta_from_this_launch() {
+        let cfg = RunConfig::default();
+        let total = cfg.train.total_steps();
+        let at = |inserted: u64, updates: u64| Progress { inserted, updates, epoch: 2, ..Progress::default() };
+        // Resumed at 80 % of the run; 1000 steps and 1000 updates in the 10 s since.
+        let (p0, p) = (at(total * 4 / 5, total * 4 / 5), at(total * 4 / 5 + 1000, total * 4 / 5 + 1000));
+        let line = status_line(&p, Some((p0, Duration::from_secs(10))), &cfg);
+        assert!(line.contains("| 100 upd/s |"), "{line}");
+        let left_s = (total - p.inserted) / 100;
+        assert!(line.contains(&format!("ETA {}m{:02}s", left_s / 60, left_s % 60)), "{line}");
+        let line = status_line(&p, None, &cfg);
+        assert!(line.contains("| 0 upd/s |") && line.contains("ETA --"), "{line}");
+    }
 }
