@@ -17,7 +17,7 @@ use crate::cli::{HostRole, TrainArgs};
 use crate::gateway::{self, GatewayArgs};
 use crate::overrides;
 use anyhow::{Context, Result, anyhow, bail};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -116,19 +116,56 @@ pub fn config_from_args(args: &TrainArgs) -> Result<RunConfig> {
     Ok(cfg)
 }
 
-/// The run directory and configuration of `--resume RUN_DIR`: its own config.toml, and a
-/// checkpoint that loads (checked here, so that a damaged one is one clear error rather than
-/// a learner that fails at every restart).
+/// The keys `--set` may change on `--resume`: rates, regularisation and the episode mix,
+/// which change neither the networks, the replay's layout nor the run's step accounting.
+/// Changing one mid-run is not the paper's schedule: the run's `resumes.log` records it.
+pub const RESUME_SETTABLE: &[&str] = &[
+    "td3.actor_lr",
+    "td3.critic_lr",
+    "td3.preactivation_l2",
+    "sim.encounter_rate",
+    "sim.robots_min",
+    "runner.eval_episodes",
+];
+
+/// The run directory and configuration of `--resume RUN_DIR`: its own config.toml with any
+/// `--set` of [`RESUME_SETTABLE`] applied, and a checkpoint that loads (checked here, so that
+/// a damaged one is one clear error rather than a learner that fails at every restart).
 fn resume_config(dir: &Path, args: &TrainArgs) -> Result<RunConfig> {
-    if args.config.is_some() || args.actors.is_some() || args.steps.is_some() || args.seed.is_some() || args.run_dir.is_some() || !args.overrides.is_empty() {
-        bail!("--resume {}: reuses that run's config.toml; --config, --actors, --steps, --seed, --set and --run-dir cannot be combined with it", dir.display());
+    if args.config.is_some() || args.actors.is_some() || args.steps.is_some() || args.seed.is_some() || args.run_dir.is_some() {
+        bail!("--resume {}: reuses that run's config.toml; --config, --actors, --steps, --seed and --run-dir cannot be combined with it (--set can, for {})", dir.display(), RESUME_SETTABLE.join(", "));
+    }
+    for o in &args.overrides {
+        let key = o.split_once('=').map_or(o.as_str(), |(k, _)| k).trim();
+        if !RESUME_SETTABLE.contains(&key) {
+            bail!("--resume {} --set {o:?}: {key} cannot change in a running run; only {} can", dir.display(), RESUME_SETTABLE.join(", "));
+        }
     }
     let paths = RunPaths::new(dir);
     let cfg = RunConfig::load(&paths.config()).with_context(|| format!("--resume {}", dir.display()))?;
+    let cfg = overrides::apply(&cfg, &args.overrides).with_context(|| format!("--resume {}", dir.display()))?;
     if paths.checkpoint().exists() {
         yana_learner::checkpoint::verify(&paths.checkpoint(), &cfg.td3).with_context(|| format!("--resume {}", dir.display()))?;
     }
     Ok(cfg)
+}
+
+/// Writes a resumed run's changed config.toml (atomically) and appends the change to its
+/// `resumes.log`, so that the run directory says what it was trained with, and when.
+fn record_resume_overrides(paths: &RunPaths, cfg: &RunConfig, launch: u32, overrides: &[String]) -> Result<()> {
+    if overrides.is_empty() {
+        return Ok(());
+    }
+    write_atomic(&paths.config(), cfg.to_toml().as_bytes()).with_context(|| format!("cannot write {}", paths.config().display()))?;
+    let log = paths.dir.join("resumes.log");
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&log).with_context(|| format!("cannot append to {}", log.display()))?;
+    // Where the change took effect: the steps of the checkpoint the run goes on from.
+    let state = paths.dir.join("checkpoint").join("learner_state.toml");
+    let at = std::fs::read_to_string(&state).ok()
+        .and_then(|t| t.lines().find_map(|l| l.strip_prefix("inserted = ").map(|v| v.trim().to_string())))
+        .map_or_else(|| "from step 0".to_string(), |n| format!("from step {n}"));
+    writeln!(f, "launch {launch}, {at}: --set {}", overrides.join(" --set ")).with_context(|| format!("cannot append to {}", log.display()))?;
+    Ok(())
 }
 
 fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<ChildStdin>)> {
@@ -252,6 +289,9 @@ fn learner_host(args: &TrainArgs) -> Result<()> {
     let launches_path = dir.join("launches");
     let launch: u32 = std::fs::read_to_string(&launches_path).ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0);
     write_atomic(&launches_path, (launch + 1).to_string().as_bytes()).with_context(|| format!("cannot write {}", launches_path.display()))?;
+    if args.resume.is_some() {
+        record_resume_overrides(&paths, &cfg, launch + 1, &args.overrides)?;
+    }
     let first_incarnation = launch << 16;
 
     let gateway = args.listen.as_ref().map(|l| GatewayArgs {
@@ -601,5 +641,31 @@ mod tests {
         assert!(line.contains(&format!("ETA {}m{:02}s", left_s / 60, left_s % 60)), "{line}");
         let line = status_line(&p, None, &cfg);
         assert!(line.contains("| 0 upd/s |") && line.contains("ETA --"), "{line}");
+    }
+
+    #[test]
+    fn resume_takes_the_settable_keys_records_them_and_refuses_the_rest() {
+        let dir = std::env::temp_dir().join(format!("yana-resume-set-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let paths = RunPaths::new(&dir);
+        write_atomic(&paths.config(), RunConfig::default().to_toml().as_bytes()).expect("config");
+        let args = |sets: &[&str]| TrainArgs { resume: Some(dir.clone()), overrides: sets.iter().map(|s| s.to_string()).collect(), ..TrainArgs::default() };
+
+        let cfg = resume_config(&dir, &args(&["td3.actor_lr=1e-4", "sim.encounter_rate = 0.5"])).expect("settable");
+        assert_eq!((cfg.td3.actor_lr, cfg.sim.encounter_rate), (1e-4, 0.5));
+        record_resume_overrides(&paths, &cfg, 2, &["td3.actor_lr=1e-4".into(), "sim.encounter_rate = 0.5".into()]).expect("recorded");
+        assert_eq!(RunConfig::load(&paths.config()).expect("rewritten"), cfg);
+        let log = std::fs::read_to_string(dir.join("resumes.log")).expect("log");
+        assert_eq!(log, "launch 2, from step 0: --set td3.actor_lr=1e-4 --set sim.encounter_rate = 0.5\n");
+
+        let before = std::fs::read(paths.config()).expect("config");
+        let e = format!("{:#}", resume_config(&dir, &args(&["td3.edge_embedder=false"])).unwrap_err());
+        assert!(e.contains("td3.edge_embedder cannot change") && e.contains("td3.actor_lr"), "{e}");
+        let e = format!("{:#}", resume_config(&dir, &args(&["sim.encounter_rate=2"])).unwrap_err());
+        assert!(e.contains("sim.encounter_rate"), "{e}");
+        let e = format!("{:#}", resume_config(&dir, &TrainArgs { seed: Some(1), ..args(&[]) }).unwrap_err());
+        assert!(e.contains("--seed"), "{e}");
+        assert_eq!(std::fs::read(paths.config()).expect("config"), before, "a refused resume changes nothing");
+        std::fs::remove_dir_all(&dir).expect("clean up");
     }
 }
