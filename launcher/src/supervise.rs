@@ -116,8 +116,8 @@ pub fn config_from_args(args: &TrainArgs) -> Result<RunConfig> {
     Ok(cfg)
 }
 
-/// The keys `--set` may change on `--resume`: rates, regularisation and the episode mix,
-/// which change neither the networks, the replay's layout nor the run's step accounting.
+/// The keys `--set` may change on `--resume`: rates, regularisation, the episode mix and the
+/// run's length, which change neither the networks nor the replay's layout.
 /// Changing one mid-run is not the paper's schedule: the run's `resumes.log` records it.
 pub const RESUME_SETTABLE: &[&str] = &[
     "td3.actor_lr",
@@ -126,6 +126,7 @@ pub const RESUME_SETTABLE: &[&str] = &[
     "sim.encounter_rate",
     "sim.robots_min",
     "runner.eval_episodes",
+    "train.epochs",
 ];
 
 /// The run directory and configuration of `--resume RUN_DIR`: its own config.toml with any
@@ -651,8 +652,8 @@ mod tests {
         write_atomic(&paths.config(), RunConfig::default().to_toml().as_bytes()).expect("config");
         let args = |sets: &[&str]| TrainArgs { resume: Some(dir.clone()), overrides: sets.iter().map(|s| s.to_string()).collect(), ..TrainArgs::default() };
 
-        let cfg = resume_config(&dir, &args(&["td3.actor_lr=1e-4", "sim.encounter_rate = 0.5"])).expect("settable");
-        assert_eq!((cfg.td3.actor_lr, cfg.sim.encounter_rate), (1e-4, 0.5));
+        let cfg = resume_config(&dir, &args(&["td3.actor_lr=1e-4", "sim.encounter_rate = 0.5", "train.epochs=130"])).expect("settable");
+        assert_eq!((cfg.td3.actor_lr, cfg.sim.encounter_rate, cfg.train.epochs), (1e-4, 0.5, 130));
         record_resume_overrides(&paths, &cfg, 2, &["td3.actor_lr=1e-4".into(), "sim.encounter_rate = 0.5".into()]).expect("recorded");
         assert_eq!(RunConfig::load(&paths.config()).expect("rewritten"), cfg);
         let log = std::fs::read_to_string(dir.join("resumes.log")).expect("log");
