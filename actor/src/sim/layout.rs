@@ -154,6 +154,13 @@ const ENCOUNTER_WALL_MARGIN: f32 = 1.5;
 const ENCOUNTER_MIN_LEG: f32 = 0.5;
 /// A start heading is off the straight line to the goal by at most this, radians (30°).
 const ENCOUNTER_HEADING_SPREAD: f32 = PI / 6.0;
+/// Share of encounters that are synchronised: every robot's approach is one common distance
+/// times a factor in `1 ± ENCOUNTER_SYNC_SPREAD`, so that they reach the meeting point
+/// together, the near-symmetric standoffs (*yield*, *head-on*) that need a convention of who
+/// gives way. The others draw their approaches apart.
+const ENCOUNTER_SYNC_SHARE: f64 = 0.5;
+/// Spread of a synchronised encounter's approaches around their common distance.
+const ENCOUNTER_SYNC_SPREAD: f32 = 0.2;
 /// Slack on the ring diameter of [`encounter_min_path`], so that random directions fit.
 const ENCOUNTER_RING_SLACK: f32 = 1.25;
 
@@ -174,19 +181,29 @@ pub fn encounter_min_path(sim: &SimConfig, robots: usize) -> f32 {
 /// With `limit = max(max_goal, encounter_min_path)`, each robot draws a direction, an approach
 /// to the point in `[ENCOUNTER_MIN_LEG, limit − ENCOUNTER_MIN_LEG]`, a way on past it in
 /// `[ENCOUNTER_MIN_LEG, limit − approach]`, and a heading within `ENCOUNTER_HEADING_SPREAD` of
-/// its goal. Approaches are drawn apart, so robots reach the point together or in turn, as in
-/// *yield*, where two robots cross near it and two arrive later. Clearances and spacing are
+/// its goal. In a share `ENCOUNTER_SYNC_SHARE` of encounters the approaches are one common
+/// distance ± `ENCOUNTER_SYNC_SPREAD` (robots arrive together); in the others each is drawn on
+/// its own, so robots arrive in turn, as in *yield*, where two cross near the point and two
+/// arrive later. Clearances and spacing are
 /// those of the free placement. `None` when some robot cannot be placed in `POINT_ATTEMPTS`.
 pub fn encounter_spawns(sim: &SimConfig, world: &World, robots: usize, max_goal: f32, rng: &mut Rng) -> Option<Vec<Spawn>> {
     let m = (sim.room_size / 2.0 - ENCOUNTER_WALL_MARGIN).max(0.0);
     let meet = Point2::new(rng.range(-m, m), rng.range(-m, m));
     let limit = max_goal.max(encounter_min_path(sim, robots));
+    let (lo, hi) = (ENCOUNTER_MIN_LEG, limit - ENCOUNTER_MIN_LEG);
+    let common = (rng.uniform() < ENCOUNTER_SYNC_SHARE).then(|| {
+        let (s_lo, s_hi) = (1.0 - ENCOUNTER_SYNC_SPREAD, 1.0 + ENCOUNTER_SYNC_SPREAD);
+        rng.range(lo / s_lo, (hi / s_hi).max(lo / s_lo))
+    });
     let mut spawns: Vec<Spawn> = Vec::with_capacity(robots);
     for _ in 0..robots {
         let spawn = (0..POINT_ATTEMPTS).find_map(|_| {
             let (s, c) = rng.range(-PI, PI).sin_cos();
             let dir = nalgebra::Vector2::new(c, s);
-            let a = rng.range(ENCOUNTER_MIN_LEG, limit - ENCOUNTER_MIN_LEG);
+            let a = match common {
+                Some(c) => c * rng.range(1.0 - ENCOUNTER_SYNC_SPREAD, 1.0 + ENCOUNTER_SYNC_SPREAD),
+                None => rng.range(lo, hi),
+            };
             let b = rng.range(ENCOUNTER_MIN_LEG, limit - a);
             let off = rng.range(-ENCOUNTER_HEADING_SPREAD, ENCOUNTER_HEADING_SPREAD);
             let heading = (s.atan2(c) + off + PI).rem_euclid(2.0 * PI) - PI;
@@ -288,6 +305,23 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn about_half_of_the_encounters_are_synchronised() {
+        let sim = SimConfig { robots: 4, encounter_rate: 1.0, ..SimConfig::default() };
+        let (s_lo, s_hi) = (1.0 - ENCOUNTER_SYNC_SPREAD, 1.0 + ENCOUNTER_SYNC_SPREAD);
+        let sync = (0..400)
+            .filter(|&seed| {
+                let l = random_layout(&sim, 4.5, &mut Rng::new(seed)).expect("layout");
+                let m = crossing(&l.robots[0], &l.robots[1]).expect("an encounter's paths cross");
+                let a: Vec<f32> = l.robots.iter().map(|s| (m - s.start.position()).norm()).collect();
+                let (min, max) = a.iter().fold((f32::MAX, 0.0f32), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+                max / min <= s_hi / s_lo + 1e-3
+            })
+            .count();
+        // Synchronised ones always pass; four independent approaches rarely fall that close.
+        assert!((180..=300).contains(&sync), "about half of 400, plus a few independent: {sync}");
     }
 
     #[test]
