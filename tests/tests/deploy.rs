@@ -42,6 +42,21 @@ fn the_diagnostic_scenarios_load() {
     }
 }
 
+#[test]
+fn the_yield_probe_scenarios_load_and_keep_yields_first_two_robots() {
+    let cfg = RunConfig::default();
+    let scenarios = files("deploy/scenarios-diagnostic/yield-4");
+    assert_eq!(scenarios.len(), 7);
+    let yield_ = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios/4-yield.toml"), &cfg.sim, &cfg.reward).expect("yield");
+    for f in scenarios {
+        let s = Scenario::load(&f, &cfg.sim, &cfg.reward).unwrap_or_else(|e| panic!("{e}"));
+        assert!((2..=4).contains(&s.robots.len()), "{}", f.display());
+        // Robot 1 is always yield's robot 1; robot 2 too, except where it starts further back.
+        assert_eq!(s.robots[0], yield_.robots[0], "{}", f.display());
+        assert_eq!(s.robots[1].goal, yield_.robots[1].goal, "{}", f.display());
+    }
+}
+
 /// The systemd units' command lines, with the values of the shipped env files, are command
 /// lines the launcher accepts (so the multi-host docs cannot drift from the CLI).
 #[test]
