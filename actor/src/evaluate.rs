@@ -2,7 +2,8 @@
 //! goals at the curriculum's final distance. The same seeds every epoch, so epochs compare.
 
 use crate::policy::Policy;
-use crate::sim::layout::{LayoutError, random_layout};
+use crate::sim::layout::{Layout, LayoutError, random_layout};
+use crate::sim::scene::RobotStats;
 use crate::sim::{Ending, Scene};
 use yana_shared::config::RunConfig;
 use yana_shared::rng::Rng;
@@ -44,31 +45,59 @@ impl EvalSummary {
     }
 }
 
-/// Runs `episodes` seeded episodes with `cfg.sim.robots` robots, every robot driven by the
-/// policy's deterministic action.
-pub fn evaluate(policy: &mut Policy, cfg: &RunConfig, episodes: u32) -> Result<EvalSummary, LayoutError> {
-    let mut s = EvalSummary { episodes, ..EvalSummary::default() };
-    let mut scene = Scene::new(cfg, cfg.train.seed)?;
-    let mut return_sum = 0.0f64;
-    for i in 0..episodes {
-        let mut rng = Rng::stream(cfg.train.seed, EVAL_STREAM + i as u64);
-        scene.reset_to(random_layout(&cfg.sim, cfg.curriculum.end, &mut rng)?);
-        while !scene.episode_over() {
-            let actions = policy.act(scene.records());
-            scene.step(&actions);
-        }
-        for r in scene.stats() {
-            s.robot_episodes += 1;
-            return_sum += r.episode_return as f64;
+impl EvalSummary {
+    /// Adds one finished episode (its robots' stats); the return's mean is taken by
+    /// [`EvalSummary::finish`].
+    fn add(&mut self, robots: &[RobotStats], return_sum: &mut f64) {
+        self.episodes += 1;
+        for r in robots {
+            self.robot_episodes += 1;
+            *return_sum += r.episode_return as f64;
             match r.ending {
-                Some(Ending::Goal) => s.goals += 1,
-                Some(Ending::Collision) => s.collisions += 1,
-                Some(Ending::Timeout) | None => s.timeouts += 1,
+                Some(Ending::Goal) => self.goals += 1,
+                Some(Ending::Collision) => self.collisions += 1,
+                Some(Ending::Timeout) | None => self.timeouts += 1,
             }
         }
     }
-    s.mean_return = (return_sum / s.robot_episodes.max(1) as f64) as f32;
-    Ok(s)
+
+    /// The summary of episodes' robot stats, in episode order.
+    pub fn of_episodes<'a>(episodes: impl IntoIterator<Item = &'a [RobotStats]>) -> Self {
+        let mut s = EvalSummary::default();
+        let mut return_sum = 0.0f64;
+        for robots in episodes {
+            s.add(robots, &mut return_sum);
+        }
+        s.mean_return = (return_sum / s.robot_episodes.max(1) as f64) as f32;
+        s
+    }
+}
+
+/// The layout of evaluation episode `i` of a run with `cfg`: drawn like a training episode
+/// (robot counts, encounters) from the run seed's evaluation stream, goals at the
+/// curriculum's final distance.
+pub fn eval_layout(cfg: &RunConfig, i: u32) -> Result<Layout, LayoutError> {
+    let mut rng = Rng::stream(cfg.train.seed, EVAL_STREAM + i as u64);
+    random_layout(&cfg.sim, cfg.curriculum.end, &mut rng)
+}
+
+/// Runs evaluation episode `i` in `scene` with every robot driven by the policy's
+/// deterministic action, and returns its robots' stats.
+pub fn run_eval_episode(policy: &mut Policy, scene: &mut Scene, cfg: &RunConfig, i: u32) -> Result<Vec<RobotStats>, LayoutError> {
+    scene.reset_to(eval_layout(cfg, i)?);
+    while !scene.episode_over() {
+        let actions = policy.act(scene.records());
+        scene.step(&actions);
+    }
+    Ok(scene.stats().to_vec())
+}
+
+/// Runs `episodes` seeded episodes ([`eval_layout`] `0..episodes`), every robot driven by the
+/// policy's deterministic action.
+pub fn evaluate(policy: &mut Policy, cfg: &RunConfig, episodes: u32) -> Result<EvalSummary, LayoutError> {
+    let mut scene = Scene::new(cfg, cfg.train.seed)?;
+    let runs = (0..episodes).map(|i| run_eval_episode(policy, &mut scene, cfg, i)).collect::<Result<Vec<_>, _>>()?;
+    Ok(EvalSummary::of_episodes(runs.iter().map(Vec::as_slice)))
 }
 
 #[cfg(test)]

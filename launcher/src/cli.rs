@@ -31,6 +31,10 @@ pub enum Command {
     /// Write the actor of a run's latest checkpoint as a model directory (`actor.bpk`,
     /// `model.toml`) for `launcher eval`, beside the best model the evaluator keeps in `best/`.
     ExportModel(ExportArgs),
+    /// Score models on seeded random episodes drawn like training ones (the in-training
+    /// evaluation, at any size): a validation set to choose checkpoints by, apart from the
+    /// test scenarios of `eval`.
+    Validate(crate::validate::ValidateArgs),
     /// Measure the simulator, the transport, the learner, the weight broadcast and end-to-end
     /// training on this machine; print a table, write bench.csv and bench.png.
     Bench(crate::bench::BenchArgs),

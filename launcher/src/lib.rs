@@ -11,6 +11,7 @@ pub mod gateway;
 pub mod overrides;
 pub mod plot;
 pub mod supervise;
+pub mod validate;
 
 use anyhow::Result;
 use cli::{Cli, Command};
@@ -43,6 +44,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Sim(args)) => demo::run(&args),
         Some(Command::Eval(args)) => eval_command(&args),
         Some(Command::ExportModel(args)) => export_model(&args),
+        Some(Command::Validate(args)) => validate::run(&args),
         Some(Command::Bench(args)) => bench::run(&args),
         Some(Command::BenchPublisher(a)) => bench::publisher(&a),
         Some(Command::BenchWeightsActor(a)) => bench::weights_actor(&a),

@@ -1,0 +1,139 @@
+//! `launcher validate`: models on seeded random episodes drawn like training ones: the
+//! in-training evaluation of `actor/src/evaluate.rs` at any size and any episode mix. A
+//! validation set to choose checkpoints by, apart from the test scenarios of `launcher eval`.
+
+use crate::eval::Model;
+use anyhow::{Context, Result, bail};
+use rayon::prelude::*;
+use std::path::PathBuf;
+use yana_actor::evaluate::{EvalSummary, run_eval_episode};
+use yana_actor::policy::Policy;
+use yana_actor::sim::Scene;
+use yana_shared::config::RunConfig;
+
+/// Arguments of `launcher validate`.
+#[derive(Debug, clap::Args)]
+pub struct ValidateArgs {
+    /// A model: `NAME=DIR` or `DIR`, as for `launcher eval`. Repeat to compare.
+    #[arg(long = "model", required = true)]
+    pub models: Vec<String>,
+    /// Run configuration whose `[sim]` draws the episodes (robot counts, obstacles,
+    /// `sim.encounter_rate`); the embedded defaults if absent.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override one config key, e.g. `--set sim.encounter_rate=1.0` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
+    /// Episodes per model.
+    #[arg(long, default_value_t = 1000)]
+    pub episodes: u32,
+    /// Seed of the episodes. Pick one other than the run's `train.seed` for episodes the
+    /// in-training evaluation never showed.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Also write the table as CSV here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// One model's validation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Validation {
+    /// Model name.
+    pub name: String,
+    /// What the episodes came to.
+    pub summary: EvalSummary,
+}
+
+/// Runs `episodes` evaluation episodes of `cfg` (with `cfg.train.seed`) for each model, in
+/// parallel over episodes; the result does not depend on the thread count.
+pub fn validate(models: &[Model], cfg: &RunConfig, episodes: u32) -> Result<Vec<Validation>> {
+    let mut out = Vec::with_capacity(models.len());
+    for m in models {
+        let runs = (0..episodes)
+            .into_par_iter()
+            .map_init(
+                || {
+                    let mut p = Policy::new(m.net);
+                    p.load(1, &m.weights).expect("checked at load");
+                    (p, Scene::new(cfg, cfg.train.seed))
+                },
+                |(p, scene), i| match scene {
+                    Ok(scene) => run_eval_episode(p, scene, cfg, i),
+                    Err(e) => Err(e.clone()),
+                },
+            )
+            .collect::<Result<Vec<_>, _>>()
+            .with_context(|| format!("--model {}", m.name))?;
+        out.push(Validation { name: m.name.clone(), summary: EvalSummary::of_episodes(runs.iter().map(Vec::as_slice)) });
+    }
+    Ok(out)
+}
+
+/// The table `launcher validate` prints, as markdown.
+pub fn to_markdown(rows: &[Validation]) -> String {
+    let mut s = String::from("| model | episodes | robot-episodes | success | collisions | timeouts | score |\n|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        let v = &r.summary;
+        s += &format!(
+            "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} |\n",
+            r.name, v.episodes, v.robot_episodes, v.success_rate(), v.collision_rate(),
+            v.timeouts as f32 / v.robot_episodes.max(1) as f32, v.score()
+        );
+    }
+    s
+}
+
+/// `launcher validate`.
+pub fn run(args: &ValidateArgs) -> Result<()> {
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let base = match &args.config {
+        Some(p) => RunConfig::load(p)?,
+        None => RunConfig::default(),
+    };
+    let mut cfg = crate::overrides::apply(&base, &args.overrides)?;
+    cfg.train.seed = args.seed;
+    let models = args.models.iter().map(|m| Model::load(m)).collect::<Result<Vec<_>>>()?;
+    let start = std::time::Instant::now();
+    let rows = validate(&models, &cfg, args.episodes)?;
+    println!("{}", to_markdown(&rows));
+    eprintln!(
+        "validate: {} episode(s) per model, robots {}, encounter rate {}, seed {}, {:.1} s",
+        args.episodes, cfg.sim.robots_label(), cfg.sim.encounter_rate, args.seed, start.elapsed().as_secs_f64()
+    );
+    if let Some(path) = &args.out {
+        let mut csv = String::from("model,episodes,robot_episodes,success_rate,collision_rate,timeout_rate,score\n");
+        for r in &rows {
+            let v = &r.summary;
+            csv += &format!("{},{},{},{},{},{},{}\n", r.name, v.episodes, v.robot_episodes, v.success_rate(), v.collision_rate(), v.timeouts as f32 / v.robot_episodes.max(1) as f32, v.score());
+        }
+        yana_shared::run::write_atomic(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use yana_actor::evaluate::evaluate;
+    use yana_shared::model::NetConfig;
+    use burn::tensor::Device;
+
+    #[test]
+    fn parallel_validation_equals_the_in_training_evaluation() {
+        let mut cfg = RunConfig::default();
+        cfg.sim.max_episode_steps = 40;
+        cfg.sim.encounter_rate = 0.5;
+        let net = NetConfig { edge_embedder: true };
+        let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
+        let mut p = Policy::new(net);
+        p.load(1, &weights).expect("loads");
+        let model = Model { name: "m".into(), weights, net, curve: None };
+        let v = validate(std::slice::from_ref(&model), &cfg, 12).expect("validates");
+        assert_eq!(v[0].summary, evaluate(&mut p, &cfg, 12).expect("evaluates"));
+        assert_eq!(v[0].summary.robot_episodes, 36);
+        assert!(to_markdown(&v).contains("| m | 12 | 36 |"));
+    }
+}
