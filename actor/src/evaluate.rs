@@ -39,6 +39,11 @@ impl EvalSummary {
         self.collisions as f32 / self.robot_episodes.max(1) as f32
     }
 
+    /// Fraction of robot-episodes still driving at the step limit.
+    pub fn timeout_rate(&self) -> f32 {
+        self.timeouts as f32 / self.robot_episodes.max(1) as f32
+    }
+
     /// The figure "best model" is judged by: success rate minus collision rate.
     pub fn score(&self) -> f32 {
         self.success_rate() - self.collision_rate()

@@ -81,7 +81,7 @@ fn append_eval(paths: &RunPaths, h: &WeightsHeader, s: &EvalSummary, wall_s: f64
         f,
         "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.1}",
         h.epoch, h.version, h.updates, s.episodes, s.robot_episodes, s.success_rate(), s.collision_rate(),
-        s.timeouts as f32 / s.robot_episodes.max(1) as f32, s.mean_return, wall_s
+        s.timeout_rate(), s.mean_return, wall_s
     )?;
     Ok(())
 }

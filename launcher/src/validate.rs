@@ -78,7 +78,7 @@ pub fn to_markdown(rows: &[Validation]) -> String {
         s += &format!(
             "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} |\n",
             r.name, v.episodes, v.robot_episodes, v.success_rate(), v.collision_rate(),
-            v.timeouts as f32 / v.robot_episodes.max(1) as f32, v.score()
+            v.timeout_rate(), v.score()
         );
     }
     s
@@ -107,7 +107,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         let mut csv = String::from("model,episodes,robot_episodes,success_rate,collision_rate,timeout_rate,score\n");
         for r in &rows {
             let v = &r.summary;
-            csv += &format!("{},{},{},{},{},{},{}\n", r.name, v.episodes, v.robot_episodes, v.success_rate(), v.collision_rate(), v.timeouts as f32 / v.robot_episodes.max(1) as f32, v.score());
+            csv += &format!("{},{},{},{},{},{},{}\n", r.name, v.episodes, v.robot_episodes, v.success_rate(), v.collision_rate(), v.timeout_rate(), v.score());
         }
         yana_shared::run::write_atomic(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
     }
@@ -118,8 +118,8 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
 mod tests {
     use super::*;
     use yana_actor::evaluate::evaluate;
-    use yana_shared::model::NetConfig;
     use burn::tensor::Device;
+    use yana_shared::model::NetConfig;
 
     #[test]
     fn parallel_validation_equals_the_in_training_evaluation() {
