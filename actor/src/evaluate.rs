@@ -48,30 +48,22 @@ impl EvalSummary {
     pub fn score(&self) -> f32 {
         self.success_rate() - self.collision_rate()
     }
-}
-
-impl EvalSummary {
-    /// Adds one finished episode (its robots' stats); the return's mean is taken by
-    /// [`EvalSummary::finish`].
-    fn add(&mut self, robots: &[RobotStats], return_sum: &mut f64) {
-        self.episodes += 1;
-        for r in robots {
-            self.robot_episodes += 1;
-            *return_sum += r.episode_return as f64;
-            match r.ending {
-                Some(Ending::Goal) => self.goals += 1,
-                Some(Ending::Collision) => self.collisions += 1,
-                Some(Ending::Timeout) | None => self.timeouts += 1,
-            }
-        }
-    }
 
     /// The summary of episodes' robot stats, in episode order.
     pub fn of_episodes<'a>(episodes: impl IntoIterator<Item = &'a [RobotStats]>) -> Self {
         let mut s = EvalSummary::default();
         let mut return_sum = 0.0f64;
         for robots in episodes {
-            s.add(robots, &mut return_sum);
+            s.episodes += 1;
+            for r in robots {
+                s.robot_episodes += 1;
+                return_sum += r.episode_return as f64;
+                match r.ending {
+                    Some(Ending::Goal) => s.goals += 1,
+                    Some(Ending::Collision) => s.collisions += 1,
+                    Some(Ending::Timeout) | None => s.timeouts += 1,
+                }
+            }
         }
         s.mean_return = (return_sum / s.robot_episodes.max(1) as f64) as f32;
         s

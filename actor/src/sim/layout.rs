@@ -271,7 +271,8 @@ mod tests {
         (den.abs() > 1e-3).then(|| p + r * (((q - p).x * s.y - (q - p).y * s.x) / den))
     }
 
-    /// Whether all three robots' straight paths run through one point (within 1 cm).
+    /// Whether all robots' straight paths run through the point where the first two cross
+    /// (within 1 cm).
     fn is_encounter(l: &Layout) -> bool {
         let Some(m) = crossing(&l.robots[0], &l.robots[1]) else { return false };
         l.robots.iter().all(|s| {
