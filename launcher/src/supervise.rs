@@ -161,11 +161,8 @@ fn record_resume_overrides(paths: &RunPaths, cfg: &RunConfig, launch: u32, overr
     let log = paths.dir.join("resumes.log");
     let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&log).with_context(|| format!("cannot append to {}", log.display()))?;
     // Where the change took effect: the steps of the checkpoint the run goes on from.
-    let state = paths.dir.join("checkpoint").join("learner_state.toml");
-    let at = std::fs::read_to_string(&state).ok()
-        .and_then(|t| t.lines().find_map(|l| l.strip_prefix("inserted = ").map(|v| v.trim().to_string())))
-        .map_or_else(|| "from step 0".to_string(), |n| format!("from step {n}"));
-    writeln!(f, "launch {launch}, {at}: --set {}", overrides.join(" --set ")).with_context(|| format!("cannot append to {}", log.display()))?;
+    let at = yana_learner::worker::saved_state(paths).map_or(0, |s| s.inserted);
+    writeln!(f, "launch {launch}, from step {at}: --set {}", overrides.join(" --set ")).with_context(|| format!("cannot append to {}", log.display()))?;
     Ok(())
 }
 
@@ -658,6 +655,11 @@ mod tests {
         assert_eq!(RunConfig::load(&paths.config()).expect("rewritten"), cfg);
         let log = std::fs::read_to_string(dir.join("resumes.log")).expect("log");
         assert_eq!(log, "launch 2, from step 0: --set td3.actor_lr=1e-4 --set sim.encounter_rate = 0.5\n");
+        // With a checkpoint, the step it goes on from (read as the learner reads it).
+        write_atomic(&dir.join("checkpoint").join("learner_state.toml"), b"inserted = 1234\nepoch = 1\nweights_version = 3\ntime_s = 1.5\n").expect("state");
+        record_resume_overrides(&paths, &cfg, 3, &["train.epochs=130".into()]).expect("recorded");
+        let log = std::fs::read_to_string(dir.join("resumes.log")).expect("log");
+        assert!(log.ends_with("launch 3, from step 1234: --set train.epochs=130\n"), "{log}");
 
         let before = std::fs::read(paths.config()).expect("config");
         let e = format!("{:#}", resume_config(&dir, &args(&["td3.edge_embedder=false"])).unwrap_err());

@@ -133,6 +133,13 @@ fn state_path(paths: &RunPaths) -> PathBuf {
     paths.checkpoint().with_file_name("learner_state.toml")
 }
 
+/// The counters of a run's latest checkpoint, or `None` if it has none (or it is malformed).
+pub fn saved_state(paths: &RunPaths) -> Option<LearnerState> {
+    let text = std::fs::read_to_string(state_path(paths)).ok()?;
+    let mut counts: Vec<ActorCounts> = (0..MAX_ACTORS).map(|_| ActorCounts::default()).collect();
+    LearnerState::from_toml(&text, &mut counts)
+}
+
 /// Where the replay buffer is checkpointed.
 pub fn replay_path(paths: &RunPaths) -> PathBuf {
     paths.checkpoint().with_file_name("replay.bin")
