@@ -20,10 +20,7 @@ fn controller(r: &AgentRecord) -> [f32; 2] {
 
 /// Runs the episodes and prints one line per episode.
 pub fn run(args: &SimArgs) -> Result<()> {
-    let mut cfg = match &args.config {
-        Some(p) => RunConfig::load(p)?,
-        None => RunConfig::default(),
-    };
+    let mut cfg = RunConfig::load_or_default(args.config.as_deref())?;
     if let Some(n) = args.robots {
         cfg.sim.robots = n;
     }

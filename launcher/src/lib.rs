@@ -65,10 +65,7 @@ pub fn run(cli: Cli) -> Result<()> {
 
 fn eval_command(args: &cli::EvalArgs) -> Result<()> {
     use anyhow::bail;
-    let cfg = match &args.config {
-        Some(p) => yana_shared::config::RunConfig::load(p)?,
-        None => yana_shared::config::RunConfig::default(),
-    };
+    let cfg = yana_shared::config::RunConfig::load_or_default(args.config.as_deref())?;
     if args.repeats == 0 {
         bail!("--repeats must be at least 1");
     }

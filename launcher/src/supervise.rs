@@ -98,10 +98,7 @@ pub fn new_run_id() -> String {
 
 /// The configuration a `train` command line asks for, validated.
 pub fn config_from_args(args: &TrainArgs) -> Result<RunConfig> {
-    let cfg = match &args.config {
-        Some(p) => RunConfig::load(p)?,
-        None => RunConfig::default(),
-    };
+    let cfg = RunConfig::load_or_default(args.config.as_deref())?;
     let mut cfg = overrides::apply(&cfg, &args.overrides)?;
     if let Some(n) = args.actors {
         cfg.runner.actors = n;

@@ -89,11 +89,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let base = match &args.config {
-        Some(p) => RunConfig::load(p)?,
-        None => RunConfig::default(),
-    };
-    let mut cfg = crate::overrides::apply(&base, &args.overrides)?;
+    let mut cfg = crate::overrides::apply(&RunConfig::load_or_default(args.config.as_deref())?, &args.overrides)?;
     cfg.train.seed = args.seed;
     let models = args.models.iter().map(|m| Model::load(m)).collect::<Result<Vec<_>>>()?;
     let start = std::time::Instant::now();

@@ -385,6 +385,12 @@ impl RunConfig {
         Self::from_toml(&text, &shown)
     }
 
+    /// The file's configuration, or the embedded defaults (Table 3) when there is no file:
+    /// what every `--config` option of the launcher means.
+    pub fn load_or_default(path: Option<&Path>) -> Result<Self, ConfigError> {
+        path.map_or_else(|| Ok(Self::default()), Self::load)
+    }
+
     /// Parses and validates TOML text; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
         let cfg: Self = toml::from_str(text)
