@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, RunServices, WeightsHeader};
 use yana_shared::model::NetConfig;
+use yana_shared::model_info::ModelInfo;
 use yana_shared::run::{ParentWatch, RunPaths, write_atomic};
 
 /// Runs the evaluator of run `run_id` in `run_dir` until the run stops.
@@ -27,11 +28,10 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
     let parent = ParentWatch::new();
     let mut last_epoch = 0u32;
     let mut best = f32::NEG_INFINITY;
-    if let Ok(text) = std::fs::read_to_string(paths.best_info()) {
-        // Resuming a run: only beat what is already there.
-        if let Some(v) = text.lines().find_map(|l| l.strip_prefix("score = ")) {
-            best = v.trim().parse().unwrap_or(best);
-        }
+    if paths.best_info().exists() {
+        // Resuming a run: only beat what is already there. A damaged file is an error, not a
+        // best score of minus infinity that the next evaluation would silently replace.
+        best = ModelInfo::load(&paths.best_info())?.score.unwrap_or(best);
     }
     loop {
         let mut stop = false;
@@ -53,11 +53,17 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
             if summary.score() > best {
                 best = summary.score();
                 write_atomic(&paths.best_actor(), &bytes)?;
-                let info = format!(
-                    "# the best evaluation so far; weights in actor.bpk\nversion = {}\nepoch = {}\nupdates = {}\nedge_embedder = {}\nscore = {}\nsuccess_rate = {}\ncollision_rate = {}\n",
-                    h.version, h.epoch, h.updates, h.edge_embedder == 1, summary.score(), summary.success_rate(), summary.collision_rate()
-                );
-                write_atomic(&paths.best_info(), info.as_bytes())?;
+                let info = ModelInfo {
+                    edge_embedder: h.edge_embedder == 1,
+                    version: Some(h.version),
+                    epoch: Some(h.epoch),
+                    updates: Some(h.updates),
+                    score: Some(summary.score()),
+                    success_rate: Some(summary.success_rate()),
+                    collision_rate: Some(summary.collision_rate()),
+                    sources: None,
+                };
+                info.save(&paths.best_info(), "the best evaluation so far; weights in actor.bpk")?;
             }
             last_epoch = h.epoch;
             continue;

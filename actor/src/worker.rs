@@ -7,14 +7,17 @@
 //! the first weights; then act, step, publish, throttled by the learner's progress, adopting
 //! newer weights as they arrive, until told to stop; flush and say goodbye with the final count.
 //!
-//! Faults: when a restarted learner takes over (its progress carries another `learner_id`)
-//! the actor says hello again and adopts that learner's weights whatever their version; its
-//! throttle counts only what the current learner has not yet received from it, so transitions
-//! lost with a dead learner (or a broken link between hosts) never hold it back. It stops when the launcher that started it dies.
+//! Faults: the actor keeps every transition it sent until the learner acknowledges it
+//! (`Progress.next_seq`: the learner has it in its journal on disk). When a restarted learner
+//! takes over (its progress carries another `learner_id`) the actor says hello again, adopts
+//! that learner's weights whatever their version, and sends again what the new learner lacks
+//! of what it kept: a learner crash loses no transition. It stops when the launcher that
+//! started it dies.
 
 use crate::policy::{Exploration, Policy};
 use crate::sim::{Ending, Scene};
 use anyhow::{Context, Result, bail};
+use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, ActorReport, Progress, ReportKind, RunServices};
@@ -101,13 +104,13 @@ pub fn run(args: &ActorArgs) -> Result<()> {
     // the acknowledging learner, or None when told to stop first.
     let id = args.actor_id as usize;
     let hello = report;
-    let handshake = |progress: &mut Progress, sent: u64| -> Result<Option<u32>> {
+    let handshake = |progress: &mut Progress, sent: u64, resend_from: u64| -> Result<Option<u32>> {
         let started = Instant::now();
         loop {
             if stop_requested()? {
                 return Ok(None);
             }
-            send_report(&ActorReport { sent, ..hello }, ReportKind::Hello)?;
+            send_report(&ActorReport { sent, resend_from, ..hello }, ReportKind::Hello)?;
             let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(100));
             latest_progress(progress)?;
             if progress.acked[id] == 1 && progress.incarnation[id] == args.incarnation {
@@ -118,27 +121,39 @@ pub fn run(args: &ActorArgs) -> Result<()> {
             }
         }
     };
-    let Some(mut learner) = handshake(&mut progress, 0)? else { return Ok(()) };
+    let Some(mut learner) = handshake(&mut progress, 0, 0)? else { return Ok(()) };
 
     let mut pending: Vec<SceneTransition> = Vec::with_capacity(cfg.runner.flush_steps);
     let mut sent = 0u64;
-    // What the current learner has accounted for: every transition below its next_seq
-    // arrived or is lost for good (a gap a network link left), and what was sent before it
-    // acknowledged us went to a learner that is gone. In flight = sent - accounted.
-    let mut handshake_sent = 0u64;
-    let accounted = |p: &Progress, handshake_sent: u64| p.next_seq[id].max(handshake_sent);
+    // What the current learner acknowledged: every transition below its next_seq is in its
+    // journal (or lost for good, a gap a network link left). In flight = sent - accounted.
+    let accounted = |p: &Progress| if p.incarnation[id] == args.incarnation { p.next_seq[id] } else { 0 };
+    // Sent and not yet acknowledged, oldest first: sent again to a learner that takes over.
+    let mut unacked: VecDeque<SceneTransition> = VecDeque::new();
+    let forget_acked = |unacked: &mut VecDeque<SceneTransition>, p: &Progress| {
+        let floor = accounted(p);
+        while unacked.front().is_some_and(|t| t.meta.seq < floor) {
+            unacked.pop_front();
+        }
+    };
     // Weights above this version are adopted; reset when another learner takes over.
     let mut adopt_above = 0u64;
     let mut last_report = Instant::now();
-    let flush = |pending: &mut Vec<SceneTransition>, sent: &mut u64| -> Result<()> {
+    let publish = |batch: &[SceneTransition]| -> Result<()> {
+        for chunk in batch.chunks(ipc::MAX_TRANSITION_BATCH) {
+            let sample = transitions.loan_slice_uninit(chunk.len()).map_err(|e| anyhow::anyhow!("loan: {e:?}"))?;
+            sample.write_from_slice(chunk).send().map_err(|e| anyhow::anyhow!("send transitions: {e:?}"))?;
+        }
+        let _ = wake_learner.notify();
+        Ok(())
+    };
+    let flush = |pending: &mut Vec<SceneTransition>, sent: &mut u64, unacked: &mut VecDeque<SceneTransition>| -> Result<()> {
         if pending.is_empty() {
             return Ok(());
         }
-        let sample = transitions.loan_slice_uninit(pending.len()).map_err(|e| anyhow::anyhow!("loan: {e:?}"))?;
-        sample.write_from_slice(pending).send().map_err(|e| anyhow::anyhow!("send transitions: {e:?}"))?;
+        publish(pending)?;
         *sent += pending.len() as u64;
-        pending.clear();
-        let _ = wake_learner.notify();
+        unacked.extend(pending.drain(..));
         Ok(())
     };
 
@@ -148,13 +163,20 @@ pub fn run(args: &ActorArgs) -> Result<()> {
         }
         latest_progress(&mut progress)?;
         if progress.learner_id != learner && progress.learner_id != 0 {
-            // A restarted learner: it knows nothing of what was in flight to the old one.
-            flush(&mut pending, &mut sent)?;
+            // A restarted learner: it has what its journal held; send again what it lacks.
+            flush(&mut pending, &mut sent, &mut unacked)?;
+            let resend_from = unacked.front().map_or(sent, |t| t.meta.seq);
             eprintln!("actor {}: learner {} took over from {learner}; saying hello again", args.actor_id, progress.learner_id);
-            let Some(l) = handshake(&mut progress, sent)? else { break };
+            let Some(l) = handshake(&mut progress, sent, resend_from)? else { break };
             learner = l;
-            handshake_sent = sent;
             adopt_above = 0;
+            forget_acked(&mut unacked, &progress);
+            if !unacked.is_empty() {
+                eprintln!("actor {}: sending {} unacknowledged transitions again (from seq {})", args.actor_id, unacked.len(), unacked[0].meta.seq);
+                publish(unacked.make_contiguous())?;
+            }
+        } else if progress.learner_id == learner {
+            forget_acked(&mut unacked, &progress);
         }
         // Adopt the newest weights, if any arrived.
         let mut newest = None;
@@ -168,20 +190,14 @@ pub fn run(args: &ActorArgs) -> Result<()> {
             policy.load(version, &bytes).with_context(|| format!("actor {}", args.actor_id))?;
             adopt_above = version;
         }
-        // Throttle: this actor's share of the steps the learner's updates allow that are
-        // neither in replay nor on their way there.
-        let total = cfg.train.total_steps() as f64;
-        let ceiling = if cfg.rate.enabled {
-            (progress.updates as f64 / cfg.rate.updates_per_step + cfg.rate.tolerance_steps as f64).min(total)
-        } else {
-            total
-        };
-        // Every live actor of the run, on this host and others, takes an equal share.
+        // Throttle: this actor's share of the steps the learner's rate limiter allows
+        // (`Progress.step_ceiling`) that are neither in replay nor on their way there. Every
+        // live actor of the run, on this host and others, takes an equal share.
         let n_actors = if progress.actors > 0 { progress.actors as f64 } else { cfg.runner.actors.max(1) as f64 };
-        let share = ((ceiling - progress.inserted as f64).max(0.0) / n_actors).ceil() as u64;
-        let in_flight = sent.saturating_sub(accounted(&progress, handshake_sent));
+        let share = (progress.step_ceiling.saturating_sub(progress.inserted) as f64 / n_actors).ceil() as u64;
+        let in_flight = sent.saturating_sub(accounted(&progress));
         if policy.version() == 0 || in_flight + pending.len() as u64 >= share {
-            flush(&mut pending, &mut sent)?;
+            flush(&mut pending, &mut sent, &mut unacked)?;
             if last_report.elapsed() > HEARTBEAT {
                 send_report(&ActorReport { sent, ..report }, ReportKind::Heartbeat)?;
                 last_report = Instant::now();
@@ -201,10 +217,10 @@ pub fn run(args: &ActorArgs) -> Result<()> {
         t.meta.seq = sent + pending.len() as u64;
         pending.push(t);
         if pending.len() >= cfg.runner.flush_steps {
-            flush(&mut pending, &mut sent)?;
+            flush(&mut pending, &mut sent, &mut unacked)?;
         }
         if out.episode_over {
-            flush(&mut pending, &mut sent)?;
+            flush(&mut pending, &mut sent, &mut unacked)?;
             let stats = scene.stats();
             report.sent = sent;
             report.episode_steps = scene.episode_step();
@@ -223,7 +239,7 @@ pub fn run(args: &ActorArgs) -> Result<()> {
             last_report = Instant::now();
         }
     }
-    flush(&mut pending, &mut sent)?;
+    flush(&mut pending, &mut sent, &mut unacked)?;
     send_report(&ActorReport { sent, ..report }, ReportKind::Goodbye)?;
     // This process's shared-memory segment goes away when it exits: stay until the learner
     // has counted every transition sent to it (its progress says so), a learner took over,
@@ -231,7 +247,7 @@ pub fn run(args: &ActorArgs) -> Result<()> {
     let deadline = Instant::now() + GOODBYE_WAIT;
     while Instant::now() < deadline {
         latest_progress(&mut progress)?;
-        if progress.learner_id != learner || accounted(&progress, handshake_sent) >= sent {
+        if progress.learner_id != learner || accounted(&progress) >= sent {
             break;
         }
         let _ = wake_me.timed_wait(|_| {}, WAIT_SLICE);

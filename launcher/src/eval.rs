@@ -21,6 +21,7 @@ use yana_actor::sim::scenario::Scenario;
 use yana_actor::trial::{Perturbation, Trial, run_trial};
 use yana_shared::config::RunConfig;
 use yana_shared::model::NetConfig;
+use yana_shared::model_info::ModelInfo;
 use yana_shared::rng::Rng;
 
 /// A trained model to evaluate: actor weights and the network variant.
@@ -51,12 +52,7 @@ impl Model {
         let weights_path = dir.join("actor.bpk");
         let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
         let info_path = dir.join("model.toml");
-        let info = std::fs::read_to_string(&info_path).with_context(|| format!("--model {spec}: cannot read {}", info_path.display()))?;
-        let edge = info
-            .lines()
-            .find_map(|l| l.strip_prefix("edge_embedder = "))
-            .ok_or_else(|| anyhow!("{}: field `edge_embedder` missing", info_path.display()))?;
-        let edge_embedder = edge.trim().parse::<bool>().map_err(|_| anyhow!("{}: field `edge_embedder` is not true/false", info_path.display()))?;
+        let edge_embedder = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?.edge_embedder;
         let curve = [dir.join("eval.csv"), dir.join("..").join("eval.csv")].into_iter().find(|p| p.exists());
         let model = Self { name, weights, net: NetConfig { edge_embedder }, curve };
         Policy::new(model.net).load(1, &model.weights).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;

@@ -12,6 +12,7 @@ pub mod overrides;
 pub mod plot;
 pub mod supervise;
 pub mod validate;
+pub mod watchdog;
 
 use anyhow::Result;
 use cli::{Cli, Command};
@@ -105,11 +106,8 @@ fn export_model(args: &cli::ExportArgs) -> Result<()> {
         yana_shared::run::write_atomic(&p, data).with_context(|| format!("cannot write {}", p.display()))
     };
     write("actor.bpk", &bytes)?;
-    let info = format!(
-        "# the actor of the latest checkpoint of {}; weights in actor.bpk\nupdates = {}\nedge_embedder = {}\n",
-        args.run_dir.display(), td3.updates(), cfg.td3.edge_embedder
-    );
-    write("model.toml", info.as_bytes())?;
+    let info = yana_shared::model_info::ModelInfo { edge_embedder: cfg.td3.edge_embedder, updates: Some(td3.updates()), ..Default::default() };
+    info.save(&args.out.join("model.toml"), &format!("the actor of the latest checkpoint of {}; weights in actor.bpk", args.run_dir.display()))?;
     eprintln!("export-model: the actor after {} updates of {} in {}", td3.updates(), args.run_dir.display(), args.out.display());
     Ok(())
 }

@@ -9,13 +9,19 @@
 //! `runner.restart_window_s`; past that the run stops with an error. A process that gives no
 //! sign of life for `runner.heartbeat_timeout_s` (the learner: its progress messages, sent at
 //! least every 250 ms; an actor: its reports, at least every second, judged only while the
-//! learner is alive) is killed and restarted like a crashed one. A learner that diverged
+//! learner is alive) is killed and restarted like a crashed one. Restarts back off: the
+//! n-th within the window waits `runner.restart_backoff_s` × 2^(n−1), at most
+//! `runner.restart_backoff_max_s`. A run whose scene steps and updates stand still for
+//! `runner.progress_timeout_s` while every process is alive is stalled: the launcher logs the
+//! rate limiter's state, restarts the side that is stuck, and stops the run with an error if
+//! it stalls again without moving in between ([`crate::watchdog`]). A learner that diverged
 //! (non-finite loss or weights) is not restarted: the run stops with its error. The evaluator
 //! is restarted on a crash but not watched for hangs. See docs/FAULTS.md.
 
 use crate::cli::{HostRole, TrainArgs};
 use crate::gateway::{self, GatewayArgs};
 use crate::overrides;
+use crate::watchdog::{self, Stuck, Verdict, Watchdog};
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -64,6 +70,8 @@ struct Proc {
     restarts: Vec<Instant>,
     /// Killed by the launcher to be restarted (not a failure of its own).
     forced_restart: bool,
+    /// Exited, and to be started again at this time (the restart back-off).
+    restart_at: Option<Instant>,
 }
 
 /// What one host of a run runs, and how its processes start.
@@ -148,6 +156,20 @@ fn resume_config(dir: &Path, args: &TrainArgs) -> Result<RunConfig> {
     Ok(cfg)
 }
 
+/// A new run never goes on in another run's directory: its checkpoint and journal would be
+/// taken for this run's, under a new run id.
+fn refuse_existing_run(dir: &Path) -> Result<()> {
+    let paths = RunPaths::new(dir);
+    let marks = [paths.config(), paths.checkpoint().with_file_name(""), paths.metrics()];
+    if let Some(found) = marks.iter().find(|p| p.exists()) {
+        bail!(
+            "--run-dir {}: holds a run already ({} exists); continue it with `launcher --resume {}`, or choose a new directory",
+            dir.display(), found.display(), dir.display()
+        );
+    }
+    Ok(())
+}
+
 /// Writes a resumed run's changed config.toml (atomically) and appends the change to its
 /// `resumes.log`, so that the run directory says what it was trained with, and when.
 fn record_resume_overrides(paths: &RunPaths, cfg: &RunConfig, launch: u32, overrides: &[String]) -> Result<()> {
@@ -186,6 +208,8 @@ fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<Chi
         }
     };
     cmd.arg("--run-dir").arg(&paths.dir).args(["--run-id", &host.run_id]);
+    // So that a child that starts after this launcher died still knows it is orphaned.
+    cmd.env(yana_shared::run::PARENT_PID_ENV, std::process::id().to_string());
     if let (Role::Learner, Some(threads)) = (role, host.learner_threads) {
         // runner.learner_threads (learner/PERF.md measures 1 and 2); keeping glibc from
         // returning every large buffer to the OS saves about 1 ms per update.
@@ -266,6 +290,7 @@ fn learner_host(args: &TrainArgs) -> Result<()> {
         None => {
             let cfg = config_from_args(args)?;
             let dir = args.run_dir.clone().unwrap_or_else(|| PathBuf::from("runs").join(new_run_id()));
+            refuse_existing_run(&dir)?;
             (cfg, dir)
         }
     };
@@ -403,15 +428,22 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
     let now = Instant::now();
     let mut procs: Vec<Proc> = roles
         .iter()
-        .map(|&(role, incarnation)| Proc { role, incarnation, child: None, stdin: None, started: now, last_beat: now, restarts: Vec::new(), forced_restart: false })
+        .map(|&(role, incarnation)| Proc { role, incarnation, child: None, stdin: None, started: now, last_beat: now, restarts: Vec::new(), forced_restart: false, restart_at: None })
         .collect();
     for p in &mut procs {
         let (child, stdin) = spawn(host, p.role, p.incarnation)?;
         (p.child, p.stdin) = (Some(child), stdin);
     }
 
-    let hang = Duration::from_secs_f64(cfg.runner.heartbeat_timeout_s);
-    let window = Duration::from_secs_f64(cfg.runner.restart_window_s);
+    // Validated finite and at most a year (config.rs); a bad value is a clear error there.
+    let secs = |s: f64| Duration::try_from_secs_f64(s).unwrap_or(Duration::MAX);
+    let hang = secs(cfg.runner.heartbeat_timeout_s);
+    let window = secs(cfg.runner.restart_window_s);
+    let (backoff_base, backoff_max) = (secs(cfg.runner.restart_backoff_s), secs(cfg.runner.restart_backoff_max_s));
+    let mut stall_watch = Watchdog::new(secs(cfg.runner.progress_timeout_s), Instant::now());
+    // Per actor index, (incarnation, transitions it reported having sent): the in-flight
+    // count of a stall report.
+    let mut reported_sent: std::collections::HashMap<u32, (u32, u64)> = std::collections::HashMap::new();
     let max_restarts = cfg.runner.max_restarts as usize;
     let tty = std::io::stderr().is_terminal() && !quiet;
     let mut last_line = Instant::now();
@@ -433,7 +465,7 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
         let _ = wake_actors.notify();
     };
 
-    while procs.iter().any(|p| p.child.is_some()) {
+    while procs.iter().any(|p| p.child.is_some() || p.restart_at.is_some()) {
         if node.wait(Duration::from_millis(100)).is_err() && stopping.is_none() {
             if tty {
                 eprintln!();
@@ -459,6 +491,7 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
             if let Some(p) = procs.iter_mut().find(|p| p.role == Role::Actor(r.actor_id) && p.incarnation == r.incarnation) {
                 p.last_beat = Instant::now();
             }
+            reported_sent.insert(r.actor_id, (r.incarnation, r.sent));
         }
         let learner_fresh = if host.learner() {
             procs.iter().any(|p| p.role == Role::Learner && p.child.is_some() && p.last_beat.elapsed() < LEARNER_FRESH)
@@ -483,6 +516,46 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
                         p.role.name(), since.elapsed().as_secs_f64(), cfg.runner.heartbeat_timeout_s
                     );
                     let _ = child.kill();
+                }
+            }
+        }
+        if host.learner() && stopping.is_none() && !learner_done {
+            let all_alive = first_seen.is_some() && procs.iter().all(|p| p.child.is_some());
+            let verdict = stall_watch.observe(progress.inserted, progress.updates, all_alive, Instant::now());
+            if verdict != Verdict::Moving {
+                let in_flight: u64 = reported_sent
+                    .iter()
+                    .filter_map(|(&a, &(inc, sent))| {
+                        let i = a as usize;
+                        (i < ipc::MAX_ACTORS && progress.incarnation[i] == inc).then(|| sent.saturating_sub(progress.next_seq[i]))
+                    })
+                    .sum();
+                let counters = yana_learner::rate_limit::Counters { updates: progress.updates, inserted: progress.inserted, replay_len: progress.replay_len, total: progress.total_steps };
+                let (stuck, why) = watchdog::diagnose(&cfg.rate, counters, in_flight);
+                if tty {
+                    eprintln!();
+                }
+                eprintln!(
+                    "launcher: no progress for {:.0} s (runner.progress_timeout_s) at {} scene steps, {} updates, every process alive: {why}",
+                    cfg.runner.progress_timeout_s, progress.inserted, progress.updates
+                );
+                if verdict == Verdict::StalledAgain {
+                    failure.get_or_insert(format!(
+                        "the run stalled again at {} scene steps and {} updates after restarting the stuck side, with no progress in between ({why}); see the logs in {}",
+                        progress.inserted, progress.updates, dir.join("logs").display()
+                    ));
+                } else {
+                    let victims: Vec<&mut Proc> = match stuck {
+                        Stuck::Learner => procs.iter_mut().filter(|p| p.role == Role::Learner).collect(),
+                        Stuck::Actors => procs.iter_mut().filter(|p| matches!(p.role, Role::Actor(_))).collect(),
+                    };
+                    eprintln!("launcher: restarting the {} to get the run moving", if stuck == Stuck::Learner { "learner" } else { "actors" });
+                    for p in victims {
+                        if let Some(c) = p.child.as_mut() {
+                            p.forced_restart = true;
+                            let _ = c.kill();
+                        }
+                    }
                 }
             }
         }
@@ -530,16 +603,31 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
             if matches!(p.role, Role::Actor(_)) {
                 p.incarnation += 1;
             }
+            let delay = if p.restarts.last() == Some(&now) { watchdog::backoff(p.restarts.len(), backoff_base, backoff_max) } else { Duration::ZERO };
             if p.restarts.last() == Some(&now) {
-                eprintln!("launcher: {} exited with {status}; restarting it (incarnation {}, restart {} of {max_restarts} within {:.0} s)", p.role.name(), p.incarnation, p.restarts.len(), window.as_secs_f64());
+                eprintln!(
+                    "launcher: {} exited with {status}; restarting it in {:.1} s (incarnation {}, restart {} of {max_restarts} within {:.0} s)",
+                    p.role.name(), delay.as_secs_f64(), p.incarnation, p.restarts.len(), window.as_secs_f64()
+                );
             }
             // An actor host's gateway held what its actors sent and the learner had not yet
             // acknowledged: that is gone with it, so its actors start over as new incarnations
             // (the learner counts the lost transitions as lost) rather than wait for it.
             restart_actors |= p.role == Role::Gateway && !host.learner();
-            let (c, stdin) = spawn(host, p.role, p.incarnation)?;
-            (p.child, p.stdin) = (Some(c), stdin);
-            (p.started, p.last_beat) = (now, now);
+            p.restart_at = Some(now + delay);
+        }
+        // Restarts whose back-off has passed (none once the run is stopping).
+        for p in procs.iter_mut() {
+            let Some(at) = p.restart_at else { continue };
+            if stopping.is_some() || learner_done {
+                p.restart_at = None;
+            } else if Instant::now() >= at {
+                p.restart_at = None;
+                let (c, stdin) = spawn(host, p.role, p.incarnation)?;
+                (p.child, p.stdin) = (Some(c), stdin);
+                let now = Instant::now();
+                (p.started, p.last_beat) = (now, now);
+            }
         }
         if restart_actors {
             eprintln!("launcher: the gateway restarted; restarting this host's actors as new incarnations");
@@ -559,7 +647,7 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
         }
         // The gateway goes last: once every other process here is gone (the learner has had
         // every remote goodbye; this host's actors have had their counts acknowledged).
-        if procs.iter().filter(|p| p.role != Role::Gateway).all(|p| p.child.is_none()) {
+        if procs.iter().filter(|p| p.role != Role::Gateway).all(|p| p.child.is_none() && p.restart_at.is_none()) {
             for p in procs.iter_mut().filter(|p| p.role == Role::Gateway) {
                 p.stdin = None;
             }
@@ -653,7 +741,7 @@ mod tests {
         let log = std::fs::read_to_string(dir.join("resumes.log")).expect("log");
         assert_eq!(log, "launch 2, from step 0: --set td3.actor_lr=1e-4 --set sim.encounter_rate = 0.5\n");
         // With a checkpoint, the step it goes on from (read as the learner reads it).
-        write_atomic(&dir.join("checkpoint").join("learner_state.toml"), b"inserted = 1234\nepoch = 1\nweights_version = 3\ntime_s = 1.5\n").expect("state");
+        write_atomic(&dir.join("checkpoint").join("learner_state.toml"), b"inserted = 1234\nepoch = 1\nweights_version = 3\ntime_s = 1.5\nreplay_saved_at = 0\n").expect("state");
         record_resume_overrides(&paths, &cfg, 3, &["train.epochs=130".into()]).expect("recorded");
         let log = std::fs::read_to_string(dir.join("resumes.log")).expect("log");
         assert!(log.ends_with("launch 3, from step 1234: --set train.epochs=130\n"), "{log}");

@@ -130,8 +130,9 @@ pub struct Reported {
 
 /// Counts one report against its actor. A new incarnation of an actor index makes what
 /// the old one sent and what arrived of it history. The same incarnation saying hello to a
-/// restarted learner (counts restored from the checkpoint, not yet acked) keeps its counts,
-/// and what it sent before that hello went to the learner that is gone.
+/// restarted learner (counts restored from the checkpoint and the journal, not yet acked)
+/// keeps its counts; it sends again what it still holds (from `resend_from` on), and what
+/// below that never arrived counts as lost.
 pub fn report(counts: &mut [ActorCounts], r: &ActorReport, now: Instant) -> Reported {
     let mut out = Reported::default();
     let Some(c) = counts.get_mut(r.actor_id as usize) else { return out };
@@ -153,13 +154,29 @@ pub fn report(counts: &mut [ActorCounts], r: &ActorReport, now: Instant) -> Repo
     match r.kind() {
         Some(ReportKind::Hello) if !c.acked => {
             c.acked = true;
-            c.seqs.raise_floor(r.sent);
+            c.seqs.raise_floor(r.resend_from);
             out.acked = true;
         }
         Some(ReportKind::Goodbye) => c.goodbye = true,
         _ => {}
     }
     out
+}
+
+/// Counts a transition read back from the replay journal by a restarted learner, as
+/// [`arrive`] counted it the first time: one of an incarnation newer than the counts' makes
+/// the older one history, as that incarnation's hello did. Returns whether it goes into
+/// replay (always, for a journal written by [`arrive`]'s accepted transitions).
+pub fn recover(counts: &mut [ActorCounts], t: &SceneTransition, now: Instant) -> bool {
+    if let Some(c) = counts.get(t.meta.actor_id as usize)
+        && t.meta.incarnation > c.incarnation
+    {
+        let hello = ActorReport { kind: ReportKind::Hello as u32, actor_id: t.meta.actor_id, incarnation: t.meta.incarnation, ..ActorReport::default() };
+        report(counts, &hello, now);
+        // Not acknowledged by this learner yet: the actor must say hello to it.
+        counts[t.meta.actor_id as usize].acked = false;
+    }
+    arrive(counts, t, now)
 }
 
 /// Counts one arriving transition against its actor and says whether it goes into replay:
@@ -207,7 +224,7 @@ mod tests {
     }
 
     fn hello(actor: u32, inc: u32, sent: u64) -> ActorReport {
-        ActorReport { kind: ReportKind::Hello as u32, actor_id: actor, incarnation: inc, sent, ..ActorReport::default() }
+        ActorReport { kind: ReportKind::Hello as u32, actor_id: actor, incarnation: inc, sent, resend_from: sent, ..ActorReport::default() }
     }
 
     #[test]
@@ -256,8 +273,8 @@ mod tests {
         assert!(arrive(&mut counts, &t(3, 7, 3), now));
         assert!(arrive(&mut counts, &t(3, 8, 0), now));
         assert_eq!((counts[3].received, counts[3].past_received, counts[3].seqs.floor()), (1, 4, 1));
-        // The same incarnation saying hello again (to a restarted learner) after sending 50:
-        // those went to the old learner.
+        // The same incarnation saying hello again (to a restarted learner) after sending 50,
+        // of which it holds none any more: those below 50 that never arrived are lost.
         counts[3].acked = false;
         report(&mut counts, &hello(3, 8, 50), now);
         assert_eq!(counts[3].seqs.floor(), 50);
@@ -268,6 +285,28 @@ mod tests {
         bad.meta.n_agents = 0;
         assert!(!arrive(&mut counts, &bad, now));
         assert_eq!(counts[3].rejected, 1);
+        // A restarted learner reading its journal counts as the first learner did: from the
+        // checkpoint's counts (incarnation 8 after one transition), the journal's records.
+        let mut first: Vec<ActorCounts> = (0..MAX_ACTORS).map(|_| ActorCounts::default()).collect();
+        let journal = [t(2, 0, 0), t(2, 0, 1), t(2, 1, 0), t(2, 0, 2), t(2, 1, 1)];
+        report(&mut first, &hello(2, 0, 0), now);
+        let mut at_ckpt = None;
+        for (k, x) in journal.iter().enumerate() {
+            if x.meta.incarnation == 1 && first[2].incarnation == 0 {
+                report(&mut first, &hello(2, 1, 0), now);
+            }
+            assert!(arrive(&mut first, x, now));
+            if k == 0 {
+                at_ckpt = Some(first.clone());
+            }
+        }
+        let mut again = at_ckpt.expect("checkpoint");
+        again[2].acked = false;
+        journal[1..].iter().for_each(|x| assert!(recover(&mut again, x, now)));
+        let key = |c: &ActorCounts| (c.incarnation, c.received, c.past_received, c.past_sent, c.seqs.floor());
+        assert_eq!(key(&again[2]), key(&first[2]));
+        assert_eq!(key(&again[2]), (1, 2, 3, 2, 2));
+        assert!(!again[2].acked, "the actor must say hello to the restarted learner");
         // An actor not heard from within the live window does not count as live.
         let later = now + LIVE_WINDOW * 2;
         assert_eq!(progress_message(Progress::default(), &counts, later).actors, 0);

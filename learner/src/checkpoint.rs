@@ -1,7 +1,7 @@
 //! Checkpoints: the actor, both critics, their targets, both optimizers' state and the
 //! counters in one file, so that a run resumes exactly where it stopped.
 //!
-//! # Format (version 1), all integers little-endian
+//! # Format (version 2), all integers little-endian
 //! ```text
 //! magic       8 bytes  "YANACKPT"
 //! version     u32      FORMAT_VERSION
@@ -13,35 +13,38 @@
 //! lengths     6 × u64  byte lengths of the parts below
 //! parts                actor, critics, target actor, target critics, actor Adam, critic Adam
 //!                      (each burnpack bytes)
-//! checksum    u64      FNV-1a 64 of every byte before it
+//! checksum    u32      CRC-32 (IEEE) of every byte before it
 //! ```
 //! Reading checks the file size against [`MAX_FILE_BYTES`] before reading, the checksum before
 //! parsing anything, and every length against the bytes actually present, so a truncated,
 //! corrupt or foreign file is a typed error naming the file, never a panic or an allocation
 //! sized by a number read from the file.
 //!
-//! Saving writes a temporary file in the same directory, fsyncs it, renames it over the
-//! target and fsyncs the directory: a crash leaves either the old checkpoint or the new one.
+//! Saving goes through [`write_atomic`]: a crash leaves either the old checkpoint or the new
+//! one. Version 1 (an FNV-1a checksum) is refused as another version.
 
-use std::fs::{self, File};
-use std::io::{Read, Write};
+use std::fs::File;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use burn::tensor::{Bytes, Device};
 use yana_shared::config::Td3Config;
 use yana_shared::model::{module_from_bytes, module_to_bytes, NetConfig};
+use yana_shared::run::write_atomic;
 
 use crate::td3::{adam, Slot, Td3};
 
 /// The first 8 bytes of every checkpoint.
 pub const MAGIC: &[u8; 8] = b"YANACKPT";
 /// The version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Largest file accepted (the paper's networks with Adam state take about 8 MB).
 pub const MAX_FILE_BYTES: u64 = 1 << 30;
 
 const PARTS: [&str; 6] = ["actor", "critics", "target actor", "target critics", "actor optimizer", "critic optimizer"];
 const HEADER: usize = 8 + 4 + 4 + 3 * 8 + PARTS.len() * 8;
+/// The CRC-32 at the end.
+const CHECKSUM: usize = 4;
 
 /// Why a checkpoint could not be saved or loaded. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -114,11 +117,6 @@ pub enum CheckpointError {
     },
 }
 
-/// FNV-1a, 64 bit: enough to tell a damaged file from a good one (not an authenticity check).
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
-}
-
 /// Writes `td3` to `path` atomically.
 pub fn save(td3: &Td3, path: &Path) -> Result<(), CheckpointError> {
     let record = |part: &'static str| {
@@ -133,7 +131,7 @@ pub fn save(td3: &Td3, path: &Path) -> Result<(), CheckpointError> {
         td3.actor_optim.into_bytes().map_err(record(PARTS[4]))?.to_vec(),
         td3.critic_optim.into_bytes().map_err(record(PARTS[5]))?.to_vec(),
     ];
-    let mut out = Vec::with_capacity(HEADER + parts.iter().map(Vec::len).sum::<usize>() + 8);
+    let mut out = Vec::with_capacity(HEADER + parts.iter().map(Vec::len).sum::<usize>() + CHECKSUM);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
     out.extend_from_slice(&[u8::from(td3.cfg.edge_embedder), 0, 0, 0]);
@@ -146,34 +144,8 @@ pub fn save(td3: &Td3, path: &Path) -> Result<(), CheckpointError> {
     for p in &parts {
         out.extend_from_slice(p);
     }
-    out.extend_from_slice(&fnv1a(&out).to_le_bytes());
-    write_atomically(path, &out)
-}
-
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
-    let io = |source| CheckpointError::Io { path: path.to_path_buf(), source };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
-    let result = (|| {
-        let mut f = File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        fs::rename(&tmp, path)?;
-        // Make the rename itself durable. Not every platform can open a directory.
-        if let Ok(d) = File::open(&dir) {
-            d.sync_all()?;
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result.map_err(io)
+    out.extend_from_slice(&crc32fast::hash(&out).to_le_bytes());
+    write_atomic(path, &out).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })
 }
 
 /// Checks that `path` is a whole, uncorrupted checkpoint of this format version and of the
@@ -196,10 +168,10 @@ fn read_checked(path: &Path, cfg: &Td3Config) -> Result<(Vec<u8>, [usize; 6]), C
     let size = bytes.len();
     let truncated = |needed| CheckpointError::Truncated { path: p(), size, needed };
     if size < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-        return Err(if size < MAGIC.len() && MAGIC.starts_with(&bytes) { truncated(HEADER + 8) } else { CheckpointError::BadMagic { path: p() } });
+        return Err(if size < MAGIC.len() && MAGIC.starts_with(&bytes) { truncated(HEADER + CHECKSUM) } else { CheckpointError::BadMagic { path: p() } });
     }
-    if size < HEADER + 8 {
-        return Err(truncated(HEADER + 8));
+    if size < HEADER + CHECKSUM {
+        return Err(truncated(HEADER + CHECKSUM));
     }
     let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
     let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
@@ -208,7 +180,7 @@ fn read_checked(path: &Path, cfg: &Td3Config) -> Result<(Vec<u8>, [usize; 6]), C
         return Err(CheckpointError::Version { path: p(), found: version });
     }
     let mut lengths = [0usize; 6];
-    let mut needed = HEADER as u64 + 8;
+    let mut needed = (HEADER + CHECKSUM) as u64;
     for (i, len) in lengths.iter_mut().enumerate() {
         let l = u64_at(40 + 8 * i);
         needed = needed.saturating_add(l);
@@ -217,8 +189,8 @@ fn read_checked(path: &Path, cfg: &Td3Config) -> Result<(Vec<u8>, [usize; 6]), C
     if needed > size as u64 {
         return Err(truncated(usize::try_from(needed).unwrap_or(usize::MAX)));
     }
-    let body = size - 8;
-    if needed != size as u64 || fnv1a(&bytes[..body]) != u64_at(body) {
+    let body = size - CHECKSUM;
+    if needed != size as u64 || crc32fast::hash(&bytes[..body]) != u32_at(body) {
         return Err(CheckpointError::Corrupt { path: p() });
     }
     let in_file = match bytes[12] {
@@ -265,6 +237,7 @@ pub fn load(path: &Path, cfg: &Td3Config, device: &Device) -> Result<Td3, Checkp
 mod tests {
     use super::*;
     use crate::batch::EgoBatch;
+    use std::fs;
     use burn::module::Module;
     use burn::tensor::Tensor;
     use yana_shared::model::ObsBatch;
@@ -362,6 +335,8 @@ mod tests {
         let mut version = bytes.clone();
         version[8] = 9;
         assert!(matches!(try_bytes("version", &version), CheckpointError::Version { found: 9, .. }));
+        version[8] = 1;
+        assert!(matches!(try_bytes("version1", &version), CheckpointError::Version { found: 1, .. }), "the FNV-1a format is another version");
         // A length field claiming far more than the file holds is refused, not allocated.
         let mut huge = bytes.clone();
         huge[40..48].copy_from_slice(&u64::MAX.to_le_bytes());
@@ -372,8 +347,9 @@ mod tests {
         let ablated = Td3Config { edge_embedder: false, ..cfg.clone() };
         let e = load(&good, &ablated, &Device::flex()).err().expect("variant");
         assert!(matches!(e, CheckpointError::Variant { in_file: true, configured: false, .. }), "{e}");
-        // A failed save (into a directory that does not exist) leaves the good file alone.
-        assert!(save(&Td3::new(cfg.clone(), 2, &Device::flex()), &dir.join("no/such/dir.ckpt")).is_err());
+        // A failed save (into a directory that cannot be made: a file is in the way) leaves
+        // the good file alone.
+        assert!(save(&Td3::new(cfg.clone(), 2, &Device::flex()), &good.join("dir.ckpt")).is_err());
         assert!(load(&good, &cfg, &Device::flex()).is_ok());
         fs::remove_dir_all(&dir).expect("cleanup");
     }

@@ -1,6 +1,6 @@
 //! The replay buffer on disk, so that a restarted learner does not start from an empty one.
 //!
-//! # Format (version 1), all integers little-endian
+//! # Format (version 2), all integers little-endian
 //! ```text
 //! magic       8 bytes  "YANARPLY"
 //! version     u32      FORMAT_VERSION
@@ -10,19 +10,21 @@
 //!   actor_id u32, n_agents u32, policy_version u64, seq u64
 //!   per agent i < n_agents: state (28 f32), action (2 f32), reward f32,
 //!                           terminal u8, completed u8, next_state (28 f32)
-//! checksum    u64      FNV-1a 64 of every byte before it
+//! checksum    u32      CRC-32 (IEEE) of every byte before it
 //! ```
 //! Only the scene's agents are stored (a 3-robot scene takes 738 bytes, not the 1.9 KB of the
 //! in-memory record). Loading checks the size against the count before reading anything,
 //! validates every transition as a received one is, checks the checksum, and keeps at most
 //! the buffer's capacity (the newest), so a damaged or foreign file is a typed error naming
-//! the file, never a panic or an allocation sized by a number in the file. Saving streams to
-//! a temporary file, fsyncs and renames it: a crash or a full disk leaves the old file whole.
+//! the file, never a panic or an allocation sized by a number in the file. Saving streams
+//! through [`write_atomic_with`]: a crash or a full disk leaves the old file whole. Version 1
+//! (an FNV-1a checksum) is refused as foreign.
 
-use std::fs::{self, File};
+use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
+use yana_shared::run::write_atomic_with;
 use yana_shared::state::{AgentRecord, SceneTransition};
 use yana_shared::{LIDAR_SECTORS, MAX_AGENTS};
 
@@ -31,9 +33,11 @@ use crate::replay::Replay;
 /// The first 8 bytes of every replay file.
 pub const MAGIC: &[u8; 8] = b"YANARPLY";
 /// The version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 const HEADER: u64 = 8 + 4 + 4 + 8;
+/// The CRC-32 at the end.
+const CHECKSUM: u64 = 4;
 const META: u64 = 4 + 4 + 8 + 8;
 const RECORD_F32: usize = LIDAR_SECTORS + 8;
 const AGENT: u64 = (2 * RECORD_F32 as u64 + 3) * 4 + 2;
@@ -66,17 +70,18 @@ pub enum ReplayFileError {
     },
 }
 
+/// A reader or writer that keeps the CRC-32 of the bytes through it.
 struct Hashing<W> {
     inner: W,
-    hash: u64,
+    hash: crc32fast::Hasher,
 }
 
 impl<W> Hashing<W> {
     fn new(inner: W) -> Self {
-        Self { inner, hash: 0xcbf2_9ce4_8422_2325 }
+        Self { inner, hash: crc32fast::Hasher::new() }
     }
     fn feed(&mut self, bytes: &[u8]) {
-        self.hash = bytes.iter().fold(self.hash, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3));
+        self.hash.update(bytes);
     }
 }
 
@@ -122,15 +127,8 @@ fn record_from(v: &[f32; RECORD_F32]) -> AgentRecord {
 
 /// Writes every transition `replay` holds to `path`, atomically.
 pub fn save(replay: &Replay, path: &Path) -> Result<(), ReplayFileError> {
-    let io = |source| ReplayFileError::Io { path: path.to_path_buf(), source };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
-    let result = (|| {
-        let mut w = Hashing::new(BufWriter::with_capacity(1 << 20, File::create(&tmp)?));
+    write_atomic_with(path, |f| {
+        let mut w = Hashing::new(BufWriter::with_capacity(1 << 20, f));
         w.put(MAGIC)?;
         w.put(&FORMAT_VERSION.to_le_bytes())?;
         w.put(&0u32.to_le_bytes())?;
@@ -151,21 +149,11 @@ pub fn save(replay: &Replay, path: &Path) -> Result<(), ReplayFileError> {
                 }
             }
         }
-        let hash = w.hash;
-        let mut f = w.inner.into_inner().map_err(|e| e.into_error())?;
-        f.write_all(&hash.to_le_bytes())?;
-        f.sync_all()?;
-        drop(f);
-        fs::rename(&tmp, path)?;
-        if let Ok(d) = File::open(&dir) {
-            d.sync_all()?;
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result.map_err(io)
+        let hash = w.hash.finalize();
+        w.inner.write_all(&hash.to_le_bytes())?;
+        w.inner.flush()
+    })
+    .map_err(|source| ReplayFileError::Io { path: path.to_path_buf(), source })
 }
 
 /// Reads a file written by [`save`] into a new buffer of `capacity`, keeping the newest
@@ -176,7 +164,7 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
     let f = File::open(path).map_err(io)?;
     let size = f.metadata().map_err(io)?.len();
     let mut r = Hashing::new(BufReader::with_capacity(1 << 20, f));
-    if size < HEADER + 8 {
+    if size < HEADER + CHECKSUM {
         return Err(ReplayFileError::Foreign { path: path.to_path_buf() });
     }
     let magic: [u8; 8] = r.take().map_err(io)?;
@@ -187,12 +175,17 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
     let count = r.u64().map_err(io)?;
     // Every transition takes at least META + AGENT bytes: a count the size cannot hold is
     // refused before anything is read or allocated.
-    if count.saturating_mul(META + AGENT) > size - HEADER - 8 {
+    if count.saturating_mul(META + AGENT) > size - HEADER - CHECKSUM {
         return Err(corrupt(format!("{count} transitions cannot fit in {size} bytes")));
     }
     let mut replay = Replay::new(capacity);
     let mut read = HEADER;
     for k in 0..count {
+        // The count may claim more transitions than there are (each at least META + AGENT):
+        // the end is found before a read runs past it.
+        if read + META + CHECKSUM > size {
+            return Err(corrupt(format!("truncated in transition {k}")));
+        }
         let mut t = SceneTransition::default();
         t.meta.actor_id = r.u32().map_err(io)?;
         t.meta.n_agents = r.u32().map_err(io)?;
@@ -203,7 +196,7 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
             return Err(corrupt(format!("transition {k} has {n} agents")));
         }
         read += META + n as u64 * AGENT;
-        if read + 8 > size {
+        if read + CHECKSUM > size {
             return Err(corrupt(format!("truncated in transition {k}")));
         }
         for i in 0..n {
@@ -223,10 +216,10 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
         t.validate().map_err(|e| corrupt(format!("transition {k}: {e}")))?;
         replay.push(t);
     }
-    let expected = r.hash;
-    let found = u64::from_le_bytes(r.take().map_err(io)?);
-    if read + 8 != size {
-        return Err(corrupt(format!("{} bytes after the last transition", size - read - 8)));
+    let expected = r.hash.clone().finalize();
+    let found = u32::from_le_bytes(r.take().map_err(io)?);
+    if read + CHECKSUM != size {
+        return Err(corrupt(format!("{} bytes after the last transition", size - read - CHECKSUM)));
     }
     if found != expected {
         return Err(corrupt("checksum mismatch".into()));
@@ -237,6 +230,7 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs;
     use yana_shared::rng::Rng;
 
     fn transition(rng: &mut Rng, seq: u64) -> SceneTransition {
@@ -312,8 +306,11 @@ mod tests {
         let mut extra = good.clone();
         extra.extend_from_slice(b"trailing");
         assert!(matches!(try_bytes("extra", &extra), ReplayFileError::Corrupt { .. }));
-        // A failed save (into a directory that does not exist) leaves the good file alone.
-        assert!(save(&replay, &dir.join("no/such/replay.bin")).is_err());
+        version[8] = 1;
+        assert!(matches!(try_bytes("version1", &version), ReplayFileError::Foreign { .. }), "the FNV-1a format is foreign");
+        // A failed save (into a directory that cannot be made: a file is in the way) leaves
+        // the good file alone.
+        assert!(save(&replay, &path.join("replay.bin")).is_err());
         assert!(load(&path, 20).is_ok());
         fs::remove_dir_all(&dir).expect("cleanup");
     }

@@ -4,14 +4,19 @@
 //! batches and the TD3 update are pure.
 //!
 //! Faults: a learner started where a checkpoint exists resumes from it (networks, optimiser
-//! state, counters, per-actor counts, and the replay buffer if one was saved); a non-finite
+//! state, counters, per-actor counts, and the replay buffer if one was saved), then reads the
+//! replay journal's tail into replay and counts, so it has every transition it acknowledged
+//! ([`crate::intake`]); a non-finite
 //! loss or weight stops it with [`Diverged`] before anything non-finite is broadcast or
 //! checkpointed; its progress message doubles as a heartbeat for the launcher; it stops
 //! cleanly, with a checkpoint, when the launcher that started it dies.
 
-use crate::arrivals::{self, ActorCounts, SeqSet, progress_message};
+use crate::arrivals::{self, ActorCounts, progress_message};
 use crate::batch;
 use crate::checkpoint;
+use crate::intake::Intake;
+use crate::learner_state;
+use crate::rate_limit::{self, Counters};
 use crate::metrics::Metrics;
 use crate::replay::Replay;
 use crate::replay_file;
@@ -22,7 +27,7 @@ use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
-use yana_shared::ipc::{self, Control, MAX_ACTORS, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, WeightsHeader};
+use yana_shared::ipc::{self, Control, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, WeightsHeader};
 use yana_shared::rng::Rng;
 use yana_shared::run::{ParentWatch, RunPaths, write_atomic};
 
@@ -62,82 +67,16 @@ pub struct Diverged {
     pub checkpoint: PathBuf,
 }
 
-/// Counters of the learner that a restart must continue from.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct LearnerState {
-    /// Scene steps inserted into replay.
-    pub inserted: u64,
-    /// Epochs closed.
-    pub epoch: u32,
-    /// Latest weights version broadcast.
-    pub weights_version: u64,
-    /// Seconds of training before this process started.
-    pub time_s: f64,
-}
-
-impl LearnerState {
-    /// The counters, and per actor index `incarnation sent received rejected past_sent
-    /// past_received newest_policy next_seq`, so that a restarted learner keeps counting.
-    fn to_toml(self, counts: &[ActorCounts]) -> String {
-        let mut text = format!(
-            "# learner counters at the last checkpoint\ninserted = {}\nepoch = {}\nweights_version = {}\ntime_s = {}\n",
-            self.inserted, self.epoch, self.weights_version, self.time_s
-        );
-        for (i, c) in counts.iter().enumerate().filter(|(_, c)| c.sent + c.received + c.past_sent + c.past_received + c.rejected > 0) {
-            text += &format!(
-                "actor_{i} = \"{} {} {} {} {} {} {} {}\"\n",
-                c.incarnation, c.sent, c.received, c.rejected, c.past_sent, c.past_received, c.newest_policy, c.seqs.floor()
-            );
-        }
-        text
-    }
-
-    fn from_toml(text: &str, counts: &mut [ActorCounts]) -> Option<Self> {
-        let mut s = Self::default();
-        for line in text.lines() {
-            let Some((k, v)) = line.split_once(" = ") else { continue };
-            match k {
-                "inserted" => s.inserted = v.parse().ok()?,
-                "epoch" => s.epoch = v.parse().ok()?,
-                "weights_version" => s.weights_version = v.parse().ok()?,
-                "time_s" => s.time_s = v.parse().ok()?,
-                _ => {
-                    let Some(i) = k.strip_prefix("actor_").and_then(|i| i.parse::<usize>().ok()) else { continue };
-                    let c = counts.get_mut(i)?;
-                    let v: Vec<u64> = v.trim_matches('"').split(' ').map(str::parse).collect::<Result<_, _>>().ok()?;
-                    // Seven values: written before next_seq was counted.
-                    let (inc, sent, received, rejected, past_sent, past_received, newest, next_seq) = match v[..] {
-                        [a, b, c, d, e, f, g] => (a, b, c, d, e, f, g, 0),
-                        [a, b, c, d, e, f, g, h] => (a, b, c, d, e, f, g, h),
-                        _ => return None,
-                    };
-                    *c = ActorCounts {
-                        seqs: SeqSet::from_floor(next_seq),
-                        incarnation: u32::try_from(inc).ok()?,
-                        sent,
-                        received,
-                        rejected,
-                        past_sent,
-                        past_received,
-                        newest_policy: newest,
-                        ..ActorCounts::default()
-                    };
-                }
-            }
-        }
-        Some(s)
-    }
-}
+pub use crate::learner_state::LearnerState;
 
 fn state_path(paths: &RunPaths) -> PathBuf {
-    paths.checkpoint().with_file_name("learner_state.toml")
+    learner_state::path(paths)
 }
 
-/// The counters of a run's latest checkpoint, or `None` if it has none (or it is malformed).
+/// The counters of a run's latest checkpoint, or `None` if it has none or it is malformed
+/// ([`learner_state::load`] says why).
 pub fn saved_state(paths: &RunPaths) -> Option<LearnerState> {
-    let text = std::fs::read_to_string(state_path(paths)).ok()?;
-    let mut counts: Vec<ActorCounts> = (0..MAX_ACTORS).map(|_| ActorCounts::default()).collect();
-    LearnerState::from_toml(&text, &mut counts)
+    learner_state::load(&state_path(paths), &mut learner_state::fresh_counts()).ok().flatten()
 }
 
 /// Where the replay buffer is checkpointed.
@@ -145,8 +84,14 @@ pub fn replay_path(paths: &RunPaths) -> PathBuf {
     paths.checkpoint().with_file_name("replay.bin")
 }
 
+/// Where the replay journal's segments are.
+pub fn journal_dir(paths: &RunPaths) -> PathBuf {
+    paths.checkpoint().with_file_name("journal")
+}
+
 /// Runs the learner of a run until its budget is spent or it is told to stop.
 pub fn run(args: &LearnerArgs) -> Result<()> {
+    let parent = ParentWatch::new();
     let paths = RunPaths::new(&args.run_dir);
     let cfg = RunConfig::load(&paths.config())?;
     ipc::quiet_logs();
@@ -163,12 +108,11 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
 
     let device = Device::flex();
     let ckpt = paths.checkpoint();
-    let mut counts: Vec<ActorCounts> = (0..MAX_ACTORS).map(|_| ActorCounts::default()).collect();
+    let mut counts = learner_state::fresh_counts();
     let (mut td3, mut state) = if ckpt.exists() {
         let td3 = checkpoint::load(&ckpt, &cfg.td3, &device)?;
-        let text = std::fs::read_to_string(state_path(&paths)).unwrap_or_default();
-        let state = LearnerState::from_toml(&text, &mut counts)
-            .with_context(|| format!("{}: malformed learner state", state_path(&paths).display()))?;
+        // A checkpoint without its counters (a crash between the two writes) counts from zero.
+        let state = learner_state::load(&state_path(&paths), &mut counts)?.unwrap_or_default();
         eprintln!("learner: resumed from {} at {} scene steps, {} updates", ckpt.display(), state.inserted, td3.updates());
         (td3, state)
     } else {
@@ -177,32 +121,42 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
     let mut metrics = Metrics::open(&paths.metrics(), state.time_s)
         .with_context(|| format!("cannot open {}", paths.metrics().display()))?;
     let replay_file = replay_path(&paths);
-    let mut replay = if ckpt.exists() && replay_file.exists() {
-        // A damaged replay file costs its transitions, not the run: start with an empty buffer.
+    let (replay, replay_saved_at) = if ckpt.exists() && replay_file.exists() {
+        // A damaged replay file costs its transitions, not the run: start with an empty buffer
+        // (and take from the journal what it still has).
         match replay_file::load(&replay_file, cfg.td3.replay_capacity) {
             Ok(r) => {
                 eprintln!("learner: restored {} transitions into replay from {}", r.len(), replay_file.display());
-                r
+                (r, state.replay_saved_at)
             }
             Err(e) => {
                 eprintln!("learner: warning: {e}; starting with an empty replay buffer");
-                Replay::new(cfg.td3.replay_capacity)
+                (Replay::new(cfg.td3.replay_capacity), 0)
             }
         }
     } else {
-        Replay::new(cfg.td3.replay_capacity)
+        (Replay::new(cfg.td3.replay_capacity), 0)
     };
+    let journal = cfg.runner.replay_journal.then(|| journal_dir(&paths));
+    let commit_every = Duration::from_millis(cfg.runner.journal_commit_ms);
+    let (mut intake, found) = Intake::restore(counts, state.inserted, replay, replay_saved_at, journal.as_deref(), commit_every)?;
+    if found.records > 0 || found.torn_bytes > 0 || found.damage.is_some() {
+        eprintln!(
+            "learner: replay journal: {} records (steps {}..{}), {} taken into counts; {} torn bytes cut off{}",
+            found.records, found.first.unwrap_or(0), found.end, intake.inserted - state.inserted, found.torn_bytes,
+            found.damage.as_ref().map(|d| format!("; warning: damaged, read up to the damage: {d}")).unwrap_or_default()
+        );
+    }
+    state.inserted = intake.inserted;
     let mut rng = Rng::stream(cfg.train.seed, 0x1ea2_0000 + td3.updates());
-    let parent = ParentWatch::new();
     let learner_id = std::process::id();
     let mut heartbeat = 0u32;
     let mut last_progress = Instant::now();
-    // Transitions whose actor index no run can have: rejected, counted here.
-    let mut rejected_unknown = 0u64;
     let mut window: VecDeque<(u32, u32, u32)> = VecDeque::with_capacity(RATE_WINDOW);
     let mut episodes = 0u32;
     let total = cfg.train.total_steps();
     let ratio = cfg.rate.updates_per_step;
+    let limiter = |td3: &Td3, intake: &Intake| Counters { updates: td3.updates(), inserted: intake.inserted, replay_len: intake.replay.len() as u64, total };
     let (mut lag_sum, mut lag_n) = (0u64, 0u64);
     let mut last_rates = (Instant::now(), state.inserted, td3.updates());
     let mut last_actor_loss = None;
@@ -227,7 +181,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
     };
     // The networks first, then the counters: each file is replaced atomically, and a failed
     // write (full disk, unwritable directory) leaves the previous good one in place.
-    let save = |td3: &Td3, state: &LearnerState, counts: &[ActorCounts], replay: Option<&Replay>, elapsed: f64| -> Result<()> {
+    let save = |td3: &Td3, state: &mut LearnerState, counts: &[ActorCounts], replay: Option<&Replay>, elapsed: f64| -> Result<()> {
         if !td3.is_finite() {
             return Err(diverged(td3, state, "a network's weights are not finite".into()).into());
         }
@@ -236,13 +190,20 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         }
         if let Some(r) = replay {
             replay_file::save(r, &replay_file)?;
+            state.replay_saved_at = state.inserted;
         }
         checkpoint::save(td3, &ckpt)?;
         let s = LearnerState { time_s: elapsed, ..*state };
-        write_atomic(&state_path(&paths), s.to_toml(counts).as_bytes())
-            .with_context(|| format!("cannot write {}", state_path(&paths).display()))
+        Ok(learner_state::save(&state_path(&paths), &s, counts)?)
     };
     let replay_every = cfg.runner.replay_checkpoint_every_epochs;
+    // After a checkpoint: the journal keeps what neither the replay file nor the ring's
+    // overwriting makes useless (the checkpoint's counters hold everything before it).
+    let trim_journal = |intake: &mut Intake, state: &LearnerState| -> Result<()> {
+        let below = state.replay_saved_at.max(state.inserted.saturating_sub(cfg.td3.replay_capacity as u64)).min(state.inserted);
+        intake.covered_below(below)?;
+        Ok(())
+    };
 
     publish_weights(&td3, &mut state, 0)?;
     let mut interrupted = false;
@@ -260,7 +221,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
 
         let mut acked_new = false;
         while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
-            let did = arrivals::report(&mut counts, &r, Instant::now());
+            let did = arrivals::report(&mut intake.counts, &r, Instant::now());
             if let Some(old) = did.replaced {
                 eprintln!(
                     "learner: actor {} incarnation {} replaces incarnation {} (sent {}, received {})",
@@ -293,20 +254,22 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         while let Some(sample) = transitions.receive().map_err(|e| anyhow!("{e:?}"))? {
             let now = Instant::now();
             for t in sample.payload() {
-                if (t.meta.actor_id as usize) >= MAX_ACTORS {
-                    rejected_unknown += 1;
-                } else if arrivals::arrive(&mut counts, t, now) {
+                if intake.take(t, now) {
                     lag_sum += state.weights_version.saturating_sub(t.meta.policy_version);
                     lag_n += 1;
-                    replay.push(*t);
-                    state.inserted += 1;
                     arrived += 1;
                 }
             }
         }
+        state.inserted = intake.inserted;
 
-        // Close every epoch whose steps have all arrived.
-        while state.inserted >= (state.epoch as u64 + 1) * cfg.train.steps_per_epoch && state.epoch < cfg.train.epochs_total() {
+        // Close every epoch whose steps have all arrived and whose updates were made (a
+        // restarted learner that took an epoch's steps from its journal makes them first).
+        let updates_for = |steps: u64| if cfg.rate.enabled { (ratio * steps as f64) as u64 } else { 0 };
+        while state.inserted >= (state.epoch as u64 + 1) * cfg.train.steps_per_epoch
+            && state.epoch < cfg.train.epochs_total()
+            && td3.updates() + cfg.rate.tolerance_steps >= updates_for(((state.epoch as u64 + 1) * cfg.train.steps_per_epoch).min(total))
+        {
             state.epoch += 1;
             let (success, collision) = rates(&window);
             let (st, up) = (state.inserted, td3.updates());
@@ -316,17 +279,17 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             let epoch = state.epoch;
             publish_weights(&td3, &mut state, epoch)?;
             let with_replay = replay_every > 0 && epoch.is_multiple_of(replay_every);
-            save(&td3, &state, &counts, with_replay.then_some(&replay), metrics.elapsed())?;
+            save(&td3, &mut state, &intake.counts, with_replay.then_some(&intake.replay), metrics.elapsed())?;
+            trim_journal(&mut intake, &state)?;
             metrics.flush()?;
         }
 
         let budget_spent = state.inserted >= total;
-        let data_allows = replay.len() as u64 >= cfg.rate.learning_starts
-            && (!cfg.rate.enabled || (td3.updates() as f64) < ratio * state.inserted.min(total) as f64);
+        let data_allows = rate_limit::may_update(&cfg.rate, limiter(&td3, &intake));
         let mut updated = false;
         if data_allows {
             let mut sampled = Vec::with_capacity(cfg.td3.batch_scenes);
-            replay.sample(cfg.td3.batch_scenes, &mut rng, &mut sampled);
+            intake.replay.sample(cfg.td3.batch_scenes, &mut rng, &mut sampled);
             let b = batch::build(&sampled);
             let stats = match td3.update(&b) {
                 Ok(s) => s,
@@ -361,11 +324,13 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
                 if lag_n > 0 {
                     metrics.log(st, up, "charts/policy_lag", lag_sum as f64 / lag_n as f64)?;
                 }
-                metrics.log(st, up, "charts/replay_size", replay.len() as f64)?;
+                metrics.log(st, up, "charts/replay_size", intake.replay.len() as f64)?;
                 last_rates = (Instant::now(), st, up);
                 (lag_sum, lag_n) = (0, 0);
             }
         }
+        // Group commit: what arrived is on disk before the progress below acknowledges it.
+        intake.commit_if_due(!updated)?;
         let (success, collision) = rates(&window);
         let beat = last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS);
         let p = Progress {
@@ -373,6 +338,8 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             heartbeat,
             updates: td3.updates(),
             inserted: state.inserted,
+            step_ceiling: rate_limit::step_ceiling(&cfg.rate, limiter(&td3, &intake)),
+            replay_len: intake.replay.len() as u64,
             total_steps: total,
             epoch: state.epoch + 1,
             episodes,
@@ -381,7 +348,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             weights_version: state.weights_version,
             ..Progress::default()
         };
-        let p = progress_message(p, &counts, Instant::now());
+        let p = intake.acknowledge(progress_message(p, &intake.counts, Instant::now()));
         if updated || arrived > 0 || acked_new || beat {
             progress_pub.send_copy(p).map_err(|e| anyhow!("send progress: {e:?}"))?;
             heartbeat = heartbeat.wrapping_add(1);
@@ -407,31 +374,28 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
     loop {
         while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
             // Counts and goodbyes only: a hello this late is not acknowledged any more.
-            if counts.get(r.actor_id as usize).is_some_and(|c| c.incarnation == r.incarnation) && r.kind() != Some(ReportKind::Hello) {
-                arrivals::report(&mut counts, &r, Instant::now());
+            if intake.counts.get(r.actor_id as usize).is_some_and(|c| c.incarnation == r.incarnation) && r.kind() != Some(ReportKind::Hello) {
+                arrivals::report(&mut intake.counts, &r, Instant::now());
             }
         }
         while let Some(sample) = transitions.receive().map_err(|e| anyhow!("{e:?}"))? {
             let now = Instant::now();
             for t in sample.payload() {
-                if (t.meta.actor_id as usize) >= MAX_ACTORS {
-                    rejected_unknown += 1;
-                } else if arrivals::arrive(&mut counts, t, now) {
-                    replay.push(*t);
-                    state.inserted += 1;
-                }
+                intake.take(t, now);
             }
         }
+        state.inserted = intake.inserted;
+        intake.commit()?;
         // An actor flushes its transitions before its goodbye, so once every goodbye was seen
         // (reports are read before transitions) the drain above got the last of them; what
         // is still missing was lost (in flight to a learner that died, say).
-        let all_done = counts.iter().filter(|c| c.acked).all(|c| c.goodbye);
+        let all_done = intake.counts.iter().filter(|c| c.acked).all(|c| c.goodbye);
         let past_deadline = Instant::now() > deadline;
         if all_done || past_deadline || last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS) {
             // Still the launcher's heartbeat while the actors say goodbye, and at the end the
             // final counts each actor waits for before it exits.
             let p = Progress { learner_id, heartbeat, updates: td3.updates(), inserted: state.inserted, total_steps: total, epoch: state.epoch + 1, weights_version: state.weights_version, episodes, ..Progress::default() };
-            let _ = progress_pub.send_copy(progress_message(p, &counts, Instant::now()));
+            let _ = progress_pub.send_copy(intake.acknowledge(progress_message(p, &intake.counts, Instant::now())));
             heartbeat = heartbeat.wrapping_add(1);
             last_progress = Instant::now();
         }
@@ -447,14 +411,16 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         let epoch = state.epoch;
         publish_weights(&td3, &mut state, epoch)?;
     }
-    save(&td3, &state, &counts, (replay_every > 0).then_some(&replay), metrics.elapsed())?;
-    write_counts(&paths, &counts)?;
+    save(&td3, &mut state, &intake.counts, (replay_every > 0).then_some(&intake.replay), metrics.elapsed())?;
+    trim_journal(&mut intake, &state)?;
+    let counts = &intake.counts;
+    write_counts(&paths, counts)?;
     let (st, up) = (state.inserted, td3.updates());
     let received: u64 = counts.iter().map(|c| c.received + c.past_received).sum();
     let sent: u64 = counts.iter().map(|c| c.sent + c.past_sent).sum();
     metrics.log(st, up, "counts/sent", sent as f64)?;
     metrics.log(st, up, "counts/received", received as f64)?;
-    metrics.log(st, up, "counts/rejected", (counts.iter().map(|c| c.rejected).sum::<u64>() + rejected_unknown) as f64)?;
+    metrics.log(st, up, "counts/rejected", (counts.iter().map(|c| c.rejected).sum::<u64>() + intake.rejected_unknown) as f64)?;
     metrics.flush()?;
     eprintln!(
         "learner: {} after {st} scene steps and {up} updates; transitions sent {sent}, received {received}",

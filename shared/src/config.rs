@@ -300,15 +300,34 @@ pub struct RunnerConfig {
     /// kills it and restarts it like a crashed one (the learner's heartbeat is its progress
     /// message, an actor's its reports).
     pub heartbeat_timeout_s: f64,
+    /// No scene-step progress (steps inserted or updates made) for this many seconds while
+    /// every process is alive is a stall: the launcher logs what each side waits for (the
+    /// rate limiter's state), restarts the side that is stuck, and stops the run with an
+    /// error if it stalls again without progress in between.
+    pub progress_timeout_s: f64,
     /// The replay buffer is checkpointed with the networks every this many epochs (and when
-    /// the learner stops); 0 never. A restarted learner refills replay from it; what arrived
-    /// after it was written is lost.
+    /// the learner stops); 0 never. A restarted learner refills replay from it and from the
+    /// replay journal.
     pub replay_checkpoint_every_epochs: u32,
+    /// The replay journal (`checkpoint/journal/`): every transition the learner takes is
+    /// appended there and synced to disk before the learner acknowledges it, so a restarted
+    /// learner restores its checkpoint plus the journal's tail and loses nothing it
+    /// acknowledged. Segments a replay checkpoint covers are removed. Off: a restarted
+    /// learner loses what arrived since its last replay checkpoint.
+    pub replay_journal: bool,
+    /// Group commit of the journal: at most one sync to disk per this many milliseconds;
+    /// acknowledgements wait for it.
+    pub journal_commit_ms: u64,
     /// Restarts of one process (the learner, the evaluator, or one actor index) allowed within
     /// `restart_window_s`; one more failure stops the run with an error.
     pub max_restarts: u32,
     /// The window of `max_restarts`, seconds.
     pub restart_window_s: f64,
+    /// A process is restarted after this delay, seconds, doubled for each further restart
+    /// within `restart_window_s`, up to `restart_backoff_max_s`.
+    pub restart_backoff_s: f64,
+    /// The longest restart delay, seconds.
+    pub restart_backoff_max_s: f64,
     /// Threads of the learner's TD3 update (its `RAYON_NUM_THREADS`). With 2, the TD target
     /// is computed beside the online critic's forward pass, the actor's forward pass beside the
     /// critic's backward pass, and the target critic's soft update beside the actor step
@@ -319,7 +338,23 @@ pub struct RunnerConfig {
 
 impl Default for RunnerConfig {
     fn default() -> Self {
-        Self { actors: 2, weights_every: 50, flush_steps: 16, metrics_every: 100, eval_episodes: 10, heartbeat_timeout_s: 30.0, replay_checkpoint_every_epochs: 5, max_restarts: 5, restart_window_s: 60.0, learner_threads: 1 }
+        Self {
+            actors: 2,
+            weights_every: 50,
+            flush_steps: 16,
+            metrics_every: 100,
+            eval_episodes: 10,
+            heartbeat_timeout_s: 30.0,
+            progress_timeout_s: 120.0,
+            replay_checkpoint_every_epochs: 5,
+            replay_journal: true,
+            journal_commit_ms: 20,
+            max_restarts: 5,
+            restart_window_s: 60.0,
+            restart_backoff_s: 0.5,
+            restart_backoff_max_s: 30.0,
+            learner_threads: 1,
+        }
     }
 }
 
@@ -370,7 +405,7 @@ pub enum ConfigError {
         /// The file, or `built-in defaults`.
         origin: String,
         /// Dotted path of the field, e.g. `sim.v_max`.
-        field: &'static str,
+        field: String,
         /// What is wrong with it.
         problem: String,
     },
@@ -399,6 +434,24 @@ impl RunConfig {
         Ok(cfg)
     }
 
+    /// Every floating-point value of the configuration with its dotted path (`sim.v_max`,
+    /// `sim.box_half_extent[1]`), read through serde so that a new field is never missed.
+    pub fn floats(&self) -> Vec<(String, f64)> {
+        fn walk(prefix: &str, v: &toml::Value, out: &mut Vec<(String, f64)>) {
+            match v {
+                toml::Value::Float(f) => out.push((prefix.to_string(), *f)),
+                toml::Value::Array(a) => a.iter().enumerate().for_each(|(i, x)| walk(&format!("{prefix}[{i}]"), x, out)),
+                toml::Value::Table(t) => t.iter().for_each(|(k, x)| walk(&if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }, x, out)),
+                _ => {}
+            }
+        }
+        let mut out = Vec::new();
+        if let Ok(v) = toml::Value::try_from(self) {
+            walk("", &v, &mut out);
+        }
+        out
+    }
+
     /// The configuration as TOML, as written into a run directory.
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(self).expect("a RunConfig always serialises")
@@ -406,9 +459,14 @@ impl RunConfig {
 
     /// Checks every range; `origin` names the source in errors.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let err = |field: &'static str, problem: String| {
-            Err(ConfigError::Invalid { origin: origin.to_string(), field, problem })
+        let err = |field: &str, problem: String| {
+            Err(ConfigError::Invalid { origin: origin.to_string(), field: field.to_string(), problem })
         };
+        for (field, v) in self.floats() {
+            if !v.is_finite() {
+                return err(&field, format!("must be a finite number, got {v}"));
+            }
+        }
         let positive: [(&'static str, f32); 8] = [
             ("sim.room_size", self.sim.room_size),
             ("sim.robot_radius", self.sim.robot_radius),
@@ -522,11 +580,23 @@ impl RunConfig {
         if n.flush_steps == 0 || n.flush_steps > crate::ipc::MAX_TRANSITION_BATCH {
             return err("runner.flush_steps", format!("must be in 1..={}, got {}", crate::ipc::MAX_TRANSITION_BATCH, n.flush_steps));
         }
-        if !(n.heartbeat_timeout_s > 0.0) {
-            return err("runner.heartbeat_timeout_s", format!("must be positive, got {}", n.heartbeat_timeout_s));
+        // Seconds the launcher turns into durations: positive, and at most a year.
+        const YEAR_S: f64 = 365.0 * 24.0 * 3600.0;
+        for (field, v) in [
+            ("runner.heartbeat_timeout_s", n.heartbeat_timeout_s),
+            ("runner.progress_timeout_s", n.progress_timeout_s),
+            ("runner.restart_window_s", n.restart_window_s),
+            ("runner.restart_backoff_max_s", n.restart_backoff_max_s),
+        ] {
+            if !(v > 0.0 && v <= YEAR_S) {
+                return err(field, format!("must be a positive number of seconds, at most {YEAR_S} (a year), got {v}"));
+            }
         }
-        if !(n.restart_window_s > 0.0 && n.restart_window_s.is_finite()) {
-            return err("runner.restart_window_s", format!("must be a positive number, got {}", n.restart_window_s));
+        if !(n.restart_backoff_s >= 0.0 && n.restart_backoff_s <= n.restart_backoff_max_s) {
+            return err("runner.restart_backoff_s", format!("must be in [0, runner.restart_backoff_max_s ({})], got {}", n.restart_backoff_max_s, n.restart_backoff_s));
+        }
+        if !(1..=60_000).contains(&n.journal_commit_ms) {
+            return err("runner.journal_commit_ms", format!("must be in 1..=60000, got {}", n.journal_commit_ms));
         }
         if !(1..=256).contains(&n.learner_threads) {
             return err("runner.learner_threads", format!("must be in 1..=256, got {}", n.learner_threads));
@@ -585,5 +655,38 @@ mod tests {
         assert!(e.contains("batch_scenes"), "{e}");
         let e = RunConfig::load(Path::new("/nonexistent/run.toml")).unwrap_err().to_string();
         assert!(e.contains("/nonexistent/run.toml"), "{e}");
+    }
+
+    #[test]
+    fn every_float_must_be_finite_and_every_duration_in_range() {
+        let floats = RunConfig::default().floats();
+        assert!(floats.len() > 40, "serde walks every float: {}", floats.len());
+        assert!(floats.iter().any(|(k, _)| k == "sim.box_half_extent[1]"));
+        // Each float set to inf, -inf or nan is refused, naming that field.
+        for (field, _) in &floats {
+            let (section, key) = field.split_once('.').expect("dotted");
+            for bad in ["inf", "-inf", "nan"] {
+                let text = match key.split_once('[') {
+                    Some((k, i)) => {
+                        let i: usize = i.trim_end_matches(']').parse().expect("index");
+                        let vals: Vec<String> = (0..2).map(|j| if j == i { bad.to_string() } else { "0.1".into() }).collect();
+                        format!("[{section}]\n{k} = [{}]\n", vals.join(", "))
+                    }
+                    None => format!("[{section}]\n{key} = {bad}\n"),
+                };
+                let e = RunConfig::from_toml(&text, "f.toml").expect_err(&text).to_string();
+                let name = field.split('[').next().expect("name");
+                assert!(e.contains("f.toml") && e.contains(name), "{text}: {e}");
+            }
+        }
+        for (text, field) in [
+            ("[runner]\nheartbeat_timeout_s = 1e300\n", "runner.heartbeat_timeout_s"),
+            ("[runner]\nprogress_timeout_s = 0\n", "runner.progress_timeout_s"),
+            ("[runner]\nrestart_backoff_s = 100\n", "runner.restart_backoff_s"),
+            ("[runner]\njournal_commit_ms = 0\n", "runner.journal_commit_ms"),
+        ] {
+            let e = RunConfig::from_toml(text, "f.toml").expect_err(text).to_string();
+            assert!(e.contains(field), "{text}: {e}");
+        }
     }
 }

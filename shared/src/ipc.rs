@@ -84,7 +84,7 @@ pub enum ReportKind {
 /// A message from an actor to the learner.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
-#[type_name("yana::ActorReport.v1")]
+#[type_name("yana::ActorReport.v2")]
 pub struct ActorReport {
     /// A [`ReportKind`] as u32.
     pub kind: u32,
@@ -112,6 +112,11 @@ pub struct ActorReport {
     pub noise_std: f32,
     /// Policy version in use.
     pub policy_version: u64,
+    /// In a hello: the lowest sequence number this incarnation can still send again (it
+    /// keeps every transition the learner has not acknowledged). A learner that restarted
+    /// counts those below it that it never received as lost, and the actor sends the rest
+    /// again.
+    pub resend_from: u64,
 }
 
 impl ActorReport {
@@ -130,7 +135,7 @@ impl ActorReport {
 /// The learner's progress, broadcast after every update batch; actors throttle on it.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
-#[type_name("yana::Progress.v3")]
+#[type_name("yana::Progress.v4")]
 pub struct Progress {
     /// The publishing learner process (its pid): a change tells the actors that a restarted
     /// learner took over and that they must say hello again.
@@ -142,6 +147,12 @@ pub struct Progress {
     pub updates: u64,
     /// Scene steps inserted into replay so far.
     pub inserted: u64,
+    /// The rate limiter: scene steps the learner lets into replay in all, so far. Each live
+    /// actor takes an equal share of what lies above `inserted`.
+    pub step_ceiling: u64,
+    /// Scene transitions the replay buffer holds (after a restart, fewer than `inserted`
+    /// until it refills).
+    pub replay_len: u64,
     /// Scene steps of the whole run's budget.
     pub total_steps: u64,
     /// Current epoch (1-based).
@@ -159,10 +170,11 @@ pub struct Progress {
     pub actors: u32,
     /// Per actor index, the transitions of its current incarnation received so far.
     pub received: [u64; MAX_ACTORS],
-    /// Per actor index, one past the highest sequence number received from its current
-    /// incarnation: every transition below it has arrived or is lost for good, and a copy
-    /// of one that arrives again is dropped. A gateway resends from here what the network
-    /// may have lost.
+    /// Per actor index, the acknowledgement: every transition of its current incarnation
+    /// below this sequence number is in the learner's replay journal on disk (or lost for
+    /// good), so the actor may forget it; a copy of one that arrives again is dropped. An
+    /// actor, or a gateway, sends again from here what a restarted learner or the network
+    /// lost.
     pub next_seq: [u64; MAX_ACTORS],
     /// Per actor index, the incarnation those counts belong to.
     pub incarnation: [u32; MAX_ACTORS],

@@ -13,6 +13,7 @@ pub mod features;
 pub mod flex;
 pub mod ipc;
 pub mod model;
+pub mod model_info;
 pub mod rng;
 pub mod run;
 pub mod simd;

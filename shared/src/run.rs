@@ -14,6 +14,7 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The paths of a run directory.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -62,28 +63,45 @@ impl RunPaths {
 }
 
 /// Writes `bytes` to `path` so that `path` holds either its old content or the new one, never
-/// a part: write a temporary file beside it, fsync it, rename it over, fsync the directory.
+/// a part: see [`write_atomic_with`].
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_atomic_with(path, |f| f.write_all(bytes))
+}
+
+/// The one atomic writer of the project: creates `path`'s directory if missing, lets `write`
+/// fill a temporary file beside `path` (stream through a `BufWriter` for large files, and
+/// flush it), fsyncs the file, renames it over `path` and fsyncs the directory, so that a
+/// crash or a full disk leaves either the old file or the new one. Any failure, the
+/// directory's fsync included, is returned, and the temporary file is removed.
+pub fn write_atomic_with<F>(path: &Path, write: F) -> std::io::Result<()>
+where
+    F: FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+{
+    /// Tells apart the temporaries of two threads of one process writing the same file.
+    static NEXT: AtomicU64 = AtomicU64::new(0);
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let tmp = dir.join(format!(".{name}.{}.{}.tmp", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed)));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        write(&mut f)?;
         f.sync_all()?;
         drop(f);
         std::fs::rename(&tmp, path)?;
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
+        // Make the rename itself durable.
+        std::fs::File::open(dir)?.sync_all()
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
     result
 }
+
+/// The environment variable through which the launcher gives its children its pid, so that a
+/// child that starts after the launcher already died (it is then a child of init from its
+/// first instruction) still sees that it is orphaned.
+pub const PARENT_PID_ENV: &str = "YANA_LAUNCHER_PID";
 
 /// Tells a child process that the launcher that started it is gone (killed with SIGKILL, say):
 /// the child is then re-parented, and should stop cleanly rather than run on unsupervised.
@@ -93,9 +111,10 @@ pub struct ParentWatch {
 }
 
 impl ParentWatch {
-    /// Remembers the current parent.
+    /// Watches the launcher named by [`PARENT_PID_ENV`], or else the current parent.
     pub fn new() -> Self {
-        Self { parent: std::os::unix::process::parent_id() }
+        let named = std::env::var(PARENT_PID_ENV).ok().and_then(|v| v.parse().ok());
+        Self { parent: named.unwrap_or_else(std::os::unix::process::parent_id) }
     }
 
     /// Whether the parent this watch was made under has died.
@@ -126,6 +145,14 @@ mod tests {
         // An unwritable target fails and leaves the good file alone.
         assert!(write_atomic(&dir.join("sub"), b"x").is_err(), "a directory cannot be replaced");
         assert_eq!(std::fs::read(&p).expect("read"), b"second");
+        // A writer that fails half way (a full disk, say) leaves the old file and no temporary.
+        let e = write_atomic_with(&p, |f| {
+            f.write_all(b"par")?;
+            Err(std::io::Error::other("disk full"))
+        });
+        assert_eq!(e.expect_err("must fail").to_string(), "disk full");
+        assert_eq!(std::fs::read(&p).expect("read"), b"second");
+        assert_eq!(std::fs::read_dir(p.parent().expect("dir")).expect("ls").count(), 1);
         std::fs::remove_dir_all(&dir).expect("clean");
     }
 }

@@ -1,9 +1,12 @@
 //! The records the paper stores: one per agent (Eq. (2)) and one per scene step (Eq. (1)).
 //!
 //! Both are plain `#[repr(C)]` values of fixed size, so that the same bytes serve the
-//! simulator, the shared-memory transport and the replay buffer without conversion.
+//! simulator, the shared-memory transport and the replay buffer without conversion. Every
+//! bit pattern is a value of them ([`AnyBitPattern`]): what arrives from another process is
+//! never undefined, only possibly invalid, which [`SceneTransition::validate`] checks.
 
 use crate::{ACTION_DIM, LIDAR_SECTORS, MAX_AGENTS};
+use bytemuck::{AnyBitPattern, Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
@@ -14,7 +17,7 @@ use serde::{Deserialize, Serialize};
 /// and rad/s (the physical command last executed, not the normalised action), pose in the
 /// world frame. The first 25 values are the node features of Eq. (5) in order.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
 #[type_name("yana::AgentRecord.v1")]
 pub struct AgentRecord {
     /// Lidar: the minimum range over each 9° sector, index 0 the rightmost sector
@@ -65,7 +68,7 @@ impl AgentRecord {
 /// Where a transition came from: which actor, which of its steps, which policy chose the
 /// actions. Sample Factory's "every transition knows the policy version that made it".
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ZeroCopySend, AnyBitPattern)]
 #[type_name("yana::TransitionMeta.v2")]
 pub struct TransitionMeta {
     /// Index of the actor process that simulated the scene.
@@ -91,7 +94,7 @@ pub struct TransitionMeta {
 /// they stay in the scene, their records still feed the others' edge features, and their
 /// action, reward and terminal flag are zero.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, AnyBitPattern)]
 #[type_name("yana::SceneTransition.v2")]
 pub struct SceneTransition {
     /// Origin and size of the scene.

@@ -58,8 +58,9 @@ fn main() -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let bytes = avg.to_bytes().map_err(|e| anyhow::anyhow!("serialise: {e}"))?;
     std::fs::write(out.join("actor.bpk"), bytes)?;
-    let sources: Vec<String> = dirs.iter().map(|d| format!("{:?}", d.display().to_string())).collect();
-    std::fs::write(out.join("model.toml"), format!("# the mean of the weights of these actors\nedge_embedder = true\nsources = [{}]\n", sources.join(", ")))?;
+    let sources = dirs.iter().map(|d| d.display().to_string()).collect();
+    let info = yana_shared::model_info::ModelInfo { edge_embedder: true, sources: Some(sources), ..Default::default() };
+    info.save(&out.join("model.toml"), "the mean of the weights of these actors")?;
     eprintln!("average_actors: the mean of {} actors in {}", dirs.len(), out.display());
     Ok(())
 }

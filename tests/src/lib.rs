@@ -1,5 +1,7 @@
 //! Helpers of yana's end-to-end tests: start the launcher, read a run directory, watch the
-//! machine's iceoryx2 files.
+//! machine's iceoryx2 files; and the seeded fuzzing of the parsers of outside bytes ([`fuzz`]).
+
+pub mod fuzz;
 
 use std::collections::BTreeSet;
 use std::path::Path;

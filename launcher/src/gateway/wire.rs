@@ -25,7 +25,7 @@ use yana_shared::state::SceneTransition;
 pub const MAGIC: [u8; 4] = *b"YANA";
 /// The version of the frames and of the records inside them. A host that speaks another
 /// one is refused at join; its frames are refused too.
-pub const WIRE_VERSION: u32 = 1;
+pub const WIRE_VERSION: u32 = 2;
 /// Where a learner host answers joins. Not run-scoped: a joining host learns the run here.
 pub const JOIN_KEY: &str = "yana/join";
 /// The most transitions one `up` frame carries (about 0.5 MB): a gateway batches what its
@@ -174,6 +174,30 @@ fn config() -> bincode::config::Configuration<bincode::config::LittleEndian, bin
     bincode::config::standard().with_limit::<MAX_FRAME_BYTES>()
 }
 
+/// Decodes `body` under a byte limit of `LIMIT`.
+fn decode_limited<T: DeserializeOwned, const LIMIT: usize>(body: &[u8]) -> Result<(T, usize), bincode::error::DecodeError> {
+    bincode::serde::decode_from_slice(body, bincode::config::standard().with_limit::<LIMIT>())
+}
+
+/// Decodes `body` under the smallest of a few limits that is at least its length. bincode
+/// allocates a string's bytes as soon as it has read its length and checked it against the
+/// limit, before it reads them: under [`MAX_FRAME_BYTES`] alone a frame of 20 bytes could
+/// make it allocate 64 MB. A body never holds more than its length, so this limit refuses
+/// no good frame and bounds what a length in it can claim to 4 times the frame (at least
+/// 4 KB). (Sequences are serde's: it reserves at most 1 MB before elements arrive.)
+fn decode_body<T: DeserializeOwned>(body: &[u8]) -> Result<(T, usize), bincode::error::DecodeError> {
+    match body.len() {
+        n if n <= 1 << 12 => decode_limited::<T, { 1 << 12 }>(body),
+        n if n <= 1 << 14 => decode_limited::<T, { 1 << 14 }>(body),
+        n if n <= 1 << 16 => decode_limited::<T, { 1 << 16 }>(body),
+        n if n <= 1 << 18 => decode_limited::<T, { 1 << 18 }>(body),
+        n if n <= 1 << 20 => decode_limited::<T, { 1 << 20 }>(body),
+        n if n <= 1 << 22 => decode_limited::<T, { 1 << 22 }>(body),
+        n if n <= 1 << 24 => decode_limited::<T, { 1 << 24 }>(body),
+        _ => decode_limited::<T, MAX_FRAME_BYTES>(body),
+    }
+}
+
 /// A frame holding `body`.
 pub fn encode<T: Serialize>(body: &T) -> Vec<u8> {
     let mut out = Vec::with_capacity(256);
@@ -195,8 +219,7 @@ pub fn decode<'a, T: DeserializeOwned>(frame: &'a [u8], what: &'static str) -> R
     if got != WIRE_VERSION {
         return Err(WireError::Version { got });
     }
-    let (body, used) = bincode::serde::decode_from_slice(&frame[8..], config())
-        .map_err(|e| WireError::Malformed { what, message: e.to_string() })?;
+    let (body, used) = bincode::serde::decode_from_slice(&frame[8..], config()).map_err(|e| WireError::Malformed { what, message: e.to_string() })?;
     Ok((body, &frame[8 + used..]))
 }
 
@@ -264,8 +287,8 @@ mod tests {
     #[test]
     fn another_version_or_shape_is_refused_with_the_reason() {
         let mut frame = encode(&Up::Reports(vec![ActorReport::default()]));
-        frame[4] = 2;
-        assert_eq!(decode_exact::<Up>(&frame, "up"), Err(WireError::Version { got: 2 }));
+        frame[4] = 1;
+        assert_eq!(decode_exact::<Up>(&frame, "up"), Err(WireError::Version { got: 1 }));
         assert!(decode_exact::<Up>(b"GARBAGE!!", "up").unwrap_err().to_string().contains("not a yana frame"));
         let frame = encode(&Up::Transitions(transitions(4)));
         let cut = &frame[..frame.len() - 10];

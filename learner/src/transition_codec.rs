@@ -1,0 +1,158 @@
+//! One scene transition as bytes on disk: only the scene's agents are stored (a 3-robot
+//! scene takes 746 bytes, not the 1.9 KB of the in-memory record). Used by the replay
+//! journal; decoding never panics and never trusts a count it has not checked.
+//!
+//! # Layout, little-endian
+//! ```text
+//! actor_id u32, n_agents u32, incarnation u32, reserved u32 (0), policy_version u64, seq u64
+//! per agent i < n_agents: state (28 f32), action (2 f32), reward f32,
+//!                         terminal u8, completed u8, next_state (28 f32)
+//! ```
+
+use yana_shared::state::{AgentRecord, SceneTransition};
+use yana_shared::{LIDAR_SECTORS, MAX_AGENTS};
+
+/// Bytes of the header of one encoded transition.
+pub const META_BYTES: usize = 4 * 4 + 8 + 8;
+const RECORD_F32: usize = LIDAR_SECTORS + 8;
+/// Bytes of one agent of an encoded transition.
+pub const AGENT_BYTES: usize = (2 * RECORD_F32 + 3) * 4 + 2;
+
+/// Bytes `t` takes encoded.
+pub fn encoded_len(t: &SceneTransition) -> usize {
+    META_BYTES + t.n_agents() * AGENT_BYTES
+}
+
+fn record_values(r: &AgentRecord) -> [f32; RECORD_F32] {
+    let mut v = [0.0; RECORD_F32];
+    v[..LIDAR_SECTORS].copy_from_slice(&r.lidar);
+    v[LIDAR_SECTORS..].copy_from_slice(&[r.goal_dist, r.cos_theta, r.sin_theta, r.v_prev, r.omega_prev, r.x, r.y, r.heading]);
+    v
+}
+
+fn record_from(v: &[f32]) -> AgentRecord {
+    let mut r = AgentRecord::default();
+    r.lidar.copy_from_slice(&v[..LIDAR_SECTORS]);
+    let t = &v[LIDAR_SECTORS..];
+    (r.goal_dist, r.cos_theta, r.sin_theta, r.v_prev, r.omega_prev, r.x, r.y, r.heading) = (t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7]);
+    r
+}
+
+/// Appends `t` to `out`.
+pub fn encode(t: &SceneTransition, out: &mut Vec<u8>) {
+    let m = &t.meta;
+    out.reserve(encoded_len(t));
+    for v in [m.actor_id, m.n_agents, m.incarnation, 0] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out.extend_from_slice(&m.policy_version.to_le_bytes());
+    out.extend_from_slice(&m.seq.to_le_bytes());
+    for i in 0..t.n_agents() {
+        for v in record_values(&t.state[i]).iter().chain(&t.action[i]).chain([&t.reward[i]]) {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.extend_from_slice(&[t.terminal[i], t.completed[i]]);
+        for v in record_values(&t.next_state[i]) {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+}
+
+/// Why bytes are not an encoded transition.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    /// Fewer bytes than the header or the agents it announces.
+    #[error("truncated: {needed} bytes needed, {have} left")]
+    Truncated {
+        /// Bytes the transition needs.
+        needed: usize,
+        /// Bytes there are.
+        have: usize,
+    },
+    /// An agent count outside 1..=MAX_AGENTS.
+    #[error("{0} agents (expected 1..={MAX_AGENTS})")]
+    AgentCount(u32),
+}
+
+/// Decodes the transition at the start of `bytes`; returns it and the bytes it took. The
+/// caller validates the values (`SceneTransition::validate`).
+pub fn decode(bytes: &[u8]) -> Result<(SceneTransition, usize), DecodeError> {
+    let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
+    let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
+    if bytes.len() < META_BYTES {
+        return Err(DecodeError::Truncated { needed: META_BYTES, have: bytes.len() });
+    }
+    let mut t = SceneTransition::default();
+    t.meta.actor_id = u32_at(0);
+    t.meta.n_agents = u32_at(4);
+    t.meta.incarnation = u32_at(8);
+    t.meta.policy_version = u64_at(16);
+    t.meta.seq = u64_at(24);
+    let n = t.meta.n_agents as usize;
+    if n == 0 || n > MAX_AGENTS {
+        return Err(DecodeError::AgentCount(t.meta.n_agents));
+    }
+    let needed = META_BYTES + n * AGENT_BYTES;
+    if bytes.len() < needed {
+        return Err(DecodeError::Truncated { needed, have: bytes.len() });
+    }
+    let f32s = |o: usize, k: usize| -> Vec<f32> { (0..k).map(|j| f32::from_le_bytes(bytes[o + 4 * j..o + 4 * j + 4].try_into().expect("4 bytes"))).collect() };
+    for i in 0..n {
+        let o = META_BYTES + i * AGENT_BYTES;
+        let v = f32s(o, RECORD_F32 + 3);
+        t.state[i] = record_from(&v[..RECORD_F32]);
+        t.action[i] = [v[RECORD_F32], v[RECORD_F32 + 1]];
+        t.reward[i] = v[RECORD_F32 + 2];
+        let flags = o + (RECORD_F32 + 3) * 4;
+        (t.terminal[i], t.completed[i]) = (bytes[flags], bytes[flags + 1]);
+        t.next_state[i] = record_from(&f32s(flags + 2, RECORD_F32));
+    }
+    Ok((t, needed))
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use yana_shared::rng::Rng;
+
+    /// A transition with every value drawn, for round trips.
+    pub(crate) fn random_transition(rng: &mut Rng, seq: u64) -> SceneTransition {
+        let mut t = SceneTransition::default();
+        let n = 1 + rng.below(MAX_AGENTS);
+        (t.meta.actor_id, t.meta.n_agents, t.meta.incarnation, t.meta.policy_version, t.meta.seq) = (rng.below(4) as u32, n as u32, rng.below(3) as u32, rng.below(100) as u64, seq);
+        for i in 0..n {
+            for r in [&mut t.state[i], &mut t.next_state[i]] {
+                r.lidar.iter_mut().for_each(|x| *x = rng.range(0.0, 10.0));
+                (r.goal_dist, r.cos_theta, r.sin_theta, r.v_prev, r.omega_prev, r.x, r.y, r.heading) =
+                    (rng.range(0.0, 9.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(0.0, 0.5), rng.range(-1.0, 1.0), rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-3.0, 3.0));
+            }
+            t.action[i] = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
+            t.reward[i] = rng.range(-100.0, 100.0);
+            (t.terminal[i], t.completed[i]) = (rng.below(2) as u8, rng.below(2) as u8);
+        }
+        t
+    }
+
+    #[test]
+    fn round_trips_exactly_and_refuses_short_or_foreign_bytes() {
+        let mut rng = Rng::new(3);
+        let mut bytes = Vec::new();
+        let ts: Vec<SceneTransition> = (0..50).map(|s| random_transition(&mut rng, s)).collect();
+        ts.iter().for_each(|t| encode(t, &mut bytes));
+        let mut at = 0;
+        for t in &ts {
+            let (d, used) = decode(&bytes[at..]).expect("decode");
+            assert_eq!(&d, t);
+            assert_eq!(used, encoded_len(t));
+            at += used;
+        }
+        assert_eq!(at, bytes.len());
+        let one = encoded_len(&ts[0]);
+        for cut in [0, 3, META_BYTES - 1, META_BYTES, one - 1] {
+            assert!(matches!(decode(&bytes[..cut]), Err(DecodeError::Truncated { .. })), "cut at {cut}");
+        }
+        let mut bad = bytes[..one].to_vec();
+        bad[4..8].copy_from_slice(&(MAX_AGENTS as u32 + 1).to_le_bytes());
+        assert_eq!(decode(&bad).unwrap_err(), DecodeError::AgentCount(MAX_AGENTS as u32 + 1));
+    }
+}
