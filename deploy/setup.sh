@@ -10,6 +10,8 @@ ldconfig -p 2>/dev/null | grep -q 'libclang[-0-9.]*\.so' || need+=(libclang-dev)
 # The multi-host tests put two hosts in network namespaces (ip netns, veth).
 command -v ip >/dev/null || need+=(iproute2)
 command -v unshare >/dev/null || need+=(util-linux)
+# deploy/make-certs.sh (mutual TLS between hosts, and the multi-host tests) uses openssl.
+command -v openssl >/dev/null || need+=(openssl)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"

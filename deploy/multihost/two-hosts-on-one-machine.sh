@@ -30,10 +30,11 @@ ip -n "$L" link set "vl$$" up && ip -n "$A" link set "va$$" up
 # A host: its network namespace, private shared memory, the launcher.
 host() { local ns=$1; shift; ip netns exec "$ns" unshare -m sh -c \
   'mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp/iceoryx2 && exec "$0" "$@"' "$exe" "$@"; }
-host "$L" --role learner --listen tcp/10.77.250.1:7447 --actors 1 --steps "$steps" --quiet \
+bash "$(dirname "$0")/../make-certs.sh" "$out/certs" demo-l demo-b > /dev/null
+host "$L" --role learner --listen tls/10.77.250.1:7447 --tls "$out/certs/demo-l" --actors 1 --steps "$steps" --quiet \
   --run-dir "$out/learner" --set train.steps_per_epoch=1000 > "$out/learner.log" 2>&1 &
 lp=$!
-host "$A" --role actors --connect tcp/10.77.250.1:7447 --actors "$actors" --host demo-b --quiet \
+host "$A" --role actors --connect tls/10.77.250.1:7447 --tls "$out/certs/demo-b" --actors "$actors" --host demo-b --quiet \
   --run-dir "$out/actors" > "$out/actors.log" 2>&1 &
 ap=$!
 echo "learner host: $out/learner.log, actor host: $out/actors.log (tail -f them)"

@@ -49,6 +49,14 @@ pub struct BenchArgs {
     /// Measure nothing: redraw `bench.png` from the `bench.csv` in `--out`.
     #[arg(long)]
     pub replot: bool,
+    /// Only the replay journal's cost: the default configuration (rate limiter on, 2 actors)
+    /// with `runner.replay_journal` on and off, interleaved, `--rounds` times each for
+    /// `--e2e-seconds` (default 40); prints the medians and the cost in percent.
+    #[arg(long)]
+    pub journal: bool,
+    /// Rounds of `--journal`'s A/B.
+    #[arg(long, default_value_t = 3)]
+    pub rounds: usize,
 }
 
 /// Arguments of the internal publisher process of the transport bench.
@@ -457,13 +465,22 @@ struct E2e {
 /// the learner receives into replay but never updates (`rate.learning_starts` out of reach):
 /// the actors' and the transport's own scaling, with the learner not the limit.
 fn e2e(actors: usize, seconds: f64, ingest_only: bool) -> Result<E2e> {
+    let mut sets = vec!["rate.enabled=false"];
+    if ingest_only {
+        sets.push("rate.learning_starts=1000000000");
+    }
+    e2e_with(actors, seconds, ingest_only, &sets)
+}
+
+/// A training run with `--set` of each of `sets` for `seconds` (after a warm-up), then SIGINT.
+fn e2e_with(actors: usize, seconds: f64, ingest_only: bool, sets: &[&str]) -> Result<E2e> {
     let dir = std::env::temp_dir().join(bench_id("e"));
     let exe = std::env::current_exe()?;
     let mut child = Command::new(exe)
         .args(["train", "--actors", &actors.to_string(), "--steps", "1000000000", "--quiet", "--run-dir"])
         .arg(&dir)
-        .args(["--set", "rate.enabled=false", "--set", "train.steps_per_epoch=1000000000", "--set", "runner.metrics_every=20"])
-        .args(if ingest_only { &["--set", "rate.learning_starts=1000000000"][..] } else { &[][..] })
+        .args(["--set", "train.steps_per_epoch=1000000000", "--set", "runner.metrics_every=20"])
+        .args(sets.iter().flat_map(|s| ["--set", s]))
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -539,6 +556,9 @@ fn cpu_model() -> String {
 pub fn run(a: &BenchArgs) -> Result<()> {
     if a.replot {
         return plot_scaling(&a.out.join("bench.csv"), &a.out.join("bench.png"));
+    }
+    if a.journal {
+        return journal_cost(a);
     }
     let q = a.quick;
     let runs = if q { 1 } else { 5 };
@@ -644,6 +664,32 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         println!("| {} | {:.3} | {} |", r.name, r.value, r.unit);
     }
     eprintln!("bench: {} figures in {} and {}", rows.len(), csv_path.display(), png.display());
+    Ok(())
+}
+
+/// The replay journal's cost in a real run: the default configuration (rate limiter on, 2
+/// actors, evaluator), journal on and off interleaved; a table of the medians.
+fn journal_cost(a: &BenchArgs) -> Result<()> {
+    let secs = a.e2e_seconds.unwrap_or(40.0);
+    let (mut on, mut off) = (Vec::new(), Vec::new());
+    eprintln!("journal A/B: {} rounds of {secs} s each way, rate limiter on, 2 actors, on {}", a.rounds, cpu_model());
+    for round in 0..a.rounds.max(1) {
+        for journal in [true, false] {
+            let set = format!("runner.replay_journal={journal}");
+            let e = e2e_with(2, secs, false, &[&set])?;
+            eprintln!("  round {round}: journal {:<5} {:>7.1} updates/s {:>7.1} scene steps/s", journal, e.updates_per_s, e.steps_per_s);
+            if journal { on.push(e) } else { off.push(e) }
+        }
+    }
+    let med = |v: &[E2e], f: fn(&E2e) -> f64| median(v.iter().map(f).collect());
+    let (u_on, u_off) = (med(&on, |e| e.updates_per_s), med(&off, |e| e.updates_per_s));
+    let (s_on, s_off) = (med(&on, |e| e.steps_per_s), med(&off, |e| e.steps_per_s));
+    println!("| name | value | unit |\n|---|---|---|");
+    println!("| e2e_rate_limited_updates_per_s_journal_on | {u_on:.1} | updates/s |");
+    println!("| e2e_rate_limited_updates_per_s_journal_off | {u_off:.1} | updates/s |");
+    println!("| e2e_rate_limited_scene_steps_per_s_journal_on | {s_on:.1} | scene steps/s |");
+    println!("| e2e_rate_limited_scene_steps_per_s_journal_off | {s_off:.1} | scene steps/s |");
+    println!("| journal_cost_updates | {:.2} | % |", 100.0 * (1.0 - u_on / u_off));
     Ok(())
 }
 

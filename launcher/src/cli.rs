@@ -108,11 +108,12 @@ pub struct TrainArgs {
     /// and no network port is opened.
     #[arg(long, value_enum)]
     pub role: Option<HostRole>,
-    /// Learner host: the Zenoh endpoint where actor hosts join, e.g. `tcp/0.0.0.0:7447`.
+    /// Learner host: the Zenoh endpoint where actor hosts join, e.g. `tls/0.0.0.0:7447`
+    /// (with `--tls`) or `tcp/0.0.0.0:7447` (with `--insecure`).
     /// `--actors 0` then leaves all acting to the other hosts.
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: Option<String>,
-    /// Actor host: the learner host's endpoint, e.g. `tcp/10.0.0.1:7447`. The run's
+    /// Actor host: the learner host's endpoint, e.g. `tls/10.0.0.1:7447`. The run's
     /// configuration comes from there.
     #[arg(long, value_name = "ENDPOINT")]
     pub connect: Option<String>,
@@ -127,6 +128,16 @@ pub struct TrainArgs {
     /// Actor host: how long to wait for the learner host to answer, seconds (default 60).
     #[arg(long, value_name = "SECONDS")]
     pub connect_timeout: Option<f64>,
+    /// Between hosts: mutual TLS with the certificates in DIR (`ca.pem`, the run's
+    /// certificate authority; `host.pem` and `host.key`, this host's certificate and key,
+    /// signed by it), as `deploy/make-certs.sh` makes them. Every host of the run needs one: a
+    /// host whose certificate the run's CA did not sign is refused. Endpoints are `tls/...`.
+    #[arg(long, value_name = "DIR", conflicts_with = "insecure")]
+    pub tls: Option<PathBuf>,
+    /// Between hosts: plain TCP, unauthenticated and unencrypted (`tcp/...` endpoints), for a
+    /// network you trust entirely. A multi-host run needs this or `--tls`.
+    #[arg(long)]
+    pub insecure: bool,
 }
 
 /// Arguments of `launcher sim`.

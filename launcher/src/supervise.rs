@@ -204,7 +204,11 @@ fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<Chi
                 gateway::Side::Actors => "actors",
             };
             cmd.arg("gateway").args(["--side", side, "--endpoint", &g.endpoint, "--host", &g.host])
-                .args(["--launch", &g.launch.to_string(), "--actors", &g.actors.to_string()])
+                .args(["--launch", &g.launch.to_string(), "--actors", &g.actors.to_string()]);
+            if let Some(t) = &g.tls {
+                cmd.arg("--tls").arg(t);
+            }
+            &mut cmd
         }
     };
     cmd.arg("--run-dir").arg(&paths.dir).args(["--run-id", &host.run_id]);
@@ -241,10 +245,14 @@ fn host_role(args: &TrainArgs) -> Result<Option<HostRole>> {
         None
     });
     let actor_host_flags = args.host.is_some() || args.join_run.is_some() || args.connect_timeout.is_some();
+    if role.is_none() && (args.tls.is_some() || args.insecure) {
+        bail!("--tls and --insecure secure the link between hosts: they go with --listen (learner host) or --connect (actor host)");
+    }
+    let security = gateway::Security::of(args.tls.as_ref());
     match role {
         Some(HostRole::Actors) => {
             let Some(c) = &args.connect else { bail!("--role actors needs --connect tcp/LEARNER_HOST:PORT, the learner host's --listen endpoint") };
-            gateway::check_endpoint("--connect", c)?;
+            gateway::check_endpoint("--connect", c, &security)?;
             if args.listen.is_some() {
                 bail!("--listen is for the learner host; an actor host connects to it (--connect)");
             }
@@ -264,13 +272,19 @@ fn host_role(args: &TrainArgs) -> Result<Option<HostRole>> {
         }
         Some(HostRole::Learner) => {
             let Some(l) = &args.listen else { bail!("--role learner needs --listen tcp/ADDRESS:PORT, where actor hosts join (e.g. tcp/0.0.0.0:7447)") };
-            gateway::check_endpoint("--listen", l)?;
+            gateway::check_endpoint("--listen", l, &security)?;
             if args.connect.is_some() || actor_host_flags {
                 bail!("--connect, --host, --run and --connect-timeout are for actor hosts (--role actors)");
             }
         }
-        None if actor_host_flags => bail!("--host, --run and --connect-timeout are for actor hosts: add --connect tcp/LEARNER_HOST:PORT"),
+        None if actor_host_flags => bail!("--host, --run and --connect-timeout are for actor hosts: add --connect tls/LEARNER_HOST:PORT"),
         None => {}
+    }
+    if role.is_some() {
+        if args.tls.is_none() && !args.insecure {
+            bail!("a run over several hosts needs --tls DIR (mutual TLS; deploy/make-certs.sh makes the certificates) or --insecure (plain TCP, unauthenticated: only on a network you trust entirely)");
+        }
+        security.check()?;
     }
     Ok(role)
 }
@@ -322,6 +336,7 @@ fn learner_host(args: &TrainArgs) -> Result<()> {
         host: String::new(),
         launch: 0,
         actors: cfg.runner.actors as u32,
+        tls: args.tls.clone(),
     });
     let host = Host::new(paths.clone(), run_id.clone(), Some(cfg.runner.learner_threads), gateway)?;
     eprintln!(
@@ -366,7 +381,7 @@ fn actor_host(args: &TrainArgs) -> Result<()> {
     let request = gateway::wire::JoinRequest { host: host_name.clone(), launch, actors: actors as u32, run_id: args.join_run.clone() };
     let timeout = Duration::from_secs_f64(args.connect_timeout.unwrap_or(60.0));
     let never = AtomicBool::new(false);
-    let session = gateway::connect(&endpoint, Instant::now() + timeout, &never)?;
+    let session = gateway::connect(&endpoint, &gateway::Security::of(args.tls.as_ref()), Instant::now() + timeout, &never)?;
     let grant = gateway::join(&session, &endpoint, &request, timeout)?;
     {
         use zenoh::Wait;
@@ -388,7 +403,7 @@ fn actor_host(args: &TrainArgs) -> Result<()> {
         "launcher: host {host_name} joined run {run_id} at {endpoint}: actors {}..{} x {} robots; logs in {}",
         grant.first_actor, grant.first_actor + actors as u32, cfg.sim.robots_label(), dir.display()
     );
-    let gateway = GatewayArgs { side: gateway::Side::Actors, run_dir: dir.clone(), run_id: run_id.clone(), endpoint, host: host_name.clone(), launch, actors: actors as u32 };
+    let gateway = GatewayArgs { side: gateway::Side::Actors, run_dir: dir.clone(), run_id: run_id.clone(), endpoint, host: host_name.clone(), launch, actors: actors as u32, tls: args.tls.clone() };
     let host = Host::new(paths, run_id.clone(), None, Some(gateway))?;
     let mut roles = vec![(Role::Gateway, 0)];
     roles.extend((0..actors as u32).map(|i| (Role::Actor(grant.first_actor + i), grant.first_incarnation)));

@@ -105,6 +105,13 @@ pub enum CheckpointError {
         /// The configured variant.
         configured: bool,
     },
+    /// A network holds a NaN or an infinite weight. The learner never writes one (it checks
+    /// before every save), so the file was made elsewhere, or damaged with its checksum.
+    #[error("checkpoint {path} holds non-finite weights")]
+    NonFinite {
+        /// The file.
+        path: PathBuf,
+    },
     /// A part could not be serialised, or does not fit the networks.
     #[error("checkpoint {path}: {part}: {message}")]
     Record {
@@ -205,7 +212,8 @@ fn read_checked(path: &Path, cfg: &Td3Config) -> Result<(Vec<u8>, [usize; 6]), C
 }
 
 /// Reads a checkpoint written by [`save`] into a [`Td3`] configured by `cfg` on `device`
-/// (pass `Device::flex()`). The network variant must match `cfg.edge_embedder`.
+/// (pass `Device::flex()`). The network variant must match `cfg.edge_embedder`, and every
+/// weight must be finite.
 pub fn load(path: &Path, cfg: &Td3Config, device: &Device) -> Result<Td3, CheckpointError> {
     let (bytes, lengths) = read_checked(path, cfg)?;
     let p = || path.to_path_buf();
@@ -230,6 +238,9 @@ pub fn load(path: &Path, cfg: &Td3Config, device: &Device) -> Result<Td3, Checkp
     td3.critic_optim = adam().from_bytes(Bytes::from_bytes_vec(parts[5].to_vec())).map_err(record(PARTS[5]))?;
     td3.updates = updates;
     td3.actor_updates = actor_updates;
+    if !td3.is_finite() {
+        return Err(CheckpointError::NonFinite { path: p() });
+    }
     Ok(td3)
 }
 
@@ -344,6 +355,18 @@ mod tests {
         let mut extra = bytes.clone();
         extra.extend_from_slice(b"trailing");
         assert!(matches!(try_bytes("extra", &extra), CheckpointError::Corrupt { .. }));
+        // A non-finite weight (written elsewhere: the learner checks before it saves).
+        struct Poison;
+        impl burn::module::ModuleMapper for Poison {
+            fn map_float<const D: usize>(&mut self, p: burn::module::Param<Tensor<D>>) -> burn::module::Param<Tensor<D>> {
+                p.map(|t| t * f32::NAN)
+            }
+        }
+        let mut poisoned = Td3::new(cfg.clone(), 3, &Device::flex());
+        poisoned.target_actor = Slot::new((*poisoned.target_actor).clone().map(&mut Poison));
+        save(&poisoned, &dir.join("nan.ckpt")).expect("save");
+        let e = load(&dir.join("nan.ckpt"), &cfg, &Device::flex()).err().expect("non-finite");
+        assert!(matches!(e, CheckpointError::NonFinite { .. }) && e.to_string().contains("nan.ckpt"), "{e}");
         let ablated = Td3Config { edge_embedder: false, ..cfg.clone() };
         let e = load(&good, &ablated, &Device::flex()).err().expect("variant");
         assert!(matches!(e, CheckpointError::Variant { in_file: true, configured: false, .. }), "{e}");

@@ -1,46 +1,43 @@
 //! The replay buffer on disk, so that a restarted learner does not start from an empty one.
 //!
-//! # Format (version 2), all integers little-endian
+//! # Format (version 3), all integers little-endian
 //! ```text
 //! magic       8 bytes  "YANARPLY"
 //! version     u32      FORMAT_VERSION
 //! reserved    u32      zero
 //! count       u64      transitions that follow, oldest first
-//! per transition:
-//!   actor_id u32, n_agents u32, policy_version u64, seq u64
-//!   per agent i < n_agents: state (28 f32), action (2 f32), reward f32,
-//!                           terminal u8, completed u8, next_state (28 f32)
+//! per transition: the `transition_codec` layout (actor, agents, incarnation, policy
+//!                 version, sequence number, then each of the scene's agents)
 //! checksum    u32      CRC-32 (IEEE) of every byte before it
 //! ```
-//! Only the scene's agents are stored (a 3-robot scene takes 738 bytes, not the 1.9 KB of the
-//! in-memory record). Loading checks the size against the count before reading anything,
+//! Only the scene's agents are stored (a 3-robot scene takes 746 bytes, not the 1.9 KB of the
+//! in-memory record); the replay journal stores transitions the same way. Loading checks the size against the count before reading anything,
 //! validates every transition as a received one is, checks the checksum, and keeps at most
 //! the buffer's capacity (the newest), so a damaged or foreign file is a typed error naming
 //! the file, never a panic or an allocation sized by a number in the file. Saving streams
-//! through [`write_atomic_with`]: a crash or a full disk leaves the old file whole. Version 1
-//! (an FNV-1a checksum) is refused as foreign.
+//! through [`write_atomic_with`]: a crash or a full disk leaves the old file whole. Versions
+//! 1 (an FNV-1a checksum) and 2 (no incarnation) are refused as foreign.
 
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
 use yana_shared::run::write_atomic_with;
-use yana_shared::state::{AgentRecord, SceneTransition};
-use yana_shared::{LIDAR_SECTORS, MAX_AGENTS};
+use yana_shared::MAX_AGENTS;
 
 use crate::replay::Replay;
+use crate::transition_codec::{self, AGENT_BYTES, META_BYTES};
 
 /// The first 8 bytes of every replay file.
 pub const MAGIC: &[u8; 8] = b"YANARPLY";
 /// The version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 const HEADER: u64 = 8 + 4 + 4 + 8;
 /// The CRC-32 at the end.
 const CHECKSUM: u64 = 4;
-const META: u64 = 4 + 4 + 8 + 8;
-const RECORD_F32: usize = LIDAR_SECTORS + 8;
-const AGENT: u64 = (2 * RECORD_F32 as u64 + 3) * 4 + 2;
+const META: u64 = META_BYTES as u64;
+const AGENT: u64 = AGENT_BYTES as u64;
 
 /// Why a replay file could not be saved or loaded. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -105,24 +102,11 @@ impl<R: Read> Hashing<R> {
     fn u64(&mut self) -> std::io::Result<u64> {
         self.take::<8>().map(u64::from_le_bytes)
     }
-    fn f32(&mut self) -> std::io::Result<f32> {
-        self.take::<4>().map(f32::from_le_bytes)
+    fn fill(&mut self, buf: &mut [u8]) -> std::io::Result<()> {
+        self.inner.read_exact(buf)?;
+        self.feed(buf);
+        Ok(())
     }
-}
-
-fn record_values(r: &AgentRecord) -> [f32; RECORD_F32] {
-    let mut v = [0.0; RECORD_F32];
-    v[..LIDAR_SECTORS].copy_from_slice(&r.lidar);
-    v[LIDAR_SECTORS..].copy_from_slice(&[r.goal_dist, r.cos_theta, r.sin_theta, r.v_prev, r.omega_prev, r.x, r.y, r.heading]);
-    v
-}
-
-fn record_from(v: &[f32; RECORD_F32]) -> AgentRecord {
-    let mut r = AgentRecord::default();
-    r.lidar.copy_from_slice(&v[..LIDAR_SECTORS]);
-    let t = &v[LIDAR_SECTORS..];
-    (r.goal_dist, r.cos_theta, r.sin_theta, r.v_prev, r.omega_prev, r.x, r.y, r.heading) = (t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7]);
-    r
 }
 
 /// Writes every transition `replay` holds to `path`, atomically.
@@ -133,21 +117,11 @@ pub fn save(replay: &Replay, path: &Path) -> Result<(), ReplayFileError> {
         w.put(&FORMAT_VERSION.to_le_bytes())?;
         w.put(&0u32.to_le_bytes())?;
         w.put(&(replay.len() as u64).to_le_bytes())?;
+        let mut buf = Vec::with_capacity(META_BYTES + MAX_AGENTS * AGENT_BYTES);
         for t in replay.iter() {
-            let m = &t.meta;
-            w.put(&m.actor_id.to_le_bytes())?;
-            w.put(&m.n_agents.to_le_bytes())?;
-            w.put(&m.policy_version.to_le_bytes())?;
-            w.put(&m.seq.to_le_bytes())?;
-            for i in 0..t.n_agents() {
-                for v in record_values(&t.state[i]).iter().chain(&t.action[i]).chain([&t.reward[i]]) {
-                    w.put(&v.to_le_bytes())?;
-                }
-                w.put(&[t.terminal[i], t.completed[i]])?;
-                for v in record_values(&t.next_state[i]) {
-                    w.put(&v.to_le_bytes())?;
-                }
-            }
+            buf.clear();
+            transition_codec::encode(t, &mut buf);
+            w.put(&buf)?;
         }
         let hash = w.hash.finalize();
         w.inner.write_all(&hash.to_le_bytes())?;
@@ -180,18 +154,15 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
     }
     let mut replay = Replay::new(capacity);
     let mut read = HEADER;
+    let mut buf = vec![0u8; META_BYTES + MAX_AGENTS * AGENT_BYTES];
     for k in 0..count {
         // The count may claim more transitions than there are (each at least META + AGENT):
         // the end is found before a read runs past it.
         if read + META + CHECKSUM > size {
             return Err(corrupt(format!("truncated in transition {k}")));
         }
-        let mut t = SceneTransition::default();
-        t.meta.actor_id = r.u32().map_err(io)?;
-        t.meta.n_agents = r.u32().map_err(io)?;
-        t.meta.policy_version = r.u64().map_err(io)?;
-        t.meta.seq = r.u64().map_err(io)?;
-        let n = t.meta.n_agents as usize;
+        r.fill(&mut buf[..META_BYTES]).map_err(io)?;
+        let n = u32::from_le_bytes(buf[4..8].try_into().expect("4 bytes")) as usize;
         if n == 0 || n > MAX_AGENTS {
             return Err(corrupt(format!("transition {k} has {n} agents")));
         }
@@ -199,20 +170,9 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
         if read + CHECKSUM > size {
             return Err(corrupt(format!("truncated in transition {k}")));
         }
-        for i in 0..n {
-            let mut v = [0.0; RECORD_F32];
-            for x in v.iter_mut() {
-                *x = r.f32().map_err(io)?;
-            }
-            t.state[i] = record_from(&v);
-            t.action[i] = [r.f32().map_err(io)?, r.f32().map_err(io)?];
-            t.reward[i] = r.f32().map_err(io)?;
-            [t.terminal[i], t.completed[i]] = r.take().map_err(io)?;
-            for x in v.iter_mut() {
-                *x = r.f32().map_err(io)?;
-            }
-            t.next_state[i] = record_from(&v);
-        }
+        let len = META_BYTES + n * AGENT_BYTES;
+        r.fill(&mut buf[META_BYTES..len]).map_err(io)?;
+        let (t, _) = transition_codec::decode(&buf[..len]).map_err(|e| corrupt(format!("transition {k}: {e}")))?;
         t.validate().map_err(|e| corrupt(format!("transition {k}: {e}")))?;
         replay.push(t);
     }
@@ -231,11 +191,12 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
 mod tests {
     use super::*;
     use std::fs;
+    use yana_shared::state::SceneTransition;
     use yana_shared::rng::Rng;
 
     fn transition(rng: &mut Rng, seq: u64) -> SceneTransition {
         let mut t = SceneTransition::default();
-        t.meta = yana_shared::state::TransitionMeta { actor_id: 1, n_agents: 1 + (seq % 3) as u32, policy_version: seq / 2, seq, ..Default::default() };
+        t.meta = yana_shared::state::TransitionMeta { actor_id: 1, n_agents: 1 + (seq % 3) as u32, incarnation: (seq % 2) as u32, policy_version: seq / 2, seq };
         for i in 0..t.n_agents() {
             t.state[i].lidar = std::array::from_fn(|_| rng.range(0.0, 10.0));
             t.state[i].x = rng.range(-5.0, 5.0);

@@ -233,12 +233,46 @@ pub fn quiet_logs() {
     set_log_level(LogLevel::Error);
 }
 
+/// The environment variable that gives a run's processes iceoryx2 files of their own: with
+/// `YANA_IPC_PREFIX=p`, shared memory is `/dev/shm/iox2_p_*` and the rest under
+/// `/tmp/iceoryx2-p/`. Children inherit it from the launcher. Tests give each run its own, so
+/// that they check exactly their own files. Unset: iceoryx2's defaults (`iox2_`,
+/// `/tmp/iceoryx2/`). A letters, digits, `-` and `_` value of at most 32 characters.
+pub const IPC_PREFIX_ENV: &str = "YANA_IPC_PREFIX";
+
+/// The iceoryx2 configuration of this process: the defaults, or the files of
+/// [`IPC_PREFIX_ENV`].
+pub fn config() -> Result<Config, IpcError> {
+    config_with_prefix(std::env::var(IPC_PREFIX_ENV).ok().as_deref())
+}
+
+/// The iceoryx2 configuration of the files of prefix `p` (see [`IPC_PREFIX_ENV`]), or the
+/// defaults.
+pub fn config_with_prefix(p: Option<&str>) -> Result<Config, IpcError> {
+    let mut c = Config::global_config().clone();
+    if let Some(p) = p {
+        let bad = |message: String| IpcError::Name { name: format!("{IPC_PREFIX_ENV}={p}"), message };
+        if p.is_empty() || p.len() > 32 || !p.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_') {
+            return Err(bad("must be 1 to 32 letters, digits, '-' or '_'".into()));
+        }
+        c.global.prefix = FileName::new(format!("iox2_{p}_").as_bytes()).map_err(|e| bad(format!("{e:?}")))?;
+        c.global.set_root_path(&Path::new(format!("/tmp/iceoryx2-{p}/").as_bytes()).map_err(|e| bad(format!("{e:?}")))?);
+    }
+    Ok(c)
+}
+
 /// A node for this process, named after its role (e.g. `actor-3`). Termination requests
 /// (SIGINT, SIGTERM) are caught by iceoryx2 and reported by [`Node::wait`], so that every
 /// process can shut down cleanly and remove its shared memory.
 pub fn node(role: &str) -> Result<Node<Ipc>, IpcError> {
+    node_in(role, &config()?)
+}
+
+/// A node for this process with the iceoryx2 configuration `config` (a test's own files).
+pub fn node_in(role: &str, config: &Config) -> Result<Node<Ipc>, IpcError> {
     let name = NodeName::new(role).map_err(|e| IpcError::Name { name: role.into(), message: format!("{e:?}") })?;
     NodeBuilder::new()
+        .config(config)
         .name(&name)
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<Ipc>()
@@ -445,7 +479,7 @@ impl RunServices {
 /// machine: what a process killed with SIGKILL left behind. Returns how many were cleaned.
 pub fn clean_dead_nodes() -> Result<usize, IpcError> {
     let mut dead = Vec::new();
-    Node::<Ipc>::list(Config::global_config(), |state| {
+    Node::<Ipc>::list(&config()?, |state| {
         if let NodeState::Dead(view) = state {
             dead.push(view);
         }

@@ -5,8 +5,9 @@
 //! is a function of the seed and `i` alone ([`Target::case`]): random bytes, truncations at
 //! every length class, single- and multi-byte mutations, length fields set huge, splices of
 //! tokens; with a checksum repaired or not. [`run`] feeds [`fuzz_cases`] of them to a check,
-//! and when a check fails or panics, names the case (its index, kind and first bytes) and how
-//! to rerun just it (`YANA_FUZZ_CASE=i`).
+//! and when a check fails or panics, names the case (its index, kind and first bytes), keeps
+//! its bytes in a file under the temporary directory, and says how to rerun just it
+//! (`YANA_FUZZ_CASE=i`).
 //!
 //! [`PeakAlloc`] is a global allocator that records the largest single allocation of each
 //! thread, so a check can assert that no length read from the input was allocated before it
@@ -296,10 +297,19 @@ impl Drop for Reporter<'_> {
     }
 }
 
+/// Says which case failed, and keeps its bytes in a file (a valid input that is not the same
+/// in every process, a checkpoint with burn's random parameter ids, say, makes the file the
+/// only exact copy).
 fn describe(name: &str, seed: u64, index: usize, case: &Case) -> String {
     let head: String = case.bytes.iter().take(96).map(|b| format!("{b:02x}")).collect();
+    let file: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect();
+    let saved = std::env::temp_dir().join(format!("yana-fuzz-failed-{file}-{index}.bin"));
+    let kept = match std::fs::write(&saved, &case.bytes) {
+        Ok(()) => format!("input kept in {}", saved.display()),
+        Err(e) => format!("input not kept: {e}"),
+    };
     format!(
-        "fuzz {name}: case {index} of seed {seed:#x} ({}, {} bytes, starting {head}); rerun it alone with YANA_FUZZ_CASE={index}",
+        "fuzz {name}: case {index} of seed {seed:#x} ({}, {} bytes, starting {head}; {kept}); rerun it alone with YANA_FUZZ_CASE={index}",
         case.kind,
         case.bytes.len()
     )
@@ -413,5 +423,22 @@ mod tests {
         // The first cases of the truncation kind cut at every length.
         let cuts: Vec<usize> = (0..t.valid.len()).map(|k| t.case(7, 8 * k + 1).bytes.len()).collect();
         assert_eq!(cuts, (0..t.valid.len()).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_failing_case_is_named_and_kept() {
+        let t = Target { valid: b"0123456789".to_vec(), boundaries: vec![], length_fields: vec![], tokens: vec![], text: false, repair: None, repair_one_in: 1 };
+        let mut n = 0;
+        let failed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            run_n("self test", &t, 1, 10, |_| usize::MAX, |_| {
+                n += 1;
+                if n == 4 { Err("broken".into()) } else { Ok(false) }
+            })
+        }));
+        let message = *failed.expect_err("case 3 fails").downcast::<String>().expect("a message");
+        assert!(message.contains("case 3 of seed 0x1") && message.contains("broken"), "{message}");
+        let kept = std::env::temp_dir().join("yana-fuzz-failed-self-test-3.bin");
+        assert_eq!(std::fs::read(&kept).expect("kept"), t.case(1, 3).bytes);
+        std::fs::remove_file(kept).expect("clean");
     }
 }

@@ -7,40 +7,98 @@ use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::{Mutex, MutexGuard};
 
-/// The tests that start whole runs compare the machine's shared-memory files before and after,
-/// so they must not overlap: each holds this lock while it runs.
+/// The tests that start whole runs share two cores: they run one at a time, each holding
+/// this lock (their shared memory is apart, [`IpcFiles`]).
 pub fn exclusive() -> MutexGuard<'static, ()> {
     static LOCK: Mutex<()> = Mutex::new(());
     LOCK.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-/// Every iceoryx2 file on this machine: `/dev/shm/iox2_*` and everything under
-/// `/tmp/iceoryx2`. iceoryx2's machine-wide node counter (`*.global_mgmt`) is left out: it is
-/// persistent by design and shared by every iceoryx2 process.
-pub fn iceoryx_files() -> BTreeSet<String> {
-    let mut out = BTreeSet::new();
-    if let Ok(rd) = std::fs::read_dir("/dev/shm") {
-        for e in rd.flatten() {
-            let n = e.file_name().to_string_lossy().into_owned();
-            if n.starts_with("iox2_") && !n.ends_with(".global_mgmt") {
-                out.insert(format!("/dev/shm/{n}"));
-            }
-        }
+/// The iceoryx2 files of one test: every process the test starts gets the prefix
+/// (`YANA_IPC_PREFIX`), so the test sees exactly its own shared memory, never another test's
+/// or another program's, and can check that none is left behind. Its files are removed when it
+/// is dropped.
+#[derive(Debug)]
+pub struct IpcFiles {
+    /// The prefix (`/dev/shm/iox2_<prefix>_*`, `/tmp/iceoryx2-<prefix>/`).
+    pub prefix: String,
+}
+
+impl IpcFiles {
+    /// A prefix of this test process and `tag`, with no files yet.
+    pub fn new(tag: &str) -> Self {
+        let tag: String = tag.chars().filter(|c| c.is_ascii_alphanumeric()).take(16).collect();
+        let files = Self { prefix: format!("t{}{tag}", std::process::id()) };
+        files.remove();
+        files
     }
-    fn walk(p: &Path, out: &mut BTreeSet<String>) {
-        if let Ok(rd) = std::fs::read_dir(p) {
+
+    /// `program` with this test's prefix in its environment.
+    pub fn command(&self, program: impl AsRef<std::ffi::OsStr>) -> std::process::Command {
+        let mut c = std::process::Command::new(program);
+        c.env(yana_shared::ipc::IPC_PREFIX_ENV, &self.prefix);
+        c
+    }
+
+    /// The iceoryx2 configuration of these files, for a node in the test process itself.
+    pub fn config(&self) -> iceoryx2::prelude::Config {
+        yana_shared::ipc::config_with_prefix(Some(&self.prefix)).expect("prefix")
+    }
+
+    fn root(&self) -> std::path::PathBuf {
+        std::path::PathBuf::from(format!("/tmp/iceoryx2-{}", self.prefix))
+    }
+
+    /// Every file of this prefix, except iceoryx2's node counter (`*.global_mgmt`, persistent
+    /// by design).
+    pub fn files(&self) -> BTreeSet<String> {
+        let mut out = BTreeSet::new();
+        let shm = format!("iox2_{}_", self.prefix);
+        if let Ok(rd) = std::fs::read_dir("/dev/shm") {
             for e in rd.flatten() {
-                let path = e.path();
-                if path.is_dir() {
-                    walk(&path, out);
-                } else {
-                    out.insert(path.display().to_string());
+                let n = e.file_name().to_string_lossy().into_owned();
+                if n.starts_with(&shm) && !n.ends_with(".global_mgmt") {
+                    out.insert(format!("/dev/shm/{n}"));
                 }
             }
         }
+        fn walk(p: &Path, out: &mut BTreeSet<String>) {
+            if let Ok(rd) = std::fs::read_dir(p) {
+                for e in rd.flatten() {
+                    let path = e.path();
+                    if path.is_dir() {
+                        walk(&path, out);
+                    } else {
+                        out.insert(path.display().to_string());
+                    }
+                }
+            }
+        }
+        walk(&self.root(), &mut out);
+        out
     }
-    walk(Path::new("/tmp/iceoryx2"), &mut out);
-    out
+
+    /// Fails the test if any file of this prefix is left.
+    pub fn assert_none_left(&self) {
+        let left = self.files();
+        assert!(left.is_empty(), "shared-memory files left behind: {left:?}");
+    }
+
+    fn remove(&self) {
+        let _ = std::fs::remove_dir_all(self.root());
+        let shm = format!("iox2_{}_", self.prefix);
+        for e in std::fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
+            if e.file_name().to_string_lossy().starts_with(&shm) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+impl Drop for IpcFiles {
+    fn drop(&mut self) {
+        self.remove();
+    }
 }
 
 /// A fresh, empty directory under the system's temp dir.

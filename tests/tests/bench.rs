@@ -1,15 +1,14 @@
 //! `launcher bench --quick`: every part runs, the CSV is well-formed, nothing is left in
 //! shared memory. (No time is asserted: speed is reported by the full bench, not tested.)
 
-use std::process::Command;
-use yana_tests::{exclusive, iceoryx_files, temp_dir};
+use yana_tests::{IpcFiles, exclusive, temp_dir};
 
 #[test]
 fn bench_quick_mode_writes_a_well_formed_csv_and_plot() {
     let _lock = exclusive();
-    let before = iceoryx_files();
     let out = temp_dir("bench");
-    let run = Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+    let ipc = IpcFiles::new("bench");
+    let run = ipc.command(env!("CARGO_BIN_EXE_yana-test-launcher"))
         .args(["bench", "--quick", "--e2e-seconds", "2", "--out"])
         .arg(&out)
         .output()
@@ -20,7 +19,6 @@ fn bench_quick_mode_writes_a_well_formed_csv_and_plot() {
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     let table = String::from_utf8_lossy(&run.stdout);
     assert!(table.contains("| transport_transitions_per_s_1pub |"), "{table}");
-    let leaked: Vec<_> = iceoryx_files().difference(&before).cloned().collect();
-    assert!(leaked.is_empty(), "left behind: {leaked:?}");
+    ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&out);
 }

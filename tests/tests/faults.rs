@@ -7,10 +7,10 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
 use yana_shared::run::RunPaths;
-use yana_tests::{exclusive, iceoryx_files, read_csv, temp_dir};
+use yana_tests::{IpcFiles, exclusive, read_csv, temp_dir};
 
-fn launcher() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+fn launcher(ipc: &IpcFiles) -> Command {
+    ipc.command(env!("CARGO_BIN_EXE_yana-test-launcher"))
 }
 
 /// A small budget: epochs of 400 scene steps, weights every 20 updates, quick hang detection.
@@ -22,8 +22,8 @@ const SMALL: [&str; 10] = [
     "--set", "runner.replay_checkpoint_every_epochs=1",
 ];
 
-fn start(dir: &std::path::Path, steps: u64, extra: &[&str]) -> Child {
-    launcher()
+fn start(ipc: &IpcFiles, dir: &std::path::Path, steps: u64, extra: &[&str]) -> Child {
+    launcher(ipc)
         .args(["--actors", "2", "--steps", &steps.to_string(), "--quiet", "--run-dir"])
         .arg(dir)
         .args(SMALL)
@@ -59,12 +59,6 @@ fn finish(child: Child) -> (Output, String) {
     (out, log)
 }
 
-fn assert_no_leak(before: &std::collections::BTreeSet<String>) {
-    let after = iceoryx_files();
-    let leaked: Vec<_> = after.difference(before).collect();
-    assert!(leaked.is_empty(), "left behind: {leaked:?}");
-}
-
 fn counts(paths: &RunPaths) -> Vec<(u64, u64, u64, u64)> {
     read_csv(&paths.counts())
         .iter()
@@ -79,10 +73,10 @@ fn final_updates(paths: &RunPaths) -> u64 {
 #[test]
 fn actor_killed_with_sigkill_is_restarted_and_the_run_completes_with_counts() {
     let _lock = exclusive();
-    let before = iceoryx_files();
     let dir = temp_dir("kill-actor");
+    let ipc = IpcFiles::new("kill-actor");
     let paths = RunPaths::new(&dir);
-    let child = start(&dir, 1200, &[]);
+    let child = start(&ipc, &dir, 1200, &[]);
     let pid = child.id();
     wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
     let actor = child_pid(pid, "--actor-id 0").expect("actor 0 runs");
@@ -100,17 +94,17 @@ fn actor_killed_with_sigkill_is_restarted_and_the_run_completes_with_counts() {
     assert_eq!(a0["lost"].parse::<u64>().expect("lost"), sent - received);
     let total: u64 = counts(&paths).iter().map(|c| c.1).sum();
     assert!(total >= 1200, "{total}");
-    assert_no_leak(&before);
+    ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
-fn learner_killed_with_sigkill_restarts_from_its_checkpoint_and_replay_and_the_run_completes() {
+fn learner_killed_with_sigkill_restarts_from_its_checkpoint_and_journal_and_loses_nothing() {
     let _lock = exclusive();
-    let before = iceoryx_files();
     let dir = temp_dir("kill-learner");
+    let ipc = IpcFiles::new("kill-learner");
     let paths = RunPaths::new(&dir);
-    let child = start(&dir, 1600, &[]);
+    let child = start(&ipc, &dir, 1600, &[]);
     let pid = child.id();
     wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
     std::thread::sleep(Duration::from_millis(1500));
@@ -125,6 +119,8 @@ fn learner_killed_with_sigkill_restarts_from_its_checkpoint_and_replay_and_the_r
     let at: u64 = resumed.split(" at ").nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse().ok()).expect("steps");
     assert!(at >= 400, "{resumed}");
     assert!(llog.contains("restored") && llog.contains("transitions into replay"), "{llog}");
+    // ... and the journal gave it what arrived after the checkpoint.
+    assert!(llog.contains("replay journal:") && llog.contains("taken into counts"), "{llog}");
     // Both actors said hello again and their transitions were counted by the new learner.
     for i in 0..2 {
         let alog = std::fs::read_to_string(dir.join(format!("logs/actor-{i}.log"))).expect("actor log");
@@ -133,24 +129,25 @@ fn learner_killed_with_sigkill_restarts_from_its_checkpoint_and_replay_and_the_r
     let cfg = RunConfig::load(&paths.config()).expect("config");
     let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");
     assert!(td3.updates() >= at.saturating_sub(600) && td3.updates() == final_updates(&paths), "{}", td3.updates());
-    let state = std::fs::read_to_string(paths.checkpoint().with_file_name("learner_state.toml")).expect("state");
-    let inserted: u64 = state.lines().find_map(|l| l.strip_prefix("inserted = ")).and_then(|v| v.parse().ok()).expect("inserted");
-    assert!(inserted >= 1600, "{state}");
+    let state = yana_learner::worker::saved_state(&paths).expect("learner state");
+    assert!(state.inserted >= 1600, "{state:?}");
+    // Nothing was lost: what the actors had in flight to the dead learner they sent again,
+    // and what it had taken was in its journal.
     for (sent, received, _, lost) in counts(&paths) {
-        assert!(received > 0 && sent >= received && lost == sent - received, "{sent} {received} {lost}");
+        assert!(received > 0 && sent == received && lost == 0, "sent {sent}, received {received}, lost {lost}");
     }
-    assert_no_leak(&before);
+    ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn non_finite_losses_stop_the_learner_keep_the_good_checkpoint_and_fail_the_run() {
     let _lock = exclusive();
-    let before = iceoryx_files();
     let dir = temp_dir("nan");
+    let ipc = IpcFiles::new("nan");
     let paths = RunPaths::new(&dir);
     // A learning rate this large makes the weights infinite within a few updates.
-    let out = launcher()
+    let out = launcher(&ipc)
         .args(["--actors", "1", "--steps", "2000", "--quiet", "--run-dir"])
         .arg(&dir)
         .args(SMALL)
@@ -167,17 +164,17 @@ fn non_finite_losses_stop_the_learner_keep_the_good_checkpoint_and_fail_the_run(
         let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("loads");
         assert!(td3.is_finite());
     }
-    assert_no_leak(&before);
+    ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn hung_actor_is_killed_after_the_heartbeat_timeout_and_restarted() {
     let _lock = exclusive();
-    let before = iceoryx_files();
     let dir = temp_dir("hang");
+    let ipc = IpcFiles::new("hang");
     let paths = RunPaths::new(&dir);
-    let child = start(&dir, 1200, &["--set", "runner.heartbeat_timeout_s=3"]);
+    let child = start(&ipc, &dir, 1200, &["--set", "runner.heartbeat_timeout_s=3"]);
     let pid = child.id();
     wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
     let actor = child_pid(pid, "--actor-id 1").expect("actor 1 runs");
@@ -185,17 +182,17 @@ fn hung_actor_is_killed_after_the_heartbeat_timeout_and_restarted() {
     let (out, log) = finish(child);
     assert!(out.status.success(), "launcher after a hung actor:\n{log}");
     assert!(log.contains("actor-1 sent no heartbeat") && log.contains("actor-1 exited with signal: 9"), "{log}");
-    assert_no_leak(&before);
+    ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn launcher_killed_with_sigkill_leaves_files_the_next_start_removes_and_resume_continues() {
     let _lock = exclusive();
-    let before = iceoryx_files();
     let dir = temp_dir("kill-launcher");
+    let ipc = IpcFiles::new("kill-launcher");
     let paths = RunPaths::new(&dir);
-    let child = start(&dir, 1200, &[]);
+    let child = start(&ipc, &dir, 1200, &[]);
     wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
     let pid = child.id();
     let kids: Vec<u32> = ["learner", "evaluator", "--actor-id 0", "--actor-id 1"].iter().filter_map(|r| child_pid(pid, r)).collect();
@@ -206,7 +203,7 @@ fn launcher_killed_with_sigkill_leaves_files_the_next_start_removes_and_resume_c
     wait_until("the orphaned children to stop", Duration::from_secs(60), || kids.iter().all(|k| !std::path::Path::new(&format!("/proc/{k}")).exists() || std::fs::read_to_string(format!("/proc/{k}/stat")).map(|s| s.contains(") Z")).unwrap_or(true)));
     // Its files stay behind until some iceoryx2 process cleans dead nodes: the resumed
     // launcher does at start (or any other process creating a node on this machine, first).
-    let resumed = launcher().arg("--resume").arg(&dir).arg("--quiet").output().expect("resume runs");
+    let resumed = launcher(&ipc).arg("--resume").arg(&dir).arg("--quiet").output().expect("resume runs");
     let log = String::from_utf8_lossy(&resumed.stderr);
     assert!(resumed.status.success(), "resume:\n{log}");
     assert!(log.contains("(resumed)"), "{log}");
@@ -214,17 +211,17 @@ fn launcher_killed_with_sigkill_leaves_files_the_next_start_removes_and_resume_c
     assert!(llog.contains("resumed from"), "{llog}");
     let total: u64 = counts(&paths).iter().map(|c| c.1).sum();
     assert!(total >= 400, "{total}");
-    assert_no_leak(&before);
+    ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn restart_limit_stops_the_run_with_a_clear_error() {
     let _lock = exclusive();
-    let before = iceoryx_files();
     let dir = temp_dir("restart-limit");
+    let ipc = IpcFiles::new("restart-limit");
     let paths = RunPaths::new(&dir);
-    let child = start(&dir, 1_000_000, &["--set", "runner.max_restarts=1"]);
+    let child = start(&ipc, &dir, 1_000_000, &["--set", "runner.max_restarts=1"]);
     let pid = child.id();
     wait_until("training under way", Duration::from_secs(120), || paths.metrics().exists());
     for _ in 0..2 {
@@ -243,7 +240,7 @@ fn restart_limit_stops_the_run_with_a_clear_error() {
     let (out, log) = finish(child);
     assert!(!out.status.success(), "{log}");
     assert!(log.contains("actor-0 failed") && log.contains("runner.max_restarts"), "{log}");
-    assert_no_leak(&before);
+    ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -251,14 +248,14 @@ fn restart_limit_stops_the_run_with_a_clear_error() {
 fn bad_transitions_are_rejected_and_counted_and_shared_memory_is_owner_only() {
     use std::os::unix::fs::PermissionsExt;
     let _lock = exclusive();
-    let before = iceoryx_files();
     let dir = temp_dir("bad-msg");
+    let ipc = IpcFiles::new("bad-msg");
     let paths = RunPaths::new(&dir);
-    let child = start(&dir, 1200, &[]);
+    let child = start(&ipc, &dir, 1200, &[]);
     let pid = child.id();
     wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
     // Every file of the run is readable and writable by its owner only.
-    for f in iceoryx_files().difference(&before) {
+    for f in &ipc.files() {
         if let Ok(m) = std::fs::metadata(f) {
             assert_eq!(m.permissions().mode() & 0o077, 0, "{f} is accessible to others: {:o}", m.permissions().mode());
         }
@@ -284,7 +281,7 @@ fn bad_transitions_are_rejected_and_counted_and_shared_memory_is_owner_only() {
     // Publish bad transitions on the run's service, as a rogue or broken actor would.
     let run_id = std::fs::read_to_string(paths.run_id()).expect("run id");
     yana_shared::ipc::quiet_logs();
-    let node = yana_shared::ipc::node("faults-test").expect("node");
+    let node = yana_shared::ipc::node_in("faults-test", &ipc.config()).expect("node");
     let svc = yana_shared::ipc::transitions(&node, &run_id).expect("service");
     let publisher = yana_shared::ipc::transition_publisher(&svc).expect("publisher");
     let mut nan = yana_shared::state::SceneTransition::default();
@@ -311,12 +308,13 @@ fn bad_transitions_are_rejected_and_counted_and_shared_memory_is_owner_only() {
     assert_eq!((row["received"].as_str(), row["rejected"].as_str(), row["duplicates"].as_str()), ("3", "3", "1"), "{row:?}");
     let rejected = read_csv(&paths.metrics()).into_iter().rev().find(|r| r["name"] == "counts/rejected").expect("counts/rejected");
     assert_eq!(rejected["value"], "3");
-    assert_no_leak(&before);
+    ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 fn refused(args: &[&str], needles: &[&str]) {
-    let out = launcher().args(args).output().expect("launcher runs");
+    let ipc = IpcFiles::new("refused");
+    let out = launcher(&ipc).args(args).output().expect("launcher runs");
     let log = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{args:?} must fail:\n{log}");
     assert!(!log.contains("panicked"), "{args:?} panicked:\n{log}");
@@ -345,6 +343,13 @@ fn bad_configs_are_clear_errors_naming_the_file_or_flag_and_the_field() {
     refused(&["--actors", "0"], &["runner.actors"]);
     refused(&["--set", "sim.robots=9"], &["sim.robots"]);
     refused(&["--set", "runner.restart_window_s=0"], &["runner.restart_window_s"]);
+    refused(&["--set", "runner.heartbeat_timeout_s=inf"], &["runner.heartbeat_timeout_s", "finite"]);
+    refused(&["--set", "td3.tau=nan"], &["td3.tau", "finite"]);
+    // A run directory that holds a run already: --resume it, or choose another.
+    let old = dir.join("old-run");
+    std::fs::create_dir_all(&old).expect("mkdir");
+    std::fs::write(old.join("config.toml"), RunConfig::default().to_toml()).expect("config");
+    refused(&["--steps", "10", "--run-dir", &old.display().to_string()], &["--run-dir", "holds a run already", "--resume"]);
     refused(&["--resume", "/nonexistent/run"], &["--resume", "/nonexistent/run/config.toml"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -398,7 +403,7 @@ fn bad_scenarios_and_model_files_are_clear_errors() {
     let overlap = scen("overlap", &format!("name = \"o\"\n{}{}", robot([0.0, 0.0], [3.0, 3.0]), robot([0.1, 0.0], [-3.0, -3.0])));
     refused(&["eval", "--model", &m, "--scenarios", &overlap, "--robots", "2", "--repeats", "1"], &["s.toml", "robots[1]", "start", "overlaps"]);
     let inside = scen("inside", &format!("name = \"i\"\n{}[[obstacles]]\nkind = \"cylinder\"\ncenter = [0.0, 0.0]\nradius = 0.5\n", robot([0.0, 0.0], [3.0, 3.0])));
-    let out = launcher().args(["eval", "--model", &m, "--scenarios", &inside, "--robots", "1", "--repeats", "1"]).output().expect("runs");
+    let out = launcher(&IpcFiles::new("inside")).args(["eval", "--model", &m, "--scenarios", &inside, "--robots", "1", "--repeats", "1"]).output().expect("runs");
     let log = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && log.contains("s.toml") && (log.contains("obstacles[0]") || log.contains("obstacles")), "{log}");
     let outside = scen("outside", &format!("name = \"g\"\n{}", robot([0.0, 0.0], [30.0, 0.0])));

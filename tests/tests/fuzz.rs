@@ -8,6 +8,7 @@
 //! usable (it validates, re-serialises to itself, lays out).
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 use std::time::Instant;
 
 use burn::tensor::Device;
@@ -79,6 +80,23 @@ fn repair_crc(b: &mut Vec<u8>) {
     }
 }
 
+/// The checkpoint of fresh networks of the default config and seed 1, made once for both
+/// checkpoint tests before either loads anything: loading seeds the device's generator too,
+/// and the weights must not depend on the tests' interleaving. (burn draws parameter ids
+/// from the OS, so the file still differs between processes in those bytes: a failing case
+/// is kept in a file, see [`fuzz::run`].)
+fn valid_checkpoint() -> &'static [u8] {
+    static BYTES: OnceLock<Vec<u8>> = OnceLock::new();
+    BYTES.get_or_init(|| {
+        let dir = scratch("ckpt-valid");
+        let path = dir.join("valid.ckpt");
+        checkpoint::save(&Td3::new(Td3Config::default(), 1, &Device::flex()), &path).expect("save");
+        let bytes = std::fs::read(&path).expect("read");
+        std::fs::remove_dir_all(&dir).expect("clean");
+        bytes
+    })
+}
+
 /// The parts of a checkpoint file, as [`checkpoint::save`] lays them out.
 fn parts(file: &[u8]) -> Vec<&[u8]> {
     let mut at = CKPT_HEADER;
@@ -144,7 +162,8 @@ fn check_checkpoint(path: &Path, name: &str, cfg: &Td3Config, bytes: &[u8], deep
         (_, Ok(td3)) if verified.is_ok() => {
             if td3.is_finite() { Ok(true) } else { Err("a checkpoint loaded with non-finite weights".into()) }
         }
-        (Ok(()), Err(CheckpointError::Record { .. })) => names(loaded.as_ref().err().expect("error"), name),
+        // What only building the networks can find.
+        (Ok(()), Err(e @ (CheckpointError::Record { .. } | CheckpointError::NonFinite { .. }))) => names(e, name),
         (Err(v), Err(l)) if v.to_string() == l.to_string() => match l {
             CheckpointError::Io { .. } => Err(format!("damage reported as an I/O error: {l}")),
             _ => names(l, name),
@@ -161,21 +180,19 @@ fn checkpoint_loader_with_parts_cut_to_their_metadata() {
     let start = Instant::now();
     let dir = scratch("ckpt-small");
     let cfg = Td3Config::default();
-    let real_path = dir.join("real.ckpt");
-    checkpoint::save(&Td3::new(cfg.clone(), 1, &Device::flex()), &real_path).expect("save");
-    let real = std::fs::read(&real_path).expect("read");
-    let cut: Vec<&[u8]> = parts(&real)
+    let real = valid_checkpoint();
+    let cut: Vec<&[u8]> = parts(real)
         .into_iter()
         .map(|p| {
             let meta = u32::from_le_bytes(p[6..10].try_into().expect("4 bytes")) as usize;
             &p[..(10 + meta + 16).min(p.len())]
         })
         .collect();
-    let small = framed(&real, &cut);
+    let small = framed(real, &cut);
     let (boundaries, length_fields) = ckpt_structure(&small);
     let repair = repair_crc;
-    // Every case that gets past the framing builds the networks (a few ms): one in four.
-    let target = Target { valid: small, boundaries, length_fields, tokens: vec![], text: false, repair: Some(&repair), repair_one_in: 4 };
+    // Every case that gets past the framing builds the networks (a few ms): one in three.
+    let target = Target { valid: small, boundaries, length_fields, tokens: vec![], text: false, repair: Some(&repair), repair_one_in: 3 };
     let path = dir.join("fuzzed-small.ckpt");
     let mut deep = 0;
     let stats = fuzz::run("checkpoint (parts cut)", &target, 0xc4_0001, within, |b| check_checkpoint(&path, "fuzzed-small.ckpt", &cfg, b, &mut deep));
@@ -192,12 +209,10 @@ fn checkpoint_loader_with_whole_parts() {
     let start = Instant::now();
     let dir = scratch("ckpt-real");
     let cfg = Td3Config::default();
-    let real_path = dir.join("real.ckpt");
-    checkpoint::save(&Td3::new(cfg.clone(), 1, &Device::flex()), &real_path).expect("save");
-    let real = std::fs::read(&real_path).expect("read");
-    let (boundaries, length_fields) = ckpt_structure(&real);
+    let real = valid_checkpoint();
+    let (boundaries, length_fields) = ckpt_structure(real);
     let repair = repair_crc;
-    let target = Target { valid: real, boundaries, length_fields, tokens: vec![], text: false, repair: Some(&repair), repair_one_in: 2 };
+    let target = Target { valid: real.to_vec(), boundaries, length_fields, tokens: vec![], text: false, repair: Some(&repair), repair_one_in: 2 };
     let path = dir.join("fuzzed-real.ckpt");
     let mut deep = 0;
     let stats = fuzz::run_n("checkpoint (whole)", &target, 0xc4_0002, fuzz::fuzz_cases() / 10, within, |b| check_checkpoint(&path, "fuzzed-real.ckpt", &cfg, b, &mut deep));

@@ -4,10 +4,10 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
 use yana_shared::run::RunPaths;
-use yana_tests::{exclusive, iceoryx_files, read_csv, temp_dir};
+use yana_tests::{IpcFiles, exclusive, read_csv, temp_dir};
 
-fn launcher() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+fn launcher(ipc: &IpcFiles) -> Command {
+    ipc.command(env!("CARGO_BIN_EXE_yana-test-launcher"))
 }
 
 /// A small budget: 3 epochs of 400 scene steps, weights every 20 updates.
@@ -21,9 +21,9 @@ const SMALL: [&str; 8] = [
 #[test]
 fn two_actors_train_end_to_end_and_every_transition_arrives() {
     let _lock = exclusive();
-    let before = iceoryx_files();
     let dir = temp_dir("e2e");
-    let out = launcher()
+    let ipc = IpcFiles::new("e2e");
+    let out = launcher(&ipc)
         .args(["--actors", "2", "--steps", "1200", "--quiet", "--run-dir"])
         .arg(&dir)
         .args(SMALL)
@@ -68,24 +68,22 @@ fn two_actors_train_end_to_end_and_every_transition_arrives() {
     // The latest actor exports as a model that `launcher eval` loads, and it is the
     // checkpoint's own actor, byte for byte.
     let latest = dir.join("latest");
-    let out = launcher().args(["export-model", "--run-dir"]).arg(&dir).arg("--out").arg(&latest).output().expect("export runs");
+    let out = launcher(&ipc).args(["export-model", "--run-dir"]).arg(&dir).arg("--out").arg(&latest).output().expect("export runs");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_eq!(std::fs::read(latest.join("actor.bpk")).expect("exported"), td3.actor_weights_bytes().expect("bytes"));
     yana_launcher::eval::Model::load(&latest.display().to_string()).expect("eval loads the export");
 
     // No shared memory of the run is left behind.
-    let after = iceoryx_files();
-    let leaked: Vec<_> = after.difference(&before).collect();
-    assert!(leaked.is_empty(), "left behind: {leaked:?}");
+    ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn sigint_stops_the_run_with_a_loadable_checkpoint_and_no_shared_memory() {
     let _lock = exclusive();
-    let before = iceoryx_files();
     let dir = temp_dir("sigint");
-    let child = launcher()
+    let ipc = IpcFiles::new("sigint");
+    let child = launcher(&ipc)
         .args(["--actors", "2", "--steps", "1000000", "--quiet", "--run-dir"])
         .arg(&dir)
         .args(SMALL)
@@ -112,8 +110,6 @@ fn sigint_stops_the_run_with_a_loadable_checkpoint_and_no_shared_memory() {
     assert!(td3.updates() > 0);
     let state = std::fs::read_to_string(paths.checkpoint().with_file_name("learner_state.toml")).expect("learner state");
     assert!(state.contains("inserted = "), "{state}");
-    let after = iceoryx_files();
-    let leaked: Vec<_> = after.difference(&before).collect();
-    assert!(leaked.is_empty(), "left behind: {leaked:?}");
+    ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -35,7 +35,7 @@ const JOIN_TIMEOUT: Duration = Duration::from_secs(10);
 pub fn run(args: &GatewayArgs, stop: &Arc<AtomicBool>) -> Result<()> {
     ipc::quiet_logs();
     // The launcher joined already; the link may have gone since, so wait for it however long.
-    let session = connect(&args.endpoint, Instant::now() + Duration::from_secs(365 * 86400), stop)?;
+    let session = connect(&args.endpoint, &super::Security::of(args.tls.as_ref()), Instant::now() + Duration::from_secs(365 * 86400), stop)?;
     let request = JoinRequest { host: args.host.clone(), launch: args.launch, actors: args.actors, run_id: Some(args.run_id.clone()) };
     join(&session, &args.endpoint, &request, JOIN_TIMEOUT)?;
     let keys = Keys::new(&args.run_id);

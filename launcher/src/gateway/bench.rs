@@ -30,7 +30,7 @@ const RUN: &str = "bench";
 
 /// The publisher process: connects, waits until the receiver's subscriber matches, sends.
 pub fn publisher(a: &ZenohPublisherArgs, template: SceneTransition) -> Result<()> {
-    let session = zenoh::open(zenoh_config(Side::Actors, &a.endpoint, Duration::from_secs(10))?).wait().map_err(|e| anyhow!("connect {}: {e}", a.endpoint))?;
+    let session = zenoh::open(zenoh_config(Side::Actors, &a.endpoint, Duration::from_secs(10), &super::Security::Insecure)?).wait().map_err(|e| anyhow!("connect {}: {e}", a.endpoint))?;
     let key = Keys::new(RUN).up("pub");
     let publisher = session.declare_publisher(key).congestion_control(CongestionControl::Block).wait().map_err(|e| anyhow!("{e}"))?;
     let deadline = Instant::now() + Duration::from_secs(30);
@@ -65,7 +65,7 @@ pub fn publisher(a: &ZenohPublisherArgs, template: SceneTransition) -> Result<()
 pub fn transport(count: u64) -> Result<(f64, f64)> {
     let port = std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).context("find a free port")?.port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let session = zenoh::open(zenoh_config(Side::Learner, &endpoint, Duration::ZERO)?).wait().map_err(|e| anyhow!("listen {endpoint}: {e}"))?;
+    let session = zenoh::open(zenoh_config(Side::Learner, &endpoint, Duration::ZERO, &super::Security::Insecure)?).wait().map_err(|e| anyhow!("listen {endpoint}: {e}"))?;
     let sub = session.declare_subscriber(Keys::new(RUN).up_all()).wait().map_err(|e| anyhow!("{e}"))?;
     let exe = std::env::current_exe().context("own executable")?;
     let mut child = Command::new(exe)

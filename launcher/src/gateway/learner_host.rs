@@ -23,8 +23,19 @@ use zenoh::sample::SampleKind;
 
 /// Longest a wait lasts before a loop looks at its stop flag again.
 const SLICE: Duration = Duration::from_millis(50);
-/// Tests only: the learner host's gateway drops every Nth transitions frame that arrives.
+/// Tests only (the `fault-injection` feature, which the test suite's launcher enables and a
+/// release build of `launcher` does not): the learner host's gateway drops every Nth
+/// transitions frame that arrives.
+#[cfg(feature = "fault-injection")]
 pub const DROP_FRAMES_ENV: &str = "YANA_FAULT_DROP_FRAMES";
+
+/// Every how many frames of transitions the gateway drops, if fault injection asks it to.
+fn drop_every() -> Option<u64> {
+    #[cfg(feature = "fault-injection")]
+    return std::env::var(DROP_FRAMES_ENV).ok().and_then(|v| v.parse().ok()).filter(|&n| n > 0);
+    #[cfg(not(feature = "fault-injection"))]
+    None
+}
 
 /// Runs the learner host's gateway until `stop`.
 pub fn run(args: &GatewayArgs, stop: &Arc<AtomicBool>) -> Result<()> {
@@ -33,7 +44,7 @@ pub fn run(args: &GatewayArgs, stop: &Arc<AtomicBool>) -> Result<()> {
     let config_toml = std::fs::read_to_string(paths.config()).with_context(|| format!("cannot read {}", paths.config().display()))?;
     let hosts_path = args.run_dir.join("hosts.toml");
     let hosts = Hosts::load(&hosts_path, args.actors)?;
-    let cfg = zenoh_config(Side::Learner, &args.endpoint, Duration::ZERO)?;
+    let cfg = zenoh_config(Side::Learner, &args.endpoint, Duration::ZERO, &super::Security::of(args.tls.as_ref()))?;
     let session = zenoh::open(cfg).wait().map_err(|e| anyhow!("cannot listen on {}: {e}", args.endpoint))?;
     eprintln!("gateway: run {} listening on {} for actor hosts", args.run_id, args.endpoint);
     let keys = Keys::new(&args.run_id);
@@ -61,14 +72,14 @@ fn up_loop(session: &zenoh::Session, keys: &Keys, run_id: &str, stop: &AtomicBoo
     let mut refused = 0u64;
     // Fault injection for the tests (docs/FAULTS.md): drop every Nth transitions frame, as a
     // link that breaks would, to exercise the actor hosts' resends.
-    let drop_every: Option<u64> = std::env::var(DROP_FRAMES_ENV).ok().and_then(|v| v.parse().ok()).filter(|&n| n > 0);
+    let drop_every = drop_every();
     let mut frames = 0u64;
     while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
         let Some(sample) = sub.recv_timeout(SLICE).map_err(|e| anyhow!("receive: {e}"))? else { continue };
         let bytes = sample.payload().to_bytes();
         match wire::decode_exact::<Up>(&bytes, "up") {
             Ok(Up::Transitions(_)) if drop_every.is_some_and(|n| { frames += 1; frames % n == 0 }) => {
-                eprintln!("gateway: dropped transitions frame {frames} ({DROP_FRAMES_ENV})");
+                eprintln!("gateway: dropped transitions frame {frames} (fault injection)");
                 continue;
             }
             Ok(Up::Transitions(ts)) => {

@@ -82,7 +82,53 @@ pub struct GatewayArgs {
     /// Actors of this host (actor side), or of the learner host itself (learner side).
     #[arg(long, default_value_t = 0)]
     pub actors: u32,
+    /// Mutual TLS with the certificates in this directory (see [`Security`]); absent: plain
+    /// TCP (the launcher allows that only with `--insecure`).
+    #[arg(long)]
+    pub tls: Option<PathBuf>,
 }
+
+/// How the link between hosts is secured.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Security {
+    /// Mutual TLS: `ca.pem`, `host.pem` and `host.key` in the directory.
+    Tls(PathBuf),
+    /// Plain TCP, asked for with `--insecure`.
+    Insecure,
+}
+
+impl Security {
+    /// The security of a gateway's arguments.
+    pub fn of(tls: Option<&PathBuf>) -> Self {
+        tls.map_or(Security::Insecure, |d| Security::Tls(d.clone()))
+    }
+
+    /// The endpoint scheme this security speaks.
+    pub fn scheme(&self) -> &'static str {
+        match self {
+            Security::Tls(_) => "tls",
+            Security::Insecure => "tcp",
+        }
+    }
+
+    /// Checks that a TLS directory holds readable certificates, for a clear error before
+    /// Zenoh sees them.
+    pub fn check(&self) -> Result<()> {
+        if let Security::Tls(dir) = self {
+            for f in TLS_FILES {
+                let p = dir.join(f);
+                let text = std::fs::read_to_string(&p).with_context(|| format!("--tls {}: cannot read {}", dir.display(), p.display()))?;
+                if !text.contains("-----BEGIN ") {
+                    bail!("--tls {}: {} is not a PEM file", dir.display(), p.display());
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The files of a `--tls` directory: the run's CA, this host's certificate, its key.
+pub const TLS_FILES: [&str; 3] = ["ca.pem", "host.pem", "host.key"];
 
 /// Runs a gateway until it is told to stop.
 pub fn run(args: &GatewayArgs) -> Result<()> {
@@ -108,13 +154,31 @@ fn stop_flag() -> Arc<AtomicBool> {
     stop
 }
 
-/// The Zenoh configuration of one end: TCP only, no multicast or gossip scouting (hosts
-/// find each other by the endpoint they are given, and a run never talks to strangers on
-/// the LAN), a short lease so that a broken link is noticed within seconds.
-pub fn zenoh_config(side: Side, endpoint: &str, connect_timeout: Duration) -> Result<zenoh::Config> {
+/// The Zenoh configuration of one end: TLS with mutual authentication (or, asked for, plain
+/// TCP), no multicast or gossip scouting (hosts find each other by the endpoint they are
+/// given, and a run never talks to strangers on the LAN), a short lease so that a broken link
+/// is noticed within seconds.
+///
+/// With TLS each end presents its certificate and accepts only a peer whose certificate the
+/// run's CA signed (`enable_mtls`). Host names are not checked against the certificates
+/// (`verify_name_on_connect` off): hosts are often reached by address, and what admits a host
+/// is the run's CA, whose key stays with whoever makes the certificates.
+pub fn zenoh_config(side: Side, endpoint: &str, connect_timeout: Duration, security: &Security) -> Result<zenoh::Config> {
     let mut c = zenoh::Config::default();
     let set = |c: &mut zenoh::Config, k: &str, v: String| c.insert_json5(k, &v).map_err(|e| anyhow!("zenoh config {k} = {v}: {e}"));
     let ep = serde_json_string(endpoint);
+    if let Security::Tls(dir) = security {
+        let path = |f: &str| serde_json_string(&dir.join(f).display().to_string());
+        set(&mut c, "transport/link/tls/root_ca_certificate", path("ca.pem"))?;
+        set(&mut c, "transport/link/tls/enable_mtls", "true".into())?;
+        set(&mut c, "transport/link/tls/verify_name_on_connect", "false".into())?;
+        let (key, cert) = match side {
+            Side::Learner => ("listen_private_key", "listen_certificate"),
+            Side::Actors => ("connect_private_key", "connect_certificate"),
+        };
+        set(&mut c, &format!("transport/link/tls/{key}"), path("host.key"))?;
+        set(&mut c, &format!("transport/link/tls/{cert}"), path("host.pem"))?;
+    }
     match side {
         Side::Learner => {
             set(&mut c, "mode", "\"peer\"".into())?;
@@ -148,29 +212,42 @@ fn serde_json_string(s: &str) -> String {
     out
 }
 
-/// Checks an endpoint before Zenoh sees it, for a clear error: `tcp/HOST:PORT`.
-pub fn check_endpoint(flag: &str, endpoint: &str) -> Result<()> {
-    let Some(addr) = endpoint.strip_prefix("tcp/") else {
-        bail!("{flag} {endpoint}: expected tcp/HOST:PORT (TCP is the transport this build has), e.g. tcp/0.0.0.0:7447");
+/// Checks an endpoint before Zenoh sees it, for a clear error: `tls/HOST:PORT` with TLS,
+/// `tcp/HOST:PORT` with `--insecure`.
+pub fn check_endpoint(flag: &str, endpoint: &str, security: &Security) -> Result<()> {
+    let scheme = security.scheme();
+    let Some((given, addr)) = endpoint.split_once('/') else {
+        bail!("{flag} {endpoint}: expected {scheme}/HOST:PORT, e.g. {scheme}/0.0.0.0:7447");
     };
-    let Some((host, port)) = addr.rsplit_once(':') else { bail!("{flag} {endpoint}: no port; expected tcp/HOST:PORT") };
+    if given != scheme {
+        let why = match security {
+            Security::Tls(_) => "--tls secures the link, so endpoints are tls/HOST:PORT".to_string(),
+            Security::Insecure => "plain TCP (--insecure) has tcp/HOST:PORT endpoints; for tls/ give --tls DIR".to_string(),
+        };
+        bail!("{flag} {endpoint}: {why}");
+    }
+    let Some((host, port)) = addr.rsplit_once(':') else { bail!("{flag} {endpoint}: no port; expected {scheme}/HOST:PORT") };
     if host.is_empty() || port.parse::<u16>().is_err() {
-        bail!("{flag} {endpoint}: expected tcp/HOST:PORT with a port in 0..=65535");
+        bail!("{flag} {endpoint}: expected {scheme}/HOST:PORT with a port in 0..=65535");
     }
     Ok(())
 }
 
 /// Opens a session to the learner host at `endpoint`, trying until `deadline` (or `stop`).
-pub fn connect(endpoint: &str, deadline: Instant, stop: &AtomicBool) -> Result<zenoh::Session> {
+pub fn connect(endpoint: &str, security: &Security, deadline: Instant, stop: &AtomicBool) -> Result<zenoh::Session> {
     use zenoh::Wait;
     let mut said = false;
     loop {
-        let cfg = zenoh_config(Side::Actors, endpoint, Duration::from_secs(2))?;
+        let cfg = zenoh_config(Side::Actors, endpoint, Duration::from_secs(2), security)?;
         match zenoh::open(cfg).wait() {
             Ok(s) => return Ok(s),
             Err(e) => {
                 if Instant::now() >= deadline || stop.load(Ordering::SeqCst) {
-                    bail!("cannot reach the learner host at {endpoint}: {e}");
+                    let hint = match security {
+                        Security::Tls(d) => format!(" (with --tls {}: is the learner host up, and did the run's CA sign {}?)", d.display(), d.join("host.pem").display()),
+                        Security::Insecure => String::new(),
+                    };
+                    bail!("cannot reach the learner host at {endpoint}{hint}: {e}");
                 }
                 if !said {
                     eprintln!("gateway: waiting for the learner host at {endpoint} ({e})");
@@ -260,18 +337,25 @@ mod tests {
 
     #[test]
     fn endpoints_are_checked_with_a_clear_message() {
-        check_endpoint("--listen", "tcp/0.0.0.0:7447").expect("ok");
-        check_endpoint("--connect", "tcp/[::1]:7447").expect("ok");
-        for bad in ["0.0.0.0:7447", "udp/1.2.3.4:1", "tcp/1.2.3.4", "tcp/:7447", "tcp/h:99999"] {
-            let e = check_endpoint("--connect", bad).unwrap_err().to_string();
+        let tls = Security::Tls("/etc/yana/tls".into());
+        check_endpoint("--listen", "tcp/0.0.0.0:7447", &Security::Insecure).expect("ok");
+        check_endpoint("--connect", "tcp/[::1]:7447", &Security::Insecure).expect("ok");
+        check_endpoint("--connect", "tls/10.0.0.1:7447", &tls).expect("ok");
+        for bad in ["0.0.0.0:7447", "udp/1.2.3.4:1", "tcp/1.2.3.4", "tcp/:7447", "tcp/h:99999", "tls/1.2.3.4:7447"] {
+            let e = check_endpoint("--connect", bad, &Security::Insecure).unwrap_err().to_string();
             assert!(e.starts_with("--connect "), "{e}");
         }
+        let e = check_endpoint("--connect", "tcp/10.0.0.1:7447", &tls).unwrap_err().to_string();
+        assert!(e.contains("--tls secures the link"), "{e}");
+        let e = Security::Tls("/nonexistent/tls".into()).check().unwrap_err().to_string();
+        assert!(e.contains("/nonexistent/tls/ca.pem"), "{e}");
     }
 
     #[test]
     fn configs_build_for_both_sides() {
-        zenoh_config(Side::Learner, "tcp/127.0.0.1:0", Duration::ZERO).expect("learner");
-        zenoh_config(Side::Actors, "tcp/127.0.0.1:7447", Duration::from_secs(1)).expect("actors");
+        zenoh_config(Side::Learner, "tcp/127.0.0.1:0", Duration::ZERO, &Security::Insecure).expect("learner");
+        zenoh_config(Side::Actors, "tcp/127.0.0.1:7447", Duration::from_secs(1), &Security::Insecure).expect("actors");
+        zenoh_config(Side::Actors, "tls/127.0.0.1:7447", Duration::from_secs(1), &Security::Tls("/etc/yana/tls".into())).expect("tls");
         assert_eq!(serde_json_string("a\"b"), "\"a\\\"b\"");
     }
 }

@@ -179,14 +179,18 @@ fn decode_limited<T: DeserializeOwned, const LIMIT: usize>(body: &[u8]) -> Resul
     bincode::serde::decode_from_slice(body, bincode::config::standard().with_limit::<LIMIT>())
 }
 
-/// Decodes `body` under the smallest of a few limits that is at least its length. bincode
-/// allocates a string's bytes as soon as it has read its length and checked it against the
-/// limit, before it reads them: under [`MAX_FRAME_BYTES`] alone a frame of 20 bytes could
-/// make it allocate 64 MB. A body never holds more than its length, so this limit refuses
-/// no good frame and bounds what a length in it can claim to 4 times the frame (at least
-/// 4 KB). (Sequences are serde's: it reserves at most 1 MB before elements arrive.)
+/// What bincode counts against its limit per byte of a good frame, at most: it counts a
+/// `u64` as 8 bytes however few its varint took (a `u128` as 16).
+const CLAIM_PER_BYTE: usize = 16;
+
+/// Decodes `body` under the smallest of a few limits that is at least [`CLAIM_PER_BYTE`]
+/// times its length. bincode allocates a string's bytes as soon as it has read its length
+/// and checked it against the limit, before it reads them: under [`MAX_FRAME_BYTES`] alone a
+/// frame of 20 bytes could make it allocate 64 MB. No good frame claims more than this
+/// limit, and no length in a frame can make bincode allocate more than 64 times the frame
+/// (at least 4 KB). (Sequences are serde's: it reserves at most 1 MB before elements arrive.)
 fn decode_body<T: DeserializeOwned>(body: &[u8]) -> Result<(T, usize), bincode::error::DecodeError> {
-    match body.len() {
+    match body.len().saturating_mul(CLAIM_PER_BYTE) {
         n if n <= 1 << 12 => decode_limited::<T, { 1 << 12 }>(body),
         n if n <= 1 << 14 => decode_limited::<T, { 1 << 14 }>(body),
         n if n <= 1 << 16 => decode_limited::<T, { 1 << 16 }>(body),
@@ -219,7 +223,7 @@ pub fn decode<'a, T: DeserializeOwned>(frame: &'a [u8], what: &'static str) -> R
     if got != WIRE_VERSION {
         return Err(WireError::Version { got });
     }
-    let (body, used) = bincode::serde::decode_from_slice(&frame[8..], config()).map_err(|e| WireError::Malformed { what, message: e.to_string() })?;
+    let (body, used) = decode_body(&frame[8..]).map_err(|e| WireError::Malformed { what, message: e.to_string() })?;
     Ok((body, &frame[8 + used..]))
 }
 
@@ -297,6 +301,17 @@ mod tests {
         // A progress frame is not a join reply.
         assert!(decode_exact::<JoinReply>(&encode(&Down::Control(Control::default())), "join").is_err());
         assert!(decode_weights(&encode(&WeightsHeader::default())).is_err());
+        // A string length far beyond the frame is refused before anything is allocated for it
+        // (bincode alone would allocate up to MAX_FRAME_BYTES first).
+        let mut frame = encode(&JoinRequest { host: "h".into(), launch: 1, actors: 1, run_id: None });
+        frame.splice(8..9, [252].into_iter().chain(60_000_000u32.to_le_bytes()));
+        let e = decode_exact::<JoinRequest>(&frame, "join request").unwrap_err();
+        assert!(matches!(e, WireError::Malformed { what: "join request", .. }), "{e}");
+        // Frames whose small integers bincode counts at 4 or 8 bytes each still decode.
+        let reports = Up::Reports(vec![ActorReport::default(); MAX_FRAME_TRANSITIONS]);
+        assert_eq!(decode_exact::<Up>(&encode(&reports), "up"), Ok(reports));
+        let r = JoinRequest { host: "x".repeat(5000), launch: 1, actors: 1, run_id: None };
+        assert_eq!(decode_exact::<JoinRequest>(&encode(&r), "join request"), Ok(r));
     }
 
     #[test]
