@@ -690,6 +690,10 @@ fn journal_cost(a: &BenchArgs) -> Result<()> {
     println!("| e2e_rate_limited_scene_steps_per_s_journal_on | {s_on:.1} | scene steps/s |");
     println!("| e2e_rate_limited_scene_steps_per_s_journal_off | {s_off:.1} | scene steps/s |");
     println!("| journal_cost_updates | {:.2} | % |", 100.0 * (1.0 - u_on / u_off));
+    // Each round's pair ran back to back: the median of their ratios is the least noisy figure
+    // on a machine whose speed drifts.
+    let paired = median(on.iter().zip(&off).map(|(a, b)| a.updates_per_s / b.updates_per_s).collect());
+    println!("| journal_cost_updates_paired_median | {:.2} | % |", 100.0 * (1.0 - paired));
     Ok(())
 }
 

@@ -105,9 +105,10 @@ pub enum CheckpointError {
         /// The configured variant.
         configured: bool,
     },
-    /// A network holds a NaN or an infinite weight. The learner never writes one (it checks
-    /// before every save), so the file was made elsewhere, or damaged with its checksum.
-    #[error("checkpoint {path} holds non-finite weights")]
+    /// A network holds a NaN or an infinite weight: [`save`] refuses to write one (the file
+    /// already there stays as it was), and [`load`] refuses a file that holds one (made
+    /// elsewhere, or damaged with its checksum).
+    #[error("checkpoint {path}: non-finite weights")]
     NonFinite {
         /// The file.
         path: PathBuf,
@@ -124,8 +125,18 @@ pub enum CheckpointError {
     },
 }
 
-/// Writes `td3` to `path` atomically.
+/// Writes `td3` to `path` atomically; networks with a non-finite weight are refused
+/// ([`CheckpointError::NonFinite`]) and the good checkpoint already at `path` is kept.
 pub fn save(td3: &Td3, path: &Path) -> Result<(), CheckpointError> {
+    if !td3.is_finite() {
+        return Err(CheckpointError::NonFinite { path: path.to_path_buf() });
+    }
+    let out = encode(td3, path)?;
+    write_atomic(path, &out).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })
+}
+
+/// The bytes of a checkpoint of `td3` (`path` names it in errors).
+fn encode(td3: &Td3, path: &Path) -> Result<Vec<u8>, CheckpointError> {
     let record = |part: &'static str| {
         let p = path.to_path_buf();
         move |e: burn::store::RecordError| CheckpointError::Record { path: p, part, message: e.to_string() }
@@ -152,7 +163,7 @@ pub fn save(td3: &Td3, path: &Path) -> Result<(), CheckpointError> {
         out.extend_from_slice(p);
     }
     out.extend_from_slice(&crc32fast::hash(&out).to_le_bytes());
-    write_atomic(path, &out).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })
+    Ok(out)
 }
 
 /// Checks that `path` is a whole, uncorrupted checkpoint of this format version and of the
@@ -355,7 +366,8 @@ mod tests {
         let mut extra = bytes.clone();
         extra.extend_from_slice(b"trailing");
         assert!(matches!(try_bytes("extra", &extra), CheckpointError::Corrupt { .. }));
-        // A non-finite weight (written elsewhere: the learner checks before it saves).
+        // A non-finite weight: save refuses it and keeps the good file; a file that holds one
+        // (written elsewhere) does not load.
         struct Poison;
         impl burn::module::ModuleMapper for Poison {
             fn map_float<const D: usize>(&mut self, p: burn::module::Param<Tensor<D>>) -> burn::module::Param<Tensor<D>> {
@@ -364,7 +376,12 @@ mod tests {
         }
         let mut poisoned = Td3::new(cfg.clone(), 3, &Device::flex());
         poisoned.target_actor = Slot::new((*poisoned.target_actor).clone().map(&mut Poison));
-        save(&poisoned, &dir.join("nan.ckpt")).expect("save");
+        let kept = std::fs::read(&good).expect("good file");
+        let e = save(&poisoned, &good).err().expect("a non-finite save is refused");
+        assert!(matches!(e, CheckpointError::NonFinite { .. }) && e.to_string().contains(&good.display().to_string()), "{e}");
+        assert_eq!(std::fs::read(&good).expect("good file"), kept, "the good checkpoint is kept whole");
+        load(&good, &cfg, &Device::flex()).expect("and still loads");
+        std::fs::write(dir.join("nan.ckpt"), encode(&poisoned, &dir.join("nan.ckpt")).expect("encode")).expect("write");
         let e = load(&dir.join("nan.ckpt"), &cfg, &Device::flex()).err().expect("non-finite");
         assert!(matches!(e, CheckpointError::NonFinite { .. }) && e.to_string().contains("nan.ckpt"), "{e}");
         let ablated = Td3Config { edge_embedder: false, ..cfg.clone() };

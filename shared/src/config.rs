@@ -348,7 +348,7 @@ impl Default for RunnerConfig {
             progress_timeout_s: 120.0,
             replay_checkpoint_every_epochs: 5,
             replay_journal: true,
-            journal_commit_ms: 20,
+            journal_commit_ms: 50,
             max_restarts: 5,
             restart_window_s: 60.0,
             restart_backoff_s: 0.5,

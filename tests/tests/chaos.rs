@@ -44,7 +44,7 @@ fn children(launcher: u32) -> Vec<(u32, String)> {
 }
 
 fn signal(pid: u32, sig: &str) {
-    let _ = Command::new("kill").args([sig, &pid.to_string()]).status();
+    let _ = Command::new("kill").args([sig, &pid.to_string()]).stderr(Stdio::null()).status();
 }
 
 fn mtime(p: &std::path::Path) -> Option<SystemTime> {
