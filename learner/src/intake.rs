@@ -5,7 +5,11 @@
 //! The order that makes a learner crash lose nothing acknowledged: a transition is counted,
 //! pushed into replay and appended to the journal at once; the journal is synced at most every
 //! `runner.journal_commit_ms` (group commit); only then do the per-actor floors it covers
-//! become the acknowledgement (`Progress.next_seq`) that lets an actor forget them.
+//! become the acknowledgement (`Progress.next_seq`) that lets an actor forget them. A
+//! checkpoint of the counters is written only after a commit, so it never claims a transition
+//! the journal lacks (the chaos soak found that case: a learner killed right after an
+//! epoch-end checkpoint lost the few transitions taken since the last commit, because their
+//! actors' resends were then taken for copies).
 
 use crate::arrivals::{self, ActorCounts};
 use crate::journal::{self, Journal, JournalError, Recovered};
@@ -121,6 +125,13 @@ impl Intake {
         }
     }
 
+    /// What a checkpoint writes, the counts and the replay buffer, after a commit: so that a
+    /// checkpoint never claims a transition the journal does not hold.
+    pub fn for_checkpoint(&mut self) -> Result<(&[ActorCounts], &Replay), JournalError> {
+        self.commit()?;
+        Ok((&self.counts, &self.replay))
+    }
+
     /// `p` with the acknowledgements: per actor index, the floor on disk at the last commit
     /// (0 for an incarnation that has not had a commit yet).
     pub fn acknowledge(&self, mut p: Progress) -> Progress {
@@ -207,6 +218,26 @@ mod tests {
         let taken = (25..40).filter(|&s| b.take(&from(0, 0, s, &mut rng2), now)).count();
         assert_eq!(taken, 10);
         assert_eq!(b.counts[0].received, 40);
+        std::fs::remove_dir_all(&dir).expect("clean");
+    }
+
+    /// The case the chaos soak found: transitions taken, then a checkpoint, then a crash
+    /// before the next group commit. The checkpoint's counters hold them, so the journal must.
+    #[test]
+    fn a_checkpoint_never_claims_what_the_journal_lacks() {
+        let dir = std::env::temp_dir().join(format!("yana-intake-ckpt-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut rng = Rng::new(6);
+        let now = Instant::now();
+        let (mut a, _) = Intake::restore(fresh(), 0, Replay::new(100), 0, Some(&dir), Duration::from_secs(3600)).expect("new");
+        arrivals::report(&mut a.counts, &hello(0, 0), now);
+        (0..7).for_each(|s| assert!(a.take(&from(0, 0, s, &mut rng), now)));
+        let (counts, _) = a.for_checkpoint().expect("checkpoint");
+        let (counts, inserted) = (counts.to_vec(), a.inserted);
+        a.take(&from(0, 0, 7, &mut rng), now);
+        drop(a); // killed before the next commit
+        let (b, found) = Intake::restore(counts, inserted, Replay::new(100), 0, Some(&dir), Duration::from_secs(3600)).expect("restore");
+        assert_eq!((found.records, b.inserted, b.replay.len(), b.counts[0].seqs.floor()), (7, 7, 7, 7));
         std::fs::remove_dir_all(&dir).expect("clean");
     }
 }

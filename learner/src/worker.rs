@@ -181,15 +181,19 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
     };
     // The networks first, then the counters: each file is replaced atomically, and a failed
     // write (full disk, unwritable directory) leaves the previous good one in place.
-    let save = |td3: &Td3, state: &mut LearnerState, counts: &[ActorCounts], replay: Option<&Replay>, elapsed: f64| -> Result<()> {
+    // The journal is committed first (`for_checkpoint`): a checkpoint's counters must never
+    // claim a transition the journal does not hold (a crash right after would lose it for
+    // good, since its actor's resend would be taken for a copy).
+    let save = |td3: &Td3, state: &mut LearnerState, intake: &mut Intake, with_replay: bool, elapsed: f64| -> Result<()> {
         if !td3.is_finite() {
             return Err(diverged(td3, state, "a network's weights are not finite".into()).into());
         }
         if let Some(dir) = ckpt.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         }
-        if let Some(r) = replay {
-            replay_file::save(r, &replay_file)?;
+        let (counts, replay) = intake.for_checkpoint()?;
+        if with_replay {
+            replay_file::save(replay, &replay_file)?;
             state.replay_saved_at = state.inserted;
         }
         checkpoint::save(td3, &ckpt)?;
@@ -279,7 +283,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             let epoch = state.epoch;
             publish_weights(&td3, &mut state, epoch)?;
             let with_replay = replay_every > 0 && epoch.is_multiple_of(replay_every);
-            save(&td3, &mut state, &intake.counts, with_replay.then_some(&intake.replay), metrics.elapsed())?;
+            save(&td3, &mut state, &mut intake, with_replay, metrics.elapsed())?;
             trim_journal(&mut intake, &state)?;
             metrics.flush()?;
         }
@@ -411,7 +415,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         let epoch = state.epoch;
         publish_weights(&td3, &mut state, epoch)?;
     }
-    save(&td3, &mut state, &intake.counts, (replay_every > 0).then_some(&intake.replay), metrics.elapsed())?;
+    save(&td3, &mut state, &mut intake, replay_every > 0, metrics.elapsed())?;
     trim_journal(&mut intake, &state)?;
     let counts = &intake.counts;
     write_counts(&paths, counts)?;

@@ -101,6 +101,58 @@ impl Drop for IpcFiles {
     }
 }
 
+/// The progress messages of a run the test started, read in the test process itself through
+/// the test's own iceoryx2 files: the way to wait for a state of the run (steps past a
+/// checkpoint, an actor's handshake) rather than sleep and hope.
+pub struct RunWatch {
+    _node: iceoryx2::node::Node<yana_shared::ipc::Ipc>,
+    _services: yana_shared::ipc::RunServices,
+    progress: iceoryx2::port::subscriber::Subscriber<yana_shared::ipc::Ipc, yana_shared::ipc::Progress, ()>,
+    latest: yana_shared::ipc::Progress,
+}
+
+impl RunWatch {
+    /// Opens the progress of the run in `run_dir` (waits up to 60 s for its `run_id`).
+    pub fn open(ipc: &IpcFiles, run_dir: &Path) -> Self {
+        let id_file = run_dir.join("run_id");
+        let t0 = std::time::Instant::now();
+        let run_id = loop {
+            if let Ok(id) = std::fs::read_to_string(&id_file) {
+                break id;
+            }
+            assert!(t0.elapsed() < std::time::Duration::from_secs(60), "no {}", id_file.display());
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        yana_shared::ipc::quiet_logs();
+        let node = yana_shared::ipc::node_in("test-watch", &ipc.config()).expect("node");
+        let svc = yana_shared::ipc::RunServices::open(&node, &run_id).expect("the run's services");
+        let progress = yana_shared::ipc::progress_subscriber(&svc.progress).expect("progress subscriber");
+        Self { progress, _services: svc, _node: node, latest: yana_shared::ipc::Progress::default() }
+    }
+
+    /// The latest progress message.
+    pub fn latest(&mut self) -> yana_shared::ipc::Progress {
+        while let Ok(Some(s)) = self.progress.receive() {
+            self.latest = *s;
+        }
+        self.latest
+    }
+
+    /// Waits up to `timeout` for a progress message that satisfies `f`; fails the test if none
+    /// came.
+    pub fn wait_for(&mut self, what: &str, timeout: std::time::Duration, mut f: impl FnMut(&yana_shared::ipc::Progress) -> bool) -> yana_shared::ipc::Progress {
+        let t0 = std::time::Instant::now();
+        loop {
+            let p = self.latest();
+            if f(&p) {
+                return p;
+            }
+            assert!(t0.elapsed() < timeout, "timed out waiting for {what}; last progress: {p:?}");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+    }
+}
+
 /// A fresh, empty directory under the system's temp dir.
 pub fn temp_dir(tag: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("yana-test-{tag}-{}", std::process::id()));

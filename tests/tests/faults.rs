@@ -7,7 +7,7 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
 use yana_shared::run::RunPaths;
-use yana_tests::{IpcFiles, exclusive, read_csv, temp_dir};
+use yana_tests::{IpcFiles, RunWatch, exclusive, read_csv, temp_dir};
 
 fn launcher(ipc: &IpcFiles) -> Command {
     ipc.command(env!("CARGO_BIN_EXE_yana-test-launcher"))
@@ -106,8 +106,12 @@ fn learner_killed_with_sigkill_restarts_from_its_checkpoint_and_journal_and_lose
     let paths = RunPaths::new(&dir);
     let child = start(&ipc, &dir, 1600, &[]);
     let pid = child.id();
-    wait_until("the first checkpoint", Duration::from_secs(120), || paths.checkpoint().exists());
-    std::thread::sleep(Duration::from_millis(1500));
+    let mut watch = RunWatch::open(&ipc, &dir);
+    wait_until("the first checkpoint", Duration::from_secs(120), || yana_learner::worker::saved_state(&paths).is_some());
+    // Killed once it has taken steps past that checkpoint: only its journal has them.
+    let at_ckpt = yana_learner::worker::saved_state(&paths).expect("state").inserted;
+    watch.wait_for("steps past the checkpoint", Duration::from_secs(120), |p| p.inserted > at_ckpt + 150);
+    drop(watch);
     let learner = child_pid(pid, " learner ").expect("learner runs");
     signal(learner, "-KILL");
     let (out, log) = finish(child);
@@ -220,23 +224,19 @@ fn restart_limit_stops_the_run_with_a_clear_error() {
     let _lock = exclusive();
     let dir = temp_dir("restart-limit");
     let ipc = IpcFiles::new("restart-limit");
-    let paths = RunPaths::new(&dir);
     let child = start(&ipc, &dir, 1_000_000, &["--set", "runner.max_restarts=1"]);
     let pid = child.id();
-    wait_until("training under way", Duration::from_secs(120), || paths.metrics().exists());
-    for _ in 0..2 {
-        let mut actor = None;
-        wait_until("actor 0", Duration::from_secs(30), || {
-            actor = child_pid(pid, "--actor-id 0");
-            actor.is_some()
-        });
-        let a = actor.expect("actor 0");
+    let mut watch = RunWatch::open(&ipc, &dir);
+    for incarnation in 0..2 {
         // Not while it creates its iceoryx2 node: a process killed in the middle of that
-        // leaves a half-made node that no one can identify as dead (see docs/FAULTS.md).
-        std::thread::sleep(Duration::from_secs(2));
+        // leaves a half-made node that no one can identify as dead (see docs/FAULTS.md). Once
+        // the learner acknowledged this incarnation's hello, it is well past that.
+        watch.wait_for("actor 0's handshake", Duration::from_secs(120), |p| p.acked[0] == 1 && p.incarnation[0] == incarnation);
+        let a = child_pid(pid, &format!("--actor-id 0 --incarnation {incarnation}")).expect("actor 0");
         signal(a, "-KILL");
         wait_until("actor 0 reaped", Duration::from_secs(30), || child_pid(pid, "--actor-id 0") != Some(a));
     }
+    drop(watch);
     let (out, log) = finish(child);
     assert!(!out.status.success(), "{log}");
     assert!(log.contains("actor-0 failed") && log.contains("runner.max_restarts"), "{log}");
@@ -296,18 +296,55 @@ fn bad_transitions_are_rejected_and_counted_and_shared_memory_is_owner_only() {
     inf.meta.n_agents = 1;
     inf.meta.seq = 2;
     inf.state[0].x = f32::INFINITY;
-    std::thread::sleep(Duration::from_millis(300));
-    std::thread::sleep(Duration::from_millis(300));
     // The last is a copy of the one before (same actor, incarnation and sequence number): it
-    // is dropped as a duplicate, not counted twice.
-    publisher.loan_slice_uninit(4).expect("loan").write_from_slice(&[nan, crowd, inf, inf]).send().expect("send");
-    drop((publisher, svc, node));
+    // is dropped as a duplicate, not counted twice. iceoryx2 drops what a new publisher sends
+    // before the learner's subscriber has connected to it: sent again until the learner's
+    // progress shows it arrived (a dropped sample never arrived, so nothing is doubled).
+    let mut watch = RunWatch::open(&ipc, &dir);
+    let t0 = std::time::Instant::now();
+    loop {
+        publisher.loan_slice_uninit(4).expect("loan").write_from_slice(&[nan, crowd, inf, inf]).send().expect("send");
+        let arrived = (0..50).any(|_| {
+            std::thread::sleep(Duration::from_millis(20));
+            watch.latest().received[5] > 0
+        });
+        if arrived {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "the learner never took the rogue transitions");
+    }
+    drop((watch, publisher, svc, node));
     let (out, log) = finish(child);
     assert!(out.status.success(), "{log}");
     let row = read_csv(&paths.counts()).into_iter().find(|r| r["actor"] == "5").expect("a row for the rogue sender");
     assert_eq!((row["received"].as_str(), row["rejected"].as_str(), row["duplicates"].as_str()), ("3", "3", "1"), "{row:?}");
     let rejected = read_csv(&paths.metrics()).into_iter().rev().find(|r| r["name"] == "counts/rejected").expect("counts/rejected");
     assert_eq!(rejected["value"], "3");
+    ipc.assert_none_left();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_run_that_stands_still_is_reported_and_its_stuck_side_restarted() {
+    let _lock = exclusive();
+    let dir = temp_dir("stall");
+    let ipc = IpcFiles::new("stall");
+    // Both actors paused for good (SIGSTOP), their heartbeat watch out of reach: every process
+    // is alive and nothing moves. The watchdog must see it, say why, and restart the actors.
+    let child = start(&ipc, &dir, 1600, &["--set", "runner.heartbeat_timeout_s=3600", "--set", "runner.progress_timeout_s=4"]);
+    let pid = child.id();
+    let mut watch = RunWatch::open(&ipc, &dir);
+    watch.wait_for("training under way", Duration::from_secs(120), |p| p.updates > 100 && p.acked[0] == 1 && p.acked[1] == 1);
+    drop(watch);
+    let actors: Vec<u32> = ["--actor-id 0", "--actor-id 1"].iter().map(|r| child_pid(pid, r).expect("actor")).collect();
+    actors.iter().for_each(|a| signal(*a, "-STOP"));
+    let (out, log) = finish(child);
+    assert!(out.status.success(), "the stalled run did not recover:\n{log}");
+    assert!(log.contains("no progress for 4 s (runner.progress_timeout_s)") && log.contains("every process alive"), "{log}");
+    assert!(log.contains("the actors may bring") && log.contains("restarting the actors to get the run moving"), "{log}");
+    for (sent, received, _, _) in counts(&RunPaths::new(&dir)) {
+        assert!(received > 0 && sent >= received, "{sent} {received}");
+    }
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -226,7 +226,7 @@ fn checkpoint_loader_with_whole_parts() {
 
 fn transition(rng: &mut Rng, seq: u64) -> SceneTransition {
     let mut t = SceneTransition::default();
-    t.meta = TransitionMeta { actor_id: 1, n_agents: 1 + (seq % MAX_AGENTS as u64) as u32, policy_version: seq / 2, seq, ..Default::default() };
+    t.meta = TransitionMeta { actor_id: 1, n_agents: 1 + (seq % MAX_AGENTS as u64) as u32, incarnation: (seq % 3) as u32, policy_version: seq / 2, seq };
     for i in 0..t.n_agents() {
         t.state[i].lidar = std::array::from_fn(|_| rng.range(0.0, 10.0));
         t.state[i].x = rng.range(-5.0, 5.0);
@@ -255,7 +255,7 @@ fn replay_file_loader() {
     let mut at = 24;
     for t in replay.iter() {
         boundaries.push(at);
-        at += 24 + t.n_agents() * (2 * 28 * 4 + 3 * 4 + 2);
+        at += yana_learner::transition_codec::encoded_len(t);
     }
     boundaries.push(valid.len() - 4);
     let mut length_fields = vec![LengthField::le(16, 8)];
@@ -273,6 +273,60 @@ fn replay_file_loader() {
         }
     });
     report("replay file", &stats, start);
+    std::fs::remove_dir_all(&dir).expect("clean");
+}
+
+#[test]
+fn replay_journal_reader() {
+    use yana_learner::journal::{self, Journal};
+    let start = Instant::now();
+    let dir = scratch("journal");
+    let mut rng = Rng::new(6);
+    // Three groups of one, two and three transitions in one segment.
+    let src = dir.join("src");
+    let mut j = Journal::open(&src, 0).expect("open");
+    let mut boundaries = vec![8, 12, 16, 24];
+    let mut length_fields = Vec::new();
+    let mut at = 24;
+    let mut seq = 0;
+    for group in 1..=3u64 {
+        boundaries.push(at);
+        length_fields.extend([LengthField::le(at + 4, 4), LengthField::le(at + 16, 4)]);
+        at += 24;
+        for _ in 0..group {
+            let t = transition(&mut rng, seq);
+            boundaries.push(at);
+            length_fields.push(LengthField::le(at + 4, 4));
+            at += yana_learner::transition_codec::encoded_len(&t);
+            j.append(&t);
+            seq += 1;
+        }
+        j.commit().expect("commit");
+    }
+    drop(j);
+    let valid = std::fs::read(src.join("0000000000000000.seg")).expect("segment");
+    assert_eq!(valid.len(), at);
+    let target = Target { valid, boundaries, length_fields, tokens: vec![], text: false, repair: None, repair_one_in: 2 };
+    let case_dir = dir.join("case");
+    let stats = fuzz::run("replay journal", &target, 0x4e_0002, within, |b| {
+        let _ = std::fs::remove_dir_all(&case_dir);
+        std::fs::create_dir_all(&case_dir).expect("dir");
+        write(&case_dir.join("0000000000000000.seg"), b);
+        let mut got = Vec::new();
+        match journal::read(&case_dir, |i, t| got.push((i, t))) {
+            // Whatever it reads are whole records in order from the segment's start; damage
+            // and torn tails are reported, not errors.
+            Ok(r) if got.iter().enumerate().all(|(k, (i, _))| *i == k as u64) && r.records == got.len() as u64 && got.len() <= 6 => {
+                // What is left on disk reads again without damage, to the same records.
+                let mut again = 0u64;
+                let r2 = journal::read(&case_dir, |_, _| again += 1).map_err(|e| e.to_string())?;
+                if r2.damage.is_some() || again != r.records { Err(format!("a second read differs: {r2:?} after {r:?}")) } else { Ok(r.damage.is_none() && r.torn_bytes == 0) }
+            }
+            Ok(r) => Err(format!("records out of order or too many: {r:?}")),
+            Err(e) => Err(format!("an I/O error on a readable file: {e}")),
+        }
+    });
+    report("replay journal", &stats, start);
     std::fs::remove_dir_all(&dir).expect("clean");
 }
 
