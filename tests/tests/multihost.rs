@@ -292,7 +292,11 @@ fn an_actor_host_that_loses_its_link_reconnects_and_the_run_completes() {
     // Training is under way: cut the link for longer than the lease (4 s), so that both ends
     // drop the session, then restore it.
     run.net.link(false);
-    std::thread::sleep(Duration::from_secs(7));
+    // Until both ends have dropped the session (each after its lease), whatever that takes.
+    let gw_log = run.d.actor_dir.join("logs/gateway.log");
+    let lgw_log = run.d.learner_dir.join("logs/gateway.log");
+    assert!(wait_for(&gw_log, Duration::from_secs(60), |t| t.contains("lost the learner host")), "the actor host never noticed the cut:\n{}", read(&gw_log));
+    assert!(wait_for(&lgw_log, Duration::from_secs(60), |t| t.contains("host hostb left or lost its link")), "the learner host never noticed the cut:\n{}", read(&lgw_log));
     run.net.link(true);
     let counts = run.finish();
     let gw = read(&run.d.actor_dir.join("logs/gateway.log"));

@@ -97,7 +97,11 @@ fn sigint_stops_the_run_with_a_loadable_checkpoint_and_no_shared_memory() {
         assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint after 120 s");
         std::thread::sleep(Duration::from_millis(100));
     }
-    std::thread::sleep(Duration::from_millis(500));
+    // ... and steps past it have arrived, so that the stop has something to checkpoint.
+    let at = yana_learner::worker::saved_state(&paths).map_or(0, |s| s.inserted);
+    let mut watch = yana_tests::RunWatch::open(&ipc, &dir);
+    watch.wait_for("steps past the first checkpoint", Duration::from_secs(120), |p| p.inserted > at);
+    drop(watch);
     let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill");
     assert!(status.success());
     let out = child.wait_with_output().expect("launcher exits");
