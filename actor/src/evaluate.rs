@@ -92,8 +92,18 @@ pub fn run_eval_episode(policy: &mut Policy, scene: &mut Scene, cfg: &RunConfig,
 /// Runs `episodes` seeded episodes ([`eval_layout`] `0..episodes`), every robot driven by the
 /// policy's deterministic action.
 pub fn evaluate(policy: &mut Policy, cfg: &RunConfig, episodes: u32) -> Result<EvalSummary, LayoutError> {
+    evaluate_with(policy, cfg, episodes, &mut || {})
+}
+
+/// [`evaluate`], calling `between` before each episode (the evaluator's heartbeat).
+pub fn evaluate_with(policy: &mut Policy, cfg: &RunConfig, episodes: u32, between: &mut dyn FnMut()) -> Result<EvalSummary, LayoutError> {
     let mut scene = Scene::new(cfg, cfg.train.seed)?;
-    let runs = (0..episodes).map(|i| run_eval_episode(policy, &mut scene, cfg, i)).collect::<Result<Vec<_>, _>>()?;
+    let runs = (0..episodes)
+        .map(|i| {
+            between();
+            run_eval_episode(policy, &mut scene, cfg, i)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     Ok(EvalSummary::of_episodes(runs.iter().map(Vec::as_slice)))
 }
 

@@ -1,14 +1,19 @@
 //! The evaluator process: evaluates the weights that close each epoch on the fixed seeded
 //! episodes of [`crate::evaluate`], appends the result to `eval.csv`, and keeps the best model
 //! so far in `best/` (written atomically, so a crash never leaves half a model there).
+//!
+//! It sends the launcher a heartbeat (a report from [`ipc::EVALUATOR_ID`]) at least every
+//! second, between evaluation episodes too, so that a hung evaluator is found and restarted.
+//! An epoch whose closing weights it never saw (it was down, or busy with an earlier one) gets
+//! a row with status `missed` in `eval.csv`.
 
-use crate::evaluate::{EvalSummary, evaluate};
+use crate::evaluate::{EvalSummary, evaluate_with};
 use crate::policy::Policy;
-use anyhow::{Result, anyhow};
+use anyhow::{Context, Result, anyhow};
 use std::io::Write;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
-use yana_shared::ipc::{self, RunServices, WeightsHeader};
+use yana_shared::ipc::{self, ActorReport, ReportKind, RunServices, WeightsHeader};
 use yana_shared::model::NetConfig;
 use yana_shared::model_info::ModelInfo;
 use yana_shared::run::{ParentWatch, RunPaths, write_atomic};
@@ -23,10 +28,19 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
     let weights = ipc::weights_subscriber(&svc.weights)?;
     let control = ipc::control_subscriber(&svc.control)?;
     let wake = ipc::wake_listener(&svc.wake_actors)?;
+    let heartbeat = ipc::heartbeat_publisher(&svc.reports)?;
+    let mut last_beat: Option<Instant> = None;
+    let mut beat = move || {
+        if last_beat.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            let _ = heartbeat.send_copy(ActorReport { kind: ReportKind::Heartbeat as u32, actor_id: ipc::EVALUATOR_ID, ..ActorReport::default() });
+            last_beat = Some(Instant::now());
+        }
+    };
     let mut policy = Policy::new(NetConfig { edge_embedder: cfg.td3.edge_embedder });
     let start = Instant::now();
     let parent = ParentWatch::new();
-    let mut last_epoch = 0u32;
+    // The last epoch with a row in eval.csv (a restarted evaluator goes on after it).
+    let mut last_epoch = last_row_epoch(&paths);
     let mut best = f32::NEG_INFINITY;
     if paths.best_info().exists() {
         // Resuming a run: only beat what is already there. A damaged file is an error, not a
@@ -34,6 +48,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
         best = ModelInfo::load(&paths.best_info())?.score.unwrap_or(best);
     }
     loop {
+        beat();
         let mut stop = false;
         while let Some(c) = control.receive().map_err(|e| anyhow!("{e:?}"))? {
             stop |= c.stop != 0;
@@ -47,8 +62,12 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
             }
         }
         if let Some((h, bytes)) = closing {
+            for missed in last_epoch + 1..h.epoch {
+                eprintln!("evaluator: epoch {missed} was not evaluated (its closing weights never reached this evaluator)");
+                append_missed(&paths, missed)?;
+            }
             policy.load(h.version, &bytes)?;
-            let summary = evaluate(&mut policy, &cfg, cfg.runner.eval_episodes)?;
+            let summary = evaluate_with(&mut policy, &cfg, cfg.runner.eval_episodes, &mut beat)?;
             append_eval(&paths, &h, &summary, start.elapsed().as_secs_f64())?;
             if summary.score() > best {
                 best = summary.score();
@@ -75,19 +94,39 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
     }
 }
 
-fn append_eval(paths: &RunPaths, h: &WeightsHeader, s: &EvalSummary, wall_s: f64) -> Result<()> {
+/// The columns of `eval.csv`; `status` is `ok`, or `missed` for an epoch that was not
+/// evaluated (its other columns then empty).
+pub const EVAL_HEADER: &str = "epoch,version,updates,episodes,robot_episodes,success_rate,collision_rate,timeout_rate,mean_return,wall_s,status";
+
+/// The epoch of the last row of `eval.csv`, or 0.
+fn last_row_epoch(paths: &RunPaths) -> u32 {
+    std::fs::read_to_string(paths.eval()).ok().and_then(|t| t.lines().skip(1).filter_map(|l| l.split(',').next()?.parse().ok()).max()).unwrap_or(0)
+}
+
+/// Appends one row (and the header to a new file). A file of an older run without the
+/// `status` column gets rows without it.
+fn append_row(paths: &RunPaths, row: &str, status: &str) -> Result<()> {
     let path = paths.eval();
-    let new = !path.exists();
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&path)
-        .map_err(|e| anyhow!("cannot append to {}: {e}", path.display()))?;
-    if new {
-        writeln!(f, "epoch,version,updates,episodes,robot_episodes,success_rate,collision_rate,timeout_rate,mean_return,wall_s")?;
+    let header = std::fs::read_to_string(&path).ok().and_then(|t| t.lines().next().map(str::to_string));
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&path).with_context(|| format!("cannot append to {}", path.display()))?;
+    let with_status = header.as_deref().is_none_or(|h| h.ends_with(",status"));
+    if header.is_none() {
+        writeln!(f, "{EVAL_HEADER}").with_context(|| format!("cannot append to {}", path.display()))?;
     }
-    writeln!(
-        f,
+    let line = if with_status { format!("{row},{status}") } else { row.to_string() };
+    writeln!(f, "{line}").with_context(|| format!("cannot append to {}", path.display()))?;
+    Ok(())
+}
+
+fn append_eval(paths: &RunPaths, h: &WeightsHeader, s: &EvalSummary, wall_s: f64) -> Result<()> {
+    let row = format!(
         "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.1}",
         h.epoch, h.version, h.updates, s.episodes, s.robot_episodes, s.success_rate(), s.collision_rate(),
         s.timeout_rate(), s.mean_return, wall_s
-    )?;
-    Ok(())
+    );
+    append_row(paths, &row, "ok")
+}
+
+fn append_missed(paths: &RunPaths, epoch: u32) -> Result<()> {
+    append_row(paths, &format!("{epoch},,,,,,,,,"), "missed")
 }

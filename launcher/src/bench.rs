@@ -681,6 +681,29 @@ fn journal_cost(a: &BenchArgs) -> Result<()> {
             if journal { on.push(e) } else { off.push(e) }
         }
     }
+    // The journal's own work, in this process: append 3-robot scenes and commit every 8 (what
+    // arrives in one 50 ms commit interval at about 150 steps/s), beside one TD3 update.
+    let jdir = std::env::temp_dir().join(bench_id("j"));
+    let mut rng = Rng::new(7);
+    let scenes: Vec<SceneTransition> = (0..4096).map(|_| random_scene(&mut rng, 3)).collect();
+    let per_transition_us = median(
+        (0..5)
+            .map(|_| {
+                let _ = std::fs::remove_dir_all(&jdir);
+                let mut j = yana_learner::journal::Journal::open(&jdir, 0).expect("journal");
+                let t0 = Instant::now();
+                for (k, t) in scenes.iter().enumerate() {
+                    j.append(t);
+                    if k % 8 == 7 {
+                        j.commit().expect("commit");
+                    }
+                }
+                t0.elapsed().as_secs_f64() * 1e6 / scenes.len() as f64
+            })
+            .collect(),
+    );
+    let _ = std::fs::remove_dir_all(&jdir);
+    let update_ms = td3_update(3, 60, 3, 20).ms_per_update;
     let med = |v: &[E2e], f: fn(&E2e) -> f64| median(v.iter().map(f).collect());
     let (u_on, u_off) = (med(&on, |e| e.updates_per_s), med(&off, |e| e.updates_per_s));
     let (s_on, s_off) = (med(&on, |e| e.steps_per_s), med(&off, |e| e.steps_per_s));
@@ -694,6 +717,9 @@ fn journal_cost(a: &BenchArgs) -> Result<()> {
     // on a machine whose speed drifts.
     let paired = median(on.iter().zip(&off).map(|(a, b)| a.updates_per_s / b.updates_per_s).collect());
     println!("| journal_cost_updates_paired_median | {:.2} | % |", 100.0 * (1.0 - paired));
+    println!("| journal_append_commit_us_per_transition | {per_transition_us:.1} | µs (of which the sync is most) |");
+    println!("| td3_update_ms | {update_ms:.2} | ms (one update per transition at ratio 1) |");
+    println!("| journal_share_of_learner_time | {:.2} | % |", 100.0 * per_transition_us / (per_transition_us + 1e3 * update_ms));
     Ok(())
 }
 

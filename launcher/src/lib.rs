@@ -21,16 +21,24 @@ use cli::{Cli, Command};
 /// exits non-zero on failure. Shared by `launcher` and the test harness's copy of it.
 pub fn main_entry() {
     use clap::Parser;
-    if let Err(e) = run(Cli::parse()) {
+    let cli = Cli::parse();
+    // The processes a launcher starts tell it, by their exit status, what kind of failure
+    // stopped them; the launcher itself exits 1 on any failure.
+    let child = matches!(cli.command, Some(Command::Learner(_) | Command::Evaluator(_) | Command::Actor(_) | Command::Gateway(_)));
+    if let Err(e) = run(cli) {
         eprintln!("error: {e:#}");
         // A diverged learner says so, so that the launcher does not restart it.
         let diverged = e.downcast_ref::<yana_learner::worker::Diverged>().is_some();
         // A gateway refused by the learner host says so, so that its host stops.
         let refused = matches!(e.downcast_ref::<gateway::JoinError>(), Some(gateway::JoinError::Refused(_)));
+        // No space, a read-only file system, a permission: a restart would fail the same way.
+        let recurring = child && e.chain().filter_map(|c| c.downcast_ref::<std::io::Error>()).any(yana_shared::run::is_recurring);
         std::process::exit(if diverged {
             yana_learner::worker::EXIT_DIVERGED
         } else if refused {
             gateway::EXIT_REFUSED
+        } else if recurring {
+            yana_shared::run::EXIT_RECURRING
         } else {
             1
         });

@@ -21,7 +21,7 @@
 use crate::cli::{HostRole, TrainArgs};
 use crate::gateway::{self, GatewayArgs};
 use crate::overrides;
-use crate::watchdog::{self, Stuck, Verdict, Watchdog};
+use crate::watchdog::{self, Restart, RestartLimit, Stuck, Verdict, Watchdog};
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -66,8 +66,8 @@ struct Proc {
     /// When the current child started, and when it last gave a sign of life.
     started: Instant,
     last_beat: Instant,
-    /// Restarts within the restart window.
-    restarts: Vec<Instant>,
+    /// Its restart limit: within the window, and in a row without progress.
+    limit: RestartLimit,
     /// Killed by the launcher to be restarted (not a failure of its own).
     forced_restart: bool,
     /// Exited, and to be started again at this time (the restart back-off).
@@ -363,7 +363,42 @@ fn learner_host(args: &TrainArgs) -> Result<()> {
         let line: Vec<&str> = b.lines().filter(|l| !l.starts_with('#')).collect();
         eprintln!("launcher: best model (best/): {}", line.join(", "));
     }
+    if let Some(w) = evaluation_warning(&paths) {
+        eprintln!("launcher: warning: {w}");
+    }
     Ok(())
+}
+
+/// What the end of a run says about its evaluations: epochs the evaluator missed, and a
+/// `best/` that is missing or chosen without the last epochs.
+fn evaluation_warning(paths: &RunPaths) -> Option<String> {
+    let closed = yana_learner::worker::saved_state(paths)?.epoch;
+    if closed == 0 {
+        return None;
+    }
+    let text = std::fs::read_to_string(paths.eval()).unwrap_or_default();
+    let mut evaluated = std::collections::BTreeSet::new();
+    let mut missed = Vec::new();
+    for l in text.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        let Some(e) = f.first().and_then(|e| e.parse::<u32>().ok()) else { continue };
+        if f.last() == Some(&"missed") { missed.push(e) } else { evaluated.insert(e); }
+    }
+    let unseen: Vec<u32> = (1..=closed).filter(|e| !evaluated.contains(e) && !missed.contains(e)).collect();
+    missed.extend(unseen);
+    missed.sort_unstable();
+    let list = |v: &[u32]| v.iter().map(u32::to_string).collect::<Vec<_>>().join(", ");
+    let mut out = Vec::new();
+    if !missed.is_empty() {
+        out.push(format!("{} of {closed} epochs were not evaluated (epochs {}; eval.csv marks those it knew of as missed)", missed.len(), list(&missed)));
+    }
+    if !paths.best_info().exists() {
+        out.push(format!("there is no best model: best/ is missing (see {})", paths.dir.join("logs/evaluator.log").display()));
+    } else if missed.last() == Some(&closed) {
+        let last_ok = evaluated.iter().next_back().map_or("none".to_string(), u32::to_string);
+        out.push(format!("best/ is stale: chosen among evaluations up to epoch {last_ok}, not the last epoch {closed}"));
+    }
+    (!out.is_empty()).then(|| out.join("; "))
 }
 
 /// An actor host: joins the learner host's run, then runs a gateway and `--actors` actors
@@ -440,18 +475,28 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
     let wake_actors = ipc::wake_notifier(&svc.wake_actors)?;
     let dir = &host.paths.dir;
 
+    // Validated finite and at most a year (config.rs); a bad value is a clear error there.
+    let secs = |s: f64| Duration::try_from_secs_f64(s).unwrap_or(Duration::MAX);
     let now = Instant::now();
     let mut procs: Vec<Proc> = roles
         .iter()
-        .map(|&(role, incarnation)| Proc { role, incarnation, child: None, stdin: None, started: now, last_beat: now, restarts: Vec::new(), forced_restart: false, restart_at: None })
+        .map(|&(role, incarnation)| Proc {
+            role,
+            incarnation,
+            child: None,
+            stdin: None,
+            started: now,
+            last_beat: now,
+            limit: RestartLimit::new(cfg.runner.max_restarts as usize, secs(cfg.runner.restart_window_s)),
+            forced_restart: false,
+            restart_at: None,
+        })
         .collect();
     for p in &mut procs {
         let (child, stdin) = spawn(host, p.role, p.incarnation)?;
         (p.child, p.stdin) = (Some(child), stdin);
     }
 
-    // Validated finite and at most a year (config.rs); a bad value is a clear error there.
-    let secs = |s: f64| Duration::try_from_secs_f64(s).unwrap_or(Duration::MAX);
     let hang = secs(cfg.runner.heartbeat_timeout_s);
     let window = secs(cfg.runner.restart_window_s);
     let (backoff_base, backoff_max) = (secs(cfg.runner.restart_backoff_s), secs(cfg.runner.restart_backoff_max_s));
@@ -503,6 +548,12 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
             p.last_beat = p.last_beat.max(learner_beat);
         }
         while let Some(r) = report_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
+            if r.actor_id == ipc::EVALUATOR_ID {
+                if let Some(p) = procs.iter_mut().find(|p| p.role == Role::Evaluator) {
+                    p.last_beat = Instant::now();
+                }
+                continue;
+            }
             if let Some(p) = procs.iter_mut().find(|p| p.role == Role::Actor(r.actor_id) && p.incarnation == r.incarnation) {
                 p.last_beat = Instant::now();
             }
@@ -521,7 +572,8 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
             for p in procs.iter_mut() {
                 let Some(child) = p.child.as_mut() else { continue };
                 let since = match p.role {
-                    Role::Learner => p.last_beat.max(p.started),
+                    // The evaluator reports between evaluation episodes and while it waits.
+                    Role::Learner | Role::Evaluator => p.last_beat.max(p.started),
                     Role::Actor(_) if learner_fresh => p.last_beat.max(p.started).max(actors_judged_from),
                     _ => continue,
                 };
@@ -602,27 +654,47 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
                 failure.get_or_insert(format!("the learner stopped: {why}; see {}", log.display()));
                 continue;
             }
+            // A failure that would recur (no space, read-only, permission; or the run directory
+            // gone): restarting would only repeat it. The run stops with what to fix.
+            let vanished = !dir.exists();
+            if status.code() == Some(yana_shared::run::EXIT_RECURRING) || vanished {
+                let why = if vanished { format!("the run directory {} is gone", dir.display()) } else { last_error_line(&log).unwrap_or_else(|| "a failure that would recur".into()) };
+                failure.get_or_insert(format!(
+                    "{} stopped ({status}): {why}; a restart would meet the same failure, so the run stops (fix it, e.g. free space, then `launcher --resume {}` continues from the last checkpoint and journal); see {}",
+                    p.role.name(), dir.display(), log.display()
+                ));
+                continue;
+            }
             let now = Instant::now();
+            let mut nth = None;
             if !std::mem::take(&mut p.forced_restart) {
-                p.restarts.retain(|t| now.duration_since(*t) < window);
-                if p.restarts.len() >= max_restarts {
-                    let why = last_error_line(&log).map(|l| format!(" ({l})")).unwrap_or_default();
-                    failure.get_or_insert(format!(
-                        "{} failed ({status}){why} after {} restart(s) within {:.0} s, the limit (runner.max_restarts, runner.restart_window_s); see {}",
-                        p.role.name(), p.restarts.len(), window.as_secs_f64(), log.display()
-                    ));
-                    continue;
+                let why = || last_error_line(&log).map(|l| format!(" ({l})")).unwrap_or_default();
+                match p.limit.failed(now, progress.inserted) {
+                    Restart::Again(n) => nth = Some(n),
+                    Restart::TooManyInWindow(n) => {
+                        failure.get_or_insert(format!(
+                            "{} failed ({status}){} after {n} restart(s) within {:.0} s, the limit (runner.max_restarts, runner.restart_window_s); see {}",
+                            p.role.name(), why(), window.as_secs_f64(), log.display()
+                        ));
+                        continue;
+                    }
+                    Restart::TooManyWithoutProgress(n) => {
+                        failure.get_or_insert(format!(
+                            "{} failed ({status}){} again after {n} restart(s) in a row with the run still at scene step {}, the limit (runner.max_restarts): another restart would not help; see {}",
+                            p.role.name(), why(), progress.inserted, log.display()
+                        ));
+                        continue;
+                    }
                 }
-                p.restarts.push(now);
             }
             if matches!(p.role, Role::Actor(_)) {
                 p.incarnation += 1;
             }
-            let delay = if p.restarts.last() == Some(&now) { watchdog::backoff(p.restarts.len(), backoff_base, backoff_max) } else { Duration::ZERO };
-            if p.restarts.last() == Some(&now) {
+            let delay = nth.map_or(Duration::ZERO, |n| watchdog::backoff(n, backoff_base, backoff_max));
+            if let Some(n) = nth {
                 eprintln!(
-                    "launcher: {} exited with {status}; restarting it in {:.1} s (incarnation {}, restart {} of {max_restarts} within {:.0} s)",
-                    p.role.name(), delay.as_secs_f64(), p.incarnation, p.restarts.len(), window.as_secs_f64()
+                    "launcher: {} exited with {status}; restarting it in {:.1} s (incarnation {}, restart {n} of {max_restarts} within {:.0} s)",
+                    p.role.name(), delay.as_secs_f64(), p.incarnation, window.as_secs_f64()
                 );
             }
             // An actor host's gateway held what its actors sent and the learner had not yet

@@ -77,6 +77,53 @@ pub fn diagnose(rate: &RateConfig, c: Counters, in_flight: u64) -> (Stuck, Strin
     (stuck, words)
 }
 
+/// The restart limit of one process: at most `max` restarts within `window`, and at most
+/// `max` in a row without the run advancing in between, however slowly they come (a process
+/// that crashes again before the run moved would crash again after any number of restarts;
+/// counting only a time window missed a learner that failed once a minute, for ever).
+#[derive(Clone, Debug)]
+pub struct RestartLimit {
+    max: usize,
+    window: Duration,
+    recent: Vec<Instant>,
+    /// The run's scene steps at the last restart, and the restarts in a row at that count.
+    stuck_at: Option<u64>,
+    in_a_row: usize,
+}
+
+/// What the limit says about one more failure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Restart {
+    /// Restart it: the `n`-th restart within the window (1-based), for the back-off.
+    Again(usize),
+    /// Too many within the window.
+    TooManyInWindow(usize),
+    /// Too many in a row without the run advancing.
+    TooManyWithoutProgress(usize),
+}
+
+impl RestartLimit {
+    /// `max` restarts within `window`, and `max` in a row without progress.
+    pub fn new(max: usize, window: Duration) -> Self {
+        Self { max, window, recent: Vec::new(), stuck_at: None, in_a_row: 0 }
+    }
+
+    /// One more failure, at `now`, with the run at `steps` scene steps.
+    pub fn failed(&mut self, now: Instant, steps: u64) -> Restart {
+        self.recent.retain(|t| now.duration_since(*t) < self.window);
+        self.in_a_row = if self.stuck_at == Some(steps) { self.in_a_row + 1 } else { 1 };
+        self.stuck_at = Some(steps);
+        if self.recent.len() >= self.max {
+            return Restart::TooManyInWindow(self.recent.len());
+        }
+        if self.in_a_row > self.max {
+            return Restart::TooManyWithoutProgress(self.in_a_row - 1);
+        }
+        self.recent.push(now);
+        Restart::Again(self.recent.len())
+    }
+}
+
 /// The delay before the `n`-th restart (1-based) of a process within its restart window:
 /// `base`, doubled for each further one, at most `max`.
 pub fn backoff(n: usize, base: Duration, max: Duration) -> Duration {
@@ -120,6 +167,28 @@ mod tests {
         let (side, why) = diagnose(&rate, Counters { updates: 1000, inserted: 1000, replay_len: 1000, total: 10_000 }, 10);
         assert_eq!(side, Stuck::Actors);
         assert!(why.contains("the actors may bring 990 more steps"), "{why}");
+    }
+
+    #[test]
+    fn restarts_are_limited_in_a_window_and_in_a_row_without_progress() {
+        let t0 = Instant::now();
+        let at = |s: u64| t0 + Duration::from_secs(s);
+        // Within the window: two restarts allowed, the third failure stops.
+        let mut l = RestartLimit::new(2, Duration::from_secs(60));
+        assert_eq!(l.failed(at(0), 10), Restart::Again(1));
+        assert_eq!(l.failed(at(1), 20), Restart::Again(2));
+        assert_eq!(l.failed(at(2), 30), Restart::TooManyInWindow(2));
+        // Slow failures, once every 90 s, always at the same step: the window alone would let
+        // them go on for ever; without progress the third one stops.
+        let mut l = RestartLimit::new(2, Duration::from_secs(60));
+        assert_eq!(l.failed(at(0), 5000), Restart::Again(1));
+        assert_eq!(l.failed(at(90), 5000), Restart::Again(1));
+        assert_eq!(l.failed(at(180), 5000), Restart::TooManyWithoutProgress(2));
+        // Slow failures with progress in between go on.
+        let mut l = RestartLimit::new(2, Duration::from_secs(60));
+        for k in 0..10 {
+            assert_eq!(l.failed(at(90 * k), 1000 * k), Restart::Again(1), "failure {k}");
+        }
     }
 
     #[test]

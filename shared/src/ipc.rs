@@ -45,6 +45,10 @@ pub const MAX_NODES: usize = MAX_ACTORS + 8;
 /// Initial room for a weights blob; a larger one grows the publisher's segment (power of two).
 pub const WEIGHTS_INITIAL_BYTES: usize = 1 << 20;
 
+/// The `actor_id` of the evaluator's heartbeat reports (no actor has it): the launcher
+/// watches the evaluator by them, the learner ignores them.
+pub const EVALUATOR_ID: u32 = u32::MAX;
+
 /// The learner sends a progress message at least this often, as its heartbeat.
 pub const PROGRESS_HEARTBEAT_MS: u64 = 250;
 
@@ -332,6 +336,16 @@ pub fn report_publisher(svc: &publish_subscribe::PortFactory<Ipc, ActorReport, (
         .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
         .create()
         .map_err(ice("create reports publisher"))
+}
+
+/// A publisher of reports that may be lost rather than wait for room: the evaluator's
+/// heartbeats, which must not block while the learner's subscriber is full (a stopped
+/// learner), and which only the launcher needs.
+pub fn heartbeat_publisher(svc: &publish_subscribe::PortFactory<Ipc, ActorReport, ()>) -> Result<Publisher<Ipc, ActorReport, ()>, IpcError> {
+    svc.publisher_builder()
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .create()
+        .map_err(ice("create heartbeat publisher"))
 }
 
 /// A subscriber of reports.

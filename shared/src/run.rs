@@ -98,6 +98,21 @@ where
     result
 }
 
+/// The exit status of a process that stopped on a failure a restart would meet again (no
+/// space left, a read-only file system, a permission denied): the launcher stops the run
+/// with its message instead of restarting it into the same failure.
+pub const EXIT_RECURRING: i32 = 4;
+
+/// Whether `e` is a failure that a restarted process would meet again at once: no space (or
+/// quota) left, a read-only file system, a permission denied. Waiting would not help either
+/// unless someone acts, so the run stops and says what to fix (docs/FAULTS.md).
+pub fn is_recurring(e: &std::io::Error) -> bool {
+    use std::io::ErrorKind::{PermissionDenied, QuotaExceeded, ReadOnlyFilesystem, StorageFull};
+    matches!(e.kind(), StorageFull | QuotaExceeded | ReadOnlyFilesystem | PermissionDenied)
+        // ENOSPC, EDQUOT, EROFS, EACCES, EPERM, where the kind is not mapped.
+        || matches!(e.raw_os_error(), Some(28 | 122 | 30 | 13 | 1))
+}
+
 /// The environment variable through which the launcher gives its children its pid, so that a
 /// child that starts after the launcher already died (it is then a child of init from its
 /// first instruction) still sees that it is orphaned.
@@ -132,6 +147,16 @@ impl Default for ParentWatch {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn full_disks_read_only_systems_and_permissions_are_recurring_failures() {
+        for code in [28, 122, 30, 13, 1] {
+            assert!(is_recurring(&std::io::Error::from_raw_os_error(code)), "errno {code}");
+        }
+        for code in [2, 4, 5, 11, 32] {
+            assert!(!is_recurring(&std::io::Error::from_raw_os_error(code)), "errno {code}");
+        }
+    }
 
     #[test]
     fn atomic_write_replaces_whole_files_and_leaves_no_temporaries() {

@@ -349,6 +349,69 @@ fn a_run_that_stands_still_is_reported_and_its_stuck_side_restarted() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+fn is_root() -> bool {
+    std::fs::read_to_string("/proc/self/status").ok().and_then(|s| s.lines().find(|l| l.starts_with("Uid:")).map(|l| l.split_whitespace().nth(1) == Some("0"))).unwrap_or(false)
+}
+
+#[test]
+fn a_full_disk_stops_the_run_instead_of_restarting_into_it() {
+    let _lock = exclusive();
+    if !is_root() {
+        eprintln!("SKIPPED: a small tmpfs as the run directory needs root");
+        return;
+    }
+    let mnt = temp_dir("full-disk");
+    let mounted = Command::new("mount").args(["-t", "tmpfs", "-o", "size=6m", "tmpfs"]).arg(&mnt).status().expect("mount runs");
+    assert!(mounted.success(), "mount a 6 MB tmpfs");
+    let dir = mnt.join("run");
+    let ipc = IpcFiles::new("full-disk");
+    let t0 = Instant::now();
+    let (out, log) = finish(start(&ipc, &dir, 12_000, &[]));
+    let took = t0.elapsed();
+    let _ = Command::new("umount").arg(&mnt).status();
+    assert_eq!(out.status.code(), Some(1), "a full disk must fail the run:\n{log}");
+    // Stopped at once, or after the restarts in a row without progress: never a loop.
+    let restarts = log.matches("learner exited with").count();
+    assert!(restarts <= 5, "{restarts} learner restarts into a full disk:\n{log}");
+    assert!(
+        log.contains("a restart would meet the same failure") || log.contains("another restart would not help"),
+        "the run should say why it stopped:\n{log}"
+    );
+    assert!(took < Duration::from_secs(300), "{took:?}");
+    ipc.assert_none_left();
+    let _ = std::fs::remove_dir_all(&mnt);
+}
+
+#[test]
+fn a_stopped_evaluator_is_found_restarted_and_its_missed_epochs_reported() {
+    let _lock = exclusive();
+    let dir = temp_dir("stop-evaluator");
+    let ipc = IpcFiles::new("stop-evaluator");
+    let paths = RunPaths::new(&dir);
+    let child = start(&ipc, &dir, 2400, &["--set", "runner.heartbeat_timeout_s=3"]);
+    let pid = child.id();
+    let mut watch = RunWatch::open(&ipc, &dir);
+    watch.wait_for("training under way", Duration::from_secs(120), |p| p.updates > 50);
+    drop(watch);
+    let evaluator = child_pid(pid, " evaluator ").expect("evaluator runs");
+    signal(evaluator, "-STOP");
+    let (out, log) = finish(child);
+    assert!(out.status.success(), "{log}");
+    assert!(log.contains("evaluator sent no heartbeat") && log.contains("evaluator exited with signal: 9"), "the stopped evaluator went unnoticed:\n{log}");
+    // Every closed epoch has a row: evaluated, or marked missed; and the launcher says which
+    // were missed, if any.
+    let rows = read_csv(&paths.eval());
+    let epochs: Vec<u32> = rows.iter().map(|r| r["epoch"].parse().expect("epoch")).collect();
+    assert_eq!(epochs, (1..=epochs.len() as u32).collect::<Vec<_>>(), "rows in epoch order, none twice: {rows:?}");
+    let missed = rows.iter().filter(|r| r["status"] == "missed").count();
+    if missed > 0 || epochs.len() < 6 {
+        assert!(log.contains("epochs were not evaluated"), "missed evaluations must be reported:\n{log}");
+    }
+    assert!(paths.best_info().exists(), "{log}");
+    ipc.assert_none_left();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 fn refused(args: &[&str], needles: &[&str]) {
     let ipc = IpcFiles::new("refused");
     let out = launcher(&ipc).args(args).output().expect("launcher runs");
