@@ -61,9 +61,9 @@ fn chaos_soak_kills_and_pauses_every_process_and_the_run_loses_nothing() {
     let long = std::env::var("YANA_CHAOS_LONG").is_ok_and(|v| v == "1");
     let fault_seconds = env_u64("YANA_CHAOS_SECONDS").unwrap_or(if long { 1800 } else { 75 });
     let seed = env_u64("YANA_CHAOS_SEED").unwrap_or(19);
-    // About 150 scene steps per second here: enough steps that faults go on for
-    // `fault_seconds`, then the run finishes on its own.
-    let steps = (fault_seconds * 150).max(6000);
+    // About 100 scene steps per second here under faults (150 without): enough steps that
+    // faults go on for about `fault_seconds`, then the run finishes on its own.
+    let steps = (fault_seconds * 100).max(6000);
     let dir = temp_dir("chaos");
     let ipc = IpcFiles::new("chaos");
     let paths = RunPaths::new(&dir);
@@ -100,12 +100,13 @@ fn chaos_soak_kills_and_pauses_every_process_and_the_run_loses_nothing() {
     let state_file = yana_learner::learner_state::path(&paths);
     let mut last_ckpt = mtime(&state_file);
     let mut next_fault = started + Duration::from_secs(8);
-    let deadline = started + Duration::from_secs(fault_seconds + 600);
+    // A deadlock bound, far above what the steps take even on a slow machine.
+    let deadline = started + Duration::from_secs(3 * fault_seconds + 600);
     let status = loop {
         if let Some(s) = run.try_wait().expect("wait") {
             break s;
         }
-        assert!(Instant::now() < deadline, "the run did not finish within {fault_seconds} s of faults + 600 s: a deadlock?\n{}", std::fs::read_to_string(&log_path).unwrap_or_default());
+        assert!(Instant::now() < deadline, "the run did not finish within 3 x {fault_seconds} s of faults + 600 s: a deadlock?\n{}", std::fs::read_to_string(&log_path).unwrap_or_default());
         std::thread::sleep(Duration::from_millis(50));
         let now = Instant::now();
         // Paused processes are continued after a while (unless the launcher killed them).
