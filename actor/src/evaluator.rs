@@ -98,9 +98,16 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
 /// evaluated (its other columns then empty).
 pub const EVAL_HEADER: &str = "epoch,version,updates,episodes,robot_episodes,success_rate,collision_rate,timeout_rate,mean_return,wall_s,status";
 
+/// The epochs of the rows of a run's `eval.csv`, in file order, each with whether it was
+/// missed (status `missed`) rather than evaluated; none if there is no file.
+pub fn eval_epochs(paths: &RunPaths) -> Vec<(u32, bool)> {
+    let text = std::fs::read_to_string(paths.eval()).unwrap_or_default();
+    text.lines().skip(1).filter_map(|l| Some((l.split(',').next()?.parse().ok()?, l.ends_with(",missed")))).collect()
+}
+
 /// The epoch of the last row of `eval.csv`, or 0.
 fn last_row_epoch(paths: &RunPaths) -> u32 {
-    std::fs::read_to_string(paths.eval()).ok().and_then(|t| t.lines().skip(1).filter_map(|l| l.split(',').next()?.parse().ok()).max()).unwrap_or(0)
+    eval_epochs(paths).iter().map(|&(e, _)| e).max().unwrap_or(0)
 }
 
 /// Appends one row (and the header to a new file). A file of an older run without the

@@ -15,8 +15,9 @@
 //! `runner.progress_timeout_s` while every process is alive is stalled: the launcher logs the
 //! rate limiter's state, restarts the side that is stuck, and stops the run with an error if
 //! it stalls again without moving in between ([`crate::watchdog`]). A learner that diverged
-//! (non-finite loss or weights) is not restarted: the run stops with its error. The evaluator
-//! is restarted on a crash but not watched for hangs. See docs/FAULTS.md.
+//! (non-finite loss or weights) is not restarted: the run stops with its error, and so does a
+//! failure that would recur (a child's exit status 4: no space, read-only, permission). The
+//! evaluator is watched by its heartbeat reports like the others. See docs/FAULTS.md.
 
 use crate::cli::{HostRole, TrainArgs};
 use crate::gateway::{self, GatewayArgs};
@@ -376,14 +377,9 @@ fn evaluation_warning(paths: &RunPaths) -> Option<String> {
     if closed == 0 {
         return None;
     }
-    let text = std::fs::read_to_string(paths.eval()).unwrap_or_default();
-    let mut evaluated = std::collections::BTreeSet::new();
-    let mut missed = Vec::new();
-    for l in text.lines().skip(1) {
-        let f: Vec<&str> = l.split(',').collect();
-        let Some(e) = f.first().and_then(|e| e.parse::<u32>().ok()) else { continue };
-        if f.last() == Some(&"missed") { missed.push(e) } else { evaluated.insert(e); }
-    }
+    let rows = yana_actor::evaluator::eval_epochs(paths);
+    let evaluated: std::collections::BTreeSet<u32> = rows.iter().filter(|r| !r.1).map(|r| r.0).collect();
+    let mut missed: Vec<u32> = rows.iter().filter(|r| r.1).map(|r| r.0).collect();
     let unseen: Vec<u32> = (1..=closed).filter(|e| !evaluated.contains(e) && !missed.contains(e)).collect();
     missed.extend(unseen);
     missed.sort_unstable();

@@ -51,33 +51,33 @@ impl Intake {
         journal_dir: Option<&Path>,
         commit_every: Duration,
     ) -> Result<(Self, Recovered), JournalError> {
-        let mut intake = Self {
-            counts,
-            replay: Replay::new(1),
-            inserted,
-            rejected_unknown: 0,
-            journal: None,
-            acked: vec![(0, 0); MAX_ACTORS],
-            last_commit: Instant::now(),
-            commit_every,
-        };
+        let (mut counts, mut inserted) = (counts, inserted);
         let mut found = Recovered::default();
+        let mut journal = None;
         if let Some(dir) = journal_dir {
             let now = Instant::now();
-            let (counts, inserted) = (&mut intake.counts, &mut intake.inserted);
             found = journal::read(dir, |index, t| {
                 if index >= replay_saved_at {
                     replay.push(t);
                 }
                 // Records the checkpoint's counters do not hold yet. (A journal that starts past
                 // them lost records in between: they count as lost.)
-                if index >= *inserted && arrivals::recover(counts, &t, now) {
-                    *inserted = index + 1;
+                if index >= inserted && arrivals::recover(&mut counts, &t, now) {
+                    inserted = index + 1;
                 }
             })?;
-            intake.journal = Some(Journal::open(dir, intake.inserted.max(found.end))?);
+            journal = Some(Journal::open(dir, inserted.max(found.end))?);
         }
-        intake.replay = replay;
+        let mut intake = Self {
+            counts,
+            replay,
+            inserted,
+            rejected_unknown: 0,
+            journal,
+            acked: vec![(0, 0); MAX_ACTORS],
+            last_commit: Instant::now(),
+            commit_every,
+        };
         intake.mark_acked();
         Ok((intake, found))
     }

@@ -131,16 +131,6 @@ impl Journal {
         Ok((f, path))
     }
 
-    /// Index the next appended record gets.
-    pub fn next_index(&self) -> u64 {
-        self.next_index
-    }
-
-    /// Whether records wait for [`Journal::commit`].
-    pub fn has_pending(&self) -> bool {
-        self.pending_count > 0
-    }
-
     /// Adds `t` as the next record; it is on disk after the next [`Journal::commit`].
     pub fn append(&mut self, t: &SceneTransition) {
         if self.pending_count == 0 {
@@ -359,19 +349,6 @@ fn group_at(bytes: &[u8], expected: u64) -> Result<(Vec<SceneTransition>, usize)
         return Err(GroupError::Record);
     }
     Ok((records, GROUP_HEADER + len))
-}
-
-/// Removes the whole journal (a run that starts over).
-pub fn remove(dir: &Path) -> Result<(), JournalError> {
-    match fs::remove_dir_all(dir) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(dir)(e)),
-        _ => Ok(()),
-    }
-}
-
-/// The size of the journal on disk, bytes.
-pub fn disk_bytes(dir: &Path) -> u64 {
-    segments(dir).unwrap_or_default().iter().filter_map(|(_, p)| fs::metadata(p).ok()).map(|m| m.len()).sum()
 }
 
 #[cfg(test)]

@@ -28,8 +28,10 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, Control, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, WeightsHeader};
+use iceoryx2::port::subscriber::Subscriber;
 use yana_shared::rng::Rng;
 use yana_shared::run::{ParentWatch, RunPaths, write_atomic};
+use yana_shared::state::SceneTransition;
 
 /// Where the learner works.
 #[derive(Clone, Debug)]
@@ -198,16 +200,14 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         }
         checkpoint::save(td3, &ckpt)?;
         let s = LearnerState { time_s: elapsed, ..*state };
-        Ok(learner_state::save(&state_path(&paths), &s, counts)?)
-    };
-    let replay_every = cfg.runner.replay_checkpoint_every_epochs;
-    // After a checkpoint: the journal keeps what neither the replay file nor the ring's
-    // overwriting makes useless (the checkpoint's counters hold everything before it).
-    let trim_journal = |intake: &mut Intake, state: &LearnerState| -> Result<()> {
+        learner_state::save(&state_path(&paths), &s, counts)?;
+        // The journal keeps what neither the replay file nor the ring's overwriting makes
+        // useless (the counters just saved hold everything before it).
         let below = state.replay_saved_at.max(state.inserted.saturating_sub(cfg.td3.replay_capacity as u64)).min(state.inserted);
         intake.covered_below(below)?;
         Ok(())
     };
+    let replay_every = cfg.runner.replay_checkpoint_every_epochs;
 
     publish_weights(&td3, &mut state, 0)?;
     let mut interrupted = false;
@@ -254,18 +254,10 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             publish_weights(&td3, &mut state, 0)?;
         }
 
-        let mut arrived = 0u64;
-        while let Some(sample) = transitions.receive().map_err(|e| anyhow!("{e:?}"))? {
-            let now = Instant::now();
-            for t in sample.payload() {
-                if intake.take(t, now) {
-                    lag_sum += state.weights_version.saturating_sub(t.meta.policy_version);
-                    lag_n += 1;
-                    arrived += 1;
-                }
-            }
-        }
-        state.inserted = intake.inserted;
+        let arrived = drain(&transitions, &mut intake, &mut state, |t, version| {
+            lag_sum += version.saturating_sub(t.meta.policy_version);
+            lag_n += 1;
+        })?;
 
         // Close every epoch whose steps have all arrived and whose updates were made (a
         // restarted learner that took an epoch's steps from its journal makes them first).
@@ -284,7 +276,6 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             publish_weights(&td3, &mut state, epoch)?;
             let with_replay = replay_every > 0 && epoch.is_multiple_of(replay_every);
             save(&td3, &mut state, &mut intake, with_replay, metrics.elapsed())?;
-            trim_journal(&mut intake, &state)?;
             metrics.flush()?;
         }
 
@@ -382,13 +373,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
                 arrivals::report(&mut intake.counts, &r, Instant::now());
             }
         }
-        while let Some(sample) = transitions.receive().map_err(|e| anyhow!("{e:?}"))? {
-            let now = Instant::now();
-            for t in sample.payload() {
-                intake.take(t, now);
-            }
-        }
-        state.inserted = intake.inserted;
+        drain(&transitions, &mut intake, &mut state, |_, _| {})?;
         intake.commit()?;
         // An actor flushes its transitions before its goodbye, so once every goodbye was seen
         // (reports are read before transitions) the drain above got the last of them; what
@@ -416,7 +401,6 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         publish_weights(&td3, &mut state, epoch)?;
     }
     save(&td3, &mut state, &mut intake, replay_every > 0, metrics.elapsed())?;
-    trim_journal(&mut intake, &state)?;
     let counts = &intake.counts;
     write_counts(&paths, counts)?;
     let (st, up) = (state.inserted, td3.updates());
@@ -431,6 +415,29 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         if interrupted { "interrupted" } else { "done" }
     );
     Ok(())
+}
+
+/// Takes every transition waiting on `sub` into `intake` (counted once, validated, into
+/// replay and the journal), calls `taken(t, weights_version)` for each one taken, and brings
+/// `state.inserted` up to date. Returns how many were taken.
+fn drain(
+    sub: &Subscriber<ipc::Ipc, [SceneTransition], ()>,
+    intake: &mut Intake,
+    state: &mut LearnerState,
+    mut taken: impl FnMut(&SceneTransition, u64),
+) -> Result<u64> {
+    let mut n = 0;
+    while let Some(sample) = sub.receive().map_err(|e| anyhow!("{e:?}"))? {
+        let now = Instant::now();
+        for t in sample.payload() {
+            if intake.take(t, now) {
+                taken(t, state.weights_version);
+                n += 1;
+            }
+        }
+    }
+    state.inserted = intake.inserted;
+    Ok(n)
 }
 
 fn rates(window: &VecDeque<(u32, u32, u32)>) -> (f64, f64) {

@@ -153,6 +153,16 @@ impl RunWatch {
     }
 }
 
+/// The child processes of `parent` (a launcher), each with its command line (arguments
+/// joined by spaces).
+pub fn children(parent: u32) -> Vec<(u32, String)> {
+    let kids = std::fs::read_to_string(format!("/proc/{parent}/task/{parent}/children")).unwrap_or_default();
+    kids.split_whitespace()
+        .filter_map(|p| p.parse::<u32>().ok())
+        .filter_map(|p| Some((p, String::from_utf8_lossy(&std::fs::read(format!("/proc/{p}/cmdline")).ok()?).replace('\0', " "))))
+        .collect()
+}
+
 /// A fresh, empty directory under the system's temp dir.
 pub fn temp_dir(tag: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("yana-test-{tag}-{}", std::process::id()));

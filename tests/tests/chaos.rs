@@ -22,21 +22,17 @@ use yana_shared::rng::Rng;
 use yana_shared::run::RunPaths;
 use yana_tests::{IpcFiles, exclusive, read_csv, temp_dir};
 
-fn children(launcher: u32) -> Vec<(u32, String)> {
-    let kids = std::fs::read_to_string(format!("/proc/{launcher}/task/{launcher}/children")).unwrap_or_default();
-    kids.split_whitespace()
-        .filter_map(|p| p.parse::<u32>().ok())
-        .filter_map(|p| {
-            let cmd = std::fs::read(format!("/proc/{p}/cmdline")).ok()?;
-            let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+/// The launcher's children that faults may hit, by role (`learner`, `evaluator`, `actor-i`).
+fn targets(launcher: u32) -> Vec<(u32, String)> {
+    yana_tests::children(launcher)
+        .into_iter()
+        .filter_map(|(p, cmd)| {
             let role = if cmd.contains(" learner ") {
                 "learner".to_string()
             } else if cmd.contains(" evaluator ") {
                 "evaluator".to_string()
-            } else if let Some(i) = cmd.split("--actor-id ").nth(1).and_then(|r| r.split(' ').next()) {
-                format!("actor-{i}")
             } else {
-                return None;
+                format!("actor-{}", cmd.split("--actor-id ").nth(1)?.split(' ').next()?)
             };
             Some((p, role))
         })
@@ -118,7 +114,7 @@ fn chaos_soak_kills_and_pauses_every_process_and_the_run_loses_nothing() {
                 true
             }
         });
-        let kids = children(pid);
+        let kids = targets(pid);
         for (p, _) in &kids {
             first_seen.entry(*p).or_insert(now);
         }

@@ -35,10 +35,7 @@ fn start(ipc: &IpcFiles, dir: &std::path::Path, steps: u64, extra: &[&str]) -> C
 
 /// The launcher's children whose command line contains `role` (e.g. "learner", "actor --actor-id 0").
 fn child_pid(launcher: u32, role: &str) -> Option<u32> {
-    let kids = std::fs::read_to_string(format!("/proc/{launcher}/task/{launcher}/children")).ok()?;
-    kids.split_whitespace().filter_map(|p| p.parse::<u32>().ok()).find(|p| {
-        std::fs::read(format!("/proc/{p}/cmdline")).map(|c| String::from_utf8_lossy(&c).replace('\0', " ").contains(role)).unwrap_or(false)
-    })
+    yana_tests::children(launcher).into_iter().find(|(_, cmd)| cmd.contains(role)).map(|(p, _)| p)
 }
 
 fn wait_until(what: &str, timeout: Duration, mut f: impl FnMut() -> bool) {
