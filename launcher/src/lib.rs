@@ -11,6 +11,7 @@ pub mod gateway;
 pub mod overrides;
 pub mod plot;
 pub mod supervise;
+pub mod supervisor;
 pub mod validate;
 pub mod watchdog;
 

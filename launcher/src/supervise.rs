@@ -22,58 +22,15 @@
 use crate::cli::{HostRole, TrainArgs};
 use crate::gateway::{self, GatewayArgs};
 use crate::overrides;
-use crate::watchdog::{self, Restart, RestartLimit, Stuck, Verdict, Watchdog};
+use crate::supervisor::{ChildProcess, Exit, Outcome, Processes, Role, Supervisor};
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use yana_shared::config::RunConfig;
-use yana_shared::ipc::{self, Control, Progress, RunServices};
+use yana_shared::ipc::{self, Control, RunServices, StopReason};
 use yana_shared::run::{RunPaths, write_atomic};
-
-/// How long children get to stop after the stop message before they are killed.
-const STOP_GRACE: Duration = Duration::from_secs(60);
-/// The learner counts as alive (so actors can be judged by their own heartbeats) while its
-/// last progress message is at most this old: while the learner is down, actors block on
-/// their lossless sends and cannot report.
-const LEARNER_FRESH: Duration = Duration::from_secs(2);
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Role {
-    Learner,
-    Evaluator,
-    Gateway,
-    Actor(u32),
-}
-
-impl Role {
-    fn name(&self) -> String {
-        match self {
-            Role::Learner => "learner".into(),
-            Role::Evaluator => "evaluator".into(),
-            Role::Gateway => "gateway".into(),
-            Role::Actor(i) => format!("actor-{i}"),
-        }
-    }
-}
-
-struct Proc {
-    role: Role,
-    incarnation: u32,
-    child: Option<Child>,
-    /// The gateway's standard input: closing it tells the gateway to stop.
-    stdin: Option<ChildStdin>,
-    /// When the current child started, and when it last gave a sign of life.
-    started: Instant,
-    last_beat: Instant,
-    /// Its restart limit: within the window, and in a row without progress.
-    limit: RestartLimit,
-    /// Killed by the launcher to be restarted (not a failure of its own).
-    forced_restart: bool,
-    /// Exited, and to be started again at this time (the restart back-off).
-    restart_at: Option<Instant>,
-}
 
 /// What one host of a run runs, and how its processes start.
 struct Host {
@@ -227,12 +184,6 @@ fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<Chi
     let mut child = cmd.spawn().with_context(|| format!("cannot start {} ({})", role.name(), host.exe.display()))?;
     let stdin = child.stdin.take();
     Ok((child, stdin))
-}
-
-/// The last line of a log that says what went wrong, for the launcher's own error.
-fn last_error_line(path: &Path) -> Option<String> {
-    let text = std::fs::read_to_string(path).ok()?;
-    text.lines().rev().find(|l| l.contains("error")).map(|l| l.trim().to_string())
 }
 
 /// Which part of a run this command line asks this host to play, checked: `None` for a
@@ -447,16 +398,58 @@ fn actor_host(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
-/// How a host's supervision ended.
-struct Outcome {
-    /// The learner finished its budget (learner host).
-    learner_done: bool,
-    /// What went wrong, if the run stopped on a failure.
-    failure: Option<String>,
+/// The children of this host, as the [`Supervisor`] reaches them: started as this very
+/// executable, told to stop through the run's control service.
+struct Live<'a> {
+    host: &'a Host,
+    control: &'a ipc::ControlPublisher,
+    wake_actors: &'a ipc::WakeNotifier,
+}
+
+/// A child process, and the gateway's standard input (closing it tells the gateway to stop).
+struct LiveChild {
+    child: Child,
+    stdin: Option<ChildStdin>,
+}
+
+impl ChildProcess for LiveChild {
+    fn id(&self) -> u32 {
+        self.child.id()
+    }
+    fn try_wait(&mut self) -> Result<Option<Exit>> {
+        Ok(self.child.try_wait()?.map(Exit::from))
+    }
+    fn kill(&mut self) {
+        let _ = self.child.kill();
+    }
+    fn kill_and_wait(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+    fn close_stdin(&mut self) {
+        self.stdin = None;
+    }
+}
+
+impl Processes for Live<'_> {
+    type Child = LiveChild;
+    fn spawn(&mut self, role: Role, incarnation: u32) -> Result<LiveChild> {
+        let (child, stdin) = spawn(self.host, role, incarnation)?;
+        Ok(LiveChild { child, stdin })
+    }
+    fn reaped(&mut self) -> Result<()> {
+        ipc::clean_dead_nodes()?;
+        Ok(())
+    }
+    fn send_stop(&mut self, reason: StopReason) {
+        let _ = self.control.send_copy(Control::stop(reason));
+        let _ = self.wake_actors.notify();
+    }
 }
 
 /// Starts `roles` on `host` and supervises them until all have exited: restarts, hangs,
-/// signals, the end of the run.
+/// signals, the end of the run. The policy is the [`Supervisor`]'s; this loop feeds it what
+/// arrives on the run's services and prints what it says.
 fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -> Result<Outcome> {
     ipc::quiet_logs();
     let cleaned = ipc::clean_dead_nodes()?;
@@ -469,287 +462,32 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
     let progress_sub = ipc::progress_subscriber(&svc.progress)?;
     let report_sub = ipc::report_subscriber(&svc.reports)?;
     let wake_actors = ipc::wake_notifier(&svc.wake_actors)?;
-    let dir = &host.paths.dir;
+    let mut live = Live { host, control: &control, wake_actors: &wake_actors };
+    let mut sup = Supervisor::start(&mut live, cfg, roles, host.learner(), &host.paths.dir, Instant::now())?;
 
-    // Validated finite and at most a year (config.rs); a bad value is a clear error there.
-    let secs = |s: f64| Duration::try_from_secs_f64(s).unwrap_or(Duration::MAX);
-    let now = Instant::now();
-    let mut procs: Vec<Proc> = roles
-        .iter()
-        .map(|&(role, incarnation)| Proc {
-            role,
-            incarnation,
-            child: None,
-            stdin: None,
-            started: now,
-            last_beat: now,
-            limit: RestartLimit::new(cfg.runner.max_restarts as usize, secs(cfg.runner.restart_window_s)),
-            forced_restart: false,
-            restart_at: None,
-        })
-        .collect();
-    for p in &mut procs {
-        let (child, stdin) = spawn(host, p.role, p.incarnation)?;
-        (p.child, p.stdin) = (Some(child), stdin);
-    }
-
-    let hang = secs(cfg.runner.heartbeat_timeout_s);
-    let window = secs(cfg.runner.restart_window_s);
-    let (backoff_base, backoff_max) = (secs(cfg.runner.restart_backoff_s), secs(cfg.runner.restart_backoff_max_s));
-    let mut stall_watch = Watchdog::new(secs(cfg.runner.progress_timeout_s), Instant::now());
-    // Per actor index, (incarnation, transitions it reported having sent): the in-flight
-    // count of a stall report.
-    let mut reported_sent: std::collections::HashMap<u32, (u32, u64)> = std::collections::HashMap::new();
-    let max_restarts = cfg.runner.max_restarts as usize;
     let tty = std::io::stderr().is_terminal() && !quiet;
     let mut last_line = Instant::now();
-    let mut progress = Progress::default();
-    // The first progress this launcher saw, and when: rates and the ETA count from it, so
-    // that a resumed run does not credit this launch with the updates of earlier ones.
-    let mut first_seen: Option<(Instant, Progress)> = None;
-    let mut stopping: Option<Instant> = None;
-    let mut learner_done = false;
-    let mut failure: Option<String> = None;
-    // The learner's last sign of life: its own progress here, or (on an actor host) any
-    // progress the gateway brought.
-    let mut learner_beat = Instant::now();
-    // Actors are judged by their heartbeats only from this moment: the learner was alive.
-    let mut actors_judged_from = Instant::now();
-    let mut learner_was_fresh = true;
-    let send_stop = |reason: u32| {
-        let _ = control.send_copy(Control { stop: 1, reason });
-        let _ = wake_actors.notify();
-    };
-
-    while procs.iter().any(|p| p.child.is_some() || p.restart_at.is_some()) {
-        if node.wait(Duration::from_millis(100)).is_err() && stopping.is_none() {
-            if tty {
-                eprintln!();
-            }
-            eprintln!("launcher: interrupted; stopping {} (clean shutdown)", if host.learner() { "the run (checkpoint)" } else { "this host's actors" });
-            send_stop(2);
-            stopping = Some(Instant::now());
+    while sup.running() {
+        if node.wait(Duration::from_millis(100)).is_err() {
+            sup.interrupt(&mut live, Instant::now());
         }
         // Signs of life: the learner's progress (its heartbeat), the actors' reports.
-        let learner_pid = procs.iter().find(|p| p.role == Role::Learner).and_then(|p| p.child.as_ref()).map(Child::id);
         while let Some(s) = progress_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
-            let fresh = if host.learner() { Some(s.learner_id) == learner_pid } else { s.heartbeat != progress.heartbeat || s.learner_id != progress.learner_id };
-            progress = *s;
-            first_seen.get_or_insert((Instant::now(), progress));
-            if fresh {
-                learner_beat = Instant::now();
-            }
-        }
-        if let Some(p) = procs.iter_mut().find(|p| p.role == Role::Learner) {
-            p.last_beat = p.last_beat.max(learner_beat);
+            sup.on_progress(*s, Instant::now());
         }
         while let Some(r) = report_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
-            if r.actor_id == ipc::EVALUATOR_ID {
-                if let Some(p) = procs.iter_mut().find(|p| p.role == Role::Evaluator) {
-                    p.last_beat = Instant::now();
-                }
-                continue;
-            }
-            if let Some(p) = procs.iter_mut().find(|p| p.role == Role::Actor(r.actor_id) && p.incarnation == r.incarnation) {
-                p.last_beat = Instant::now();
-            }
-            reported_sent.insert(r.actor_id, (r.incarnation, r.sent));
+            sup.on_report(&r, Instant::now());
         }
-        let learner_fresh = if host.learner() {
-            procs.iter().any(|p| p.role == Role::Learner && p.child.is_some() && p.last_beat.elapsed() < LEARNER_FRESH)
-        } else {
-            learner_beat.elapsed() < LEARNER_FRESH
-        };
-        if learner_fresh && !learner_was_fresh {
-            actors_judged_from = Instant::now();
+        sup.step(&mut live, Instant::now())?;
+        let said = sup.take_messages();
+        if tty && !said.is_empty() {
+            eprintln!();
         }
-        learner_was_fresh = learner_fresh;
-        if stopping.is_none() {
-            for p in procs.iter_mut() {
-                let Some(child) = p.child.as_mut() else { continue };
-                let since = match p.role {
-                    // The evaluator reports between evaluation episodes and while it waits.
-                    Role::Learner | Role::Evaluator => p.last_beat.max(p.started),
-                    Role::Actor(_) if learner_fresh => p.last_beat.max(p.started).max(actors_judged_from),
-                    _ => continue,
-                };
-                if since.elapsed() > hang {
-                    eprintln!(
-                        "launcher: {} sent no heartbeat for {:.1} s (runner.heartbeat_timeout_s = {}); killing it, to be restarted like a crashed one",
-                        p.role.name(), since.elapsed().as_secs_f64(), cfg.runner.heartbeat_timeout_s
-                    );
-                    let _ = child.kill();
-                }
-            }
-        }
-        if host.learner() && stopping.is_none() && !learner_done {
-            let all_alive = first_seen.is_some() && procs.iter().all(|p| p.child.is_some());
-            let verdict = stall_watch.observe(progress.inserted, progress.updates, all_alive, Instant::now());
-            if verdict != Verdict::Moving {
-                let in_flight: u64 = reported_sent
-                    .iter()
-                    .filter_map(|(&a, &(inc, sent))| {
-                        let i = a as usize;
-                        (i < ipc::MAX_ACTORS && progress.incarnation[i] == inc).then(|| sent.saturating_sub(progress.next_seq[i]))
-                    })
-                    .sum();
-                let counters = yana_learner::rate_limit::Counters { updates: progress.updates, inserted: progress.inserted, replay_len: progress.replay_len, total: progress.total_steps };
-                let (stuck, why) = watchdog::diagnose(&cfg.rate, counters, in_flight);
-                if tty {
-                    eprintln!();
-                }
-                eprintln!(
-                    "launcher: no progress for {:.0} s (runner.progress_timeout_s) at {} scene steps, {} updates, every process alive: {why}",
-                    cfg.runner.progress_timeout_s, progress.inserted, progress.updates
-                );
-                if verdict == Verdict::StalledAgain {
-                    failure.get_or_insert(format!(
-                        "the run stalled again at {} scene steps and {} updates after restarting the stuck side, with no progress in between ({why}); see the logs in {}",
-                        progress.inserted, progress.updates, dir.join("logs").display()
-                    ));
-                } else {
-                    let victims: Vec<&mut Proc> = match stuck {
-                        Stuck::Learner => procs.iter_mut().filter(|p| p.role == Role::Learner).collect(),
-                        Stuck::Actors => procs.iter_mut().filter(|p| matches!(p.role, Role::Actor(_))).collect(),
-                    };
-                    eprintln!("launcher: restarting the {} to get the run moving", if stuck == Stuck::Learner { "learner" } else { "actors" });
-                    for p in victims {
-                        if let Some(c) = p.child.as_mut() {
-                            p.forced_restart = true;
-                            let _ = c.kill();
-                        }
-                    }
-                }
-            }
-        }
-        let mut restart_actors = false;
-        for p in procs.iter_mut() {
-            let Some(child) = p.child.as_mut() else { continue };
-            let Some(status) = child.try_wait()? else { continue };
-            p.child = None;
-            let closing = p.role == Role::Gateway && p.stdin.is_none();
-            p.stdin = None;
-            let log = dir.join(format!("logs/{}.log", p.role.name()));
-            if p.role == Role::Learner && status.success() {
-                learner_done = true;
-                continue;
-            }
-            if p.role == Role::Gateway && status.code() == Some(gateway::EXIT_REFUSED) {
-                let why = last_error_line(&log).unwrap_or_else(|| "the learner host refused this host".into());
-                failure.get_or_insert(format!("{why}; see {}", log.display()));
-                continue;
-            }
-            if status.success() || closing || stopping.is_some() || learner_done {
-                continue;
-            }
-            // Reaped; now its shared memory can go, which also releases the others' ports
-            // that were waiting on it.
-            ipc::clean_dead_nodes()?;
-            if p.role == Role::Learner && status.code() == Some(yana_learner::worker::EXIT_DIVERGED) {
-                let why = last_error_line(&log).unwrap_or_else(|| "training diverged".into());
-                failure.get_or_insert(format!("the learner stopped: {why}; see {}", log.display()));
-                continue;
-            }
-            // A failure that would recur (no space, read-only, permission; or the run directory
-            // gone): restarting would only repeat it. The run stops with what to fix.
-            let vanished = !dir.exists();
-            if status.code() == Some(yana_shared::run::EXIT_RECURRING) || vanished {
-                let why = if vanished { format!("the run directory {} is gone", dir.display()) } else { last_error_line(&log).unwrap_or_else(|| "a failure that would recur".into()) };
-                failure.get_or_insert(format!(
-                    "{} stopped ({status}): {why}; a restart would meet the same failure, so the run stops (fix it, e.g. free space, then `launcher --resume {}` continues from the last checkpoint and journal); see {}",
-                    p.role.name(), dir.display(), log.display()
-                ));
-                continue;
-            }
-            let now = Instant::now();
-            let mut nth = None;
-            if !std::mem::take(&mut p.forced_restart) {
-                let why = || last_error_line(&log).map(|l| format!(" ({l})")).unwrap_or_default();
-                match p.limit.failed(now, progress.inserted) {
-                    Restart::Again(n) => nth = Some(n),
-                    Restart::TooManyInWindow(n) => {
-                        failure.get_or_insert(format!(
-                            "{} failed ({status}){} after {n} restart(s) within {:.0} s, the limit (runner.max_restarts, runner.restart_window_s); see {}",
-                            p.role.name(), why(), window.as_secs_f64(), log.display()
-                        ));
-                        continue;
-                    }
-                    Restart::TooManyWithoutProgress(n) => {
-                        failure.get_or_insert(format!(
-                            "{} failed ({status}){} again after {n} restart(s) in a row with the run still at scene step {}, the limit (runner.max_restarts): another restart would not help; see {}",
-                            p.role.name(), why(), progress.inserted, log.display()
-                        ));
-                        continue;
-                    }
-                }
-            }
-            if matches!(p.role, Role::Actor(_)) {
-                p.incarnation += 1;
-            }
-            let delay = nth.map_or(Duration::ZERO, |n| watchdog::backoff(n, backoff_base, backoff_max));
-            if let Some(n) = nth {
-                eprintln!(
-                    "launcher: {} exited with {status}; restarting it in {:.1} s (incarnation {}, restart {n} of {max_restarts} within {:.0} s)",
-                    p.role.name(), delay.as_secs_f64(), p.incarnation, window.as_secs_f64()
-                );
-            }
-            // An actor host's gateway held what its actors sent and the learner had not yet
-            // acknowledged: that is gone with it, so its actors start over as new incarnations
-            // (the learner counts the lost transitions as lost) rather than wait for it.
-            restart_actors |= p.role == Role::Gateway && !host.learner();
-            p.restart_at = Some(now + delay);
-        }
-        // Restarts whose back-off has passed (none once the run is stopping).
-        for p in procs.iter_mut() {
-            let Some(at) = p.restart_at else { continue };
-            if stopping.is_some() || learner_done {
-                p.restart_at = None;
-            } else if Instant::now() >= at {
-                p.restart_at = None;
-                let (c, stdin) = spawn(host, p.role, p.incarnation)?;
-                (p.child, p.stdin) = (Some(c), stdin);
-                let now = Instant::now();
-                (p.started, p.last_beat) = (now, now);
-            }
-        }
-        if restart_actors {
-            eprintln!("launcher: the gateway restarted; restarting this host's actors as new incarnations");
-            for p in procs.iter_mut().filter(|p| matches!(p.role, Role::Actor(_))) {
-                if let Some(c) = p.child.as_mut() {
-                    p.forced_restart = true;
-                    let _ = c.kill();
-                }
-            }
-        }
-        if failure.is_some() && stopping.is_none() {
-            send_stop(3);
-            stopping = Some(Instant::now());
-        }
-        if learner_done && stopping.is_none() {
-            stopping = Some(Instant::now());
-        }
-        // The gateway goes last: once every other process here is gone (the learner has had
-        // every remote goodbye; this host's actors have had their counts acknowledged).
-        if procs.iter().filter(|p| p.role != Role::Gateway).all(|p| p.child.is_none() && p.restart_at.is_none()) {
-            for p in procs.iter_mut().filter(|p| p.role == Role::Gateway) {
-                p.stdin = None;
-            }
-            stopping.get_or_insert_with(Instant::now);
-        }
-        if let Some(t) = stopping {
-            if t.elapsed() > STOP_GRACE {
-                for p in procs.iter_mut() {
-                    if let Some(mut c) = p.child.take() {
-                        eprintln!("launcher: {} did not stop within {STOP_GRACE:?}; killing it", p.role.name());
-                        let _ = c.kill();
-                        let _ = c.wait();
-                    }
-                }
-            }
+        for m in said {
+            eprintln!("{m}");
         }
         if tty || last_line.elapsed() > Duration::from_secs(10) {
-            let since = first_seen.map(|(t, p)| (p, t.elapsed()));
-            let line = status_line(&progress, since, cfg);
+            let line = sup.status_line(Instant::now());
             if tty {
                 eprint!("\r{line}\x1b[K");
             } else {
@@ -763,51 +501,12 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
     }
     ipc::clean_dead_nodes()?;
     drop((control, progress_sub, report_sub, wake_actors, svc, node));
-    Ok(Outcome { learner_done, failure })
-}
-
-/// The progress line. `since` is the first progress of this launch and the time since it:
-/// the update rate and the ETA are measured over that stretch, not from the run's step 0.
-fn status_line(p: &Progress, since: Option<(Progress, Duration)>, cfg: &RunConfig) -> String {
-    let total = cfg.train.total_steps().max(1);
-    let frac = (p.inserted as f64 / total as f64).min(1.0);
-    let width = 24;
-    let filled = (frac * width as f64) as usize;
-    let (rate, eta) = match since {
-        Some((p0, dt)) if dt.as_secs_f64() > 0.0 => {
-            let secs = dt.as_secs_f64();
-            let steps_rate = p.inserted.saturating_sub(p0.inserted) as f64 / secs;
-            let left = total.saturating_sub(p.inserted) as f64;
-            (p.updates.saturating_sub(p0.updates) as f64 / secs, if steps_rate > 0.0 { left / steps_rate } else { f64::NAN })
-        }
-        _ => (0.0, f64::NAN),
-    };
-    let eta = if eta.is_finite() { format!("{}m{:02}s", (eta / 60.0) as u64, (eta % 60.0) as u64) } else { "--".into() };
-    format!(
-        "[{}{}] {}/{} steps | epoch {}/{} | {:.0} upd/s | success {:.2} | collisions {:.2} | ETA {eta}",
-        "#".repeat(filled), ".".repeat(width - filled), p.inserted, total, p.epoch.min(cfg.train.epochs_total()), cfg.train.epochs_total(),
-        rate, p.success_rate, p.collision_rate
-    )
+    Ok(sup.outcome())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_resumed_run_counts_its_rate_and_eta_from_this_launch() {
-        let cfg = RunConfig::default();
-        let total = cfg.train.total_steps();
-        let at = |inserted: u64, updates: u64| Progress { inserted, updates, epoch: 2, ..Progress::default() };
-        // Resumed at 80 % of the run; 1000 steps and 1000 updates in the 10 s since.
-        let (p0, p) = (at(total * 4 / 5, total * 4 / 5), at(total * 4 / 5 + 1000, total * 4 / 5 + 1000));
-        let line = status_line(&p, Some((p0, Duration::from_secs(10))), &cfg);
-        assert!(line.contains("| 100 upd/s |"), "{line}");
-        let left_s = (total - p.inserted) / 100;
-        assert!(line.contains(&format!("ETA {}m{:02}s", left_s / 60, left_s % 60)), "{line}");
-        let line = status_line(&p, None, &cfg);
-        assert!(line.contains("| 0 upd/s |") && line.contains("ETA --"), "{line}");
-    }
 
     #[test]
     fn resume_takes_the_settable_keys_records_them_and_refuses_the_rest() {

@@ -27,7 +27,7 @@ use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
-use yana_shared::ipc::{self, Control, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, WeightsHeader};
+use yana_shared::ipc::{self, Control, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, StopReason, WeightsHeader};
 use iceoryx2::port::subscriber::Subscriber;
 use yana_shared::rng::Rng;
 use yana_shared::run::{ParentWatch, RunPaths, write_atomic};
@@ -362,7 +362,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
 
     // End of the run: stop the actors, collect their goodbyes and last transitions, save.
     control_pub
-        .send_copy(Control { stop: 1, reason: if interrupted { 2 } else { 1 } })
+        .send_copy(Control::stop(if interrupted { StopReason::Interrupted } else { StopReason::Finished }))
         .map_err(|e| anyhow!("send stop: {e:?}"))?;
     let _ = wake_actors.notify();
     let deadline = Instant::now() + GOODBYE_TIMEOUT;

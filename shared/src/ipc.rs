@@ -54,6 +54,10 @@ pub const PROGRESS_HEARTBEAT_MS: u64 = 250;
 
 /// The iceoryx2 service flavour yana uses: inter-process.
 pub type Ipc = ipc::Service;
+/// The launcher's (or learner's) port that tells every process to stop.
+pub type ControlPublisher = Publisher<Ipc, Control, ()>;
+/// A port that wakes the processes waiting on an event service.
+pub type WakeNotifier = Notifier<Ipc>;
 
 /// Header of a `weights` sample.
 #[repr(C)]
@@ -193,8 +197,39 @@ pub struct Progress {
 pub struct Control {
     /// 0: keep going; 1: stop now (flush, say goodbye, exit).
     pub stop: u32,
-    /// Why, for the logs: 0 unspecified, 1 budget reached, 2 interrupted, 3 error.
+    /// Why, for the logs: a [`StopReason`] as its number.
     pub reason: u32,
+}
+
+/// Why a run's processes are told to stop ([`Control::reason`] on the wire).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// Not said (an unknown number on the wire reads as this too).
+    Unspecified = 0,
+    /// The run reached its budget of scene steps.
+    Finished = 1,
+    /// Ctrl-C or SIGTERM: a clean stop with a checkpoint.
+    Interrupted = 2,
+    /// A failure the launcher stops the run for.
+    Failed = 3,
+}
+
+impl Control {
+    /// The message that tells every process to stop, for `reason`.
+    pub fn stop(reason: StopReason) -> Self {
+        Self { stop: 1, reason: reason as u32 }
+    }
+
+    /// Why this message stops the run.
+    pub fn reason(&self) -> StopReason {
+        match self.reason {
+            1 => StopReason::Finished,
+            2 => StopReason::Interrupted,
+            3 => StopReason::Failed,
+            _ => StopReason::Unspecified,
+        }
+    }
 }
 
 /// Why yana's shared memory could not be set up or used.

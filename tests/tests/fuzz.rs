@@ -469,7 +469,7 @@ fn gateway_wire_frames() {
         ("up transitions", wire::encode(&Up::Transitions(transitions))),
         ("up reports", wire::encode(&Up::Reports(vec![ActorReport { kind: 2, sent: 40, ..ActorReport::default() }, ActorReport::default()]))),
         ("down progress", wire::encode(&Down::Progress(progress))),
-        ("down control", wire::encode(&Down::Control(Control { stop: 1, reason: 2 }))),
+        ("down control", wire::encode(&Down::Control(Control::stop(yana_shared::ipc::StopReason::Interrupted)))),
         ("join request", wire::encode(&JoinRequest { host: "lab-pc".into(), launch: 77, actors: 4, run_id: Some("r1".into()) })),
         ("join accepted", wire::encode(&JoinReply::Accepted(grant))),
         ("join refused", wire::encode(&JoinReply::Refused("another run".into()))),

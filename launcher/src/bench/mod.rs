@@ -1,0 +1,118 @@
+//! `launcher bench`: the numbers users choose an actor–learner system by, measured on the
+//! machine at hand, each against a baseline run in the same invocation. Prints a table and
+//! writes `bench.csv` (`name,value,unit`) and `bench.png`.
+//!
+//! 1. simulator: robot-steps/s on the calling thread (one core), random actions, and with the
+//!    actor's real step (policy inference + exploration);
+//! 2. transport: whole-scene transitions/s from 1, 2, 4 publisher processes into a replay
+//!    buffer, lossless, zero-copy through iceoryx2; and the same traffic through a Unix domain
+//!    socket with bincode, as the baseline; and from one publisher across a Zenoh link on
+//!    loopback in the multi-host gateways' frames;
+//! 3. learner: TD3 updates/s and ego samples/s at the default batch, achieved GFLOP/s, and
+//!    burn's matrix-product rate in the same run;
+//! 4. weight broadcast: latency from publishing a version to every actor process having
+//!    adopted it (loaded into its policy), 1, 2, 4 actors;
+//! 5. end to end: `launcher train --actors 1,2,4` with the rate limiter off for a fixed wall
+//!    time: scene steps/s into replay, updates/s, CPU per process, policy lag.
+//!
+//! Every figure is a median over several runs (or, for latencies, over many versions). The
+//! bench never asserts a time; `--quick` only checks that everything runs and is well-formed.
+//!
+//! One file per benchmark, each beside its baseline: [`sim`], [`transport`], [`learner`],
+//! [`weights`], [`e2e`] and [`journal`] (`--journal`); [`report`] writes the table, the CSV
+//! and the plot.
+
+mod e2e;
+mod journal;
+mod learner;
+mod report;
+mod sim;
+mod transport;
+mod weights;
+
+pub use report::{check_csv, plot_scaling};
+pub use transport::{PublisherArgs, publisher, template};
+pub use weights::{WeightsActorArgs, weights_actor};
+
+use anyhow::{Context, Result, bail};
+use report::Table;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::Instant;
+use yana_learner::bench::median;
+
+/// Options of `launcher bench`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchArgs {
+    /// Tiny sizes: checks that every part runs and the output is well-formed (CI).
+    #[arg(long)]
+    pub quick: bool,
+    /// Where `bench.csv` and `bench.png` go.
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+    /// Seconds of each end-to-end training run.
+    #[arg(long)]
+    pub e2e_seconds: Option<f64>,
+    /// Measure nothing: redraw `bench.png` from the `bench.csv` in `--out`.
+    #[arg(long)]
+    pub replot: bool,
+    /// Only the replay journal's cost: the default configuration (rate limiter on, 2 actors)
+    /// with `runner.replay_journal` on and off, interleaved, `--rounds` times each for
+    /// `--e2e-seconds` (default 40); prints the medians and the cost in percent.
+    #[arg(long)]
+    pub journal: bool,
+    /// Rounds of `--journal`'s A/B.
+    #[arg(long, default_value_t = 3)]
+    pub rounds: usize,
+}
+
+/// A name for the shared-memory services (or socket) of one bench part, unique to this run.
+fn bench_id(tag: &str) -> String {
+    format!("bench{tag}{:x}{:x}", std::process::id(), Instant::now().elapsed().subsec_nanos())
+}
+
+fn spawn_self(args: &[String]) -> Result<Child> {
+    let exe = std::env::current_exe().context("own executable")?;
+    Command::new(exe).args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::inherit()).spawn().context("spawn bench process")
+}
+
+/// Waits for the bench's helper processes; any that failed fails the bench.
+fn wait_all(children: Vec<Child>) -> Result<()> {
+    for mut c in children {
+        let s = c.wait()?;
+        if !s.success() {
+            bail!("a bench process failed: {s}");
+        }
+    }
+    Ok(())
+}
+
+/// The CPU's name, for the table's heading.
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|c| c.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string()))
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Runs every bench and writes the table, CSV and plot.
+pub fn run(a: &BenchArgs) -> Result<()> {
+    if a.replot {
+        return plot_scaling(&a.out.join("bench.csv"), &a.out.join("bench.png"));
+    }
+    if a.journal {
+        return journal::journal_cost(a);
+    }
+    let q = a.quick;
+    let runs = if q { 1 } else { 5 };
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let mut table = Table::default();
+    eprintln!("bench on {} ({cores} cores){}", cpu_model(), if q { ", quick mode" } else { "" });
+    sim::rows(&mut table, q, runs);
+    transport::rows(&mut table, q, runs)?;
+    learner::rows(&mut table, q, runs);
+    weights::rows(&mut table, q)?;
+    e2e::rows(&mut table, q, a.e2e_seconds, cores)?;
+    table.push("cores", cores as f64, "cores");
+    table.write(&a.out)
+}
