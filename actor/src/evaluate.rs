@@ -6,10 +6,8 @@ use crate::sim::layout::{Layout, LayoutError, random_layout};
 use crate::sim::scene::RobotStats;
 use crate::sim::{Ending, Scene};
 use yana_shared::config::RunConfig;
-use yana_shared::rng::Rng;
+use yana_shared::rng::{Rng, Stream};
 
-/// Stream ids of evaluation layouts start here, far from any actor's stream.
-const EVAL_STREAM: u64 = 1 << 40;
 
 /// What an evaluation found, summed over its episodes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -74,7 +72,7 @@ impl EvalSummary {
 /// (robot counts, encounters) from the run seed's evaluation stream, goals at the
 /// curriculum's final distance.
 pub fn eval_layout(cfg: &RunConfig, i: u32) -> Result<Layout, LayoutError> {
-    let mut rng = Rng::stream(cfg.train.seed, EVAL_STREAM + i as u64);
+    let mut rng = Rng::of(cfg.train.seed, Stream::Evaluation { episode: i });
     random_layout(&cfg.sim, cfg.curriculum.end, &mut rng)
 }
 

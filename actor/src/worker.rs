@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, ActorReport, Progress, ReportKind, RunServices};
 use yana_shared::model::NetConfig;
-use yana_shared::rng::Rng;
+use yana_shared::rng::{Rng, Stream};
 use yana_shared::run::{ParentWatch, RunPaths};
 use yana_shared::state::SceneTransition;
 
@@ -50,7 +50,7 @@ const HEARTBEAT: Duration = Duration::from_secs(1);
 
 /// The seed of an actor incarnation's scene and exploration streams.
 pub fn actor_seed(run_seed: u64, actor_id: u32, incarnation: u32) -> u64 {
-    Rng::stream(run_seed, ((actor_id as u64) << 32) | incarnation as u64).next_u64()
+    Rng::of(run_seed, Stream::Actor { actor_id, incarnation }).next_u64()
 }
 
 /// Runs the actor until the run stops. Returns an error if the run's services cannot be
@@ -71,7 +71,7 @@ pub fn run(args: &ActorArgs) -> Result<()> {
 
     let seed = actor_seed(cfg.train.seed, args.actor_id, args.incarnation);
     let mut scene = Scene::new(&cfg, seed)?;
-    let mut exploration = Exploration::new(&cfg.exploration, Rng::stream(seed, 1));
+    let mut exploration = Exploration::new(&cfg.exploration, Rng::of(seed, Stream::Exploration));
     let mut policy = Policy::new(NetConfig { edge_embedder: cfg.td3.edge_embedder });
     let mut report = ActorReport {
         actor_id: args.actor_id,

@@ -164,9 +164,10 @@ pub struct EvalArgs {
     /// directory (its `best/` is used). Repeat to compare methods.
     #[arg(long = "model", required = true)]
     pub models: Vec<String>,
-    /// Directory of scenario files (`*.toml`, in file-name order).
-    #[arg(long, default_value = "deploy/scenarios")]
-    pub scenarios: PathBuf,
+    /// Directory of scenario files (`*.toml`, in file-name order). Without it, the paper's six
+    /// scenarios built into the binary (the same as `deploy/scenarios/`).
+    #[arg(long)]
+    pub scenarios: Option<PathBuf>,
     /// Robot counts, comma-separated; experiment k uses each scenario's first k robots.
     #[arg(long, value_delimiter = ',', default_value = "2,3,4")]
     pub robots: Vec<usize>,

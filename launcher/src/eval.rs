@@ -22,7 +22,7 @@ use yana_actor::trial::{Perturbation, Trial, run_trial};
 use yana_shared::config::RunConfig;
 use yana_shared::model::NetConfig;
 use yana_shared::model_info::ModelInfo;
-use yana_shared::rng::Rng;
+use yana_shared::rng::{Rng, Stream};
 
 /// A trained model to evaluate: actor weights and the network variant.
 #[derive(Clone, Debug)]
@@ -224,7 +224,7 @@ pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
                     },
                     |policy, &(s, r)| {
                         let sc = &plan.scenarios[s];
-                        let seed = Rng::stream(plan.seed, ((s as u64) << 40) | ((k as u64) << 20) | r as u64).next_u64();
+                        let seed = Rng::of(plan.seed, Stream::Trial { scenario: s as u32, robots: k as u32, repeat: r as u32 }).next_u64();
                         (s, run_trial(policy, plan.cfg, &sc.layout(k), seed, &Perturbation::default()))
                     },
                 )
@@ -286,7 +286,26 @@ pub fn learning_curves(models: &[Model], out: &Path) -> Result<()> {
 }
 
 /// Reads every `*.toml` of a directory (sorted by file name) as a scenario.
-pub fn load_scenarios(dir: &Path, cfg: &RunConfig) -> Result<Vec<Scenario>> {
+/// The paper's six test scenarios (Section 5, Fig. 3), built into the binary so that an
+/// installed `launcher eval` needs no checkout: the files of `deploy/scenarios/`, in order.
+pub const PAPER_SCENARIOS: [(&str, &str); 6] = [
+    ("1-diagonal-swap.toml", include_str!("../../deploy/scenarios/1-diagonal-swap.toml")),
+    ("2-head-on.toml", include_str!("../../deploy/scenarios/2-head-on.toml")),
+    ("3-crossing.toml", include_str!("../../deploy/scenarios/3-crossing.toml")),
+    ("4-yield.toml", include_str!("../../deploy/scenarios/4-yield.toml")),
+    ("5-converge.toml", include_str!("../../deploy/scenarios/5-converge.toml")),
+    ("6-parallel-lanes.toml", include_str!("../../deploy/scenarios/6-parallel-lanes.toml")),
+];
+
+/// The scenarios of `--scenarios DIR` (its `*.toml` files in file-name order), or without
+/// it the paper's six built in ([`PAPER_SCENARIOS`]).
+pub fn load_scenarios(dir: Option<&Path>, cfg: &RunConfig) -> Result<Vec<Scenario>> {
+    let Some(dir) = dir else {
+        return PAPER_SCENARIOS
+            .iter()
+            .map(|(name, text)| Ok(Scenario::parse(text, &format!("the built-in scenario {name}"), &cfg.sim, &cfg.reward)?))
+            .collect();
+    };
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("--scenarios {}: cannot read the directory", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -313,6 +332,18 @@ mod tests {
             endings,
             distance,
             steps,
+        }
+    }
+
+    #[test]
+    fn the_built_in_scenarios_are_the_files_of_deploy_scenarios() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios");
+        let cfg = RunConfig::default();
+        let files = load_scenarios(Some(&dir), &cfg).expect("deploy/scenarios");
+        let built_in = load_scenarios(None, &cfg).expect("built in");
+        assert_eq!(built_in.len(), files.len(), "every file of deploy/scenarios is built in");
+        for (a, b) in built_in.iter().zip(&files) {
+            assert_eq!(a, b, "{}", a.name);
         }
     }
 

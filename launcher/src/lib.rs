@@ -83,7 +83,7 @@ fn eval_command(args: &cli::EvalArgs) -> Result<()> {
         bail!("--robots {k}: each count must be in 1..={}", yana_shared::MAX_AGENTS);
     }
     let models = args.models.iter().map(|m| eval::Model::load(m)).collect::<Result<Vec<_>>>()?;
-    let scenarios = eval::load_scenarios(&args.scenarios, &cfg)?;
+    let scenarios = eval::load_scenarios(args.scenarios.as_deref(), &cfg)?;
     let start = std::time::Instant::now();
     let rows = eval::evaluate(&eval::EvalPlan {
         models: &models,

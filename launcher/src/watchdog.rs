@@ -52,11 +52,6 @@ impl Watchdog {
         self.since = now;
         if std::mem::replace(&mut self.acted, true) { Verdict::StalledAgain } else { Verdict::Stalled }
     }
-
-    /// How long the run has stood still.
-    pub fn still_for(&self, now: Instant) -> Duration {
-        now.duration_since(self.since)
-    }
 }
 
 /// Which side of a stalled run to restart.
@@ -153,7 +148,6 @@ mod tests {
         assert_eq!(w.observe(5, 5, true, s(122)), Verdict::Stalled);
         assert_eq!(w.observe(6, 5, true, s(130)), Verdict::Moving);
         assert_eq!(w.observe(6, 5, true, s(191)), Verdict::Stalled, "a new stall, not the same one");
-        assert_eq!(w.still_for(s(200)), Duration::from_secs(9));
     }
 
     #[test]

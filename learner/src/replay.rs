@@ -12,14 +12,13 @@ pub struct Replay {
     capacity: usize,
     /// Slot the next push writes once the ring is full.
     next: usize,
-    pushed: u64,
 }
 
 impl Replay {
     /// An empty buffer holding at most `capacity` (≥ 1) transitions.
     pub fn new(capacity: usize) -> Self {
         assert!(capacity > 0, "replay capacity must be positive");
-        Self { buf: Vec::new(), capacity, next: 0, pushed: 0 }
+        Self { buf: Vec::new(), capacity, next: 0 }
     }
 
     /// Stores a transition, overwriting the oldest when full.
@@ -30,7 +29,6 @@ impl Replay {
             self.buf[self.next] = t;
             self.next = (self.next + 1) % self.capacity;
         }
-        self.pushed += 1;
     }
 
     /// Transitions held.
@@ -46,11 +44,6 @@ impl Replay {
     /// The configured capacity.
     pub fn capacity(&self) -> usize {
         self.capacity
-    }
-
-    /// Transitions ever pushed, including those since overwritten.
-    pub fn total_pushed(&self) -> u64 {
-        self.pushed
     }
 
     /// The held transitions from oldest to newest.
@@ -87,7 +80,7 @@ mod tests {
         for s in 0..5 {
             r.push(tagged(s));
         }
-        assert_eq!((r.len(), r.capacity(), r.total_pushed()), (3, 3, 5));
+        assert_eq!((r.len(), r.capacity()), (3, 3));
         let held: Vec<u64> = r.iter().map(|t| t.meta.seq).collect();
         assert_eq!(held, vec![2, 3, 4]);
         r.push(tagged(5));

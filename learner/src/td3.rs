@@ -13,7 +13,7 @@ use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 use yana_shared::config::Td3Config;
 use yana_shared::model::{Actor, NetConfig, Obs, TwinCritic};
-use yana_shared::rng::Rng;
+use yana_shared::rng::{Rng, Stream};
 use yana_shared::ACTION_DIM;
 
 use crate::batch::EgoBatch;
@@ -121,7 +121,7 @@ impl Td3 {
             // Target policy smoothing: a' = clip(π_targ(s') + clip(ε, ±c), −1, 1), ε ~ N(0, σ²).
             // The noise of update i comes from stream i of the seed, so a resumed run draws the same.
             let next_obs = batch.next_obs.to_tensors(&plain);
-            let mut rng = Rng::stream(self.seed, update);
+            let mut rng = Rng::of(self.seed, Stream::TargetNoise { update });
             let noise: Vec<f32> = (0..b * ACTION_DIM)
                 .map(|_| (rng.normal() * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip))
                 .collect();

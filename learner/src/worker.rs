@@ -29,7 +29,7 @@ use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
 use yana_shared::ipc::{self, Control, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, StopReason, WeightsHeader};
 use iceoryx2::port::subscriber::Subscriber;
-use yana_shared::rng::Rng;
+use yana_shared::rng::{Rng, Stream};
 use yana_shared::run::{ParentWatch, RunPaths, write_atomic};
 use yana_shared::state::SceneTransition;
 
@@ -91,141 +91,270 @@ pub fn journal_dir(paths: &RunPaths) -> PathBuf {
     paths.checkpoint().with_file_name("journal")
 }
 
+/// The learner's ports on the run's services.
+struct Ports {
+    node: iceoryx2::node::Node<ipc::Ipc>,
+    transitions: Subscriber<ipc::Ipc, [SceneTransition], ()>,
+    reports: Subscriber<ipc::Ipc, ipc::ActorReport, ()>,
+    weights: iceoryx2::port::publisher::Publisher<ipc::Ipc, [u8], WeightsHeader>,
+    progress: iceoryx2::port::publisher::Publisher<ipc::Ipc, Progress, ()>,
+    control_pub: ipc::ControlPublisher,
+    control_sub: Subscriber<ipc::Ipc, Control, ()>,
+    wake_actors: ipc::WakeNotifier,
+    wake_me: iceoryx2::port::listener::Listener<ipc::Ipc>,
+}
+
+impl Ports {
+    fn open(run_id: &str) -> Result<Self> {
+        ipc::quiet_logs();
+        let node = ipc::node("learner")?;
+        let svc = RunServices::open(&node, run_id)?;
+        Ok(Self {
+            transitions: ipc::transition_subscriber(&svc.transitions)?,
+            reports: ipc::report_subscriber(&svc.reports)?,
+            weights: ipc::weights_publisher(&svc.weights)?,
+            progress: ipc::progress_publisher(&svc.progress)?,
+            control_pub: ipc::control_publisher(&svc.control)?,
+            control_sub: ipc::control_subscriber(&svc.control)?,
+            wake_actors: ipc::wake_notifier(&svc.wake_actors)?,
+            wake_me: ipc::wake_listener(&svc.wake_learner)?,
+            node,
+        })
+    }
+
+    /// A signal to this process, the launcher gone, or the launcher's stop message.
+    fn stop_requested(&self, parent: &ParentWatch) -> Result<bool> {
+        let mut stop = self.node.wait(Duration::ZERO).is_err() || parent.parent_gone();
+        while let Some(c) = self.control_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
+            stop |= c.stop != 0;
+        }
+        Ok(stop)
+    }
+
+    /// Sleeps until an actor wakes the learner, at most `d`.
+    fn wait(&self, d: Duration) {
+        let _ = self.wake_me.timed_wait(|_| {}, d);
+    }
+}
+
+/// The success and collision rates over the last [`RATE_WINDOW`] episodes.
+#[derive(Default)]
+struct EpisodeWindow {
+    /// (goals, collisions, robots) per episode, oldest first.
+    last: VecDeque<(u32, u32, u32)>,
+    /// Episodes reported in this learner's life.
+    count: u32,
+}
+
+impl EpisodeWindow {
+    fn push(&mut self, goals: u32, collisions: u32, robots: u32) {
+        self.count += 1;
+        if self.last.len() == RATE_WINDOW {
+            self.last.pop_front();
+        }
+        self.last.push_back((goals, collisions, robots));
+    }
+
+    fn rates(&self) -> (f64, f64) {
+        rates(&self.last)
+    }
+}
+
+/// Everything the learner holds between the steps of its loop.
+struct Learner {
+    cfg: RunConfig,
+    paths: RunPaths,
+    td3: Td3,
+    state: LearnerState,
+    intake: Intake,
+    metrics: Metrics,
+    /// Replay sampling.
+    rng: Rng,
+    learner_id: u32,
+    heartbeat: u32,
+    last_progress: Instant,
+    episodes: EpisodeWindow,
+    /// Policy lag of the transitions taken since the last metrics row: (sum, count).
+    lag: (u64, u64),
+    /// When the last metrics row with rates was written, at which steps and updates.
+    last_rates: (Instant, u64, u64),
+    last_actor_loss: Option<f32>,
+}
+
 /// Runs the learner of a run until its budget is spent or it is told to stop.
 pub fn run(args: &LearnerArgs) -> Result<()> {
     let parent = ParentWatch::new();
     let paths = RunPaths::new(&args.run_dir);
     let cfg = RunConfig::load(&paths.config())?;
-    ipc::quiet_logs();
-    let node = ipc::node("learner")?;
-    let svc = RunServices::open(&node, &args.run_id)?;
-    let transitions = ipc::transition_subscriber(&svc.transitions)?;
-    let reports = ipc::report_subscriber(&svc.reports)?;
-    let weights_pub = ipc::weights_publisher(&svc.weights)?;
-    let progress_pub = ipc::progress_publisher(&svc.progress)?;
-    let control_pub = ipc::control_publisher(&svc.control)?;
-    let control_sub = ipc::control_subscriber(&svc.control)?;
-    let wake_actors = ipc::wake_notifier(&svc.wake_actors)?;
-    let wake_me = ipc::wake_listener(&svc.wake_learner)?;
-
-    let device = Device::flex();
-    let ckpt = paths.checkpoint();
-    let mut counts = learner_state::fresh_counts();
-    let (mut td3, mut state) = if ckpt.exists() {
-        let td3 = checkpoint::load(&ckpt, &cfg.td3, &device)?;
-        // A checkpoint without its counters (a crash between the two writes) counts from zero.
-        let state = learner_state::load(&state_path(&paths), &mut counts)?.unwrap_or_default();
-        eprintln!("learner: resumed from {} at {} scene steps, {} updates", ckpt.display(), state.inserted, td3.updates());
-        (td3, state)
-    } else {
-        (Td3::new(cfg.td3.clone(), cfg.train.seed, &device), LearnerState::default())
-    };
-    let mut metrics = Metrics::open(&paths.metrics(), state.time_s)
-        .with_context(|| format!("cannot open {}", paths.metrics().display()))?;
-    let replay_file = replay_path(&paths);
-    let (replay, replay_saved_at) = if ckpt.exists() && replay_file.exists() {
-        // A damaged replay file costs its transitions, not the run: start with an empty buffer
-        // (and take from the journal what it still has).
-        match replay_file::load(&replay_file, cfg.td3.replay_capacity) {
-            Ok(r) => {
-                eprintln!("learner: restored {} transitions into replay from {}", r.len(), replay_file.display());
-                (r, state.replay_saved_at)
-            }
-            Err(e) => {
-                eprintln!("learner: warning: {e}; starting with an empty replay buffer");
-                (Replay::new(cfg.td3.replay_capacity), 0)
-            }
+    let ports = Ports::open(&args.run_id)?;
+    let mut l = Learner::restore(cfg, paths)?;
+    l.publish_weights(&ports, 0)?;
+    let interrupted = loop {
+        if ports.stop_requested(&parent)? {
+            break true;
         }
-    } else {
-        (Replay::new(cfg.td3.replay_capacity), 0)
+        let acked_new = l.take_reports(&ports)?;
+        if acked_new {
+            // A restarted learner's versions count on from its checkpoint, below what the
+            // actors may hold: they take the next weights they see after a new ack whatever
+            // the version, and these are those.
+            l.publish_weights(&ports, 0)?;
+        }
+        let arrived = l.take_transitions(&ports, true)?;
+        l.close_epochs(&ports)?;
+        let budget_spent = l.state.inserted >= l.total();
+        let data_allows = rate_limit::may_update(&l.cfg.rate, l.counters());
+        let updated = data_allows && l.train_step(&ports)?;
+        // Group commit: what arrived is on disk before the progress below acknowledges it.
+        l.intake.commit_if_due(!updated)?;
+        if updated || arrived > 0 || acked_new || l.heartbeat_due() {
+            l.send_progress(&ports, false)?;
+        }
+        // Done once every step of the budget arrived and (with the ratio enforced) every
+        // update those steps allow was made.
+        if budget_spent && (!l.cfg.rate.enabled || !data_allows) {
+            break false;
+        }
+        if !updated {
+            ports.wait(Duration::from_millis(50));
+        }
     };
-    let journal = cfg.runner.replay_journal.then(|| journal_dir(&paths));
-    let commit_every = Duration::from_millis(cfg.runner.journal_commit_ms);
-    let (mut intake, found) = Intake::restore(counts, state.inserted, replay, replay_saved_at, journal.as_deref(), commit_every)?;
-    if found.records > 0 || found.torn_bytes > 0 || found.damage.is_some() {
-        eprintln!(
-            "learner: replay journal: {} records (steps {}..{}), {} taken into counts; {} torn bytes cut off{}",
-            found.records, found.first.unwrap_or(0), found.end, intake.inserted - state.inserted, found.torn_bytes,
-            found.damage.as_ref().map(|d| format!("; warning: damaged, read up to the damage: {d}")).unwrap_or_default()
-        );
+    l.finish(&ports, interrupted)
+}
+
+impl Learner {
+    /// A fresh learner, or the one of the run's latest checkpoint: networks, optimiser
+    /// state, counters, per-actor counts, the replay buffer if one was saved, then the
+    /// replay journal's tail into replay and counts.
+    fn restore(cfg: RunConfig, paths: RunPaths) -> Result<Self> {
+        let device = Device::flex();
+        let ckpt = paths.checkpoint();
+        let mut counts = learner_state::fresh_counts();
+        let (td3, mut state) = if ckpt.exists() {
+            let td3 = checkpoint::load(&ckpt, &cfg.td3, &device)?;
+            // A checkpoint without its counters (a crash between the two writes) counts from zero.
+            let state = learner_state::load(&state_path(&paths), &mut counts)?.unwrap_or_default();
+            eprintln!("learner: resumed from {} at {} scene steps, {} updates", ckpt.display(), state.inserted, td3.updates());
+            (td3, state)
+        } else {
+            (Td3::new(cfg.td3.clone(), cfg.train.seed, &device), LearnerState::default())
+        };
+        let metrics = Metrics::open(&paths.metrics(), state.time_s).with_context(|| format!("cannot open {}", paths.metrics().display()))?;
+        let replay_file = replay_path(&paths);
+        let (replay, replay_saved_at) = if ckpt.exists() && replay_file.exists() {
+            // A damaged replay file costs its transitions, not the run: start with an empty buffer
+            // (and take from the journal what it still has).
+            match replay_file::load(&replay_file, cfg.td3.replay_capacity) {
+                Ok(r) => {
+                    eprintln!("learner: restored {} transitions into replay from {}", r.len(), replay_file.display());
+                    (r, state.replay_saved_at)
+                }
+                Err(e) => {
+                    eprintln!("learner: warning: {e}; starting with an empty replay buffer");
+                    (Replay::new(cfg.td3.replay_capacity), 0)
+                }
+            }
+        } else {
+            (Replay::new(cfg.td3.replay_capacity), 0)
+        };
+        let journal = cfg.runner.replay_journal.then(|| journal_dir(&paths));
+        let commit_every = Duration::from_millis(cfg.runner.journal_commit_ms);
+        let (intake, found) = Intake::restore(counts, state.inserted, replay, replay_saved_at, journal.as_deref(), commit_every)?;
+        if found.records > 0 || found.torn_bytes > 0 || found.damage.is_some() {
+            eprintln!(
+                "learner: replay journal: {} records (steps {}..{}), {} taken into counts; {} torn bytes cut off{}",
+                found.records, found.first.unwrap_or(0), found.end, intake.inserted - state.inserted, found.torn_bytes,
+                found.damage.as_ref().map(|d| format!("; warning: damaged, read up to the damage: {d}")).unwrap_or_default()
+            );
+        }
+        state.inserted = intake.inserted;
+        let rng = Rng::of(cfg.train.seed, Stream::ReplaySampling { from_update: td3.updates() });
+        Ok(Self {
+            last_rates: (Instant::now(), state.inserted, td3.updates()),
+            cfg,
+            paths,
+            td3,
+            state,
+            intake,
+            metrics,
+            rng,
+            learner_id: std::process::id(),
+            heartbeat: 0,
+            last_progress: Instant::now(),
+            episodes: EpisodeWindow::default(),
+            lag: (0, 0),
+            last_actor_loss: None,
+        })
     }
-    state.inserted = intake.inserted;
-    let mut rng = Rng::stream(cfg.train.seed, 0x1ea2_0000 + td3.updates());
-    let learner_id = std::process::id();
-    let mut heartbeat = 0u32;
-    let mut last_progress = Instant::now();
-    let mut window: VecDeque<(u32, u32, u32)> = VecDeque::with_capacity(RATE_WINDOW);
-    let mut episodes = 0u32;
-    let total = cfg.train.total_steps();
-    let ratio = cfg.rate.updates_per_step;
-    let limiter = |td3: &Td3, intake: &Intake| Counters { updates: td3.updates(), inserted: intake.inserted, replay_len: intake.replay.len() as u64, total };
-    let (mut lag_sum, mut lag_n) = (0u64, 0u64);
-    let mut last_rates = (Instant::now(), state.inserted, td3.updates());
-    let mut last_actor_loss = None;
 
-    let diverged = |td3: &Td3, state: &LearnerState, what: String| Diverged { update: td3.updates() + 1, step: state.inserted, what, checkpoint: ckpt.clone() };
-    let publish_weights = |td3: &Td3, state: &mut LearnerState, epoch: u32| -> Result<()> {
-        if !td3.actor_is_finite() {
-            return Err(diverged(td3, state, "the actor's weights are not finite".into()).into());
+    fn total(&self) -> u64 {
+        self.cfg.train.total_steps()
+    }
+
+    /// The rate limiter's view of the learner.
+    fn counters(&self) -> Counters {
+        Counters { updates: self.td3.updates(), inserted: self.intake.inserted, replay_len: self.intake.replay.len() as u64, total: self.total() }
+    }
+
+    fn diverged(&self, what: String) -> Diverged {
+        Diverged { update: self.td3.updates() + 1, step: self.state.inserted, what, checkpoint: self.paths.checkpoint() }
+    }
+
+    /// Broadcasts the actor's weights as the next version (`epoch` > 0 for an epoch's
+    /// closing weights, which the evaluator takes). Non-finite weights are never sent.
+    fn publish_weights(&mut self, ports: &Ports, epoch: u32) -> Result<()> {
+        if !self.td3.actor_is_finite() {
+            return Err(self.diverged("the actor's weights are not finite".into()).into());
         }
-        let bytes = td3.actor_weights_bytes().map_err(|e| anyhow!("serialise actor weights: {e}"))?;
-        state.weights_version += 1;
-        let mut sample = weights_pub.loan_slice_uninit(bytes.len()).map_err(|e| anyhow!("loan weights: {e:?}"))?;
+        let bytes = self.td3.actor_weights_bytes().map_err(|e| anyhow!("serialise actor weights: {e}"))?;
+        self.state.weights_version += 1;
+        let mut sample = ports.weights.loan_slice_uninit(bytes.len()).map_err(|e| anyhow!("loan weights: {e:?}"))?;
         *sample.user_header_mut() = WeightsHeader {
-            version: state.weights_version,
+            version: self.state.weights_version,
             epoch,
-            edge_embedder: cfg.td3.edge_embedder as u32,
-            updates: td3.updates(),
+            edge_embedder: self.cfg.td3.edge_embedder as u32,
+            updates: self.td3.updates(),
         };
         sample.write_from_slice(&bytes).send().map_err(|e| anyhow!("send weights: {e:?}"))?;
-        let _ = wake_actors.notify();
+        let _ = ports.wake_actors.notify();
         Ok(())
-    };
-    // The networks first, then the counters: each file is replaced atomically, and a failed
-    // write (full disk, unwritable directory) leaves the previous good one in place.
-    // The journal is committed first (`for_checkpoint`): a checkpoint's counters must never
-    // claim a transition the journal does not hold (a crash right after would lose it for
-    // good, since its actor's resend would be taken for a copy).
-    let save = |td3: &Td3, state: &mut LearnerState, intake: &mut Intake, with_replay: bool, elapsed: f64| -> Result<()> {
-        if !td3.is_finite() {
-            return Err(diverged(td3, state, "a network's weights are not finite".into()).into());
+    }
+
+    /// Checkpoints: the networks first, then the counters; each file is replaced atomically,
+    /// and a failed write (full disk, unwritable directory) leaves the previous good one in
+    /// place. The journal is committed first (`for_checkpoint`): a checkpoint's counters must
+    /// never claim a transition the journal does not hold (a crash right after would lose it
+    /// for good, since its actor's resend would be taken for a copy).
+    fn save(&mut self, with_replay: bool) -> Result<()> {
+        if !self.td3.is_finite() {
+            return Err(self.diverged("a network's weights are not finite".into()).into());
         }
+        let ckpt = self.paths.checkpoint();
         if let Some(dir) = ckpt.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         }
-        let (counts, replay) = intake.for_checkpoint()?;
+        let (counts, replay) = self.intake.for_checkpoint()?;
         if with_replay {
-            replay_file::save(replay, &replay_file)?;
-            state.replay_saved_at = state.inserted;
+            replay_file::save(replay, &replay_path(&self.paths))?;
+            self.state.replay_saved_at = self.state.inserted;
         }
-        checkpoint::save(td3, &ckpt)?;
-        let s = LearnerState { time_s: elapsed, ..*state };
-        learner_state::save(&state_path(&paths), &s, counts)?;
+        checkpoint::save(&self.td3, &ckpt)?;
+        let s = LearnerState { time_s: self.metrics.elapsed(), ..self.state };
+        learner_state::save(&state_path(&self.paths), &s, counts)?;
         // The journal keeps what neither the replay file nor the ring's overwriting makes
         // useless (the counters just saved hold everything before it).
-        let below = state.replay_saved_at.max(state.inserted.saturating_sub(cfg.td3.replay_capacity as u64)).min(state.inserted);
-        intake.covered_below(below)?;
+        let state = &self.state;
+        let below = state.replay_saved_at.max(state.inserted.saturating_sub(self.cfg.td3.replay_capacity as u64)).min(state.inserted);
+        self.intake.covered_below(below)?;
         Ok(())
-    };
-    let replay_every = cfg.runner.replay_checkpoint_every_epochs;
+    }
 
-    publish_weights(&td3, &mut state, 0)?;
-    let mut interrupted = false;
-    loop {
-        // Stop requests: a signal to this process, or the launcher's control message.
-        if node.wait(Duration::ZERO).is_err() || parent.parent_gone() {
-            interrupted = true;
-        }
-        while let Some(c) = control_sub.receive().map_err(|e| anyhow!("{e:?}"))? {
-            interrupted |= c.stop != 0;
-        }
-        if interrupted {
-            break;
-        }
-
+    /// Takes the actors' reports: hellos (acknowledged), counts, goodbyes, and finished
+    /// episodes (metrics). Returns whether a new actor incarnation was acknowledged.
+    fn take_reports(&mut self, ports: &Ports) -> Result<bool> {
         let mut acked_new = false;
-        while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
-            let did = arrivals::report(&mut intake.counts, &r, Instant::now());
+        while let Some(r) = ports.reports.receive().map_err(|e| anyhow!("{e:?}"))? {
+            let did = arrivals::report(&mut self.intake.counts, &r, Instant::now());
             if let Some(old) = did.replaced {
                 eprintln!(
                     "learner: actor {} incarnation {} replaces incarnation {} (sent {}, received {})",
@@ -234,187 +363,195 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
             }
             acked_new |= did.acked;
             if r.kind() == Some(ReportKind::Episode) {
-                episodes += 1;
-                if window.len() == RATE_WINDOW {
-                    window.pop_front();
-                }
-                window.push_back((r.goals, r.collisions, r.robots));
-                let (st, up) = (state.inserted, td3.updates());
-                metrics.log(st, up, "charts/episodic_return", (r.episode_return / r.robots.max(1) as f32) as f64)?;
-                metrics.log(st, up, "charts/episode_steps", r.episode_steps as f64)?;
-                metrics.log(st, up, "charts/max_goal_distance", r.max_goal_distance as f64)?;
-                metrics.log(st, up, "charts/noise_std", r.noise_std as f64)?;
+                self.episodes.push(r.goals, r.collisions, r.robots);
+                let (st, up) = (self.state.inserted, self.td3.updates());
+                let m = &mut self.metrics;
+                m.log(st, up, "charts/episodic_return", (r.episode_return / r.robots.max(1) as f32) as f64)?;
+                m.log(st, up, "charts/episode_steps", r.episode_steps as f64)?;
+                m.log(st, up, "charts/max_goal_distance", r.max_goal_distance as f64)?;
+                m.log(st, up, "charts/noise_std", r.noise_std as f64)?;
             }
         }
+        Ok(acked_new)
+    }
 
-        if acked_new {
-            // A restarted learner's versions count on from its checkpoint, below what the
-            // actors may hold: they take the next weights they see after a new ack whatever
-            // the version, and these are those.
-            publish_weights(&td3, &mut state, 0)?;
-        }
+    /// Takes the transitions that arrived (counting their policy lag if `lag`). Returns how
+    /// many were taken.
+    fn take_transitions(&mut self, ports: &Ports, lag: bool) -> Result<u64> {
+        let (sum, n) = &mut self.lag;
+        drain(&ports.transitions, &mut self.intake, &mut self.state, |t, version| {
+            if lag {
+                *sum += version.saturating_sub(t.meta.policy_version);
+                *n += 1;
+            }
+        })
+    }
 
-        let arrived = drain(&transitions, &mut intake, &mut state, |t, version| {
-            lag_sum += version.saturating_sub(t.meta.policy_version);
-            lag_n += 1;
-        })?;
-
-        // Close every epoch whose steps have all arrived and whose updates were made (a
-        // restarted learner that took an epoch's steps from its journal makes them first).
-        let updates_for = |steps: u64| if cfg.rate.enabled { (ratio * steps as f64) as u64 } else { 0 };
-        while state.inserted >= (state.epoch as u64 + 1) * cfg.train.steps_per_epoch
-            && state.epoch < cfg.train.epochs_total()
-            && td3.updates() + cfg.rate.tolerance_steps >= updates_for(((state.epoch as u64 + 1) * cfg.train.steps_per_epoch).min(total))
+    /// Closes every epoch whose steps have all arrived and whose updates were made (a
+    /// restarted learner that took an epoch's steps from its journal makes them first):
+    /// its metrics, its weights for the evaluator, a checkpoint.
+    fn close_epochs(&mut self, ports: &Ports) -> Result<()> {
+        let cfg = &self.cfg;
+        let (per_epoch, epochs, total) = (cfg.train.steps_per_epoch, cfg.train.epochs_total(), self.total());
+        let (ratio, enabled, tolerance) = (cfg.rate.updates_per_step, cfg.rate.enabled, cfg.rate.tolerance_steps);
+        let replay_every = cfg.runner.replay_checkpoint_every_epochs;
+        let updates_for = |steps: u64| if enabled { (ratio * steps as f64) as u64 } else { 0 };
+        while self.state.inserted >= (self.state.epoch as u64 + 1) * per_epoch
+            && self.state.epoch < epochs
+            && self.td3.updates() + tolerance >= updates_for(((self.state.epoch as u64 + 1) * per_epoch).min(total))
         {
-            state.epoch += 1;
-            let (success, collision) = rates(&window);
-            let (st, up) = (state.inserted, td3.updates());
-            metrics.log(st, up, "charts/epoch", state.epoch as f64)?;
-            metrics.log(st, up, "charts/success_rate", success)?;
-            metrics.log(st, up, "charts/collision_rate", collision)?;
-            let epoch = state.epoch;
-            publish_weights(&td3, &mut state, epoch)?;
-            let with_replay = replay_every > 0 && epoch.is_multiple_of(replay_every);
-            save(&td3, &mut state, &mut intake, with_replay, metrics.elapsed())?;
-            metrics.flush()?;
+            self.state.epoch += 1;
+            let (success, collision) = self.episodes.rates();
+            let (st, up, epoch) = (self.state.inserted, self.td3.updates(), self.state.epoch);
+            self.metrics.log(st, up, "charts/epoch", epoch as f64)?;
+            self.metrics.log(st, up, "charts/success_rate", success)?;
+            self.metrics.log(st, up, "charts/collision_rate", collision)?;
+            self.publish_weights(ports, epoch)?;
+            self.save(replay_every > 0 && epoch.is_multiple_of(replay_every))?;
+            self.metrics.flush()?;
         }
+        Ok(())
+    }
 
-        let budget_spent = state.inserted >= total;
-        let data_allows = rate_limit::may_update(&cfg.rate, limiter(&td3, &intake));
-        let mut updated = false;
-        if data_allows {
-            let mut sampled = Vec::with_capacity(cfg.td3.batch_scenes);
-            intake.replay.sample(cfg.td3.batch_scenes, &mut rng, &mut sampled);
-            let b = batch::build(&sampled);
-            let stats = match td3.update(&b) {
-                Ok(s) => s,
-                Err(e @ Td3Error::NonFinite { .. }) => {
-                    let err = diverged(&td3, &state, e.to_string());
-                    eprintln!("learner: {err}");
-                    let _ = metrics.log(state.inserted, td3.updates(), "errors/diverged_at_update", (td3.updates() + 1) as f64);
-                    let _ = metrics.flush();
-                    return Err(err.into());
-                }
-                Err(e) => return Err(anyhow!("update {} stopped: {e}", td3.updates() + 1)),
-            };
-            updated = true;
-            if stats.actor_loss.is_some() {
-                last_actor_loss = stats.actor_loss;
+    /// One TD3 update on a batch sampled from replay, then the weights and metrics it is due.
+    /// Returns whether it updated (always, unless it fails).
+    fn train_step(&mut self, ports: &Ports) -> Result<bool> {
+        let mut sampled = Vec::with_capacity(self.cfg.td3.batch_scenes);
+        self.intake.replay.sample(self.cfg.td3.batch_scenes, &mut self.rng, &mut sampled);
+        let b = batch::build(&sampled);
+        let stats = match self.td3.update(&b) {
+            Ok(s) => s,
+            Err(e @ Td3Error::NonFinite { .. }) => {
+                let err = self.diverged(e.to_string());
+                eprintln!("learner: {err}");
+                let _ = self.metrics.log(self.state.inserted, self.td3.updates(), "errors/diverged_at_update", (self.td3.updates() + 1) as f64);
+                let _ = self.metrics.flush();
+                return Err(err.into());
             }
-            let up = td3.updates();
-            if up % cfg.runner.weights_every == 0 {
-                publish_weights(&td3, &mut state, 0)?;
-            }
-            if up % cfg.runner.metrics_every == 0 {
-                let st = state.inserted;
-                metrics.log(st, up, "losses/critic_loss", stats.critic_loss as f64)?;
-                if let Some(a) = last_actor_loss {
-                    metrics.log(st, up, "losses/actor_loss", a as f64)?;
-                }
-                metrics.log(st, up, "losses/q_mean", stats.q_mean as f64)?;
-                metrics.log(st, up, "charts/ego_samples", stats.samples as f64)?;
-                let dt = last_rates.0.elapsed().as_secs_f64().max(1e-9);
-                metrics.log(st, up, "charts/SPS", (st - last_rates.1) as f64 / dt)?;
-                metrics.log(st, up, "charts/updates_per_s", (up - last_rates.2) as f64 / dt)?;
-                if lag_n > 0 {
-                    metrics.log(st, up, "charts/policy_lag", lag_sum as f64 / lag_n as f64)?;
-                }
-                metrics.log(st, up, "charts/replay_size", intake.replay.len() as f64)?;
-                last_rates = (Instant::now(), st, up);
-                (lag_sum, lag_n) = (0, 0);
-            }
+            Err(e) => return Err(anyhow!("update {} stopped: {e}", self.td3.updates() + 1)),
+        };
+        if stats.actor_loss.is_some() {
+            self.last_actor_loss = stats.actor_loss;
         }
-        // Group commit: what arrived is on disk before the progress below acknowledges it.
-        intake.commit_if_due(!updated)?;
-        let (success, collision) = rates(&window);
-        let beat = last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS);
+        let up = self.td3.updates();
+        if up % self.cfg.runner.weights_every == 0 {
+            self.publish_weights(ports, 0)?;
+        }
+        if up % self.cfg.runner.metrics_every == 0 {
+            let st = self.state.inserted;
+            let m = &mut self.metrics;
+            m.log(st, up, "losses/critic_loss", stats.critic_loss as f64)?;
+            if let Some(a) = self.last_actor_loss {
+                m.log(st, up, "losses/actor_loss", a as f64)?;
+            }
+            m.log(st, up, "losses/q_mean", stats.q_mean as f64)?;
+            m.log(st, up, "charts/ego_samples", stats.samples as f64)?;
+            let (since, st0, up0) = self.last_rates;
+            let dt = since.elapsed().as_secs_f64().max(1e-9);
+            m.log(st, up, "charts/SPS", (st - st0) as f64 / dt)?;
+            m.log(st, up, "charts/updates_per_s", (up - up0) as f64 / dt)?;
+            if self.lag.1 > 0 {
+                m.log(st, up, "charts/policy_lag", self.lag.0 as f64 / self.lag.1 as f64)?;
+            }
+            m.log(st, up, "charts/replay_size", self.intake.replay.len() as f64)?;
+            self.last_rates = (Instant::now(), st, up);
+            self.lag = (0, 0);
+        }
+        Ok(true)
+    }
+
+    fn heartbeat_due(&self) -> bool {
+        self.last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS)
+    }
+
+    /// The progress message: the learner's counters, the actors' step ceiling, the episode
+    /// rates, and per actor what it may drop (the durable floors). While `finishing`, the
+    /// ceiling is 0: no new steps once the run stops.
+    fn progress(&self, finishing: bool) -> Progress {
+        let (success, collision) = self.episodes.rates();
         let p = Progress {
-            learner_id,
-            heartbeat,
-            updates: td3.updates(),
-            inserted: state.inserted,
-            step_ceiling: rate_limit::step_ceiling(&cfg.rate, limiter(&td3, &intake)),
-            replay_len: intake.replay.len() as u64,
-            total_steps: total,
-            epoch: state.epoch + 1,
-            episodes,
+            learner_id: self.learner_id,
+            heartbeat: self.heartbeat,
+            updates: self.td3.updates(),
+            inserted: self.state.inserted,
+            step_ceiling: if finishing { 0 } else { rate_limit::step_ceiling(&self.cfg.rate, self.counters()) },
+            replay_len: self.intake.replay.len() as u64,
+            total_steps: self.total(),
+            epoch: self.state.epoch + 1,
+            episodes: self.episodes.count,
             success_rate: success as f32,
             collision_rate: collision as f32,
-            weights_version: state.weights_version,
+            weights_version: self.state.weights_version,
             ..Progress::default()
         };
-        let p = intake.acknowledge(progress_message(p, &intake.counts, Instant::now()));
-        if updated || arrived > 0 || acked_new || beat {
-            progress_pub.send_copy(p).map_err(|e| anyhow!("send progress: {e:?}"))?;
-            heartbeat = heartbeat.wrapping_add(1);
-            last_progress = Instant::now();
-            let _ = wake_actors.notify();
-        }
-        // Done once every step of the budget arrived and (with the ratio enforced) every
-        // update those steps allow was made.
-        if budget_spent && (!cfg.rate.enabled || !data_allows) {
-            break;
-        }
-        if !updated {
-            let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(50));
-        }
+        self.intake.acknowledge(progress_message(p, &self.intake.counts, Instant::now()))
     }
 
-    // End of the run: stop the actors, collect their goodbyes and last transitions, save.
-    control_pub
-        .send_copy(Control::stop(if interrupted { StopReason::Interrupted } else { StopReason::Finished }))
-        .map_err(|e| anyhow!("send stop: {e:?}"))?;
-    let _ = wake_actors.notify();
-    let deadline = Instant::now() + GOODBYE_TIMEOUT;
-    loop {
-        while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
-            // Counts and goodbyes only: a hello this late is not acknowledged any more.
-            if intake.counts.get(r.actor_id as usize).is_some_and(|c| c.incarnation == r.incarnation) && r.kind() != Some(ReportKind::Hello) {
-                arrivals::report(&mut intake.counts, &r, Instant::now());
+    /// Sends the progress message (also the launcher's heartbeat) and wakes the actors.
+    fn send_progress(&mut self, ports: &Ports, finishing: bool) -> Result<()> {
+        ports.progress.send_copy(self.progress(finishing)).map_err(|e| anyhow!("send progress: {e:?}"))?;
+        self.heartbeat = self.heartbeat.wrapping_add(1);
+        self.last_progress = Instant::now();
+        let _ = ports.wake_actors.notify();
+        Ok(())
+    }
+
+    /// The end of the run: stops the actors, collects their goodbyes and last transitions,
+    /// closes a last partial epoch, checkpoints and writes `counts.csv`.
+    fn finish(mut self, ports: &Ports, interrupted: bool) -> Result<()> {
+        ports
+            .control_pub
+            .send_copy(Control::stop(if interrupted { StopReason::Interrupted } else { StopReason::Finished }))
+            .map_err(|e| anyhow!("send stop: {e:?}"))?;
+        let _ = ports.wake_actors.notify();
+        let deadline = Instant::now() + GOODBYE_TIMEOUT;
+        loop {
+            while let Some(r) = ports.reports.receive().map_err(|e| anyhow!("{e:?}"))? {
+                // Counts and goodbyes only: a hello this late is not acknowledged any more.
+                if self.intake.counts.get(r.actor_id as usize).is_some_and(|c| c.incarnation == r.incarnation) && r.kind() != Some(ReportKind::Hello) {
+                    arrivals::report(&mut self.intake.counts, &r, Instant::now());
+                }
             }
+            self.take_transitions(ports, false)?;
+            self.intake.commit()?;
+            // An actor flushes its transitions before its goodbye, so once every goodbye was
+            // seen (reports are read before transitions) the drain above got the last of them;
+            // what is still missing was lost (in flight to a learner that died, say).
+            let all_done = self.intake.counts.iter().filter(|c| c.acked).all(|c| c.goodbye);
+            let past_deadline = Instant::now() > deadline;
+            if all_done || past_deadline || self.heartbeat_due() {
+                // Still the launcher's heartbeat while the actors say goodbye, and at the end
+                // the final counts each actor waits for before it exits.
+                let _ = self.send_progress(ports, true);
+            }
+            if all_done || past_deadline {
+                break;
+            }
+            ports.wait(Duration::from_millis(50));
         }
-        drain(&transitions, &mut intake, &mut state, |_, _| {})?;
-        intake.commit()?;
-        // An actor flushes its transitions before its goodbye, so once every goodbye was seen
-        // (reports are read before transitions) the drain above got the last of them; what
-        // is still missing was lost (in flight to a learner that died, say).
-        let all_done = intake.counts.iter().filter(|c| c.acked).all(|c| c.goodbye);
-        let past_deadline = Instant::now() > deadline;
-        if all_done || past_deadline || last_progress.elapsed() >= Duration::from_millis(PROGRESS_HEARTBEAT_MS) {
-            // Still the launcher's heartbeat while the actors say goodbye, and at the end the
-            // final counts each actor waits for before it exits.
-            let p = Progress { learner_id, heartbeat, updates: td3.updates(), inserted: state.inserted, total_steps: total, epoch: state.epoch + 1, weights_version: state.weights_version, episodes, ..Progress::default() };
-            let _ = progress_pub.send_copy(intake.acknowledge(progress_message(p, &intake.counts, Instant::now())));
-            heartbeat = heartbeat.wrapping_add(1);
-            last_progress = Instant::now();
+        if self.state.epoch < self.cfg.train.epochs_total() && !interrupted && self.state.inserted >= self.total() {
+            // A budget that is not a whole number of epochs: close the last, partial one.
+            self.state.epoch += 1;
+            let epoch = self.state.epoch;
+            self.publish_weights(ports, epoch)?;
         }
-        if all_done || past_deadline {
-            let _ = wake_actors.notify();
-            break;
-        }
-        let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(50));
+        self.save(self.cfg.runner.replay_checkpoint_every_epochs > 0)?;
+        let counts = &self.intake.counts;
+        write_counts(&self.paths, counts)?;
+        let (st, up) = (self.state.inserted, self.td3.updates());
+        let received: u64 = counts.iter().map(|c| c.received + c.past_received).sum();
+        let sent: u64 = counts.iter().map(|c| c.sent + c.past_sent).sum();
+        let rejected = counts.iter().map(|c| c.rejected).sum::<u64>() + self.intake.rejected_unknown;
+        self.metrics.log(st, up, "counts/sent", sent as f64)?;
+        self.metrics.log(st, up, "counts/received", received as f64)?;
+        self.metrics.log(st, up, "counts/rejected", rejected as f64)?;
+        self.metrics.flush()?;
+        eprintln!(
+            "learner: {} after {st} scene steps and {up} updates; transitions sent {sent}, received {received}",
+            if interrupted { "interrupted" } else { "done" }
+        );
+        Ok(())
     }
-    if state.epoch < cfg.train.epochs_total() && !interrupted && state.inserted >= total {
-        // A budget that is not a whole number of epochs: close the last, partial one.
-        state.epoch += 1;
-        let epoch = state.epoch;
-        publish_weights(&td3, &mut state, epoch)?;
-    }
-    save(&td3, &mut state, &mut intake, replay_every > 0, metrics.elapsed())?;
-    let counts = &intake.counts;
-    write_counts(&paths, counts)?;
-    let (st, up) = (state.inserted, td3.updates());
-    let received: u64 = counts.iter().map(|c| c.received + c.past_received).sum();
-    let sent: u64 = counts.iter().map(|c| c.sent + c.past_sent).sum();
-    metrics.log(st, up, "counts/sent", sent as f64)?;
-    metrics.log(st, up, "counts/received", received as f64)?;
-    metrics.log(st, up, "counts/rejected", (counts.iter().map(|c| c.rejected).sum::<u64>() + intake.rejected_unknown) as f64)?;
-    metrics.flush()?;
-    eprintln!(
-        "learner: {} after {st} scene steps and {up} updates; transitions sent {sent}, received {received}",
-        if interrupted { "interrupted" } else { "done" }
-    );
-    Ok(())
 }
 
 /// Takes every transition waiting on `sub` into `intake` (counted once, validated, into

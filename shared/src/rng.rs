@@ -2,7 +2,83 @@
 //!
 //! yana promises bit-identical episodes for a seed, so the generator is ours: xoshiro256**
 //! seeded through SplitMix64, with no dependence on a crate's version or on the platform.
-//! Independent streams (one per actor, one per episode, ...) come from [`Rng::stream`].
+//! Independent streams (one per actor, one per episode, ...) come from [`Rng::of`], and every
+//! purpose that draws from a run's seed is a [`Stream`], named here and only here, so that no
+//! two purposes can draw the same sequence.
+
+/// Every stream a run draws from its seed (or from an actor incarnation's seed), each in a
+/// domain of its own: the id's top byte is the domain, the rest the index within it, so the
+/// ids of two purposes never meet.
+///
+/// The two evaluation domains keep the ids they had before the streams were named here
+/// (domain 0, told apart by the robot count, which is at least 1 in a trial and absent in an
+/// evaluation episode), so that the committed evaluation tables reproduce draw for draw.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stream {
+    /// The scenes (layouts, obstacles) of one actor incarnation, under the run seed; its
+    /// first draw seeds that incarnation ([`Stream::Exploration`] is under that seed).
+    Actor {
+        /// The actor's index (below 2^24).
+        actor_id: u32,
+        /// Its incarnation (restarts and launches).
+        incarnation: u32,
+    },
+    /// The exploration noise of an actor incarnation, under that incarnation's seed.
+    Exploration,
+    /// TD3's target policy smoothing noise of one update, under the run seed (a resumed run
+    /// draws the same noise for the same update).
+    TargetNoise {
+        /// The update's index, counting from 0.
+        update: u64,
+    },
+    /// The replay sampling of a learner that starts (or resumes) at this update.
+    ReplaySampling {
+        /// The update the learner starts at.
+        from_update: u64,
+    },
+    /// Evaluation episode `episode` of a run (the in-training evaluator and `launcher
+    /// validate`), under the run seed; `episode` below 2^20.
+    Evaluation {
+        /// The episode's index.
+        episode: u32,
+    },
+    /// One trial of `launcher eval`: scenario, robot count (at least 1, below 2^20) and
+    /// repeat (below 2^20), under the eval command's `--seed`.
+    Trial {
+        /// The scenario's index in the list evaluated (below 2^16).
+        scenario: u32,
+        /// The robots in the scene.
+        robots: u32,
+        /// The repeat.
+        repeat: u32,
+    },
+}
+
+impl Stream {
+    const INDEX_BITS: u32 = 56;
+
+    /// The stream's id for [`Rng::stream`]: domain in the top byte, index below.
+    pub fn id(self) -> u64 {
+        let domain = |d: u64, index: u64| {
+            debug_assert!(index < 1 << Self::INDEX_BITS, "stream index {index} out of its domain");
+            (d << Self::INDEX_BITS) | (index & ((1 << Self::INDEX_BITS) - 1))
+        };
+        match self {
+            Stream::Actor { actor_id, incarnation } => domain(1, (u64::from(actor_id) << 32) | u64::from(incarnation)),
+            Stream::Exploration => domain(2, 0),
+            Stream::TargetNoise { update } => domain(3, update),
+            Stream::ReplaySampling { from_update } => domain(4, from_update),
+            Stream::Evaluation { episode } => {
+                debug_assert!(episode < 1 << 20);
+                (1 << 40) + u64::from(episode & 0xF_FFFF)
+            }
+            Stream::Trial { scenario, robots, repeat } => {
+                debug_assert!(scenario < 1 << 16 && (1..1 << 20).contains(&robots) && repeat < 1 << 20);
+                (u64::from(scenario & 0xFFFF) << 40) | (u64::from(robots & 0xF_FFFF) << 20) | u64::from(repeat & 0xF_FFFF)
+            }
+        }
+    }
+}
 
 /// xoshiro256** (Blackman & Vigna), seeded through SplitMix64.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -35,6 +111,11 @@ impl Rng {
     pub fn stream(seed: u64, id: u64) -> Self {
         let mut sm = seed ^ id.wrapping_mul(0xD1B5_4A32_D192_ED03);
         Self::new(splitmix64(&mut sm))
+    }
+
+    /// The generator of a named [`Stream`] under `seed`.
+    pub fn of(seed: u64, stream: Stream) -> Self {
+        Self::stream(seed, stream.id())
     }
 
     /// The next 64 random bits.
@@ -78,6 +159,42 @@ impl Rng {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_named_streams_never_share_an_id() {
+        let mut ids = std::collections::HashMap::new();
+        let mut add = |s: Stream| {
+            if let Some(other) = ids.insert(s.id(), s) {
+                panic!("{s:?} and {other:?} share stream id {:#x}", s.id());
+            }
+        };
+        for a in 0..8 {
+            for inc in [0, 1, 2, 1 << 16, (1 << 16) + 1, u32::MAX] {
+                add(Stream::Actor { actor_id: a, incarnation: inc });
+            }
+        }
+        add(Stream::Exploration);
+        for u in [0, 1, 2, 3, 1 << 16, 1 << 32, 0x1ea2_0000] {
+            add(Stream::TargetNoise { update: u });
+            add(Stream::ReplaySampling { from_update: u });
+        }
+        for e in [0, 1, 2, 255, (1 << 20) - 1] {
+            add(Stream::Evaluation { episode: e });
+        }
+        for s in [0, 1, 2, 5] {
+            for k in [1, 2, 3, 8] {
+                for r in [0, 1, 19] {
+                    add(Stream::Trial { scenario: s, robots: k, repeat: r });
+                }
+            }
+        }
+        // Before they were named here, actor 0's first incarnation and update 0's noise drew
+        // the same stream (id 0).
+        assert_ne!(Stream::Actor { actor_id: 0, incarnation: 0 }.id(), Stream::TargetNoise { update: 0 }.id());
+        // The evaluation domains keep their earlier ids (the committed tables reproduce).
+        assert_eq!(Stream::Evaluation { episode: 7 }.id(), (1 << 40) + 7);
+        assert_eq!(Stream::Trial { scenario: 2, robots: 3, repeat: 4 }.id(), (2 << 40) | (3 << 20) | 4);
+    }
 
     #[test]
     fn same_seed_same_sequence_other_seed_differs() {

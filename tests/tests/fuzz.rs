@@ -225,16 +225,8 @@ fn checkpoint_loader_with_whole_parts() {
 // Replay files
 
 fn transition(rng: &mut Rng, seq: u64) -> SceneTransition {
-    let mut t = SceneTransition::default();
-    t.meta = TransitionMeta { actor_id: 1, n_agents: 1 + (seq % MAX_AGENTS as u64) as u32, incarnation: (seq % 3) as u32, policy_version: seq / 2, seq };
-    for i in 0..t.n_agents() {
-        t.state[i].lidar = std::array::from_fn(|_| rng.range(0.0, 10.0));
-        t.state[i].x = rng.range(-5.0, 5.0);
-        t.next_state[i].heading = rng.range(-3.0, 3.0);
-        t.action[i] = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
-        t.reward[i] = rng.range(-100.0, 100.0);
-        t.terminal[i] = (seq % 5 == 0) as u8;
-    }
+    let mut t = yana_learner::bench::random_scene(rng, 1 + (seq % MAX_AGENTS as u64) as usize);
+    t.meta = TransitionMeta { actor_id: 1, n_agents: t.meta.n_agents, incarnation: (seq % 3) as u32, policy_version: seq / 2, seq };
     t
 }
 

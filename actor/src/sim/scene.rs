@@ -161,11 +161,6 @@ impl Scene {
         &self.curriculum
     }
 
-    /// Replaces the curriculum (to resume a run where it stood).
-    pub fn set_curriculum(&mut self, c: Curriculum) {
-        self.curriculum = c;
-    }
-
     /// Whether every robot is done or the step limit is reached.
     pub fn episode_over(&self) -> bool {
         self.step >= self.sim.max_episode_steps || self.robots.iter().all(|r| !r.is_driving())
