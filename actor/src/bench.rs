@@ -24,7 +24,7 @@ pub fn robot_steps_per_second(robots: usize, scene_steps: usize, seed: u64, infe
     for _ in 0..scene_steps {
         match policy.as_mut() {
             Some(p) => {
-                for (a, g) in actions.iter_mut().zip(p.act(scene.records())) {
+                for (a, g) in actions.iter_mut().zip(p.act(scene.records(), scene.strangers())) {
                     *a = exploration.perturb(g);
                 }
                 exploration.step();

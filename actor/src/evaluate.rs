@@ -2,7 +2,7 @@
 //! goals at the curriculum's final distance. The same seeds every epoch, so epochs compare.
 
 use crate::policy::Policy;
-use crate::sim::layout::{Layout, LayoutError, random_layout};
+use crate::sim::layout::{Layout, LayoutError, random_layout, random_strangers};
 use crate::sim::scene::RobotStats;
 use crate::sim::{Ending, Scene};
 use yana_shared::config::RunConfig;
@@ -69,11 +69,13 @@ impl EvalSummary {
 }
 
 /// The layout of evaluation episode `i` of a run with `cfg`: drawn like a training episode
-/// (robot counts, encounters) from the run seed's evaluation stream, goals at the
-/// curriculum's final distance.
+/// (robot counts, encounters, machinery and walkers) from the run seed's evaluation stream,
+/// goals at the curriculum's final distance.
 pub fn eval_layout(cfg: &RunConfig, i: u32) -> Result<Layout, LayoutError> {
     let mut rng = Rng::of(cfg.train.seed, Stream::Evaluation { episode: i });
-    random_layout(&cfg.sim, cfg.curriculum.end, &mut rng)
+    let mut layout = random_layout(&cfg.sim, cfg.curriculum.end, &mut rng)?;
+    random_strangers(&cfg.sim, &cfg.strangers, &mut layout, &mut rng);
+    Ok(layout)
 }
 
 /// Runs evaluation episode `i` in `scene` with every robot driven by the policy's
@@ -81,7 +83,7 @@ pub fn eval_layout(cfg: &RunConfig, i: u32) -> Result<Layout, LayoutError> {
 pub fn run_eval_episode(policy: &mut Policy, scene: &mut Scene, cfg: &RunConfig, i: u32) -> Result<Vec<RobotStats>, LayoutError> {
     scene.reset_to(eval_layout(cfg, i)?);
     while !scene.episode_over() {
-        let actions = policy.act(scene.records());
+        let actions = policy.act(scene.records(), scene.strangers());
         scene.step(&actions);
     }
     Ok(scene.stats().to_vec())

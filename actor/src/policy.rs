@@ -6,7 +6,7 @@ use yana_shared::config::ExplorationConfig;
 use yana_shared::features::ego_sample;
 use yana_shared::model::{Actor, NetConfig, ObsBatch};
 use yana_shared::rng::Rng;
-use yana_shared::state::AgentRecord;
+use yana_shared::state::{AgentRecord, StrangerRecord};
 use yana_shared::{ACTION_DIM, EDGE_DIM};
 
 /// Weights could not be adopted.
@@ -65,11 +65,12 @@ impl Policy {
         }
     }
 
-    /// The network's normalised action for every agent of the scene, each in [−1, 1]².
-    pub fn act(&mut self, records: &[AgentRecord]) -> Vec<[f32; ACTION_DIM]> {
-        let mut batch = ObsBatch::with_capacity(records.len(), records.len().saturating_sub(1));
+    /// The network's normalised action for every robot of the scene, each in [−1, 1]²; the
+    /// non-learning agents are edges of every robot.
+    pub fn act(&mut self, records: &[AgentRecord], strangers: &[StrangerRecord]) -> Vec<[f32; ACTION_DIM]> {
+        let mut batch = ObsBatch::with_capacity(records.len(), records.len().saturating_sub(1) + strangers.len());
         for ego in 0..records.len() {
-            let node = ego_sample(records, ego, &mut self.edges);
+            let node = ego_sample(records, strangers, ego, &mut self.edges);
             batch.push(&node, &self.edges);
         }
         let out = self.actor().forward(&batch.to_tensors(&self.device));
@@ -152,20 +153,24 @@ mod tests {
     fn the_policy_acts_for_every_agent_and_adopts_new_weights() {
         let mut p = Policy::new(NetConfig { edge_embedder: true });
         let recs = vec![AgentRecord { x: 1.0, ..Default::default() }, AgentRecord::default(), AgentRecord { y: 2.0, ..Default::default() }];
-        let a = p.act(&recs);
+        let a = p.act(&recs, &[]);
         assert_eq!(a.len(), 3);
         assert!(a.iter().flatten().all(|v| (-1.0..=1.0).contains(v)));
         // Weights of another network: adopting them changes the actions and the version.
         let other = NetConfig { edge_embedder: true }.init_actor(&Device::flex());
         p.load(7, &other.to_bytes().expect("bytes")).expect("load");
         assert_eq!(p.version(), 7);
-        assert_ne!(p.act(&recs), a);
+        assert_ne!(p.act(&recs, &[]), a);
         // Garbage is refused and the weights in use stay.
-        let before = p.act(&recs);
+        let before = p.act(&recs, &[]);
         assert!(p.load(8, b"not weights").is_err());
         assert_eq!(p.version(), 7);
-        assert_eq!(p.act(&recs), before);
+        assert_eq!(p.act(&recs, &[]), before);
         // A single robot (no edges) works too.
-        assert_eq!(p.act(&recs[..1]).len(), 1);
+        assert_eq!(p.act(&recs[..1], &[]).len(), 1);
+        // A walker next to it is an edge: it changes the action of an edge embedder.
+        let walker = StrangerRecord { x: 0.5, v: 1.0, kind: yana_shared::state::StrangerKind::Walker as u32, ..Default::default() };
+        assert_eq!(p.act(&recs[..1], &[walker]).len(), 1);
+        assert_ne!(p.act(&recs[..1], &[walker]), p.act(&recs[..1], &[]));
     }
 }

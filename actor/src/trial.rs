@@ -61,7 +61,7 @@ pub fn run_trial(policy: &mut Policy, cfg: &RunConfig, layout: &Layout, seed: u6
     scene.reset_to(layout);
     let mut paths: Vec<Vec<[f32; 2]>> = scene.robots().iter().map(|r| vec![[r.pose.x, r.pose.y]]).collect();
     while !scene.episode_over() {
-        let actions = policy.act(scene.records());
+        let actions = policy.act(scene.records(), scene.strangers());
         let driving: Vec<bool> = scene.robots().iter().map(|r| r.is_driving()).collect();
         scene.step(&actions);
         for (i, r) in scene.robots().iter().enumerate() {
@@ -100,6 +100,8 @@ mod tests {
                 Spawn { start: Pose { x: -2.0, y: 0.0, heading: 0.0 }, goal: Point2::new(2.0, 0.0) },
                 Spawn { start: Pose { x: 2.0, y: 0.0, heading: 3.14 }, goal: Point2::new(-2.0, 0.0) },
             ],
+            machinery: vec![],
+            walkers: vec![],
         };
         let mut cfg = RunConfig::default();
         cfg.sim.max_episode_steps = 40;

@@ -206,7 +206,7 @@ pub fn run(args: &ActorArgs) -> Result<()> {
             continue;
         }
 
-        let greedy = policy.act(scene.records());
+        let greedy = policy.act(scene.records(), scene.strangers());
         let actions: Vec<[f32; 2]> = greedy.into_iter().map(|a| exploration.perturb(a)).collect();
         exploration.step();
         let out = scene.step(&actions);

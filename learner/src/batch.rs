@@ -2,10 +2,10 @@
 //! completion flag c is unset becomes one ego sample, with its node features and the edges of
 //! all the other agents of the scene (completed agents still broadcast, so they stay edges).
 
-use yana_shared::features::{edge_features, node_features};
+use yana_shared::features::{edges_of, node_features};
 use yana_shared::model::ObsBatch;
-use yana_shared::state::{AgentRecord, SceneTransition};
-use yana_shared::{ACTION_DIM, EDGE_DIM, MAX_AGENTS};
+use yana_shared::state::SceneTransition;
+use yana_shared::{ACTION_DIM, MAX_AGENTS, MAX_STRANGERS};
 
 /// A training batch of ego samples as flat buffers, ready for [`crate::td3::Td3::update`].
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -36,17 +36,12 @@ impl EgoBatch {
     }
 }
 
-fn edges_of(scene: &[AgentRecord], ego: usize, out: &mut Vec<[f32; EDGE_DIM]>) {
-    out.clear();
-    let me = &scene[ego];
-    out.extend(scene.iter().enumerate().filter(|&(i, _)| i != ego).map(|(_, o)| edge_features(me, o)));
-}
-
-/// The ego samples of `scenes`, edges padded to the largest scene's `n − 1` (at least 1).
+/// The ego samples of `scenes`, edges padded to the largest scene's `n − 1` other robots plus
+/// its non-learning agents (at least 1).
 /// Transitions must have passed [`SceneTransition::validate`].
 pub fn build(scenes: &[&SceneTransition]) -> EgoBatch {
     let egos: usize = scenes.iter().map(|t| t.active_agents().count()).sum();
-    let k = scenes.iter().map(|t| t.n_agents().saturating_sub(1)).max().unwrap_or(0).max(1);
+    let k = scenes.iter().map(|t| t.n_agents().saturating_sub(1) + t.n_strangers()).max().unwrap_or(0).max(1);
     let mut b = EgoBatch {
         scenes: scenes.len(),
         obs: ObsBatch::with_capacity(egos, k),
@@ -55,14 +50,15 @@ pub fn build(scenes: &[&SceneTransition]) -> EgoBatch {
         terminal: Vec::with_capacity(egos),
         next_obs: ObsBatch::with_capacity(egos, k),
     };
-    let mut edges = Vec::with_capacity(MAX_AGENTS);
+    let mut edges = Vec::with_capacity(MAX_AGENTS + MAX_STRANGERS);
     for t in scenes {
-        let n = t.n_agents();
+        let (n, m) = (t.n_agents(), t.n_strangers());
         let (state, next) = (&t.state[..n], &t.next_state[..n]);
+        let (strangers, next_strangers) = (&t.strangers[..m], &t.next_strangers[..m]);
         for i in t.active_agents() {
-            edges_of(state, i, &mut edges);
+            edges_of(state, strangers, i, &mut edges);
             b.obs.push(&node_features(&state[i]), &edges);
-            edges_of(next, i, &mut edges);
+            edges_of(next, next_strangers, i, &mut edges);
             b.next_obs.push(&node_features(&next[i]), &edges);
             b.action.extend_from_slice(&t.action[i]);
             b.reward.push(t.reward[i]);
@@ -75,8 +71,10 @@ pub fn build(scenes: &[&SceneTransition]) -> EgoBatch {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use yana_shared::NODE_DIM;
+    use yana_shared::features::edge_features;
     use yana_shared::rng::Rng;
+    use yana_shared::state::{StrangerKind, StrangerRecord};
+    use yana_shared::{EDGE_DIM, NODE_DIM};
 
     fn scene(rng: &mut Rng, n: usize) -> SceneTransition {
         let mut t = SceneTransition::default();
@@ -121,6 +119,24 @@ mod tests {
         assert_eq!(&e[EDGE_DIM..2 * EDGE_DIM], &edge_features(&a.state[2], &a.state[1])[..]);
         // The lone agent has no edges: its row is masked out.
         assert_eq!(batch.obs.mask.as_deref(), Some(&[1.0, 1.0, 1.0, 1.0, 0.0, 0.0][..]));
+    }
+
+    #[test]
+    fn machinery_and_walkers_are_edges_after_the_other_robots() {
+        let mut rng = Rng::new(3);
+        let mut a = scene(&mut rng, 2);
+        a.meta.n_strangers = 2;
+        let walker = |x: f32, v: f32| StrangerRecord { x, y: 1.0, heading: 0.5, v, omega: 0.1, kind: StrangerKind::Walker as u32 };
+        (a.strangers[0], a.strangers[1]) = (walker(1.0, 1.2), walker(-2.0, 0.7));
+        (a.next_strangers[0], a.next_strangers[1]) = (walker(1.1, 1.2), walker(-2.1, 0.7));
+        a.validate().expect("valid");
+        let b = build(&[&a]);
+        assert_eq!((b.len(), b.obs.k), (2, 3), "each ego: one robot and two strangers");
+        let e = &b.next_obs.edges[3 * EDGE_DIM..];
+        assert_eq!(&e[..EDGE_DIM], &edge_features(&a.next_state[1], &a.next_state[0])[..]);
+        assert_eq!(&e[EDGE_DIM..2 * EDGE_DIM], &edge_features(&a.next_state[1], &a.next_strangers[0].as_agent())[..]);
+        assert_eq!(e[EDGE_DIM], 1.2, "the walker's speed in the place of v");
+        assert_eq!(&e[2 * EDGE_DIM..], &edge_features(&a.next_state[1], &a.next_strangers[1].as_agent())[..]);
     }
 
     #[test]

@@ -23,10 +23,10 @@ use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
 use yana_shared::run::write_atomic_with;
-use yana_shared::MAX_AGENTS;
+use yana_shared::{MAX_AGENTS, MAX_STRANGERS};
 
 use crate::replay::Replay;
-use crate::transition_codec::{self, AGENT_BYTES, META_BYTES};
+use crate::transition_codec::{self, AGENT_BYTES, META_BYTES, STRANGER_BYTES};
 
 /// The first 8 bytes of every replay file.
 pub const MAGIC: &[u8; 8] = b"YANARPLY";
@@ -38,6 +38,9 @@ const HEADER: u64 = 8 + 4 + 4 + 8;
 const CHECKSUM: u64 = 4;
 const META: u64 = META_BYTES as u64;
 const AGENT: u64 = AGENT_BYTES as u64;
+const STRANGER: u64 = STRANGER_BYTES as u64;
+/// The most bytes one encoded transition takes.
+const MAX_TRANSITION_BYTES: usize = META_BYTES + MAX_AGENTS * AGENT_BYTES + MAX_STRANGERS * STRANGER_BYTES;
 
 /// Why a replay file could not be saved or loaded. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -117,7 +120,7 @@ pub fn save(replay: &Replay, path: &Path) -> Result<(), ReplayFileError> {
         w.put(&FORMAT_VERSION.to_le_bytes())?;
         w.put(&0u32.to_le_bytes())?;
         w.put(&(replay.len() as u64).to_le_bytes())?;
-        let mut buf = Vec::with_capacity(META_BYTES + MAX_AGENTS * AGENT_BYTES);
+        let mut buf = Vec::with_capacity(MAX_TRANSITION_BYTES);
         for t in replay.iter() {
             buf.clear();
             transition_codec::encode(t, &mut buf);
@@ -154,7 +157,7 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
     }
     let mut replay = Replay::new(capacity);
     let mut read = HEADER;
-    let mut buf = vec![0u8; META_BYTES + MAX_AGENTS * AGENT_BYTES];
+    let mut buf = vec![0u8; MAX_TRANSITION_BYTES];
     for k in 0..count {
         // The count may claim more transitions than there are (each at least META + AGENT):
         // the end is found before a read runs past it.
@@ -166,11 +169,15 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
         if n == 0 || n > MAX_AGENTS {
             return Err(corrupt(format!("transition {k} has {n} agents")));
         }
-        read += META + n as u64 * AGENT;
+        let m = u32::from_le_bytes(buf[12..16].try_into().expect("4 bytes")) as usize;
+        if m > MAX_STRANGERS {
+            return Err(corrupt(format!("transition {k} has {m} machinery and walkers")));
+        }
+        read += META + n as u64 * AGENT + m as u64 * STRANGER;
         if read + CHECKSUM > size {
             return Err(corrupt(format!("truncated in transition {k}")));
         }
-        let len = META_BYTES + n * AGENT_BYTES;
+        let len = META_BYTES + n * AGENT_BYTES + m * STRANGER_BYTES;
         r.fill(&mut buf[META_BYTES..len]).map_err(io)?;
         let (t, _) = transition_codec::decode(&buf[..len]).map_err(|e| corrupt(format!("transition {k}: {e}")))?;
         t.validate().map_err(|e| corrupt(format!("transition {k}: {e}")))?;
@@ -196,7 +203,7 @@ mod tests {
 
     fn transition(rng: &mut Rng, seq: u64) -> SceneTransition {
         let mut t = crate::bench::random_scene(rng, 1 + (seq % 3) as usize);
-        t.meta = yana_shared::state::TransitionMeta { actor_id: 1, n_agents: t.meta.n_agents, incarnation: (seq % 2) as u32, policy_version: seq / 2, seq };
+        t.meta = yana_shared::state::TransitionMeta { actor_id: 1, n_agents: t.meta.n_agents, n_strangers: 0, incarnation: (seq % 2) as u32, policy_version: seq / 2, seq };
         t
     }
 

@@ -4,23 +4,41 @@
 //!
 //! # Layout, little-endian
 //! ```text
-//! actor_id u32, n_agents u32, incarnation u32, reserved u32 (0), policy_version u64, seq u64
+//! actor_id u32, n_agents u32, incarnation u32, n_strangers u32, policy_version u64, seq u64
 //! per agent i < n_agents: state (28 f32), action (2 f32), reward f32,
 //!                         terminal u8, completed u8, next_state (28 f32)
+//! per stranger j < n_strangers: before (x, y, heading, v, ω f32, kind u32),
+//!                               after (the same 6 values)
 //! ```
+//! Files written before machinery and walkers existed hold 0 where `n_strangers` is, so they
+//! read as scenes without them.
 
-use yana_shared::state::{AgentRecord, SceneTransition};
-use yana_shared::{LIDAR_SECTORS, MAX_AGENTS};
+use yana_shared::state::{AgentRecord, SceneTransition, StrangerRecord};
+use yana_shared::{LIDAR_SECTORS, MAX_AGENTS, MAX_STRANGERS};
 
 /// Bytes of the header of one encoded transition.
 pub const META_BYTES: usize = 4 * 4 + 8 + 8;
 const RECORD_F32: usize = LIDAR_SECTORS + 8;
 /// Bytes of one agent of an encoded transition.
 pub const AGENT_BYTES: usize = (2 * RECORD_F32 + 3) * 4 + 2;
+/// Bytes of one non-learning agent of an encoded transition (before and after the step).
+pub const STRANGER_BYTES: usize = 2 * 6 * 4;
 
 /// Bytes `t` takes encoded.
 pub fn encoded_len(t: &SceneTransition) -> usize {
-    META_BYTES + t.n_agents() * AGENT_BYTES
+    META_BYTES + t.n_agents() * AGENT_BYTES + t.n_strangers() * STRANGER_BYTES
+}
+
+fn stranger_bytes(s: &StrangerRecord, out: &mut Vec<u8>) {
+    for v in [s.x, s.y, s.heading, s.v, s.omega] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out.extend_from_slice(&s.kind.to_le_bytes());
+}
+
+fn stranger_from(b: &[u8]) -> StrangerRecord {
+    let f = |k: usize| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().expect("4 bytes"));
+    StrangerRecord { x: f(0), y: f(1), heading: f(2), v: f(3), omega: f(4), kind: u32::from_le_bytes(b[20..24].try_into().expect("4 bytes")) }
 }
 
 fn record_values(r: &AgentRecord) -> [f32; RECORD_F32] {
@@ -42,7 +60,7 @@ fn record_from(v: &[f32]) -> AgentRecord {
 pub fn encode(t: &SceneTransition, out: &mut Vec<u8>) {
     let m = &t.meta;
     out.reserve(encoded_len(t));
-    for v in [m.actor_id, m.n_agents, m.incarnation, 0] {
+    for v in [m.actor_id, m.n_agents, m.incarnation, m.n_strangers] {
         out.extend_from_slice(&v.to_le_bytes());
     }
     out.extend_from_slice(&m.policy_version.to_le_bytes());
@@ -55,6 +73,10 @@ pub fn encode(t: &SceneTransition, out: &mut Vec<u8>) {
         for v in record_values(&t.next_state[i]) {
             out.extend_from_slice(&v.to_le_bytes());
         }
+    }
+    for j in 0..t.n_strangers() {
+        stranger_bytes(&t.strangers[j], out);
+        stranger_bytes(&t.next_strangers[j], out);
     }
 }
 
@@ -72,6 +94,9 @@ pub enum DecodeError {
     /// An agent count outside 1..=MAX_AGENTS.
     #[error("{0} agents (expected 1..={MAX_AGENTS})")]
     AgentCount(u32),
+    /// More non-learning agents than MAX_STRANGERS.
+    #[error("{0} machinery and walkers (expected at most {MAX_STRANGERS})")]
+    StrangerCount(u32),
 }
 
 /// Decodes the transition at the start of `bytes`; returns it and the bytes it took. The
@@ -86,13 +111,18 @@ pub fn decode(bytes: &[u8]) -> Result<(SceneTransition, usize), DecodeError> {
     t.meta.actor_id = u32_at(0);
     t.meta.n_agents = u32_at(4);
     t.meta.incarnation = u32_at(8);
+    t.meta.n_strangers = u32_at(12);
     t.meta.policy_version = u64_at(16);
     t.meta.seq = u64_at(24);
     let n = t.meta.n_agents as usize;
     if n == 0 || n > MAX_AGENTS {
         return Err(DecodeError::AgentCount(t.meta.n_agents));
     }
-    let needed = META_BYTES + n * AGENT_BYTES;
+    let m = t.meta.n_strangers as usize;
+    if m > MAX_STRANGERS {
+        return Err(DecodeError::StrangerCount(t.meta.n_strangers));
+    }
+    let needed = META_BYTES + n * AGENT_BYTES + m * STRANGER_BYTES;
     if bytes.len() < needed {
         return Err(DecodeError::Truncated { needed, have: bytes.len() });
     }
@@ -106,6 +136,11 @@ pub fn decode(bytes: &[u8]) -> Result<(SceneTransition, usize), DecodeError> {
         let flags = o + (RECORD_F32 + 3) * 4;
         (t.terminal[i], t.completed[i]) = (bytes[flags], bytes[flags + 1]);
         t.next_state[i] = record_from(&f32s(flags + 2, RECORD_F32));
+    }
+    for j in 0..m {
+        let o = META_BYTES + n * AGENT_BYTES + j * STRANGER_BYTES;
+        t.strangers[j] = stranger_from(&bytes[o..o + STRANGER_BYTES / 2]);
+        t.next_strangers[j] = stranger_from(&bytes[o + STRANGER_BYTES / 2..o + STRANGER_BYTES]);
     }
     Ok((t, needed))
 }
@@ -129,6 +164,12 @@ pub(crate) mod tests {
             t.action[i] = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
             t.reward[i] = rng.range(-100.0, 100.0);
             (t.terminal[i], t.completed[i]) = (rng.below(2) as u8, rng.below(2) as u8);
+        }
+        t.meta.n_strangers = rng.below(MAX_STRANGERS + 1) as u32;
+        for j in 0..t.n_strangers() {
+            for s in [&mut t.strangers[j], &mut t.next_strangers[j]] {
+                *s = StrangerRecord { x: rng.range(-5.0, 5.0), y: rng.range(-5.0, 5.0), heading: rng.range(-3.0, 3.0), v: rng.range(0.0, 1.3), omega: rng.range(-1.0, 1.0), kind: 1 + rng.below(2) as u32 };
+            }
         }
         t
     }
@@ -154,5 +195,21 @@ pub(crate) mod tests {
         let mut bad = bytes[..one].to_vec();
         bad[4..8].copy_from_slice(&(MAX_AGENTS as u32 + 1).to_le_bytes());
         assert_eq!(decode(&bad).unwrap_err(), DecodeError::AgentCount(MAX_AGENTS as u32 + 1));
+        let mut bad = bytes[..one].to_vec();
+        bad[12..16].copy_from_slice(&(MAX_STRANGERS as u32 + 1).to_le_bytes());
+        assert_eq!(decode(&bad).unwrap_err(), DecodeError::StrangerCount(MAX_STRANGERS as u32 + 1));
+    }
+
+    #[test]
+    fn bytes_written_before_strangers_existed_read_as_scenes_without_them() {
+        let mut t = random_transition(&mut Rng::new(4), 9);
+        t.meta.n_strangers = 0;
+        (t.strangers, t.next_strangers) = Default::default();
+        let mut bytes = Vec::new();
+        encode(&t, &mut bytes);
+        // The old layout: the same header with a reserved 0 where the count is, then agents.
+        assert_eq!(&bytes[12..16], &[0, 0, 0, 0]);
+        assert_eq!(bytes.len(), META_BYTES + t.n_agents() * AGENT_BYTES);
+        assert_eq!(decode(&bytes).expect("decode").0, t);
     }
 }

@@ -4,7 +4,7 @@
 //! (missing keys take the defaults below) and unknown keys are errors. [`RunConfig::load`]
 //! parses and then validates, and every error names the file and the field.
 
-use crate::MAX_AGENTS;
+use crate::{MAX_AGENTS, MAX_STRANGERS};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -101,6 +101,63 @@ impl Default for SimConfig {
             start_clearance: 0.6,
             goal_clearance: 0.5,
             agent_spacing: 1.0,
+        }
+    }
+}
+
+/// Agents in training scenes that are not learning (not in the paper; its closing section
+/// names them as the next step): machinery that follows a route and never yields, and walkers
+/// that avoid each other with ORCA (`actor/src/sim/{machinery,walkers}.rs`). Counts are drawn
+/// per episode, uniformly in `[lo, hi]`; the default, none, keeps the paper's scenes and
+/// their random streams. Robots see them through their lidars and as edges (Eq. 6, from the
+/// pose and velocity a robot could measure), and a collision with one ends a robot's episode
+/// like any other.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StrangersConfig {
+    /// Machines per episode, `[lo, hi]`.
+    pub machinery: [usize; 2],
+    /// A machine's speed, drawn in `[lo, hi]` m/s.
+    pub machinery_speed: [f32; 2],
+    /// A machine's turn-rate limit, rad/s.
+    pub machinery_omega_max: f32,
+    /// A machine's box footprint, `[length, width]` in metres (a small loader: 0.8 × 0.5).
+    pub machinery_size: [f32; 2],
+    /// Waypoints of a machine's random route (driven back and forth).
+    pub machinery_waypoints: usize,
+    /// Seconds a machine stands at each waypoint, drawn in `[lo, hi]`.
+    pub machinery_wait_s: [f32; 2],
+    /// Walkers per episode, `[lo, hi]`.
+    pub walkers: [usize; 2],
+    /// A walker's preferred speed, drawn in `[lo, hi]` m/s.
+    pub walker_speed: [f32; 2],
+    /// A walker's radius, metres.
+    pub walker_radius: f32,
+    /// The share of walkers that avoid the robots (the others ignore them: CrowdNav's
+    /// "invisible robot"), in `[0, 1]`.
+    pub walkers_see_robots: f32,
+}
+
+impl StrangersConfig {
+    /// Whether any episode can hold a non-learning agent.
+    pub fn any(&self) -> bool {
+        self.machinery[1] > 0 || self.walkers[1] > 0
+    }
+}
+
+impl Default for StrangersConfig {
+    fn default() -> Self {
+        Self {
+            machinery: [0, 0],
+            machinery_speed: [0.3, 0.6],
+            machinery_omega_max: 1.0,
+            machinery_size: [0.8, 0.5],
+            machinery_waypoints: 2,
+            machinery_wait_s: [0.0, 2.0],
+            walkers: [0, 0],
+            walker_speed: [0.5, 1.3],
+            walker_radius: 0.25,
+            walkers_see_robots: 0.5,
         }
     }
 }
@@ -364,6 +421,8 @@ impl Default for RunnerConfig {
 pub struct RunConfig {
     /// The simulator.
     pub sim: SimConfig,
+    /// Machinery and walkers in the training scenes.
+    pub strangers: StrangersConfig,
     /// The reward.
     pub reward: RewardConfig,
     /// The goal-distance curriculum.
@@ -516,6 +575,38 @@ impl RunConfig {
         }
         if !(s.goal_clearance >= 0.0 && s.goal_clearance.is_finite()) {
             return err("sim.goal_clearance", format!("must be non-negative, got {}", s.goal_clearance));
+        }
+        let g = &self.strangers;
+        for (field, [lo, hi]) in [("strangers.machinery", g.machinery), ("strangers.walkers", g.walkers)] {
+            if lo > hi {
+                return err(field, format!("must be [lo, hi] with lo <= hi, got [{lo}, {hi}]"));
+            }
+        }
+        if g.machinery[1] + g.walkers[1] > MAX_STRANGERS {
+            return err("strangers.walkers", format!("machinery and walkers together must be at most {MAX_STRANGERS}, got up to {} + {}", g.machinery[1], g.walkers[1]));
+        }
+        for (field, [lo, hi]) in [("strangers.machinery_speed", g.machinery_speed), ("strangers.walker_speed", g.walker_speed), ("strangers.machinery_size", [g.machinery_size[1], g.machinery_size[0]])] {
+            if !(lo > 0.0 && lo <= hi) {
+                return err(field, format!("must be positive with the first at most the second, got [{lo}, {hi}]"));
+            }
+        }
+        if !(g.machinery_size[0] < s.room_size / 2.0) {
+            return err("strangers.machinery_size", format!("a machine must be shorter than half the room, got {} m", g.machinery_size[0]));
+        }
+        if !(g.machinery_wait_s[0] >= 0.0 && g.machinery_wait_s[0] <= g.machinery_wait_s[1]) {
+            return err("strangers.machinery_wait_s", format!("must be [lo, hi] with 0 <= lo <= hi, got {:?}", g.machinery_wait_s));
+        }
+        if g.machinery_waypoints < 2 {
+            return err("strangers.machinery_waypoints", format!("a route needs at least 2 waypoints, got {}", g.machinery_waypoints));
+        }
+        if !(g.machinery_omega_max > 0.0) {
+            return err("strangers.machinery_omega_max", format!("must be positive, got {}", g.machinery_omega_max));
+        }
+        if !(g.walker_radius > 0.0 && g.walker_radius < 1.0) {
+            return err("strangers.walker_radius", format!("must be in (0, 1) m, got {}", g.walker_radius));
+        }
+        if !(0.0..=1.0).contains(&g.walkers_see_robots) {
+            return err("strangers.walkers_see_robots", format!("must be a share in [0, 1], got {}", g.walkers_see_robots));
         }
         let c = &self.curriculum;
         if !(c.end >= c.start && c.increment >= 0.0 && c.end.is_finite()) {

@@ -7,7 +7,7 @@
 //! agent's stored pose and last velocities, and depend only on their relative pose, so they
 //! are invariant to any rotation and translation of the whole scene.
 
-use crate::state::AgentRecord;
+use crate::state::{AgentRecord, StrangerRecord};
 use crate::{EDGE_DIM, LIDAR_SECTORS, NODE_DIM};
 
 /// Node features N, Eq. (5): `(l, d, cos θ, sin θ, v_{t−1}, ω_{t−1})`.
@@ -46,23 +46,26 @@ pub fn edge_features(ego: &AgentRecord, other: &AgentRecord) -> [f32; EDGE_DIM] 
     [other.v_prev, other.omega_prev, dist, cos_o, sin_o, cos_a, sin_a]
 }
 
-/// The ego sample of agent `ego` in a scene: its node features and one edge per other agent,
-/// in scene order, appended to `edges` (which is cleared first).
+/// The edges of agent `ego` of a scene: one per other robot, in scene order, then one per
+/// non-learning agent ([`StrangerRecord`], its measured velocity in the place of a robot's
+/// last command), written into `edges` (which is cleared first).
+pub fn edges_of(scene: &[AgentRecord], strangers: &[StrangerRecord], ego: usize, edges: &mut Vec<[f32; EDGE_DIM]>) {
+    edges.clear();
+    let me = &scene[ego];
+    edges.extend(scene.iter().enumerate().filter(|&(i, _)| i != ego).map(|(_, other)| edge_features(me, other)));
+    edges.extend(strangers.iter().map(|s| edge_features(me, &s.as_agent())));
+}
+
+/// The ego sample of agent `ego` in a scene: its node features, and its edges ([`edges_of`])
+/// in `edges`.
 pub fn ego_sample(
     scene: &[AgentRecord],
+    strangers: &[StrangerRecord],
     ego: usize,
     edges: &mut Vec<[f32; EDGE_DIM]>,
 ) -> [f32; NODE_DIM] {
-    edges.clear();
-    let me = &scene[ego];
-    edges.extend(
-        scene
-            .iter()
-            .enumerate()
-            .filter(|&(i, _)| i != ego)
-            .map(|(_, other)| edge_features(me, other)),
-    );
-    node_features(me)
+    edges_of(scene, strangers, ego, edges);
+    node_features(&scene[ego])
 }
 
 #[cfg(test)]
@@ -129,8 +132,8 @@ mod tests {
             let (phi, tx, ty) = (rng.range(-6.0, 6.0), rng.range(-20.0, 20.0), rng.range(-20.0, 20.0));
             let moved: Vec<_> = scene.iter().map(|r| transform(r, phi, tx, ty)).collect();
             for ego in 0..n {
-                let n1 = ego_sample(&scene, ego, &mut e1);
-                let n2 = ego_sample(&moved, ego, &mut e2);
+                let n1 = ego_sample(&scene, &[], ego, &mut e1);
+                let n2 = ego_sample(&moved, &[], ego, &mut e2);
                 assert_eq!(n1, n2);
                 for (a, b) in e1.iter().flatten().zip(e2.iter().flatten()) {
                     assert!((a - b).abs() < 1e-4, "ego {ego}: {a} vs {b}");
@@ -146,8 +149,8 @@ mod tests {
         let perm = [0usize, 3, 1, 4, 2]; // ego 0 stays first
         let permuted: Vec<_> = perm.iter().map(|&i| scene[i]).collect();
         let (mut e1, mut e2) = (Vec::new(), Vec::new());
-        let n1 = ego_sample(&scene, 0, &mut e1);
-        let n2 = ego_sample(&permuted, 0, &mut e2);
+        let n1 = ego_sample(&scene, &[], 0, &mut e1);
+        let n2 = ego_sample(&permuted, &[], 0, &mut e2);
         assert_eq!(n1, n2);
         // Edge k of the permuted scene is the edge of agent perm[k + 1] of the original.
         for (k, e) in e2.iter().enumerate() {
@@ -156,10 +159,32 @@ mod tests {
     }
 
     #[test]
+    fn strangers_are_edges_after_the_robots_and_move_with_the_scene() {
+        let mut rng = Rng::new(11);
+        let scene: Vec<_> = (0..3).map(|_| random_record(&mut rng)).collect();
+        let walker = |r: &AgentRecord| StrangerRecord { x: r.x, y: r.y, heading: r.heading, v: 1.1, omega: -0.3, kind: crate::state::StrangerKind::Walker as u32 };
+        let others: Vec<StrangerRecord> = (0..2).map(|_| walker(&random_record(&mut rng))).collect();
+        let mut e = Vec::new();
+        ego_sample(&scene, &others, 1, &mut e);
+        assert_eq!(e.len(), 2 + 2, "two robots, then two strangers");
+        assert_eq!(e[2], edge_features(&scene[1], &others[0].as_agent()));
+        assert_eq!((e[3][0], e[3][1]), (1.1, -0.3), "the measured speed and turn rate in the place of the last command");
+        // Moving the whole scene, strangers included, changes none of the edges.
+        let (phi, tx, ty) = (1.3, -4.0, 2.5);
+        let moved: Vec<_> = scene.iter().map(|r| transform(r, phi, tx, ty)).collect();
+        let moved_others: Vec<_> = others.iter().map(|s| walker(&transform(&s.as_agent(), phi, tx, ty))).collect();
+        let mut e2 = Vec::new();
+        ego_sample(&moved, &moved_others, 1, &mut e2);
+        for (a, b) in e.iter().flatten().zip(e2.iter().flatten()) {
+            assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+        }
+    }
+
+    #[test]
     fn an_agent_alone_has_no_edges() {
         let scene = [random_record(&mut Rng::new(9))];
         let mut e = vec![[1.0; EDGE_DIM]];
-        ego_sample(&scene, 0, &mut e);
+        ego_sample(&scene, &[], 0, &mut e);
         assert!(e.is_empty());
     }
 }

@@ -31,3 +31,6 @@ pub const ACTION_DIM: usize = 2;
 /// The most robots one scene (and so one transition) can hold. Fixed so that a transition is
 /// a plain fixed-size record that shared memory can carry without serialisation.
 pub const MAX_AGENTS: usize = 8;
+/// The most non-learning agents (machinery and walkers) one scene can hold, for the same
+/// reason.
+pub const MAX_STRANGERS: usize = 8;

@@ -5,7 +5,7 @@
 //! bit pattern is a value of them ([`AnyBitPattern`]): what arrives from another process is
 //! never undefined, only possibly invalid, which [`SceneTransition::validate`] checks.
 
-use crate::{ACTION_DIM, LIDAR_SECTORS, MAX_AGENTS};
+use crate::{ACTION_DIM, LIDAR_SECTORS, MAX_AGENTS, MAX_STRANGERS};
 use bytemuck::{AnyBitPattern, Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
@@ -65,11 +65,62 @@ impl AgentRecord {
     }
 }
 
+/// What kind of agent a [`StrangerRecord`] is.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StrangerKind {
+    /// A machine on its route (never yields).
+    Machinery = 1,
+    /// A pedestrian.
+    Walker = 2,
+}
+
+/// A non-learning agent (machinery or walker) as the robots observe it: what a robot could
+/// measure with its sensors, its pose and its velocity.
+///
+/// It has no goal, no lidar and no last action, so it has no node features and is never an
+/// ego sample; it appears only as an edge of the robots' observations (Eq. 6), where
+/// `(v, ω)` take the place of a robot's last command: a machine's own drive command; a
+/// walker's speed and the turn rate of its walking direction (it moves holonomically, so its
+/// heading is the direction it walks). The edge's other five values come from the pose, as
+/// for a robot. Its footprint is not in the edge (the paper's 7 values stay): robots see it
+/// through their lidars.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
+#[type_name("yana::StrangerRecord.v1")]
+pub struct StrangerRecord {
+    /// World x in metres.
+    pub x: f32,
+    /// World y in metres.
+    pub y: f32,
+    /// World heading in radians, counter-clockwise from +x.
+    pub heading: f32,
+    /// Speed along the heading, m/s.
+    pub v: f32,
+    /// Turn rate, rad/s.
+    pub omega: f32,
+    /// A [`StrangerKind`] as its number.
+    pub kind: u32,
+}
+
+impl StrangerRecord {
+    /// The record's pose and velocity in the place of a robot's, for the edge features: the
+    /// lidar, goal and bearing are zero (an edge does not use them).
+    pub fn as_agent(&self) -> AgentRecord {
+        AgentRecord { v_prev: self.v, omega_prev: self.omega, x: self.x, y: self.y, heading: self.heading, ..AgentRecord::default() }
+    }
+
+    /// Whether every value is finite and the kind known.
+    pub fn is_valid(&self) -> bool {
+        [self.x, self.y, self.heading, self.v, self.omega].iter().all(|v| v.is_finite()) && matches!(self.kind, 1 | 2)
+    }
+}
+
 /// Where a transition came from: which actor, which of its steps, which policy chose the
 /// actions. Sample Factory's "every transition knows the policy version that made it".
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ZeroCopySend, AnyBitPattern)]
-#[type_name("yana::TransitionMeta.v2")]
+#[type_name("yana::TransitionMeta.v3")]
 pub struct TransitionMeta {
     /// Index of the actor process that simulated the scene.
     pub actor_id: u32,
@@ -79,6 +130,9 @@ pub struct TransitionMeta {
     /// the two together name a transition within a run (a late one from a dead incarnation
     /// is never taken for the new incarnation's).
     pub incarnation: u32,
+    /// Number of non-learning agents in the scene, 0..=MAX_STRANGERS (it fills what was
+    /// padding before, so the record keeps its size).
+    pub n_strangers: u32,
     /// Version of the actor weights that chose the actions (0: the initial weights).
     pub policy_version: u64,
     /// Sequence number of this transition within its actor incarnation, from 0, without gaps.
@@ -95,7 +149,7 @@ pub struct TransitionMeta {
 /// action, reward and terminal flag are zero.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, AnyBitPattern)]
-#[type_name("yana::SceneTransition.v2")]
+#[type_name("yana::SceneTransition.v3")]
 pub struct SceneTransition {
     /// Origin and size of the scene.
     pub meta: TransitionMeta,
@@ -111,6 +165,10 @@ pub struct SceneTransition {
     pub completed: [u8; MAX_AGENTS],
     /// s': every agent's record after the step.
     pub next_state: [AgentRecord; MAX_AGENTS],
+    /// The non-learning agents before the step, as the robots observe them.
+    pub strangers: [StrangerRecord; MAX_STRANGERS],
+    /// The non-learning agents after the step.
+    pub next_strangers: [StrangerRecord; MAX_STRANGERS],
 }
 
 impl Default for SceneTransition {
@@ -123,6 +181,8 @@ impl Default for SceneTransition {
             terminal: [0; MAX_AGENTS],
             completed: [0; MAX_AGENTS],
             next_state: [AgentRecord::default(); MAX_AGENTS],
+            strangers: [StrangerRecord::default(); MAX_STRANGERS],
+            next_strangers: [StrangerRecord::default(); MAX_STRANGERS],
         }
     }
 }
@@ -148,6 +208,17 @@ pub enum TransitionError {
         /// Which element of the tuple.
         field: &'static str,
     },
+    /// The count of non-learning agents is above [`MAX_STRANGERS`], or one of them is not
+    /// finite or of no known kind.
+    #[error("transition {seq} from actor {actor_id} has a bad non-learning agent ({n_strangers} of them; at most {MAX_STRANGERS}, finite, of a known kind)")]
+    Stranger {
+        /// Sending actor.
+        actor_id: u32,
+        /// Its sequence number.
+        seq: u64,
+        /// The count it claimed.
+        n_strangers: u32,
+    },
     /// A flag is neither 0 nor 1.
     #[error("transition {seq} from actor {actor_id} has a {field} flag that is not 0 or 1")]
     BadFlag {
@@ -164,6 +235,11 @@ impl SceneTransition {
     /// Number of agents in the scene.
     pub fn n_agents(&self) -> usize {
         self.meta.n_agents as usize
+    }
+
+    /// Number of non-learning agents in the scene.
+    pub fn n_strangers(&self) -> usize {
+        self.meta.n_strangers as usize
     }
 
     /// Indices of the agents that are ego samples (completion flag c unset).
@@ -190,6 +266,10 @@ impl SceneTransition {
         }
         if !self.reward[..n].iter().all(|v| v.is_finite()) {
             return Err(bad("reward"));
+        }
+        let m = self.meta.n_strangers as usize;
+        if m > MAX_STRANGERS || !self.strangers[..m].iter().chain(&self.next_strangers[..m]).all(StrangerRecord::is_valid) {
+            return Err(TransitionError::Stranger { actor_id, seq, n_strangers: self.meta.n_strangers });
         }
         for (field, flags) in [("terminal", &self.terminal), ("completed", &self.completed)] {
             if flags[..n].iter().any(|&f| f > 1) {
@@ -231,6 +311,15 @@ mod tests {
         let mut t = valid();
         t.terminal[0] = 7;
         assert!(matches!(t.validate(), Err(TransitionError::BadFlag { field: "terminal", .. })));
+        let mut t = valid();
+        t.meta.n_strangers = 1;
+        assert!(matches!(t.validate(), Err(TransitionError::Stranger { .. })), "a stranger of no known kind");
+        (t.strangers[0].kind, t.next_strangers[0].kind) = (StrangerKind::Walker as u32, StrangerKind::Walker as u32);
+        assert_eq!(t.validate(), Ok(()));
+        t.next_strangers[0].v = f32::NAN;
+        assert!(matches!(t.validate(), Err(TransitionError::Stranger { .. })));
+        t.meta.n_strangers = MAX_STRANGERS as u32 + 1;
+        assert!(matches!(t.validate(), Err(TransitionError::Stranger { .. })));
         // Slots beyond n_agents are not looked at.
         let mut t = valid();
         t.reward[5] = f32::NAN;

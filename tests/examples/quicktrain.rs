@@ -39,7 +39,7 @@ fn main() {
     let mut rng = Rng::new(5);
     let (mut goals, mut cols, mut robots) = (0, 0, 0);
     for step in 1..=steps {
-        let acts: Vec<[f32; 2]> = policy.act(scene.records()).into_iter().map(|x| expl.perturb(x)).collect();
+        let acts: Vec<[f32; 2]> = policy.act(scene.records(), scene.strangers()).into_iter().map(|x| expl.perturb(x)).collect();
         expl.step();
         let out = scene.step(&acts);
         let mut t = out.transition;
@@ -60,7 +60,7 @@ fn main() {
                 policy.load(step, &td3.actor_weights_bytes().unwrap()).unwrap();
             }
             if step % 2500 == 0 {
-                let probe = policy.act(scene.records());
+                let probe = policy.act(scene.records(), scene.strangers());
                 let obs = batch::build(&s).obs.to_tensors(&dev);
                 let a = td3.actor().valid();
                 let node = yana_shared::model::celu(a.node.forward(obs.node.clone()));

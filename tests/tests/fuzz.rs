@@ -226,7 +226,7 @@ fn checkpoint_loader_with_whole_parts() {
 
 fn transition(rng: &mut Rng, seq: u64) -> SceneTransition {
     let mut t = yana_learner::bench::random_scene(rng, 1 + (seq % MAX_AGENTS as u64) as usize);
-    t.meta = TransitionMeta { actor_id: 1, n_agents: t.meta.n_agents, incarnation: (seq % 3) as u32, policy_version: seq / 2, seq };
+    t.meta = TransitionMeta { actor_id: 1, n_agents: t.meta.n_agents, n_strangers: 0, incarnation: (seq % 3) as u32, policy_version: seq / 2, seq };
     t
 }
 

@@ -1,11 +1,13 @@
 //! The layout of an episode: obstacles, robot starts and goals. Training draws a random one
 //! every episode; an evaluation scenario gives a fixed one.
 
+use super::machinery::{Footprint, MachinerySpec, RouteMode};
 use super::robot::Pose;
+use super::walkers::WalkerSpec;
 use super::world::{Obstacle, ObstacleSpec, World};
 use nalgebra::Point2;
 use std::f32::consts::PI;
-use yana_shared::config::SimConfig;
+use yana_shared::config::{SimConfig, StrangersConfig};
 use yana_shared::rng::Rng;
 
 /// A goal is never drawn closer to its start than this many goal thresholds, so that no
@@ -34,6 +36,10 @@ pub struct Layout {
     pub obstacles: Vec<ObstacleSpec>,
     /// The robots, one spawn each.
     pub robots: Vec<Spawn>,
+    /// The machinery (none in the paper's scenes).
+    pub machinery: Vec<MachinerySpec>,
+    /// The walkers (none in the paper's scenes).
+    pub walkers: Vec<WalkerSpec>,
 }
 
 impl Layout {
@@ -92,7 +98,7 @@ pub fn random_layout(sim: &SimConfig, max_goal_distance: f32, rng: &mut Rng) -> 
         let obstacles: Vec<_> = (0..sim.boxes + sim.cylinders)
             .map(|i| random_obstacle(sim, rng, i < sim.boxes))
             .collect();
-        let mut layout = Layout { room_size: sim.room_size, obstacles, robots: Vec::new() };
+        let mut layout = Layout { room_size: sim.room_size, obstacles, robots: Vec::new(), machinery: Vec::new(), walkers: Vec::new() };
         let world = layout.world();
         let spawns = if encounter {
             encounter_spawns(sim, &world, robots, max_goal_distance, rng)
@@ -105,6 +111,96 @@ pub fn random_layout(sim: &SimConfig, max_goal_distance: f32, rng: &mut Rng) -> 
         }
     }
     Err(LayoutError { robots, obstacles: sim.boxes + sim.cylinders, attempts: LAYOUT_ATTEMPTS })
+}
+
+/// Goals drawn for a random walker: it takes the next on arriving at one, so in effect its
+/// goal is redrawn on arrival (a 500-step episode at the fastest walker's pace needs fewer).
+const WALKER_GOALS: usize = 12;
+/// Free space a walker's start and goals keep from walls and obstacles beyond its radius, m.
+const WALKER_CLEARANCE: f32 = 0.1;
+/// Free space a machine's route keeps from walls and obstacles beyond its footprint, m.
+const MACHINE_CLEARANCE: f32 = 0.1;
+/// Extra distance between a machine's or walker's start and any robot's start, beyond their
+/// radii, metres: nobody starts in or right next to a collision.
+const STRANGER_START_GAP: f32 = 0.6;
+
+/// Draws the episode's machinery and walkers into `layout` (after its robots, from the same
+/// generator), as `cfg` asks: counts uniform in their ranges; each machine a back-and-forth
+/// route of `machinery_waypoints` points whose segments clear every obstacle and wall, at a
+/// speed and stop time drawn in their ranges; each walker a start and [`WALKER_GOALS`] goals in
+/// free space, a preferred speed drawn in its range, and whether it sees robots with
+/// probability `walkers_see_robots`. A stranger that cannot be placed in `POINT_ATTEMPTS` draws
+/// is left out. Draws nothing, so the layouts stay the paper's, when `cfg` asks for none.
+pub fn random_strangers(sim: &SimConfig, cfg: &StrangersConfig, layout: &mut Layout, rng: &mut Rng) {
+    if !cfg.any() {
+        return;
+    }
+    let count = |[lo, hi]: [usize; 2], rng: &mut Rng| lo + rng.below(hi - lo + 1);
+    let (machines, walkers) = (count(cfg.machinery, rng), count(cfg.walkers, rng));
+    let world = layout.world();
+    let h = sim.room_size / 2.0;
+    let robot_starts: Vec<Point2<f32>> = layout.robots.iter().map(|s| s.start.position()).collect();
+    let footprint = Footprint::Box { length: cfg.machinery_size[0], width: cfg.machinery_size[1] };
+    let bound = footprint.bounding_radius();
+    let clear_segment = |a: Point2<f32>, b: Point2<f32>| {
+        let steps = ((b - a).norm() / 0.1).ceil().max(1.0) as usize;
+        (0..=steps).all(|k| world.clearance(&(a + (b - a) * (k as f32 / steps as f32))) >= bound + MACHINE_CLEARANCE)
+    };
+    for _ in 0..machines {
+        let route = (0..POINT_ATTEMPTS).find_map(|_| {
+            let mut route: Vec<Point2<f32>> = Vec::with_capacity(cfg.machinery_waypoints);
+            for _ in 0..cfg.machinery_waypoints {
+                let p = Point2::new(rng.range(-h, h), rng.range(-h, h));
+                let ok = route.last().is_none_or(|&q| (p - q).norm() >= 2.0 * bound && clear_segment(q, p)) && world.clearance(&p) >= bound + MACHINE_CLEARANCE;
+                if !ok {
+                    return None;
+                }
+                route.push(p);
+            }
+            let start_gap = bound + sim.robot_radius + STRANGER_START_GAP;
+            robot_starts.iter().all(|s| (s - route[0]).norm() >= start_gap).then_some(route)
+        });
+        let Some(route) = route else { continue };
+        layout.machinery.push(MachinerySpec {
+            route: route.iter().map(|p| [p.x, p.y]).collect(),
+            mode: RouteMode::BackAndForth,
+            speed: rng.range(cfg.machinery_speed[0], cfg.machinery_speed[1]),
+            omega_max: cfg.machinery_omega_max,
+            footprint,
+            wait_s: rng.range(cfg.machinery_wait_s[0], cfg.machinery_wait_s[1]),
+        });
+    }
+    let r = cfg.walker_radius;
+    let machine_starts: Vec<Point2<f32>> = layout.machinery.iter().map(|m| Point2::from(m.route[0])).collect();
+    let mut walker_starts: Vec<Point2<f32>> = Vec::new();
+    for _ in 0..walkers {
+        let free = |p: &Point2<f32>| world.clearance(p) >= r + WALKER_CLEARANCE;
+        let start = (0..POINT_ATTEMPTS).find_map(|_| {
+            let p = Point2::new(rng.range(-h, h), rng.range(-h, h));
+            let apart = robot_starts.iter().all(|s| (s - p).norm() >= r + sim.robot_radius + STRANGER_START_GAP)
+                && machine_starts.iter().all(|s| (s - p).norm() >= r + bound + STRANGER_START_GAP)
+                && walker_starts.iter().all(|s| (s - p).norm() >= 2.0 * r + STRANGER_START_GAP);
+            (free(&p) && apart).then_some(p)
+        });
+        let Some(start) = start else { continue };
+        let goals: Option<Vec<[f32; 2]>> = (0..WALKER_GOALS)
+            .map(|_| {
+                (0..POINT_ATTEMPTS).find_map(|_| {
+                    let p = Point2::new(rng.range(-h, h), rng.range(-h, h));
+                    free(&p).then_some([p.x, p.y])
+                })
+            })
+            .collect();
+        let Some(goals) = goals else { continue };
+        walker_starts.push(start);
+        layout.walkers.push(WalkerSpec {
+            start: [start.x, start.y],
+            goals,
+            speed: rng.range(cfg.walker_speed[0], cfg.walker_speed[1]),
+            sees_robots: rng.uniform() < f64::from(cfg.walkers_see_robots),
+            radius: r,
+        });
+    }
 }
 
 /// Whether `p` keeps `sim.agent_spacing` from every point of `others`.

@@ -15,7 +15,7 @@
 //! Index 0 is the rightmost sector (−90°..−81° from the heading), index 19 the leftmost
 //! (81°..90°). Readings are capped at the range. A sensor inside a shape reads 0 everywhere.
 
-use super::world::World;
+use super::world::{Obstacle, World};
 use nalgebra::{Point2, Vector2};
 use parry2d::query::Ray;
 use parry2d::query::details::ray_toi_with_ball;
@@ -25,7 +25,7 @@ use yana_shared::LIDAR_SECTORS;
 const N: usize = LIDAR_SECTORS;
 const SECTOR: f32 = PI / N as f32;
 
-/// A disc seen by the lidar: another robot.
+/// A disc seen by the lidar: another robot or a walker.
 #[derive(Clone, Copy, Debug)]
 pub struct Disc {
     /// Centre.
@@ -94,8 +94,9 @@ impl Scan {
     }
 }
 
-/// Scans from `origin` facing `heading` (radians, world frame) in `world` among `discs`.
-pub fn scan(world: &World, discs: &[Disc], origin: Point2<f32>, heading: f32, range: f32) -> [f32; N] {
+/// Scans from `origin` facing `heading` (radians, world frame) in `world` among moving
+/// `shapes` (machinery footprints) and `discs` (other robots, walkers).
+pub fn scan(world: &World, shapes: &[Obstacle], discs: &[Disc], origin: Point2<f32>, heading: f32, range: f32) -> [f32; N] {
     let mut dirs = [Vector2::zeros(); N + 1];
     for (j, d) in dirs.iter_mut().enumerate() {
         let (s, c) = (heading - FRAC_PI_2 + j as f32 * SECTOR).sin_cos();
@@ -128,7 +129,7 @@ pub fn scan(world: &World, discs: &[Disc], origin: Point2<f32>, heading: f32, ra
         }
     }
 
-    for o in &world.obstacles {
+    for o in world.obstacles.iter().chain(shapes) {
         let (q, inside) = o.nearest_point(&origin);
         if inside {
             return [0.0; N];
@@ -183,7 +184,7 @@ mod tests {
 
     #[test]
     fn facing_a_wall_at_a_known_distance() {
-        let l = scan(&room(), &[], Point2::new(2.0, 0.0), 0.0, 10.0);
+        let l = scan(&room(), &[], &[], Point2::new(2.0, 0.0), 0.0, 10.0);
         // The two sectors around the heading see the wall x = 5 at 3 m.
         assert!(close(l[9], 3.0) && close(l[10], 3.0), "{l:?}");
         // Sector 0 (−90°..−81°) sees the wall y = −5 straight down at 5 m.
@@ -200,11 +201,11 @@ mod tests {
         // An obstacle 1 m to the robot's left (heading +x, so left is +y).
         let mut w = room();
         w.obstacles.push(Obstacle::new(ObstacleSpec::Cylinder { center: [0.0, 1.2], radius: 0.2 }));
-        let l = scan(&w, &[], Point2::origin(), 0.0, 10.0);
+        let l = scan(&w, &[], &[], Point2::origin(), 0.0, 10.0);
         assert!(close(l[19], 1.0), "{l:?}");
         assert!(l[0] > 4.9, "{l:?}");
         // Turn the robot around: the obstacle is now on its right.
-        let l = scan(&w, &[], Point2::origin(), PI, 10.0);
+        let l = scan(&w, &[], &[], Point2::origin(), PI, 10.0);
         assert!(close(l[0], 1.0), "{l:?}");
     }
 
@@ -215,7 +216,7 @@ mod tests {
         let mut w = room();
         w.obstacles.push(Obstacle::new(ObstacleSpec::Cylinder { center: [3.0 * a.cos(), 3.0 * a.sin()], radius: 0.05 }));
         assert!(w.obstacles[0].cast_ray(&Point2::origin(), &Vector2::x(), 10.0).is_none());
-        let l = scan(&w, &[], Point2::origin(), 0.0, 10.0);
+        let l = scan(&w, &[], &[], Point2::origin(), 0.0, 10.0);
         assert!(close(l[10], 2.95), "{l:?}");
         assert!(close(l[9], 5.0) && close(l[11], 5.0 / 9f32.to_radians().cos()), "{l:?}");
     }
@@ -223,25 +224,35 @@ mod tests {
     #[test]
     fn another_robot_is_seen() {
         let d = Disc { center: Point2::new(0.0, -2.0), radius: 0.2 };
-        let l = scan(&room(), &[d], Point2::origin(), 0.0, 10.0);
+        let l = scan(&room(), &[], &[d], Point2::origin(), 0.0, 10.0);
         assert!(close(l[0], 1.8), "{l:?}");
         // A robot straddling two sectors: the edge ray at 0° passes through its centre.
         let d = Disc { center: Point2::new(2.0, 0.0), radius: 0.2 };
-        let l = scan(&room(), &[d], Point2::origin(), 0.0, 10.0);
+        let l = scan(&room(), &[], &[d], Point2::origin(), 0.0, 10.0);
         assert!(close(l[9], 1.8) && close(l[10], 1.8), "{l:?}");
         // Behind the sensor it is not seen.
         let d = Disc { center: Point2::new(-1.0, 0.0), radius: 0.2 };
-        let l = scan(&room(), &[d], Point2::origin(), 0.0, 10.0);
+        let l = scan(&room(), &[], &[d], Point2::origin(), 0.0, 10.0);
         assert!(l.iter().all(|&v| v > 4.9), "{l:?}");
     }
 
     #[test]
     fn readings_are_capped_at_the_range() {
         let w = World::new(40.0);
-        let l = scan(&w, &[], Point2::origin(), 0.3, 10.0);
+        let l = scan(&w, &[], &[], Point2::origin(), 0.3, 10.0);
         assert!(l.iter().all(|&v| v == 10.0), "{l:?}");
-        let l = scan(&room(), &[], Point2::origin(), 0.0, 2.0);
+        let l = scan(&room(), &[], &[], Point2::origin(), 0.0, 2.0);
         assert!(l.iter().all(|&v| v == 2.0), "{l:?}");
+    }
+
+    #[test]
+    fn a_moving_shape_reads_as_the_same_static_obstacle() {
+        let loader = Obstacle::new(ObstacleSpec::Box { center: [1.5, 0.3], half_extents: [0.4, 0.25], angle_deg: 35.0 });
+        let mut w = room();
+        let moving = scan(&w, std::slice::from_ref(&loader), &[], Point2::origin(), 0.2, 10.0);
+        w.obstacles.push(loader);
+        assert_eq!(moving, scan(&w, &[], &[], Point2::origin(), 0.2, 10.0));
+        assert!(moving.iter().any(|&v| v < 1.5), "the loader is seen: {moving:?}");
     }
 
     #[test]
@@ -254,7 +265,7 @@ mod tests {
         let discs = [Disc { center: Point2::new(1.5, -0.5), radius: 0.2 }];
         for (ox, oy, hd) in [(0.0f32, 0.0f32, 0.3f32), (-2.0, -1.0, 1.2), (3.0, -3.0, 2.5), (-4.0, 4.0, -0.7)] {
             let origin = Point2::new(ox, oy);
-            let l = scan(&w, &discs, origin, hd, 10.0);
+            let l = scan(&w, &[], &discs, origin, hd, 10.0);
             for k in 0..N {
                 let mut best = 10.0f32;
                 for i in 0..=9000 {

@@ -15,15 +15,32 @@
 //! start = [-2.0, 0.0]
 //! heading_deg = 0.0              # optional: 0 = +x, counter-clockwise; absent = facing the goal
 //! goal = [2.0, 0.0]
+//!
+//! [[machinery]]                  # optional; machinery and walkers 8 at most together
+//! route = [[-4.0, 1.0], [4.0, 1.0]]  # waypoints, at least 2; starts at the first
+//! mode = "back_and_forth"        # or "loop"
+//! speed = 0.5                    # m/s
+//! omega_max = 1.0                # optional, rad/s
+//! wait_s = 1.0                   # optional: stands this long at each waypoint
+//! footprint = { kind = "box", length = 0.8, width = 0.5 }   # or { kind = "disc", radius = 0.4 }
+//!
+//! [[walkers]]                    # optional
+//! start = [0.0, -4.0]
+//! goals = [[0.0, 4.0], [0.0, -4.0]]  # walked in order, then again from the first
+//! speed = 1.0                    # m/s
+//! sees_robots = false            # optional (default true): false ignores the robots
+//! radius = 0.25                  # optional, metres
 //! ```
 
 use super::layout::{Layout, Spawn};
+use super::machinery::MachinerySpec;
 use super::robot::Pose;
+use super::walkers::WalkerSpec;
 use super::world::{Obstacle, ObstacleSpec, World};
 use nalgebra::Point2;
 use serde::Deserialize;
 use std::path::Path;
-use yana_shared::MAX_AGENTS;
+use yana_shared::{MAX_AGENTS, MAX_STRANGERS};
 use yana_shared::config::{RewardConfig, SimConfig};
 
 /// One robot of a scenario file.
@@ -52,6 +69,12 @@ pub struct Scenario {
     pub obstacles: Vec<ObstacleSpec>,
     /// The robots, in order.
     pub robots: Vec<RobotEntry>,
+    /// Machinery on its routes (every experiment of the scenario has all of it).
+    #[serde(default)]
+    pub machinery: Vec<MachinerySpec>,
+    /// Walkers (every experiment of the scenario has all of them).
+    #[serde(default)]
+    pub walkers: Vec<WalkerSpec>,
 }
 
 fn default_room() -> f32 {
@@ -155,6 +178,68 @@ impl Scenario {
                 }
             }
         }
+        self.check_strangers(origin, sim, reward, &world)
+    }
+
+    fn check_strangers(&self, origin: &str, sim: &SimConfig, reward: &RewardConfig, world: &World) -> Result<(), ScenarioError> {
+        let bad = |entry: String, field: &'static str, problem: String| Err(ScenarioError::Invalid { path: origin.into(), entry, field, problem });
+        if self.machinery.len() + self.walkers.len() > MAX_STRANGERS {
+            return bad("scenario".into(), "walkers", format!("machinery and walkers together must be at most {MAX_STRANGERS}, got {} + {}", self.machinery.len(), self.walkers.len()));
+        }
+        let inside = |p: &[f32; 2], margin: f32| p.iter().all(|v| v.is_finite()) && world.wall_distance(&Point2::new(p[0], p[1])) >= margin;
+        let starts: Vec<Point2<f32>> = self.robots.iter().map(|r| Point2::new(r.start[0], r.start[1])).collect();
+        let positive = |v: f32| v.is_finite() && v > 0.0;
+        for (i, m) in self.machinery.iter().enumerate() {
+            let entry = format!("machinery[{i}]");
+            if m.route.len() < 2 {
+                return bad(entry, "route", format!("needs at least 2 waypoints, got {}", m.route.len()));
+            }
+            if !m.footprint.is_valid() {
+                return bad(entry, "footprint", "sizes must be positive and finite".into());
+            }
+            let bound = m.footprint.bounding_radius();
+            if let Some(k) = m.route.iter().position(|p| !inside(p, 0.0)) {
+                return bad(entry, "route", format!("waypoint {k} {:?} is outside the room (walls at ±{})", m.route[k], world.half));
+            }
+            if m.route.windows(2).any(|w| w[0] == w[1]) {
+                return bad(entry, "route", "two waypoints in a row are the same point".into());
+            }
+            if !positive(m.speed) || !positive(m.omega_max) {
+                return bad(entry, "speed", format!("speed and omega_max must be positive, got {} and {}", m.speed, m.omega_max));
+            }
+            if !(m.wait_s.is_finite() && m.wait_s >= 0.0) {
+                return bad(entry, "wait_s", format!("must be non-negative, got {}", m.wait_s));
+            }
+            let first = Point2::new(m.route[0][0], m.route[0][1]);
+            if let Some(j) = starts.iter().position(|s| (s - first).norm() < bound + sim.robot_radius + reward.eta_c) {
+                return bad(entry, "route", format!("starts on robots[{j}]: its first waypoint is within {:.2} m of that robot's start", bound + sim.robot_radius + reward.eta_c));
+            }
+        }
+        for (i, w) in self.walkers.iter().enumerate() {
+            let entry = format!("walkers[{i}]");
+            if !(positive(w.radius) && w.radius < 1.0) {
+                return bad(entry, "radius", format!("must be in (0, 1) m, got {}", w.radius));
+            }
+            if !inside(&w.start, w.radius) {
+                return bad(entry, "start", format!("{:?} is outside the room or within its radius of a wall", w.start));
+            }
+            if w.goals.is_empty() {
+                return bad(entry, "goals", "needs at least one goal".into());
+            }
+            if let Some(k) = w.goals.iter().position(|g| !inside(g, 0.0)) {
+                return bad(entry, "goals", format!("goal {k} {:?} is outside the room", w.goals[k]));
+            }
+            if !positive(w.speed) {
+                return bad(entry, "speed", format!("must be positive, got {}", w.speed));
+            }
+            let start = Point2::new(w.start[0], w.start[1]);
+            if let Some(k) = world.obstacles.iter().position(|o| o.distance(&start) < w.radius) {
+                return bad(entry, "start", format!("{:?} is inside obstacles[{k}]", w.start));
+            }
+            if let Some(j) = starts.iter().position(|s| (s - start).norm() < w.radius + sim.robot_radius + reward.eta_c) {
+                return bad(entry, "start", format!("starts on robots[{j}] (within {:.2} m of its start)", w.radius + sim.robot_radius + reward.eta_c));
+            }
+        }
         Ok(())
     }
 
@@ -178,6 +263,8 @@ impl Scenario {
                     }
                 })
                 .collect(),
+            machinery: self.machinery.clone(),
+            walkers: self.walkers.clone(),
         }
     }
 }

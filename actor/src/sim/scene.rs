@@ -1,20 +1,29 @@
-//! A multi-robot scene: the room, its robots, and `step`, which turns every robot's action
-//! into the whole-scene transition of Eq. (1).
+//! A multi-robot scene: the room, its robots, the machinery and walkers that share it, and
+//! `step`, which turns every robot's action into the whole-scene transition of Eq. (1).
 //!
 //! Pure and deterministic: no clocks, no I/O; all randomness (layouts, optional lidar noise)
 //! comes from the scene's own generator, seeded at construction.
 
 use super::curriculum::Curriculum;
-use super::layout::{Layout, LayoutError, random_layout};
+use super::layout::{Layout, LayoutError, random_layout, random_strangers};
 use super::lidar::{Disc, scan};
+use super::machinery::Machine;
 use super::reward::{StepEvent, reward};
 use super::robot::{Pose, Robot, Status, command_from_action, integrate};
-use super::world::World;
-use yana_shared::config::{RewardConfig, RunConfig, SimConfig};
+use super::walkers::{self, Mover, Walker};
+use super::world::{Obstacle, World};
+use nalgebra::Vector2;
+use yana_shared::config::{RewardConfig, RunConfig, SimConfig, StrangersConfig};
 use yana_shared::features::relative_bearing;
 use yana_shared::rng::Rng;
-use yana_shared::state::{AgentRecord, SceneTransition};
-use yana_shared::{ACTION_DIM, MAX_AGENTS};
+use yana_shared::state::{AgentRecord, SceneTransition, StrangerKind, StrangerRecord};
+use yana_shared::{ACTION_DIM, MAX_AGENTS, MAX_STRANGERS};
+
+/// A robot is "near" a walker (CrowdNav's discomfort) while the gap between their discs is
+/// below this, metres.
+pub const DISCOMFORT_M: f32 = 0.5;
+/// What a walker that sees robots keeps beyond a robot's collision range, metres.
+const WALKER_MARGIN_M: f32 = 0.05;
 
 /// How one robot's episode ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -25,6 +34,34 @@ pub enum Ending {
     Collision,
     /// Still driving when the episode hit its step limit.
     Timeout,
+}
+
+/// What a robot collided with (every kind is the paper's collision in the reward).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CollisionKind {
+    /// Another robot.
+    Robot,
+    /// A machine.
+    Machinery,
+    /// A walker.
+    Walker,
+    /// A wall or a static obstacle.
+    Static,
+}
+
+impl CollisionKind {
+    /// Every kind, in table order.
+    pub const ALL: [CollisionKind; 4] = [CollisionKind::Robot, CollisionKind::Machinery, CollisionKind::Walker, CollisionKind::Static];
+
+    /// Its name in tables.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CollisionKind::Robot => "robot",
+            CollisionKind::Machinery => "machinery",
+            CollisionKind::Walker => "walker",
+            CollisionKind::Static => "static",
+        }
+    }
 }
 
 /// One robot's account of an episode so far.
@@ -38,6 +75,19 @@ pub struct RobotStats {
     pub distance: f32,
     /// How it ended; `None` while still driving.
     pub ending: Option<Ending>,
+    /// What it collided with, if its episode ended in a collision.
+    pub collision: Option<CollisionKind>,
+    /// The smallest gap between its disc and any machine's or walker's shape while it drove,
+    /// metres (infinite in a scene without them).
+    pub min_stranger_gap: f32,
+    /// Steps it drove within [`DISCOMFORT_M`] of a walker.
+    pub near_walker_steps: u32,
+}
+
+impl RobotStats {
+    fn new() -> Self {
+        Self { episode_return: 0.0, steps: 0, distance: 0.0, ending: None, collision: None, min_stranger_gap: f32::INFINITY, near_walker_steps: 0 }
+    }
 }
 
 /// What one call to [`Scene::step`] produced.
@@ -57,6 +107,7 @@ pub struct StepOutcome {
 pub struct Scene {
     sim: SimConfig,
     reward: RewardConfig,
+    strangers: StrangersConfig,
     rng: Rng,
     curriculum: Curriculum,
     lidar_noise: f32,
@@ -64,6 +115,14 @@ pub struct Scene {
     layout: Layout,
     robots: Vec<Robot>,
     records: Vec<AgentRecord>,
+    machines: Vec<Machine>,
+    walkers: Vec<Walker>,
+    /// The walls and obstacles as the walkers' ORCA sees them.
+    orca_obstacles: Vec<dodgy_2d::Obstacle>,
+    /// The machinery's footprints as they stand (for the lidar and collisions).
+    machine_shapes: Vec<Obstacle>,
+    /// The machinery, then the walkers, as the robots observe them.
+    stranger_records: Vec<StrangerRecord>,
     stats: Vec<RobotStats>,
     step: u32,
     episodes: u64,
@@ -76,13 +135,19 @@ impl Scene {
         let mut scene = Self {
             sim: cfg.sim.clone(),
             reward: cfg.reward.clone(),
+            strangers: cfg.strangers.clone(),
             rng: Rng::new(seed),
             curriculum: Curriculum::new(&cfg.curriculum),
             lidar_noise: 0.0,
             world: World::new(cfg.sim.room_size),
-            layout: Layout { room_size: cfg.sim.room_size, obstacles: Vec::new(), robots: Vec::new() },
+            layout: Layout { room_size: cfg.sim.room_size, obstacles: Vec::new(), robots: Vec::new(), machinery: Vec::new(), walkers: Vec::new() },
             robots: Vec::new(),
             records: Vec::new(),
+            machines: Vec::new(),
+            walkers: Vec::new(),
+            orca_obstacles: Vec::new(),
+            machine_shapes: Vec::new(),
+            stranger_records: Vec::new(),
             stats: Vec::new(),
             step: 0,
             episodes: 0,
@@ -97,24 +162,31 @@ impl Scene {
         self.lidar_noise = std_m;
     }
 
-    /// Starts a new random episode under the current curriculum.
+    /// Starts a new random episode under the current curriculum, with machinery and walkers
+    /// as `[strangers]` asks.
     pub fn reset(&mut self) -> Result<(), LayoutError> {
-        let layout = random_layout(&self.sim, self.curriculum.max_distance(), &mut self.rng)?;
+        let mut layout = random_layout(&self.sim, self.curriculum.max_distance(), &mut self.rng)?;
+        random_strangers(&self.sim, &self.strangers, &mut layout, &mut self.rng);
         self.reset_to(layout);
         Ok(())
     }
 
     /// Starts an episode from a given layout (an evaluation scenario). The number of robots is
-    /// the layout's, up to [`MAX_AGENTS`].
+    /// the layout's, up to [`MAX_AGENTS`], and of machinery and walkers together up to
+    /// [`MAX_STRANGERS`].
     pub fn reset_to(&mut self, layout: Layout) {
         assert!(!layout.robots.is_empty() && layout.robots.len() <= MAX_AGENTS, "1..={MAX_AGENTS} robots");
+        assert!(layout.machinery.len() + layout.walkers.len() <= MAX_STRANGERS, "at most {MAX_STRANGERS} machinery and walkers");
         self.world = layout.world();
+        self.orca_obstacles = walkers::orca_obstacles(&self.world);
+        self.machines = layout.machinery.iter().cloned().map(Machine::new).collect();
+        self.walkers = layout.walkers.iter().cloned().map(Walker::new).collect();
         self.robots = layout
             .robots
             .iter()
             .map(|s| Robot { pose: s.start, goal: s.goal, last_command: (0.0, 0.0), status: Status::Driving })
             .collect();
-        self.stats = vec![RobotStats { episode_return: 0.0, steps: 0, distance: 0.0, ending: None }; self.robots.len()];
+        self.stats = vec![RobotStats::new(); self.robots.len()];
         self.layout = layout;
         self.step = 0;
         self.episodes += 1;
@@ -129,6 +201,21 @@ impl Scene {
     /// The robots.
     pub fn robots(&self) -> &[Robot] {
         &self.robots
+    }
+
+    /// The machinery and walkers as the robots observe them (machinery first), as of now.
+    pub fn strangers(&self) -> &[StrangerRecord] {
+        &self.stranger_records
+    }
+
+    /// The machinery.
+    pub fn machines(&self) -> &[Machine] {
+        &self.machines
+    }
+
+    /// The walkers.
+    pub fn walkers(&self) -> &[Walker] {
+        &self.walkers
     }
 
     /// The room and obstacles of the current episode.
@@ -177,8 +264,10 @@ impl Scene {
         assert!(actions.len() >= n, "one action per robot");
         debug_assert!(!self.episode_over(), "step after the episode ended");
         let mut t = SceneTransition::default();
-        t.meta.n_agents = n as u32;
+        let m = self.stranger_records.len();
+        (t.meta.n_agents, t.meta.n_strangers) = (n as u32, m as u32);
         t.state[..n].copy_from_slice(&self.records);
+        t.strangers[..m].copy_from_slice(&self.stranger_records);
 
         for (i, robot) in self.robots.iter_mut().enumerate() {
             if robot.is_driving() {
@@ -194,6 +283,7 @@ impl Scene {
                 t.completed[i] = 1;
             }
         }
+        self.move_strangers();
         self.observe();
 
         let mut events = [None; MAX_AGENTS];
@@ -203,13 +293,17 @@ impl Scene {
             }
             let rec = &self.records[i];
             let lidar_min = rec.lidar_min();
+            let gaps = self.gaps(i);
             let event = if rec.goal_dist < self.sim.goal_threshold {
                 StepEvent::Goal
-            } else if lidar_min < self.reward.eta_c || self.overlaps(i) {
+            } else if lidar_min < self.reward.eta_c || gaps.overlapping() {
                 StepEvent::Collision
             } else {
                 StepEvent::Moving
             };
+            let stats = &mut self.stats[i];
+            stats.min_stranger_gap = stats.min_stranger_gap.min(gaps.machinery.min(gaps.walker));
+            stats.near_walker_steps += u32::from(gaps.walker < DISCOMFORT_M);
             let (v, omega) = self.robots[i].last_command;
             let r = reward(&self.reward, event, v, omega, lidar_min);
             t.reward[i] = r;
@@ -226,6 +320,7 @@ impl Scene {
                 StepEvent::Collision => {
                     self.robots[i].status = Status::Collided;
                     stats.ending = Some(Ending::Collision);
+                    stats.collision = Some(gaps.nearest());
                     t.terminal[i] = 1;
                 }
                 StepEvent::Moving => {}
@@ -234,6 +329,7 @@ impl Scene {
         }
         self.step += 1;
         t.next_state[..n].copy_from_slice(&self.records);
+        t.next_strangers[..m].copy_from_slice(&self.stranger_records);
         let episode_over = self.episode_over();
         if episode_over {
             for s in self.stats.iter_mut().filter(|s| s.ending.is_none()) {
@@ -243,22 +339,75 @@ impl Scene {
         StepOutcome { transition: t, events, episode_over }
     }
 
-    /// Whether robot `i`'s disc overlaps a wall, an obstacle or another robot's disc.
-    fn overlaps(&self, i: usize) -> bool {
+    /// The gaps between robot `i`'s disc and the nearest thing of each kind, metres
+    /// (negative when they overlap; infinite when there is none of a kind).
+    fn gaps(&self, i: usize) -> Gaps {
         let p = self.robots[i].pose.position();
         let r = self.sim.robot_radius;
-        self.world.disc_overlaps(&p, r)
-            || self
-                .robots
-                .iter()
-                .enumerate()
-                .any(|(j, o)| j != i && (o.pose.position() - p).norm() < 2.0 * r)
+        let min = |it: &mut dyn Iterator<Item = f32>| it.fold(f32::INFINITY, f32::min);
+        Gaps {
+            robot: min(&mut self.robots.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, o)| (o.pose.position() - p).norm() - 2.0 * r)),
+            machinery: min(&mut self.machine_shapes.iter().map(|s| s.distance(&p) - r)),
+            walker: min(&mut self.walkers.iter().map(|w| (w.position - p).norm() - r - w.spec.radius)),
+            stat: self.world.clearance(&p) - r,
+        }
     }
 
-    /// Recomputes every robot's record of Eq. (2) from the current poses.
+    /// Moves the machinery along its routes and the walkers by ORCA, seeing the robots where
+    /// they are after their move (the walkers react to them, not the other way round).
+    fn move_strangers(&mut self) {
+        if self.machines.is_empty() && self.walkers.is_empty() {
+            return;
+        }
+        let dt = self.sim.dt;
+        for m in &mut self.machines {
+            m.step(dt);
+        }
+        if !self.walkers.is_empty() {
+            // A walker that sees a robot keeps out of the range its lidar calls a collision
+            // (η_c from the robot's centre), with a little to spare.
+            let keep_off = self.sim.robot_radius.max(self.reward.eta_c) + WALKER_MARGIN_M;
+            let robots: Vec<Mover> = self
+                .robots
+                .iter()
+                .map(|r| {
+                    let (s, c) = r.pose.heading.sin_cos();
+                    Mover { position: r.pose.position(), velocity: Vector2::new(c, s) * r.last_command.0, radius: keep_off }
+                })
+                .collect();
+            let machines: Vec<Mover> = self
+                .machines
+                .iter()
+                .map(|m| Mover { position: m.pose.position(), velocity: m.world_velocity(), radius: m.spec.footprint.bounding_radius() })
+                .collect();
+            walkers::step(&mut self.walkers, &robots, &machines, &self.orca_obstacles, dt);
+        }
+    }
+
+    /// Recomputes every robot's record of Eq. (2) from the current poses, and the records of
+    /// the machinery and walkers.
     fn observe(&mut self) {
         let n = self.robots.len();
-        let mut discs = [Disc { center: nalgebra::Point2::origin(), radius: 0.0 }; MAX_AGENTS];
+        let mut discs = [Disc { center: nalgebra::Point2::origin(), radius: 0.0 }; MAX_AGENTS + MAX_STRANGERS];
+        self.machine_shapes.clear();
+        self.machine_shapes.extend(self.machines.iter().map(Machine::shape));
+        self.stranger_records.clear();
+        self.stranger_records.extend(self.machines.iter().map(|m| StrangerRecord {
+            x: m.pose.x,
+            y: m.pose.y,
+            heading: m.pose.heading,
+            v: m.velocity.0,
+            omega: m.velocity.1,
+            kind: StrangerKind::Machinery as u32,
+        }));
+        self.stranger_records.extend(self.walkers.iter().map(|w| StrangerRecord {
+            x: w.position.x,
+            y: w.position.y,
+            heading: w.heading,
+            v: w.velocity.norm(),
+            omega: w.omega,
+            kind: StrangerKind::Walker as u32,
+        }));
         self.records.resize(n, AgentRecord::default());
         for i in 0..n {
             let mut k = 0;
@@ -268,9 +417,13 @@ impl Scene {
                     k += 1;
                 }
             }
+            for w in &self.walkers {
+                discs[k] = Disc { center: w.position, radius: w.spec.radius };
+                k += 1;
+            }
             let robot = &self.robots[i];
             let Pose { x, y, heading } = robot.pose;
-            let mut lidar = scan(&self.world, &discs[..k], robot.pose.position(), heading, self.sim.lidar_range);
+            let mut lidar = scan(&self.world, &self.machine_shapes, &discs[..k], robot.pose.position(), heading, self.sim.lidar_range);
             if self.lidar_noise > 0.0 {
                 for l in &mut lidar {
                     *l = (*l + self.lidar_noise * self.rng.normal()).clamp(0.0, self.sim.lidar_range);
@@ -294,12 +447,38 @@ impl Scene {
     }
 }
 
+/// The gaps of one robot to the nearest thing of each kind ([`Scene::gaps`]).
+struct Gaps {
+    robot: f32,
+    machinery: f32,
+    walker: f32,
+    stat: f32,
+}
+
+impl Gaps {
+    fn overlapping(&self) -> bool {
+        self.robot < 0.0 || self.machinery < 0.0 || self.walker < 0.0 || self.stat < 0.0
+    }
+
+    /// The kind of the nearest thing: what a collision is blamed on.
+    fn nearest(&self) -> CollisionKind {
+        [(self.robot, CollisionKind::Robot), (self.machinery, CollisionKind::Machinery), (self.walker, CollisionKind::Walker), (self.stat, CollisionKind::Static)]
+            .into_iter()
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or(CollisionKind::Static, |(_, k)| k)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::sim::layout::Spawn;
+    use crate::sim::machinery::MachinerySpec;
+    use crate::sim::walkers::WalkerSpec;
     use crate::sim::world::ObstacleSpec;
     use nalgebra::Point2;
+    use std::f32::consts::PI;
+    use yana_shared::LIDAR_SECTORS;
 
     const FAST: [f32; 2] = [1.0, 0.0]; // v = 0.5 m/s, ω = 0: 5 cm per step
     const STILL: [f32; 2] = [-1.0, 0.0]; // v = 0, ω = 0
@@ -310,7 +489,7 @@ mod tests {
             .iter()
             .map(|&(x, y, h, gx, gy)| Spawn { start: Pose { x, y, heading: h }, goal: Point2::new(gx, gy) })
             .collect();
-        s.reset_to(Layout { room_size: 10.0, obstacles, robots });
+        s.reset_to(Layout { room_size: 10.0, obstacles, robots, machinery: Vec::new(), walkers: Vec::new() });
         s
     }
 
@@ -382,7 +561,7 @@ mod tests {
             assert!((l[9] - 2.25).abs() < 1e-3 && (l[10] - 2.25).abs() < 1e-3, "{l:?}");
             // And gets its edge features from the stored records.
             let mut edges = Vec::new();
-            yana_shared::features::ego_sample(&t.next_state[..2], 1, &mut edges);
+            yana_shared::features::ego_sample(&t.next_state[..2], &[], 1, &mut edges);
             assert_eq!(edges.len(), 1);
             assert!((edges[0][2] - 2.45).abs() < 1e-4 && edges[0][0] == 0.0, "{:?}", edges[0]);
         }
@@ -400,7 +579,11 @@ mod tests {
     }
 
     fn rollout(seed: u64, steps: usize) -> Vec<SceneTransition> {
-        let mut s = Scene::new(&RunConfig::default(), seed).expect("layout");
+        rollout_with(&RunConfig::default(), seed, steps)
+    }
+
+    fn rollout_with(cfg: &RunConfig, seed: u64, steps: usize) -> Vec<SceneTransition> {
+        let mut s = Scene::new(cfg, seed).expect("layout");
         let mut policy = Rng::new(seed ^ 0xabc);
         let mut out = Vec::with_capacity(steps);
         for _ in 0..steps {
@@ -424,5 +607,76 @@ mod tests {
         let bits = |t: &SceneTransition| t.next_state.iter().flat_map(|r| r.lidar.iter().chain([&r.x, &r.y, &r.heading])).map(|v| v.to_bits()).collect::<Vec<_>>();
         assert!(a.iter().zip(&b).all(|(x, y)| bits(x) == bits(y)));
         assert!(a.iter().zip(&c).any(|(x, y)| x != y));
+    }
+
+    /// A run config whose episodes hold machinery and walkers.
+    fn shared_space() -> RunConfig {
+        let mut cfg = RunConfig::default();
+        (cfg.strangers.machinery, cfg.strangers.walkers) = ([1, 2], [2, 6]);
+        cfg
+    }
+
+    #[test]
+    fn scenes_with_machinery_and_walkers_are_deterministic_and_carry_them() {
+        let cfg = shared_space();
+        let a = rollout_with(&cfg, 21, 2000);
+        let b = rollout_with(&cfg, 21, 2000);
+        assert!(a.iter().zip(&b).all(|(x, y)| x == y), "same seed, same transitions, strangers included");
+        assert!(a.iter().all(|t| t.validate().is_ok()));
+        assert!(a.iter().all(|t| (3..=8).contains(&t.n_strangers())), "1-2 machines and 2-6 walkers in every scene");
+        let moved = a.iter().filter(|t| (0..t.n_strangers()).any(|j| (t.next_strangers[j].x, t.next_strangers[j].y) != (t.strangers[j].x, t.strangers[j].y))).count();
+        assert!(moved > 1900, "they move: {moved} of 2000 steps");
+        assert!(a.iter().zip(&rollout_with(&cfg, 22, 2000)).any(|(x, y)| x != y));
+        // Without them, episodes are the paper's, draw for draw.
+        let plain = rollout(11, 500);
+        assert!(plain.iter().all(|t| t.n_strangers() == 0));
+        assert_eq!(plain, rollout_with(&RunConfig::default(), 11, 500));
+    }
+
+    fn strangers_scene(machinery: Vec<MachinerySpec>, walkers: Vec<WalkerSpec>) -> Scene {
+        let mut s = Scene::new(&RunConfig::default(), 0).expect("default layout");
+        let robots = vec![Spawn { start: Pose { x: -2.0, y: 0.0, heading: 0.0 }, goal: Point2::new(3.0, 0.0) }];
+        s.reset_to(Layout { room_size: 10.0, obstacles: vec![], robots, machinery, walkers });
+        s
+    }
+
+    fn run(s: &mut Scene, action: [f32; 2], steps: usize) -> Option<CollisionKind> {
+        for _ in 0..steps {
+            if s.episode_over() {
+                break;
+            }
+            s.step(&[action]);
+        }
+        s.stats()[0].collision
+    }
+
+    #[test]
+    fn the_lidar_sees_machinery_and_walkers_and_collisions_are_told_apart() {
+        use crate::sim::machinery::{Footprint, RouteMode};
+        // A loader parked across the robot's path (its route is short and it waits).
+        let loader = MachinerySpec { route: vec![[0.0, 0.0], [0.0, 0.01]], mode: RouteMode::BackAndForth, speed: 0.1, omega_max: 1.0, footprint: Footprint::Box { length: 0.8, width: 0.5 }, wait_s: 100.0 };
+        let s = strangers_scene(vec![loader.clone()], vec![]);
+        let ahead = s.records()[0].lidar[LIDAR_SECTORS / 2];
+        assert!((ahead - 1.75).abs() < 0.05, "the loader's side is 1.75 m ahead: {ahead}");
+        assert_eq!(s.strangers().len(), 1);
+        assert_eq!(s.strangers()[0].kind, StrangerKind::Machinery as u32);
+        let mut s = strangers_scene(vec![loader], vec![]);
+        assert_eq!(run(&mut s, FAST, 100), Some(CollisionKind::Machinery));
+        // A walker that ignores robots, walking into the robot.
+        let blind = WalkerSpec { start: [0.0, 0.0], goals: vec![[-4.0, 0.0]], speed: 1.0, sees_robots: false, radius: 0.25 };
+        let mut s = strangers_scene(vec![], vec![blind.clone()]);
+        assert_eq!(run(&mut s, STILL, 100), Some(CollisionKind::Walker));
+        assert!(s.stats()[0].near_walker_steps > 0 && s.stats()[0].min_stranger_gap < 0.5);
+        // One that sees robots walks round a robot standing still.
+        let mut s = strangers_scene(vec![], vec![WalkerSpec { sees_robots: true, ..blind }]);
+        assert_eq!(run(&mut s, STILL, 100), None);
+        assert!(s.stats()[0].min_stranger_gap > 0.0, "kept clear: {}", s.stats()[0].min_stranger_gap);
+        assert!(s.walkers()[0].position.x < -2.5, "and walked on past it: {:?}", s.walkers()[0].position);
+        // The wall, and another robot.
+        let mut s = scene_with(&[(-2.0, 0.0, PI, 3.0, 0.0)], vec![]);
+        assert_eq!(run(&mut s, FAST, 200), Some(CollisionKind::Static));
+        let mut s = scene_with(&[(0.0, 0.0, 0.0, 4.0, 0.0), (0.6, 0.0, PI, -4.0, 0.0)], vec![]);
+        s.step(&[FAST, FAST]);
+        assert_eq!(s.stats()[0].collision, Some(CollisionKind::Robot));
     }
 }

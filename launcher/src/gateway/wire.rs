@@ -25,7 +25,7 @@ use yana_shared::state::SceneTransition;
 pub const MAGIC: [u8; 4] = *b"YANA";
 /// The version of the frames and of the records inside them. A host that speaks another
 /// one is refused at join; its frames are refused too.
-pub const WIRE_VERSION: u32 = 2;
+pub const WIRE_VERSION: u32 = 3;
 /// Where a learner host answers joins. Not run-scoped: a joining host learns the run here.
 pub const JOIN_KEY: &str = "yana/join";
 /// The most transitions one `up` frame carries (about 0.5 MB): a gateway batches what its
