@@ -4,7 +4,7 @@
 //! `cargo bench -p yana-actor --bench sim` prints one table row per scene size, each the
 //! median of several timed runs. Not a test: nothing here asserts a time.
 
-use yana_actor::bench::robot_steps_per_second;
+use yana_actor::bench::{robot_steps_per_second, robot_steps_per_second_among};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -21,4 +21,7 @@ fn main() {
         let i = median((0..runs).map(|r| robot_steps_per_second(robots, inf_steps, 42 + r as u64, true)).collect());
         println!("| {robots} | {m:.0} | {:.2} | {i:.0} |", 1e6 / m);
     }
+    let m = median((0..runs).map(|r| robot_steps_per_second_among(3, 2, 6, steps, 42 + r as u64, false)).collect());
+    let i = median((0..runs).map(|r| robot_steps_per_second_among(3, 2, 6, inf_steps, 42 + r as u64, true)).collect());
+    println!("| 3, among 2 machines and 6 walkers | {m:.0} | {:.2} | {i:.0} |", 1e6 / m);
 }

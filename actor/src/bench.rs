@@ -13,8 +13,15 @@ use yana_shared::rng::Rng;
 /// episodes end); with `inference`, every step's actions come from the actor network plus
 /// exploration, as in an actor process.
 pub fn robot_steps_per_second(robots: usize, scene_steps: usize, seed: u64, inference: bool) -> f64 {
+    robot_steps_per_second_among(robots, 0, 0, scene_steps, seed, inference)
+}
+
+/// [`robot_steps_per_second`] in scenes that also hold `machinery` machines and `walkers`
+/// walkers (ORCA among them included), every episode.
+pub fn robot_steps_per_second_among(robots: usize, machinery: usize, walkers: usize, scene_steps: usize, seed: u64, inference: bool) -> f64 {
     let mut cfg = RunConfig::default();
     cfg.sim.robots = robots;
+    (cfg.strangers.machinery, cfg.strangers.walkers) = ([machinery; 2], [walkers; 2]);
     let mut scene = Scene::new(&cfg, seed).expect("layout");
     let mut rng = Rng::new(seed);
     let mut policy = inference.then(|| Policy::new(NetConfig { edge_embedder: true }));

@@ -1,6 +1,7 @@
 //! Evaluation on a fixed set of seeded episodes: the deterministic policy (no exploration),
 //! goals at the curriculum's final distance. The same seeds every epoch, so epochs compare.
 
+use crate::orca::Controller;
 use crate::policy::Policy;
 use crate::sim::layout::{Layout, LayoutError, random_layout, random_strangers};
 use crate::sim::scene::RobotStats;
@@ -78,12 +79,12 @@ pub fn eval_layout(cfg: &RunConfig, i: u32) -> Result<Layout, LayoutError> {
     Ok(layout)
 }
 
-/// Runs evaluation episode `i` in `scene` with every robot driven by the policy's
-/// deterministic action, and returns its robots' stats.
-pub fn run_eval_episode(policy: &mut Policy, scene: &mut Scene, cfg: &RunConfig, i: u32) -> Result<Vec<RobotStats>, LayoutError> {
+/// Runs evaluation episode `i` in `scene` with every robot driven by `controller` (the
+/// policy's deterministic action, or ORCA), and returns its robots' stats.
+pub fn run_eval_episode(controller: &mut dyn Controller, scene: &mut Scene, cfg: &RunConfig, i: u32) -> Result<Vec<RobotStats>, LayoutError> {
     scene.reset_to(eval_layout(cfg, i)?);
     while !scene.episode_over() {
-        let actions = policy.act(scene.records(), scene.strangers());
+        let actions = controller.drive(scene);
         scene.step(&actions);
     }
     Ok(scene.stats().to_vec())

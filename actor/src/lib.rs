@@ -1,10 +1,11 @@
 //! yana's actor: the multi-robot simulator ([`sim`]), the policy with its exploration
-//! ([`policy`]), the seeded evaluation ([`evaluate`]) and the worker that runs an actor
+//! ([`policy`]), the ORCA baseline ([`orca`]), the seeded evaluation ([`evaluate`]) and the worker that runs an actor
 //! process ([`worker`]) or the evaluator process ([`evaluator`]).
 
 pub mod bench;
 pub mod evaluate;
 pub mod evaluator;
+pub mod orca;
 pub mod policy;
 pub mod sim;
 pub mod trial;

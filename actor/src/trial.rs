@@ -6,8 +6,8 @@
 //! by N(0, σ_heading²); every lidar value gets N(0, σ_lidar²) noise. All drawn from
 //! `Rng::new(seed)`, so a trial is reproducible from its seed.
 
-use crate::policy::Policy;
-use crate::sim::{Ending, Layout, Scene};
+use crate::orca::Controller;
+use crate::sim::{CollisionKind, Ending, Layout, Scene};
 use yana_shared::config::RunConfig;
 use yana_shared::rng::Rng;
 
@@ -45,10 +45,30 @@ pub struct Trial {
     pub collisions: u32,
     /// Robots that reached their goal.
     pub reached: u32,
+    /// What each robot that collided collided with (`None` for the others).
+    pub collided_with: Vec<Option<CollisionKind>>,
+    /// Each robot's smallest gap to a machine or walker, metres (infinite without them).
+    pub min_stranger_gap: Vec<f32>,
+    /// Each robot's steps driven, and of those the steps within `DISCOMFORT_M` of a walker.
+    pub near_walker: Vec<(u32, u32)>,
+    /// Each machine's and walker's positions, one per step; machinery first.
+    pub stranger_paths: Vec<StrangerPath>,
 }
 
-/// Runs `layout` once with the perturbation drawn from `seed`.
-pub fn run_trial(policy: &mut Policy, cfg: &RunConfig, layout: &Layout, seed: u64, p: &Perturbation) -> Trial {
+/// Where a machine or walker went in a trial.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StrangerPath {
+    /// A machine (with its footprint's bounding radius) or a walker (with its radius).
+    pub machinery: bool,
+    /// The radius of a disc about it, metres.
+    pub radius: f32,
+    /// Positions, the start first.
+    pub points: Vec<[f32; 2]>,
+}
+
+/// Runs `layout` once with the perturbation drawn from `seed`, every robot driven by
+/// `controller` (a trained policy's deterministic action, or ORCA).
+pub fn run_trial(controller: &mut dyn Controller, cfg: &RunConfig, layout: &Layout, seed: u64, p: &Perturbation) -> Trial {
     let mut rng = Rng::new(seed);
     let mut layout = layout.clone();
     for s in &mut layout.robots {
@@ -60,8 +80,20 @@ pub fn run_trial(policy: &mut Policy, cfg: &RunConfig, layout: &Layout, seed: u6
     scene.set_lidar_noise(p.lidar_std_m);
     scene.reset_to(layout);
     let mut paths: Vec<Vec<[f32; 2]>> = scene.robots().iter().map(|r| vec![[r.pose.x, r.pose.y]]).collect();
+    let mut stranger_paths: Vec<StrangerPath> = scene
+        .machines()
+        .iter()
+        .map(|m| StrangerPath { machinery: true, radius: m.spec.footprint.bounding_radius(), points: Vec::new() })
+        .chain(scene.walkers().iter().map(|w| StrangerPath { machinery: false, radius: w.spec.radius, points: Vec::new() }))
+        .collect();
+    let mut record_strangers = |scene: &Scene| {
+        for (path, s) in stranger_paths.iter_mut().zip(scene.strangers()) {
+            path.points.push([s.x, s.y]);
+        }
+    };
+    record_strangers(&scene);
     while !scene.episode_over() {
-        let actions = policy.act(scene.records(), scene.strangers());
+        let actions = controller.drive(&scene);
         let driving: Vec<bool> = scene.robots().iter().map(|r| r.is_driving()).collect();
         scene.step(&actions);
         for (i, r) in scene.robots().iter().enumerate() {
@@ -69,6 +101,7 @@ pub fn run_trial(policy: &mut Policy, cfg: &RunConfig, layout: &Layout, seed: u6
                 paths[i].push([r.pose.x, r.pose.y]);
             }
         }
+        record_strangers(&scene);
     }
     let stats = scene.stats();
     let endings: Vec<Ending> = stats.iter().map(|s| s.ending.unwrap_or(Ending::Timeout)).collect();
@@ -78,6 +111,10 @@ pub fn run_trial(policy: &mut Policy, cfg: &RunConfig, layout: &Layout, seed: u6
         steps: scene.episode_step(),
         collisions: endings.iter().filter(|e| **e == Ending::Collision).count() as u32,
         reached: endings.iter().filter(|e| **e == Ending::Goal).count() as u32,
+        collided_with: stats.iter().map(|s| s.collision).collect(),
+        min_stranger_gap: stats.iter().map(|s| s.min_stranger_gap).collect(),
+        near_walker: stats.iter().map(|s| (s.steps, s.near_walker_steps)).collect(),
+        stranger_paths,
         endings,
         paths,
     }
@@ -86,6 +123,7 @@ pub fn run_trial(policy: &mut Policy, cfg: &RunConfig, layout: &Layout, seed: u6
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::policy::Policy;
     use crate::sim::layout::Spawn;
     use crate::sim::robot::Pose;
     use nalgebra::Point2;

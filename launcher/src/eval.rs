@@ -7,16 +7,27 @@
 //!   collided), or the step limit if one was still driving (the paper's "combined number of
 //!   steps");
 //! - collisions: the robots of a run that collided;
-//! - success rate: robots that reached their goal over all robots of all runs.
+//! - success rate: robots that reached their goal over all robots of all runs;
 //!
-//! Means and (population) standard deviations are over the repeats.
+//! and, for scenes with machinery and walkers (`deploy/scenarios-shared/`):
+//! - collisions by kind: per run, the robots that collided with another robot, a machine, a
+//!   walker, or a wall or static obstacle;
+//! - minimum separation: the smallest gap between a robot's disc and a machine's or walker's
+//!   shape over the whole run, metres (the mean over the repeats of each run's minimum);
+//! - discomfort: the share of the robots' driving steps spent within 0.5 m (gap between the
+//!   discs) of a walker, CrowdNav's measure.
+//!
+//! Means and (population) standard deviations are over the repeats. `--model ORCA` is the
+//! classical baseline (`actor/src/orca.rs`): weight-free, and it sees every agent's true
+//! position and velocity, which the policies do not.
 
 use crate::plot::{Canvas, Panel, ROBOT_COLOURS};
 use anyhow::{Context, Result, anyhow, bail};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
+use yana_actor::orca::{Controller, Orca};
 use yana_actor::policy::Policy;
-use yana_actor::sim::Ending;
+use yana_actor::sim::{CollisionKind, Ending};
 use yana_actor::sim::scenario::Scenario;
 use yana_actor::trial::{Perturbation, Trial, run_trial};
 use yana_shared::config::RunConfig;
@@ -24,22 +35,38 @@ use yana_shared::model::NetConfig;
 use yana_shared::model_info::ModelInfo;
 use yana_shared::rng::{Rng, Stream};
 
-/// A trained model to evaluate: actor weights and the network variant.
+/// How a model drives.
+#[derive(Clone, Debug)]
+pub enum Method {
+    /// A trained actor network.
+    Network {
+        /// The weights (burnpack bytes).
+        weights: Vec<u8>,
+        /// The variant.
+        net: NetConfig,
+    },
+    /// The ORCA baseline (weight-free; it sees every agent's true state).
+    Orca,
+}
+
+/// A method to evaluate: a trained model (actor weights and the network variant) or ORCA.
 #[derive(Clone, Debug)]
 pub struct Model {
     /// Name in tables and file names.
     pub name: String,
-    /// The weights (burnpack bytes).
-    pub weights: Vec<u8>,
-    /// The variant.
-    pub net: NetConfig,
+    /// How it drives.
+    pub method: Method,
     /// The training run's per-epoch evaluations, when DIR is (or is inside) a run directory.
     pub curve: Option<PathBuf>,
 }
 
+/// The name `--model` takes for the ORCA baseline (any case; `NAME=ORCA` renames it).
+pub const ORCA: &str = "ORCA";
+
 impl Model {
     /// Reads `NAME=DIR` or `DIR`. DIR holds `actor.bpk` and `model.toml`, or is a run
-    /// directory whose `best/` does.
+    /// directory whose `best/` does; `ORCA` (where no such directory exists) is the built-in
+    /// baseline.
     pub fn load(spec: &str) -> Result<Self> {
         let (name, dir) = match spec.split_once('=') {
             Some((n, d)) => (n.to_string(), PathBuf::from(d)),
@@ -48,15 +75,30 @@ impl Model {
                 (d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| spec.into()), d)
             }
         };
+        if dir.as_os_str().eq_ignore_ascii_case(ORCA) && !dir.exists() {
+            return Ok(Self { name, method: Method::Orca, curve: None });
+        }
         let dir = if dir.join("actor.bpk").exists() { dir } else { dir.join("best") };
         let weights_path = dir.join("actor.bpk");
         let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
         let info_path = dir.join("model.toml");
         let edge_embedder = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?.edge_embedder;
         let curve = [dir.join("eval.csv"), dir.join("..").join("eval.csv")].into_iter().find(|p| p.exists());
-        let model = Self { name, weights, net: NetConfig { edge_embedder }, curve };
-        Policy::new(model.net).load(1, &model.weights).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
-        Ok(model)
+        let net = NetConfig { edge_embedder };
+        Policy::new(net).load(1, &weights).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
+        Ok(Self { name, method: Method::Network { weights, net }, curve })
+    }
+
+    /// A controller that drives robots of `cfg` the way this model does.
+    pub fn controller(&self, cfg: &RunConfig) -> Box<dyn Controller> {
+        match &self.method {
+            Method::Network { weights, net } => {
+                let mut p = Policy::new(*net);
+                p.load(1, weights).expect("checked at load");
+                Box::new(p)
+            }
+            Method::Orca => Box::new(Orca::new(&cfg.sim, &cfg.reward)),
+        }
     }
 }
 
@@ -79,6 +121,13 @@ pub struct Summary {
     pub steps: (f64, f64),
     /// Mean and std of the collisions per run.
     pub collisions: (f64, f64),
+    /// Mean collisions per run by what was hit, in [`CollisionKind::ALL`] order.
+    pub collisions_by_kind: [f64; 4],
+    /// Mean over runs of the smallest gap between a robot and a machine or walker, metres
+    /// (`None` without them).
+    pub min_separation: Option<f64>,
+    /// Share of the robots' driving steps within 0.5 m of a walker (`None` without walkers).
+    pub discomfort: Option<f64>,
 }
 
 /// A model name as it appears in file names: letters, digits, `-` and `_` kept, the rest `_`.
@@ -105,16 +154,27 @@ pub fn summarise(method: &str, robots: usize, scenario: &str, trials: &[Trial]) 
         distance: col(&|t| t.distance as f64),
         steps: col(&|t| t.steps as f64),
         collisions: col(&|t| t.collisions as f64),
+        collisions_by_kind: CollisionKind::ALL.map(|k| col(&|t| t.collided_with.iter().filter(|c| **c == Some(k)).count() as f64).0),
+        min_separation: trials.iter().any(|t| !t.stranger_paths.is_empty()).then(|| {
+            col(&|t| t.min_stranger_gap.iter().copied().fold(f32::INFINITY, f32::min).min(1e3) as f64).0
+        }),
+        discomfort: trials.iter().any(|t| t.stranger_paths.iter().any(|p| !p.machinery)).then(|| {
+            let (steps, near) = trials.iter().flat_map(|t| &t.near_walker).fold((0u64, 0u64), |(s, n), &(a, b)| (s + u64::from(a), n + u64::from(b)));
+            near as f64 / steps.max(1) as f64
+        }),
     }
 }
 
 /// The CSV of summaries (the columns of `results/eval.csv`).
 pub fn to_csv(rows: &[Summary]) -> String {
-    let mut s = String::from("method,robots,scenario,runs,success_rate,mean_distance,std_distance,mean_steps,std_steps,mean_collisions,std_collisions\n");
+    let mut s = String::from("method,robots,scenario,runs,success_rate,mean_distance,std_distance,mean_steps,std_steps,mean_collisions,std_collisions,collisions_robot,collisions_machinery,collisions_walker,collisions_static,min_separation,discomfort\n");
+    let opt = |v: Option<f64>| v.map(|v| format!("{v:.4}")).unwrap_or_default();
     for r in rows {
+        let k = r.collisions_by_kind;
         s += &format!(
-            "{},{},{},{},{:.4},{:.3},{:.3},{:.2},{:.3},{:.3},{:.3}\n",
-            r.method, r.robots, r.scenario, r.runs, r.success_rate, r.distance.0, r.distance.1, r.steps.0, r.steps.1, r.collisions.0, r.collisions.1
+            "{},{},{},{},{:.4},{:.3},{:.3},{:.2},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{}\n",
+            r.method, r.robots, r.scenario, r.runs, r.success_rate, r.distance.0, r.distance.1, r.steps.0, r.steps.1, r.collisions.0, r.collisions.1,
+            k[0], k[1], k[2], k[3], opt(r.min_separation), opt(r.discomfort)
         );
     }
     s
@@ -152,13 +212,29 @@ pub fn to_markdown(rows: &[Summary], scenarios: &[String]) -> String {
             .map(|(m, c)| format!("{m} {c:.2}"))
             .collect();
         s += &format!("\nSum of mean collisions over the experiments: {}.\n", total.join(", "));
+        if rows.iter().any(|r| r.robots == k && r.min_separation.is_some()) {
+            s += &format!("\n#### {k} robots among machinery and walkers\n\n| Method | Experiment | Collisions: robot | machinery | walker | static | Min. separation (m) | Discomfort |\n|---|---|---|---|---|---|---|---|\n");
+            for sc in scenarios {
+                for r in rows.iter().filter(|r| r.robots == k && &r.scenario == sc) {
+                    let c = r.collisions_by_kind;
+                    let opt = |v: Option<f64>, p: usize| v.map(|v| format!("{v:.p$}")).unwrap_or_else(|| "-".into());
+                    s += &format!("| {} | {sc} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |\n", r.method, c[0], c[1], c[2], c[3], opt(r.min_separation, 2), opt(r.discomfort, 3));
+                }
+            }
+        }
+    }
+    if rows.iter().any(|r| r.method.eq_ignore_ascii_case(ORCA)) {
+        s += "\nORCA is the classical baseline: it sees the true position and velocity of every agent and the exact obstacles; the networks see their lidar and the edges.\n";
     }
     s
 }
 
 /// One figure: a panel per scenario (left to right, top to bottom in scenario order), the
 /// first repeat's trajectories, robots in [`ROBOT_COLOURS`] order, start as a large ring, goal
-/// as a small disc, a collision as a black-rimmed disc where the robot stopped.
+/// as a small disc, a collision as a black-rimmed disc where the robot stopped; obstacles
+/// filled in grey-brown. Machinery is
+/// drawn in dark grey (its track, and a ring of its size where it ended), walkers in light
+/// grey (thin tracks, a disc where they ended).
 pub fn trajectory_figure(path: &Path, panels: &[(&Scenario, &Trial)]) -> std::io::Result<()> {
     let (cols, size, gap) = (3usize, 300.0, 10.0);
     let rows = panels.len().div_ceil(cols);
@@ -166,7 +242,24 @@ pub fn trajectory_figure(path: &Path, panels: &[(&Scenario, &Trial)]) -> std::io
     for (n, (sc, trial)) in panels.iter().enumerate() {
         let p = Panel { x: gap + (n % cols) as f64 * (size + gap), y: gap + (n / cols) as f64 * (size + gap), size, half: sc.room_size as f64 / 2.0 };
         p.frame(&mut c);
+        for o in &sc.obstacles {
+            obstacle(&mut c, &p, o);
+        }
         let r_px = 0.2 * p.scale();
+        for s in &trial.stranger_paths {
+            let (colour, width) = if s.machinery { ([90, 90, 90], 3.0) } else { ([175, 175, 175], 1.0) };
+            for w in s.points.windows(2) {
+                c.line(p.px(w[0][0], w[0][1]), p.px(w[1][0], w[1][1]), width, colour);
+            }
+            if let Some(end) = s.points.last() {
+                let (x, y) = p.px(end[0], end[1]);
+                if s.machinery {
+                    c.ring(x, y, s.radius as f64 * p.scale(), 2.0, colour);
+                } else {
+                    c.disc(x, y, s.radius as f64 * p.scale(), colour);
+                }
+            }
+        }
         for (i, path) in trial.paths.iter().enumerate() {
             let colour = ROBOT_COLOURS[i % ROBOT_COLOURS.len()];
             for w in path.windows(2) {
@@ -185,6 +278,26 @@ pub fn trajectory_figure(path: &Path, panels: &[(&Scenario, &Trial)]) -> std::io
         }
     }
     c.save(path)
+}
+
+/// Fills an obstacle: a box as lines along its length one pixel apart, a cylinder as a disc.
+fn obstacle(c: &mut Canvas, p: &Panel, o: &yana_actor::sim::ObstacleSpec) {
+    const FILL: [u8; 3] = [150, 135, 120];
+    match *o {
+        yana_actor::sim::ObstacleSpec::Box { center, half_extents, angle_deg } => {
+            let (s, co) = angle_deg.to_radians().sin_cos();
+            let at = |a: f32, b: f32| p.px(center[0] + co * a - s * b, center[1] + s * a + co * b);
+            let rows = (2.0 * half_extents[1] as f64 * p.scale()).ceil().max(1.0) as usize;
+            for k in 0..=rows {
+                let b = -half_extents[1] + 2.0 * half_extents[1] * k as f32 / rows as f32;
+                c.line(at(-half_extents[0], b), at(half_extents[0], b), 1.5, FILL);
+            }
+        }
+        yana_actor::sim::ObstacleSpec::Cylinder { center, radius } => {
+            let (x, y) = p.px(center[0], center[1]);
+            c.disc(x, y, radius as f64 * p.scale(), FILL);
+        }
+    }
 }
 
 /// Options of one evaluation.
@@ -217,15 +330,11 @@ pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
             let trials: Vec<(usize, Trial)> = jobs
                 .par_iter()
                 .map_init(
-                    || {
-                        let mut p = Policy::new(model.net);
-                        p.load(1, &model.weights).expect("checked at load");
-                        p
-                    },
-                    |policy, &(s, r)| {
+                    || model.controller(plan.cfg),
+                    |controller, &(s, r)| {
                         let sc = &plan.scenarios[s];
                         let seed = Rng::of(plan.seed, Stream::Trial { scenario: s as u32, robots: k as u32, repeat: r as u32 }).next_u64();
-                        (s, run_trial(policy, plan.cfg, &sc.layout(k), seed, &Perturbation::default()))
+                        (s, run_trial(controller.as_mut(), plan.cfg, &sc.layout(k), seed, &Perturbation::default()))
                     },
                 )
                 .collect();
@@ -285,7 +394,6 @@ pub fn learning_curves(models: &[Model], out: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Reads every `*.toml` of a directory (sorted by file name) as a scenario.
 /// The paper's six test scenarios (Section 5, Fig. 3), built into the binary so that an
 /// installed `launcher eval` needs no checkout: the files of `deploy/scenarios/`, in order.
 pub const PAPER_SCENARIOS: [(&str, &str); 6] = [
@@ -329,10 +437,64 @@ mod tests {
             goals: vec![[1.0, 1.0]; n],
             collisions: endings.iter().filter(|e| **e == Ending::Collision).count() as u32,
             reached: endings.iter().filter(|e| **e == Ending::Goal).count() as u32,
+            collided_with: endings.iter().map(|e| (*e == Ending::Collision).then_some(CollisionKind::Robot)).collect(),
+            min_stranger_gap: vec![f32::INFINITY; n],
+            near_walker: vec![(steps, 0); n],
+            stranger_paths: vec![],
             endings,
             distance,
             steps,
         }
+    }
+
+    #[test]
+    fn metrics_of_shared_spaces_count_collisions_by_kind_separation_and_discomfort() {
+        use yana_actor::trial::StrangerPath;
+        let walker = StrangerPath { machinery: false, radius: 0.25, points: vec![[0.0, 0.0]] };
+        let mut a = trial(5.0, 100, vec![Ending::Collision, Ending::Goal]);
+        (a.collided_with[0], a.min_stranger_gap, a.near_walker) = (Some(CollisionKind::Walker), vec![-0.01, 0.8], vec![(50, 10), (100, 0)]);
+        a.stranger_paths = vec![walker.clone()];
+        let mut b = trial(5.0, 100, vec![Ending::Collision, Ending::Collision]);
+        b.collided_with = vec![Some(CollisionKind::Machinery), Some(CollisionKind::Static)];
+        (b.min_stranger_gap, b.near_walker) = (vec![0.3, 0.4], vec![(40, 5), (10, 0)]);
+        b.stranger_paths = vec![walker];
+        let s = summarise("ORCA", 2, "crowd", &[a, b]);
+        assert_eq!(s.collisions_by_kind, [0.0, 0.5, 0.5, 0.5]);
+        assert!((s.min_separation.expect("strangers") - (-0.01 + 0.3) / 2.0).abs() < 1e-6);
+        assert!((s.discomfort.expect("walkers") - 15.0 / 200.0).abs() < 1e-12);
+        let md = to_markdown(&[s.clone()], &["crowd".into()]);
+        assert!(md.contains("among machinery and walkers") && md.contains("| ORCA | crowd | 0.00 | 0.50 | 0.50 | 0.50 | 0.15 | 0.075 |"), "{md}");
+        assert!(md.contains("ORCA is the classical baseline"));
+        assert!(to_csv(&[s]).lines().nth(1).expect("row").ends_with(",0.000,0.500,0.500,0.500,0.1450,0.0750"));
+    }
+
+    #[test]
+    fn the_shared_space_scenarios_load_and_orca_gets_through_them() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios-shared");
+        let cfg = RunConfig::default();
+        let scenarios = load_scenarios(Some(&dir), &cfg).expect("deploy/scenarios-shared");
+        assert!(scenarios.len() >= 6);
+        assert!(scenarios.iter().all(|s| !s.machinery.is_empty() || !s.walkers.is_empty()), "every one shares the room");
+        assert!(scenarios.iter().any(|s| !s.machinery.is_empty() && !s.walkers.is_empty()), "one has both");
+        let cfg_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/configs/yana-shared.toml");
+        let shared = RunConfig::load(&cfg_path).expect("yana-shared.toml");
+        assert!(shared.strangers.any());
+        let out = std::env::temp_dir().join(format!("yana-eval-shared-{}", std::process::id()));
+        let orca = Model::load("ORCA").expect("built in");
+        let rows = evaluate(&EvalPlan { models: &[orca], scenarios: &scenarios, robots: &[2], repeats: 2, seed: 1, cfg: &cfg, out: &out }).expect("evaluates");
+        assert_eq!(rows.len(), scenarios.len());
+        assert!(rows.iter().all(|r| r.min_separation.is_some()));
+        let success = rows.iter().map(|r| r.success_rate).sum::<f64>() / rows.len() as f64;
+        assert!(success > 0.7, "ORCA gets most robots through: {success}");
+        assert!(out.join("trajectories_ORCA_2robots.png").exists());
+        std::fs::remove_dir_all(&out).expect("clean up");
+    }
+
+    #[test]
+    fn orca_is_a_method_of_its_own() {
+        let m = Model::load("ORCA").expect("built in");
+        assert!(matches!(m.method, Method::Orca) && m.name == "ORCA");
+        assert!(matches!(Model::load("classic=orca").expect("renamed").method, Method::Orca));
     }
 
     #[test]

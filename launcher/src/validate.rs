@@ -7,7 +7,6 @@ use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use yana_actor::evaluate::{EvalSummary, run_eval_episode};
-use yana_actor::policy::Policy;
 use yana_actor::sim::Scene;
 use yana_shared::config::RunConfig;
 
@@ -53,13 +52,9 @@ pub fn validate(models: &[Model], cfg: &RunConfig, episodes: u32) -> Result<Vec<
         let runs = (0..episodes)
             .into_par_iter()
             .map_init(
-                || {
-                    let mut p = Policy::new(m.net);
-                    p.load(1, &m.weights).expect("checked at load");
-                    (p, Scene::new(cfg, cfg.train.seed))
-                },
-                |(p, scene), i| match scene {
-                    Ok(scene) => run_eval_episode(p, scene, cfg, i),
+                || (m.controller(cfg), Scene::new(cfg, cfg.train.seed)),
+                |(controller, scene), i| match scene {
+                    Ok(scene) => run_eval_episode(controller.as_mut(), scene, cfg, i),
                     Err(e) => Err(e.clone()),
                 },
             )
@@ -114,6 +109,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
 mod tests {
     use super::*;
     use yana_actor::evaluate::evaluate;
+    use yana_actor::policy::Policy;
     use burn::tensor::Device;
     use yana_shared::model::NetConfig;
 
@@ -126,7 +122,7 @@ mod tests {
         let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
         let mut p = Policy::new(net);
         p.load(1, &weights).expect("loads");
-        let model = Model { name: "m".into(), weights, net, curve: None };
+        let model = Model { name: "m".into(), method: crate::eval::Method::Network { weights, net }, curve: None };
         let v = validate(std::slice::from_ref(&model), &cfg, 12).expect("validates");
         assert_eq!(v[0].summary, evaluate(&mut p, &cfg, 12).expect("evaluates"));
         assert_eq!(v[0].summary.robot_episodes, 36);

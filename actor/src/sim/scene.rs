@@ -118,7 +118,7 @@ pub struct Scene {
     machines: Vec<Machine>,
     walkers: Vec<Walker>,
     /// The walls and obstacles as the walkers' ORCA sees them.
-    orca_obstacles: Vec<dodgy_2d::Obstacle>,
+    orca_obstacles: walkers::OrcaWorld,
     /// The machinery's footprints as they stand (for the lidar and collisions).
     machine_shapes: Vec<Obstacle>,
     /// The machinery, then the walkers, as the robots observe them.
@@ -145,7 +145,7 @@ impl Scene {
             records: Vec::new(),
             machines: Vec::new(),
             walkers: Vec::new(),
-            orca_obstacles: Vec::new(),
+            orca_obstacles: walkers::OrcaWorld::default(),
             machine_shapes: Vec::new(),
             stranger_records: Vec::new(),
             stats: Vec::new(),

@@ -114,12 +114,39 @@ fn v2(v: Vector2<f32>) -> Vec2 {
     Vec2::new(v.x, v.y)
 }
 
+/// The room's walls and obstacles as ORCA sees them.
+#[derive(Clone, Debug)]
+pub struct OrcaWorld {
+    /// The room: a clockwise polygon, which keeps agents in.
+    walls: OrcaObstacle,
+    /// Each obstacle as a closed counter-clockwise polygon (cylinders as their circumscribed
+    /// octagon), with the centre and radius of a circle that contains it.
+    obstacles: Vec<(OrcaObstacle, Point2<f32>, f32)>,
+}
+
+impl Default for OrcaWorld {
+    fn default() -> Self {
+        Self { walls: OrcaObstacle::Closed { vertices: Vec::new() }, obstacles: Vec::new() }
+    }
+}
+
+impl OrcaWorld {
+    /// The walls and the obstacles ORCA must consider for an agent at `p` that can cover
+    /// `reach` metres within the obstacle horizon (the others cannot constrain it).
+    pub fn near(&self, p: &Point2<f32>, reach: f32) -> Vec<Cow<'_, OrcaObstacle>> {
+        let mut out = vec![Cow::Borrowed(&self.walls)];
+        out.extend(self.obstacles.iter().filter(|(_, c, r)| (c - p).norm() < r + reach).map(|(o, _, _)| Cow::Borrowed(o)));
+        out
+    }
+}
+
 /// The room's walls and obstacles as ORCA sees them: each obstacle a closed counter-clockwise
 /// polygon (cylinders as their circumscribed octagon), the room a clockwise one that keeps
 /// walkers in.
-pub fn orca_obstacles(world: &World) -> Vec<OrcaObstacle> {
+pub fn orca_obstacles(world: &World) -> OrcaWorld {
     let h = world.half;
-    let mut out = vec![OrcaObstacle::Closed { vertices: vec![Vec2::new(-h, -h), Vec2::new(-h, h), Vec2::new(h, h), Vec2::new(h, -h)] }];
+    let walls = OrcaObstacle::Closed { vertices: vec![Vec2::new(-h, -h), Vec2::new(-h, h), Vec2::new(h, h), Vec2::new(h, -h)] };
+    let mut out = Vec::with_capacity(world.obstacles.len());
     for o in &world.obstacles {
         let vertices = match *o.spec() {
             ObstacleSpec::Box { center, half_extents, angle_deg } => {
@@ -142,21 +169,21 @@ pub fn orca_obstacles(world: &World) -> Vec<OrcaObstacle> {
                     .collect()
             }
         };
-        out.push(OrcaObstacle::Closed { vertices });
+        let bound = o.bounding_radius() / (std::f32::consts::PI / CYLINDER_SIDES as f32).cos();
+        out.push((OrcaObstacle::Closed { vertices }, o.center(), bound));
     }
-    out
+    OrcaWorld { walls, obstacles: out }
 }
 
 /// Advances every walker by `dt` seconds: ORCA velocities computed from the positions and
 /// velocities at the start of the step (so the order of walkers does not matter), then each
 /// walker moves, and takes its next goal on arrival.
-pub fn step(walkers: &mut [Walker], robots: &[Mover], machines: &[Mover], obstacles: &[OrcaObstacle], dt: f32) {
+pub fn step(walkers: &mut [Walker], robots: &[Mover], machines: &[Mover], world: &OrcaWorld, dt: f32) {
     let agents: Vec<Agent> = walkers.iter().map(Walker::agent).collect();
     // Robots and machinery do not take part in ORCA: the walkers do all of the avoiding.
     let passive = |m: &Mover| Agent { position: v2(m.position.coords), velocity: v2(m.velocity), radius: m.radius, avoidance_responsibility: 0.0 };
     let machines: Vec<Agent> = machines.iter().map(passive).collect();
     let robots: Vec<Agent> = robots.iter().map(passive).collect();
-    let obstacles: Vec<Cow<'_, OrcaObstacle>> = obstacles.iter().map(Cow::Borrowed).collect();
     let near = |a: &Agent, b: &Agent| (a.position - b.position).length() < NEIGHBOUR_RANGE_M + a.radius + b.radius;
     let new_velocities: Vec<Vector2<f32>> = walkers
         .iter()
@@ -170,6 +197,7 @@ pub fn step(walkers: &mut [Walker], robots: &[Mover], machines: &[Mover], obstac
                 neighbours.extend(robots.iter().filter(|a| near(me, a)).map(Cow::Borrowed));
             }
             let options = AvoidanceOptions { obstacle_margin: w.spec.radius, time_horizon: TIME_HORIZON_S, obstacle_time_horizon: OBSTACLE_HORIZON_S };
+            let obstacles = world.near(&w.position, w.spec.speed * OBSTACLE_HORIZON_S + w.spec.radius + 0.5);
             let orca = |pref: Vector2<f32>| {
                 let v = me.compute_avoiding_velocity(&neighbours, &obstacles, v2(pref), w.spec.speed, dt, &options);
                 Vector2::new(v.x, v.y)

@@ -1,8 +1,9 @@
 //! Simulator: robot-steps/s on the calling thread (one core) with random actions, beside the
-//! actor's real step (policy inference and exploration noise) as the figure a run gets.
+//! actor's real step (policy inference and exploration noise) as the figure a run gets, and a
+//! shared space of 3 robots, 2 machines and 6 walkers.
 
 use super::{Table, median};
-use yana_actor::bench::robot_steps_per_second;
+use yana_actor::bench::{robot_steps_per_second, robot_steps_per_second_among};
 
 /// Section 1 of the bench: 1, 3 and 8 robots.
 pub(super) fn rows(t: &mut Table, quick: bool, runs: usize) {
@@ -15,4 +16,8 @@ pub(super) fn rows(t: &mut Table, quick: bool, runs: usize) {
         let v = median((0..runs).map(|r| robot_steps_per_second(robots, isteps, 42 + r as u64, true)).collect());
         t.push(format!("actor_robot_steps_per_s_{robots}robots"), v, "robot-steps/s");
     }
+    // A shared space: 3 robots among 2 machines and 6 walkers (ORCA for every walker).
+    let steps = if quick { 500 } else { 50_000 };
+    let v = median((0..runs).map(|r| robot_steps_per_second_among(3, 2, 6, steps, 42 + r as u64, false)).collect());
+    t.push("sim_robot_steps_per_s_3robots_2machinery_6walkers", v, "robot-steps/s");
 }

@@ -1,0 +1,176 @@
+//! ORCA as a method: the classical baseline of multi-robot navigation (van den Berg et al.
+//! 2011, through `dodgy_2d`), weight-free, beside the trained policies in every table.
+//!
+//! Each driving robot asks ORCA for the velocity nearest its preferred one (straight to its
+//! goal at `v_max`, slowing in the last metre) that avoids, for the next seconds, the other
+//! robots (reciprocally: they run ORCA too), the walkers (reciprocally with those that see
+//! robots, alone against those that do not), the machinery (alone: it never yields; a disc
+//! around its footprint), the walls and the obstacles. Its own disc is the lidar's collision
+//! range (η_c around its centre) plus a margin. The velocity is mapped to the robot's (v, ω)
+//! within its limits: turn toward the velocity's direction as fast as allowed, drive at its
+//! speed times the cosine of the heading error (nothing while it faces away).
+//!
+//! **Its privilege**: it sees the true positions and velocities of every agent, and the exact
+//! shapes of the room and obstacles, where the policies see a 20-sector lidar and the edges.
+//! That is the usual footing of the classical baseline (CrowdNav's ORCA rows too); tables say
+//! so.
+
+use crate::sim::Scene;
+use crate::sim::walkers::orca_obstacles;
+use dodgy_2d::{Agent, AvoidanceOptions, Vec2};
+use nalgebra::Vector2;
+use std::borrow::Cow;
+use yana_shared::ACTION_DIM;
+use yana_shared::config::{RewardConfig, SimConfig};
+
+/// ORCA looks this far ahead for other agents, seconds.
+const TIME_HORIZON_S: f32 = 2.0;
+/// ORCA looks this far ahead for walls and obstacles, seconds.
+const OBSTACLE_HORIZON_S: f32 = 1.0;
+/// What a robot keeps beyond its collision range, metres.
+const MARGIN_M: f32 = 0.05;
+
+/// Something that drives every robot of a scene: a trained policy or ORCA.
+pub trait Controller {
+    /// The normalised action of every robot of `scene`, each in [−1, 1]².
+    fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]>;
+}
+
+impl Controller for crate::policy::Policy {
+    fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]> {
+        self.act(scene.records(), scene.strangers())
+    }
+}
+
+/// The ORCA baseline for robots of `sim`'s limits.
+#[derive(Clone, Debug)]
+pub struct Orca {
+    sim: SimConfig,
+    /// The robot's disc for ORCA: its collision range plus [`MARGIN_M`].
+    radius: f32,
+}
+
+impl Orca {
+    /// ORCA driving robots with these limits, keeping out of `reward.eta_c`.
+    pub fn new(sim: &SimConfig, reward: &RewardConfig) -> Self {
+        Self { sim: sim.clone(), radius: sim.robot_radius.max(reward.eta_c) + MARGIN_M }
+    }
+
+    /// The normalised action that drives at the world-frame velocity `u` from `heading`.
+    fn action_for(&self, u: Vector2<f32>, heading: f32) -> [f32; ACTION_DIM] {
+        let s = &self.sim;
+        let speed = u.norm();
+        let (v, omega) = if speed < 1e-4 {
+            (0.0, 0.0)
+        } else {
+            let err = crate::sim::robot::wrap_angle(u.y.atan2(u.x) - heading);
+            ((speed * err.cos().max(0.0)).clamp(s.v_min, s.v_max), (err / s.dt).clamp(s.omega_min, s.omega_max))
+        };
+        let norm = |x: f32, lo: f32, hi: f32| if hi > lo { (2.0 * (x - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0) } else { 0.0 };
+        [norm(v, s.v_min, s.v_max), norm(omega, s.omega_min, s.omega_max)]
+    }
+}
+
+fn v2(v: Vector2<f32>) -> Vec2 {
+    Vec2::new(v.x, v.y)
+}
+
+impl Controller for Orca {
+    fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]> {
+        let robots = scene.robots();
+        let velocity = |heading: f32, v: f32| {
+            let (s, c) = heading.sin_cos();
+            Vector2::new(c, s) * v
+        };
+        let me = |i: usize| {
+            let r = &robots[i];
+            Agent { position: v2(r.pose.position().coords), velocity: v2(velocity(r.pose.heading, r.last_command.0)), radius: self.radius, avoidance_responsibility: 1.0 }
+        };
+        // Robots that are done stand still and take no part in avoiding.
+        let others: Vec<Agent> = (0..robots.len())
+            .map(|j| Agent { avoidance_responsibility: if robots[j].is_driving() { 1.0 } else { 0.0 }, radius: self.sim.robot_radius, ..me(j) })
+            .collect();
+        let walkers: Vec<Agent> = scene
+            .walkers()
+            .iter()
+            .map(|w| Agent { position: v2(w.position.coords), velocity: v2(w.velocity), radius: w.spec.radius, avoidance_responsibility: if w.spec.sees_robots { 1.0 } else { 0.0 } })
+            .collect();
+        let machines: Vec<Agent> = scene
+            .machines()
+            .iter()
+            .map(|m| Agent { position: v2(m.pose.position().coords), velocity: v2(m.world_velocity()), radius: m.spec.footprint.bounding_radius(), avoidance_responsibility: 0.0 })
+            .collect();
+        let world = orca_obstacles(scene.world());
+        let options = AvoidanceOptions { obstacle_margin: self.radius, time_horizon: TIME_HORIZON_S, obstacle_time_horizon: OBSTACLE_HORIZON_S };
+        (0..robots.len())
+            .map(|i| {
+                let r = &robots[i];
+                if !r.is_driving() {
+                    return [-1.0, 0.0];
+                }
+                let agent = me(i);
+                let neighbours: Vec<Cow<'_, Agent>> = others
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| j != i)
+                    .map(|(_, a)| Cow::Borrowed(a))
+                    .chain(walkers.iter().map(Cow::Borrowed))
+                    .chain(machines.iter().map(Cow::Borrowed))
+                    .collect();
+                let to_goal = r.goal - r.pose.position();
+                let d = to_goal.norm();
+                let preferred = if d < 1e-6 { Vector2::zeros() } else { to_goal * (self.sim.v_max * d.min(1.0) / d) };
+                let obstacles = world.near(&r.pose.position(), self.sim.v_max * OBSTACLE_HORIZON_S + self.radius + 0.5);
+                let u = agent.compute_avoiding_velocity(&neighbours, &obstacles, v2(preferred), self.sim.v_max, self.sim.dt, &options);
+                let u = Vector2::new(u.x, u.y);
+                self.action_for(if u.iter().all(|c| c.is_finite()) { u } else { Vector2::zeros() }, r.pose.heading)
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::robot::Pose;
+    use crate::sim::{Ending, Layout, Spawn};
+    use nalgebra::Point2;
+    use yana_shared::config::RunConfig;
+
+    fn run(layout: Layout, steps: usize) -> Scene {
+        let cfg = RunConfig::default();
+        let mut scene = Scene::new(&cfg, 0).expect("layout");
+        scene.reset_to(layout);
+        let mut orca = Orca::new(&cfg.sim, &cfg.reward);
+        for _ in 0..steps {
+            if scene.episode_over() {
+                break;
+            }
+            let a = orca.drive(&scene);
+            scene.step(&a);
+        }
+        scene
+    }
+
+    #[test]
+    fn orca_drives_a_robot_to_its_goal_and_two_past_each_other() {
+        let spawn = |x: f32, h: f32, gx: f32| Spawn { start: Pose { x, y: 0.0, heading: h }, goal: Point2::new(gx, 0.05) };
+        let lone = run(Layout { room_size: 10.0, obstacles: vec![], robots: vec![spawn(-3.0, 0.0, 3.0)], machinery: vec![], walkers: vec![] }, 500);
+        assert_eq!(lone.stats()[0].ending, Some(Ending::Goal));
+        let pair = run(Layout { room_size: 10.0, obstacles: vec![], robots: vec![spawn(-3.0, 0.0, 3.0), spawn(3.0, std::f32::consts::PI, -3.0)], machinery: vec![], walkers: vec![] }, 500);
+        let endings: Vec<_> = pair.stats().iter().map(|s| s.ending).collect();
+        assert_eq!(endings, vec![Some(Ending::Goal), Some(Ending::Goal)], "head-on, both arrive");
+    }
+
+    #[test]
+    fn the_action_mapping_inverts_the_robot_command() {
+        let cfg = RunConfig::default();
+        let orca = Orca::new(&cfg.sim, &cfg.reward);
+        let a = orca.action_for(Vector2::new(0.25, 0.0), 0.0);
+        let (v, omega) = crate::sim::robot::command_from_action(a, &cfg.sim);
+        assert!((v - 0.25).abs() < 1e-5 && omega.abs() < 1e-5, "{v} {omega}");
+        let a = orca.action_for(Vector2::new(0.0, 0.3), 0.0);
+        let (v, omega) = crate::sim::robot::command_from_action(a, &cfg.sim);
+        assert!(v.abs() < 1e-5 && (omega - cfg.sim.omega_max).abs() < 1e-5, "turns in place toward a velocity at 90°: {v} {omega}");
+    }
+}
