@@ -62,7 +62,7 @@ fn factors(b1: f32, b2: f32, eps: f32, t: u32) -> (f32, f32) {
 
 /// The step over slices, in place, vectorised for this CPU (`yana_shared::simd`; Rust does not
 /// contract `a * b + c` into FMA, so every lane computes exactly what the scalar loop would).
-fn step_in_place(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], lr: f32, (b1, b2): (f32, f32), eps: f32, t: u32) {
+pub(crate) fn step_in_place(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], lr: f32, (b1, b2): (f32, f32), eps: f32, t: u32) {
     let (c, e) = factors(b1, b2, eps, t);
     let (k1, k2) = (1.0 - b1, 1.0 - b2);
     yana_shared::simd::vectorized(|| {

@@ -27,12 +27,12 @@ use std::fs::File;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-use burn::tensor::{Bytes, Device};
+use burn::tensor::Device;
 use yana_shared::config::Td3Config;
 use yana_shared::model::{module_from_bytes, module_to_bytes, NetConfig};
 use yana_shared::run::write_atomic;
 
-use crate::td3::{adam, Slot, Td3};
+use crate::td3::{Networks, Td3};
 
 /// The first 8 bytes of every checkpoint.
 pub const MAGIC: &[u8; 8] = b"YANACKPT";
@@ -141,13 +141,15 @@ fn encode(td3: &Td3, path: &Path) -> Result<Vec<u8>, CheckpointError> {
         let p = path.to_path_buf();
         move |e: burn::store::RecordError| CheckpointError::Record { path: p, part, message: e.to_string() }
     };
+    let nets = td3.networks();
+    let (actor_optim, critic_optim) = td3.optimizers();
     let parts: [Vec<u8>; 6] = [
-        module_to_bytes(&*td3.actor).map_err(record(PARTS[0]))?,
-        module_to_bytes(&*td3.critic).map_err(record(PARTS[1]))?,
-        module_to_bytes(&*td3.target_actor).map_err(record(PARTS[2]))?,
-        module_to_bytes(&*td3.target_critic).map_err(record(PARTS[3]))?,
-        td3.actor_optim.into_bytes().map_err(record(PARTS[4]))?.to_vec(),
-        td3.critic_optim.into_bytes().map_err(record(PARTS[5]))?.to_vec(),
+        module_to_bytes(&nets.actor).map_err(record(PARTS[0]))?,
+        module_to_bytes(&nets.critic).map_err(record(PARTS[1]))?,
+        module_to_bytes(&nets.target_actor).map_err(record(PARTS[2]))?,
+        module_to_bytes(&nets.target_critic).map_err(record(PARTS[3]))?,
+        actor_optim.into_bytes().map_err(record(PARTS[4]))?.to_vec(),
+        critic_optim.into_bytes().map_err(record(PARTS[5]))?.to_vec(),
     ];
     let mut out = Vec::with_capacity(HEADER + parts.iter().map(Vec::len).sum::<usize>() + CHECKSUM);
     out.extend_from_slice(MAGIC);
@@ -238,17 +240,16 @@ pub fn load(path: &Path, cfg: &Td3Config, device: &Device) -> Result<Td3, Checkp
     }
     let record = |part: &'static str| move |e: burn::store::RecordError| CheckpointError::Record { path: p(), part, message: e.to_string() };
 
-    let mut td3 = Td3::new(cfg.clone(), seed, device);
     let net = NetConfig { edge_embedder: cfg.edge_embedder };
-    let plain = td3.device.clone().inner();
-    td3.actor = Slot::new(module_from_bytes(net.init_actor(&td3.device), parts[0]).map_err(record(PARTS[0]))?);
-    td3.critic = Slot::new(module_from_bytes(net.init_critics(&td3.device), parts[1]).map_err(record(PARTS[1]))?);
-    td3.target_actor = Slot::new(module_from_bytes(net.init_actor(&plain), parts[2]).map_err(record(PARTS[2]))?);
-    td3.target_critic = Slot::new(module_from_bytes(net.init_critics(&plain), parts[3]).map_err(record(PARTS[3]))?);
-    td3.actor_optim = adam().from_bytes(Bytes::from_bytes_vec(parts[4].to_vec())).map_err(record(PARTS[4]))?;
-    td3.critic_optim = adam().from_bytes(Bytes::from_bytes_vec(parts[5].to_vec())).map_err(record(PARTS[5]))?;
-    td3.updates = updates;
-    td3.actor_updates = actor_updates;
+    let dev = device.clone().inner().autodiff();
+    let nets = Networks {
+        actor: module_from_bytes(net.init_actor(&dev), parts[0]).map_err(record(PARTS[0]))?,
+        critic: module_from_bytes(net.init_critics(&dev), parts[1]).map_err(record(PARTS[1]))?,
+        target_actor: module_from_bytes(net.init_actor(&dev), parts[2]).map_err(record(PARTS[2]))?,
+        target_critic: module_from_bytes(net.init_critics(&dev), parts[3]).map_err(record(PARTS[3]))?,
+    };
+    let td3 = Td3::from_parts(cfg.clone(), seed, (updates, actor_updates), nets, parts[4], parts[5])
+        .map_err(|(part, e)| CheckpointError::Record { path: p(), part, message: e.to_string() })?;
     if !td3.is_finite() {
         return Err(CheckpointError::NonFinite { path: p() });
     }
@@ -293,11 +294,12 @@ mod tests {
         let obs = b.obs.to_tensors(&dev);
         let a = Tensor::<2>::from_data(burn::tensor::TensorData::new(b.action.clone(), [b.len(), 2]), &dev);
         let v = |t: Tensor<3>| t.into_data().try_to_vec::<f32>().expect("f32");
+        let nets = td3.networks();
         vec![
             td3.act(&obs).into_data().try_to_vec::<f32>().expect("f32"),
-            td3.target_actor.forward(&obs).into_data().try_to_vec::<f32>().expect("f32"),
-            v(td3.critic.valid().forward(&obs, a.clone())),
-            v(td3.target_critic.forward(&obs, a)),
+            nets.target_actor.valid().forward(&obs).into_data().try_to_vec::<f32>().expect("f32"),
+            v(nets.critic.valid().forward(&obs, a.clone())),
+            v(nets.target_critic.valid().forward(&obs, a)),
         ]
     }
 
@@ -368,14 +370,8 @@ mod tests {
         assert!(matches!(try_bytes("extra", &extra), CheckpointError::Corrupt { .. }));
         // A non-finite weight: save refuses it and keeps the good file; a file that holds one
         // (written elsewhere) does not load.
-        struct Poison;
-        impl burn::module::ModuleMapper for Poison {
-            fn map_float<const D: usize>(&mut self, p: burn::module::Param<Tensor<D>>) -> burn::module::Param<Tensor<D>> {
-                p.map(|t| t * f32::NAN)
-            }
-        }
         let mut poisoned = Td3::new(cfg.clone(), 3, &Device::flex());
-        poisoned.target_actor = Slot::new((*poisoned.target_actor).clone().map(&mut Poison));
+        poisoned.target_actor.iter_mut().for_each(|w| *w = f32::NAN);
         let kept = std::fs::read(&good).expect("good file");
         let e = save(&poisoned, &good).err().expect("a non-finite save is refused");
         assert!(matches!(e, CheckpointError::NonFinite { .. }) && e.to_string().contains(&good.display().to_string()), "{e}");

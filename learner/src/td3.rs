@@ -3,20 +3,40 @@
 //! twin target critics, the critic loss, then every `policy_delay` updates the actor loss and
 //! the soft target updates. Pure: no IPC, no clocks; randomness from the seeded [`Rng`].
 //!
+//! The forward and backward passes are the hand-derived ones of [`crate::dense`] over flat
+//! weights, not burn's autodiff; [`crate::reference`] keeps the burn version of this same
+//! update, which the tests hold this one to. burn's modules remain the format of checkpoints
+//! and published weights ([`Td3::actor`], [`Td3::networks`]).
+//!
 //! Learning rates: 1e-3 for both networks (`Td3Config::actor_lr`, `critic_lr`). The paper
 //! names none; the authors' TD3 navigation code uses PyTorch Adam's default, 1e-3, as does
 //! CleanRL's TD3 (3e-4 there for MuJoCo, 1e-3 in the original TD3 code). Adam's ε is PyTorch's
 //! 1e-8 (burn's default is 1e-5).
+//!
+//! # Threads
+//! The passes that do not depend on each other run side by side through [`rayon::join`]: the
+//! TD target beside the online critics' forward passes, the two critics' backward passes and
+//! Adam steps, the two halves of the batch through the actor loss, the target critic's soft
+//! update beside the actor's step. With [`Td3::run_sequentially`] they run one after the
+//! other on the calling thread: each pass writes only its own buffers, so both orders give
+//! the same results, bit for bit (`sequential_and_parallel_updates_are_bit_identical`).
 
-use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
-use burn::optim::{GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::module::Module;
+use burn::optim::ModuleOptimizer;
+use burn::tensor::{Device, Tensor};
 use yana_shared::config::Td3Config;
 use yana_shared::model::{Actor, NetConfig, Obs, TwinCritic};
 use yana_shared::rng::Rng;
 use yana_shared::ACTION_DIM;
 
 use crate::batch::EgoBatch;
+use crate::dense::actor::{self, ActorActs, ActorScratch};
+use crate::dense::critic::{self, CriticActs, CriticScratch};
+use crate::dense::elementwise::{add_assign, soft_update};
+use crate::dense::encoder::sized;
+use crate::dense::layout::{ActorLayout, CriticLayout};
+use crate::dense::moments::{self, adam_step, Moments, MomentsError};
+use crate::dense::ObsView;
 
 /// What one update measured.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,52 +73,141 @@ pub enum Td3Error {
     },
 }
 
-/// TD3's networks, optimizers and counters.
+/// The four networks as burn modules: what checkpoints store.
+#[derive(Clone, Debug)]
+pub struct Networks {
+    /// The online actor.
+    pub actor: Actor,
+    /// The online twin critics.
+    pub critic: TwinCritic,
+    /// The target actor.
+    pub target_actor: Actor,
+    /// The target twin critics.
+    pub target_critic: TwinCritic,
+}
+
+/// TD3's networks (flat weights), optimizers and counters.
 pub struct Td3 {
     pub(crate) cfg: Td3Config,
     pub(crate) seed: u64,
-    pub(crate) device: Device,
-    pub(crate) actor: Slot<Actor>,
-    pub(crate) critic: Slot<TwinCritic>,
-    /// Target networks live on the plain (non-autodiff) device: nothing differentiates them.
-    pub(crate) target_actor: Slot<Actor>,
-    pub(crate) target_critic: Slot<TwinCritic>,
-    pub(crate) actor_optim: ModuleOptimizer,
-    pub(crate) critic_optim: ModuleOptimizer,
+    actor_layout: ActorLayout,
+    critic_layout: CriticLayout,
+    /// Online and target weights; the twin critics as `[critic 0 | critic 1]`.
+    pub(crate) actor: Vec<f32>,
+    pub(crate) critic: Vec<f32>,
+    pub(crate) target_actor: Vec<f32>,
+    pub(crate) target_critic: Vec<f32>,
+    actor_adam: Moments,
+    critic_adam: Moments,
+    /// burn modules (on the autodiff device, where burn's optimizers step) whose parameter ids
+    /// and structure the flat weights are saved under; their values are stale.
+    ids: Networks,
+    ws: Workspace,
+    sequential: bool,
     /// Critic updates done.
     pub(crate) updates: u64,
     /// Actor (and target) updates done.
     pub(crate) actor_updates: u64,
 }
 
-/// Adam as PyTorch's defaults (β = (0.9, 0.999), ε = 1e-8), fused into one pass per tensor
-/// (`crate::adam`; the same arithmetic and state record as burn's `AdamConfig` would give).
-pub(crate) fn adam() -> ModuleOptimizer {
-    ModuleOptimizer::from(crate::adam::FusedAdam::default())
+/// Activations, gradients and scratch of every pass, kept from update to update.
+#[derive(Default)]
+struct Workspace {
+    /// Target actor, smoothed target actions, twin target critics, TD target.
+    target_actor: ActorActs,
+    next_action: Vec<f32>,
+    target_critics: [CriticActs; 2],
+    y: Vec<f32>,
+    /// The online critics' passes.
+    critics: [CriticPass; 2],
+    critic_grad: Vec<f32>,
+    /// The actor loss, half the batch each.
+    actor: [ActorPass; 2],
+}
+
+#[derive(Default)]
+struct CriticPass {
+    acts: CriticActs,
+    dq: Vec<f32>,
+    scratch: CriticScratch,
+}
+
+#[derive(Default)]
+struct ActorPass {
+    acts: ActorActs,
+    action: Vec<f32>,
+    q1: CriticActs,
+    dq: Vec<f32>,
+    da: Vec<f32>,
+    dpre: Vec<f32>,
+    grad: Vec<f32>,
+    scratch: ActorScratch,
+    critic_scratch: CriticScratch,
+}
+
+/// Runs two closures side by side (rayon) or one after the other.
+#[derive(Clone, Copy)]
+struct Join(bool);
+
+impl Join {
+    fn join<RA: Send, RB: Send>(self, a: impl FnOnce() -> RA + Send, b: impl FnOnce() -> RB + Send) -> (RA, RB) {
+        if self.0 { rayon::join(a, b) } else { (a(), b()) }
+    }
+}
+
+fn all_finite(v: &[f32]) -> bool {
+    v.iter().all(|x| x.is_finite())
 }
 
 impl Td3 {
-    /// Fresh networks (targets equal to the online networks) seeded by `seed`, on the
-    /// autodiff version of `device` (pass `Device::flex()`).
+    /// Fresh networks (targets equal to the online networks) seeded by `seed`, initialised
+    /// on `device` (pass `Device::flex()`) exactly as burn's modules initialise them.
     pub fn new(cfg: Td3Config, seed: u64, device: &Device) -> Self {
         let device = device.clone().inner().autodiff();
         device.seed(seed);
         let net = NetConfig { edge_embedder: cfg.edge_embedder };
         let actor = net.init_actor(&device);
         let critic = net.init_critics(&device);
+        let nets = Networks { target_actor: actor.clone(), target_critic: critic.clone(), actor, critic };
+        Self::from_networks(cfg, seed, nets, [Moments::zeros(0), Moments::zeros(0)])
+    }
+
+    /// A `Td3` holding `nets` and Adam `moments` (actor, critic); zero-length moments mean
+    /// none yet.
+    fn from_networks(cfg: Td3Config, seed: u64, nets: Networks, moments: [Moments; 2]) -> Self {
+        let net = NetConfig { edge_embedder: cfg.edge_embedder };
+        let (al, cl) = (ActorLayout::new(net), CriticLayout::new(net));
+        let [mut actor_adam, mut critic_adam] = moments;
+        if actor_adam.m.is_empty() {
+            actor_adam = Moments::zeros(al.len);
+        }
+        if critic_adam.m.is_empty() {
+            critic_adam = Moments::zeros(2 * cl.len);
+        }
         Self {
-            target_actor: Slot::new(actor.valid()),
-            target_critic: Slot::new(critic.valid()),
-            actor: Slot::new(actor),
-            critic: Slot::new(critic),
-            actor_optim: adam(),
-            critic_optim: adam(),
+            actor: al.read(&nets.actor),
+            critic: cl.read_twin(&nets.critic),
+            target_actor: al.read(&nets.target_actor),
+            target_critic: cl.read_twin(&nets.target_critic),
+            actor_layout: al,
+            critic_layout: cl,
+            actor_adam,
+            critic_adam,
+            ids: nets,
+            ws: Workspace::default(),
+            sequential: false,
             cfg,
             seed,
-            device,
             updates: 0,
             actor_updates: 0,
         }
+    }
+
+    /// Runs the update's independent passes one after the other on the calling thread
+    /// (`true`) or side by side through rayon (`false`, the default). Both give the same
+    /// results, bit for bit.
+    pub fn run_sequentially(&mut self, sequential: bool) {
+        self.sequential = sequential;
     }
 
     /// One TD3 step on a batch of ego samples: a critic update, and on every
@@ -108,95 +217,144 @@ impl Td3 {
         if batch.is_empty() {
             return Err(Td3Error::EmptyBatch { update });
         }
-        let cfg = &self.cfg;
-        let b = batch.len();
-        let plain = self.device.clone().inner();
-        let column = |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [b, 1]), &plain);
-        let (target_actor, target_critic, critic) = (&*self.target_actor, &*self.target_critic, &*self.critic);
+        let (cfg, seed, b) = (&self.cfg, self.seed, batch.len());
+        let (al, cl) = (&self.actor_layout, &self.critic_layout);
+        let (obs, next_obs) = (ObsView::of(&batch.obs), ObsView::of(&batch.next_obs));
+        let actor_turn = update.is_multiple_of(u64::from(cfg.policy_delay));
+        let par = Join(!self.sequential);
+        let ws = &mut self.ws;
+        // The two halves of the batch the actor loss is computed on, one per thread.
+        let halves = [0..b.div_ceil(2), b.div_ceil(2)..b];
 
-        // The TD target needs only the target networks and the online critic's forward needs
-        // only the online critic, so the two run side by side on two rayon threads (with one
-        // thread, one after the other). Neither reads what the other writes.
-        let target = || {
+        // The TD target needs only the target networks, the online critics' forward passes only
+        // the online critics, and the actor's forward pass only the actor: all run side by side.
+        let (target_actor, target_critic) = (&self.target_actor, &self.target_critic);
+        let (critic_w, actor_w) = (&self.critic, &self.actor);
+        let td_target = || {
             // Target policy smoothing: a' = clip(π_targ(s') + clip(ε, ±c), −1, 1), ε ~ N(0, σ²).
             // The noise of update i comes from stream i of the seed, so a resumed run draws the same.
-            let next_obs = batch.next_obs.to_tensors(&plain);
-            let mut rng = Rng::stream(self.seed, update);
-            let noise: Vec<f32> = (0..b * ACTION_DIM)
-                .map(|_| (rng.normal() * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip))
-                .collect();
-            let noise = Tensor::<2>::from_data(TensorData::new(noise, [b, ACTION_DIM]), &plain);
-            let next_action = (target_actor.forward(&next_obs) + noise).clamp(-1.0, 1.0);
-
+            actor::forward(target_actor, al, next_obs, &mut ws.target_actor);
+            let mut rng = Rng::stream(seed, update);
+            let next_action = sized(&mut ws.next_action, b * ACTION_DIM);
+            for (a, pre) in next_action.iter_mut().zip(&ws.target_actor.pre) {
+                let noise = (rng.normal() * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip);
+                *a = (pre.tanh() + noise).clamp(-1.0, 1.0);
+            }
             // y = r + γ (1 − τ) min(Q1_targ, Q2_targ)(s', a').
-            let q_next = target_critic.forward(&next_obs, next_action); // [2, B, 1]
-            let q_next: Tensor<2> = q_next.min_dim(0).reshape([b, 1]);
-            let not_done = column(&batch.terminal).neg() + 1.0;
-            column(&batch.reward) + not_done * q_next * cfg.gamma
+            let (t0, t1) = target_critic.split_at(cl.len);
+            let [q0, q1] = &mut ws.target_critics;
+            let next_action = &*next_action;
+            par.join(|| critic::forward(t0, cl, next_obs, next_action, q0), || critic::forward(t1, cl, next_obs, next_action, q1));
+            let y = sized(&mut ws.y, b);
+            for (i, y) in y.iter_mut().enumerate() {
+                let q_next = q0.q[i].min(q1.q[i]);
+                *y = batch.reward[i] + (1.0 - batch.terminal[i]) * q_next * cfg.gamma;
+            }
         };
         let online = || {
-            let obs = batch.obs.to_tensors(&self.device);
-            let actions = Tensor::<2>::from_data(TensorData::new(batch.action.clone(), [b, ACTION_DIM]), &self.device);
-            let q = critic.forward(&obs, actions); // [2, B, 1]
-            (obs, q)
-        };
-        let (y, (obs, q)) = rayon::join(target, online);
-        let y: Tensor<3> = Tensor::from_inner(y).unsqueeze(); // [1, B, 1]
-
-        // Critic loss: MSE(Q1, y) + MSE(Q2, y), both critics in one stacked pass.
-        let q_mean = q.clone().inner().mean().into_scalar::<f32>();
-        let critic_loss = (q - y).square().mean() * 2.0;
-        let critic_loss_value = critic_loss.clone().inner().into_scalar::<f32>();
-        if !(critic_loss_value.is_finite() && q_mean.is_finite()) {
-            return Err(Td3Error::NonFinite { update, what: "critic loss", value: critic_loss_value });
-        }
-        // The critic's backward pass and Adam step. On the updates that train the actor, the
-        // actor's forward pass runs beside it: it reads only the actor, which this step does
-        // not touch (the loss through the critic comes after, with the stepped critic).
-        let actor_turn = update.is_multiple_of(u64::from(cfg.policy_delay));
-        let (critic, critic_optim, actor) = (&mut self.critic, &mut self.critic_optim, &*self.actor);
-        let critic_step = || {
-            let grads = GradientsParams::from_grads(critic_loss.backward(), &**critic);
-            critic.apply(|c| critic_optim.step(cfg.critic_lr, c, grads));
-        };
-        let ((), pre) = rayon::join(critic_step, || actor_turn.then(|| actor.forward_preactivation(&obs)));
-        self.updates += 1;
-
-        let mut actor_loss_value = None;
-        if let Some(pre) = pre {
-            // Actor loss: −mean Q1(s, π(s)). The critic is frozen for this backward pass, so
-            // no gradient of its weights is computed, only the one through it to the action.
-            let (actor, critic) = (&*self.actor, &*self.critic);
-            let actor_step = || {
-                let frozen = critic.clone().no_grad();
-                let mut actor_loss = -frozen.forward_one(&obs, pre.clone().tanh(), 0).mean();
-                if cfg.preactivation_l2 > 0.0 {
-                    // Keeps the tanh out of saturation, where no gradient could bring it back.
-                    actor_loss = actor_loss + pre.square().mean() * cfg.preactivation_l2;
+            let (c0, c1) = critic_w.split_at(cl.len);
+            let [p0, p1] = &mut ws.critics;
+            let [h0, h1] = &mut ws.actor;
+            let critics = || par.join(|| critic::forward(c0, cl, obs, &batch.action, &mut p0.acts), || critic::forward(c1, cl, obs, &batch.action, &mut p1.acts));
+            let actor = || {
+                if actor_turn {
+                    let (r0, r1) = (obs.rows(halves[0].clone()), obs.rows(halves[1].clone()));
+                    par.join(|| actor::forward(actor_w, al, r0, &mut h0.acts), || actor::forward(actor_w, al, r1, &mut h1.acts));
                 }
-                let value = actor_loss.clone().inner().into_scalar::<f32>();
-                if !value.is_finite() {
-                    return Err(Td3Error::NonFinite { update, what: "actor loss", value });
-                }
-                Ok((value, GradientsParams::from_grads(actor_loss.backward(), actor)))
             };
-            // Soft updates: θ_targ ← τ θ + (1 − τ) θ_targ. The critic has already stepped, so its
-            // target moves beside the actor's backward pass (on a second rayon thread), and is
-            // kept only if the actor step is taken.
-            let tau = f64::from(cfg.tau);
-            let target_critic = &*self.target_critic;
-            let (actor_result, moved_target_critic) =
-                rayon::join(actor_step, || soft_update(target_critic.clone(), critic, tau));
-            let (value, grads) = actor_result?;
-            let optim = &mut self.actor_optim;
-            self.actor.apply(|actor| optim.step(cfg.actor_lr, actor, grads));
-            self.actor_updates += 1;
-            actor_loss_value = Some(value);
-            let actor = &*self.actor;
-            self.target_actor.apply(|t| soft_update(t, actor, tau));
-            self.target_critic = Slot::new(moved_target_critic);
+            par.join(critics, actor);
+        };
+        par.join(td_target, online);
+
+        // Critic loss: MSE(Q1, y) + MSE(Q2, y), and its gradient 2 (Q − y) / B for each critic.
+        let y = &ws.y[..b];
+        let (mut sq, mut q_sum) = (0.0f64, 0.0f64);
+        for pass in &mut ws.critics {
+            let dq = sized(&mut pass.dq, b);
+            for ((dq, &q), &y) in dq.iter_mut().zip(&pass.acts.q).zip(y) {
+                sq += f64::from((q - y) * (q - y));
+                q_sum += f64::from(q);
+                *dq = 2.0 * (q - y) / b as f32;
+            }
         }
-        Ok(UpdateStats { critic_loss: critic_loss_value, actor_loss: actor_loss_value, q_mean, samples: b })
+        let (critic_loss, q_mean) = ((sq / b as f64) as f32, (q_sum / (2 * b) as f64) as f32);
+        if !(critic_loss.is_finite() && q_mean.is_finite()) {
+            return Err(Td3Error::NonFinite { update, what: "critic loss", value: critic_loss });
+        }
+
+        // The critics' backward passes and Adam steps, each critic on its own half of the
+        // buffers.
+        let t = self.critic_adam.steps + 1;
+        {
+            let n = cl.len;
+            let grad = sized(&mut ws.critic_grad, 2 * n);
+            let (p0, p1) = self.critic.split_at_mut(n);
+            let (g0, g1) = grad.split_at_mut(n);
+            let (m0, m1) = self.critic_adam.m.split_at_mut(n);
+            let (v0, v1) = self.critic_adam.v.split_at_mut(n);
+            let [c0, c1] = &mut ws.critics;
+            let lr = cfg.critic_lr;
+            let step = |p: &mut [f32], g: &mut [f32], m: &mut [f32], v: &mut [f32], pass: &mut CriticPass| {
+                critic::backward(p, cl, obs, &batch.action, &pass.acts, &pass.dq, g, &mut pass.scratch);
+                adam_step(p, g, m, v, lr, t);
+            };
+            par.join(|| step(p0, g0, m0, v0, c0), || step(p1, g1, m1, v1, c1));
+        }
+        self.critic_adam.steps = t;
+        self.updates += 1;
+        if !actor_turn {
+            return Ok(UpdateStats { critic_loss, actor_loss: None, q_mean, samples: b });
+        }
+
+        // Actor loss: −mean Q1(s, π(s)) through the stepped critic 1, frozen (only the gradient
+        // to the action is computed), on half the batch per thread.
+        let (q1_w, actor_w) = (&self.critic[..cl.len], &self.actor);
+        let q1 = |pass: &mut ActorPass, rows: ObsView<'_>| {
+            let n = rows.n;
+            let action = sized(&mut pass.action, n * ACTION_DIM);
+            for (a, pre) in action.iter_mut().zip(&pass.acts.pre) {
+                *a = pre.tanh();
+            }
+            critic::forward(q1_w, cl, rows, action, &mut pass.q1);
+        };
+        let [h0, h1] = &mut ws.actor;
+        let (r0, r1) = (obs.rows(halves[0].clone()), obs.rows(halves[1].clone()));
+        par.join(|| q1(h0, r0), || q1(h1, r1));
+        let q1_sum: f64 = h0.q1.q.iter().chain(&h1.q1.q).map(|&q| f64::from(q)).sum();
+        let pre_sq: f64 = h0.acts.pre.iter().chain(&h1.acts.pre).map(|&p| f64::from(p * p)).sum();
+        // Keeps the tanh out of saturation, where no gradient could bring it back.
+        let l2 = cfg.preactivation_l2;
+        let actor_loss = (-q1_sum / b as f64 + f64::from(l2) * pre_sq / (b * ACTION_DIM) as f64) as f32;
+        if !actor_loss.is_finite() {
+            return Err(Td3Error::NonFinite { update, what: "actor loss", value: actor_loss });
+        }
+
+        // The actor's backward pass (each half into its own gradient, then summed) and Adam
+        // step; beside it the target critic's soft update, θ_targ ← τ θ + (1 − τ) θ_targ.
+        let backward = |pass: &mut ActorPass, rows: ObsView<'_>| {
+            let n = rows.n;
+            let dq = sized(&mut pass.dq, n);
+            dq.fill(-1.0 / b as f32);
+            let da = sized(&mut pass.da, n * ACTION_DIM);
+            critic::action_grad(q1_w, cl, &pass.q1, dq, da, &mut pass.critic_scratch);
+            let dpre = sized(&mut pass.dpre, n * ACTION_DIM);
+            for (((d, &da), &a), &pre) in dpre.iter_mut().zip(&*da).zip(&pass.action).zip(&pass.acts.pre) {
+                *d = da * (1.0 - a * a) + l2 * pre / b as f32;
+            }
+            let grad = sized(&mut pass.grad, al.len);
+            actor::backward(actor_w, al, rows, &pass.acts, dpre, grad, &mut pass.scratch);
+        };
+        let tau = cfg.tau;
+        let (critic_w, target_critic) = (&self.critic, &mut self.target_critic);
+        par.join(|| par.join(|| backward(h0, r0), || backward(h1, r1)), || soft_update(target_critic, critic_w, tau));
+        let [h0, h1] = &mut ws.actor;
+        add_assign(&mut h0.grad, &h1.grad);
+        let t = self.actor_adam.steps + 1;
+        adam_step(&mut self.actor, &h0.grad, &mut self.actor_adam.m, &mut self.actor_adam.v, cfg.actor_lr, t);
+        self.actor_adam.steps = t;
+        soft_update(&mut self.target_actor, &self.actor, tau);
+        self.actor_updates += 1;
+        Ok(UpdateStats { critic_loss, actor_loss: Some(actor_loss), q_mean, samples: b })
     }
 
     /// Critic updates done.
@@ -214,233 +372,76 @@ impl Td3 {
         &self.cfg
     }
 
-    /// The online actor (on the autodiff device).
-    pub fn actor(&self) -> &Actor {
-        &self.actor
+    /// The online actor as a burn module (plain device).
+    pub fn actor(&self) -> Actor {
+        self.actor_layout.write(self.ids.actor.clone(), &self.actor).valid()
     }
 
-    /// The online twin critics (on the autodiff device).
-    pub fn critic(&self) -> &TwinCritic {
-        &self.critic
+    /// The online twin critics as a burn module (plain device).
+    pub fn critic(&self) -> TwinCritic {
+        self.critic_layout.write_twin(self.ids.critic.clone(), &self.critic).valid()
+    }
+
+    /// All four networks as burn modules (autodiff device), under the parameter ids they were
+    /// created or loaded with.
+    pub fn networks(&self) -> Networks {
+        Networks {
+            actor: self.actor_layout.write(self.ids.actor.clone(), &self.actor),
+            critic: self.critic_layout.write_twin(self.ids.critic.clone(), &self.critic),
+            target_actor: self.actor_layout.write(self.ids.target_actor.clone(), &self.target_actor),
+            target_critic: self.critic_layout.write_twin(self.ids.target_critic.clone(), &self.target_critic),
+        }
+    }
+
+    /// Both optimizers as burn's `ModuleOptimizer`s (actor, critic), keyed by the online
+    /// networks' parameter ids: what checkpoints store.
+    pub fn optimizers(&self) -> (ModuleOptimizer, ModuleOptimizer) {
+        let (al, cl) = (&self.actor_layout, &self.critic_layout);
+        let a = &self.actor_adam;
+        let actor = moments::to_optimizer(&al.write(self.ids.actor.clone(), &a.m), al.write(self.ids.actor.clone(), &a.v), a.steps);
+        let c = &self.critic_adam;
+        let critic = moments::to_optimizer(&cl.write_twin(self.ids.critic.clone(), &c.m), cl.write_twin(self.ids.critic.clone(), &c.v), c.steps);
+        (actor, critic)
+    }
+
+    /// A `Td3` holding `nets` (on the autodiff device) and the optimizer records `actor_optim` and `critic_optim`
+    /// (`ModuleOptimizer::into_bytes` of optimizers keyed by `nets`' online parameter ids),
+    /// with these counters: what a checkpoint restores.
+    pub fn from_parts(cfg: Td3Config, seed: u64, (updates, actor_updates): (u64, u64), nets: Networks, actor_optim: &[u8], critic_optim: &[u8]) -> Result<Self, (&'static str, MomentsError)> {
+        let net = NetConfig { edge_embedder: cfg.edge_embedder };
+        let (al, cl) = (ActorLayout::new(net), CriticLayout::new(net));
+        let (m, v, steps) = moments::from_optimizer_bytes(actor_optim, &nets.actor).map_err(|e| ("actor optimizer", e))?;
+        let actor_adam = Moments { m: al.read(&m), v: al.read(&v), steps };
+        let (m, v, steps) = moments::from_optimizer_bytes(critic_optim, &nets.critic).map_err(|e| ("critic optimizer", e))?;
+        let critic_adam = Moments { m: cl.read_twin(&m), v: cl.read_twin(&v), steps };
+        let mut td3 = Self::from_networks(cfg, seed, nets, [actor_adam, critic_adam]);
+        (td3.updates, td3.actor_updates) = (updates, actor_updates);
+        Ok(td3)
     }
 
     /// The online actor's weights as burnpack bytes, for broadcasting to actor processes:
     /// `NetConfig::init_actor(&Device::flex()).load_bytes(&bytes)` rebuilds it there.
     pub fn actor_weights_bytes(&self) -> Result<Vec<u8>, burn::store::RecordError> {
-        self.actor.to_bytes()
+        self.actor().to_bytes()
     }
 
     /// Whether every weight of the online actor is finite: checked before each broadcast, so
     /// that no actor ever receives NaN or infinite weights.
     pub fn actor_is_finite(&self) -> bool {
-        all_finite(&*self.actor)
+        all_finite(&self.actor)
     }
 
     /// Whether every weight of all four networks is finite: checked before each checkpoint,
     /// so that a good checkpoint is never replaced by a diverged one.
     pub fn is_finite(&self) -> bool {
-        all_finite(&*self.actor) && all_finite(&*self.critic) && all_finite(&*self.target_actor) && all_finite(&*self.target_critic)
+        [&self.actor, &self.critic, &self.target_actor, &self.target_critic].iter().all(|w| all_finite(w))
     }
 
-    /// The online actor's actions for a batch, without autodiff.
+    /// The online actor's actions for a batch.
     pub fn act(&self, obs: &Obs) -> Tensor<2> {
-        self.actor.valid().forward(obs)
+        self.actor().forward(obs)
     }
-}
-
-fn all_finite<M: Module>(m: &M) -> bool {
-    struct Finite(bool);
-    impl ModuleVisitor for Finite {
-        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-            if self.0 {
-                self.0 = param.val().into_data().iter::<f32>().all(f32::is_finite);
-            }
-        }
-    }
-    let mut v = Finite(true);
-    m.visit(&mut v);
-    v.0
-}
-
-/// A module the optimizer can consume and give back without a clone: holding the only
-/// reference lets the backend update weight buffers in place.
-pub(crate) struct Slot<M>(Option<M>);
-
-impl<M> Slot<M> {
-    pub(crate) fn new(m: M) -> Self {
-        Self(Some(m))
-    }
-
-    /// Replaces the module by `f(module)`.
-    pub(crate) fn apply(&mut self, f: impl FnOnce(M) -> M) {
-        let m = self.0.take().expect("a slot is refilled before anyone reads it");
-        self.0 = Some(f(m));
-    }
-}
-
-impl<M> std::ops::Deref for Slot<M> {
-    type Target = M;
-    fn deref(&self) -> &M {
-        self.0.as_ref().expect("a slot is refilled before anyone reads it")
-    }
-}
-
-/// Collects a module's float parameters, flattened, in traversal order, without autodiff.
-struct Collect(Vec<Tensor<1>>);
-
-impl ModuleVisitor for Collect {
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        self.0.push(param.val().inner().flatten(0, D - 1));
-    }
-}
-
-/// Moves each float parameter a fraction `tau` towards the collected online values.
-struct Lerp {
-    online: std::vec::IntoIter<Tensor<1>>,
-    tau: f64,
-}
-
-impl ModuleMapper for Lerp {
-    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
-        let online = self.online.next().expect("target and online networks have the same parameters");
-        let tau = self.tau;
-        param.map(|t| {
-            let shape = t.shape();
-            t.clone() + (online.reshape(shape) - t) * tau
-        })
-    }
-}
-
-/// `target ← target + τ (online − target)` for every parameter: TD3's soft update.
-pub fn soft_update<M: Module>(target: M, online: &M, tau: f64) -> M {
-    let mut c = Collect(Vec::new());
-    online.visit(&mut c);
-    target.map(&mut Lerp { online: c.0.into_iter(), tau })
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use yana_shared::model::ObsBatch;
-    use yana_shared::{EDGE_DIM, NODE_DIM};
-
-    fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-        t.inner().into_data().try_to_vec::<f32>().expect("f32 tensor")
-    }
-
-    /// The best action of the one-step task: a smooth function of the node features.
-    fn best_action(node: &[f32; NODE_DIM]) -> [f32; 2] {
-        [0.6 * node[0], 0.5 * node[1] - 0.3 * node[2]]
-    }
-
-    /// `n` samples of a one-step task (τ = 1) with reward −|a − a*(s)|², a uniform.
-    fn one_step_batch(rng: &mut Rng, n: usize) -> EgoBatch {
-        let mut nodes = Vec::with_capacity(n);
-        let mut edges = Vec::with_capacity(n);
-        let mut b = EgoBatch { scenes: n, ..Default::default() };
-        for _ in 0..n {
-            let node: [f32; NODE_DIM] = std::array::from_fn(|_| rng.range(-1.0, 1.0));
-            let k = rng.below(3);
-            let e: Vec<[f32; EDGE_DIM]> = (0..k).map(|_| std::array::from_fn(|_| rng.range(-1.0, 1.0))).collect();
-            let a = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
-            let best = best_action(&node);
-            b.action.extend_from_slice(&a);
-            b.reward.push(-((a[0] - best[0]).powi(2) + (a[1] - best[1]).powi(2)));
-            b.terminal.push(1.0);
-            nodes.push(node);
-            edges.push(e);
-        }
-        b.obs = ObsBatch::pack(nodes.iter().zip(&edges).map(|(n, e)| (n, e.as_slice())));
-        b.next_obs = b.obs.clone();
-        b
-    }
-
-    /// Mean |π(s) − a*(s)| and mean (Q(s, a) − r)² over both critics on `batch`.
-    fn errors(td3: &Td3, batch: &EgoBatch) -> (f32, f32) {
-        let plain = Device::flex();
-        let obs = batch.obs.to_tensors(&plain);
-        let a = values(td3.act(&obs));
-        let mut act_err = 0.0;
-        for (i, node) in batch.obs.node.chunks(NODE_DIM).enumerate() {
-            let best = best_action(node.try_into().expect("25 values"));
-            act_err += (a[2 * i] - best[0]).abs() + (a[2 * i + 1] - best[1]).abs();
-        }
-        let n = batch.len();
-        let actions = Tensor::<2>::from_data(TensorData::new(batch.action.clone(), [n, 2]), &plain);
-        let q = values(td3.critic.valid().forward(&obs, actions));
-        let q_err: f32 = q.iter().enumerate().map(|(i, q)| (q - batch.reward[i % n]).powi(2)).sum();
-        (act_err / (2 * n) as f32, q_err / (2 * n) as f32)
-    }
-
-    /// A one-step task with a known answer. Stated tolerance: after 1,500 updates the actor's
-    /// mean absolute error to a*(s) on held-out states is below 0.1 (actions span [−1, 1]),
-    /// and the critics' mean squared value error has fallen by at least 10×.
-    #[test]
-    fn learns_a_one_step_task_with_a_known_best_action() {
-        let mut rng = Rng::new(11);
-        let held_out = one_step_batch(&mut rng, 400);
-        let mut td3 = Td3::new(Td3Config::default(), 3, &Device::flex());
-        let (act0, q0) = errors(&td3, &held_out);
-        for _ in 0..1_500 {
-            td3.update(&one_step_batch(&mut rng, 128)).expect("finite update");
-        }
-        let (act, q) = errors(&td3, &held_out);
-        eprintln!("actor |a - a*|: {act0:.3} -> {act:.3}; critic (Q - r)^2: {q0:.4} -> {q:.4}");
-        assert!(act < 0.1, "actor error {act0} -> {act}");
-        assert!(q < q0 / 10.0, "critic error {q0} -> {q}");
-        assert_eq!((td3.updates(), td3.actor_updates()), (1_500, 750));
-    }
-
-    #[test]
-    fn soft_update_moves_each_weight_tau_of_the_way() {
-        let dev = Device::flex();
-        let net = NetConfig { edge_embedder: true };
-        dev.seed(1);
-        let (target, online) = (net.init_actor(&dev), net.init_actor(&dev));
-        let (t0, o0) = (values(target.hidden.weight.val()), values(online.hidden.weight.val()));
-        let moved = soft_update(target, &online, 0.25);
-        let t1 = values(moved.hidden.weight.val());
-        for ((t0, o0), t1) in t0.iter().zip(&o0).zip(&t1) {
-            assert!((t1 - (0.75 * t0 + 0.25 * o0)).abs() < 1e-7);
-        }
-        let critics = (net.init_critics(&dev), net.init_critics(&dev));
-        let (c0, d0) = (values(critics.0.state.weight.val()), values(critics.1.state.weight.val()));
-        let moved = soft_update(critics.0, &critics.1, 1.0);
-        let moved = values(moved.state.weight.val());
-        assert!(moved.iter().zip(&d0).all(|(m, d)| (m - d).abs() < 1e-7), "τ = 1 copies");
-        assert_ne!(c0, d0);
-    }
-
-    #[test]
-    fn targets_follow_by_tau_only_on_policy_delay_steps() {
-        let mut rng = Rng::new(5);
-        let mut td3 = Td3::new(Td3Config::default(), 9, &Device::flex());
-        let w = |td3: &Td3| (values(td3.actor.out.weight.val()), values(td3.target_actor.out.weight.val()));
-        let (a0, t0) = w(&td3);
-        assert_eq!(a0, t0);
-        let batch = one_step_batch(&mut rng, 32);
-        let s = td3.update(&batch).expect("update 0");
-        assert!(s.actor_loss.is_some(), "update 0 trains the actor (0 % 2 == 0)");
-        let (a1, t1) = w(&td3);
-        for ((t0, a1), t1) in t0.iter().zip(&a1).zip(&t1) {
-            assert!((t1 - (0.995 * t0 + 0.005 * a1)).abs() < 1e-7);
-        }
-        let s = td3.update(&batch).expect("update 1");
-        assert!(s.actor_loss.is_none());
-        assert_eq!(w(&td3), (a1, t1), "a critic-only update leaves actor and targets alone");
-    }
-
-    #[test]
-    fn non_finite_losses_are_refused_without_applying_the_step() {
-        let mut rng = Rng::new(6);
-        let mut td3 = Td3::new(Td3Config::default(), 1, &Device::flex());
-        let mut batch = one_step_batch(&mut rng, 16);
-        batch.reward[3] = f32::NAN;
-        let before = values(td3.critic.out.weight.val());
-        let err = td3.update(&batch).expect_err("NaN reward");
-        assert!(matches!(err, Td3Error::NonFinite { update: 0, what: "critic loss", .. }), "{err}");
-        assert_eq!(values(td3.critic.out.weight.val()), before);
-        assert_eq!(td3.updates(), 0);
-        assert!(matches!(td3.update(&EgoBatch::default()), Err(Td3Error::EmptyBatch { .. })));
-    }
-}
+mod tests;

@@ -86,6 +86,19 @@ fn celu_value(x: f32) -> f32 {
     if x > 0.0 { x } else { e }
 }
 
+/// CELU of one value: the loop body of [`celu_in_place`], for fused loops elsewhere (the
+/// learner's bias + CELU epilogues). Call it inside a `crate::simd::vectorized` body.
+#[inline(always)]
+pub fn celu_scalar(x: f32) -> f32 {
+    celu_value(x)
+}
+
+/// `CELU'(x)` from the output `y = CELU(x)`: 1 where `y > 0`, else `y + 1` (= `exp(x)`).
+#[inline(always)]
+pub fn celu_derivative_from_output(y: f32) -> f32 {
+    if y > 0.0 { 1.0 } else { y + 1.0 }
+}
+
 /// CELU over a slice, in place, vectorised for this CPU (`crate::simd`).
 pub fn celu_in_place(v: &mut [f32]) {
     vectorized(|| {
@@ -99,8 +112,7 @@ pub fn celu_in_place(v: &mut [f32]) {
 pub fn celu_backward_in_place(y: &[f32], grad: &mut [f32]) {
     vectorized(|| {
         for (g, &y) in grad.iter_mut().zip(y) {
-            let d = if y > 0.0 { 1.0 } else { y + 1.0 };
-            *g *= d;
+            *g *= celu_derivative_from_output(y);
         }
     })
 }
