@@ -1,8 +1,12 @@
 //! Measurements of the TD3 update, shared by `cargo bench -p yana-learner` and
 //! `launcher bench`: updates/s and ego samples/s at a batch, the achieved GFLOP/s, and beside
-//! it burn's own matrix-product rate on the same machine in the same run.
+//! it burn's own matrix-product rate on the same machine in the same run; the hand-derived
+//! update ([`crate::td3`]) beside the burn autodiff one it replaced ([`crate::reference`]),
+//! interleaved, on a thread pool of a chosen size ([`compare_paths`], [`learner_rows`]).
 
-use crate::batch;
+use crate::batch::{self, EgoBatch};
+use crate::dense::gemm::{matmul, MatMut, MatRef, Write};
+use crate::reference::BurnTd3;
 use crate::replay::Replay;
 use crate::td3::Td3;
 use burn::tensor::{Device, Distribution, Tensor};
@@ -105,17 +109,16 @@ impl UpdateRate {
     }
 }
 
-/// Times full TD3 updates on batches of `scenes` scenes of `robots` robots: `runs` runs of
-/// `per_run` updates after 20 warm-up updates; the median run counts.
-pub fn td3_update(robots: usize, scenes: usize, runs: usize, per_run: usize) -> UpdateRate {
-    let device = Device::flex();
+/// `count` batches of `scenes` random scenes of `robots` robots, and the microseconds to
+/// sample and build one.
+fn batches(robots: usize, scenes: usize, count: usize) -> (Vec<EgoBatch>, f64) {
     let mut rng = Rng::new(42);
     let mut replay = Replay::new(10_000);
     for _ in 0..2_000 {
         replay.push(random_scene(&mut rng, robots));
     }
     let mut sampled = Vec::new();
-    let batches: Vec<_> = (0..32)
+    let batches: Vec<_> = (0..count)
         .map(|_| {
             replay.sample(scenes, &mut rng, &mut sampled);
             batch::build(&sampled)
@@ -126,20 +129,123 @@ pub fn td3_update(robots: usize, scenes: usize, runs: usize, per_run: usize) -> 
         replay.sample(scenes, &mut rng, &mut sampled);
         std::hint::black_box(batch::build(&sampled));
     }
-    let build_us = t.elapsed().as_secs_f64() / 200.0 * 1e6;
-    let mut td3 = Td3::new(Td3Config { batch_scenes: scenes, ..Td3Config::default() }, 42, &device);
+    (batches, t.elapsed().as_secs_f64() / 200.0 * 1e6)
+}
+
+/// Milliseconds per update of `per_run` updates of `update` over `batches`.
+fn time_run(batches: &[EgoBatch], per_run: usize, mut update: impl FnMut(&EgoBatch)) -> f64 {
+    let t = Instant::now();
+    for i in 0..per_run {
+        update(&batches[i % batches.len()]);
+    }
+    t.elapsed().as_secs_f64() * 1e3 / per_run as f64
+}
+
+/// Times full TD3 updates (the learner's, [`Td3`]) on batches of `scenes` scenes of `robots`
+/// robots: `runs` runs of `per_run` updates after 20 warm-up updates; the median run counts.
+/// Runs on the calling thread's rayon pool (`RAYON_NUM_THREADS`).
+pub fn td3_update(robots: usize, scenes: usize, runs: usize, per_run: usize) -> UpdateRate {
+    let (batches, build_us) = batches(robots, scenes, 32);
+    let mut td3 = Td3::new(Td3Config { batch_scenes: scenes, ..Td3Config::default() }, 42, &Device::flex());
     for b in batches.iter().take(20) {
         td3.update(b).expect("finite warm-up update");
     }
+    let ms = (0..runs).map(|_| time_run(&batches, per_run, |b| { std::hint::black_box(td3.update(b).expect("finite update")); })).collect();
     let samples = batches[0].len();
-    let mut ms = Vec::new();
-    for _ in 0..runs {
-        let t = Instant::now();
-        for i in 0..per_run {
-            td3.update(&batches[i % batches.len()]).expect("finite update");
-        }
-        ms.push(t.elapsed().as_secs_f64() * 1e3 / per_run as f64);
-    }
     let flop_per_update = update_flop_per_sample(robots.saturating_sub(1).max(1)) * samples as f64;
     UpdateRate { samples, ms_per_update: median(ms), flop_per_update, build_us }
+}
+
+/// The hand-derived update beside burn's autodiff one, measured in one interleaved run.
+#[derive(Clone, Copy, Debug)]
+pub struct PathRates {
+    /// Threads of the pool both ran on.
+    pub threads: usize,
+    /// The learner's update ([`Td3`]).
+    pub dense: UpdateRate,
+    /// The burn autodiff update it replaced ([`BurnTd3`]).
+    pub burn: UpdateRate,
+    /// Median over the rounds of burn's time over the dense time, each round's pair run back
+    /// to back (the least noisy figure on a machine whose speed drifts).
+    pub speedup: f64,
+}
+
+/// Both updates on a rayon pool of `threads` threads, interleaved: `runs` rounds, each one
+/// run of `per_run` updates of the burn path then one of the dense path, after 20 warm-up
+/// updates of each; medians over the rounds.
+pub fn compare_paths(threads: usize, robots: usize, scenes: usize, runs: usize, per_run: usize) -> PathRates {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a rayon pool");
+    let (batches, build_us) = batches(robots, scenes, 32);
+    pool.install(|| {
+        let cfg = Td3Config { batch_scenes: scenes, ..Td3Config::default() };
+        let mut dense = Td3::new(cfg.clone(), 42, &Device::flex());
+        let mut burn = BurnTd3::new(cfg, 42, &Device::flex());
+        for b in batches.iter().take(20) {
+            dense.update(b).expect("finite warm-up update");
+            burn.update(b).expect("finite warm-up update");
+        }
+        let (mut d, mut r) = (Vec::new(), Vec::new());
+        for _ in 0..runs {
+            r.push(time_run(&batches, per_run, |b| { std::hint::black_box(burn.update(b).expect("finite update")); }));
+            d.push(time_run(&batches, per_run, |b| { std::hint::black_box(dense.update(b).expect("finite update")); }));
+        }
+        let samples = batches[0].len();
+        let flop_per_update = update_flop_per_sample(robots.saturating_sub(1).max(1)) * samples as f64;
+        let speedup = median(r.iter().zip(&d).map(|(r, d)| r / d).collect());
+        let rate = |ms: Vec<f64>| UpdateRate { samples, ms_per_update: median(ms), flop_per_update, build_us };
+        PathRates { threads, dense: rate(d), burn: rate(r), speedup }
+    })
+}
+
+/// The dense pass's matrix product (the `gemm` crate on one thread, [`crate::dense::gemm`])
+/// and burn's (`Tensor::matmul`, its own threads) at `[m, k] · [k, n]`, GFLOP/s, medians of
+/// `runs` runs of 50 products: the rate of the update's largest products (`[180, 480] ·
+/// [480, 300]`) at their own shape.
+pub fn matmul_at_shape(m: usize, k: usize, n: usize, runs: usize) -> (f64, f64) {
+    let mut rng = Rng::new(7);
+    let a: Vec<f32> = (0..m * k).map(|_| rng.range(-1.0, 1.0)).collect();
+    let b: Vec<f32> = (0..k * n).map(|_| rng.range(-1.0, 1.0)).collect();
+    let mut c = vec![0.0; m * n];
+    let flop = 2.0 * (m * n * k) as f64 * 50.0;
+    let rate = |mut f: Box<dyn FnMut() + '_>| {
+        median(
+            (0..runs)
+                .map(|_| {
+                    let t = Instant::now();
+                    for _ in 0..50 {
+                        f();
+                    }
+                    flop / t.elapsed().as_secs_f64() / 1e9
+                })
+                .collect(),
+        )
+    };
+    let direct = rate(Box::new(|| matmul(MatMut::new(&mut c, m, n), MatRef::new(&a, m, k), MatRef::new(&b, k, n), Write::Overwrite)));
+    let device = Device::flex();
+    let (ta, tb) = (Tensor::<1>::from_floats(&a[..], &device).reshape([m, k]), Tensor::<1>::from_floats(&b[..], &device).reshape([k, n]));
+    let burn = rate(Box::new(|| drop(ta.clone().matmul(tb.clone()).into_data())));
+    (direct, burn)
+}
+
+/// The learner's rows of `launcher bench` (name, value, unit): for 1 and 2 threads, ego
+/// samples/s of the learner's update and of the burn update it replaced (interleaved) and
+/// their ratio, at the paper's batch (60 scenes × 3 robots); beside them the matrix-product
+/// rates at the update's main shape (dense and burn) and burn's 1024² rate, in the same run.
+/// `quick`: tiny runs that only check the rows are produced.
+pub fn learner_rows(quick: bool) -> Vec<(String, f64, &'static str)> {
+    let (runs, per_run) = if quick { (1, 3) } else { (5, 100) };
+    let mut rows = Vec::new();
+    for threads in [1, 2] {
+        let r = compare_paths(threads, 3, 60, runs, per_run);
+        rows.push((format!("learner_ego_samples_per_s_{threads}thread"), r.dense.samples_per_s(), "ego samples/s"));
+        rows.push((format!("learner_updates_per_s_{threads}thread"), r.dense.updates_per_s(), "updates/s"));
+        rows.push((format!("learner_gflops_{threads}thread"), r.dense.gflops(), "GFLOP/s"));
+        rows.push((format!("learner_burn_ego_samples_per_s_{threads}thread"), r.burn.samples_per_s(), "ego samples/s"));
+        rows.push((format!("learner_speedup_over_burn_{threads}thread"), r.speedup, "x"));
+    }
+    let (direct, burn) = matmul_at_shape(180, 480, 300, runs.max(3));
+    rows.push(("matmul_gflops_180x480x300_gemm_1thread".into(), direct, "GFLOP/s"));
+    rows.push(("matmul_gflops_180x480x300_burn".into(), burn, "GFLOP/s"));
+    rows.push(("matmul_gflops_1024_burn".into(), matmul_gflops(&Device::flex(), if quick { 128 } else { 1024 }, runs.max(3)), "GFLOP/s"));
+    rows
 }

@@ -113,8 +113,9 @@ pub struct Td3 {
 /// Activations, gradients and scratch of every pass, kept from update to update.
 #[derive(Default)]
 struct Workspace {
-    /// Target actor, smoothed target actions, twin target critics, TD target.
-    target_actor: ActorActs,
+    /// Target actor (half the batch each), smoothed target actions, twin target critics, TD
+    /// target.
+    target_actor: [ActorActs; 2],
     next_action: Vec<f32>,
     target_critics: [CriticActs; 2],
     y: Vec<f32>,
@@ -213,6 +214,18 @@ impl Td3 {
     /// One TD3 step on a batch of ego samples: a critic update, and on every
     /// `policy_delay`-th call an actor update and soft target updates.
     pub fn update(&mut self, batch: &EgoBatch) -> Result<UpdateStats, Td3Error> {
+        if self.sequential || rayon::current_num_threads() == 1 {
+            self.step(batch, Join(false))
+        } else if rayon::current_thread_index().is_some() {
+            self.step(batch, Join(true))
+        } else {
+            // Called from outside the pool (the learner's main thread): the whole update runs
+            // on a pool thread, so that its joins do not each cross to the pool and back.
+            rayon::scope(|_| self.step(batch, Join(true)))
+        }
+    }
+
+    fn step(&mut self, batch: &EgoBatch, par: Join) -> Result<UpdateStats, Td3Error> {
         let update = self.updates;
         if batch.is_empty() {
             return Err(Td3Error::EmptyBatch { update });
@@ -221,50 +234,51 @@ impl Td3 {
         let (al, cl) = (&self.actor_layout, &self.critic_layout);
         let (obs, next_obs) = (ObsView::of(&batch.obs), ObsView::of(&batch.next_obs));
         let actor_turn = update.is_multiple_of(u64::from(cfg.policy_delay));
-        let par = Join(!self.sequential);
         let ws = &mut self.ws;
-        // The two halves of the batch the actor loss is computed on, one per thread.
+        // The two halves of the batch the actors' passes are split into, one per thread.
         let halves = [0..b.div_ceil(2), b.div_ceil(2)..b];
 
-        // The TD target needs only the target networks, the online critics' forward passes only
-        // the online critics, and the actor's forward pass only the actor: all run side by side.
+        // The target actor's forward pass needs only the target actor, the online critics' only
+        // the online critics, and the actor's only the actor: all run side by side (the actors
+        // on half the batch each, so that two threads share the work evenly).
         let (target_actor, target_critic) = (&self.target_actor, &self.target_critic);
         let (critic_w, actor_w) = (&self.critic, &self.actor);
-        let td_target = || {
-            // Target policy smoothing: a' = clip(π_targ(s') + clip(ε, ±c), −1, 1), ε ~ N(0, σ²).
-            // The noise of update i comes from stream i of the seed, so a resumed run draws the same.
-            actor::forward(target_actor, al, next_obs, &mut ws.target_actor);
-            let mut rng = Rng::stream(seed, update);
-            let next_action = sized(&mut ws.next_action, b * ACTION_DIM);
-            for (a, pre) in next_action.iter_mut().zip(&ws.target_actor.pre) {
-                let noise = (rng.normal() * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip);
-                *a = (pre.tanh() + noise).clamp(-1.0, 1.0);
-            }
-            // y = r + γ (1 − τ) min(Q1_targ, Q2_targ)(s', a').
-            let (t0, t1) = target_critic.split_at(cl.len);
-            let [q0, q1] = &mut ws.target_critics;
-            let next_action = &*next_action;
-            par.join(|| critic::forward(t0, cl, next_obs, next_action, q0), || critic::forward(t1, cl, next_obs, next_action, q1));
-            let y = sized(&mut ws.y, b);
-            for (i, y) in y.iter_mut().enumerate() {
-                let q_next = q0.q[i].min(q1.q[i]);
-                *y = batch.reward[i] + (1.0 - batch.terminal[i]) * q_next * cfg.gamma;
-            }
-        };
-        let online = || {
+        let (n0, n1) = (next_obs.rows(halves[0].clone()), next_obs.rows(halves[1].clone()));
+        let (r0, r1) = (obs.rows(halves[0].clone()), obs.rows(halves[1].clone()));
+        {
+            let [ta0, ta1] = &mut ws.target_actor;
             let (c0, c1) = critic_w.split_at(cl.len);
             let [p0, p1] = &mut ws.critics;
             let [h0, h1] = &mut ws.actor;
+            let target = || par.join(|| actor::forward(target_actor, al, n0, ta0), || actor::forward(target_actor, al, n1, ta1));
             let critics = || par.join(|| critic::forward(c0, cl, obs, &batch.action, &mut p0.acts), || critic::forward(c1, cl, obs, &batch.action, &mut p1.acts));
             let actor = || {
                 if actor_turn {
-                    let (r0, r1) = (obs.rows(halves[0].clone()), obs.rows(halves[1].clone()));
                     par.join(|| actor::forward(actor_w, al, r0, &mut h0.acts), || actor::forward(actor_w, al, r1, &mut h1.acts));
                 }
             };
-            par.join(critics, actor);
-        };
-        par.join(td_target, online);
+            par.join(target, || par.join(critics, actor));
+        }
+
+        // Target policy smoothing: a' = clip(π_targ(s') + clip(ε, ±c), −1, 1), ε ~ N(0, σ²).
+        // The noise of update i comes from stream i of the seed, so a resumed run draws the same.
+        let mut rng = Rng::stream(seed, update);
+        let next_action = sized(&mut ws.next_action, b * ACTION_DIM);
+        let target_pre = ws.target_actor[0].pre.iter().chain(&ws.target_actor[1].pre);
+        for (a, pre) in next_action.iter_mut().zip(target_pre) {
+            let noise = (rng.normal() * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip);
+            *a = (pre.tanh() + noise).clamp(-1.0, 1.0);
+        }
+        // y = r + γ (1 − τ) min(Q1_targ, Q2_targ)(s', a').
+        let (t0, t1) = target_critic.split_at(cl.len);
+        let [q0, q1] = &mut ws.target_critics;
+        let next_action = &*next_action;
+        par.join(|| critic::forward(t0, cl, next_obs, next_action, q0), || critic::forward(t1, cl, next_obs, next_action, q1));
+        let y = sized(&mut ws.y, b);
+        for (i, y) in y.iter_mut().enumerate() {
+            let q_next = q0.q[i].min(q1.q[i]);
+            *y = batch.reward[i] + (1.0 - batch.terminal[i]) * q_next * cfg.gamma;
+        }
 
         // Critic loss: MSE(Q1, y) + MSE(Q2, y), and its gradient 2 (Q − y) / B for each critic.
         let y = &ws.y[..b];
@@ -318,7 +332,6 @@ impl Td3 {
             critic::forward(q1_w, cl, rows, action, &mut pass.q1);
         };
         let [h0, h1] = &mut ws.actor;
-        let (r0, r1) = (obs.rows(halves[0].clone()), obs.rows(halves[1].clone()));
         par.join(|| q1(h0, r0), || q1(h1, r1));
         let q1_sum: f64 = h0.q1.q.iter().chain(&h1.q1.q).map(|&q| f64::from(q)).sum();
         let pre_sq: f64 = h0.acts.pre.iter().chain(&h1.acts.pre).map(|&p| f64::from(p * p)).sum();
