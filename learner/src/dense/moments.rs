@@ -155,3 +155,63 @@ pub fn from_optimizer_bytes<M: Module>(bytes: &[u8], ids: &M) -> Result<(M, M, u
         _ => Err(MomentsError::UnevenSteps(seen)),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dense::layout::ActorLayout;
+    use yana_shared::model::NetConfig;
+    use yana_shared::rng::Rng;
+
+    fn random(rng: &mut Rng, n: usize, lo: f32, hi: f32) -> Vec<f32> {
+        (0..n).map(|_| rng.range(lo, hi)).collect()
+    }
+
+    /// burn's own `FusedAdam` stepping a module, and the flat step, from the same state: the
+    /// records each side writes are read by the other, and both reach the same weights.
+    #[test]
+    fn records_round_trip_and_agree_with_fused_adams_own_steps() {
+        let dev = Device::flex().autodiff();
+        let net = NetConfig { edge_embedder: false };
+        let lay = ActorLayout::new(net);
+        let module = net.init_actor(&dev);
+        let mut rng = Rng::new(2);
+        let (p0, grads): (Vec<f32>, Vec<Vec<f32>>) = (lay.read(&module), (0..3).map(|_| random(&mut rng, lay.len, -1.0, 1.0)).collect());
+
+        // burn: three steps of FusedAdam through ModuleOptimizer.
+        let mut optim = ModuleOptimizer::from(FusedAdam::default());
+        let mut stepped = module.clone();
+        for g in &grads {
+            stepped = optim.step(1e-3, stepped, gradients(&lay.write(module.clone(), g), false));
+        }
+        let burn_record = optim.into_bytes().expect("record").to_vec();
+
+        // Flat: the same three steps.
+        let (mut p, mut mo) = (p0.clone(), Moments::zeros(lay.len));
+        for (t, g) in grads.iter().enumerate() {
+            adam_step(&mut p, g, &mut mo.m, &mut mo.v, 1e-3, t as u64 + 1);
+        }
+        mo.steps = 3;
+        assert_eq!(p, lay.read(&stepped), "the flat step is FusedAdam's arithmetic");
+
+        // burn's record read flat gives the flat moments.
+        let (m, v, steps) = from_optimizer_bytes(&burn_record, &module).expect("burn's record");
+        assert_eq!((lay.read(&m), lay.read(&v), steps), (mo.m.clone(), mo.v.clone(), 3));
+
+        // The flat moments written as a record: read back exactly, and burn continues from it
+        // as from its own.
+        let ours = to_optimizer(&lay.write(module.clone(), &mo.m), lay.write(module.clone(), &mo.v), mo.steps).into_bytes().expect("record");
+        let (m, v, steps) = from_optimizer_bytes(&ours, &module).expect("our record");
+        assert_eq!((lay.read(&m), lay.read(&v), steps), (mo.m.clone(), mo.v.clone(), 3));
+        let g = random(&mut rng, lay.len, -1.0, 1.0);
+        let mut theirs = ModuleOptimizer::from(FusedAdam::default()).from_bytes(ours).expect("burn reads our record");
+        let next = theirs.step(1e-3, lay.write(module.clone(), &p), gradients(&lay.write(module.clone(), &g), false));
+        adam_step(&mut p, &g, &mut mo.m, &mut mo.v, 1e-3, 4);
+        assert_eq!(lay.read(&next), p);
+
+        // No steps: an empty record, read as zero moments.
+        let empty = to_optimizer(&module, module.clone(), 0).into_bytes().expect("record");
+        let (m, _, steps) = from_optimizer_bytes(&empty, &module).expect("empty record");
+        assert_eq!((lay.read(&m), steps), (vec![0.0; lay.len], 0));
+    }
+}
