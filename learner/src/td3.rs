@@ -360,12 +360,22 @@ impl Td3 {
         let tau = cfg.tau;
         let (critic_w, target_critic) = (&self.critic, &mut self.target_critic);
         par.join(|| par.join(|| backward(h0, r0), || backward(h1, r1)), || soft_update(target_critic, critic_w, tau));
+        // The halves' gradients summed, Adam, and the target actor's soft update: elementwise,
+        // so each thread takes half of every buffer.
         let [h0, h1] = &mut ws.actor;
-        add_assign(&mut h0.grad, &h1.grad);
         let t = self.actor_adam.steps + 1;
-        adam_step(&mut self.actor, &h0.grad, &mut self.actor_adam.m, &mut self.actor_adam.v, cfg.actor_lr, t);
+        let half = al.len / 2;
+        let (g0, g1) = (h0.grad.split_at_mut(half), h1.grad.split_at(half));
+        let (p, m, v) = (self.actor.split_at_mut(half), self.actor_adam.m.split_at_mut(half), self.actor_adam.v.split_at_mut(half));
+        let target = self.target_actor.split_at_mut(half);
+        let lr = cfg.actor_lr;
+        let step = |g: &mut [f32], g1: &[f32], p: &mut [f32], m: &mut [f32], v: &mut [f32], target: &mut [f32]| {
+            add_assign(g, g1);
+            adam_step(p, g, m, v, lr, t);
+            soft_update(target, p, tau);
+        };
+        par.join(|| step(g0.0, g1.0, p.0, m.0, v.0, target.0), || step(g0.1, g1.1, p.1, m.1, v.1, target.1));
         self.actor_adam.steps = t;
-        soft_update(&mut self.target_actor, &self.actor, tau);
         self.actor_updates += 1;
         Ok(UpdateStats { critic_loss, actor_loss: Some(actor_loss), q_mean, samples: b })
     }
