@@ -4,6 +4,7 @@
 use burn::tensor::Device;
 use yana_shared::config::ExplorationConfig;
 use yana_shared::features::ego_sample;
+use yana_shared::flat_weights;
 use yana_shared::model::{Actor, NetConfig, ObsBatch};
 use yana_shared::rng::Rng;
 use yana_shared::state::AgentRecord;
@@ -48,11 +49,18 @@ impl Policy {
         self.actor.as_ref().expect("actor is always present between calls")
     }
 
-    /// Adopts weights broadcast by the learner. On failure the old weights stay in use.
+    /// Adopts weights broadcast by the learner: flat weights (`yana_shared::flat_weights`,
+    /// what the learner publishes, copied straight into the tensors) or a burnpack record
+    /// (`Actor::to_bytes`, as exported files hold). On failure the old weights stay in use.
     pub fn load(&mut self, version: u64, bytes: &[u8]) -> Result<(), LoadError> {
         let current = self.actor.take().expect("actor present");
         let fallback = current.clone();
-        match current.load_bytes(bytes) {
+        let loaded = if flat_weights::is_flat(bytes) {
+            flat_weights::load(current, bytes).map_err(|e| e.to_string())
+        } else {
+            current.load_bytes(bytes).map_err(|e| e.to_string())
+        };
+        match loaded {
             Ok(a) => {
                 self.actor = Some(a);
                 self.version = version;
@@ -60,7 +68,7 @@ impl Policy {
             }
             Err(e) => {
                 self.actor = Some(fallback);
-                Err(LoadError { version, message: e.to_string() })
+                Err(LoadError { version, message: e })
             }
         }
     }
@@ -165,6 +173,17 @@ mod tests {
         assert!(p.load(8, b"not weights").is_err());
         assert_eq!(p.version(), 7);
         assert_eq!(p.act(&recs), before);
+        // The learner's flat weights are adopted too, to the same actions as the same weights'
+        // burnpack record; flat weights of the other variant are refused.
+        let third = NetConfig { edge_embedder: true }.init_actor(&Device::flex());
+        p.load(9, &third.to_bytes().expect("bytes")).expect("burnpack");
+        let want = p.act(&recs);
+        p.load(6, &other.to_bytes().expect("bytes")).expect("back");
+        p.load(10, &flat_weights::encode_actor(&third)).expect("flat");
+        assert_eq!((p.version(), p.act(&recs)), (10, want));
+        let ablated = NetConfig { edge_embedder: false }.init_actor(&Device::flex());
+        assert!(p.load(11, &flat_weights::encode_actor(&ablated)).is_err());
+        assert_eq!(p.version(), 10);
         // A single robot (no edges) works too.
         assert_eq!(p.act(&recs[..1]).len(), 1);
     }

@@ -5,12 +5,13 @@
 //! replaced, interleaved in one run: ms/update, ego samples/s, achieved GFLOP/s and their
 //! ratio (median of the rounds' ratios); then the matrix-product rates at the update's main
 //! shape (the `gemm` crate directly on one thread, and burn's `matmul`) and burn's 512² and
-//! 1024² rates, in the same run. `YANA_BENCH_ROBOTS`, `YANA_BENCH_SCENES`, `YANA_BENCH_RUNS`
+//! 1024² rates, in the same run; then the time to adopt published weights into an inference
+//! actor (burnpack record and flat weights). `YANA_BENCH_ROBOTS`, `YANA_BENCH_SCENES`, `YANA_BENCH_RUNS`
 //! (rounds, default 5) and `YANA_BENCH_UPDATES` (per run, default 100) change the sizes.
 //! `launcher bench` reports the same figures (`yana_learner::bench::learner_rows`).
 
 use burn::tensor::Device;
-use yana_learner::bench::{compare_paths, matmul_at_shape, matmul_gflops};
+use yana_learner::bench::{compare_paths, matmul_at_shape, matmul_gflops, weight_adoption_ms};
 
 fn env(name: &str, default: usize) -> usize {
     std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
@@ -43,4 +44,7 @@ fn main() {
     println!("| matmul [180,480]x[480,300] gemm, 1 thread | same, burn | burn 512² | burn 1024² |");
     println!("|---|---|---|---|");
     println!("| {direct:.1} GFLOP/s | {burn:.1} GFLOP/s | {mm_512:.1} GFLOP/s | {mm_1024:.1} GFLOP/s |");
+    let (burnpack, flat) = weight_adoption_ms(50);
+    println!();
+    println!("weight adoption into an inference actor, p50 of 50: burnpack record {burnpack:.3} ms, flat weights {flat:.3} ms");
 }

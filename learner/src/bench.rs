@@ -12,7 +12,7 @@ use crate::td3::Td3;
 use burn::tensor::{Device, Distribution, Tensor};
 use std::time::Instant;
 use yana_shared::config::Td3Config;
-use yana_shared::model::{DECODER_HIDDEN, EDGE_EMBED, EDGE_HIDDEN, NODE_EMBED};
+use yana_shared::model::{NetConfig, DECODER_HIDDEN, EDGE_EMBED, EDGE_HIDDEN, NODE_EMBED};
 use yana_shared::rng::Rng;
 use yana_shared::state::SceneTransition;
 use yana_shared::{ACTION_DIM, EDGE_DIM, NODE_DIM};
@@ -227,10 +227,37 @@ pub fn matmul_at_shape(m: usize, k: usize, n: usize, runs: usize) -> (f64, f64) 
     (direct, burn)
 }
 
+/// Milliseconds to adopt published actor weights into an inference actor (what
+/// `actor::policy::Policy::load` does with them), p50 of `reps`: `(burnpack record, flat
+/// weights)`, for the paper's actor with the edge embedder.
+pub fn weight_adoption_ms(reps: usize) -> (f64, f64) {
+    let device = Device::flex();
+    let net = NetConfig { edge_embedder: true };
+    let td3 = Td3::new(Td3Config::default(), 3, &device);
+    let (burnpack, flat) = (td3.actor_weights_bytes().expect("burnpack"), td3.actor_weights_flat());
+    let mut actor = Some(net.init_actor(&device));
+    let mut time = |bytes: &[u8], is_flat: bool| {
+        median(
+            (0..reps)
+                .map(|_| {
+                    let current = actor.take().expect("actor");
+                    let t = Instant::now();
+                    let loaded = if is_flat { yana_shared::flat_weights::load(current, bytes).expect("flat") } else { current.load_bytes(bytes).expect("burnpack") };
+                    let ms = t.elapsed().as_secs_f64() * 1e3;
+                    actor = Some(loaded);
+                    ms
+                })
+                .collect(),
+        )
+    };
+    (time(&burnpack, false), time(&flat, true))
+}
+
 /// The learner's rows of `launcher bench` (name, value, unit): for 1 and 2 threads, ego
 /// samples/s of the learner's update and of the burn update it replaced (interleaved) and
 /// their ratio, at the paper's batch (60 scenes × 3 robots); beside them the matrix-product
-/// rates at the update's main shape (dense and burn) and burn's 1024² rate, in the same run.
+/// rates at the update's main shape (dense and burn) and burn's 1024² rate, in the same run,
+/// and the time an actor takes to adopt published weights (burnpack and flat).
 /// `quick`: tiny runs that only check the rows are produced.
 pub fn learner_rows(quick: bool) -> Vec<(String, f64, &'static str)> {
     let (runs, per_run) = if quick { (1, 3) } else { (5, 100) };
@@ -246,6 +273,9 @@ pub fn learner_rows(quick: bool) -> Vec<(String, f64, &'static str)> {
     let (direct, burn) = matmul_at_shape(180, 480, 300, runs.max(3));
     rows.push(("matmul_gflops_180x480x300_gemm_1thread".into(), direct, "GFLOP/s"));
     rows.push(("matmul_gflops_180x480x300_burn".into(), burn, "GFLOP/s"));
+    let (burnpack, flat) = weight_adoption_ms(if quick { 3 } else { 50 });
+    rows.push(("weights_adopt_ms_p50_burnpack".into(), burnpack, "ms"));
+    rows.push(("weights_adopt_ms_p50_flat".into(), flat, "ms"));
     rows.push(("matmul_gflops_1024_burn".into(), matmul_gflops(&Device::flex(), if quick { 128 } else { 1024 }, runs.max(3)), "GFLOP/s"));
     rows
 }

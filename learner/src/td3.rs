@@ -448,6 +448,13 @@ impl Td3 {
         self.actor().to_bytes()
     }
 
+    /// The online actor's weights as flat weights (`yana_shared::flat_weights`), what the
+    /// learner broadcasts: an actor copies them straight into its network (well under a
+    /// millisecond, where a burnpack record took about 12 ms to deserialise).
+    pub fn actor_weights_flat(&self) -> Vec<u8> {
+        yana_shared::flat_weights::encode(NetConfig { edge_embedder: self.cfg.edge_embedder }, &self.actor)
+    }
+
     /// Whether every weight of the online actor is finite: checked before each broadcast, so
     /// that no actor ever receives NaN or infinite weights.
     pub fn actor_is_finite(&self) -> bool {

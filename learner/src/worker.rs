@@ -168,7 +168,7 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
         if !td3.actor_is_finite() {
             return Err(diverged(td3, state, "the actor's weights are not finite".into()).into());
         }
-        let bytes = td3.actor_weights_bytes().map_err(|e| anyhow!("serialise actor weights: {e}"))?;
+        let bytes = td3.actor_weights_flat();
         state.weights_version += 1;
         let mut sample = weights_pub.loan_slice_uninit(bytes.len()).map_err(|e| anyhow!("loan weights: {e:?}"))?;
         *sample.user_header_mut() = WeightsHeader {

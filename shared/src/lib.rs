@@ -10,6 +10,7 @@ pub mod agent_max;
 pub mod celu;
 pub mod config;
 pub mod features;
+pub mod flat_weights;
 pub mod flex;
 pub mod ipc;
 pub mod model;

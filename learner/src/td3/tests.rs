@@ -208,3 +208,16 @@ fn updates_match_the_burn_reference() {
         assert!(e.iter().all(|&e| e <= 2e-5), "{e:?}");
     }
 }
+
+#[test]
+fn the_broadcast_flat_weights_are_the_online_actor() {
+    let mut rng = Rng::new(13);
+    for edge_embedder in [true, false] {
+        let mut td3 = Td3::new(Td3Config { edge_embedder, ..Td3Config::default() }, 2, &Device::flex());
+        td3.update(&random_batch(&mut rng, 20, |i| i % 4)).expect("update");
+        let net = NetConfig { edge_embedder };
+        let received = yana_shared::flat_weights::load(net.init_actor(&Device::flex()), &td3.actor_weights_flat()).expect("flat weights");
+        let obs = random_batch(&mut rng, 9, |i| i % 3).obs.to_tensors(&Device::flex());
+        assert_eq!(values(received.forward(&obs)), values(td3.act(&obs)));
+    }
+}

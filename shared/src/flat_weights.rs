@@ -1,0 +1,174 @@
+//! The actor's weights as flat `f32` values: the format of the learner's weight broadcasts.
+//!
+//! A burnpack record (`Actor::to_bytes`) took about 12 ms to adopt in an actor process, nearly
+//! all of it burn deserialising 637 KB; the learner keeps its weights flat anyway
+//! (`learner/src/dense/layout.rs`), so it publishes them as they are and an actor copies them
+//! straight into its network's tensors.
+//!
+//! # Format, all little-endian
+//! ```text
+//! magic    8 bytes  "YANAFLT1"
+//! variant  u32      1: edge embedder (YANA), 0: without (YA(n)A, TD3)
+//! count    u32      number of f32 values that follow
+//! values   count × f32, layer by layer in the order edge1, edge2 (with the edge embedder),
+//!          node, hidden, out; each layer's weight `[in, out]` row-major, then its bias
+//! ```
+//! [`is_flat`] tells this format from a burnpack record, so a receiver takes either.
+
+use burn::nn::Linear;
+use burn::tensor::{Tensor, TensorData};
+
+use crate::model::{Actor, NetConfig};
+
+/// The first 8 bytes of flat actor weights.
+pub const MAGIC: &[u8; 8] = b"YANAFLT1";
+const HEADER: usize = 16;
+
+/// Why flat weights could not be adopted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FlatWeightsError {
+    /// Not flat actor weights (no magic, or shorter than the header).
+    #[error("not flat actor weights")]
+    NotFlat,
+    /// Weights of the other network variant.
+    #[error("flat weights of the variant with edge_embedder = {in_bytes}, the actor is edge_embedder = {actor}")]
+    Variant {
+        /// The variant in the bytes.
+        in_bytes: bool,
+        /// The receiving actor's.
+        actor: bool,
+    },
+    /// The value count does not fit the network, or the bytes do not hold it.
+    #[error("{found} values (in {bytes} bytes) where the actor has {expected}")]
+    Size {
+        /// Values the header announces.
+        found: usize,
+        /// Bytes after the header.
+        bytes: usize,
+        /// Values the actor has.
+        expected: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("a weight is not finite")]
+    NonFinite,
+}
+
+/// Whether `bytes` are flat actor weights (rather than a burnpack record).
+pub fn is_flat(bytes: &[u8]) -> bool {
+    bytes.starts_with(MAGIC)
+}
+
+/// The layers of `actor` in the format's order.
+fn layers(actor: &Actor) -> Vec<&Linear> {
+    let mut v: Vec<&Linear> = actor.edge1.iter().chain(&actor.edge2).collect();
+    v.extend([&actor.node, &actor.hidden, &actor.out]);
+    v
+}
+
+/// Number of values of `net`'s actor.
+pub fn len(actor: &Actor) -> usize {
+    layers(actor).iter().map(|l| l.weight.shape().num_elements() + l.bias.as_ref().map_or(0, |b| b.shape().num_elements())).sum()
+}
+
+/// `values` (the actor's weights in the format's order) as flat weights of variant `net`.
+pub fn encode(net: NetConfig, values: &[f32]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER + 4 * values.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&u32::from(net.edge_embedder).to_le_bytes());
+    out.extend_from_slice(&(values.len() as u32).to_le_bytes());
+    for v in values {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out
+}
+
+/// `actor`'s weights as flat weights (read through burn: for tests and benches; the learner
+/// encodes its flat buffer directly with [`encode`]).
+pub fn encode_actor(actor: &Actor) -> Vec<u8> {
+    let mut v = Vec::with_capacity(len(actor));
+    for l in layers(actor) {
+        v.extend(l.weight.val().into_data().iter::<f32>());
+        if let Some(b) = &l.bias {
+            v.extend(b.val().into_data().iter::<f32>());
+        }
+    }
+    encode(actor.net_config(), &v)
+}
+
+/// `actor` with its weights replaced by the flat weights in `bytes` (parameter ids kept).
+/// Fails, with `actor` unchanged in the caller's copy, if the bytes are not flat weights of
+/// this variant and size or hold a non-finite value.
+pub fn load(actor: Actor, bytes: &[u8]) -> Result<Actor, FlatWeightsError> {
+    if !is_flat(bytes) || bytes.len() < HEADER {
+        return Err(FlatWeightsError::NotFlat);
+    }
+    let u32_at = |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
+    let (in_bytes, have) = (u32_at(8) == 1, actor.net_config().edge_embedder);
+    if in_bytes != have || u32_at(8) > 1 {
+        return Err(FlatWeightsError::Variant { in_bytes, actor: have });
+    }
+    let (found, body, expected) = (u32_at(12) as usize, &bytes[HEADER..], len(&actor));
+    if found != expected || body.len() != 4 * expected {
+        return Err(FlatWeightsError::Size { found, bytes: body.len(), expected });
+    }
+    let values: Vec<f32> = body.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    if !values.iter().all(|v| v.is_finite()) {
+        return Err(FlatWeightsError::NonFinite);
+    }
+    let mut at = 0;
+    let mut lin = |l: Linear| {
+        let weight = l.weight.map(|t| next(t, &values, &mut at));
+        let bias = l.bias.map(|b| b.map(|t| next(t, &values, &mut at)));
+        Linear { weight, bias }
+    };
+    Ok(Actor {
+        edge1: actor.edge1.map(&mut lin),
+        edge2: actor.edge2.map(&mut lin),
+        node: lin(actor.node),
+        hidden: lin(actor.hidden),
+        out: lin(actor.out),
+    })
+}
+
+/// The next `t.shape()` values of `values` from `*at`, as a tensor on `t`'s device.
+fn next<const D: usize>(t: Tensor<D>, values: &[f32], at: &mut usize) -> Tensor<D> {
+    let shape = t.shape();
+    let n = shape.num_elements();
+    let v = values[*at..*at + n].to_vec();
+    *at += n;
+    Tensor::from_data(TensorData::new(v, shape), &t.device())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ObsBatch;
+    use crate::rng::Rng;
+    use burn::tensor::Device;
+
+    #[test]
+    fn flat_weights_give_the_same_actor_as_its_burnpack_record() {
+        let dev = Device::flex();
+        let mut rng = Rng::new(1);
+        for edge_embedder in [true, false] {
+            let net = NetConfig { edge_embedder };
+            let trained = net.init_actor(&dev);
+            let bytes = encode_actor(&trained);
+            assert!(is_flat(&bytes) && !is_flat(&trained.to_bytes().expect("burnpack")));
+            let loaded = load(net.init_actor(&dev), &bytes).expect("load");
+            let nodes: Vec<[f32; crate::NODE_DIM]> = (0..4).map(|_| std::array::from_fn(|_| rng.range(-1.0, 1.0))).collect();
+            let edges: Vec<Vec<[f32; crate::EDGE_DIM]>> = (0..4).map(|i| (0..i).map(|_| std::array::from_fn(|_| rng.range(-1.0, 1.0))).collect()).collect();
+            let obs = ObsBatch::pack(nodes.iter().zip(&edges).map(|(n, e)| (n, e.as_slice()))).to_tensors(&dev);
+            let out = |a: &Actor| a.forward(&obs).into_data().try_to_vec::<f32>().expect("f32");
+            assert_eq!(out(&trained), out(&loaded));
+            // The other variant, a short body, a NaN and a burnpack record are refused.
+            let other = NetConfig { edge_embedder: !edge_embedder }.init_actor(&dev);
+            assert!(matches!(load(other, &bytes), Err(FlatWeightsError::Variant { .. })));
+            assert!(matches!(load(net.init_actor(&dev), &bytes[..bytes.len() - 4]), Err(FlatWeightsError::Size { .. })));
+            let mut nan = bytes.clone();
+            nan[HEADER..HEADER + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+            assert_eq!(load(net.init_actor(&dev), &nan).err(), Some(FlatWeightsError::NonFinite));
+            assert_eq!(load(net.init_actor(&dev), &trained.to_bytes().expect("burnpack")).err(), Some(FlatWeightsError::NotFlat));
+        }
+    }
+}
