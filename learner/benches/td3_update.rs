@@ -44,7 +44,7 @@ fn main() {
     println!("| matmul [180,480]x[480,300] gemm, 1 thread | same, burn | burn 512² | burn 1024² |");
     println!("|---|---|---|---|");
     println!("| {direct:.1} GFLOP/s | {burn:.1} GFLOP/s | {mm_512:.1} GFLOP/s | {mm_1024:.1} GFLOP/s |");
-    let (burnpack, flat) = weight_adoption_ms(50);
+    let (burnpack, flat, forward) = weight_adoption_ms(50);
     println!();
-    println!("weight adoption into an inference actor, p50 of 50: burnpack record {burnpack:.3} ms, flat weights {flat:.3} ms");
+    println!("weight adoption + first forward pass of a 3-robot scene, p50 of 50: burnpack record {burnpack:.3} ms, flat weights {flat:.3} ms (the forward pass alone {forward:.3} ms)");
 }

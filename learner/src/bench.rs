@@ -227,22 +227,31 @@ pub fn matmul_at_shape(m: usize, k: usize, n: usize, runs: usize) -> (f64, f64) 
     (direct, burn)
 }
 
-/// Milliseconds to adopt published actor weights into an inference actor (what
-/// `actor::policy::Policy::load` does with them), p50 of `reps`: `(burnpack record, flat
-/// weights)`, for the paper's actor with the edge embedder.
-pub fn weight_adoption_ms(reps: usize) -> (f64, f64) {
+/// Milliseconds to adopt published actor weights into an inference actor and act once with
+/// them (what an actor process does with a new version: `actor::policy::Policy::load`, then
+/// the next scene's forward pass), p50 of `reps`: `(burnpack record, flat weights, the
+/// forward pass alone)`, for the paper's actor with the edge embedder and a 3-robot scene.
+/// The forward pass is timed in: burn reads a burnpack record's tensors lazily, at first use.
+pub fn weight_adoption_ms(reps: usize) -> (f64, f64, f64) {
     let device = Device::flex();
     let net = NetConfig { edge_embedder: true };
     let td3 = Td3::new(Td3Config::default(), 3, &device);
     let (burnpack, flat) = (td3.actor_weights_bytes().expect("burnpack"), td3.actor_weights_flat());
+    let (scene_batch, _) = batches(3, 1, 1);
+    let obs = scene_batch[0].obs.to_tensors(&device);
     let mut actor = Some(net.init_actor(&device));
-    let mut time = |bytes: &[u8], is_flat: bool| {
+    let mut time = |bytes: Option<&[u8]>| {
         median(
             (0..reps)
                 .map(|_| {
                     let current = actor.take().expect("actor");
                     let t = Instant::now();
-                    let loaded = if is_flat { yana_shared::flat_weights::load(current, bytes).expect("flat") } else { current.load_bytes(bytes).expect("burnpack") };
+                    let loaded = match bytes {
+                        Some(b) if yana_shared::flat_weights::is_flat(b) => yana_shared::flat_weights::load(current, b).expect("flat"),
+                        Some(b) => current.load_bytes(b).expect("burnpack"),
+                        None => current,
+                    };
+                    std::hint::black_box(loaded.forward(&obs).into_data());
                     let ms = t.elapsed().as_secs_f64() * 1e3;
                     actor = Some(loaded);
                     ms
@@ -250,7 +259,7 @@ pub fn weight_adoption_ms(reps: usize) -> (f64, f64) {
                 .collect(),
         )
     };
-    (time(&burnpack, false), time(&flat, true))
+    (time(Some(&burnpack)), time(Some(&flat)), time(None))
 }
 
 /// The learner's rows of `launcher bench` (name, value, unit): for 1 and 2 threads, ego
@@ -273,9 +282,10 @@ pub fn learner_rows(quick: bool) -> Vec<(String, f64, &'static str)> {
     let (direct, burn) = matmul_at_shape(180, 480, 300, runs.max(3));
     rows.push(("matmul_gflops_180x480x300_gemm_1thread".into(), direct, "GFLOP/s"));
     rows.push(("matmul_gflops_180x480x300_burn".into(), burn, "GFLOP/s"));
-    let (burnpack, flat) = weight_adoption_ms(if quick { 3 } else { 50 });
-    rows.push(("weights_adopt_ms_p50_burnpack".into(), burnpack, "ms"));
-    rows.push(("weights_adopt_ms_p50_flat".into(), flat, "ms"));
+    let (burnpack, flat, forward) = weight_adoption_ms(if quick { 3 } else { 50 });
+    rows.push(("weights_adopt_and_act_ms_p50_burnpack".into(), burnpack, "ms"));
+    rows.push(("weights_adopt_and_act_ms_p50_flat".into(), flat, "ms"));
+    rows.push(("weights_act_only_ms_p50".into(), forward, "ms"));
     rows.push(("matmul_gflops_1024_burn".into(), matmul_gflops(&Device::flex(), if quick { 128 } else { 1024 }, runs.max(3)), "GFLOP/s"));
     rows
 }

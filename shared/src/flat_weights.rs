@@ -111,30 +111,36 @@ pub fn load(actor: Actor, bytes: &[u8]) -> Result<Actor, FlatWeightsError> {
     if found != expected || body.len() != 4 * expected {
         return Err(FlatWeightsError::Size { found, bytes: body.len(), expected });
     }
-    let values: Vec<f32> = body.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
-    if !values.iter().all(|v| v.is_finite()) {
-        return Err(FlatWeightsError::NonFinite);
-    }
     let mut at = 0;
+    let mut finite = true;
     let mut lin = |l: Linear| {
-        let weight = l.weight.map(|t| next(t, &values, &mut at));
-        let bias = l.bias.map(|b| b.map(|t| next(t, &values, &mut at)));
+        let weight = l.weight.map(|t| next(t, body, &mut at, &mut finite));
+        let bias = l.bias.map(|b| b.map(|t| next(t, body, &mut at, &mut finite)));
         Linear { weight, bias }
     };
-    Ok(Actor {
+    let loaded = Actor {
         edge1: actor.edge1.map(&mut lin),
         edge2: actor.edge2.map(&mut lin),
         node: lin(actor.node),
         hidden: lin(actor.hidden),
         out: lin(actor.out),
-    })
+    };
+    if finite { Ok(loaded) } else { Err(FlatWeightsError::NonFinite) }
 }
 
-/// The next `t.shape()` values of `values` from `*at`, as a tensor on `t`'s device.
-fn next<const D: usize>(t: Tensor<D>, values: &[f32], at: &mut usize) -> Tensor<D> {
+/// The next `t.shape()` values of `body` (little-endian f32) from value `*at`, as a tensor on
+/// `t`'s device, decoded in one pass that also notes a non-finite value in `finite`.
+fn next<const D: usize>(t: Tensor<D>, body: &[u8], at: &mut usize, finite: &mut bool) -> Tensor<D> {
     let shape = t.shape();
     let n = shape.num_elements();
-    let v = values[*at..*at + n].to_vec();
+    let bytes = &body[4 * *at..4 * (*at + n)];
+    // One copy (the bytes need not be aligned for f32); the values are little-endian, as
+    // this machine's f32s are.
+    #[cfg(target_endian = "little")]
+    let v: Vec<f32> = bytemuck::pod_collect_to_vec(bytes);
+    #[cfg(not(target_endian = "little"))]
+    let v: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    *finite &= v.iter().all(|x| x.is_finite());
     *at += n;
     Tensor::from_data(TensorData::new(v, shape), &t.device())
 }
