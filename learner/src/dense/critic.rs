@@ -52,6 +52,7 @@ pub fn forward(p: &[f32], lay: &CriticLayout, obs: ObsView<'_>, action: &[f32], 
 ///
 /// # Shapes
 /// - `obs`, `action`, `acts` as the forward pass had them; `dq`: `[B]`; `g`: `[lay.len]`
+#[allow(clippy::too_many_arguments)] // the pass's inputs, outputs and scratch, each a borrow of its own
 pub fn backward(p: &[f32], lay: &CriticLayout, obs: ObsView<'_>, action: &[f32], acts: &CriticActs, dq: &[f32], g: &mut [f32], scratch: &mut CriticScratch) {
     let (b, width) = (obs.n, lay.enc.width());
     let hidden = &acts.hidden[..b * DECODER_HIDDEN];

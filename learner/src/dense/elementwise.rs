@@ -192,7 +192,7 @@ mod tests {
         for r in 0..rows {
             for j in 0..stride {
                 let (got, out) = (d[r * stride + j], y[r * stride + j]);
-                let want = if j >= cols { 2.0 } else if out > 0.0 { 2.0 } else { 2.0 * (out + 1.0) };
+                let want = if j >= cols || out > 0.0 { 2.0 } else { 2.0 * (out + 1.0) };
                 assert_eq!(got, want);
             }
         }
