@@ -306,7 +306,7 @@ impl Learner {
         if !self.td3.actor_is_finite() {
             return Err(self.diverged("the actor's weights are not finite".into()).into());
         }
-        let bytes = self.td3.actor_weights_bytes().map_err(|e| anyhow!("serialise actor weights: {e}"))?;
+        let bytes = self.td3.actor_weights_flat();
         self.state.weights_version += 1;
         let mut sample = ports.weights.loan_slice_uninit(bytes.len()).map_err(|e| anyhow!("loan weights: {e:?}"))?;
         *sample.user_header_mut() = WeightsHeader {

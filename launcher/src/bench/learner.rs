@@ -1,5 +1,6 @@
 //! Learner: TD3 updates/s and ego samples/s at the default batch (60 scenes of 3 robots), the
-//! GFLOP/s they reach, and burn's own matrix-product rate in the same run as the ceiling.
+//! GFLOP/s they reach, and burn's own matrix-product rate in the same run as the ceiling; then
+//! per thread count the hand-derived update beside burn's autodiff update (its baseline).
 
 use super::Table;
 use yana_learner::bench::{matmul_gflops, td3_update};
@@ -13,4 +14,9 @@ pub(super) fn rows(t: &mut Table, quick: bool, runs: usize) {
     t.push("learner_gflops", r.gflops(), "GFLOP/s");
     let mm = matmul_gflops(&burn::tensor::Device::flex(), if quick { 128 } else { 1024 }, runs);
     t.push("matmul_gflops", mm, "GFLOP/s");
+    // The hand-derived update beside burn's autodiff one, interleaved, on 1 and 2 threads;
+    // the matrix product at the update's shape; weight adoption.
+    for (name, value, unit) in yana_learner::bench::learner_rows(quick) {
+        t.push(name, value, unit);
+    }
 }

@@ -72,7 +72,8 @@ fn weights_latency(actors: usize, versions: u64) -> Result<Vec<f64>> {
     let control = ipc::control_publisher(&svc.control)?;
     let wake_actors = ipc::wake_notifier(&svc.wake_actors)?;
     let wake = ipc::wake_listener(&svc.wake_learner)?;
-    let bytes = NetConfig { edge_embedder: true }.init_actor(&burn::tensor::Device::flex()).to_bytes().map_err(|e| anyhow!("{e}"))?;
+    // The format the learner broadcasts: flat f32 weights (shared/src/flat_weights.rs).
+    let bytes = yana_shared::flat_weights::encode_actor(&NetConfig { edge_embedder: true }.init_actor(&burn::tensor::Device::flex()));
     let children = (0..actors)
         .map(|i| spawn_self(&["bench-weights-actor".into(), "--run-id".into(), id.clone(), "--actor-id".into(), i.to_string()]))
         .collect::<Result<Vec<_>>>()?;
