@@ -136,7 +136,7 @@ mod tests {
             obstacles: vec![],
             robots: vec![
                 Spawn { start: Pose { x: -2.0, y: 0.0, heading: 0.0 }, goal: Point2::new(2.0, 0.0) },
-                Spawn { start: Pose { x: 2.0, y: 0.0, heading: 3.14 }, goal: Point2::new(-2.0, 0.0) },
+                Spawn { start: Pose { x: 2.0, y: 0.0, heading: std::f32::consts::PI }, goal: Point2::new(-2.0, 0.0) },
             ],
             machinery: vec![],
             walkers: vec![],

@@ -226,7 +226,13 @@ fn checkpoint_loader_with_whole_parts() {
 
 fn transition(rng: &mut Rng, seq: u64) -> SceneTransition {
     let mut t = yana_learner::bench::random_scene(rng, 1 + (seq % MAX_AGENTS as u64) as usize);
-    t.meta = TransitionMeta { actor_id: 1, n_agents: t.meta.n_agents, n_strangers: 0, incarnation: (seq % 3) as u32, policy_version: seq / 2, seq };
+    let m = (seq % 4) as usize;
+    t.meta = TransitionMeta { actor_id: 1, n_agents: t.meta.n_agents, n_strangers: m as u32, incarnation: (seq % 3) as u32, policy_version: seq / 2, seq };
+    for j in 0..m {
+        for s in [&mut t.strangers[j], &mut t.next_strangers[j]] {
+            *s = yana_shared::state::StrangerRecord { x: rng.range(-5.0, 5.0), y: rng.range(-5.0, 5.0), heading: rng.range(-3.0, 3.0), v: rng.range(0.0, 1.3), omega: rng.range(-1.0, 1.0), kind: 1 + (j % 2) as u32 };
+        }
+    }
     t
 }
 
@@ -486,7 +492,11 @@ fn gateway_wire_frames() {
 /// What [`SceneTransition::validate`] promises, checked independently.
 fn usable(t: &SceneTransition) -> bool {
     let n = t.meta.n_agents as usize;
+    let m = t.meta.n_strangers as usize;
+    let stranger_ok = |s: &yana_shared::state::StrangerRecord| [s.x, s.y, s.heading, s.v, s.omega].iter().all(|v| v.is_finite()) && (s.kind == 1 || s.kind == 2);
     (1..=MAX_AGENTS).contains(&n)
+        && m <= yana_shared::MAX_STRANGERS
+        && (0..m).all(|j| stranger_ok(&t.strangers[j]) && stranger_ok(&t.next_strangers[j]))
         && (0..n).all(|i| {
             t.state[i].is_finite()
                 && t.next_state[i].is_finite()
@@ -505,11 +515,18 @@ fn transition_payload_validation() {
     let mut valid = vec![0u8; size];
     let n_at = std::mem::offset_of!(SceneTransition, meta) + std::mem::offset_of!(TransitionMeta, n_agents);
     valid[n_at..n_at + 4].copy_from_slice(&3u32.to_le_bytes());
+    // and one walker before and after the step.
+    let m_at = std::mem::offset_of!(SceneTransition, meta) + std::mem::offset_of!(TransitionMeta, n_strangers);
+    valid[m_at..m_at + 4].copy_from_slice(&1u32.to_le_bytes());
+    for field in [std::mem::offset_of!(SceneTransition, strangers), std::mem::offset_of!(SceneTransition, next_strangers)] {
+        let kind = field + std::mem::offset_of!(yana_shared::state::StrangerRecord, kind);
+        valid[kind..kind + 4].copy_from_slice(&2u32.to_le_bytes());
+    }
     let floats = std::mem::offset_of!(SceneTransition, state);
     let target = Target {
         valid,
-        boundaries: vec![n_at, floats, std::mem::offset_of!(SceneTransition, terminal), std::mem::offset_of!(SceneTransition, next_state)],
-        length_fields: vec![LengthField::le(n_at, 4)],
+        boundaries: vec![n_at, m_at, floats, std::mem::offset_of!(SceneTransition, terminal), std::mem::offset_of!(SceneTransition, next_state), std::mem::offset_of!(SceneTransition, strangers)],
+        length_fields: vec![LengthField::le(n_at, 4), LengthField::le(m_at, 4)],
         tokens: vec![],
         text: false,
         repair: None,

@@ -1,6 +1,8 @@
 //! End to end: `launcher train --actors 1,2,4` with the rate limiter off for a fixed wall time:
 //! scene steps/s into replay, updates/s, CPU per process (from /proc), policy lag; and, as the
-//! baseline of the actors' own scaling, the same runs with the learner only ingesting.
+//! baseline of the actors' own scaling, the same runs with the learner only ingesting. Then
+//! the default run a user starts (`--actors 2`, rate limiter on, evaluations every epoch) for
+//! at least two minutes.
 
 use super::{Table, bench_id, median};
 use anyhow::{Context, Result, bail};
@@ -137,6 +139,13 @@ pub(super) fn rows(t: &mut Table, quick: bool, seconds: Option<f64>, cores: usiz
             t.push(format!("e2e_cpu_{role}_actors_{actors}"), c * 100.0, "% of a core");
         }
     }
+    // What a user gets from `launcher --actors 2`: the default configuration, rate limiter on,
+    // epochs of 5000 steps with their evaluations, for at least two minutes.
+    let default_secs = if quick { 3.0 } else { secs.max(120.0) };
+    let e = e2e_with(2, default_secs, false, &["train.steps_per_epoch=5000"])?;
+    t.push("e2e_default_run_updates_per_s", e.updates_per_s, "updates/s");
+    t.push("e2e_default_run_scene_steps_per_s", e.steps_per_s, "scene steps/s");
+    t.push("e2e_default_run_seconds", default_secs, "s");
     for actors in [1usize, 2] {
         let e = e2e(actors, secs, true)?;
         t.push(format!("e2e_ingest_only_scene_steps_per_s_actors_{actors}"), e.steps_per_s, "scene steps/s");
