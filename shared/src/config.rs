@@ -746,6 +746,23 @@ mod tests {
         assert!(e.contains("batch_scenes"), "{e}");
         let e = RunConfig::load(Path::new("/nonexistent/run.toml")).unwrap_err().to_string();
         assert!(e.contains("/nonexistent/run.toml"), "{e}");
+        for (text, field) in [
+            ("machinery = [2, 1]", "strangers.machinery"),
+            ("walkers = [0, 9]", "strangers.walkers"),
+            ("walker_speed = [1.0, 0.5]", "strangers.walker_speed"),
+            ("machinery_speed = [0.0, 0.5]", "strangers.machinery_speed"),
+            ("machinery_size = [6.0, 0.5]", "strangers.machinery_size"),
+            ("machinery_waypoints = 1", "strangers.machinery_waypoints"),
+            ("machinery_wait_s = [-1.0, 2.0]", "strangers.machinery_wait_s"),
+            ("walker_radius = 0.0", "strangers.walker_radius"),
+            ("walkers_see_robots = 1.5", "strangers.walkers_see_robots"),
+            ("loaders = 1", "loaders"),
+        ] {
+            let e = RunConfig::from_toml(&format!("[strangers]\n{text}\n"), "bad.toml").unwrap_err().to_string();
+            assert!(e.contains("bad.toml") && e.contains(field), "{text}: {e}");
+        }
+        let ok = RunConfig::from_toml("[strangers]\nmachinery = [0, 2]\nwalkers = [1, 6]\n", "ok.toml").expect("strangers");
+        assert!(ok.strangers.any() && !RunConfig::default().strangers.any());
     }
 
     #[test]

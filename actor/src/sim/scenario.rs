@@ -317,5 +317,23 @@ goal = [0.0, 2.0]
         assert!(e.contains("scenario.robots"), "{e}");
         let e = Scenario::load(Path::new("/no/such.toml"), &SimConfig::default(), &RewardConfig::default()).unwrap_err().to_string();
         assert!(e.contains("/no/such.toml"), "{e}");
+        let robot = "[[robots]]\nstart = [-3.0, -3.0]\ngoal = [3.0, -3.0]\n";
+        let loader = |route: &str, rest: &str| format!("name = \"x\"\n{robot}[[machinery]]\nroute = {route}\nspeed = 0.5\nfootprint = {{ kind = \"box\", length = 0.8, width = 0.5 }}\n{rest}");
+        assert!(parse(&loader("[[-4.0, 1.0], [4.0, 1.0]]", "")).is_ok());
+        for (text, says) in [
+            (loader("[[-4.0, 1.0]]", ""), "machinery[0].route"),
+            (loader("[[-4.0, 1.0], [6.0, 1.0]]", ""), "machinery[0].route"),
+            (loader("[[-3.0, -3.0], [3.0, 1.0]]", ""), "machinery[0].route: starts on robots[0]"),
+            (loader("[[-4.0, 1.0], [4.0, 1.0]]", "wait_s = -1.0\n"), "machinery[0].wait_s"),
+            (loader("[[-4.0, 1.0], [4.0, 1.0]]", "mode = \"zigzag\"\n"), "zigzag"),
+            (format!("name = \"x\"\n{robot}[[machinery]]\nroute = [[0.0, 0.0], [1.0, 0.0]]\nspeed = 0.5\nfootprint = {{ kind = \"disc\", radius = 0.0 }}\n"), "machinery[0].footprint"),
+            (format!("name = \"x\"\n{robot}[[walkers]]\nstart = [0.0, 0.0]\ngoals = []\nspeed = 1.0\n"), "walkers[0].goals"),
+            (format!("name = \"x\"\n{robot}[[walkers]]\nstart = [0.0, 0.0]\ngoals = [[1.0, 1.0]]\nspeed = -1.0\n"), "walkers[0].speed"),
+            (format!("name = \"x\"\n{robot}[[walkers]]\nstart = [-3.1, -3.0]\ngoals = [[1.0, 1.0]]\nspeed = 1.0\n"), "walkers[0].start: starts on robots[0]"),
+            (format!("name = \"x\"\n{robot}[[walkers]]\nstart = [0.0, 4.9]\ngoals = [[1.0, 1.0]]\nspeed = 1.0\n"), "walkers[0].start"),
+        ] {
+            let e = parse(&text).unwrap_err().to_string();
+            assert!(e.contains("t.toml") && e.contains(says), "{says}: {e}");
+        }
     }
 }
