@@ -85,6 +85,12 @@ pub struct TrainArgs {
     /// Seed of the run (overrides `train.seed`).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Several seeds, comma-separated, trained one after the other into `RUN_DIR/seed-K/`
+    /// (needs `--run-dir`). Run the same command again to go on: a seed whose run finished
+    /// is skipped, one that stopped is resumed. `launcher eval --model NAME=RUN_DIR` then
+    /// evaluates every seed and aggregates over them.
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["seed", "resume"])]
+    pub seeds: Vec<u64>,
     /// Where the run writes its config, metrics, checkpoints and models
     /// (default: runs/<run id>).
     #[arg(long)]

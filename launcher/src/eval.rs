@@ -58,6 +58,9 @@ pub struct Model {
     pub method: Method,
     /// The training run's per-epoch evaluations, when DIR is (or is inside) a run directory.
     pub curve: Option<PathBuf>,
+    /// The method this is one seed of (`NAME` of `NAME=DIR` where DIR holds `seed-K/` runs);
+    /// its rows are aggregated over the seeds.
+    pub group: Option<String>,
 }
 
 /// The name `--model` takes for the ORCA baseline (any case; `NAME=ORCA` renames it).
@@ -76,7 +79,7 @@ impl Model {
             }
         };
         if dir.as_os_str().eq_ignore_ascii_case(ORCA) && !dir.exists() {
-            return Ok(Self { name, method: Method::Orca, curve: None });
+            return Ok(Self { name, method: Method::Orca, curve: None, group: None });
         }
         let dir = if dir.join("actor.bpk").exists() { dir } else { dir.join("best") };
         let weights_path = dir.join("actor.bpk");
@@ -86,7 +89,40 @@ impl Model {
         let curve = [dir.join("eval.csv"), dir.join("..").join("eval.csv")].into_iter().find(|p| p.exists());
         let net = NetConfig { edge_embedder };
         Policy::new(net).load(1, &weights).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
-        Ok(Self { name, method: Method::Network { weights, net }, curve })
+        Ok(Self { name, method: Method::Network { weights, net }, curve, group: None })
+    }
+
+    /// [`Model::load`], or for a DIR of several seeds (`seed-K/` run directories, as
+    /// `launcher train --seeds` makes them) one model per seed, each named `NAME/seed-K`
+    /// and grouped under `NAME`.
+    pub fn load_all(spec: &str) -> Result<Vec<Self>> {
+        let (name, dir) = match spec.split_once('=') {
+            Some((n, d)) => (n.to_string(), PathBuf::from(d)),
+            None => {
+                let d = PathBuf::from(spec);
+                (d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| spec.into()), d)
+            }
+        };
+        let mut seeds: Vec<(u64, PathBuf)> = std::fs::read_dir(&dir)
+            .map(|entries| {
+                entries
+                    .filter_map(|e| e.ok())
+                    .filter_map(|e| Some((e.file_name().to_str()?.strip_prefix("seed-")?.parse::<u64>().ok()?, e.path())))
+                    .collect()
+            })
+            .unwrap_or_default();
+        if seeds.is_empty() {
+            return Ok(vec![Self::load(spec)?]);
+        }
+        seeds.sort();
+        seeds
+            .into_iter()
+            .map(|(k, d)| {
+                let mut m = Self::load(&format!("{name}/seed-{k}={}", d.display()))?;
+                m.group = Some(name.clone());
+                Ok(m)
+            })
+            .collect()
     }
 
     /// A controller that drives robots of `cfg` the way this model does.
@@ -128,6 +164,68 @@ pub struct Summary {
     pub min_separation: Option<f64>,
     /// Share of the robots' driving steps within 0.5 m of a walker (`None` without walkers).
     pub discomfort: Option<f64>,
+    /// For a method trained with several seeds: the means above are over the seeds' means,
+    /// and these are their 95 % bootstrap confidence intervals.
+    pub seeds: Option<SeedSpread>,
+}
+
+/// How a metric spreads over the seeds of a method: 95 % bootstrap confidence intervals of
+/// the mean over seeds ([`bootstrap_ci`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SeedSpread {
+    /// Seeds aggregated.
+    pub seeds: usize,
+    /// Interval of the mean collisions per run.
+    pub collisions: (f64, f64),
+    /// Interval of the success rate.
+    pub success_rate: (f64, f64),
+}
+
+/// Resamples of [`bootstrap_ci`].
+const BOOTSTRAP_RESAMPLES: usize = 10_000;
+
+/// The 95 % percentile bootstrap confidence interval of the mean of `values`: the 2.5th and
+/// 97.5th percentiles of the means of [`BOOTSTRAP_RESAMPLES`] resamples with replacement,
+/// drawn from a fixed seed (the same values give the same interval).
+pub fn bootstrap_ci(values: &[f64]) -> (f64, f64) {
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut rng = Rng::new(0x5eed_c1);
+    let n = values.len();
+    let mut means: Vec<f64> = (0..BOOTSTRAP_RESAMPLES).map(|_| (0..n).map(|_| values[rng.below(n)]).sum::<f64>() / n as f64).collect();
+    means.sort_by(f64::total_cmp);
+    let at = |q: f64| means[((BOOTSTRAP_RESAMPLES - 1) as f64 * q).round() as usize];
+    (at(0.025), at(0.975))
+}
+
+/// One row per (method, robots, scenario) of the seeds of each group: means over the seeds'
+/// rows, standard deviations over them, and the bootstrap intervals.
+pub fn aggregate_seeds(group: &str, per_seed: &[&Summary]) -> Summary {
+    let mean = |f: &dyn Fn(&Summary) -> f64| mean_std(&per_seed.iter().map(|s| f(s)).collect::<Vec<_>>());
+    let first = per_seed[0];
+    let opt_mean = |f: &dyn Fn(&Summary) -> Option<f64>| {
+        let v: Vec<f64> = per_seed.iter().filter_map(|s| f(s)).collect();
+        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    };
+    Summary {
+        method: group.to_string(),
+        robots: first.robots,
+        scenario: first.scenario.clone(),
+        runs: per_seed.iter().map(|s| s.runs).sum(),
+        success_rate: mean(&|s| s.success_rate).0,
+        distance: mean(&|s| s.distance.0),
+        steps: mean(&|s| s.steps.0),
+        collisions: mean(&|s| s.collisions.0),
+        collisions_by_kind: std::array::from_fn(|k| mean(&|s| s.collisions_by_kind[k]).0),
+        min_separation: opt_mean(&|s| s.min_separation),
+        discomfort: opt_mean(&|s| s.discomfort),
+        seeds: Some(SeedSpread {
+            seeds: per_seed.len(),
+            collisions: bootstrap_ci(&per_seed.iter().map(|s| s.collisions.0).collect::<Vec<_>>()),
+            success_rate: bootstrap_ci(&per_seed.iter().map(|s| s.success_rate).collect::<Vec<_>>()),
+        }),
+    }
 }
 
 /// A model name as it appears in file names: letters, digits, `-` and `_` kept, the rest `_`.
@@ -162,19 +260,21 @@ pub fn summarise(method: &str, robots: usize, scenario: &str, trials: &[Trial]) 
             let (steps, near) = trials.iter().flat_map(|t| &t.near_walker).fold((0u64, 0u64), |(s, n), &(a, b)| (s + u64::from(a), n + u64::from(b)));
             near as f64 / steps.max(1) as f64
         }),
+        seeds: None,
     }
 }
 
 /// The CSV of summaries (the columns of `results/eval.csv`).
 pub fn to_csv(rows: &[Summary]) -> String {
-    let mut s = String::from("method,robots,scenario,runs,success_rate,mean_distance,std_distance,mean_steps,std_steps,mean_collisions,std_collisions,collisions_robot,collisions_machinery,collisions_walker,collisions_static,min_separation,discomfort\n");
+    let mut s = String::from("method,robots,scenario,runs,success_rate,mean_distance,std_distance,mean_steps,std_steps,mean_collisions,std_collisions,collisions_robot,collisions_machinery,collisions_walker,collisions_static,min_separation,discomfort,seeds,collisions_ci_lo,collisions_ci_hi,success_ci_lo,success_ci_hi\n");
     let opt = |v: Option<f64>| v.map(|v| format!("{v:.4}")).unwrap_or_default();
     for r in rows {
         let k = r.collisions_by_kind;
         s += &format!(
-            "{},{},{},{},{:.4},{:.3},{:.3},{:.2},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{}\n",
+            "{},{},{},{},{:.4},{:.3},{:.3},{:.2},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{},{}\n",
             r.method, r.robots, r.scenario, r.runs, r.success_rate, r.distance.0, r.distance.1, r.steps.0, r.steps.1, r.collisions.0, r.collisions.1,
-            k[0], k[1], k[2], k[3], opt(r.min_separation), opt(r.discomfort)
+            k[0], k[1], k[2], k[3], opt(r.min_separation), opt(r.discomfort),
+            r.seeds.map(|s| format!("{},{:.4},{:.4},{:.4},{:.4}", s.seeds, s.collisions.0, s.collisions.1, s.success_rate.0, s.success_rate.1)).unwrap_or_else(|| ",,,,".into())
         );
     }
     s
@@ -192,9 +292,17 @@ pub fn to_markdown(rows: &[Summary], scenarios: &[String]) -> String {
         for (i, sc) in scenarios.iter().enumerate() {
             s += &format!("| **Exp. {}: {sc}** | | | | | | | |\n", i + 1);
             for r in rows.iter().filter(|r| r.robots == k && &r.scenario == sc) {
+                let (collisions, success) = match r.seeds {
+                    Some(sp) => (
+                        format!("{:.3} [{:.2}, {:.2}]", r.collisions.0, sp.collisions.0, sp.collisions.1),
+                        format!("{:.2} [{:.2}, {:.2}]", r.success_rate, sp.success_rate.0, sp.success_rate.1),
+                    ),
+                    None => (format!("{:.3}", r.collisions.0), format!("{:.2}", r.success_rate)),
+                };
+                let method = r.seeds.map_or(r.method.clone(), |sp| format!("{} ({} seeds)", r.method, sp.seeds));
                 s += &format!(
-                    "| {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.2} |\n",
-                    r.method, r.distance.0, r.distance.1, r.steps.0, r.steps.1, r.collisions.0, r.collisions.1, r.success_rate
+                    "| {method} | {:.3} | {:.3} | {:.2} | {:.3} | {collisions} | {:.3} | {success} |\n",
+                    r.distance.0, r.distance.1, r.steps.0, r.steps.1, r.collisions.1
                 );
             }
         }
@@ -350,11 +458,39 @@ pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
         }
     }
     learning_curves(plan.models, plan.out)?;
+    let rows = with_seeds_aggregated(plan.models, rows, plan.out)?;
     let csv = plan.out.join("eval.csv");
     yana_shared::run::write_atomic(&csv, to_csv(&rows).as_bytes()).with_context(|| format!("cannot write {}", csv.display()))?;
     let md = plan.out.join("eval.md");
     yana_shared::run::write_atomic(&md, to_markdown(&rows, &names).as_bytes()).with_context(|| format!("cannot write {}", md.display()))?;
     Ok(rows)
+}
+
+/// Replaces the rows of models trained with several seeds by one aggregate per group, robot
+/// count and scenario ([`aggregate_seeds`]), in model order; the per-seed rows go to
+/// `eval_seeds.csv` in `out`.
+fn with_seeds_aggregated(models: &[Model], rows: Vec<Summary>, out: &Path) -> Result<Vec<Summary>> {
+    let group_of = |method: &str| models.iter().find(|m| m.name == method).and_then(|m| m.group.clone());
+    if rows.iter().all(|r| group_of(&r.method).is_none()) {
+        return Ok(rows);
+    }
+    let per_seed: Vec<&Summary> = rows.iter().filter(|r| group_of(&r.method).is_some()).collect();
+    let path = out.join("eval_seeds.csv");
+    yana_shared::run::write_atomic(&path, to_csv(&per_seed.iter().map(|r| (*r).clone()).collect::<Vec<_>>()).as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
+    let mut result = Vec::new();
+    let mut done = std::collections::HashSet::new();
+    for r in &rows {
+        match group_of(&r.method) {
+            None => result.push(r.clone()),
+            Some(g) => {
+                if done.insert((g.clone(), r.robots, r.scenario.clone())) {
+                    let same: Vec<&Summary> = per_seed.iter().copied().filter(|s| group_of(&s.method).as_ref() == Some(&g) && s.robots == r.robots && s.scenario == r.scenario).collect();
+                    result.push(aggregate_seeds(&g, &same));
+                }
+            }
+        }
+    }
+    Ok(result)
 }
 
 /// Learning curves of the models that came from run directories: `learning_success.png` and
@@ -465,7 +601,7 @@ mod tests {
         let md = to_markdown(&[s.clone()], &["crowd".into()]);
         assert!(md.contains("among machinery and walkers") && md.contains("| ORCA | crowd | 0.00 | 0.50 | 0.50 | 0.50 | 0.15 | 0.075 |"), "{md}");
         assert!(md.contains("ORCA is the classical baseline"));
-        assert!(to_csv(&[s]).lines().nth(1).expect("row").ends_with(",0.000,0.500,0.500,0.500,0.1450,0.0750"));
+        assert!(to_csv(&[s]).lines().nth(1).expect("row").ends_with(",0.000,0.500,0.500,0.500,0.1450,0.0750,,,,,"));
     }
 
     #[test]
@@ -488,6 +624,43 @@ mod tests {
         assert!(success > 0.7, "ORCA gets most robots through: {success}");
         assert!(out.join("trajectories_ORCA_2robots.png").exists());
         std::fs::remove_dir_all(&out).expect("clean up");
+    }
+
+    #[test]
+    fn seeds_aggregate_to_means_with_bootstrap_intervals() {
+        assert_eq!(bootstrap_ci(&[0.5, 0.5, 0.5]), (0.5, 0.5));
+        let (lo, hi) = bootstrap_ci(&[0.0, 0.1, 0.2, 0.3]);
+        assert!(lo >= 0.0 && lo < 0.1 && hi > 0.2 && hi <= 0.3, "[{lo}, {hi}]");
+        assert_eq!(bootstrap_ci(&[0.0, 0.1, 0.2, 0.3]), (lo, hi), "seeded: the same values, the same interval");
+        let seed = |c: f32| summarise("YANA/seed-1", 2, "head-on", &[trial(1.0, 10, vec![Ending::Goal, if c > 0.0 { Ending::Collision } else { Ending::Goal }])]);
+        let (a, b, c) = (seed(0.0), seed(1.0), seed(0.0));
+        let agg = aggregate_seeds("YANA", &[&a, &b, &c]);
+        assert_eq!((agg.method.as_str(), agg.runs), ("YANA", 3));
+        assert!((agg.collisions.0 - 1.0 / 3.0).abs() < 1e-12);
+        let sp = agg.seeds.expect("spread");
+        assert_eq!(sp.seeds, 3);
+        assert!(sp.collisions.0 == 0.0 && sp.collisions.1 == 1.0, "{:?}", sp.collisions);
+        let md = to_markdown(&[agg.clone()], &["head-on".into()]);
+        assert!(md.contains("| YANA (3 seeds) |") && md.contains("0.333 [0.00, 1.00]"), "{md}");
+        assert!(to_csv(&[agg]).lines().nth(1).expect("row").ends_with(",3,0.0000,1.0000,0.5000,1.0000"));
+    }
+
+    #[test]
+    fn a_directory_of_seeds_loads_as_one_model_per_seed() {
+        let dir = std::env::temp_dir().join(format!("yana-eval-seeds-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let net = NetConfig { edge_embedder: true };
+        for k in [3, 1] {
+            let best = dir.join(format!("seed-{k}")).join("best");
+            std::fs::create_dir_all(&best).expect("dir");
+            std::fs::write(best.join("actor.bpk"), net.init_actor(&burn::tensor::Device::flex()).to_bytes().expect("bytes")).expect("weights");
+            ModelInfo { edge_embedder: true, ..Default::default() }.save(&best.join("model.toml"), "test").expect("info");
+        }
+        let models = Model::load_all(&format!("YANA={}", dir.display())).expect("seeds");
+        let names: Vec<_> = models.iter().map(|m| (m.name.as_str(), m.group.as_deref())).collect();
+        assert_eq!(names, vec![("YANA/seed-1", Some("YANA")), ("YANA/seed-3", Some("YANA"))]);
+        assert_eq!(Model::load_all("ORCA").expect("one").len(), 1);
+        std::fs::remove_dir_all(&dir).expect("clean up");
     }
 
     #[test]

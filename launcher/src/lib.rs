@@ -82,7 +82,7 @@ fn eval_command(args: &cli::EvalArgs) -> Result<()> {
     if let Some(&k) = args.robots.iter().find(|&&k| k == 0 || k > yana_shared::MAX_AGENTS) {
         bail!("--robots {k}: each count must be in 1..={}", yana_shared::MAX_AGENTS);
     }
-    let models = args.models.iter().map(|m| eval::Model::load(m)).collect::<Result<Vec<_>>>()?;
+    let models: Vec<eval::Model> = args.models.iter().map(|m| eval::Model::load_all(m)).collect::<Result<Vec<_>>>()?.into_iter().flatten().collect();
     let scenarios = eval::load_scenarios(args.scenarios.as_deref(), &cfg)?;
     let start = std::time::Instant::now();
     let rows = eval::evaluate(&eval::EvalPlan {

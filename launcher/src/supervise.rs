@@ -245,12 +245,61 @@ fn host_role(args: &TrainArgs) -> Result<Option<HostRole>> {
 pub fn train(args: &TrainArgs) -> Result<()> {
     match host_role(args)? {
         Some(HostRole::Actors) => actor_host(args),
-        _ => learner_host(args),
+        _ if !args.seeds.is_empty() => train_seeds(args),
+        _ => learner_host(args).map(|_| ()),
     }
 }
 
-/// A single-host run, or the learner host of a multi-host one.
-fn learner_host(args: &TrainArgs) -> Result<()> {
+/// The directory of seed `seed` of a multi-seed run in `dir`.
+pub fn seed_dir(dir: &Path, seed: u64) -> PathBuf {
+    dir.join(format!("seed-{seed}"))
+}
+
+/// Whether the run in `paths` trained its whole budget (its last checkpoint says so).
+fn run_finished(paths: &RunPaths) -> Result<bool> {
+    let cfg = RunConfig::load(&paths.config())?;
+    Ok(yana_learner::worker::saved_state(paths).is_some_and(|s| s.inserted >= cfg.train.total_steps() && s.epoch >= cfg.train.epochs_total()))
+}
+
+/// `--seeds`: each seed one after the other into `RUN_DIR/seed-K/`, finished ones skipped and
+/// stopped ones resumed, so the same command goes on where a stopped study stood. An
+/// interrupted seed stops the study (the next command resumes it).
+fn train_seeds(args: &TrainArgs) -> Result<()> {
+    let Some(dir) = args.run_dir.clone() else {
+        bail!("--seeds {}: needs --run-dir DIR (each seed trains into DIR/seed-K)", args.seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(","));
+    };
+    if args.role.is_some() || args.listen.is_some() || args.connect.is_some() {
+        bail!("--seeds runs on one host; train a multi-host run one seed at a time with --seed");
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    if let Some(k) = args.seeds.iter().find(|k| !seen.insert(**k)) {
+        bail!("--seeds: seed {k} is given twice");
+    }
+    for (i, &k) in args.seeds.iter().enumerate() {
+        let sdir = seed_dir(&dir, k);
+        let paths = RunPaths::new(&sdir);
+        let finished = if paths.config().exists() {
+            if run_finished(&paths)? {
+                eprintln!("launcher: seed {k} ({} of {}): finished already in {}; skipped", i + 1, args.seeds.len(), sdir.display());
+                continue;
+            }
+            eprintln!("launcher: seed {k} ({} of {}): resuming {}", i + 1, args.seeds.len(), sdir.display());
+            learner_host(&TrainArgs { resume: Some(sdir.clone()), quiet: args.quiet, ..TrainArgs::default() })?
+        } else {
+            eprintln!("launcher: seed {k} ({} of {}): training into {}", i + 1, args.seeds.len(), sdir.display());
+            learner_host(&TrainArgs { seed: Some(k), seeds: Vec::new(), run_dir: Some(sdir.clone()), ..args.clone() })?
+        };
+        if !finished {
+            bail!("seed {k} stopped before its budget; run the same command again to resume it and go on with the other seeds");
+        }
+    }
+    eprintln!("launcher: all {} seeds trained in {}", args.seeds.len(), dir.display());
+    Ok(())
+}
+
+/// A single-host run, or the learner host of a multi-host one. Returns whether the learner
+/// finished its budget (rather than being stopped).
+fn learner_host(args: &TrainArgs) -> Result<bool> {
     let (cfg, dir) = match &args.resume {
         Some(d) => (resume_config(d, args)?, d.clone()),
         None => {
@@ -318,7 +367,7 @@ fn learner_host(args: &TrainArgs) -> Result<()> {
     if let Some(w) = evaluation_warning(&paths) {
         eprintln!("launcher: warning: {w}");
     }
-    Ok(())
+    Ok(outcome.learner_done)
 }
 
 /// What the end of a run says about its evaluations: epochs the evaluator missed, and a

@@ -86,7 +86,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     }
     let mut cfg = crate::overrides::apply(&RunConfig::load_or_default(args.config.as_deref())?, &args.overrides)?;
     cfg.train.seed = args.seed;
-    let models = args.models.iter().map(|m| Model::load(m)).collect::<Result<Vec<_>>>()?;
+    let models: Vec<Model> = args.models.iter().map(|m| Model::load_all(m)).collect::<Result<Vec<_>>>()?.into_iter().flatten().collect();
     let start = std::time::Instant::now();
     let rows = validate(&models, &cfg, args.episodes)?;
     println!("{}", to_markdown(&rows));
@@ -122,10 +122,23 @@ mod tests {
         let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
         let mut p = Policy::new(net);
         p.load(1, &weights).expect("loads");
-        let model = Model { name: "m".into(), method: crate::eval::Method::Network { weights, net }, curve: None };
+        let model = Model { name: "m".into(), method: crate::eval::Method::Network { weights, net }, curve: None, group: None };
         let v = validate(std::slice::from_ref(&model), &cfg, 12).expect("validates");
         assert_eq!(v[0].summary, evaluate(&mut p, &cfg, 12).expect("evaluates"));
         assert_eq!(v[0].summary.robot_episodes, 36);
         assert!(to_markdown(&v).contains("| m | 12 | 36 |"));
+    }
+
+    #[test]
+    fn orca_validates_on_episodes_with_machinery_and_walkers() {
+        let mut cfg = RunConfig::default();
+        cfg.sim.max_episode_steps = 300;
+        (cfg.strangers.machinery, cfg.strangers.walkers) = ([1, 1], [2, 4]);
+        let orca = Model::load("ORCA").expect("built in");
+        let v = validate(std::slice::from_ref(&orca), &cfg, 8).expect("validates");
+        let s = &v[0].summary;
+        assert_eq!(s.robot_episodes, 24);
+        assert!(s.success_rate() > 0.5, "ORCA reaches most goals among them: {}", s.success_rate());
+        assert_eq!(validate(std::slice::from_ref(&orca), &cfg, 8).expect("again")[0].summary, *s, "repeatable");
     }
 }

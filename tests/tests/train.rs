@@ -117,3 +117,51 @@ fn sigint_stops_the_run_with_a_loadable_checkpoint_and_no_shared_memory() {
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn several_seeds_train_one_after_the_other_go_on_where_they_stood_and_evaluate_together() {
+    let _lock = exclusive();
+    let dir = temp_dir("seeds");
+    let ipc = IpcFiles::new("seeds");
+    let run = |extra: &[&str]| {
+        let out = launcher(&ipc)
+            .args(["--actors", "1", "--steps", "800", "--quiet", "--seeds", "4,9", "--run-dir"])
+            .arg(&dir)
+            .args(SMALL)
+            .args(extra)
+            .output()
+            .expect("launcher runs");
+        assert!(out.status.success(), "launcher failed:\n{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let log = run(&[]);
+    for k in [4u64, 9] {
+        let paths = RunPaths::new(&dir.join(format!("seed-{k}")));
+        assert_eq!(RunConfig::load(&paths.config()).expect("config").train.seed, k);
+        assert!(paths.best_actor().exists(), "seed {k} has a best model:\n{log}");
+        assert!(read_csv(&paths.counts()).iter().all(|r| r["lost"] == "0"));
+    }
+    // The same command again finds both seeds finished and trains nothing.
+    let again = run(&[]);
+    assert_eq!(again.matches("finished already").count(), 2, "{again}");
+    // A seed that is missing is trained, the finished one skipped.
+    std::fs::remove_dir_all(dir.join("seed-9")).expect("remove seed 9");
+    let third = run(&[]);
+    assert!(third.contains("seed 4 (1 of 2): finished already") && third.contains("seed 9 (2 of 2): training into"), "{third}");
+
+    // launcher eval takes the directory as one method of two seeds.
+    let out_dir = dir.join("eval");
+    let out = launcher(&ipc)
+        .args(["eval", "--model", &format!("YANA={}", dir.display()), "--robots", "2", "--repeats", "2", "--out"])
+        .arg(&out_dir)
+        .output()
+        .expect("eval runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let md = String::from_utf8_lossy(&out.stdout);
+    assert!(md.contains("| YANA (2 seeds) |"), "{md}");
+    let rows = read_csv(&out_dir.join("eval.csv"));
+    assert!(rows.iter().all(|r| r["method"] == "YANA" && r["seeds"] == "2"), "{rows:?}");
+    assert_eq!(read_csv(&out_dir.join("eval_seeds.csv")).len(), 2 * 6, "per seed, per scenario");
+    ipc.assert_none_left();
+    let _ = std::fs::remove_dir_all(&dir);
+}
