@@ -12,10 +12,16 @@ command -v ip >/dev/null || need+=(iproute2)
 command -v unshare >/dev/null || need+=(util-linux)
 # deploy/make-certs.sh (mutual TLS between hosts, and the multi-host tests) uses openssl.
 command -v openssl >/dev/null || need+=(openssl)
+# The tests read what yana writes with the tools its users use: TensorBoard's own reader.
+command -v python3 >/dev/null || need+=(python3 python3-pip)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"
   else
     echo "setup: please install: ${need[*]}" >&2; exit 1
   fi
+fi
+# Python packages of those tests (user site when not root).
+if ! python3 -c "import tensorboard" 2>/dev/null; then
+  python3 -m pip install -q "tensorboard>=2.17" || python3 -m pip install -q --user --break-system-packages "tensorboard>=2.17"
 fi

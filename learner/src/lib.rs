@@ -20,5 +20,6 @@ pub mod reference;
 pub mod replay;
 pub mod replay_file;
 pub mod td3;
+pub mod tensorboard;
 pub mod transition_codec;
 pub mod worker;

@@ -1,6 +1,9 @@
 //! Scalar metrics of a run, in long format (`time_s,scene_steps,updates,name,value`), with
-//! CleanRL's namespaced names (`charts/…`, `losses/…`, `counts/…`).
+//! CleanRL's namespaced names (`charts/…`, `losses/…`, `counts/…`), and the same scalars as
+//! TensorBoard events in the run directory ([`crate::tensorboard`]), the scene step as the
+//! step.
 
+use crate::tensorboard::EventWriter;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -9,6 +12,7 @@ use std::time::Instant;
 /// Appends metric rows to a CSV file.
 pub struct Metrics {
     out: BufWriter<File>,
+    events: EventWriter,
     start: Instant,
     time_offset: f64,
 }
@@ -21,7 +25,8 @@ impl Metrics {
         if new {
             writeln!(out, "time_s,scene_steps,updates,name,value")?;
         }
-        Ok(Self { out, start: Instant::now(), time_offset })
+        let events = EventWriter::create(path.parent().unwrap_or(Path::new(".")))?;
+        Ok(Self { out, events, start: Instant::now(), time_offset })
     }
 
     /// Seconds since the run began.
@@ -31,11 +36,13 @@ impl Metrics {
 
     /// One row.
     pub fn log(&mut self, scene_steps: u64, updates: u64, name: &str, value: f64) -> std::io::Result<()> {
-        writeln!(self.out, "{:.3},{scene_steps},{updates},{name},{value}", self.elapsed())
+        writeln!(self.out, "{:.3},{scene_steps},{updates},{name},{value}", self.elapsed())?;
+        self.events.scalar(name, scene_steps, value)
     }
 
-    /// Pushes buffered rows to the file.
+    /// Pushes buffered rows to the files.
     pub fn flush(&mut self) -> std::io::Result<()> {
-        self.out.flush()
+        self.out.flush()?;
+        self.events.flush()
     }
 }

@@ -367,7 +367,7 @@ impl Learner {
                 let (st, up) = (self.state.inserted, self.td3.updates());
                 let m = &mut self.metrics;
                 m.log(st, up, "charts/episodic_return", (r.episode_return / r.robots.max(1) as f32) as f64)?;
-                m.log(st, up, "charts/episode_steps", r.episode_steps as f64)?;
+                m.log(st, up, "charts/episodic_length", r.episode_steps as f64)?;
                 m.log(st, up, "charts/max_goal_distance", r.max_goal_distance as f64)?;
                 m.log(st, up, "charts/noise_std", r.noise_std as f64)?;
             }

@@ -73,6 +73,16 @@ fn two_actors_train_end_to_end_and_every_transition_arrives() {
     assert_eq!(std::fs::read(latest.join("actor.bpk")).expect("exported"), td3.actor_weights_bytes().expect("bytes"));
     yana_launcher::eval::Model::load(&latest.display().to_string()).expect("eval loads the export");
 
+    // TensorBoard's own reader finds every metric of metrics.csv in the run's event files.
+    let check = std::process::Command::new("python3")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/python/check_tensorboard.py"))
+        .arg(&dir)
+        .output()
+        .expect("python3 runs (deploy/setup.sh installs it and the tensorboard package)");
+    let said = format!("{}{}", String::from_utf8_lossy(&check.stdout), String::from_utf8_lossy(&check.stderr));
+    assert!(check.status.success(), "TensorBoard's reader disagrees with metrics.csv (deploy/setup.sh installs the tensorboard package):\n{said}");
+    assert!(said.contains("charts/episodic_return") && said.contains("losses/critic_loss: ") && said.contains("counts/received"), "{said}");
+
     // No shared memory of the run is left behind.
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
