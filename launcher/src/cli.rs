@@ -195,11 +195,18 @@ pub struct EvalArgs {
 #[derive(Debug, Args)]
 pub struct ExportArgs {
     /// The run directory (its `checkpoint/learner.ckpt` and `config.toml` are read).
+    #[arg(long, required_unless_present = "model", conflicts_with = "model")]
+    pub run_dir: Option<PathBuf>,
+    /// Or a model directory (`actor.bpk` and `model.toml`, e.g. a run's `best/`).
     #[arg(long)]
-    pub run_dir: PathBuf,
-    /// Where `actor.bpk` and `model.toml` go (created if missing).
+    pub model: Option<PathBuf>,
+    /// Where the files go (created if missing): `actor.bpk` and `model.toml`, or
+    /// `actor.safetensors`.
     #[arg(long)]
     pub out: PathBuf,
+    /// `burnpack` (what `launcher eval` loads) or `safetensors` (PyTorch names and layouts).
+    #[arg(long, value_enum, default_value_t = crate::export::Format::Burnpack)]
+    pub format: crate::export::Format,
 }
 
 /// Arguments of the internal role subcommands.

@@ -7,6 +7,7 @@ pub mod bench;
 pub mod cli;
 pub mod demo;
 pub mod eval;
+pub mod export;
 pub mod gateway;
 pub mod overrides;
 pub mod plot;
@@ -105,18 +106,39 @@ fn eval_command(args: &cli::EvalArgs) -> Result<()> {
 
 fn export_model(args: &cli::ExportArgs) -> Result<()> {
     use anyhow::Context;
-    let paths = yana_shared::run::RunPaths::new(&args.run_dir);
-    let cfg = yana_shared::config::RunConfig::load(&paths.config())?;
-    let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex())?;
-    let bytes = td3.actor_weights_bytes().map_err(|e| anyhow::anyhow!("serialise the actor of {}: {e}", paths.checkpoint().display()))?;
+    use yana_shared::model::NetConfig;
+    let (actor, info, cfg, source) = match (&args.run_dir, &args.model) {
+        (Some(run_dir), _) => {
+            let paths = yana_shared::run::RunPaths::new(run_dir);
+            let cfg = yana_shared::config::RunConfig::load(&paths.config())?;
+            let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex())?;
+            let info = yana_shared::model_info::ModelInfo { edge_embedder: cfg.td3.edge_embedder, updates: Some(td3.updates()), ..Default::default() };
+            (td3.actor(), info, cfg, format!("the latest checkpoint of {} ({} updates)", run_dir.display(), td3.updates()))
+        }
+        (None, Some(dir)) => {
+            let info = yana_shared::model_info::ModelInfo::load(&dir.join("model.toml")).with_context(|| format!("--model {}", dir.display()))?;
+            let bytes = std::fs::read(dir.join("actor.bpk")).with_context(|| format!("--model {}: cannot read actor.bpk", dir.display()))?;
+            let actor = NetConfig { edge_embedder: info.edge_embedder }
+                .init_actor(&burn::tensor::Device::flex())
+                .load_bytes(&bytes)
+                .map_err(|e| anyhow::anyhow!("--model {}: actor.bpk: {e}", dir.display()))?;
+            let (cfg, from) = export::config_near(dir)?;
+            (actor, info, cfg, format!("{} (limits from {from})", dir.display()))
+        }
+        (None, None) => anyhow::bail!("export-model needs --run-dir DIR or --model DIR"),
+    };
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let write = |name: &str, data: &[u8]| {
         let p = args.out.join(name);
         yana_shared::run::write_atomic(&p, data).with_context(|| format!("cannot write {}", p.display()))
     };
-    write("actor.bpk", &bytes)?;
-    let info = yana_shared::model_info::ModelInfo { edge_embedder: cfg.td3.edge_embedder, updates: Some(td3.updates()), ..Default::default() };
-    info.save(&args.out.join("model.toml"), &format!("the actor of the latest checkpoint of {}; weights in actor.bpk", args.run_dir.display()))?;
-    eprintln!("export-model: the actor after {} updates of {} in {}", td3.updates(), args.run_dir.display(), args.out.display());
+    match args.format {
+        export::Format::Burnpack => {
+            write("actor.bpk", &actor.to_bytes().map_err(|e| anyhow::anyhow!("serialise the actor of {source}: {e}"))?)?;
+            info.save(&args.out.join("model.toml"), &format!("the actor of {source}; weights in actor.bpk"))?;
+        }
+        export::Format::Safetensors => write("actor.safetensors", &export::to_safetensors(&actor, &export::metadata(&actor, &cfg, &source))?)?,
+    }
+    eprintln!("export-model: the actor of {source} in {} ({:?})", args.out.display(), args.format);
     Ok(())
 }

@@ -1,0 +1,56 @@
+//! `launcher export-model --format safetensors`, read back by the tool its users use: the
+//! `safetensors` package, with the NumPy forward pass of deploy/python/yana_policy.py, against
+//! yana's own actions on random observations with 0, 1 and 7 other agents.
+
+use burn::tensor::Device;
+use std::process::Command;
+use yana_shared::model::{NetConfig, ObsBatch};
+use yana_shared::rng::Rng;
+use yana_shared::{EDGE_DIM, NODE_DIM};
+use yana_tests::temp_dir;
+
+fn cases(actor: &yana_shared::model::Actor, rng: &mut Rng) -> serde_json::Value {
+    let mut out = Vec::new();
+    for k in [0usize, 1, 7] {
+        let n = 100;
+        let nodes: Vec<[f32; NODE_DIM]> = (0..n).map(|_| std::array::from_fn(|_| rng.range(-1.0, 5.0))).collect();
+        let edges: Vec<Vec<[f32; EDGE_DIM]>> = (0..n).map(|_| (0..k).map(|_| std::array::from_fn(|_| rng.range(-1.0, 3.0))).collect()).collect();
+        let batch = ObsBatch::pack(nodes.iter().zip(&edges).map(|(a, e)| (a, e.as_slice())));
+        let action: Vec<f32> = actor.forward(&batch.to_tensors(&Device::flex())).into_data().iter::<f32>().collect();
+        // The batch as its inputs, K slots (none for K = 0), every slot a real agent.
+        let flat_edges: Vec<f32> = edges.iter().flatten().flatten().copied().collect();
+        out.push(serde_json::json!({
+            "n": n, "k": k,
+            "node": nodes.iter().flatten().collect::<Vec<_>>(),
+            "edges": flat_edges,
+            "mask": vec![1.0f32; n * k],
+            "action": action,
+        }));
+    }
+    serde_json::Value::Array(out)
+}
+
+#[test]
+fn exported_safetensors_reproduce_yanas_actions_in_numpy() {
+    let dir = temp_dir("export");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let mut rng = Rng::new(17);
+    for edge_embedder in [true, false] {
+        let actor = NetConfig { edge_embedder }.init_actor(&Device::flex());
+        let cfg = yana_shared::config::RunConfig::default();
+        let file = dir.join(format!("actor-{edge_embedder}.safetensors"));
+        std::fs::write(&file, yana_launcher::export::to_safetensors(&actor, &yana_launcher::export::metadata(&actor, &cfg, "test")).expect("export")).expect("write");
+        let case_file = dir.join(format!("cases-{edge_embedder}.json"));
+        std::fs::write(&case_file, serde_json::to_vec(&cases(&actor, &mut rng)).expect("json")).expect("write");
+        let out = Command::new("python3")
+            .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/python/check_safetensors.py"))
+            .arg(&file)
+            .arg(&case_file)
+            .output()
+            .expect("python3 runs (deploy/setup.sh installs it with safetensors and numpy)");
+        let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert!(out.status.success(), "edge_embedder {edge_embedder}: {said}");
+        assert!(said.contains("300 observations"), "{said}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
