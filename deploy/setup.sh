@@ -22,8 +22,8 @@ if [ ${#need[@]} -gt 0 ]; then
   fi
 fi
 # Python packages of those tests (user site when not root).
-# TensorBoard's reader (event files), safetensors with NumPy (exported actors).
-if ! python3 -c "import tensorboard, safetensors, numpy" 2>/dev/null; then
-  pkgs=("tensorboard>=2.17" "safetensors>=0.4" "numpy")
+# TensorBoard's reader (event files), safetensors with NumPy and onnxruntime (exported actors).
+if ! python3 -c "import tensorboard, safetensors, numpy, onnxruntime" 2>/dev/null; then
+  pkgs=("tensorboard>=2.17" "safetensors>=0.4" "numpy" "onnxruntime>=1.17")
   python3 -m pip install -q "${pkgs[@]}" || python3 -m pip install -q --user --break-system-packages "${pkgs[@]}"
 fi

@@ -204,7 +204,8 @@ pub struct ExportArgs {
     /// `actor.safetensors`.
     #[arg(long)]
     pub out: PathBuf,
-    /// `burnpack` (what `launcher eval` loads) or `safetensors` (PyTorch names and layouts).
+    /// `burnpack` (what `launcher eval` loads), `safetensors` (PyTorch names and layouts) or
+    /// `onnx` (inputs node [N, 25], edges [N, K, 7], mask [N, K]; output action [N, 2]).
     #[arg(long, value_enum, default_value_t = crate::export::Format::Burnpack)]
     pub format: crate::export::Format,
 }

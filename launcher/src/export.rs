@@ -1,6 +1,7 @@
 //! `launcher export-model`: the actor of a run (its latest checkpoint) or of a model
 //! directory, as burn's record (`actor.bpk`, what `launcher eval` loads) or as safetensors
-//! (`actor.safetensors`, for PyTorch, NumPy or any robot stack).
+//! (`actor.safetensors`, for PyTorch, NumPy or any robot stack) or as an ONNX graph
+//! (`actor.onnx`, for onnxruntime and the runtimes of robot stacks; `crate::onnx`).
 //!
 //! # safetensors
 //! PyTorch's names and layouts: one `torch.nn.Linear` per layer, `edge1`, `edge2` (with the
@@ -26,6 +27,8 @@ pub enum Format {
     Burnpack,
     /// `actor.safetensors`: PyTorch names and `[out, in]` layouts, with metadata.
     Safetensors,
+    /// `actor.onnx`: the forward pass as an ONNX graph, opset 13 (`crate::onnx`).
+    Onnx,
 }
 
 /// The actor's layers in export order, with their PyTorch names.

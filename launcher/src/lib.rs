@@ -8,6 +8,7 @@ pub mod cli;
 pub mod demo;
 pub mod eval;
 pub mod export;
+pub mod onnx;
 pub mod gateway;
 pub mod overrides;
 pub mod plot;
@@ -138,6 +139,7 @@ fn export_model(args: &cli::ExportArgs) -> Result<()> {
             info.save(&args.out.join("model.toml"), &format!("the actor of {source}; weights in actor.bpk"))?;
         }
         export::Format::Safetensors => write("actor.safetensors", &export::to_safetensors(&actor, &export::metadata(&actor, &cfg, &source))?)?,
+        export::Format::Onnx => write("actor.onnx", &onnx::to_onnx(&actor, &export::metadata(&actor, &cfg, &source)))?,
     }
     eprintln!("export-model: the actor of {source} in {} ({:?})", args.out.display(), args.format);
     Ok(())

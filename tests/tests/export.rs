@@ -1,6 +1,7 @@
-//! `launcher export-model --format safetensors`, read back by the tool its users use: the
-//! `safetensors` package, with the NumPy forward pass of deploy/python/yana_policy.py, against
-//! yana's own actions on random observations with 0, 1 and 7 other agents.
+//! `launcher export-model --format safetensors|onnx`, read back by the tools their users use:
+//! the `safetensors` package with the NumPy forward pass of deploy/python/yana_policy.py, and
+//! onnxruntime, against yana's own actions on random observations with 0, 1 and 7 other
+//! agents, for both network variants.
 
 use burn::tensor::Device;
 use std::process::Command;
@@ -51,6 +52,18 @@ fn exported_safetensors_reproduce_yanas_actions_in_numpy() {
         let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
         assert!(out.status.success(), "edge_embedder {edge_embedder}: {said}");
         assert!(said.contains("300 observations"), "{said}");
+
+        let model = dir.join(format!("actor-{edge_embedder}.onnx"));
+        std::fs::write(&model, yana_launcher::onnx::to_onnx(&actor, &yana_launcher::export::metadata(&actor, &cfg, "test"))).expect("write");
+        let out = Command::new("python3")
+            .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/python/check_onnx.py"))
+            .arg(&model)
+            .arg(&case_file)
+            .output()
+            .expect("python3 runs (deploy/setup.sh installs it with onnxruntime)");
+        let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert!(out.status.success(), "onnx, edge_embedder {edge_embedder}: {said}");
+        assert!(said.contains("300 observations") && said.contains(&format!("edge_embedder {edge_embedder}")), "{said}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
