@@ -67,3 +67,55 @@ fn exported_safetensors_reproduce_yanas_actions_in_numpy() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn run_policy_py_computes_the_features_yana_computes_on_recorded_observations() {
+    use yana_actor::sim::Scene;
+    use yana_shared::config::RunConfig;
+    use yana_shared::features::ego_sample;
+    let mut cfg = RunConfig::default();
+    (cfg.strangers.machinery, cfg.strangers.walkers) = ([1, 1], [2, 3]);
+    let mut scene = Scene::new(&cfg, 5).expect("layout");
+    let mut rng = Rng::new(23);
+    let mut records = Vec::new();
+    let mut edges = Vec::new();
+    for _ in 0..60 {
+        let actions: Vec<[f32; 2]> = (0..scene.records().len()).map(|_| [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)]).collect();
+        if scene.step(&actions).episode_over {
+            scene.reset().expect("layout");
+        }
+        let (recs, strangers) = (scene.records(), scene.strangers());
+        for (i, robot) in scene.robots().iter().enumerate() {
+            let node = ego_sample(recs, strangers, i, &mut edges);
+            let r = &recs[i];
+            // What the robot stack has: its pose, its last command, its goal, the others'
+            // poses and velocities (robots: their last command; strangers: as measured).
+            let others: Vec<[f32; 5]> = recs
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .map(|(_, o)| [o.x, o.y, o.heading, o.v_prev, o.omega_prev])
+                .chain(strangers.iter().map(|s| [s.x, s.y, s.heading, s.v, s.omega]))
+                .collect();
+            records.push(serde_json::json!({
+                "lidar": r.lidar, "pose": [r.x, r.y, r.heading], "last_cmd": [r.v_prev, r.omega_prev],
+                "goal": [robot.goal.x, robot.goal.y], "others": others,
+                "node": node.to_vec(), "edges": edges.iter().flatten().copied().collect::<Vec<f32>>(),
+            }));
+        }
+    }
+    let dir = temp_dir("run-policy");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let file = dir.join("recorded.json");
+    std::fs::write(&file, serde_json::to_vec(&records).expect("json")).expect("write");
+    let out = Command::new("python3")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/python/run_policy.py"))
+        .args(["--check"])
+        .arg(&file)
+        .output()
+        .expect("python3 runs");
+    let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{said}");
+    assert!(said.contains("features agree"), "{said}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,114 @@
+#!/usr/bin/env python3
+"""How a robot stack feeds an exported yana policy (`launcher export-model --format onnx`):
+from what a robot has, a laser scan, its pose and velocity, its goal, and the poses and
+velocities of the agents around it, to the network's 25 + 7*K inputs, then to (v, w) in m/s
+and rad/s. The feature code mirrors shared/src/features.rs (Eqs. 3-6 of the paper); yana's
+tests check the two agree on observations recorded in its simulator.
+
+    policy = Policy("actor.onnx")
+    v, w = policy.command(scan, scan_angle_min, scan_angle_increment, pose, last_cmd, goal, others)
+
+`pose` is (x, y, heading) in the world (map) frame, metres and radians; `last_cmd` the (v, w)
+the robot executed last; `goal` (x, y); `others` a list of (x, y, heading, v, w) of the other
+robots, machinery and people (for a person or a machine: its measured speed and turn rate).
+"""
+import math
+
+import numpy as np
+
+LIDAR_SECTORS = 20
+
+
+def lidar_sectors(ranges, angle_min, angle_increment, range_max=10.0):
+    """The 20 values of the node: the minimum range over each 9 degree sector of the front
+    half (index 0 the rightmost, -90..-81 degrees; 19 the leftmost), capped at `range_max`.
+    Beams outside [-90, 90] degrees, NaN or infinite readings are left out."""
+    out = np.full(LIDAR_SECTORS, range_max, dtype=np.float32)
+    sector = math.pi / LIDAR_SECTORS
+    for i, r in enumerate(ranges):
+        a = angle_min + i * angle_increment
+        if not math.isfinite(r) or a < -math.pi / 2 or a > math.pi / 2:
+            continue
+        k = min(int((a + math.pi / 2) / sector), LIDAR_SECTORS - 1)
+        out[k] = min(out[k], r)
+    return np.minimum(out, range_max)
+
+
+def relative_bearing(hx, hy, tx, ty):
+    """cos and sin of the angle from the unit heading (hx, hy) to the vector (tx, ty),
+    Eqs. (3)-(4); a zero-length target is straight ahead."""
+    norm = math.hypot(tx, ty)
+    if norm < 1e-6:
+        return 1.0, 0.0
+    return (hx * tx + hy * ty) / norm, (hx * ty - hy * tx) / norm
+
+
+def node_features(sectors, pose, last_cmd, goal):
+    """Eq. (5): the 20 lidar sectors, goal distance, cos and sin of the goal bearing, last v and w."""
+    x, y, heading = pose
+    hc, hs = math.cos(heading), math.sin(heading)
+    tx, ty = goal[0] - x, goal[1] - y
+    c, s = relative_bearing(hc, hs, tx, ty)
+    return np.concatenate([np.asarray(sectors, dtype=np.float32), np.array([math.hypot(tx, ty), c, s, last_cmd[0], last_cmd[1]], dtype=np.float32)])
+
+
+def edge_features(pose, other):
+    """Eq. (6) of agent `other` = (x, y, heading, v, w) seen from `pose`: its v and w, the
+    distance, cos and sin of its bearing from the ego's heading, cos and sin of its heading
+    minus the ego's."""
+    x, y, heading = pose
+    ox, oy, oh, ov, ow = other
+    hc, hs = math.cos(heading), math.sin(heading)
+    dx, dy = ox - x, oy - y
+    co, so = relative_bearing(hc, hs, dx, dy)
+    oc, os_ = math.cos(oh), math.sin(oh)
+    return np.array([ov, ow, math.hypot(dx, dy), co, so, hc * oc + hs * os_, hc * os_ - hs * oc], dtype=np.float32)
+
+
+class Policy:
+    """An exported actor in onnxruntime, with the limits of its metadata."""
+
+    def __init__(self, path):
+        import onnxruntime as ort
+
+        self.session = ort.InferenceSession(path, providers=["CPUExecutionProvider"])
+        meta = self.session.get_modelmeta().custom_metadata_map
+        self.v = (float(meta.get("v_min", 0.0)), float(meta.get("v_max", 0.5)))
+        self.w = (float(meta.get("omega_min", -1.0)), float(meta.get("omega_max", 1.0)))
+        self.range_max = float(meta.get("lidar_range_m", 10.0))
+
+    def command(self, ranges, angle_min, angle_increment, pose, last_cmd, goal, others):
+        """(v, w) in m/s and rad/s for one robot."""
+        node = node_features(lidar_sectors(ranges, angle_min, angle_increment, self.range_max), pose, last_cmd, goal)[None, :]
+        edges = np.array([edge_features(pose, o) for o in others], dtype=np.float32).reshape(1, len(others), 7)
+        mask = np.ones((1, len(others)), dtype=np.float32)
+        (a,) = self.session.run(["action"], {"node": node, "edges": edges, "mask": mask})
+        lerp = lambda t, lo, hi: lo + (float(np.clip(t, -1.0, 1.0)) + 1.0) * 0.5 * (hi - lo)
+        return lerp(a[0, 0], *self.v), lerp(a[0, 1], *self.w)
+
+
+def check_recorded(path):
+    """yana's test: recomputes the features of recorded simulator observations (JSON written
+    by yana) and compares them with yana's own, to 1e-5. Returns the worst difference."""
+    import json
+
+    worst = 0.0
+    for r in json.load(open(path)):
+        sector_angles = [-math.pi / 2 + (k + 0.5) * math.pi / LIDAR_SECTORS for k in range(LIDAR_SECTORS)]
+        sectors = lidar_sectors(r["lidar"], sector_angles[0], math.pi / LIDAR_SECTORS)
+        node = node_features(sectors, r["pose"], r["last_cmd"], r["goal"])
+        edges = np.array([edge_features(r["pose"], o) for o in r["others"]], dtype=np.float32).reshape(-1, 7)
+        want_node = np.array(r["node"], dtype=np.float32)
+        want_edges = np.array(r["edges"], dtype=np.float32).reshape(-1, 7)
+        worst = max(worst, float(np.abs(node - want_node).max()), float(np.abs(edges - want_edges).max()) if len(edges) else 0.0)
+    return worst
+
+
+if __name__ == "__main__":
+    import sys
+
+    if len(sys.argv) == 3 and sys.argv[1] == "--check":
+        w = check_recorded(sys.argv[2])
+        print(f"features agree with yana's: worst difference {w:.2e}")
+        sys.exit(0 if w <= 1e-5 else 1)
+    print(__doc__)
