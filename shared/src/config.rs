@@ -385,11 +385,12 @@ pub struct RunnerConfig {
     pub restart_backoff_s: f64,
     /// The longest restart delay, seconds.
     pub restart_backoff_max_s: f64,
-    /// Threads of the learner's TD3 update (its `RAYON_NUM_THREADS`). With 2, the TD target
-    /// is computed beside the online critic's forward pass, the actor's forward pass beside the
-    /// critic's backward pass, and the target critic's soft update beside the actor step
-    /// (`learner/PERF.md`). 1 by default, leaving the other cores of a
-    /// small machine to the actors.
+    /// Threads of the learner's update (rayon): its passes that do not depend on each other
+    /// run side by side, and each critic's and the actor's steps split in halves
+    /// (`learner/PERF.md`). 2 by default: the default run (`launcher --actors 2`, rate
+    /// limiter on) measured 254.9 updates/s with 2 and 130.5 with 1 on this 2-core machine
+    /// (150 s of a real run each, `BENCHMARKS.md`): the actors' and evaluator's share of the
+    /// cores is small beside the update's.
     pub learner_threads: usize,
 }
 
@@ -410,7 +411,7 @@ impl Default for RunnerConfig {
             restart_window_s: 60.0,
             restart_backoff_s: 0.5,
             restart_backoff_max_s: 30.0,
-            learner_threads: 1,
+            learner_threads: 2,
         }
     }
 }

@@ -627,10 +627,22 @@ mod tests {
         let moved = a.iter().filter(|t| (0..t.n_strangers()).any(|j| (t.next_strangers[j].x, t.next_strangers[j].y) != (t.strangers[j].x, t.strangers[j].y))).count();
         assert!(moved > 1900, "they move: {moved} of 2000 steps");
         assert!(a.iter().zip(&rollout_with(&cfg, 22, 2000)).any(|(x, y)| x != y));
-        // Without them, episodes are the paper's, draw for draw.
+        // Without them, episodes are the paper's, draw for draw: the scene's layouts are the
+        // ones `random_layout` alone draws from the scene's seed (no draws for strangers).
         let plain = rollout(11, 500);
         assert!(plain.iter().all(|t| t.n_strangers() == 0));
-        assert_eq!(plain, rollout_with(&RunConfig::default(), 11, 500));
+        let cfg = RunConfig::default();
+        let mut scene = Scene::new(&cfg, 11).expect("layout");
+        let mut rng = Rng::new(11);
+        for _ in 0..5 {
+            let alone = random_layout(&cfg.sim, scene.curriculum().max_distance(), &mut rng).expect("layout");
+            assert_eq!(scene.layout(), &alone);
+            scene.reset().expect("layout");
+        }
+        // With a [strangers] section that asks for none, the same.
+        let mut none = RunConfig::default();
+        (none.strangers.walker_speed, none.strangers.machinery_waypoints) = ([0.7, 0.9], 3);
+        assert_eq!(rollout_with(&none, 11, 500), plain);
     }
 
     fn strangers_scene(machinery: Vec<MachinerySpec>, walkers: Vec<WalkerSpec>) -> Scene {
