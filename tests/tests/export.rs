@@ -10,6 +10,18 @@ use yana_shared::rng::Rng;
 use yana_shared::{EDGE_DIM, NODE_DIM};
 use yana_tests::temp_dir;
 
+/// Runs `deploy/python/SCRIPT ARGS...` (python3 and the packages deploy/setup.sh installs);
+/// its output, or what it said when it failed.
+fn python(script: &str, args: &[&std::path::Path]) -> Result<String, String> {
+    let out = Command::new("python3")
+        .arg(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/python").join(script))
+        .args(args)
+        .output()
+        .map_err(|e| format!("python3 does not run ({e}); deploy/setup.sh installs it with numpy, safetensors and onnxruntime"))?;
+    let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    if out.status.success() { Ok(said) } else { Err(said) }
+}
+
 fn cases(actor: &yana_shared::model::Actor, rng: &mut Rng) -> serde_json::Value {
     let mut out = Vec::new();
     for k in [0usize, 1, 7] {
@@ -43,26 +55,12 @@ fn exported_safetensors_reproduce_yanas_actions_in_numpy() {
         std::fs::write(&file, yana_launcher::export::to_safetensors(&actor, &yana_launcher::export::metadata(&actor, &cfg, "test")).expect("export")).expect("write");
         let case_file = dir.join(format!("cases-{edge_embedder}.json"));
         std::fs::write(&case_file, serde_json::to_vec(&cases(&actor, &mut rng)).expect("json")).expect("write");
-        let out = Command::new("python3")
-            .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/python/check_safetensors.py"))
-            .arg(&file)
-            .arg(&case_file)
-            .output()
-            .expect("python3 runs (deploy/setup.sh installs it with safetensors and numpy)");
-        let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-        assert!(out.status.success(), "edge_embedder {edge_embedder}: {said}");
+        let said = python("check_safetensors.py", &[&file, &case_file]).unwrap_or_else(|e| panic!("safetensors, edge_embedder {edge_embedder}: {e}"));
         assert!(said.contains("300 observations"), "{said}");
 
         let model = dir.join(format!("actor-{edge_embedder}.onnx"));
         std::fs::write(&model, yana_launcher::onnx::to_onnx(&actor, &yana_launcher::export::metadata(&actor, &cfg, "test"))).expect("write");
-        let out = Command::new("python3")
-            .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/python/check_onnx.py"))
-            .arg(&model)
-            .arg(&case_file)
-            .output()
-            .expect("python3 runs (deploy/setup.sh installs it with onnxruntime)");
-        let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-        assert!(out.status.success(), "onnx, edge_embedder {edge_embedder}: {said}");
+        let said = python("check_onnx.py", &[&model, &case_file]).unwrap_or_else(|e| panic!("onnx, edge_embedder {edge_embedder}: {e}"));
         assert!(said.contains("300 observations") && said.contains(&format!("edge_embedder {edge_embedder}")), "{said}");
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -108,14 +106,7 @@ fn run_policy_py_computes_the_features_yana_computes_on_recorded_observations() 
     std::fs::create_dir_all(&dir).expect("dir");
     let file = dir.join("recorded.json");
     std::fs::write(&file, serde_json::to_vec(&records).expect("json")).expect("write");
-    let out = Command::new("python3")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/python/run_policy.py"))
-        .args(["--check"])
-        .arg(&file)
-        .output()
-        .expect("python3 runs");
-    let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert!(out.status.success(), "{said}");
+    let said = python("run_policy.py", &[std::path::Path::new("--check"), &file]).unwrap_or_else(|e| panic!("{e}"));
     assert!(said.contains("features agree"), "{said}");
     let _ = std::fs::remove_dir_all(&dir);
 }
