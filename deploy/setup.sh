@@ -13,7 +13,8 @@ command -v unshare >/dev/null || need+=(util-linux)
 # deploy/make-certs.sh (mutual TLS between hosts, and the multi-host tests) uses openssl.
 command -v openssl >/dev/null || need+=(openssl)
 # The tests read what yana writes with the tools its users use: TensorBoard's own reader.
-command -v python3 >/dev/null || need+=(python3 python3-pip)
+command -v python3 >/dev/null || need+=(python3)
+python3 -m pip --version >/dev/null 2>&1 || need+=(python3-pip)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"
