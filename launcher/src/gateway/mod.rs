@@ -290,7 +290,8 @@ pub fn join(session: &zenoh::Session, endpoint: &str, req: &JoinRequest, timeout
         .timeout(timeout)
         .wait()
         .map_err(|e| JoinError::Zenoh(e.to_string()))?;
-    while let Ok(reply) = replies.recv() {
+    // The first reply decides (one learner host answers a join).
+    if let Ok(reply) = replies.recv() {
         let bytes = match reply.result() {
             Ok(sample) => sample.payload().to_bytes().into_owned(),
             Err(e) => e.payload().to_bytes().into_owned(),
