@@ -664,6 +664,15 @@ mod tests {
     }
 
     #[test]
+    fn the_standard_crossing_scenarios_load_with_eight_robots() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios-standard");
+        let scenarios = load_scenarios(Some(&dir), &RunConfig::default()).expect("deploy/scenarios-standard");
+        let names: Vec<&str> = scenarios.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, vec!["circle-crossing", "square-crossing"]);
+        assert!(scenarios.iter().all(|s| s.robots.len() == 8));
+    }
+
+    #[test]
     fn orca_is_a_method_of_its_own() {
         let m = Model::load("ORCA").expect("built in");
         assert!(matches!(m.method, Method::Orca) && m.name == "ORCA");
