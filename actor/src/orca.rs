@@ -16,8 +16,8 @@
 //! so.
 
 use crate::sim::Scene;
-use crate::sim::walkers::orca_obstacles;
-use dodgy_2d::{Agent, AvoidanceOptions, Vec2};
+use crate::sim::walkers::v2;
+use dodgy_2d::{Agent, AvoidanceOptions};
 use nalgebra::Vector2;
 use std::borrow::Cow;
 use yana_shared::ACTION_DIM;
@@ -71,10 +71,6 @@ impl Orca {
     }
 }
 
-fn v2(v: Vector2<f32>) -> Vec2 {
-    Vec2::new(v.x, v.y)
-}
-
 impl Controller for Orca {
     fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]> {
         let robots = scene.robots();
@@ -100,7 +96,7 @@ impl Controller for Orca {
             .iter()
             .map(|m| Agent { position: v2(m.pose.position().coords), velocity: v2(m.world_velocity()), radius: m.spec.footprint.bounding_radius(), avoidance_responsibility: 0.0 })
             .collect();
-        let world = orca_obstacles(scene.world());
+        let world = scene.orca_world();
         let options = AvoidanceOptions { obstacle_margin: self.radius, time_horizon: TIME_HORIZON_S, obstacle_time_horizon: OBSTACLE_HORIZON_S };
         (0..robots.len())
             .map(|i| {

@@ -63,6 +63,17 @@ pub struct Model {
     pub group: Option<String>,
 }
 
+/// `NAME=DIR` as (NAME, DIR); a bare `DIR` is named after its last component.
+fn name_and_dir(spec: &str) -> (String, PathBuf) {
+    match spec.split_once('=') {
+        Some((n, d)) => (n.to_string(), PathBuf::from(d)),
+        None => {
+            let d = PathBuf::from(spec);
+            (d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| spec.into()), d)
+        }
+    }
+}
+
 /// The name `--model` takes for the ORCA baseline (any case; `NAME=ORCA` renames it).
 pub const ORCA: &str = "ORCA";
 
@@ -71,13 +82,7 @@ impl Model {
     /// directory whose `best/` does; `ORCA` (where no such directory exists) is the built-in
     /// baseline.
     pub fn load(spec: &str) -> Result<Self> {
-        let (name, dir) = match spec.split_once('=') {
-            Some((n, d)) => (n.to_string(), PathBuf::from(d)),
-            None => {
-                let d = PathBuf::from(spec);
-                (d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| spec.into()), d)
-            }
-        };
+        let (name, dir) = name_and_dir(spec);
         if dir.as_os_str().eq_ignore_ascii_case(ORCA) && !dir.exists() {
             return Ok(Self { name, method: Method::Orca, curve: None, group: None });
         }
@@ -96,13 +101,7 @@ impl Model {
     /// `launcher train --seeds` makes them) one model per seed, each named `NAME/seed-K`
     /// and grouped under `NAME`.
     pub fn load_all(spec: &str) -> Result<Vec<Self>> {
-        let (name, dir) = match spec.split_once('=') {
-            Some((n, d)) => (n.to_string(), PathBuf::from(d)),
-            None => {
-                let d = PathBuf::from(spec);
-                (d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| spec.into()), d)
-            }
-        };
+        let (name, dir) = name_and_dir(spec);
         let mut seeds: Vec<(u64, PathBuf)> = std::fs::read_dir(&dir)
             .map(|entries| {
                 entries

@@ -218,6 +218,12 @@ impl Scene {
         &self.walkers
     }
 
+    /// The walls and obstacles of the current episode as ORCA sees them (built at each
+    /// reset; the walkers and the ORCA baseline use it).
+    pub fn orca_world(&self) -> &walkers::OrcaWorld {
+        &self.orca_obstacles
+    }
+
     /// The room and obstacles of the current episode.
     pub fn world(&self) -> &World {
         &self.world

@@ -110,7 +110,8 @@ impl Walker {
     }
 }
 
-fn v2(v: Vector2<f32>) -> Vec2 {
+/// A nalgebra vector as ORCA's (glam) vector.
+pub fn v2(v: Vector2<f32>) -> Vec2 {
     Vec2::new(v.x, v.y)
 }
 
