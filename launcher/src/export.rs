@@ -31,17 +31,6 @@ pub enum Format {
     Onnx,
 }
 
-/// The actor's layers in export order, with their PyTorch names.
-fn layers(actor: &Actor) -> Vec<(&'static str, &burn::nn::Linear)> {
-    let mut v = Vec::new();
-    if let (Some(e1), Some(e2)) = (&actor.edge1, &actor.edge2) {
-        v.push(("edge1", e1));
-        v.push(("edge2", e2));
-    }
-    v.extend([("node", &actor.node), ("hidden", &actor.hidden), ("out", &actor.out)]);
-    v
-}
-
 /// The metadata of an exported actor: its variant and the values its inputs and outputs
 /// depend on, from `cfg`.
 pub fn metadata(actor: &Actor, cfg: &RunConfig, source: &str) -> Vec<(String, String)> {
@@ -80,7 +69,7 @@ pub fn to_safetensors(actor: &Actor, metadata: &[(String, String)]) -> Result<Ve
         }
         header.insert(name, serde_json::json!({ "dtype": "F32", "shape": shape, "data_offsets": [start, data.len()] }));
     };
-    for (name, l) in layers(actor) {
+    for (name, l) in actor.named_layers() {
         let [fan_in, fan_out] = l.weight.dims();
         let w: Vec<f32> = l.weight.val().into_data().iter::<f32>().collect();
         // burn's Linear keeps [in, out]; PyTorch's [out, in].

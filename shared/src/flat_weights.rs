@@ -60,9 +60,7 @@ pub fn is_flat(bytes: &[u8]) -> bool {
 
 /// The layers of `actor` in the format's order.
 fn layers(actor: &Actor) -> Vec<&Linear> {
-    let mut v: Vec<&Linear> = actor.edge1.iter().chain(&actor.edge2).collect();
-    v.extend([&actor.node, &actor.hidden, &actor.out]);
-    v
+    actor.named_layers().into_iter().map(|(_, l)| l).collect()
 }
 
 /// Number of values of `net`'s actor.

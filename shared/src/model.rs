@@ -244,6 +244,17 @@ impl Actor {
         Some(agent_max(h).reshape([b, EDGE_EMBED]))
     }
 
+    /// The layers in forward order with their PyTorch names: `edge1`, `edge2` (with the edge
+    /// embedder), `node`, `hidden`, `out`. The order of flat weights and of exports.
+    pub fn named_layers(&self) -> Vec<(&'static str, &Linear)> {
+        let mut v: Vec<(&'static str, &Linear)> = Vec::with_capacity(5);
+        if let (Some(e1), Some(e2)) = (&self.edge1, &self.edge2) {
+            v.extend([("edge1", e1), ("edge2", e2)]);
+        }
+        v.extend([("node", &self.node), ("hidden", &self.hidden), ("out", &self.out)]);
+        v
+    }
+
     /// The weights as bytes (burnpack), for broadcasting to actors and for checkpoints.
     pub fn to_bytes(&self) -> Result<Vec<u8>, RecordError> {
         module_to_bytes(self)
