@@ -69,11 +69,36 @@ impl EvalSummary {
     }
 }
 
+/// Which seeded episodes of a run: both are drawn like training episodes from the run seed,
+/// each from a stream of its own, so that the two sets never share an episode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EpisodeSet {
+    /// The in-training evaluation after each epoch (and `launcher validate`).
+    Evaluation,
+    /// The checkpoint choice after training (`launcher select`).
+    Validation,
+}
+
+impl EpisodeSet {
+    /// The random stream of episode `i` of the set.
+    pub fn stream(self, i: u32) -> Stream {
+        match self {
+            EpisodeSet::Evaluation => Stream::Evaluation { episode: i },
+            EpisodeSet::Validation => Stream::Validation { episode: i },
+        }
+    }
+}
+
 /// The layout of evaluation episode `i` of a run with `cfg`: drawn like a training episode
 /// (robot counts, encounters, machinery and walkers) from the run seed's evaluation stream,
 /// goals at the curriculum's final distance.
 pub fn eval_layout(cfg: &RunConfig, i: u32) -> Result<Layout, LayoutError> {
-    let mut rng = Rng::of(cfg.train.seed, Stream::Evaluation { episode: i });
+    episode_layout(cfg, EpisodeSet::Evaluation, i)
+}
+
+/// The layout of episode `i` of `set` (see [`eval_layout`]).
+pub fn episode_layout(cfg: &RunConfig, set: EpisodeSet, i: u32) -> Result<Layout, LayoutError> {
+    let mut rng = Rng::of(cfg.train.seed, set.stream(i));
     let mut layout = random_layout(&cfg.sim, cfg.curriculum.end, &mut rng)?;
     random_strangers(&cfg.sim, &cfg.strangers, &mut layout, &mut rng);
     Ok(layout)
@@ -82,7 +107,12 @@ pub fn eval_layout(cfg: &RunConfig, i: u32) -> Result<Layout, LayoutError> {
 /// Runs evaluation episode `i` in `scene` with every robot driven by `controller` (the
 /// policy's deterministic action, or ORCA), and returns its robots' stats.
 pub fn run_eval_episode(controller: &mut dyn Controller, scene: &mut Scene, cfg: &RunConfig, i: u32) -> Result<Vec<RobotStats>, LayoutError> {
-    scene.reset_to(eval_layout(cfg, i)?);
+    run_episode(controller, scene, cfg, EpisodeSet::Evaluation, i)
+}
+
+/// Runs episode `i` of `set` (see [`run_eval_episode`]).
+pub fn run_episode(controller: &mut dyn Controller, scene: &mut Scene, cfg: &RunConfig, set: EpisodeSet, i: u32) -> Result<Vec<RobotStats>, LayoutError> {
+    scene.reset_to(episode_layout(cfg, set, i)?);
     while !scene.episode_over() {
         let actions = controller.drive(scene);
         scene.step(&actions);

@@ -1,6 +1,7 @@
 //! The evaluator process: evaluates the weights that close each epoch on the fixed seeded
-//! episodes of [`crate::evaluate`], appends the result to `eval.csv`, and keeps the best model
-//! so far in `best/` (written atomically, so a crash never leaves half a model there).
+//! episodes of [`crate::evaluate`], appends the result to `eval.csv`, keeps the best model
+//! so far in `best/` (written atomically, so a crash never leaves half a model there), and
+//! keeps each epoch's weights in `snapshots/` for the checkpoint choice after training.
 //!
 //! It sends the launcher a heartbeat (a report from [`ipc::EVALUATOR_ID`]) at least every
 //! second, between evaluation episodes too, so that a hung evaluator is found and restarted.
@@ -67,6 +68,9 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
                 append_missed(&paths, missed)?;
             }
             policy.load(h.version, &bytes)?;
+            // Every epoch's closing weights, for the checkpoint choice after training.
+            std::fs::create_dir_all(paths.dir.join("snapshots")).with_context(|| format!("cannot create {}", paths.dir.join("snapshots").display()))?;
+            write_atomic(&paths.snapshot(h.epoch), &bytes).with_context(|| format!("cannot write {}", paths.snapshot(h.epoch).display()))?;
             let summary = evaluate_with(&mut policy, &cfg, cfg.runner.eval_episodes, &mut beat)?;
             append_eval(&paths, &h, &summary, start.elapsed().as_secs_f64())?;
             if summary.score() > best {
@@ -81,6 +85,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
                     success_rate: Some(summary.success_rate()),
                     collision_rate: Some(summary.collision_rate()),
                     sources: None,
+                    chosen_by: None,
                 };
                 info.save(&paths.best_info(), "the best evaluation so far; weights in actor.bpk")?;
             }

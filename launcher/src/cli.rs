@@ -35,6 +35,11 @@ pub enum Command {
     /// evaluation, at any size): a validation set to choose checkpoints by, apart from the
     /// test scenarios of `eval`.
     Validate(crate::validate::ValidateArgs),
+    /// Choose a run's `best/` by its validation set: the epochs with the best evaluation
+    /// scores and the last epoch, scored again on validation episodes of their own
+    /// (`runner.select_*`); writes `best/` and `selection.csv`. Training runs it when a run
+    /// finishes its budget.
+    Select(crate::select::SelectArgs),
     /// Measure the simulator, the transport, the learner, the weight broadcast and end-to-end
     /// training on this machine; print a table, write bench.csv and bench.png.
     Bench(crate::bench::BenchArgs),

@@ -12,6 +12,7 @@ pub mod onnx;
 pub mod gateway;
 pub mod overrides;
 pub mod plot;
+pub mod select;
 pub mod supervise;
 pub mod supervisor;
 pub mod validate;
@@ -57,6 +58,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Eval(args)) => eval_command(&args),
         Some(Command::ExportModel(args)) => export_model(&args),
         Some(Command::Validate(args)) => validate::run(&args),
+        Some(Command::Select(args)) => select::run(&args),
         Some(Command::Bench(args)) => bench::run(&args),
         Some(Command::BenchPublisher(a)) => bench::publisher(&a),
         Some(Command::BenchWeightsActor(a)) => bench::weights_actor(&a),

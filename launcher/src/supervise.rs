@@ -89,6 +89,8 @@ pub const RESUME_SETTABLE: &[&str] = &[
     "sim.encounter_rate",
     "sim.robots_min",
     "runner.eval_episodes",
+    "runner.select_candidates",
+    "runner.select_episodes",
     "train.epochs",
 ];
 
@@ -281,6 +283,9 @@ fn train_seeds(args: &TrainArgs) -> Result<()> {
         let finished = if paths.config().exists() {
             if run_finished(&paths)? {
                 eprintln!("launcher: seed {k} ({} of {}): finished already in {}; skipped", i + 1, args.seeds.len(), sdir.display());
+                if !paths.selection().exists() {
+                    select_best(&paths, &RunConfig::load(&paths.config())?)?;
+                }
                 continue;
             }
             eprintln!("launcher: seed {k} ({} of {}): resuming {}", i + 1, args.seeds.len(), sdir.display());
@@ -360,14 +365,32 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
     if let Ok(c) = std::fs::read_to_string(paths.counts()) {
         eprintln!("launcher: transitions per actor (counts.csv):\n{}", c.trim_end());
     }
+    if let Some(w) = evaluation_warning(&paths) {
+        eprintln!("launcher: warning: {w}");
+    }
+    if outcome.learner_done {
+        select_best(&paths, &cfg)?;
+    }
     if let Ok(b) = std::fs::read_to_string(paths.best_info()) {
         let line: Vec<&str> = b.lines().filter(|l| !l.starts_with('#')).collect();
         eprintln!("launcher: best model (best/): {}", line.join(", "));
     }
-    if let Some(w) = evaluation_warning(&paths) {
-        eprintln!("launcher: warning: {w}");
-    }
     Ok(outcome.learner_done)
+}
+
+/// The checkpoint choice by the validation set at the end of a finished run
+/// ([`crate::select`]); `runner.select_candidates = 0` keeps the evaluator's `best/`.
+fn select_best(paths: &RunPaths, cfg: &RunConfig) -> Result<()> {
+    if cfg.runner.select_candidates == 0 || cfg.runner.select_episodes == 0 {
+        return Ok(());
+    }
+    let started = Instant::now();
+    eprintln!("launcher: choosing best/ by {} validation episodes per candidate ...", cfg.runner.select_episodes);
+    match crate::select::select(paths, cfg.runner.select_candidates, cfg.runner.select_episodes)? {
+        Some(s) => eprintln!("launcher: {} ({:.1} s; selection.csv)", s.describe(), started.elapsed().as_secs_f64()),
+        None => eprintln!("launcher: no snapshots to choose best/ from; the evaluator's choice stays"),
+    }
+    Ok(())
 }
 
 /// What the end of a run says about its evaluations: epochs the evaluator missed, and a

@@ -353,6 +353,15 @@ pub struct RunnerConfig {
     /// Seeded episodes of the evaluation after each epoch (deterministic policy, goals at the
     /// curriculum's final distance).
     pub eval_episodes: u32,
+    /// The checkpoint choice at the end of a run (`launcher select`): the epochs with the
+    /// best `select_candidates` evaluation scores (and the last epoch) are scored again on
+    /// `select_episodes` validation episodes of their own (drawn like training, never the
+    /// test scenarios), and the best of them becomes `best/`. 0 keeps the evaluator's choice.
+    pub select_candidates: u32,
+    /// Validation episodes per candidate of the checkpoint choice (each run's
+    /// `selection.csv` states the standard error of every score and of the chosen one's
+    /// lead). They are cheap: 100 episodes of the encounter recipe took 0.8 s on 2 cores.
+    pub select_episodes: u32,
     /// A process that sends nothing for this many seconds is treated as hung: the launcher
     /// kills it and restarts it like a crashed one (the learner's heartbeat is its progress
     /// message, an actor's its reports).
@@ -402,6 +411,8 @@ impl Default for RunnerConfig {
             flush_steps: 16,
             metrics_every: 100,
             eval_episodes: 10,
+            select_candidates: 5,
+            select_episodes: 1000,
             heartbeat_timeout_s: 30.0,
             progress_timeout_s: 120.0,
             replay_checkpoint_every_epochs: 5,

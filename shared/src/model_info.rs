@@ -46,6 +46,11 @@ pub struct ModelInfo {
     /// The models these weights were made from (an average of several, say).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sources: Option<Vec<String>>,
+    /// How the weights were chosen, when a validation set chose them (`launcher select`):
+    /// the episodes, the candidates, the score's standard error and the lead over the
+    /// runner-up.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chosen_by: Option<String>,
 }
 
 /// Why a `model.toml` could not be read or written. Every variant names the file.
@@ -112,6 +117,7 @@ mod tests {
             success_rate: Some(0.5),
             collision_rate: Some(0.2),
             sources: None,
+            chosen_by: Some("epoch 4 chosen by 500 validation episodes".into()),
         };
         best.save(&path, "the best evaluation so far; weights in actor.bpk").expect("save");
         let text = std::fs::read_to_string(&path).expect("read");

@@ -42,6 +42,14 @@ pub enum Stream {
         /// The episode's index.
         episode: u32,
     },
+    /// Validation episode `episode` of a run, under the run seed: drawn like the evaluation
+    /// episodes but a set of its own, which the checkpoint choice after training scores its
+    /// candidates on (they were picked by the evaluation episodes, so scoring them there again
+    /// would favour the luckiest).
+    Validation {
+        /// The episode's index.
+        episode: u32,
+    },
     /// One trial of `launcher eval`: scenario, robot count (at least 1, below 2^20) and
     /// repeat (below 2^20), under the eval command's `--seed`.
     Trial {
@@ -68,6 +76,7 @@ impl Stream {
             Stream::Exploration => domain(2, 0),
             Stream::TargetNoise { update } => domain(3, update),
             Stream::ReplaySampling { from_update } => domain(4, from_update),
+            Stream::Validation { episode } => domain(5, u64::from(episode)),
             Stream::Evaluation { episode } => {
                 debug_assert!(episode < 1 << 20);
                 (1 << 40) + u64::from(episode & 0xF_FFFF)
@@ -180,6 +189,7 @@ mod tests {
         }
         for e in [0, 1, 2, 255, (1 << 20) - 1] {
             add(Stream::Evaluation { episode: e });
+            add(Stream::Validation { episode: e });
         }
         for s in [0, 1, 2, 5] {
             for k in [1, 2, 3, 8] {

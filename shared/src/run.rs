@@ -9,7 +9,10 @@
 //!   counts.csv         per actor: sent, received, lost (learner, at the end)
 //!   eval.csv           one row per epoch evaluation (evaluator)
 //!   checkpoint/        the latest learner checkpoint (learner.ckpt, learner_state.toml, replay.bin)
-//!   best/              the actor weights of the best evaluation so far
+//!   best/              the actor weights of the best evaluation so far; after training, of the
+//!                      checkpoint chosen by the validation set (selection.csv)
+//!   snapshots/         the actor weights that closed each epoch (epoch-0001.bpk, ...)
+//!   selection.csv      the checkpoint choice: each candidate's validation score (launcher)
 //! ```
 
 use std::io::Write;
@@ -59,6 +62,14 @@ impl RunPaths {
     /// What the best model is (version, epoch, variant, evaluation), as TOML.
     pub fn best_info(&self) -> PathBuf {
         self.dir.join("best").join("model.toml")
+    }
+    /// The actor weights that closed epoch `epoch` (the learner's broadcast format).
+    pub fn snapshot(&self, epoch: u32) -> PathBuf {
+        self.dir.join("snapshots").join(format!("epoch-{epoch:04}.bpk"))
+    }
+    /// The checkpoint choice by the validation set: one row per candidate.
+    pub fn selection(&self) -> PathBuf {
+        self.dir.join("selection.csv")
     }
 }
 

@@ -14,9 +14,10 @@ fn launcher(ipc: &IpcFiles) -> Command {
 }
 
 /// A small budget: epochs of 400 scene steps, weights every 20 updates, quick hang detection.
-const SMALL: [&str; 10] = [
+const SMALL: [&str; 12] = [
     "--set", "train.steps_per_epoch=400",
     "--set", "runner.eval_episodes=1",
+    "--set", "runner.select_episodes=4",
     "--set", "runner.weights_every=20",
     "--set", "rate.tolerance_steps=600",
     "--set", "runner.replay_checkpoint_every_epochs=1",

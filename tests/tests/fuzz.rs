@@ -415,6 +415,7 @@ fn model_info_parser() {
         success_rate: Some(0.5),
         collision_rate: Some(0.25),
         sources: Some(vec!["runs/a".into(), "runs/b".into()]),
+        chosen_by: None,
     };
     text_file("model info", "fuzzed-model.toml", info.to_toml("the best evaluation so far"), 0x3d_0001, |p| match ModelInfo::load(p) {
         Ok(m) => Ok((ModelInfo::from_toml(&m.to_toml(""), p).map(|b| b.to_toml("")).ok() != Some(m.to_toml(""))).then(|| "accepted info does not survive its own writer".into())),

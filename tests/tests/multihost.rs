@@ -122,9 +122,10 @@ fn wait_for(path: &Path, limit: Duration, pred: impl Fn(&str) -> bool) -> bool {
     false
 }
 
-const SMALL: [&str; 8] = [
+const SMALL: [&str; 10] = [
     "--set", "train.steps_per_epoch=400",
     "--set", "runner.eval_episodes=1",
+    "--set", "runner.select_episodes=4",
     "--set", "runner.weights_every=20",
     "--set", "rate.tolerance_steps=600",
 ];

@@ -11,9 +11,10 @@ fn launcher(ipc: &IpcFiles) -> Command {
 }
 
 /// A small budget: 3 epochs of 400 scene steps, weights every 20 updates.
-const SMALL: [&str; 8] = [
+const SMALL: [&str; 10] = [
     "--set", "train.steps_per_epoch=400",
     "--set", "runner.eval_episodes=1",
+    "--set", "runner.select_episodes=4",
     "--set", "runner.weights_every=20",
     "--set", "rate.tolerance_steps=600",
 ];
@@ -64,6 +65,22 @@ fn two_actors_train_end_to_end_and_every_transition_arrives() {
     assert_eq!(td3.updates(), updates);
     assert_eq!(read_csv(&paths.eval()).len(), 3, "one evaluation per epoch");
     assert!(paths.best_actor().exists() && paths.best_info().exists());
+
+    // best/ was chosen by the validation set among every epoch (3 < 5 candidates + the last):
+    // its weights are the chosen epoch's snapshot, its model.toml says how it was chosen.
+    let selection = read_csv(&paths.selection());
+    assert_eq!(selection.iter().map(|r| r["epoch"].parse::<u32>().expect("epoch")).collect::<std::collections::BTreeSet<_>>(), [1, 2, 3].into());
+    let chosen: Vec<_> = selection.iter().filter(|r| r["chosen"] == "true").collect();
+    assert_eq!(chosen.len(), 1, "{selection:?}");
+    assert!(selection.iter().all(|r| r["episodes"] == "4"), "{selection:?}");
+    let best_score: f32 = chosen[0]["score"].parse().expect("score");
+    assert!(selection.iter().all(|r| r["score"].parse::<f32>().expect("score") <= best_score), "{selection:?}");
+    let epoch: u32 = chosen[0]["epoch"].parse().expect("epoch");
+    assert_eq!(std::fs::read(paths.best_actor()).expect("best"), std::fs::read(paths.snapshot(epoch)).expect("snapshot"));
+    let info = yana_shared::model_info::ModelInfo::load(&paths.best_info()).expect("model.toml");
+    assert_eq!(info.epoch, Some(epoch));
+    assert!(info.chosen_by.as_deref().is_some_and(|c| c.contains("4 validation episodes")), "{info:?}");
+    assert!(log.contains("chosen by 4 validation episodes"), "{log}");
 
     // The latest actor exports as a model that `launcher eval` loads, and it is the
     // checkpoint's own actor, byte for byte.

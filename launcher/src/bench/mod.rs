@@ -64,6 +64,11 @@ pub struct BenchArgs {
     /// Rounds of `--journal`'s A/B.
     #[arg(long, default_value_t = 3)]
     pub rounds: usize,
+    /// Only these sections, comma-separated: `sim`, `transport`, `learner`, `weights`,
+    /// `e2e`. The table is printed, and nothing is written (a part of the table would
+    /// replace the whole `bench.csv`).
+    #[arg(long, value_delimiter = ',', value_parser = ["sim", "transport", "learner", "weights", "e2e"])]
+    pub only: Vec<String>,
 }
 
 /// A name for the shared-memory services (or socket) of one bench part, unique to this run.
@@ -108,11 +113,22 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let mut table = Table::default();
     eprintln!("bench on {} ({cores} cores){}", cpu_model(), if q { ", quick mode" } else { "" });
-    sim::rows(&mut table, q, runs);
-    transport::rows(&mut table, q, runs)?;
-    learner::rows(&mut table, q, runs);
-    weights::rows(&mut table, q)?;
-    e2e::rows(&mut table, q, a.e2e_seconds, cores)?;
+    let on = |s: &str| a.only.is_empty() || a.only.iter().any(|o| o == s);
+    if on("sim") {
+        sim::rows(&mut table, q, runs);
+    }
+    if on("transport") {
+        transport::rows(&mut table, q, runs)?;
+    }
+    if on("learner") {
+        learner::rows(&mut table, q, runs);
+    }
+    if on("weights") {
+        weights::rows(&mut table, q)?;
+    }
+    if on("e2e") {
+        e2e::rows(&mut table, q, a.e2e_seconds, cores)?;
+    }
     table.push("cores", cores as f64, "cores");
-    table.write(&a.out)
+    if a.only.is_empty() { table.write(&a.out) } else { table.print() }
 }

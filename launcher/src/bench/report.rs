@@ -37,11 +37,17 @@ impl Table {
         yana_shared::run::write_atomic(&csv_path, csv.as_bytes()).with_context(|| format!("cannot write {}", csv_path.display()))?;
         let png = out.join("bench.png");
         plot_scaling(&csv_path, &png)?;
+        self.print()?;
+        eprintln!("bench: {} figures in {} and {}", self.rows.len(), csv_path.display(), png.display());
+        Ok(())
+    }
+
+    /// Prints the table as Markdown.
+    pub(super) fn print(&self) -> Result<()> {
         println!("| name | value | unit |\n|---|---|---|");
         for r in &self.rows {
             println!("| {} | {:.3} | {} |", r.name, r.value, r.unit);
         }
-        eprintln!("bench: {} figures in {} and {}", self.rows.len(), csv_path.display(), png.display());
         Ok(())
     }
 }

@@ -1,0 +1,357 @@
+//! `launcher select`: the checkpoint choice after training, by a validation set.
+//!
+//! The evaluator scores every epoch's closing weights on the run's evaluation episodes
+//! (`runner.eval_episodes`, 10 by default, 100 in the recipes), too few to tell good epochs
+//! apart: it only nominates. Here the `runner.select_candidates` epochs with the best
+//! evaluation scores, and the last epoch, are scored again on `runner.select_episodes`
+//! validation episodes ([`EpisodeSet::Validation`]: drawn like training episodes from the run
+//! seed, a set of their own, never the test scenarios of `launcher eval`), and the best of them
+//! becomes `best/`. Every candidate sees the same episodes, so their differences are measured
+//! far more precisely than their scores; `selection.csv` states both noises: each score's
+//! standard error and that of the chosen one's lead over the runner-up (bootstrap over
+//! episodes, paired).
+//!
+//! The launcher runs it when a training run finishes its budget; `launcher select --run-dir`
+//! runs it on any run directory with `snapshots/` (again after a resume, say).
+
+use anyhow::{Context, Result, bail};
+use rayon::prelude::*;
+use std::path::PathBuf;
+use yana_actor::evaluate::{EpisodeSet, EvalSummary, run_episode};
+use yana_actor::policy::Policy;
+use yana_actor::sim::Scene;
+use yana_actor::sim::scene::RobotStats;
+use yana_shared::config::RunConfig;
+use yana_shared::model::NetConfig;
+use yana_shared::model_info::ModelInfo;
+use yana_shared::rng::Rng;
+use yana_shared::run::{RunPaths, write_atomic};
+
+/// Arguments of `launcher select`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SelectArgs {
+    /// The run directory (its `eval.csv`, `snapshots/` and `config.toml` are read; `best/`
+    /// and `selection.csv` are written).
+    #[arg(long)]
+    pub run_dir: PathBuf,
+    /// Candidates besides the last epoch (overrides `runner.select_candidates`).
+    #[arg(long)]
+    pub candidates: Option<u32>,
+    /// Validation episodes per candidate (overrides `runner.select_episodes`).
+    #[arg(long)]
+    pub episodes: Option<u32>,
+}
+
+/// One candidate's validation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scored {
+    /// The epoch whose closing weights these are.
+    pub epoch: u32,
+    /// Their weights version.
+    pub version: u64,
+    /// Critic updates before them.
+    pub updates: u64,
+    /// The score the evaluator gave them (its episodes).
+    pub eval_score: f32,
+    /// What the validation episodes came to.
+    pub summary: EvalSummary,
+    /// Standard error of the validation score (bootstrap over episodes).
+    pub score_se: f64,
+}
+
+/// The checkpoint choice of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Selection {
+    /// The candidates in the order they were scored (by evaluation score, best first; the last
+    /// epoch last if it was not among them).
+    pub candidates: Vec<Scored>,
+    /// Index of the chosen one in `candidates`.
+    pub chosen: usize,
+    /// Standard error of the chosen one's lead in score over the runner-up, paired over the
+    /// same episodes; `None` with a single candidate.
+    pub lead_se: Option<f64>,
+}
+
+impl Selection {
+    /// The chosen candidate.
+    pub fn best(&self) -> &Scored {
+        &self.candidates[self.chosen]
+    }
+
+    /// The best of the others, by validation score.
+    pub fn runner_up(&self) -> Option<&Scored> {
+        self.candidates.iter().enumerate().filter(|(i, _)| *i != self.chosen).map(|(_, c)| c).max_by(|a, b| order(a, b))
+    }
+
+    /// One line for the launcher's log and `model.toml`.
+    pub fn describe(&self) -> String {
+        let b = self.best();
+        let lead = match (self.runner_up(), self.lead_se) {
+            (Some(r), Some(se)) => format!("; runner-up epoch {} scored {:.4}, lead {:.4} ± {:.4} (SE, paired)", r.epoch, r.summary.score(), b.summary.score() - r.summary.score(), se),
+            _ => String::new(),
+        };
+        format!(
+            "epoch {} chosen by {} validation episodes ({} robot-episodes) among {} candidates: score {:.4} ± {:.4} (SE), success {:.4}, collisions {:.4}{lead}",
+            b.epoch, b.summary.episodes, b.summary.robot_episodes, self.candidates.len(), b.summary.score(), b.score_se,
+            b.summary.success_rate(), b.summary.collision_rate()
+        )
+    }
+}
+
+/// Higher validation score first; on a tie fewer collisions, then the later epoch.
+fn order(a: &Scored, b: &Scored) -> std::cmp::Ordering {
+    a.summary.score().total_cmp(&b.summary.score()).then(b.summary.collisions.cmp(&a.summary.collisions)).then(a.epoch.cmp(&b.epoch))
+}
+
+/// A row of `eval.csv` that was evaluated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct EvalRow {
+    epoch: u32,
+    version: u64,
+    updates: u64,
+    score: f32,
+}
+
+/// The evaluated rows of a run's `eval.csv` (columns found by name, so files with and
+/// without the `status` column read alike).
+fn eval_rows(paths: &RunPaths) -> Result<Vec<EvalRow>> {
+    let path = paths.eval();
+    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).with_context(|| format!("{}: no column `{name}`", path.display()));
+    let (e, v, u, s, c) = (col("epoch")?, col("version")?, col("updates")?, col("success_rate")?, col("collision_rate")?);
+    let status = header.iter().position(|h| *h == "status");
+    let mut rows = Vec::new();
+    for (n, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        if status.is_some_and(|i| f.get(i) != Some(&"ok")) || line.trim().is_empty() {
+            continue;
+        }
+        let get = |i: usize| f.get(i).copied().unwrap_or_default();
+        let bad = |name: &str| format!("{}: line {}: bad `{name}`", path.display(), n + 2);
+        rows.push(EvalRow {
+            epoch: get(e).parse().with_context(|| bad("epoch"))?,
+            version: get(v).parse().with_context(|| bad("version"))?,
+            updates: get(u).parse().with_context(|| bad("updates"))?,
+            score: get(s).parse::<f32>().with_context(|| bad("success_rate"))? - get(c).parse::<f32>().with_context(|| bad("collision_rate"))?,
+        });
+    }
+    Ok(rows)
+}
+
+/// The candidates: the `k` best evaluation scores (ties to the later epoch) and the last
+/// epoch, of the rows whose snapshot exists.
+fn nominate(rows: &[EvalRow], k: usize, has_snapshot: impl Fn(u32) -> bool) -> Vec<EvalRow> {
+    let mut rows: Vec<EvalRow> = rows.iter().copied().filter(|r| has_snapshot(r.epoch)).collect();
+    let last = rows.iter().copied().max_by_key(|r| r.epoch);
+    rows.sort_by(|a, b| b.score.total_cmp(&a.score).then(b.epoch.cmp(&a.epoch)));
+    rows.truncate(k);
+    if let Some(l) = last
+        && !rows.iter().any(|r| r.epoch == l.epoch)
+    {
+        rows.push(l);
+    }
+    rows
+}
+
+/// Resamples of the bootstrap.
+const BOOTSTRAP: usize = 2000;
+
+/// Per episode: robots, and goals minus collisions.
+fn tallies(episodes: &[Vec<RobotStats>]) -> Vec<(f64, f64)> {
+    episodes
+        .iter()
+        .map(|e| {
+            let s = EvalSummary::of_episodes([e.as_slice()]);
+            (s.robot_episodes as f64, s.goals as f64 - s.collisions as f64)
+        })
+        .collect()
+}
+
+/// Bootstrap standard errors over episodes (the same resamples for every candidate): of each
+/// candidate's score, and of `a`'s score minus `b`'s.
+fn bootstrap_se(tallies: &[Vec<(f64, f64)>], pair: Option<(usize, usize)>) -> (Vec<f64>, Option<f64>) {
+    let n = tallies.first().map_or(0, Vec::len);
+    if n == 0 {
+        return (vec![0.0; tallies.len()], pair.map(|_| 0.0));
+    }
+    let mut rng = Rng::new(0x5e1ec7);
+    let mut scores = vec![Vec::with_capacity(BOOTSTRAP); tallies.len()];
+    let mut diffs = Vec::with_capacity(BOOTSTRAP);
+    let mut picks = vec![0usize; n];
+    for _ in 0..BOOTSTRAP {
+        picks.iter_mut().for_each(|p| *p = rng.below(n));
+        let s: Vec<f64> = tallies
+            .iter()
+            .map(|t| {
+                let (robots, net) = picks.iter().fold((0.0, 0.0), |(r, g), &i| (r + t[i].0, g + t[i].1));
+                net / robots.max(1.0)
+            })
+            .collect();
+        if let Some((a, b)) = pair {
+            diffs.push(s[a] - s[b]);
+        }
+        for (acc, v) in scores.iter_mut().zip(s) {
+            acc.push(v);
+        }
+    }
+    let sd = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    };
+    (scores.iter().map(|v| sd(v)).collect(), pair.map(|_| sd(&diffs)))
+}
+
+/// Runs episodes `0..episodes` of the validation set with `weights`, in parallel over
+/// episodes (the result does not depend on the thread count).
+fn validate_weights(cfg: &RunConfig, net: NetConfig, weights: &[u8], episodes: u32) -> Result<Vec<Vec<RobotStats>>> {
+    let mut check = Policy::new(net);
+    check.load(1, weights).map_err(|e| anyhow::anyhow!("{e}"))?;
+    (0..episodes)
+        .into_par_iter()
+        .map_init(
+            || {
+                let mut p = Policy::new(net);
+                p.load(1, weights).expect("checked above");
+                (p, Scene::new(cfg, cfg.train.seed))
+            },
+            |(policy, scene), i| match scene {
+                Ok(scene) => run_episode(policy, scene, cfg, EpisodeSet::Validation, i),
+                Err(e) => Err(e.clone()),
+            },
+        )
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(Into::into)
+}
+
+/// The choice for the run in `paths`, without writing anything; `None` if no evaluated epoch
+/// has a snapshot (a run from before snapshots were kept, or none closed yet).
+pub fn choose(paths: &RunPaths, candidates: u32, episodes: u32) -> Result<Option<Selection>> {
+    let cfg = RunConfig::load(&paths.config())?;
+    if episodes == 0 {
+        bail!("{}: select_episodes is 0: nothing to choose by", paths.config().display());
+    }
+    let net = NetConfig { edge_embedder: cfg.td3.edge_embedder };
+    let nominated = nominate(&eval_rows(paths)?, candidates as usize, |e| paths.snapshot(e).exists());
+    if nominated.is_empty() {
+        return Ok(None);
+    }
+    let mut runs = Vec::with_capacity(nominated.len());
+    for r in &nominated {
+        let path = paths.snapshot(r.epoch);
+        let weights = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
+        runs.push(validate_weights(&cfg, net, &weights, episodes).with_context(|| path.display().to_string())?);
+    }
+    let mut scored: Vec<Scored> = nominated
+        .iter()
+        .zip(&runs)
+        .map(|(r, eps)| Scored {
+            epoch: r.epoch,
+            version: r.version,
+            updates: r.updates,
+            eval_score: r.score,
+            summary: EvalSummary::of_episodes(eps.iter().map(Vec::as_slice)),
+            score_se: 0.0,
+        })
+        .collect();
+    let chosen = (0..scored.len()).max_by(|&a, &b| order(&scored[a], &scored[b])).expect("not empty");
+    let runner_up = (0..scored.len()).filter(|&i| i != chosen).max_by(|&a, &b| order(&scored[a], &scored[b]));
+    let t: Vec<_> = runs.iter().map(|e| tallies(e)).collect();
+    let (se, lead_se) = bootstrap_se(&t, runner_up.map(|r| (chosen, r)));
+    for (s, e) in scored.iter_mut().zip(se) {
+        s.score_se = e;
+    }
+    Ok(Some(Selection { candidates: scored, chosen, lead_se }))
+}
+
+/// The columns of `selection.csv`.
+pub const SELECTION_HEADER: &str = "epoch,version,updates,eval_score,episodes,robot_episodes,success_rate,collision_rate,timeout_rate,score,score_se,chosen";
+
+/// `selection.csv`'s text.
+pub fn to_csv(s: &Selection) -> String {
+    let mut out = format!("{SELECTION_HEADER}\n");
+    for (i, c) in s.candidates.iter().enumerate() {
+        let v = &c.summary;
+        out += &format!(
+            "{},{},{},{:.4},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{}\n",
+            c.epoch, c.version, c.updates, c.eval_score, v.episodes, v.robot_episodes, v.success_rate(), v.collision_rate(),
+            v.timeout_rate(), v.score(), c.score_se, i == s.chosen
+        );
+    }
+    out
+}
+
+/// Chooses `best/` for the run in `paths` and writes it (weights, then `model.toml`, each
+/// atomically) and `selection.csv`. `None` (and nothing written) without snapshots.
+pub fn select(paths: &RunPaths, candidates: u32, episodes: u32) -> Result<Option<Selection>> {
+    let Some(s) = choose(paths, candidates, episodes)? else { return Ok(None) };
+    let cfg = RunConfig::load(&paths.config())?;
+    let b = s.best();
+    let weights = std::fs::read(paths.snapshot(b.epoch)).with_context(|| format!("cannot read {}", paths.snapshot(b.epoch).display()))?;
+    std::fs::create_dir_all(paths.dir.join("best")).with_context(|| format!("cannot create {}", paths.dir.join("best").display()))?;
+    write_atomic(&paths.best_actor(), &weights).with_context(|| format!("cannot write {}", paths.best_actor().display()))?;
+    let info = ModelInfo {
+        edge_embedder: cfg.td3.edge_embedder,
+        version: Some(b.version),
+        epoch: Some(b.epoch),
+        updates: Some(b.updates),
+        score: Some(b.summary.score()),
+        success_rate: Some(b.summary.success_rate()),
+        collision_rate: Some(b.summary.collision_rate()),
+        sources: None,
+        chosen_by: Some(s.describe()),
+    };
+    info.save(&paths.best_info(), "chosen by the validation set after training (selection.csv); weights in actor.bpk")?;
+    write_atomic(&paths.selection(), to_csv(&s).as_bytes()).with_context(|| format!("cannot write {}", paths.selection().display()))?;
+    Ok(Some(s))
+}
+
+/// `launcher select`.
+pub fn run(a: &SelectArgs) -> Result<()> {
+    let paths = RunPaths::new(&a.run_dir);
+    let cfg = RunConfig::load(&paths.config())?;
+    let candidates = a.candidates.unwrap_or(cfg.runner.select_candidates);
+    let episodes = a.episodes.unwrap_or(cfg.runner.select_episodes);
+    match select(&paths, candidates, episodes)? {
+        Some(s) => {
+            eprint!("{}", to_csv(&s));
+            eprintln!("launcher: best/ of {}: {}", a.run_dir.display(), s.describe());
+            Ok(())
+        }
+        None => bail!("{}: no epoch to choose from (no evaluated epoch has its weights in snapshots/)", a.run_dir.display()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(epoch: u32, score: f32) -> EvalRow {
+        EvalRow { epoch, version: u64::from(epoch) * 10, updates: u64::from(epoch) * 100, score }
+    }
+
+    #[test]
+    fn the_best_evaluations_and_the_last_epoch_are_nominated() {
+        let rows = [row(1, 0.1), row(2, 0.5), row(3, 0.5), row(4, 0.9), row(5, 0.2), row(6, 0.3)];
+        let epochs = |v: Vec<EvalRow>| v.iter().map(|r| r.epoch).collect::<Vec<_>>();
+        assert_eq!(epochs(nominate(&rows, 3, |_| true)), [4, 3, 2, 6], "ties go to the later epoch; the last epoch joins");
+        assert_eq!(epochs(nominate(&rows, 2, |e| e != 4)), [3, 2, 6], "an epoch without a snapshot is passed over");
+        assert_eq!(epochs(nominate(&rows, 0, |_| true)), [6]);
+        assert!(nominate(&rows, 3, |_| false).is_empty());
+    }
+
+    #[test]
+    fn the_bootstrap_measures_scores_and_paired_leads() {
+        // Candidate 0 wins the same 100 episodes as candidate 1 plus 10 more: a lead the
+        // paired bootstrap sees far more precisely than either score.
+        let a: Vec<(f64, f64)> = (0..100).map(|i| (2.0, if i % 2 == 0 || i < 10 { 2.0 } else { 0.0 })).collect();
+        let b: Vec<(f64, f64)> = (0..100).map(|i| (2.0, if i % 2 == 0 { 2.0 } else { 0.0 })).collect();
+        let (se, lead) = bootstrap_se(&[a, b], Some((0, 1)));
+        // A score of 0.55 and 0.50 from 100 episodes of 0 or 1: SE near sqrt(p(1-p)/100) = 0.05.
+        assert!((0.04..0.06).contains(&se[0]) && (0.04..0.06).contains(&se[1]), "{se:?}");
+        let lead = lead.expect("paired");
+        // The lead is 5 episodes of 100 that differ: SE near sqrt(0.05 * 0.95 / 100) = 0.022.
+        assert!((0.015..0.03).contains(&lead), "{lead}");
+    }
+}
