@@ -178,16 +178,17 @@ pub fn run(args: &ActorArgs) -> Result<()> {
         } else if progress.learner_id == learner {
             forget_acked(&mut unacked, &progress);
         }
-        // Adopt the newest weights, if any arrived.
+        // Adopt the newest weights, if any arrived: straight from the shared-memory sample
+        // (flat f32 weights copied into the tensors), no copy of the message in between.
         let mut newest = None;
         while let Some(s) = weights.receive().map_err(|e| anyhow::anyhow!("{e:?}"))? {
             let v = s.user_header().version;
             if v > adopt_above && newest.as_ref().is_none_or(|(n, _)| v >= *n) {
-                newest = Some((v, s.payload().to_vec()));
+                newest = Some((v, s));
             }
         }
-        if let Some((version, bytes)) = newest {
-            policy.load(version, &bytes).with_context(|| format!("actor {}", args.actor_id))?;
+        if let Some((version, sample)) = newest {
+            policy.load(version, sample.payload()).with_context(|| format!("actor {}", args.actor_id))?;
             adopt_above = version;
         }
         // Throttle: this actor's share of the steps the learner's rate limiter allows

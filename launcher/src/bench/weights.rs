@@ -43,14 +43,16 @@ pub fn weights_actor(a: &WeightsActorArgs) -> Result<()> {
         if control.receive().map_err(|e| anyhow!("{e:?}"))?.is_some_and(|c| c.stop != 0) || node.wait(Duration::ZERO).is_err() {
             return Ok(());
         }
-        let mut newest: Option<(u64, Vec<u8>)> = None;
+        // As the actor does: the newest sample, adopted straight from shared memory.
+        let mut newest = None;
         while let Some(s) = weights.receive().map_err(|e| anyhow!("{e:?}"))? {
             if s.user_header().version > policy.version() {
-                newest = Some((s.user_header().version, s.payload().to_vec()));
+                newest = Some((s.user_header().version, s));
             }
         }
-        if let Some((v, bytes)) = newest {
-            policy.load(v, &bytes)?;
+        if let Some((v, sample)) = newest {
+            policy.load(v, sample.payload())?;
+            drop(sample);
             report(v)?;
         } else if policy.version() == 0 && hello.elapsed() > Duration::from_millis(50) {
             report(0)?;
@@ -101,8 +103,14 @@ fn weights_latency(actors: usize, versions: u64) -> Result<Vec<f64>> {
         let t0 = Instant::now();
         s.write_from_slice(&bytes).send().map_err(|e| anyhow!("{e:?}"))?;
         let _ = wake_actors.notify();
-        while seen.iter().any(|&s| s < v + 1) {
+        // Drain, then judge, then wait: judging before the drain (a `while` over the stale
+        // counts) slept one more wait after the last report had come, which is what the
+        // 12 ms of earlier sessions measured (three 4 ms kernel ticks of that wait's timeout).
+        loop {
             drain(&mut seen)?;
+            if seen.iter().all(|&s| s > v) {
+                break;
+            }
             if t0.elapsed() > Duration::from_secs(10) {
                 bail!("weights bench: version {v} not adopted within 10 s");
             }
