@@ -11,9 +11,9 @@
 use crate::evaluate::{EvalSummary, evaluate_with};
 use crate::policy::Policy;
 use anyhow::{Context, Result, anyhow};
-use std::io::Write;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
+use yana_shared::csv_file::{Appender, CsvTable};
 use yana_shared::ipc::{self, ActorReport, ReportKind, RunServices, WeightsHeader};
 use yana_shared::model::NetConfig;
 use yana_shared::model_info::ModelInfo;
@@ -64,7 +64,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
         }
         if let Some((h, bytes)) = closing {
             for missed in last_epoch + 1..h.epoch {
-                eprintln!("evaluator: epoch {missed} was not evaluated (its closing weights never reached this evaluator)");
+                tracing::warn!("epoch {missed} was not evaluated (its closing weights never reached this evaluator)");
                 append_missed(&paths, missed)?;
             }
             policy.load(h.version, &bytes)?;
@@ -101,13 +101,19 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
 
 /// The columns of `eval.csv`; `status` is `ok`, or `missed` for an epoch that was not
 /// evaluated (its other columns then empty).
-pub const EVAL_HEADER: &str = "epoch,version,updates,episodes,robot_episodes,success_rate,collision_rate,timeout_rate,mean_return,wall_s,status";
+pub const EVAL_HEADER: [&str; 11] =
+    ["epoch", "version", "updates", "episodes", "robot_episodes", "success_rate", "collision_rate", "timeout_rate", "mean_return", "wall_s", "status"];
 
 /// The epochs of the rows of a run's `eval.csv`, in file order, each with whether it was
-/// missed (status `missed`) rather than evaluated; none if there is no file.
+/// missed (status `missed`) rather than evaluated; none if there is no file (or it cannot be
+/// read).
 pub fn eval_epochs(paths: &RunPaths) -> Vec<(u32, bool)> {
-    let text = std::fs::read_to_string(paths.eval()).unwrap_or_default();
-    text.lines().skip(1).filter_map(|l| Some((l.split(',').next()?.parse().ok()?, l.ends_with(",missed")))).collect()
+    let Ok(t) = yana_shared::csv_file::read(&paths.eval()) else { return Vec::new() };
+    let (Ok(e), status) = (t.column("epoch"), t.column("status").ok()) else { return Vec::new() };
+    t.rows
+        .iter()
+        .filter_map(|r| Some((CsvTable::field(r, e).parse().ok()?, status.is_some_and(|s| CsvTable::field(r, s) == "missed"))))
+        .collect()
 }
 
 /// The epoch of the last row of `eval.csv`, or 0.
@@ -117,28 +123,34 @@ fn last_row_epoch(paths: &RunPaths) -> u32 {
 
 /// Appends one row (and the header to a new file). A file of an older run without the
 /// `status` column gets rows without it.
-fn append_row(paths: &RunPaths, row: &str, status: &str) -> Result<()> {
-    let path = paths.eval();
-    let header = std::fs::read_to_string(&path).ok().and_then(|t| t.lines().next().map(str::to_string));
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&path).with_context(|| format!("cannot append to {}", path.display()))?;
-    let with_status = header.as_deref().is_none_or(|h| h.ends_with(",status"));
-    if header.is_none() {
-        writeln!(f, "{EVAL_HEADER}").with_context(|| format!("cannot append to {}", path.display()))?;
+fn append_row(paths: &RunPaths, mut row: Vec<String>, status: &str) -> Result<()> {
+    let mut f = Appender::open(&paths.eval(), &EVAL_HEADER)?;
+    if f.header().last().map(String::as_str) == Some("status") {
+        row.push(status.to_string());
     }
-    let line = if with_status { format!("{row},{status}") } else { row.to_string() };
-    writeln!(f, "{line}").with_context(|| format!("cannot append to {}", path.display()))?;
+    f.write(&row)?;
+    f.flush()?;
     Ok(())
 }
 
 fn append_eval(paths: &RunPaths, h: &WeightsHeader, s: &EvalSummary, wall_s: f64) -> Result<()> {
-    let row = format!(
-        "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.1}",
-        h.epoch, h.version, h.updates, s.episodes, s.robot_episodes, s.success_rate(), s.collision_rate(),
-        s.timeout_rate(), s.mean_return, wall_s
-    );
-    append_row(paths, &row, "ok")
+    let row = vec![
+        h.epoch.to_string(),
+        h.version.to_string(),
+        h.updates.to_string(),
+        s.episodes.to_string(),
+        s.robot_episodes.to_string(),
+        format!("{:.4}", s.success_rate()),
+        format!("{:.4}", s.collision_rate()),
+        format!("{:.4}", s.timeout_rate()),
+        format!("{:.3}", s.mean_return),
+        format!("{wall_s:.1}"),
+    ];
+    append_row(paths, row, "ok")
 }
 
 fn append_missed(paths: &RunPaths, epoch: u32) -> Result<()> {
-    append_row(paths, &format!("{epoch},,,,,,,,,"), "missed")
+    let mut row = vec![String::new(); EVAL_HEADER.len() - 1];
+    row[0] = epoch.to_string();
+    append_row(paths, row, "missed")
 }

@@ -166,13 +166,13 @@ pub fn run(args: &ActorArgs) -> Result<()> {
             // A restarted learner: it has what its journal held; send again what it lacks.
             flush(&mut pending, &mut sent, &mut unacked)?;
             let resend_from = unacked.front().map_or(sent, |t| t.meta.seq);
-            eprintln!("actor {}: learner {} took over from {learner}; saying hello again", args.actor_id, progress.learner_id);
+            tracing::info!("learner {} took over from {learner}; saying hello again", progress.learner_id);
             let Some(l) = handshake(&mut progress, sent, resend_from)? else { break };
             learner = l;
             adopt_above = 0;
             forget_acked(&mut unacked, &progress);
             if !unacked.is_empty() {
-                eprintln!("actor {}: sending {} unacknowledged transitions again (from seq {})", args.actor_id, unacked.len(), unacked[0].meta.seq);
+                tracing::warn!("sending {} unacknowledged transitions again (from seq {})", unacked.len(), unacked[0].meta.seq);
                 publish(unacked.make_contiguous())?;
             }
         } else if progress.learner_id == learner {

@@ -15,6 +15,21 @@ pub struct Cli {
     /// Options of `train` when no subcommand is given.
     #[command(flatten)]
     pub train: TrainArgs,
+    /// More log lines: `-v` debug, `-vv` trace (everything, Zenoh's too). `RUST_LOG`, if set,
+    /// decides instead (e.g. `RUST_LOG=info,zenoh=debug`).
+    #[arg(short = 'v', long = "verbose", action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    /// Fewer log lines: `-q` warnings and errors only, `-qq` errors only. (`--quiet` of
+    /// `train` is another thing: no progress bar.)
+    #[arg(short = 'q', action = clap::ArgAction::Count, global = true)]
+    pub less: u8,
+}
+
+impl Cli {
+    /// The log verbosity of `-v` and `-q`: 0 is info.
+    pub fn verbosity(&self) -> i8 {
+        (self.verbose.min(8) as i8) - (self.less.min(8) as i8)
+    }
 }
 
 /// The subcommands.

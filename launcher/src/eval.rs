@@ -31,6 +31,7 @@ use yana_actor::sim::{CollisionKind, Ending};
 use yana_actor::sim::scenario::Scenario;
 use yana_actor::trial::{Perturbation, Trial, run_trial};
 use yana_shared::config::RunConfig;
+use yana_shared::csv_file;
 use yana_shared::model::NetConfig;
 use yana_shared::model_info::ModelInfo;
 use yana_shared::rng::{Rng, Stream};
@@ -163,9 +164,84 @@ pub struct Summary {
     pub min_separation: Option<f64>,
     /// Share of the robots' driving steps within 0.5 m of a walker (`None` without walkers).
     pub discomfort: Option<f64>,
+    /// The field's usual navigation metrics (CrowdNav, GA3C-CADRL).
+    pub field: FieldMetrics,
     /// For a method trained with several seeds: the means above are over the seeds' means,
     /// and these are their 95 % bootstrap confidence intervals.
     pub seeds: Option<SeedSpread>,
+}
+
+/// The navigation metrics the field reports (CrowdNav's success, collision and timeout rates
+/// and navigation time; GA3C-CADRL's extra time to goal), over the robots of an experiment's
+/// runs. A metric of the arriving robots is `None` where none arrived.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FieldMetrics {
+    /// Robots still driving at the step limit / all robots of all runs.
+    pub timeout_rate: f64,
+    /// Mean time to goal of the robots that arrived, seconds.
+    pub nav_time_s: Option<f64>,
+    /// Extra time to goal of the robots that arrived: their time minus the straight line from
+    /// start to goal at `v_max`, seconds; 50th, 75th and 90th percentiles.
+    pub extra_time_s: Option<[f64; 3]>,
+    /// Mean path length of the robots that arrived, metres.
+    pub path_length_m: Option<f64>,
+    /// Mean over runs of the smallest gap between two robots (centre distance minus both
+    /// radii) while both drove, metres; `None` with one robot.
+    pub min_robot_gap_m: Option<f64>,
+}
+
+/// The `q`-quantile of sorted values (nearest rank).
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// The [`FieldMetrics`] of an experiment's trials, with the simulator's `dt`, `v_max` and
+/// robot radius.
+pub fn field_metrics(trials: &[Trial], sim: &yana_shared::config::SimConfig) -> FieldMetrics {
+    let dist = |a: [f32; 2], b: [f32; 2]| f64::from(((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt());
+    let robots: usize = trials.iter().map(|t| t.endings.len()).sum();
+    let timeouts = trials.iter().flat_map(|t| &t.endings).filter(|e| **e == Ending::Timeout).count();
+    let (mut times, mut extra, mut lengths) = (Vec::new(), Vec::new(), Vec::new());
+    for t in trials {
+        for (i, e) in t.endings.iter().enumerate() {
+            let path = &t.paths[i];
+            if *e != Ending::Goal || path.is_empty() {
+                continue;
+            }
+            let time = (path.len() - 1) as f64 * f64::from(sim.dt);
+            times.push(time);
+            extra.push(time - dist(path[0], t.goals[i]) / f64::from(sim.v_max));
+            lengths.push(path.windows(2).map(|w| dist(w[0], w[1])).sum::<f64>());
+        }
+    }
+    extra.sort_by(f64::total_cmp);
+    let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    let gaps: Vec<f64> = trials
+        .iter()
+        .filter(|t| t.paths.len() > 1)
+        .map(|t| {
+            let steps = t.paths.iter().map(Vec::len).max().unwrap_or(0);
+            let mut gap = f64::INFINITY;
+            for s in 0..steps {
+                for i in 0..t.paths.len() {
+                    for j in i + 1..t.paths.len() {
+                        if let (Some(a), Some(b)) = (t.paths[i].get(s), t.paths[j].get(s)) {
+                            gap = gap.min(dist(*a, *b) - 2.0 * f64::from(sim.robot_radius));
+                        }
+                    }
+                }
+            }
+            gap
+        })
+        .filter(|g| g.is_finite())
+        .collect();
+    FieldMetrics {
+        timeout_rate: timeouts as f64 / robots.max(1) as f64,
+        nav_time_s: mean(&times),
+        extra_time_s: (!extra.is_empty()).then(|| [quantile(&extra, 0.5), quantile(&extra, 0.75), quantile(&extra, 0.9)]),
+        path_length_m: mean(&lengths),
+        min_robot_gap_m: mean(&gaps),
+    }
 }
 
 /// How a metric spreads over the seeds of a method: 95 % bootstrap confidence intervals of
@@ -219,6 +295,13 @@ pub fn aggregate_seeds(group: &str, per_seed: &[&Summary]) -> Summary {
         collisions_by_kind: std::array::from_fn(|k| mean(&|s| s.collisions_by_kind[k]).0),
         min_separation: opt_mean(&|s| s.min_separation),
         discomfort: opt_mean(&|s| s.discomfort),
+        field: FieldMetrics {
+            timeout_rate: mean(&|s| s.field.timeout_rate).0,
+            nav_time_s: opt_mean(&|s| s.field.nav_time_s),
+            extra_time_s: (0..3).map(|q| opt_mean(&|s| s.field.extra_time_s.map(|e| e[q]))).collect::<Option<Vec<f64>>>().map(|v| [v[0], v[1], v[2]]),
+            path_length_m: opt_mean(&|s| s.field.path_length_m),
+            min_robot_gap_m: opt_mean(&|s| s.field.min_robot_gap_m),
+        },
         seeds: Some(SeedSpread {
             seeds: per_seed.len(),
             collisions: bootstrap_ci(&per_seed.iter().map(|s| s.collisions.0).collect::<Vec<_>>()),
@@ -239,7 +322,7 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
 }
 
 /// The metrics of a set of trials of one experiment.
-pub fn summarise(method: &str, robots: usize, scenario: &str, trials: &[Trial]) -> Summary {
+pub fn summarise(method: &str, robots: usize, scenario: &str, trials: &[Trial], sim: &yana_shared::config::SimConfig) -> Summary {
     let col = |f: &dyn Fn(&Trial) -> f64| mean_std(&trials.iter().map(f).collect::<Vec<_>>());
     let robot_runs: usize = trials.iter().map(|t| t.endings.len()).sum();
     Summary {
@@ -259,24 +342,53 @@ pub fn summarise(method: &str, robots: usize, scenario: &str, trials: &[Trial]) 
             let (steps, near) = trials.iter().flat_map(|t| &t.near_walker).fold((0u64, 0u64), |(s, n), &(a, b)| (s + u64::from(a), n + u64::from(b)));
             near as f64 / steps.max(1) as f64
         }),
+        field: field_metrics(trials, sim),
         seeds: None,
     }
 }
 
-/// The CSV of summaries (the columns of `results/eval.csv`).
+/// The columns of `results/eval.csv` (and `eval_seeds.csv`).
+pub const EVAL_CSV_HEADER: [&str; 29] = [
+    "method", "robots", "scenario", "runs", "success_rate", "mean_distance", "std_distance", "mean_steps", "std_steps", "mean_collisions", "std_collisions",
+    "collisions_robot", "collisions_machinery", "collisions_walker", "collisions_static", "min_separation", "discomfort", "seeds", "collisions_ci_lo",
+    "collisions_ci_hi", "success_ci_lo", "success_ci_hi", "timeout_rate", "nav_time_s", "extra_time_p50_s", "extra_time_p75_s", "extra_time_p90_s",
+    "path_length_m", "min_robot_gap_m",
+];
+
+/// The CSV of summaries (the columns of `results/eval.csv`), fields quoted where needed.
 pub fn to_csv(rows: &[Summary]) -> String {
-    let mut s = String::from("method,robots,scenario,runs,success_rate,mean_distance,std_distance,mean_steps,std_steps,mean_collisions,std_collisions,collisions_robot,collisions_machinery,collisions_walker,collisions_static,min_separation,discomfort,seeds,collisions_ci_lo,collisions_ci_hi,success_ci_lo,success_ci_hi\n");
     let opt = |v: Option<f64>| v.map(|v| format!("{v:.4}")).unwrap_or_default();
-    for r in rows {
-        let k = r.collisions_by_kind;
-        s += &format!(
-            "{},{},{},{},{:.4},{:.3},{:.3},{:.2},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{},{},{}\n",
-            r.method, r.robots, r.scenario, r.runs, r.success_rate, r.distance.0, r.distance.1, r.steps.0, r.steps.1, r.collisions.0, r.collisions.1,
-            k[0], k[1], k[2], k[3], opt(r.min_separation), opt(r.discomfort),
-            r.seeds.map(|s| format!("{},{:.4},{:.4},{:.4},{:.4}", s.seeds, s.collisions.0, s.collisions.1, s.success_rate.0, s.success_rate.1)).unwrap_or_else(|| ",,,,".into())
-        );
-    }
-    s
+    csv_file::to_string(
+        &EVAL_CSV_HEADER,
+        rows.iter().map(|r| {
+            let k = r.collisions_by_kind;
+            let mut f = vec![
+                r.method.clone(),
+                r.robots.to_string(),
+                r.scenario.clone(),
+                r.runs.to_string(),
+                format!("{:.4}", r.success_rate),
+                format!("{:.3}", r.distance.0),
+                format!("{:.3}", r.distance.1),
+                format!("{:.2}", r.steps.0),
+                format!("{:.3}", r.steps.1),
+                format!("{:.3}", r.collisions.0),
+                format!("{:.3}", r.collisions.1),
+            ];
+            f.extend(k.iter().map(|v| format!("{v:.3}")));
+            f.extend([opt(r.min_separation), opt(r.discomfort)]);
+            match r.seeds {
+                Some(s) => f.extend([s.seeds.to_string(), format!("{:.4}", s.collisions.0), format!("{:.4}", s.collisions.1), format!("{:.4}", s.success_rate.0), format!("{:.4}", s.success_rate.1)]),
+                None => f.extend(std::iter::repeat_n(String::new(), 5)),
+            }
+            let m = r.field;
+            f.push(format!("{:.4}", m.timeout_rate));
+            f.push(opt(m.nav_time_s));
+            f.extend((0..3).map(|q| opt(m.extra_time_s.map(|e| e[q]))));
+            f.extend([opt(m.path_length_m), opt(m.min_robot_gap_m)]);
+            f
+        }),
+    )
 }
 
 /// Markdown tables in the paper's layout: one table per robot count, a block of method rows
@@ -319,6 +431,21 @@ pub fn to_markdown(rows: &[Summary], scenarios: &[String]) -> String {
             .map(|(m, c)| format!("{m} {c:.2}"))
             .collect();
         s += &format!("\nSum of mean collisions over the experiments: {}.\n", total.join(", "));
+        s += &format!(
+            "\n#### {k} robots: the field's metrics\n\nRates over all robots of all runs; times and path lengths of the robots that arrived; extra time = time to goal minus the straight line at v_max (50th / 75th / 90th percentiles); robot gap = the smallest distance between two robots' discs in a run, mean over runs.\n\n| Method | Experiment | Success | Collision | Timeout | Nav. time (s) | Extra time (s) | Path (m) | Robot gap (m) |\n|---|---|---|---|---|---|---|---|---|\n"
+        );
+        for sc in scenarios {
+            for r in rows.iter().filter(|r| r.robots == k && &r.scenario == sc) {
+                let m = r.field;
+                let opt = |v: Option<f64>, p: usize| v.map(|v| format!("{v:.p$}")).unwrap_or_else(|| "-".into());
+                let collision_rate = r.collisions.0 / r.robots.max(1) as f64;
+                let extra = m.extra_time_s.map(|e| format!("{:.1} / {:.1} / {:.1}", e[0], e[1], e[2])).unwrap_or_else(|| "-".into());
+                s += &format!(
+                    "| {} | {sc} | {:.2} | {:.2} | {:.2} | {} | {extra} | {} | {} |\n",
+                    r.method, r.success_rate, collision_rate, m.timeout_rate, opt(m.nav_time_s, 1), opt(m.path_length_m, 2), opt(m.min_robot_gap_m, 2)
+                );
+            }
+        }
         if rows.iter().any(|r| r.robots == k && r.min_separation.is_some()) {
             s += &format!("\n#### {k} robots among machinery and walkers\n\n| Method | Experiment | Collisions: robot | machinery | walker | static | Min. separation (m) | Discomfort |\n|---|---|---|---|---|---|---|---|\n");
             for sc in scenarios {
@@ -448,7 +575,7 @@ pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
             let mut firsts = Vec::new();
             for (s, sc) in plan.scenarios.iter().enumerate() {
                 let of: Vec<Trial> = trials.iter().filter(|(i, _)| *i == s).map(|(_, t)| t.clone()).collect();
-                rows.push(summarise(&model.name, k.min(sc.robots.len()), &sc.name, &of));
+                rows.push(summarise(&model.name, k.min(sc.robots.len()), &sc.name, &of, &plan.cfg.sim));
                 firsts.push(of[0].clone());
             }
             let panels: Vec<(&Scenario, &Trial)> = plan.scenarios.iter().zip(firsts.iter()).collect();
@@ -564,6 +691,7 @@ pub fn load_scenarios(dir: Option<&Path>, cfg: &RunConfig) -> Result<Vec<Scenari
 #[cfg(test)]
 mod tests {
     use super::*;
+    use yana_shared::config::SimConfig;
 
     fn trial(distance: f32, steps: u32, endings: Vec<Ending>) -> Trial {
         let n = endings.len();
@@ -593,14 +721,16 @@ mod tests {
         b.collided_with = vec![Some(CollisionKind::Machinery), Some(CollisionKind::Static)];
         (b.min_stranger_gap, b.near_walker) = (vec![0.3, 0.4], vec![(40, 5), (10, 0)]);
         b.stranger_paths = vec![walker];
-        let s = summarise("ORCA", 2, "crowd", &[a, b]);
+        let s = summarise("ORCA", 2, "crowd", &[a, b], &SimConfig::default());
         assert_eq!(s.collisions_by_kind, [0.0, 0.5, 0.5, 0.5]);
         assert!((s.min_separation.expect("strangers") - (-0.01 + 0.3) / 2.0).abs() < 1e-6);
         assert!((s.discomfort.expect("walkers") - 15.0 / 200.0).abs() < 1e-12);
         let md = to_markdown(&[s.clone()], &["crowd".into()]);
         assert!(md.contains("among machinery and walkers") && md.contains("| ORCA | crowd | 0.00 | 0.50 | 0.50 | 0.50 | 0.15 | 0.075 |"), "{md}");
         assert!(md.contains("ORCA is the classical baseline"));
-        assert!(to_csv(&[s]).lines().nth(1).expect("row").ends_with(",0.000,0.500,0.500,0.500,0.1450,0.0750,,,,,"));
+        let row = to_csv(&[s]).lines().nth(1).expect("row").to_string();
+        let at = row.find(",0.000,0.500,0.500,0.500,0.1450,0.0750,,,,,").expect("the shared-space columns, then no seeds");
+        assert_eq!(row[at..].split(',').count(), 1 + 6 + 5 + 7, "then the 7 field metrics: {row}");
     }
 
     #[test]
@@ -631,7 +761,7 @@ mod tests {
         let (lo, hi) = bootstrap_ci(&[0.0, 0.1, 0.2, 0.3]);
         assert!(lo >= 0.0 && lo < 0.1 && hi > 0.2 && hi <= 0.3, "[{lo}, {hi}]");
         assert_eq!(bootstrap_ci(&[0.0, 0.1, 0.2, 0.3]), (lo, hi), "seeded: the same values, the same interval");
-        let seed = |c: f32| summarise("YANA/seed-1", 2, "head-on", &[trial(1.0, 10, vec![Ending::Goal, if c > 0.0 { Ending::Collision } else { Ending::Goal }])]);
+        let seed = |c: f32| summarise("YANA/seed-1", 2, "head-on", &[trial(1.0, 10, vec![Ending::Goal, if c > 0.0 { Ending::Collision } else { Ending::Goal }])], &SimConfig::default());
         let (a, b, c) = (seed(0.0), seed(1.0), seed(0.0));
         let agg = aggregate_seeds("YANA", &[&a, &b, &c]);
         assert_eq!((agg.method.as_str(), agg.runs), ("YANA", 3));
@@ -641,7 +771,7 @@ mod tests {
         assert!(sp.collisions.0 == 0.0 && sp.collisions.1 == 1.0, "{:?}", sp.collisions);
         let md = to_markdown(&[agg.clone()], &["head-on".into()]);
         assert!(md.contains("| YANA (3 seeds) |") && md.contains("0.333 [0.00, 1.00]"), "{md}");
-        assert!(to_csv(&[agg]).lines().nth(1).expect("row").ends_with(",3,0.0000,1.0000,0.5000,1.0000"));
+        assert!(to_csv(&[agg]).lines().nth(1).expect("row").contains(",3,0.0000,1.0000,0.5000,1.0000,"));
     }
 
     #[test]
@@ -672,6 +802,39 @@ mod tests {
     }
 
     #[test]
+    fn field_metrics_of_hand_built_trials() {
+        let sim = SimConfig::default();
+        // Robot 0 drives 2 m straight to a goal 2 m away in 50 steps (5 s; 4 s at 0.5 m/s);
+        // robot 1 times out, passing robot 0 at 1 m (0.6 m between their discs).
+        let mut t = trial(3.0, 50, vec![Ending::Goal, Ending::Timeout]);
+        t.paths[0] = (0..=50).map(|i| [i as f32 * 0.04, 0.0]).collect();
+        t.goals[0] = [2.0, 0.0];
+        t.paths[1] = (0..=60).map(|i| [1.0, 1.0 - i as f32 * 0.0]).collect();
+        let m = field_metrics(&[t], &sim);
+        assert!((m.timeout_rate - 0.5).abs() < 1e-12);
+        assert!((m.nav_time_s.expect("one arrived") - 5.0).abs() < 1e-4, "{m:?}");
+        let e = m.extra_time_s.expect("one arrived");
+        assert!(e.iter().all(|x| (x - 1.0).abs() < 1e-4), "{e:?}");
+        assert!((m.path_length_m.expect("one arrived") - 2.0).abs() < 1e-4);
+        let gap = m.min_robot_gap_m.expect("two robots");
+        assert!((gap - (1.0 - 2.0 * f64::from(sim.robot_radius))).abs() < 1e-4, "{gap}");
+        // Nobody arrived: no arrival metrics, and a lone robot has no gap.
+        let m = field_metrics(&[trial(0.0, 10, vec![Ending::Collision])], &sim);
+        assert_eq!((m.nav_time_s, m.extra_time_s, m.path_length_m, m.min_robot_gap_m), (None, None, None, None));
+    }
+
+    #[test]
+    fn a_model_name_with_a_comma_stays_one_field_of_eval_csv() {
+        let s = summarise("a,b \"quoted\"", 2, "head-on", &[trial(9.0, 200, vec![Ending::Goal, Ending::Collision])], &SimConfig::default());
+        let text = to_csv(&[s]);
+        let t = csv_file::read_from(text.as_bytes(), Path::new("eval.csv")).expect("parses");
+        assert_eq!(t.header, EVAL_CSV_HEADER);
+        assert_eq!(t.rows.len(), 1);
+        assert_eq!(t.rows[0].len(), EVAL_CSV_HEADER.len(), "{text}");
+        assert_eq!((t.rows[0][0].as_str(), t.rows[0][2].as_str()), ("a,b \"quoted\"", "head-on"));
+    }
+
+    #[test]
     fn orca_is_a_method_of_its_own() {
         let m = Model::load("ORCA").expect("built in");
         assert!(matches!(m.method, Method::Orca) && m.name == "ORCA");
@@ -698,7 +861,7 @@ mod tests {
             trial(8.0, 500, vec![Ending::Collision, Ending::Timeout]),
             trial(12.0, 140, vec![Ending::Goal, Ending::Goal]),
         ];
-        let s = summarise("YANA", 2, "head-on", &trials);
+        let s = summarise("YANA", 2, "head-on", &trials, &SimConfig::default());
         assert_eq!(s.runs, 4);
         assert!((s.success_rate - 5.0 / 8.0).abs() < 1e-12);
         assert!((s.distance.0 - 9.0).abs() < 1e-9 && (s.distance.1 - 5f64.sqrt()).abs() < 1e-9);

@@ -29,7 +29,22 @@ pub fn main_entry() {
     // The processes a launcher starts tell it, by their exit status, what kind of failure
     // stopped them; the launcher itself exits 1 on any failure.
     let child = matches!(cli.command, Some(Command::Learner(_) | Command::Evaluator(_) | Command::Actor(_) | Command::Gateway(_)));
+    // Every process logs with its role and run id (shared/src/log.rs); children get the
+    // launcher's filter through RUST_LOG.
+    let (role, run_id) = match &cli.command {
+        Some(Command::Learner(a)) => ("learner".to_string(), Some(a.run_id.clone())),
+        Some(Command::Evaluator(a)) => ("evaluator".to_string(), Some(a.run_id.clone())),
+        Some(Command::Actor(a)) => (format!("actor-{}", a.actor_id), Some(a.run_id.clone())),
+        Some(Command::Gateway(a)) => ("gateway".to_string(), Some(a.run_id.clone())),
+        _ => ("launcher".to_string(), None),
+    };
+    yana_shared::log::init(&role, run_id.as_deref(), cli.verbosity());
     if let Err(e) = run(cli) {
+        // An interrupted or diverged run says so by its exit status (documented in README).
+        if let Some(stopped) = e.downcast_ref::<supervise::RunStopped>() {
+            tracing::info!("{stopped}");
+            std::process::exit(stopped.exit_code());
+        }
         eprintln!("error: {e:#}");
         // A diverged learner says so, so that the launcher does not restart it.
         let diverged = e.downcast_ref::<yana_learner::worker::Diverged>().is_some();
@@ -100,8 +115,8 @@ fn eval_command(args: &cli::EvalArgs) -> Result<()> {
     })?;
     let names: Vec<String> = scenarios.iter().map(|s| s.name.clone()).collect();
     println!("{}", eval::to_markdown(&rows, &names));
-    eprintln!(
-        "eval: {} experiments x {} repeats in {:.1} s; eval.csv, eval.md and trajectories_*.png in {}",
+    tracing::info!(
+        "{} experiments x {} repeats in {:.1} s; eval.csv, eval.md and trajectories_*.png in {}",
         rows.len(), args.repeats, start.elapsed().as_secs_f64(), args.out.display()
     );
     Ok(())
@@ -143,6 +158,6 @@ fn export_model(args: &cli::ExportArgs) -> Result<()> {
         export::Format::Safetensors => write("actor.safetensors", &export::to_safetensors(&actor, &export::metadata(&actor, &cfg, &source))?)?,
         export::Format::Onnx => write("actor.onnx", &onnx::to_onnx(&actor, &export::metadata(&actor, &cfg, &source)))?,
     }
-    eprintln!("export-model: the actor of {source} in {} ({:?})", args.out.display(), args.format);
+    tracing::info!("the actor of {source} in {} ({:?})", args.out.display(), args.format);
     Ok(())
 }

@@ -22,6 +22,7 @@ use yana_actor::policy::Policy;
 use yana_actor::sim::Scene;
 use yana_actor::sim::scene::RobotStats;
 use yana_shared::config::RunConfig;
+use yana_shared::csv_file::{self, CsvTable};
 use yana_shared::model::NetConfig;
 use yana_shared::model_info::ModelInfo;
 use yana_shared::rng::Rng;
@@ -115,21 +116,16 @@ struct EvalRow {
 /// The evaluated rows of a run's `eval.csv` (columns found by name, so files with and
 /// without the `status` column read alike).
 fn eval_rows(paths: &RunPaths) -> Result<Vec<EvalRow>> {
-    let path = paths.eval();
-    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).with_context(|| format!("{}: no column `{name}`", path.display()));
-    let (e, v, u, s, c) = (col("epoch")?, col("version")?, col("updates")?, col("success_rate")?, col("collision_rate")?);
-    let status = header.iter().position(|h| *h == "status");
+    let t = csv_file::read(&paths.eval())?;
+    let (e, v, u, s, c) = (t.column("epoch")?, t.column("version")?, t.column("updates")?, t.column("success_rate")?, t.column("collision_rate")?);
+    let status = t.column("status").ok();
     let mut rows = Vec::new();
-    for (n, line) in lines.enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
-        if status.is_some_and(|i| f.get(i) != Some(&"ok")) || line.trim().is_empty() {
+    for (n, f) in t.rows.iter().enumerate() {
+        if status.is_some_and(|i| CsvTable::field(f, i) != "ok") {
             continue;
         }
-        let get = |i: usize| f.get(i).copied().unwrap_or_default();
-        let bad = |name: &str| format!("{}: line {}: bad `{name}`", path.display(), n + 2);
+        let get = |i: usize| CsvTable::field(f, i);
+        let bad = |name: &str| format!("{}: record {}: bad `{name}`", t.path.display(), n + 1);
         rows.push(EvalRow {
             epoch: get(e).parse().with_context(|| bad("epoch"))?,
             version: get(v).parse().with_context(|| bad("version"))?,
@@ -266,20 +262,29 @@ pub fn choose(paths: &RunPaths, candidates: u32, episodes: u32) -> Result<Option
 }
 
 /// The columns of `selection.csv`.
-pub const SELECTION_HEADER: &str = "epoch,version,updates,eval_score,episodes,robot_episodes,success_rate,collision_rate,timeout_rate,score,score_se,chosen";
+pub const SELECTION_HEADER: [&str; 12] =
+    ["epoch", "version", "updates", "eval_score", "episodes", "robot_episodes", "success_rate", "collision_rate", "timeout_rate", "score", "score_se", "chosen"];
 
 /// `selection.csv`'s text.
 pub fn to_csv(s: &Selection) -> String {
-    let mut out = format!("{SELECTION_HEADER}\n");
-    for (i, c) in s.candidates.iter().enumerate() {
+    let rows = s.candidates.iter().enumerate().map(|(i, c)| {
         let v = &c.summary;
-        out += &format!(
-            "{},{},{},{:.4},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{}\n",
-            c.epoch, c.version, c.updates, c.eval_score, v.episodes, v.robot_episodes, v.success_rate(), v.collision_rate(),
-            v.timeout_rate(), v.score(), c.score_se, i == s.chosen
-        );
-    }
-    out
+        vec![
+            c.epoch.to_string(),
+            c.version.to_string(),
+            c.updates.to_string(),
+            format!("{:.4}", c.eval_score),
+            v.episodes.to_string(),
+            v.robot_episodes.to_string(),
+            format!("{:.4}", v.success_rate()),
+            format!("{:.4}", v.collision_rate()),
+            format!("{:.4}", v.timeout_rate()),
+            format!("{:.4}", v.score()),
+            format!("{:.4}", c.score_se),
+            (i == s.chosen).to_string(),
+        ]
+    });
+    csv_file::to_string(&SELECTION_HEADER, rows)
 }
 
 /// Chooses `best/` for the run in `paths` and writes it (weights, then `model.toml`, each
@@ -316,7 +321,7 @@ pub fn run(a: &SelectArgs) -> Result<()> {
     match select(&paths, candidates, episodes)? {
         Some(s) => {
             eprint!("{}", to_csv(&s));
-            eprintln!("launcher: best/ of {}: {}", a.run_dir.display(), s.describe());
+            tracing::info!("best/ of {}: {}", a.run_dir.display(), s.describe());
             Ok(())
         }
         None => bail!("{}: no epoch to choose from (no evaluated epoch has its weights in snapshots/)", a.run_dir.display()),

@@ -174,6 +174,7 @@ fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<Chi
     cmd.arg("--run-dir").arg(&paths.dir).args(["--run-id", &host.run_id]);
     // So that a child that starts after this launcher died still knows it is orphaned.
     cmd.env(yana_shared::run::PARENT_PID_ENV, std::process::id().to_string());
+    cmd.env(yana_shared::log::FILTER_ENV, yana_shared::log::children_filter());
     if let (Role::Learner, Some(threads)) = (role, host.learner_threads) {
         // runner.learner_threads (learner/PERF.md measures 1 and 2); keeping glibc from
         // returning every large buffer to the OS saves about 1 ms per update.
@@ -252,6 +253,32 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     }
 }
 
+/// A run that ended without finishing its budget, and not on a crash: the launcher's exit
+/// status tells which ([`RunStopped::exit_code`]).
+#[derive(Debug, thiserror::Error)]
+pub enum RunStopped {
+    /// Ctrl-C or SIGTERM: every process stopped cleanly; `--resume` goes on.
+    #[error("{0}")]
+    Interrupted(String),
+    /// The learner met a non-finite loss and stopped; restarting would not help.
+    #[error("{0}")]
+    Diverged(String),
+}
+
+impl RunStopped {
+    /// The exit status: 130 for an interrupt (128 + SIGINT, the shell's convention), 3 for a
+    /// divergence (the learner's own [`yana_learner::worker::EXIT_DIVERGED`]).
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            RunStopped::Interrupted(_) => EXIT_INTERRUPTED,
+            RunStopped::Diverged(_) => yana_learner::worker::EXIT_DIVERGED,
+        }
+    }
+}
+
+/// The launcher's exit status after an interrupt (Ctrl-C, SIGTERM).
+pub const EXIT_INTERRUPTED: i32 = 130;
+
 /// The directory of seed `seed` of a multi-seed run in `dir`.
 pub fn seed_dir(dir: &Path, seed: u64) -> PathBuf {
     dir.join(format!("seed-{seed}"))
@@ -282,23 +309,33 @@ fn train_seeds(args: &TrainArgs) -> Result<()> {
         let paths = RunPaths::new(&sdir);
         let finished = if paths.config().exists() {
             if run_finished(&paths)? {
-                eprintln!("launcher: seed {k} ({} of {}): finished already in {}; skipped", i + 1, args.seeds.len(), sdir.display());
+                tracing::info!("seed {k} ({} of {}): finished already in {}; skipped", i + 1, args.seeds.len(), sdir.display());
                 if !paths.selection().exists() {
                     select_best(&paths, &RunConfig::load(&paths.config())?)?;
                 }
                 continue;
             }
-            eprintln!("launcher: seed {k} ({} of {}): resuming {}", i + 1, args.seeds.len(), sdir.display());
-            learner_host(&TrainArgs { resume: Some(sdir.clone()), quiet: args.quiet, ..TrainArgs::default() })?
+            tracing::info!("seed {k} ({} of {}): resuming {}", i + 1, args.seeds.len(), sdir.display());
+            learner_host(&TrainArgs { resume: Some(sdir.clone()), quiet: args.quiet, ..TrainArgs::default() })
         } else {
-            eprintln!("launcher: seed {k} ({} of {}): training into {}", i + 1, args.seeds.len(), sdir.display());
-            learner_host(&TrainArgs { seed: Some(k), seeds: Vec::new(), run_dir: Some(sdir.clone()), ..args.clone() })?
+            tracing::info!("seed {k} ({} of {}): training into {}", i + 1, args.seeds.len(), sdir.display());
+            learner_host(&TrainArgs { seed: Some(k), seeds: Vec::new(), run_dir: Some(sdir.clone()), ..args.clone() })
+        };
+        let finished = match finished {
+            Err(e) => match e.downcast::<RunStopped>() {
+                Ok(RunStopped::Interrupted(m)) => {
+                    return Err(RunStopped::Interrupted(format!("seed {k}: {m}; run the same command again to resume it and go on with the other seeds")).into());
+                }
+                Ok(other) => return Err(other.into()),
+                Err(e) => return Err(e),
+            },
+            Ok(f) => f,
         };
         if !finished {
             bail!("seed {k} stopped before its budget; run the same command again to resume it and go on with the other seeds");
         }
     }
-    eprintln!("launcher: all {} seeds trained in {}", args.seeds.len(), dir.display());
+    tracing::info!("all {} seeds trained in {}", args.seeds.len(), dir.display());
     Ok(())
 }
 
@@ -345,8 +382,8 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
         tls: args.tls.clone(),
     });
     let host = Host::new(paths.clone(), run_id.clone(), Some(cfg.runner.learner_threads), gateway)?;
-    eprintln!(
-        "launcher: run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}",
+    tracing::info!(
+        "run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}",
         dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots_label(), cfg.train.total_steps(),
         if cfg.td3.edge_embedder { "on (YANA)" } else { "off" },
         args.listen.as_ref().map(|l| format!("; actor hosts join at {l}")).unwrap_or_default()
@@ -359,23 +396,36 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
     let started = Instant::now();
     let outcome = supervise(&host, &cfg, &roles, args.quiet)?;
     if let Some(f) = outcome.failure {
+        if outcome.diverged {
+            return Err(RunStopped::Diverged(format!("run {run_id} failed: {f}")).into());
+        }
         bail!("run {run_id} failed: {f}");
     }
-    eprintln!("launcher: run {run_id} {} in {:.1} s; results in {}", if outcome.learner_done { "finished" } else { "stopped" }, started.elapsed().as_secs_f64(), dir.display());
+    // The learner exits 0 both when its budget is done and when it was told to stop: its last
+    // checkpoint says which.
+    let finished = outcome.learner_done && run_finished(&paths).unwrap_or(false);
+    tracing::info!("run {run_id} {} in {:.1} s; results in {}", if finished { "finished" } else { "stopped" }, started.elapsed().as_secs_f64(), dir.display());
     if let Ok(c) = std::fs::read_to_string(paths.counts()) {
-        eprintln!("launcher: transitions per actor (counts.csv):\n{}", c.trim_end());
+        tracing::info!("transitions per actor (counts.csv):\n{}", c.trim_end());
     }
     if let Some(w) = evaluation_warning(&paths) {
-        eprintln!("launcher: warning: {w}");
+        tracing::warn!("{w}");
     }
-    if outcome.learner_done {
+    if finished {
         select_best(&paths, &cfg)?;
     }
     if let Ok(b) = std::fs::read_to_string(paths.best_info()) {
         let line: Vec<&str> = b.lines().filter(|l| !l.starts_with('#')).collect();
-        eprintln!("launcher: best model (best/): {}", line.join(", "));
+        tracing::info!("best model (best/): {}", line.join(", "));
     }
-    Ok(outcome.learner_done)
+    if outcome.interrupted && !finished {
+        return Err(RunStopped::Interrupted(format!(
+            "run {run_id} was interrupted and stopped cleanly; `launcher --resume {}` goes on from its last checkpoint",
+            dir.display()
+        ))
+        .into());
+    }
+    Ok(finished)
 }
 
 /// The checkpoint choice by the validation set at the end of a finished run
@@ -385,10 +435,10 @@ fn select_best(paths: &RunPaths, cfg: &RunConfig) -> Result<()> {
         return Ok(());
     }
     let started = Instant::now();
-    eprintln!("launcher: choosing best/ by {} validation episodes per candidate ...", cfg.runner.select_episodes);
+    tracing::info!("choosing best/ by {} validation episodes per candidate ...", cfg.runner.select_episodes);
     match crate::select::select(paths, cfg.runner.select_candidates, cfg.runner.select_episodes)? {
-        Some(s) => eprintln!("launcher: {} ({:.1} s; selection.csv)", s.describe(), started.elapsed().as_secs_f64()),
-        None => eprintln!("launcher: no snapshots to choose best/ from; the evaluator's choice stays"),
+        Some(s) => tracing::info!("{} ({:.1} s; selection.csv)", s.describe(), started.elapsed().as_secs_f64()),
+        None => tracing::info!("no snapshots to choose best/ from; the evaluator's choice stays"),
     }
     Ok(())
 }
@@ -453,8 +503,8 @@ fn actor_host(args: &TrainArgs) -> Result<()> {
     write_atomic(&paths.config(), cfg.to_toml().as_bytes()).with_context(|| format!("cannot write {}", paths.config().display()))?;
     write_atomic(&paths.run_id(), run_id.as_bytes()).with_context(|| format!("cannot write {}", paths.run_id().display()))?;
     gateway::save_grant(&dir, &grant, &host_name, &endpoint)?;
-    eprintln!(
-        "launcher: host {host_name} joined run {run_id} at {endpoint}: actors {}..{} x {} robots; logs in {}",
+    tracing::info!(
+        "host {host_name} joined run {run_id} at {endpoint}: actors {}..{} x {} robots; logs in {}",
         grant.first_actor, grant.first_actor + actors as u32, cfg.sim.robots_label(), dir.display()
     );
     let gateway = GatewayArgs { side: gateway::Side::Actors, run_dir: dir.clone(), run_id: run_id.clone(), endpoint, host: host_name.clone(), launch, actors: actors as u32, tls: args.tls.clone() };
@@ -466,7 +516,10 @@ fn actor_host(args: &TrainArgs) -> Result<()> {
     if let Some(f) = outcome.failure {
         bail!("host {host_name} of run {run_id} failed: {f}");
     }
-    eprintln!("launcher: host {host_name}'s part of run {run_id} ended after {:.1} s; logs in {}", started.elapsed().as_secs_f64(), dir.display());
+    if outcome.interrupted {
+        return Err(RunStopped::Interrupted(format!("host {host_name}'s part of run {run_id} was interrupted and stopped cleanly")).into());
+    }
+    tracing::info!("host {host_name}'s part of run {run_id} ended after {:.1} s; logs in {}", started.elapsed().as_secs_f64(), dir.display());
     Ok(())
 }
 
@@ -526,7 +579,7 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
     ipc::quiet_logs();
     let cleaned = ipc::clean_dead_nodes()?;
     if cleaned > 0 {
-        eprintln!("launcher: removed the shared memory of {cleaned} dead process(es) of earlier runs");
+        tracing::warn!("removed the shared memory of {cleaned} dead process(es) of earlier runs");
     }
     let node = ipc::node("launcher")?;
     let svc = RunServices::open(&node, &host.run_id)?;
@@ -556,7 +609,7 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
             eprintln!();
         }
         for m in said {
-            eprintln!("{m}");
+            tracing::warn!("{}", m.strip_prefix("launcher: ").unwrap_or(&m));
         }
         if tty || last_line.elapsed() > Duration::from_secs(10) {
             let line = sup.status_line(Instant::now());

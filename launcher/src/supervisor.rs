@@ -155,6 +155,10 @@ pub struct Outcome {
     pub learner_done: bool,
     /// What went wrong, if the run stopped on a failure.
     pub failure: Option<String>,
+    /// The failure was the learner's divergence (a non-finite loss), not a crash.
+    pub diverged: bool,
+    /// The run stopped because it was interrupted (Ctrl-C, SIGTERM).
+    pub interrupted: bool,
 }
 
 /// The supervisor of one host: its children, what it has heard from them, and how the run
@@ -184,6 +188,10 @@ pub struct Supervisor<C> {
     reported_sent: HashMap<u32, (u32, u64)>,
     /// Since when the run is stopping.
     stopping: Option<Instant>,
+    /// The learner stopped on a divergence.
+    diverged: bool,
+    /// [`Supervisor::interrupt`] was called.
+    interrupted: bool,
     learner_done: bool,
     failure: Option<String>,
     /// What the supervisor has to say, for the driver to print.
@@ -222,6 +230,8 @@ impl<C: ChildProcess> Supervisor<C> {
             learner_was_fresh: true,
             reported_sent: HashMap::new(),
             stopping: None,
+            diverged: false,
+            interrupted: false,
             learner_done: false,
             failure: None,
             messages: Vec::new(),
@@ -250,7 +260,7 @@ impl<C: ChildProcess> Supervisor<C> {
 
     /// How supervision ended.
     pub fn outcome(self) -> Outcome {
-        Outcome { learner_done: self.learner_done, failure: self.failure }
+        Outcome { learner_done: self.learner_done, failure: self.failure, diverged: self.diverged, interrupted: self.interrupted }
     }
 
     fn say(&mut self, m: String) {
@@ -270,6 +280,7 @@ impl<C: ChildProcess> Supervisor<C> {
         self.say(format!("launcher: interrupted; stopping {what} (clean shutdown)"));
         procs.send_stop(StopReason::Interrupted);
         self.stopping = Some(now);
+        self.interrupted = true;
     }
 
     /// A progress message: the learner's heartbeat, and the run's counters.
@@ -428,6 +439,7 @@ impl<C: ChildProcess> Supervisor<C> {
             if role == Role::Learner && status.code == Some(yana_learner::worker::EXIT_DIVERGED) {
                 let why = last_error_line(&log).unwrap_or_else(|| "training diverged".into());
                 self.failure.get_or_insert(format!("the learner stopped: {why}; see {}", log.display()));
+                self.diverged = true;
                 continue;
             }
             // A failure that would recur (no space, read-only, permission; or the run directory

@@ -90,16 +90,18 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     let start = std::time::Instant::now();
     let rows = validate(&models, &cfg, args.episodes)?;
     println!("{}", to_markdown(&rows));
-    eprintln!(
-        "validate: {} episode(s) per model, robots {}, encounter rate {}, seed {}, {:.1} s",
+    tracing::info!(
+        "{} episode(s) per model, robots {}, encounter rate {}, seed {}, {:.1} s",
         args.episodes, cfg.sim.robots_label(), cfg.sim.encounter_rate, args.seed, start.elapsed().as_secs_f64()
     );
     if let Some(path) = &args.out {
-        let mut csv = String::from("model,episodes,robot_episodes,success_rate,collision_rate,timeout_rate,score\n");
-        for r in &rows {
-            let v = &r.summary;
-            csv += &format!("{},{},{},{},{},{},{}\n", r.name, v.episodes, v.robot_episodes, v.success_rate(), v.collision_rate(), v.timeout_rate(), v.score());
-        }
+        let csv = yana_shared::csv_file::to_string(
+            &["model", "episodes", "robot_episodes", "success_rate", "collision_rate", "timeout_rate", "score"],
+            rows.iter().map(|r| {
+                let v = &r.summary;
+                vec![r.name.clone(), v.episodes.to_string(), v.robot_episodes.to_string(), v.success_rate().to_string(), v.collision_rate().to_string(), v.timeout_rate().to_string(), v.score().to_string()]
+            }),
+        );
         yana_shared::run::write_atomic(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())

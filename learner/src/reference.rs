@@ -112,6 +112,12 @@ impl BurnTd3 {
 
         // Critic loss: MSE(Q1, y) + MSE(Q2, y), both critics in one stacked pass.
         let q_mean = q.clone().inner().mean().into_scalar::<f32>();
+        let pair = |t: Tensor<3>| -> [f32; 2] {
+            let v = t.into_data().try_to_vec::<f32>().unwrap_or_default();
+            [v.first().copied().unwrap_or(f32::NAN), v.get(1).copied().unwrap_or(f32::NAN)]
+        };
+        let qf_values = pair(q.clone().inner().mean_dim(1));
+        let qf_loss = pair((q.clone().inner() - y.clone().inner()).square().mean_dim(1));
         let critic_loss = (q - y).square().mean() * 2.0;
         let critic_loss_value = critic_loss.clone().inner().into_scalar::<f32>();
         if !(critic_loss_value.is_finite() && q_mean.is_finite()) {
@@ -163,7 +169,7 @@ impl BurnTd3 {
             self.target_actor.apply(|t| soft_update(t, actor, tau));
             self.target_critic = Slot::new(moved_target_critic);
         }
-        Ok(UpdateStats { critic_loss: critic_loss_value, actor_loss: actor_loss_value, q_mean, samples: b })
+        Ok(UpdateStats { critic_loss: critic_loss_value, actor_loss: actor_loss_value, q_mean, qf_loss, qf_values, samples: b })
     }
 
     /// Critic updates done.

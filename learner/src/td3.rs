@@ -45,8 +45,13 @@ pub struct UpdateStats {
     pub critic_loss: f32,
     /// `losses/actor_loss`: −mean Q1(s, π(s)); only on the updates that train the actor.
     pub actor_loss: Option<f32>,
-    /// `losses/q_values`: mean of both critics' Q(s, a) over the batch.
+    /// `losses/q_mean`: mean of both critics' Q(s, a) over the batch.
     pub q_mean: f32,
+    /// `losses/qf1_loss` and `losses/qf2_loss` (CleanRL's tags): each critic's MSE against
+    /// the TD target; their sum is `critic_loss`.
+    pub qf_loss: [f32; 2],
+    /// `losses/qf1_values` and `losses/qf2_values`: each critic's mean Q(s, a) over the batch.
+    pub qf_values: [f32; 2],
     /// Ego samples in the batch.
     pub samples: usize,
 }
@@ -282,16 +287,18 @@ impl Td3 {
 
         // Critic loss: MSE(Q1, y) + MSE(Q2, y), and its gradient 2 (Q − y) / B for each critic.
         let y = &ws.y[..b];
-        let (mut sq, mut q_sum) = (0.0f64, 0.0f64);
-        for pass in &mut ws.critics {
+        let (mut sq, mut q_sum) = ([0.0f64; 2], [0.0f64; 2]);
+        for (k, pass) in ws.critics.iter_mut().enumerate() {
             let dq = sized(&mut pass.dq, b);
             for ((dq, &q), &y) in dq.iter_mut().zip(&pass.acts.q).zip(y) {
-                sq += f64::from((q - y) * (q - y));
-                q_sum += f64::from(q);
+                sq[k] += f64::from((q - y) * (q - y));
+                q_sum[k] += f64::from(q);
                 *dq = 2.0 * (q - y) / b as f32;
             }
         }
-        let (critic_loss, q_mean) = ((sq / b as f64) as f32, (q_sum / (2 * b) as f64) as f32);
+        let qf_loss = sq.map(|v| (v / b as f64) as f32);
+        let qf_values = q_sum.map(|v| (v / b as f64) as f32);
+        let (critic_loss, q_mean) = (((sq[0] + sq[1]) / b as f64) as f32, ((q_sum[0] + q_sum[1]) / (2 * b) as f64) as f32);
         if !(critic_loss.is_finite() && q_mean.is_finite()) {
             return Err(Td3Error::NonFinite { update, what: "critic loss", value: critic_loss });
         }
@@ -317,7 +324,7 @@ impl Td3 {
         self.critic_adam.steps = t;
         self.updates += 1;
         if !actor_turn {
-            return Ok(UpdateStats { critic_loss, actor_loss: None, q_mean, samples: b });
+            return Ok(UpdateStats { critic_loss, actor_loss: None, q_mean, qf_loss, qf_values, samples: b });
         }
 
         // Actor loss: −mean Q1(s, π(s)) through the stepped critic 1, frozen (only the gradient
@@ -377,7 +384,7 @@ impl Td3 {
         par.join(|| step(g0.0, g1.0, p.0, m.0, v.0, target.0), || step(g0.1, g1.1, p.1, m.1, v.1, target.1));
         self.actor_adam.steps = t;
         self.actor_updates += 1;
-        Ok(UpdateStats { critic_loss, actor_loss: Some(actor_loss), q_mean, samples: b })
+        Ok(UpdateStats { critic_loss, actor_loss: Some(actor_loss), q_mean, qf_loss, qf_values, samples: b })
     }
 
     /// Critic updates done.

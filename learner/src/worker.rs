@@ -234,7 +234,7 @@ impl Learner {
             let td3 = checkpoint::load(&ckpt, &cfg.td3, &device)?;
             // A checkpoint without its counters (a crash between the two writes) counts from zero.
             let state = learner_state::load(&state_path(&paths), &mut counts)?.unwrap_or_default();
-            eprintln!("learner: resumed from {} at {} scene steps, {} updates", ckpt.display(), state.inserted, td3.updates());
+            tracing::info!("resumed from {} at {} scene steps, {} updates", ckpt.display(), state.inserted, td3.updates());
             (td3, state)
         } else {
             (Td3::new(cfg.td3.clone(), cfg.train.seed, &device), LearnerState::default())
@@ -246,11 +246,11 @@ impl Learner {
             // (and take from the journal what it still has).
             match replay_file::load(&replay_file, cfg.td3.replay_capacity) {
                 Ok(r) => {
-                    eprintln!("learner: restored {} transitions into replay from {}", r.len(), replay_file.display());
+                    tracing::info!("restored {} transitions into replay from {}", r.len(), replay_file.display());
                     (r, state.replay_saved_at)
                 }
                 Err(e) => {
-                    eprintln!("learner: warning: {e}; starting with an empty replay buffer");
+                    tracing::warn!("{e}; starting with an empty replay buffer");
                     (Replay::new(cfg.td3.replay_capacity), 0)
                 }
             }
@@ -261,8 +261,8 @@ impl Learner {
         let commit_every = Duration::from_millis(cfg.runner.journal_commit_ms);
         let (intake, found) = Intake::restore(counts, state.inserted, replay, replay_saved_at, journal.as_deref(), commit_every)?;
         if found.records > 0 || found.torn_bytes > 0 || found.damage.is_some() {
-            eprintln!(
-                "learner: replay journal: {} records (steps {}..{}), {} taken into counts; {} torn bytes cut off{}",
+            tracing::info!(
+                "replay journal: {} records (steps {}..{}), {} taken into counts; {} torn bytes cut off{}",
                 found.records, found.first.unwrap_or(0), found.end, intake.inserted - state.inserted, found.torn_bytes,
                 found.damage.as_ref().map(|d| format!("; warning: damaged, read up to the damage: {d}")).unwrap_or_default()
             );
@@ -356,8 +356,8 @@ impl Learner {
         while let Some(r) = ports.reports.receive().map_err(|e| anyhow!("{e:?}"))? {
             let did = arrivals::report(&mut self.intake.counts, &r, Instant::now());
             if let Some(old) = did.replaced {
-                eprintln!(
-                    "learner: actor {} incarnation {} replaces incarnation {} (sent {}, received {})",
+                tracing::info!(
+                    "actor {} incarnation {} replaces incarnation {} (sent {}, received {})",
                     r.actor_id, r.incarnation, old.incarnation, old.sent, old.received
                 );
             }
@@ -423,7 +423,7 @@ impl Learner {
             Ok(s) => s,
             Err(e @ Td3Error::NonFinite { .. }) => {
                 let err = self.diverged(e.to_string());
-                eprintln!("learner: {err}");
+                tracing::error!("{err}");
                 let _ = self.metrics.log(self.state.inserted, self.td3.updates(), "errors/diverged_at_update", (self.td3.updates() + 1) as f64);
                 let _ = self.metrics.flush();
                 return Err(err.into());
@@ -445,6 +445,10 @@ impl Learner {
                 m.log(st, up, "losses/actor_loss", a as f64)?;
             }
             m.log(st, up, "losses/q_mean", stats.q_mean as f64)?;
+            m.log(st, up, "losses/qf1_loss", stats.qf_loss[0] as f64)?;
+            m.log(st, up, "losses/qf2_loss", stats.qf_loss[1] as f64)?;
+            m.log(st, up, "losses/qf1_values", stats.qf_values[0] as f64)?;
+            m.log(st, up, "losses/qf2_values", stats.qf_values[1] as f64)?;
             m.log(st, up, "charts/ego_samples", stats.samples as f64)?;
             let (since, st0, up0) = self.last_rates;
             let dt = since.elapsed().as_secs_f64().max(1e-9);
@@ -546,8 +550,8 @@ impl Learner {
         self.metrics.log(st, up, "counts/received", received as f64)?;
         self.metrics.log(st, up, "counts/rejected", rejected as f64)?;
         self.metrics.flush()?;
-        eprintln!(
-            "learner: {} after {st} scene steps and {up} updates; transitions sent {sent}, received {received}",
+        tracing::info!(
+            "{} after {st} scene steps and {up} updates; transitions sent {sent}, received {received}",
             if interrupted { "interrupted" } else { "done" }
         );
         Ok(())
@@ -588,11 +592,11 @@ fn rates(window: &VecDeque<(u32, u32, u32)>) -> (f64, f64) {
 }
 
 fn write_counts(paths: &RunPaths, counts: &[ActorCounts]) -> Result<()> {
-    let mut text = String::from("actor,incarnation,sent,received,rejected,lost,newest_policy_version,duplicates\n");
-    for (i, c) in counts.iter().enumerate().filter(|(_, c)| c.acked || c.past_sent + c.sent + c.received + c.past_received > 0) {
+    let rows = counts.iter().enumerate().filter(|(_, c)| c.acked || c.past_sent + c.sent + c.received + c.past_received > 0).map(|(i, c)| {
         let sent = c.sent + c.past_sent;
         let received = c.received + c.past_received;
-        text += &format!("{i},{},{sent},{received},{},{},{},{}\n", c.incarnation, c.rejected, sent.saturating_sub(received), c.newest_policy, c.duplicates);
-    }
+        [i as u64, u64::from(c.incarnation), sent, received, c.rejected, sent.saturating_sub(received), c.newest_policy, c.duplicates].map(|v| v.to_string()).to_vec()
+    });
+    let text = yana_shared::csv_file::to_string(&["actor", "incarnation", "sent", "received", "rejected", "lost", "newest_policy_version", "duplicates"], rows);
     write_atomic(&paths.counts(), text.as_bytes()).with_context(|| format!("cannot write {}", paths.counts().display()))
 }

@@ -9,10 +9,12 @@
 pub mod agent_max;
 pub mod celu;
 pub mod config;
+pub mod csv_file;
 pub mod features;
 pub mod flat_weights;
 pub mod flex;
 pub mod ipc;
+pub mod log;
 pub mod model;
 pub mod model_info;
 pub mod rng;

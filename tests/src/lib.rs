@@ -173,10 +173,5 @@ pub fn temp_dir(tag: &str) -> std::path::PathBuf {
 
 /// The rows of a CSV file as maps from column name to value.
 pub fn read_csv(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap_or_default().split(',').map(String::from).collect();
-    lines
-        .map(|l| header.iter().cloned().zip(l.split(',').map(String::from)).collect())
-        .collect()
+    yana_shared::csv_file::read(path).unwrap_or_else(|e| panic!("{e}")).maps()
 }

@@ -157,7 +157,8 @@ fn non_finite_losses_stop_the_learner_keep_the_good_checkpoint_and_fail_the_run(
         .output()
         .expect("launcher runs");
     let log = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{log}");
+    // A diverged run has an exit status of its own (the learner's EXIT_DIVERGED, 3).
+    assert_eq!(out.status.code(), Some(yana_learner::worker::EXIT_DIVERGED), "{log}");
     assert!(log.contains("diverged at update") && log.contains("scene step") && !log.contains("restarting it"), "{log}");
     // No checkpoint was written with non-finite weights: either none exists yet, or it loads
     // and is finite.

@@ -98,7 +98,7 @@ fn two_actors_train_end_to_end_and_every_transition_arrives() {
         .expect("python3 runs (deploy/setup.sh installs it and the tensorboard package)");
     let said = format!("{}{}", String::from_utf8_lossy(&check.stdout), String::from_utf8_lossy(&check.stderr));
     assert!(check.status.success(), "TensorBoard's reader disagrees with metrics.csv (deploy/setup.sh installs the tensorboard package):\n{said}");
-    assert!(said.contains("charts/episodic_return") && said.contains("losses/critic_loss: ") && said.contains("counts/received"), "{said}");
+    assert!(said.contains("charts/episodic_return") && said.contains("losses/critic_loss: ") && said.contains("losses/qf1_loss: ") && said.contains("losses/qf2_loss: ") && said.contains("losses/qf1_values: ") && said.contains("counts/received"), "{said}");
 
     // No shared memory of the run is left behind.
     ipc.assert_none_left();
@@ -133,8 +133,9 @@ fn sigint_stops_the_run_with_a_loadable_checkpoint_and_no_shared_memory() {
     assert!(status.success());
     let out = child.wait_with_output().expect("launcher exits");
     let log = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "launcher after SIGINT:\n{log}");
-    assert!(log.contains("interrupted"), "{log}");
+    // An interrupted run exits 130 (128 + SIGINT), after a clean stop.
+    assert_eq!(out.status.code(), Some(yana_launcher::supervise::EXIT_INTERRUPTED), "launcher after SIGINT:\n{log}");
+    assert!(log.contains("interrupted") && log.contains("--resume"), "{log}");
 
     let cfg = RunConfig::load(&paths.config()).expect("config");
     let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");

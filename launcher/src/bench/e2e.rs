@@ -83,16 +83,15 @@ pub(super) fn e2e_with(actors: usize, seconds: f64, ingest_only: bool, sets: &[&
     if !status.success() {
         bail!("e2e run with {actors} actors failed ({status}); see {}", dir.join("logs").display());
     }
-    let text = std::fs::read_to_string(dir.join("metrics.csv")).context("e2e metrics")?;
-    let mut rows: Vec<(f64, String, f64)> = Vec::new();
-    for l in text.lines().skip(1) {
-        let f: Vec<&str> = l.split(',').collect();
-        if f.len() == 5 {
-            if let (Ok(t), Ok(v)) = (f[0].parse(), f[4].parse()) {
-                rows.push((t, f[3].to_string(), v));
-            }
-        }
-    }
+    let table = yana_shared::csv_file::read(&dir.join("metrics.csv")).context("e2e metrics")?;
+    // (time_s, scene_steps, name, value) of every well-formed row.
+    let all: Vec<(f64, f64, String, f64)> = table
+        .rows
+        .iter()
+        .filter(|f| f.len() == 5)
+        .filter_map(|f| Some((f[0].parse().ok()?, f[1].parse().ok()?, f[3].clone(), f[4].parse().ok()?)))
+        .collect();
+    let rows: Vec<(f64, String, f64)> = all.iter().map(|r| (r.0, r.2.clone(), r.3)).collect();
     let series = |name: &str| -> Vec<f64> { rows.iter().filter(|r| r.1 == name && r.0 >= warm).map(|r| r.2).collect() };
     let pick = |name: &str| -> f64 {
         let s = series(name);
@@ -101,15 +100,7 @@ pub(super) fn e2e_with(actors: usize, seconds: f64, ingest_only: bool, sets: &[&
     let steps_per_s = if ingest_only {
         // No updates, so no per-update metrics: the scene-step counter of the per-episode rows,
         // from the first after the warm-up to the last before the stop.
-        let eps: Vec<(f64, f64)> = text
-            .lines()
-            .skip(1)
-            .filter_map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                (f.len() == 5 && f[3] == "charts/episodic_return").then(|| Some((f[0].parse().ok()?, f[1].parse().ok()?)))?
-            })
-            .filter(|(t, _)| *t >= warm)
-            .collect();
+        let eps: Vec<(f64, f64)> = all.iter().filter(|r| r.2 == "charts/episodic_return" && r.0 >= warm).map(|r| (r.0, r.1)).collect();
         match (eps.first(), eps.last()) {
             (Some(a), Some(b)) if b.0 > a.0 => (b.1 - a.1) / (b.0 - a.0),
             // Too short a run for two episodes in the window (quick mode): the whole run.

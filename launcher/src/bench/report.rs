@@ -29,10 +29,7 @@ impl Table {
     /// Writes `bench.csv` and `bench.png` into `out` and prints the table as Markdown.
     pub(super) fn write(&self, out: &Path) -> Result<()> {
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-        let mut csv = String::from("name,value,unit\n");
-        for r in &self.rows {
-            csv += &format!("{},{},{}\n", r.name, r.value, r.unit);
-        }
+        let csv = yana_shared::csv_file::to_string(&["name", "value", "unit"], self.rows.iter().map(|r| vec![r.name.clone(), r.value.to_string(), r.unit.to_string()]));
         let csv_path = out.join("bench.csv");
         yana_shared::run::write_atomic(&csv_path, csv.as_bytes()).with_context(|| format!("cannot write {}", csv_path.display()))?;
         let png = out.join("bench.png");
@@ -54,17 +51,15 @@ impl Table {
 
 /// Checks a bench CSV: the stable names are there, every value finite and non-negative.
 pub fn check_csv(path: &Path) -> Result<()> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines();
-    if lines.next() != Some("name,value,unit") {
+    let table = yana_shared::csv_file::read(path)?;
+    if table.header != ["name", "value", "unit"] {
         bail!("{}: header is not name,value,unit", path.display());
     }
     let mut names = std::collections::HashSet::new();
-    for (i, l) in lines.enumerate() {
-        let f: Vec<&str> = l.split(',').collect();
-        let v: f64 = f.get(1).and_then(|v| v.parse().ok()).ok_or_else(|| anyhow!("{}: line {}: no value", path.display(), i + 2))?;
+    for (i, f) in table.rows.iter().enumerate() {
+        let v: f64 = f.get(1).and_then(|v| v.parse().ok()).ok_or_else(|| anyhow!("{}: record {}: no value", path.display(), i + 1))?;
         if f.len() != 3 || !v.is_finite() || v < 0.0 {
-            bail!("{}: line {}: {l:?} is not name,finite value,unit", path.display(), i + 2);
+            bail!("{}: record {}: {f:?} is not name,finite value,unit", path.display(), i + 1);
         }
         names.insert(f[0].to_string());
     }

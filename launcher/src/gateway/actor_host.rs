@@ -95,7 +95,7 @@ fn up_loop(session: &zenoh::Session, keys: &Keys, args: &GatewayArgs, stop: &Ato
         outbox.acknowledge(&progress, now);
         let again = outbox.due(&progress, now);
         if !again.is_empty() {
-            eprintln!("gateway: sending {} unacknowledged transition(s) again ({} in all so far)", again.len(), outbox.resent);
+            tracing::warn!("sending {} unacknowledged transition(s) again ({} in all so far)", again.len(), outbox.resent);
             for chunk in again.chunks(MAX_FRAME_TRANSITIONS) {
                 send(&Up::Transitions(chunk.to_vec()))?;
             }
@@ -140,14 +140,14 @@ fn down_loop(session: &zenoh::Session, keys: &Keys, args: &GatewayArgs, request:
             match s.kind() {
                 SampleKind::Delete => {
                     connected = false;
-                    eprintln!("gateway: lost the learner host at {}; the actors wait, and what they sent is kept until acknowledged", args.endpoint);
+                    tracing::warn!("lost the learner host at {}; the actors wait, and what they sent is kept until acknowledged", args.endpoint);
                 }
                 SampleKind::Put if !connected => {
                     connected = true;
                     match join(session, &args.endpoint, request, JOIN_TIMEOUT) {
-                        Ok(_) => eprintln!("gateway: the learner host is back; run {} continues", args.run_id),
+                        Ok(_) => tracing::info!("the learner host is back; run {} continues", args.run_id),
                         Err(e @ JoinError::Refused(_)) => return Err(e.into()),
-                        Err(e) => eprintln!("gateway: rejoin check: {e}"),
+                        Err(e) => tracing::warn!("rejoin check: {e}"),
                     }
                     fetch_latest_weights()?;
                 }
@@ -176,7 +176,7 @@ fn down_loop(session: &zenoh::Session, keys: &Keys, args: &GatewayArgs, request:
             Err(e) if e.downcast_ref::<wire::WireError>().is_some() => {
                 refused += 1;
                 if refused.is_power_of_two() {
-                    eprintln!("gateway: refused a frame on {key} ({refused} so far): {e}");
+                    tracing::warn!("refused a frame on {key} ({refused} so far): {e}");
                 }
             }
             Err(e) => return Err(e),

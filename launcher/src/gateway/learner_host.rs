@@ -46,7 +46,7 @@ pub fn run(args: &GatewayArgs, stop: &Arc<AtomicBool>) -> Result<()> {
     let hosts = Hosts::load(&hosts_path, args.actors)?;
     let cfg = zenoh_config(Side::Learner, &args.endpoint, Duration::ZERO, &super::Security::of(args.tls.as_ref()))?;
     let session = zenoh::open(cfg).wait().map_err(|e| anyhow!("cannot listen on {}: {e}", args.endpoint))?;
-    eprintln!("gateway: run {} listening on {} for actor hosts", args.run_id, args.endpoint);
+    tracing::info!("run {} listening on {} for actor hosts", args.run_id, args.endpoint);
     let keys = Keys::new(&args.run_id);
     let _alive = session.liveliness().declare_token(keys.learner_alive()).wait().map_err(|e| anyhow!("declare liveliness: {e}"))?;
 
@@ -79,7 +79,7 @@ fn up_loop(session: &zenoh::Session, keys: &Keys, run_id: &str, stop: &AtomicBoo
         let bytes = sample.payload().to_bytes();
         match wire::decode_exact::<Up>(&bytes, "up") {
             Ok(Up::Transitions(_)) if drop_every.is_some_and(|n| { frames += 1; frames % n == 0 }) => {
-                eprintln!("gateway: dropped transitions frame {frames} (fault injection)");
+                tracing::warn!("dropped transitions frame {frames} (fault injection)");
                 continue;
             }
             Ok(Up::Transitions(ts)) => {
@@ -96,7 +96,7 @@ fn up_loop(session: &zenoh::Session, keys: &Keys, run_id: &str, stop: &AtomicBoo
             Err(e) => {
                 refused += 1;
                 if refused.is_power_of_two() {
-                    eprintln!("gateway: refused a frame from {} ({refused} so far): {e}", sample.key_expr());
+                    tracing::warn!("refused a frame from {} ({refused} so far): {e}", sample.key_expr());
                 }
                 continue;
             }
@@ -160,12 +160,12 @@ fn down_loop(
             match &reply {
                 Answer::Admitted { host, actors, place } => {
                     hosts.save(hosts_path)?;
-                    eprintln!(
-                        "gateway: host {host} {} with {actors} actor(s): indices {}..{}, incarnations from {}",
+                    tracing::info!(
+                        "host {host} {} with {actors} actor(s): indices {}..{}, incarnations from {}",
                         if place.new_launch { "joined" } else { "reconnected" }, place.first_actor, place.first_actor + actors, place.first_incarnation
                     );
                 }
-                Answer::Refused { host, why } => eprintln!("gateway: refused host {host}: {why}"),
+                Answer::Refused { host, why } => tracing::warn!("refused host {host}: {why}"),
             }
             let _ = q.reply(JOIN_KEY, wire::encode(&reply.reply(&args.run_id, config_toml))).wait();
         }
@@ -177,8 +177,8 @@ fn down_loop(
         while let Ok(Some(s)) = hosts_alive.try_recv() {
             let host = s.key_expr().as_str().rsplit('/').next().unwrap_or("?").to_string();
             match s.kind() {
-                SampleKind::Put => eprintln!("gateway: host {host} is connected"),
-                SampleKind::Delete => eprintln!("gateway: host {host} left or lost its link; the learner trains on what arrives"),
+                SampleKind::Put => tracing::info!("host {host} is connected"),
+                SampleKind::Delete => tracing::info!("host {host} left or lost its link; the learner trains on what arrives"),
             }
         }
     }

@@ -250,7 +250,7 @@ pub fn connect(endpoint: &str, security: &Security, deadline: Instant, stop: &At
                     bail!("cannot reach the learner host at {endpoint}{hint}: {e}");
                 }
                 if !said {
-                    eprintln!("gateway: waiting for the learner host at {endpoint} ({e})");
+                    tracing::info!("waiting for the learner host at {endpoint} ({e})");
                     said = true;
                 }
                 std::thread::sleep(Duration::from_millis(500));

@@ -193,6 +193,13 @@ fn updates_match_the_burn_reference() {
             let (x, y) = (burn.update(&b).expect("burn update"), dense.update(&b).expect("dense update"));
             assert!((x.critic_loss - y.critic_loss).abs() <= 1e-5 * x.critic_loss.abs(), "update {i}: {x:?} vs {y:?}");
             assert!((x.q_mean - y.q_mean).abs() <= 1e-5 * x.q_mean.abs().max(1e-3), "update {i}: {x:?} vs {y:?}");
+            // Each critic on its own: a single-sample batch averages nothing away, and after a
+            // few steps the two sums of f32 products differ by up to 2e-5 relative there.
+            for k in 0..2 {
+                assert!((x.qf_loss[k] - y.qf_loss[k]).abs() <= 1e-4 * x.qf_loss[k].abs(), "update {i}, critic {k}: {x:?} vs {y:?}");
+                assert!((x.qf_values[k] - y.qf_values[k]).abs() <= 1e-4 * x.qf_values[k].abs().max(1e-3), "update {i}, critic {k}: {x:?} vs {y:?}");
+            }
+            assert!((y.qf_loss[0] + y.qf_loss[1] - y.critic_loss).abs() <= 1e-5 * y.critic_loss.abs(), "the two critics' losses add up: {y:?}");
             match (x.actor_loss, y.actor_loss) {
                 (Some(p), Some(q)) => assert!((p - q).abs() <= 1e-5 * p.abs().max(1e-3), "update {i}: {p} vs {q}"),
                 (None, None) => {}
