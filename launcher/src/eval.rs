@@ -21,13 +21,13 @@
 //! classical baseline (`actor/src/orca.rs`): weight-free, and it sees every agent's true
 //! position and velocity, which the policies do not.
 
-use crate::plot::{Canvas, Panel, ROBOT_COLOURS};
+use crate::plot::{LineChart, Series, colour};
 use anyhow::{Context, Result, anyhow, bail};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use yana_actor::orca::{Controller, Orca};
 use yana_actor::policy::Policy;
-use yana_actor::sim::{CollisionKind, Ending};
+use yana_actor::sim::CollisionKind;
 use yana_actor::sim::scenario::Scenario;
 use yana_actor::trial::{Perturbation, Trial, run_trial};
 use yana_shared::config::RunConfig;
@@ -336,77 +336,6 @@ pub fn to_markdown(rows: &[Summary], scenarios: &[String]) -> String {
     s
 }
 
-/// One figure: a panel per scenario (left to right, top to bottom in scenario order), the
-/// first repeat's trajectories, robots in [`ROBOT_COLOURS`] order, start as a large ring, goal
-/// as a small disc, a collision as a black-rimmed disc where the robot stopped; obstacles
-/// filled in grey-brown. Machinery is
-/// drawn in dark grey (its track, and a ring of its size where it ended), walkers in light
-/// grey (thin tracks, a disc where they ended).
-pub fn trajectory_figure(path: &Path, panels: &[(&Scenario, &Trial)]) -> std::io::Result<()> {
-    let (cols, size, gap) = (3usize, 300.0, 10.0);
-    let rows = panels.len().div_ceil(cols);
-    let mut c = Canvas::new((cols as f64 * (size + gap) + gap) as usize, (rows as f64 * (size + gap) + gap) as usize);
-    for (n, (sc, trial)) in panels.iter().enumerate() {
-        let p = Panel { x: gap + (n % cols) as f64 * (size + gap), y: gap + (n / cols) as f64 * (size + gap), size, half: sc.room_size as f64 / 2.0 };
-        p.frame(&mut c);
-        for o in &sc.obstacles {
-            obstacle(&mut c, &p, o);
-        }
-        let r_px = 0.2 * p.scale();
-        for s in &trial.stranger_paths {
-            let (colour, width) = if s.machinery { ([90, 90, 90], 3.0) } else { ([175, 175, 175], 1.0) };
-            for w in s.points.windows(2) {
-                c.line(p.px(w[0][0], w[0][1]), p.px(w[1][0], w[1][1]), width, colour);
-            }
-            if let Some(end) = s.points.last() {
-                let (x, y) = p.px(end[0], end[1]);
-                if s.machinery {
-                    c.ring(x, y, s.radius as f64 * p.scale(), 2.0, colour);
-                } else {
-                    c.disc(x, y, s.radius as f64 * p.scale(), colour);
-                }
-            }
-        }
-        for (i, path) in trial.paths.iter().enumerate() {
-            let colour = ROBOT_COLOURS[i % ROBOT_COLOURS.len()];
-            for w in path.windows(2) {
-                c.line(p.px(w[0][0], w[0][1]), p.px(w[1][0], w[1][1]), 2.0, colour);
-            }
-            let (sx, sy) = p.px(path[0][0], path[0][1]);
-            c.ring(sx, sy, r_px, 2.0, colour);
-            let (gx, gy) = p.px(trial.goals[i][0], trial.goals[i][1]);
-            c.disc(gx, gy, r_px * 0.5, colour);
-            if trial.endings[i] == Ending::Collision {
-                let last = path[path.len() - 1];
-                let (x, y) = p.px(last[0], last[1]);
-                c.disc(x, y, r_px + 2.0, [0, 0, 0]);
-                c.disc(x, y, r_px - 1.0, colour);
-            }
-        }
-    }
-    c.save(path)
-}
-
-/// Fills an obstacle: a box as lines along its length one pixel apart, a cylinder as a disc.
-fn obstacle(c: &mut Canvas, p: &Panel, o: &yana_actor::sim::ObstacleSpec) {
-    const FILL: [u8; 3] = [150, 135, 120];
-    match *o {
-        yana_actor::sim::ObstacleSpec::Box { center, half_extents, angle_deg } => {
-            let (s, co) = angle_deg.to_radians().sin_cos();
-            let at = |a: f32, b: f32| p.px(center[0] + co * a - s * b, center[1] + s * a + co * b);
-            let rows = (2.0 * half_extents[1] as f64 * p.scale()).ceil().max(1.0) as usize;
-            for k in 0..=rows {
-                let b = -half_extents[1] + 2.0 * half_extents[1] * k as f32 / rows as f32;
-                c.line(at(-half_extents[0], b), at(half_extents[0], b), 1.5, FILL);
-            }
-        }
-        yana_actor::sim::ObstacleSpec::Cylinder { center, radius } => {
-            let (x, y) = p.px(center[0], center[1]);
-            c.disc(x, y, radius as f64 * p.scale(), FILL);
-        }
-    }
-}
-
 /// Options of one evaluation.
 pub struct EvalPlan<'a> {
     /// Models to compare.
@@ -453,7 +382,8 @@ pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
             }
             let panels: Vec<(&Scenario, &Trial)> = plan.scenarios.iter().zip(firsts.iter()).collect();
             let fig = plan.out.join(format!("trajectories_{}_{k}robots.png", file_safe(&model.name)));
-            trajectory_figure(&fig, &panels).with_context(|| format!("cannot write {}", fig.display()))?;
+            let title = format!("{}: {k} robots, first repeat of each scenario", model.name);
+            crate::plot::trajectory_figure(&fig, &title, plan.cfg.sim.robot_radius, &panels)?;
         }
     }
     learning_curves(plan.models, plan.out)?;
@@ -492,39 +422,81 @@ fn with_seeds_aggregated(models: &[Model], rows: Vec<Summary>, out: &Path) -> Re
     Ok(result)
 }
 
-/// Learning curves of the models that came from run directories: `learning_success.png` and
-/// `learning_collisions.png`, rate per epoch of the seeded evaluation, one line per model in
-/// [`ROBOT_COLOURS`] order.
-pub fn learning_curves(models: &[Model], out: &Path) -> Result<()> {
-    let mut success = Vec::new();
-    let mut collisions = Vec::new();
-    for (i, m) in models.iter().enumerate() {
-        let Some(path) = &m.curve else { continue };
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-        let mut lines = text.lines();
-        let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-        let col = |name: &str| header.iter().position(|h| *h == name).ok_or_else(|| anyhow!("{}: no column {name}", path.display()));
-        let (e, s, c) = (col("epoch")?, col("success_rate")?, col("collision_rate")?);
-        let mut sp = Vec::new();
-        let mut cp = Vec::new();
-        for l in lines {
+/// One training run's per-epoch evaluation (its `eval.csv`): (epoch, success rate, collision
+/// rate) of each row.
+fn read_curve(path: &Path) -> Result<Vec<(f64, f64, f64)>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).ok_or_else(|| anyhow!("{}: no column {name}", path.display()));
+    let (e, s, c) = (col("epoch")?, col("success_rate")?, col("collision_rate")?);
+    Ok(lines
+        .filter_map(|l| {
             let f: Vec<&str> = l.split(',').collect();
             let get = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok());
-            if let (Some(x), Some(y), Some(z)) = (get(e), get(s), get(c)) {
-                sp.push((x, y));
-                cp.push((x, z));
-            }
+            Some((get(e)?, get(s)?, get(c)?))
+        })
+        .collect())
+}
+
+/// The mean over several seeds' curves at each x that every one of them has, and the band
+/// from their least to their greatest value there.
+pub fn mean_and_band(curves: &[Vec<(f64, f64)>]) -> (Vec<(f64, f64)>, Vec<(f64, f64, f64)>) {
+    let Some(first) = curves.first() else { return (Vec::new(), Vec::new()) };
+    let mut mean = Vec::new();
+    let mut band = Vec::new();
+    for &(x, _) in first {
+        let ys: Vec<f64> = curves.iter().filter_map(|c| c.iter().find(|p| p.0 == x).map(|p| p.1)).collect();
+        if ys.len() == curves.len() {
+            mean.push((x, ys.iter().sum::<f64>() / ys.len() as f64));
+            band.push((x, ys.iter().copied().fold(f64::INFINITY, f64::min), ys.iter().copied().fold(f64::NEG_INFINITY, f64::max)));
         }
-        let colour = ROBOT_COLOURS[i % ROBOT_COLOURS.len()];
-        success.push((colour, sp));
-        collisions.push((colour, cp));
     }
-    if success.is_empty() {
+    (mean, band)
+}
+
+/// Learning curves of the models that came from run directories: `learning_success.png` and
+/// `learning_collisions.png`, the rate of each epoch's seeded evaluation, one line per model
+/// in model order (colours in [`crate::plot::COLOURS`] order); the seeds of a method trained
+/// with several (models with a `group`) as one line, their mean, over a band from their
+/// least to their greatest rate (epochs that every seed evaluated).
+pub fn learning_curves(models: &[Model], out: &Path) -> Result<()> {
+    // (legend name, group, one curve per seed)
+    let mut lines: Vec<(String, Option<&str>, Vec<Vec<(f64, f64, f64)>>)> = Vec::new();
+    for m in models {
+        let Some(path) = &m.curve else { continue };
+        let curve = read_curve(path)?;
+        match m.group.as_deref() {
+            Some(g) => match lines.iter_mut().find(|l| l.1 == Some(g)) {
+                Some(l) => l.2.push(curve),
+                None => lines.push((g.to_string(), Some(g), vec![curve])),
+            },
+            None => lines.push((m.name.clone(), None, vec![curve])),
+        }
+    }
+    if lines.is_empty() {
         return Ok(());
     }
-    for (name, series) in [("learning_success.png", success), ("learning_collisions.png", collisions)] {
-        let p = out.join(name);
-        crate::plot::line_chart(&p, &series, 0.0, 1.0).with_context(|| format!("cannot write {}", p.display()))?;
+    let charts = [
+        ("learning_success.png", "Success rate of the evaluation after each training epoch", "success rate (robots at their goal / robots)"),
+        ("learning_collisions.png", "Collision rate of the evaluation after each training epoch", "collision rate (robots that collided / robots)"),
+    ];
+    for (metric, (file, title, y_label)) in charts.into_iter().enumerate() {
+        let series = lines
+            .iter()
+            .enumerate()
+            .map(|(i, (name, group, curves))| {
+                let pick: Vec<Vec<(f64, f64)>> = curves.iter().map(|c| c.iter().map(|p| (p.0, if metric == 0 { p.1 } else { p.2 })).collect()).collect();
+                let (points, band) = mean_and_band(&pick);
+                let markers = points.len() < 2;
+                match group {
+                    Some(_) if curves.len() > 1 => Series { band, markers, ..Series::line(format!("{name}: mean of {} seeds, band min–max", curves.len()), colour(i), points) },
+                    _ => Series { markers, ..Series::line(name.clone(), colour(i), points) },
+                }
+            })
+            .collect();
+        let chart = LineChart { title: title.into(), x_label: "training epoch".into(), y_label: y_label.into(), x_range: None, y_range: (0.0, 1.0), x_ticks: 14, series };
+        crate::plot::line_chart(&out.join(file), &chart)?;
     }
     Ok(())
 }
@@ -564,6 +536,7 @@ pub fn load_scenarios(dir: Option<&Path>, cfg: &RunConfig) -> Result<Vec<Scenari
 #[cfg(test)]
 mod tests {
     use super::*;
+    use yana_actor::sim::Ending;
 
     fn trial(distance: f32, steps: u32, endings: Vec<Ending>) -> Trial {
         let n = endings.len();

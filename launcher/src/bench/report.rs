@@ -1,7 +1,7 @@
 //! The bench's output: the table it prints, `bench.csv` (`name,value,unit`), the check of a
 //! CSV's well-formedness (the CI test), and `bench.png`.
 
-use crate::plot;
+use crate::plot::{self, LineChart, Series};
 use anyhow::{Context, Result, anyhow, bail};
 use std::path::Path;
 
@@ -81,25 +81,64 @@ pub fn check_csv(path: &Path) -> Result<()> {
 }
 
 /// `bench.png`: end-to-end speed-up over one actor, from a bench CSV. x = actors (1, 2, 4),
-/// y = 0 to 2.5 with grid lines every 0.25; grey: ideal (y = x); blue: scene steps/s while
-/// training; green: scene steps/s with the learner only ingesting; red: learner updates/s.
+/// y = the rate with that many actors over the rate with one; dashed grey: ideal (speed-up =
+/// actors); blue: scene steps/s while training; green: scene steps/s with the learner only
+/// ingesting; red: learner updates/s while training; each speed-up written at its point.
 pub fn plot_scaling(csv: &Path, png: &Path) -> Result<()> {
     let text = std::fs::read_to_string(csv).with_context(|| format!("cannot read {}", csv.display()))?;
     let get = |name: &str| -> Option<f64> {
         text.lines().find_map(|l| l.strip_prefix(&format!("{name},"))?.split(',').next()?.parse().ok())
     };
-    let speedup = |prefix: &str, actors: &[usize]| -> Vec<(f64, f64)> {
+    let speedup = |name: &str, colour: plot::Rgb, prefix: &str, actors: &[usize]| -> Series {
         let base = get(&format!("{prefix}1"));
-        actors
-            .iter()
-            .filter_map(|&n| Some((n as f64, get(&format!("{prefix}{n}"))? / base?)))
-            .collect()
+        let points: Vec<(f64, f64)> = actors.iter().filter_map(|&n| Some((n as f64, get(&format!("{prefix}{n}"))? / base?))).collect();
+        let point_labels = points.iter().map(|&(x, y)| if x == 1.0 { String::new() } else { format!("{y:.2}×") }).collect();
+        Series { markers: true, point_labels, ..Series::line(name, colour, points) }
     };
-    let series = [
-        ([160, 160, 160], vec![(1.0, 1.0), (2.0, 2.0), (2.5, 2.5)]),
-        (plot::ROBOT_COLOURS[2], speedup("e2e_scene_steps_per_s_actors_", &[1, 2, 4])),
-        (plot::ROBOT_COLOURS[1], speedup("e2e_ingest_only_scene_steps_per_s_actors_", &[1, 2])),
-        (plot::ROBOT_COLOURS[0], speedup("e2e_updates_per_s_actors_", &[1, 2, 4])),
+    let series = vec![
+        Series { dashed: true, ..Series::line("ideal: speed-up = actors", [150, 150, 150], vec![(1.0, 1.0), (4.0, 4.0)]) },
+        speedup("scene steps/s while training", plot::colour(2), "e2e_scene_steps_per_s_actors_", &[1, 2, 4]),
+        speedup("scene steps/s, learner only ingesting", plot::colour(1), "e2e_ingest_only_scene_steps_per_s_actors_", &[1, 2]),
+        speedup("learner updates/s while training", plot::colour(0), "e2e_updates_per_s_actors_", &[1, 2, 4]),
     ];
-    plot::line_chart(png, &series, 0.0, 2.5).with_context(|| format!("cannot write {}", png.display()))
+    let top = series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).fold(4.0, f64::max);
+    let chart = LineChart {
+        title: "End-to-end speed-up over one actor (rate limiter off)".into(),
+        x_label: "actor processes".into(),
+        y_label: "speed-up over 1 actor (×)".into(),
+        x_range: Some((0.0, 4.5)),
+        y_range: (0.0, top * 1.08),
+        x_ticks: 5,
+        series,
+    };
+    Ok(plot::line_chart(png, &chart)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scaling_plot_of_a_bench_csv_is_a_png_with_text() {
+        let dir = std::env::temp_dir().join(format!("yana-bench-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let csv = dir.join("bench.csv");
+        let rows = [("e2e_scene_steps_per_s_actors_1", 100.0), ("e2e_scene_steps_per_s_actors_2", 180.0), ("e2e_scene_steps_per_s_actors_4", 300.0), ("e2e_updates_per_s_actors_1", 50.0), ("e2e_updates_per_s_actors_2", 60.0), ("e2e_updates_per_s_actors_4", 20.0)];
+        let text: String = std::iter::once("name,value,unit\n".to_string()).chain(rows.iter().map(|(n, v)| format!("{n},{v},x\n"))).collect();
+        std::fs::write(&csv, text).expect("csv");
+        let png = dir.join("bench.png");
+        plot_scaling(&csv, &png).expect("drawn");
+        let mut reader = ::png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).expect("png"))).read_info().expect("header");
+        let mut px = vec![0; reader.output_buffer_size().expect("size")];
+        let info = reader.next_frame(&mut px).expect("frame");
+        assert_eq!((info.width, info.height), plot::line_chart::SIZE);
+        let w = info.width as usize;
+        let dark_title = px[..44 * w * 3].chunks_exact(3).filter(|p| p.iter().all(|&c| c < 100)).count();
+        assert!(dark_title > 100, "the title is written: {dark_title}");
+        let blue = px.chunks_exact(3).filter(|p| *p == plot::colour(2)).count();
+        assert!(blue > 300, "the scene-steps line is drawn: {blue}");
+        let err = plot_scaling(&dir.join("missing.csv"), &png).expect_err("no csv").to_string();
+        assert!(err.contains("missing.csv"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
