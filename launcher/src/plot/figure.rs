@@ -124,3 +124,8 @@ pub(crate) fn titled<'a>(area: &Area<'a>, title: &str, size: f64, height: u32) -
     area.draw(&Text::new(title.to_string(), (w as i32 / 2, (height as i32 - size as i32) / 2), centred(size)))?;
     Ok(area.margin(height, 0, 0, 0))
 }
+
+/// A tick's value as written: at most 6 decimals, no trailing zeros (`1`, `0.25`).
+pub(crate) fn tick(v: &f64) -> String {
+    format!("{}", (v * 1e6).round() / 1e6 + 0.0)
+}

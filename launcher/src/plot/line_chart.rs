@@ -7,7 +7,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 use super::Rgb;
-use super::figure::{Area, DrawError, PlotError, render, rgb, text, titled};
+use super::figure::{Area, DrawError, PlotError, render, rgb, text, tick, titled};
 use super::legend::{self, Entry, Swatch};
 
 /// One line of a [`LineChart`].
@@ -100,10 +100,12 @@ fn draw(root: &Area, chart: &LineChart) -> Result<(), DrawError> {
         .y_desc(chart.y_label.as_str())
         .x_labels(chart.x_ticks)
         .y_labels(11)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .label_style(text(14.0))
         .axis_desc_style(text(16.0))
-        .bold_line_style(rgb([215, 215, 215]))
-        .light_line_style(rgb([242, 242, 242]))
+        .bold_line_style(rgb([222, 222, 222]))
+        .max_light_lines(0)
         .draw()?;
     for s in chart.series.iter().filter(|s| !s.band.is_empty()) {
         let outline: Vec<(f64, f64)> = s.band.iter().map(|b| (b.0, b.2)).chain(s.band.iter().rev().map(|b| (b.0, b.1))).collect();
@@ -182,6 +184,11 @@ mod tests {
         let band_px = png.count(|[r, g, b]| b > 200 && r > 180 && r < 250 && g > 200 && g < 250);
         assert!(band_px > 5_000, "the band is filled lightly: {band_px}");
         let _ = std::fs::remove_file(&path);
+    }
+
+    #[test]
+    fn ticks_are_written_without_trailing_zeros() {
+        assert_eq!([tick(&1.0), tick(&0.25), tick(&0.30000000000000004), tick(&-0.0)], ["1", "0.25", "0.3", "0"]);
     }
 
     #[test]

@@ -13,7 +13,7 @@ use yana_actor::sim::scenario::Scenario;
 use yana_actor::sim::{Ending, ObstacleSpec};
 use yana_actor::trial::Trial;
 
-use super::figure::{Area, DrawError, PlotError, centred, measure, render, rgb, text, titled};
+use super::figure::{Area, DrawError, PlotError, centred, measure, render, rgb, text, tick, titled};
 use super::legend::{self, Entry, Swatch};
 use super::{Rgb, colour};
 
@@ -134,6 +134,8 @@ fn panel(cell: &Area, sc: &Scenario, trial: &Trial, robot_radius: f32) -> Result
         .y_desc("y (m)")
         .x_labels(ticks)
         .y_labels(ticks)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .label_style(text(12.0))
         .axis_desc_style(text(13.0))
         .bold_line_style(rgb([228, 228, 228]))
@@ -206,18 +208,18 @@ start = [3.0, -4.0]
 goals = [[3.0, 4.0]]
 speed = 1.0
 [[robots]]
-start = [-4.0, -1.0]
-goal = [4.0, 1.0]
+start = [-4.0, -2.5]
+goal = [4.0, 1.5]
 [[robots]]
-start = [4.0, -1.0]
-goal = [-4.0, 1.0]
+start = [4.0, -2.5]
+goal = [-4.0, 1.5]
 "#;
 
     fn trial() -> Trial {
         let line = |a: [f32; 2], b: [f32; 2]| (0..=50).map(|k| k as f32 / 50.0).map(|f| [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]).collect::<Vec<_>>();
         Trial {
-            paths: vec![line([-4.0, -1.0], [4.0, 1.0]), line([4.0, -1.0], [0.5, -0.1])],
-            goals: vec![[4.0, 1.0], [-4.0, 1.0]],
+            paths: vec![line([-4.0, -2.5], [4.0, 1.5]), line([4.0, -2.5], [0.5, -0.1])],
+            goals: vec![[4.0, 1.5], [-4.0, 1.5]],
             endings: vec![Ending::Goal, Ending::Collision],
             stranger_paths: vec![
                 StrangerPath { machinery: true, radius: 0.47, points: line([-4.0, 0.0], [1.0, 0.0]) },
