@@ -645,6 +645,15 @@ mod tests {
     }
 
     #[test]
+    fn seeds_make_one_learning_curve_a_mean_over_a_min_max_band_on_the_epochs_all_have() {
+        let (mean, band) = mean_and_band(&[vec![(1.0, 0.2), (2.0, 0.4), (3.0, 0.9)], vec![(1.0, 0.6), (2.0, 0.8)]]);
+        assert_eq!(mean.len(), 2, "epoch 3 is missing from one seed");
+        assert!((mean[0].1 - 0.4).abs() < 1e-12 && (mean[1].1 - 0.6).abs() < 1e-12, "{mean:?}");
+        assert_eq!(band, vec![(1.0, 0.2, 0.6), (2.0, 0.4, 0.8)]);
+        assert_eq!(mean_and_band(&[]), (vec![], vec![]));
+    }
+
+    #[test]
     fn orca_is_a_method_of_its_own() {
         let m = Model::load("ORCA").expect("built in");
         assert!(matches!(m.method, Method::Orca) && m.name == "ORCA");
