@@ -80,10 +80,8 @@ pub fn check_csv(path: &Path) -> Result<()> {
 /// actors); blue: scene steps/s while training; green: scene steps/s with the learner only
 /// ingesting; red: learner updates/s while training; each speed-up written at its point.
 pub fn plot_scaling(csv: &Path, png: &Path) -> Result<()> {
-    let text = std::fs::read_to_string(csv).with_context(|| format!("cannot read {}", csv.display()))?;
-    let get = |name: &str| -> Option<f64> {
-        text.lines().find_map(|l| l.strip_prefix(&format!("{name},"))?.split(',').next()?.parse().ok())
-    };
+    let table = yana_shared::csv_file::read(csv)?;
+    let get = |name: &str| -> Option<f64> { table.rows.iter().find(|r| r.first().map(String::as_str) == Some(name))?.get(1)?.parse().ok() };
     let speedup = |name: &str, colour: plot::Rgb, prefix: &str, actors: &[usize]| -> Series {
         let base = get(&format!("{prefix}1"));
         let points: Vec<(f64, f64)> = actors.iter().filter_map(|&n| Some((n as f64, get(&format!("{prefix}{n}"))? / base?))).collect();
