@@ -80,7 +80,8 @@ pub(super) fn e2e_with(actors: usize, seconds: f64, ingest_only: bool, sets: &[&
         .collect();
     let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
     let status = child.wait()?;
-    if !status.success() {
+    // Stopped by the interrupt above: a clean stop exits 130.
+    if status.code() != Some(crate::supervise::EXIT_INTERRUPTED) && !status.success() {
         bail!("e2e run with {actors} actors failed ({status}); see {}", dir.join("logs").display());
     }
     let table = yana_shared::csv_file::read(&dir.join("metrics.csv")).context("e2e metrics")?;
