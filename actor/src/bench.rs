@@ -19,6 +19,20 @@ pub fn robot_steps_per_second(robots: usize, scene_steps: usize, seed: u64, infe
 /// [`robot_steps_per_second`] in scenes that also hold `machinery` machines and `walkers`
 /// walkers (ORCA among them included), every episode.
 pub fn robot_steps_per_second_among(robots: usize, machinery: usize, walkers: usize, scene_steps: usize, seed: u64, inference: bool) -> f64 {
+    robot_steps_per_second_observed(robots, machinery, walkers, scene_steps, seed, inference, None)
+}
+
+/// [`robot_steps_per_second_among`] with every episode and step shown to `observer` (a
+/// recording or a live viewer), as an actor with one would: what watching costs.
+pub fn robot_steps_per_second_observed(
+    robots: usize,
+    machinery: usize,
+    walkers: usize,
+    scene_steps: usize,
+    seed: u64,
+    inference: bool,
+    mut observer: Option<&mut dyn crate::observer::SceneObserver>,
+) -> f64 {
     let mut cfg = RunConfig::default();
     cfg.sim.robots = robots;
     (cfg.strangers.machinery, cfg.strangers.walkers) = ([machinery; 2], [walkers; 2]);
@@ -28,6 +42,9 @@ pub fn robot_steps_per_second_among(robots: usize, machinery: usize, walkers: us
     let mut exploration = Exploration::new(&cfg.exploration, Rng::new(seed ^ 1));
     let mut actions = vec![[0.0f32; 2]; robots];
     let start = Instant::now();
+    if let Some(o) = observer.as_deref_mut() {
+        o.episode_started(&scene);
+    }
     for _ in 0..scene_steps {
         match policy.as_mut() {
             Some(p) => {
@@ -43,8 +60,17 @@ pub fn robot_steps_per_second_among(robots: usize, machinery: usize, walkers: us
             }
         }
         let out = scene.step(&actions);
+        if let Some(o) = observer.as_deref_mut() {
+            o.stepped(&scene, &out);
+        }
         if out.episode_over {
+            if let Some(o) = observer.as_deref_mut() {
+                o.episode_ended(&scene);
+            }
             scene.reset().expect("layout");
+            if let Some(o) = observer.as_deref_mut() {
+                o.episode_started(&scene);
+            }
         }
         std::hint::black_box(&out.transition);
     }

@@ -6,6 +6,7 @@
 //! by N(0, σ_heading²); every lidar value gets N(0, σ_lidar²) noise. All drawn from
 //! `Rng::new(seed)`, so a trial is reproducible from its seed.
 
+use crate::observer::SceneObserver;
 use crate::orca::Controller;
 use crate::sim::{CollisionKind, Ending, Layout, Scene};
 use yana_shared::config::RunConfig;
@@ -69,6 +70,19 @@ pub struct StrangerPath {
 /// Runs `layout` once with the perturbation drawn from `seed`, every robot driven by
 /// `controller` (a trained policy's deterministic action, or ORCA).
 pub fn run_trial(controller: &mut dyn Controller, cfg: &RunConfig, layout: &Layout, seed: u64, p: &Perturbation) -> Trial {
+    run_trial_observed(controller, cfg, layout, seed, p, None)
+}
+
+/// [`run_trial`], shown step by step to `observer` (a recording) when there is one; the trial
+/// is the same with or without it.
+pub fn run_trial_observed(
+    controller: &mut dyn Controller,
+    cfg: &RunConfig,
+    layout: &Layout,
+    seed: u64,
+    p: &Perturbation,
+    mut observer: Option<&mut dyn SceneObserver>,
+) -> Trial {
     let mut rng = Rng::new(seed);
     let mut layout = layout.clone();
     for s in &mut layout.robots {
@@ -92,16 +106,25 @@ pub fn run_trial(controller: &mut dyn Controller, cfg: &RunConfig, layout: &Layo
         }
     };
     record_strangers(&scene);
+    if let Some(o) = observer.as_deref_mut() {
+        o.episode_started(&scene);
+    }
     while !scene.episode_over() {
         let actions = controller.drive(&scene);
         let driving: Vec<bool> = scene.robots().iter().map(|r| r.is_driving()).collect();
-        scene.step(&actions);
+        let outcome = scene.step(&actions);
+        if let Some(o) = observer.as_deref_mut() {
+            o.stepped(&scene, &outcome);
+        }
         for (i, r) in scene.robots().iter().enumerate() {
             if driving[i] {
                 paths[i].push([r.pose.x, r.pose.y]);
             }
         }
         record_strangers(&scene);
+    }
+    if let Some(o) = observer {
+        o.episode_ended(&scene);
     }
     let stats = scene.stats();
     let endings: Vec<Ending> = stats.iter().map(|s| s.ending.unwrap_or(Ending::Timeout)).collect();

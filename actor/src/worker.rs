@@ -14,6 +14,7 @@
 //! of what it kept: a learner crash loses no transition. It stops when the launcher that
 //! started it dies.
 
+use crate::observer::SceneObserver;
 use crate::policy::{Exploration, Policy};
 use crate::sim::{Ending, Scene};
 use anyhow::{Context, Result, bail};
@@ -56,6 +57,12 @@ pub fn actor_seed(run_seed: u64, actor_id: u32, incarnation: u32) -> u64 {
 /// Runs the actor until the run stops. Returns an error if the run's services cannot be
 /// opened, the learner never answers, or a send fails.
 pub fn run(args: &ActorArgs) -> Result<()> {
+    run_observed(args, None)
+}
+
+/// [`run`], with every episode and step of this actor's scene shown to `observer` (a live
+/// viewer) when there is one. The observer runs on the acting thread: it must be cheap.
+pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserver>) -> Result<()> {
     let paths = RunPaths::new(&args.run_dir);
     let cfg = RunConfig::load(&paths.config())?;
     ipc::quiet_logs();
@@ -122,6 +129,9 @@ pub fn run(args: &ActorArgs) -> Result<()> {
         }
     };
     let Some(mut learner) = handshake(&mut progress, 0, 0)? else { return Ok(()) };
+    if let Some(o) = observer.as_deref_mut() {
+        o.episode_started(&scene);
+    }
 
     let mut pending: Vec<SceneTransition> = Vec::with_capacity(cfg.runner.flush_steps);
     let mut sent = 0u64;
@@ -210,6 +220,9 @@ pub fn run(args: &ActorArgs) -> Result<()> {
         let actions: Vec<[f32; 2]> = greedy.into_iter().map(|a| exploration.perturb(a)).collect();
         exploration.step();
         let out = scene.step(&actions);
+        if let Some(o) = observer.as_deref_mut() {
+            o.stepped(&scene, &out);
+        }
         let mut t = out.transition;
         t.meta.actor_id = args.actor_id;
         t.meta.incarnation = args.incarnation;
@@ -233,7 +246,13 @@ pub fn run(args: &ActorArgs) -> Result<()> {
             report.policy_version = policy.version();
             send_report(&report, ReportKind::Episode)?;
             last_report = Instant::now();
+            if let Some(o) = observer.as_deref_mut() {
+                o.episode_ended(&scene);
+            }
             scene.reset()?;
+            if let Some(o) = observer.as_deref_mut() {
+                o.episode_started(&scene);
+            }
         } else if last_report.elapsed() > HEARTBEAT {
             send_report(&ActorReport { sent: sent + pending.len() as u64, ..report }, ReportKind::Heartbeat)?;
             last_report = Instant::now();

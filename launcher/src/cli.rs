@@ -149,6 +149,11 @@ pub struct TrainArgs {
     /// network you trust entirely. A multi-host run needs this or `--tls`.
     #[arg(long)]
     pub insecure: bool,
+    /// Stream actor 0's scenes live to a running Rerun viewer at this gRPC address, e.g.
+    /// `rerun+http://127.0.0.1:9876/proxy` (start one with `rerun`). Frames the viewer cannot
+    /// take in time are dropped, so the actor does not slow down.
+    #[arg(long, value_name = "ADDR")]
+    pub viewer: Option<String>,
 }
 
 /// Arguments of `launcher sim`.
@@ -166,6 +171,13 @@ pub struct SimArgs {
     /// Seed of the episodes (overrides `train.seed`).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Write each episode as a Rerun recording, `DIR/episode_NNN.rrd` (open it with
+    /// `rerun FILE.rrd`), and how it ended beside it, `DIR/episode_NNN.json`.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
+    /// Whose lidar rays a recording draws.
+    #[arg(long, value_enum, default_value_t = crate::record::LidarRays::Ego)]
+    pub lidar: crate::record::LidarRays,
 }
 
 /// Arguments of `launcher eval`.
@@ -194,6 +206,13 @@ pub struct EvalArgs {
     /// Where `eval.csv`, `eval.md` and the figures go.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
+    /// Write every trial as a Rerun recording,
+    /// `DIR/<model>/<scenario>_<k>robots_r<repeat>.rrd` (open one with `rerun FILE.rrd`).
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
+    /// Whose lidar rays a recording draws.
+    #[arg(long, value_enum, default_value_t = crate::record::LidarRays::Ego)]
+    pub lidar: crate::record::LidarRays,
 }
 
 /// Arguments of `launcher export-model`.
@@ -230,4 +249,7 @@ pub struct RoleArgs {
     /// Restart count of this actor index (actors only).
     #[arg(long, default_value_t = 0)]
     pub incarnation: u32,
+    /// Stream this actor's scenes to a Rerun viewer at this gRPC address (actors only).
+    #[arg(long, value_name = "ADDR")]
+    pub viewer: Option<String>,
 }

@@ -1,13 +1,17 @@
 //! `launcher sim`: episodes driven by a hand-written controller, to see the simulator work.
 //!
 //! The controller turns towards the goal and slows down when the lidar sees something close
-//! ahead; it is a sanity check of the scene, not a baseline.
+//! ahead; it is a sanity check of the scene, not a baseline. With `--record DIR`, every
+//! episode becomes `DIR/episode_NNN.rrd` (see [`crate::record`]) and `DIR/episode_NNN.json`,
+//! the simulator's own account of how it ended (steps, each robot's final pose and ending).
 
 use crate::cli::SimArgs;
+use crate::record::{RrdRecorder, SceneStyle, summary::EpisodeSummary};
 use anyhow::{Context, Result};
 use std::time::Instant;
 use yana_actor::sim::{Ending, Scene};
 use yana_shared::config::RunConfig;
+use yana_actor::observer::SceneObserver;
 use yana_shared::state::AgentRecord;
 
 /// The normalised action of a go-to-goal controller with a crude brake.
@@ -28,6 +32,10 @@ pub fn run(args: &SimArgs) -> Result<()> {
         cfg.train.seed = s;
     }
     cfg.validate("command line").context("--robots/--seed")?;
+    let mut recorder = match &args.record {
+        Some(dir) => Some(RrdRecorder::per_episode(dir, SceneStyle { robot_radius: cfg.sim.robot_radius, lidar: args.lidar })?),
+        None => None,
+    };
     let mut scene = Scene::new(&cfg, cfg.train.seed)?;
     let start = Instant::now();
     let mut total_steps = 0u64;
@@ -35,12 +43,23 @@ pub fn run(args: &SimArgs) -> Result<()> {
         if episode > 1 {
             scene.reset()?;
         }
+        if let Some(r) = recorder.as_mut() {
+            r.episode_started(&scene);
+        }
         loop {
             let actions: Vec<[f32; 2]> = scene.records().iter().map(controller).collect();
             total_steps += 1;
-            if scene.step(&actions).episode_over {
+            let out = scene.step(&actions);
+            if let Some(r) = recorder.as_mut() {
+                r.stepped(&scene, &out);
+            }
+            if out.episode_over {
                 break;
             }
+        }
+        if let (Some(r), Some(dir)) = (recorder.as_mut(), &args.record) {
+            r.episode_ended(&scene);
+            EpisodeSummary::of(&scene, u64::from(episode)).write(&dir.join(format!("episode_{episode:03}.json")))?;
         }
         let endings: Vec<String> = scene
             .stats()
@@ -62,5 +81,9 @@ pub fn run(args: &SimArgs) -> Result<()> {
         cfg.sim.robots,
         start.elapsed().as_secs_f64()
     );
+    if let (Some(r), Some(dir)) = (recorder, &args.record) {
+        let files = r.finish()?;
+        eprintln!("sim: {} recordings in {} (open one with `rerun FILE.rrd`)", files.len(), dir.display());
+    }
     Ok(())
 }

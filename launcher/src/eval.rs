@@ -29,7 +29,7 @@ use yana_actor::orca::{Controller, Orca};
 use yana_actor::policy::Policy;
 use yana_actor::sim::{CollisionKind, Ending};
 use yana_actor::sim::scenario::Scenario;
-use yana_actor::trial::{Perturbation, Trial, run_trial};
+use yana_actor::trial::{Perturbation, Trial, run_trial_observed};
 use yana_shared::config::RunConfig;
 use yana_shared::model::NetConfig;
 use yana_shared::model_info::ModelInfo;
@@ -423,6 +423,9 @@ pub struct EvalPlan<'a> {
     pub cfg: &'a RunConfig,
     /// Output directory.
     pub out: &'a Path,
+    /// Where to write every trial as a Rerun recording
+    /// (`DIR/<model>/<scenario>_<k>robots_r<repeat>.rrd`), and how to draw it; none if `None`.
+    pub record: Option<(&'a Path, crate::record::SceneStyle)>,
 }
 
 /// Runs every experiment (in parallel over runs) and writes `eval.csv`, `eval.md` and a
@@ -434,17 +437,34 @@ pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
     for model in plan.models {
         for &k in plan.robots {
             let jobs: Vec<(usize, usize)> = (0..plan.scenarios.len()).flat_map(|s| (0..plan.repeats).map(move |r| (s, r))).collect();
+            let record_dir = match plan.record {
+                Some((dir, _)) => {
+                    let d = dir.join(file_safe(&model.name));
+                    std::fs::create_dir_all(&d).with_context(|| format!("--record: cannot create {}", d.display()))?;
+                    Some(d)
+                }
+                None => None,
+            };
             let trials: Vec<(usize, Trial)> = jobs
                 .par_iter()
                 .map_init(
                     || model.controller(plan.cfg),
-                    |controller, &(s, r)| {
+                    |controller, &(s, r)| -> Result<(usize, Trial)> {
                         let sc = &plan.scenarios[s];
                         let seed = Rng::of(plan.seed, Stream::Trial { scenario: s as u32, robots: k as u32, repeat: r as u32 }).next_u64();
-                        (s, run_trial(controller.as_mut(), plan.cfg, &sc.layout(k), seed, &Perturbation::default()))
+                        let mut recorder = match (&record_dir, plan.record) {
+                            (Some(d), Some((_, style))) => Some(crate::record::RrdRecorder::one(d.join(format!("{}_{k}robots_r{r:02}.rrd", file_safe(&sc.name))), style)?),
+                            _ => None,
+                        };
+                        let observer = recorder.as_mut().map(|r| r as &mut dyn yana_actor::observer::SceneObserver);
+                        let trial = run_trial_observed(controller.as_mut(), plan.cfg, &sc.layout(k), seed, &Perturbation::default(), observer);
+                        if let Some(rec) = recorder {
+                            rec.finish()?;
+                        }
+                        Ok((s, trial))
                     },
                 )
-                .collect();
+                .collect::<Result<_>>()?;
             let mut firsts = Vec::new();
             for (s, sc) in plan.scenarios.iter().enumerate() {
                 let of: Vec<Trial> = trials.iter().filter(|(i, _)| *i == s).map(|(_, t)| t.clone()).collect();
@@ -616,7 +636,7 @@ mod tests {
         assert!(shared.strangers.any());
         let out = std::env::temp_dir().join(format!("yana-eval-shared-{}", std::process::id()));
         let orca = Model::load("ORCA").expect("built in");
-        let rows = evaluate(&EvalPlan { models: &[orca], scenarios: &scenarios, robots: &[2], repeats: 2, seed: 1, cfg: &cfg, out: &out }).expect("evaluates");
+        let rows = evaluate(&EvalPlan { models: &[orca], scenarios: &scenarios, robots: &[2], repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None }).expect("evaluates");
         assert_eq!(rows.len(), scenarios.len());
         assert!(rows.iter().all(|r| r.min_separation.is_some()));
         let success = rows.iter().map(|r| r.success_rate).sum::<f64>() / rows.len() as f64;

@@ -12,6 +12,7 @@ pub mod onnx;
 pub mod gateway;
 pub mod overrides;
 pub mod plot;
+pub mod record;
 pub mod select;
 pub mod supervise;
 pub mod supervisor;
@@ -63,18 +64,30 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::BenchPublisher(a)) => bench::publisher(&a),
         Some(Command::BenchWeightsActor(a)) => bench::weights_actor(&a),
         Some(Command::BenchZenohPublisher(a)) => gateway::bench::publisher(&a, bench::template()),
-        Some(Command::Actor(a)) => yana_actor::worker::run(&yana_actor::worker::ActorArgs {
-            run_dir: a.run_dir,
-            run_id: a.run_id,
-            actor_id: a.actor_id,
-            incarnation: a.incarnation,
-        }),
+        Some(Command::Actor(a)) => actor_command(a),
         Some(Command::Learner(a)) => {
             yana_learner::worker::run(&yana_learner::worker::LearnerArgs { run_dir: a.run_dir, run_id: a.run_id })
         }
         Some(Command::Evaluator(a)) => yana_actor::evaluator::run(&a.run_dir, &a.run_id),
         Some(Command::Gateway(a)) => gateway::run(&a),
     }
+}
+
+/// An actor process; with `--viewer`, its scene streams live to a Rerun viewer.
+fn actor_command(a: cli::RoleArgs) -> Result<()> {
+    let args = yana_actor::worker::ActorArgs { run_dir: a.run_dir, run_id: a.run_id, actor_id: a.actor_id, incarnation: a.incarnation };
+    let Some(addr) = a.viewer else { return yana_actor::worker::run(&args) };
+    let cfg = yana_shared::config::RunConfig::load(&yana_shared::run::RunPaths::new(&args.run_dir).config())?;
+    let style = record::SceneStyle { robot_radius: cfg.sim.robot_radius, lidar: record::LidarRays::Ego };
+    let id = format!("{}-actor-{}-{}", args.run_id, args.actor_id, args.incarnation);
+    let mut viewer = record::LiveViewer::connect(&addr, &id, style)?;
+    let r = yana_actor::worker::run_observed(&args, Some(&mut viewer));
+    #[cfg(feature = "rerun")]
+    {
+        let c = viewer.close();
+        eprintln!("actor {}: live viewer {addr}: {} frames sent, {} dropped", args.actor_id, c.sent, c.dropped);
+    }
+    r
 }
 
 fn eval_command(args: &cli::EvalArgs) -> Result<()> {
@@ -97,6 +110,7 @@ fn eval_command(args: &cli::EvalArgs) -> Result<()> {
         seed: args.seed,
         cfg: &cfg,
         out: &args.out,
+        record: args.record.as_deref().map(|dir| (dir, record::SceneStyle { robot_radius: cfg.sim.robot_radius, lidar: args.lidar })),
     })?;
     let names: Vec<String> = scenarios.iter().map(|s| s.name.clone()).collect();
     println!("{}", eval::to_markdown(&rows, &names));

@@ -41,13 +41,15 @@ struct Host {
     learner_threads: Option<usize>,
     /// The gateway's arguments, on a host of a multi-host run.
     gateway: Option<GatewayArgs>,
+    /// A Rerun viewer's gRPC address that actor 0 streams its scenes to (`--viewer`).
+    viewer: Option<String>,
 }
 
 impl Host {
     /// The processes of a host start as this very executable.
     fn new(paths: RunPaths, run_id: String, learner_threads: Option<usize>, gateway: Option<GatewayArgs>) -> Result<Self> {
         let exe = std::env::current_exe().context("cannot find the launcher's own executable")?;
-        Ok(Self { exe, paths, run_id, learner_threads, gateway })
+        Ok(Self { exe, paths, run_id, learner_threads, gateway, viewer: None })
     }
 
     /// Whether the learner (and the evaluator) run here.
@@ -156,7 +158,13 @@ fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<Chi
     match role {
         Role::Learner => cmd.arg("learner"),
         Role::Evaluator => cmd.arg("evaluator"),
-        Role::Actor(i) => cmd.arg("actor").args(["--actor-id", &i.to_string(), "--incarnation", &incarnation.to_string()]),
+        Role::Actor(i) => {
+            cmd.arg("actor").args(["--actor-id", &i.to_string(), "--incarnation", &incarnation.to_string()]);
+            match &host.viewer {
+                Some(addr) if i == 0 => cmd.args(["--viewer", addr]),
+                _ => &mut cmd,
+            }
+        }
         Role::Gateway => {
             let g = host.gateway.as_ref().context("a gateway without gateway arguments")?;
             let side = match g.side {
@@ -344,7 +352,12 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
         actors: cfg.runner.actors as u32,
         tls: args.tls.clone(),
     });
-    let host = Host::new(paths.clone(), run_id.clone(), Some(cfg.runner.learner_threads), gateway)?;
+    let mut host = Host::new(paths.clone(), run_id.clone(), Some(cfg.runner.learner_threads), gateway)?;
+    if let Some(addr) = &args.viewer {
+        crate::record::available().context("--viewer")?;
+        host.viewer = Some(addr.clone());
+        eprintln!("launcher: actor 0 streams its scenes to the Rerun viewer at {addr}");
+    }
     eprintln!(
         "launcher: run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}",
         dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots_label(), cfg.train.total_steps(),

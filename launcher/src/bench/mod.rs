@@ -29,6 +29,8 @@ mod report;
 mod sim;
 mod transport;
 mod weights;
+#[cfg(feature = "rerun")]
+mod viewer;
 
 pub use report::{check_csv, plot_scaling};
 pub use transport::{PublisherArgs, publisher, template};
@@ -67,8 +69,13 @@ pub struct BenchArgs {
     /// Only these sections, comma-separated: `sim`, `transport`, `learner`, `weights`,
     /// `e2e`. The table is printed, and nothing is written (a part of the table would
     /// replace the whole `bench.csv`).
-    #[arg(long, value_delimiter = ',', value_parser = ["sim", "transport", "learner", "weights", "e2e"])]
+    /// `viewer` runs only when named here, with `--viewer`.
+    #[arg(long, value_delimiter = ',', value_parser = ["sim", "transport", "learner", "weights", "e2e", "viewer"])]
     pub only: Vec<String>,
+    /// The Rerun viewer (gRPC address, e.g. `rerun+http://127.0.0.1:9876/proxy`) that
+    /// `--only viewer` streams to.
+    #[arg(long, value_name = "ADDR")]
+    pub viewer: Option<String>,
 }
 
 /// A name for the shared-memory services (or socket) of one bench part, unique to this run.
@@ -128,6 +135,14 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     }
     if on("e2e") {
         e2e::rows(&mut table, q, a.e2e_seconds, cores)?;
+    }
+    if a.only.iter().any(|o| o == "viewer") {
+        crate::record::available().context("--only viewer")?;
+        let Some(addr) = &a.viewer else { bail!("--only viewer needs --viewer ADDR, a running Rerun viewer's gRPC address") };
+        #[cfg(feature = "rerun")]
+        viewer::rows(&mut table, q, runs, addr)?;
+        #[cfg(not(feature = "rerun"))]
+        let _ = addr;
     }
     table.push("cores", cores as f64, "cores");
     if a.only.is_empty() { table.write(&a.out) } else { table.print() }

@@ -1,0 +1,149 @@
+//! The live view of a training run: actor 0 shows its scene to a running Rerun viewer.
+//!
+//! The actor must not slow down for it, so the actor only copies a [`StepFrame`] (a few
+//! hundred bytes) into a bounded channel and moves on; a background thread turns frames into
+//! Rerun messages and sends them over gRPC. When the channel is full (the viewer or the
+//! network is slower than the actor) the frame is dropped, never waited for. An episode's
+//! first frame is kept until the channel takes it, so every episode that is drawn starts with
+//! its room, obstacles and goals. The `step` timeline counts the actor's scene steps since it
+//! started, so episodes follow each other; the `episode` timeline numbers them.
+
+use super::frame::{EpisodeFrame, StepFrame};
+use super::scene_log::SceneLog;
+use super::style::SceneStyle;
+use anyhow::{Context, Result};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::thread::JoinHandle;
+use std::time::Duration;
+use yana_actor::observer::SceneObserver;
+use yana_actor::sim::{Scene, StepOutcome};
+
+/// Frames the channel holds before new ones are dropped: about a second of a fast actor.
+pub const CHANNEL_FRAMES: usize = 256;
+/// How long the viewer thread waits, at the end, for its last messages to go out.
+const FLUSH_TIMEOUT: Duration = Duration::from_secs(2);
+
+enum Frame {
+    Episode(Box<EpisodeFrame>, i64),
+    Step(StepFrame, i64),
+}
+
+/// What a live view sent and dropped.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LiveCounts {
+    /// Frames handed to the viewer thread.
+    pub sent: u64,
+    /// Frames dropped because the channel was full.
+    pub dropped: u64,
+}
+
+/// An observer that streams a scene to a Rerun viewer at a gRPC address.
+pub struct LiveViewer {
+    tx: Option<SyncSender<Frame>>,
+    thread: Option<JoinHandle<()>>,
+    /// An episode's first frame that the channel has not taken yet.
+    pending: Option<Frame>,
+    total_step: i64,
+    counts: LiveCounts,
+}
+
+impl LiveViewer {
+    /// Streams to the viewer at `addr` (e.g. `rerun+http://127.0.0.1:9876/proxy`). Fails on
+    /// an address that is not a Rerun proxy URL; a viewer that is not (yet) listening is
+    /// retried in the background, and frames are dropped meanwhile.
+    pub fn connect(addr: &str, recording_id: &str, style: SceneStyle) -> Result<Self> {
+        let rec = rerun::RecordingStreamBuilder::new("yana")
+            .recording_id(recording_id)
+            .connect_grpc_opts(addr)
+            .with_context(|| format!("--viewer {addr}: not a Rerun gRPC address (e.g. rerun+http://127.0.0.1:9876/proxy)"))?;
+        Ok(Self::spawn(SceneLog::new(rec, style)))
+    }
+
+    /// Streams into an already made log (tests use an in-memory recording).
+    pub fn spawn(log: SceneLog) -> Self {
+        let (tx, rx) = sync_channel(CHANNEL_FRAMES);
+        let thread = std::thread::Builder::new().name("rerun-live".into()).spawn(move || draw(log, rx)).ok();
+        Self { tx: Some(tx), thread, pending: None, total_step: 0, counts: LiveCounts::default() }
+    }
+
+    /// What was sent and dropped so far.
+    pub fn counts(&self) -> LiveCounts {
+        self.counts
+    }
+
+    /// Hands the pending episode frame to the channel if it has room; true when nothing is
+    /// pending any more.
+    fn send_pending(&mut self) -> bool {
+        let (Some(tx), Some(p)) = (&self.tx, self.pending.take()) else { return true };
+        match tx.try_send(p) {
+            Ok(()) => {
+                self.counts.sent += 1;
+                true
+            }
+            Err(TrySendError::Full(p)) => {
+                self.pending = Some(p);
+                false
+            }
+            Err(TrySendError::Disconnected(_)) => true,
+        }
+    }
+
+    /// Stops the viewer thread after it has drawn what it was given.
+    pub fn close(mut self) -> LiveCounts {
+        self.shut();
+        self.counts
+    }
+
+    fn shut(&mut self) {
+        self.tx = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for LiveViewer {
+    fn drop(&mut self) {
+        self.shut();
+    }
+}
+
+impl SceneObserver for LiveViewer {
+    fn episode_started(&mut self, scene: &Scene) {
+        // Kept until taken; a newer episode replaces an older one not yet sent.
+        self.pending = Some(Frame::Episode(Box::new(EpisodeFrame::of(scene)), self.total_step));
+        self.send_pending();
+    }
+
+    fn stepped(&mut self, scene: &Scene, outcome: &StepOutcome) {
+        self.total_step += 1;
+        // A step is drawn only after its episode's first frame.
+        if !self.send_pending() {
+            self.counts.dropped += 1;
+            return;
+        }
+        let Some(tx) = &self.tx else { return };
+        match tx.try_send(Frame::Step(StepFrame::of(scene, Some(outcome)), self.total_step)) {
+            Ok(()) => self.counts.sent += 1,
+            Err(TrySendError::Full(_)) => self.counts.dropped += 1,
+            Err(TrySendError::Disconnected(_)) => {}
+        }
+    }
+}
+
+fn draw(mut log: SceneLog, rx: Receiver<Frame>) {
+    let mut failed = false;
+    for frame in rx {
+        let r = match &frame {
+            Frame::Episode(f, at) => log.episode(f, *at),
+            Frame::Step(f, at) => log.step(f, *at),
+        };
+        if let Err(e) = r
+            && !failed
+        {
+            eprintln!("live viewer: {e}; frames that follow may be lost");
+            failed = true;
+        }
+    }
+    let _ = log.stream().flush_with_timeout(FLUSH_TIMEOUT);
+}
