@@ -13,6 +13,12 @@ pub struct EpisodeSummary {
     pub episode: u64,
     /// Scene steps it took.
     pub steps: u32,
+    /// Static obstacles in its room.
+    pub obstacles: usize,
+    /// Machines in it.
+    pub machinery: usize,
+    /// Walkers in it.
+    pub walkers: usize,
     /// Each robot at the end, in robot order.
     pub robots: Vec<RobotEnd>,
 }
@@ -48,7 +54,14 @@ impl EpisodeSummary {
                 },
             })
             .collect();
-        Self { episode, steps: scene.episode_step(), robots }
+        Self {
+            episode,
+            steps: scene.episode_step(),
+            obstacles: scene.world().obstacles.len(),
+            machinery: scene.machines().len(),
+            walkers: scene.walkers().len(),
+            robots,
+        }
     }
 
     /// Writes it as JSON to `path`.
