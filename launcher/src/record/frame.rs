@@ -1,7 +1,6 @@
 //! What a recording needs of a scene at one moment, copied out of it: plain data that a
 //! background thread can draw while the scene steps on.
 
-use nalgebra::Point2;
 use yana_actor::sim::machinery::Footprint;
 use yana_actor::sim::robot::Status;
 use yana_actor::sim::{CollisionKind, ObstacleSpec, Pose, Scene, StepOutcome};
@@ -142,7 +141,7 @@ pub fn footprint_outline(pose: &Pose, f: &Footprint) -> Vec<[f32; 2]> {
 /// direction and as long as the sector's reading.
 pub fn lidar_rays(pose: &Pose, lidar: &[f32; LIDAR_SECTORS]) -> Vec<[[f32; 2]; 2]> {
     let sector = std::f32::consts::PI / LIDAR_SECTORS as f32;
-    let o = Point2::new(pose.x, pose.y);
+    let o = pose.position();
     lidar
         .iter()
         .enumerate()
