@@ -85,7 +85,7 @@ fn actor_command(a: cli::RoleArgs) -> Result<()> {
     #[cfg(feature = "rerun")]
     {
         let c = viewer.close();
-        eprintln!("actor {}: live viewer {addr}: {} frames sent, {} dropped", args.actor_id, c.sent, c.dropped);
+        eprintln!("actor {}: live viewer {addr}: {} frames sent, {} dropped, {} steps skipped (at most {} frames/s)", args.actor_id, c.sent, c.dropped, c.skipped, record::live::MAX_FRAMES_PER_S);
     }
     r
 }

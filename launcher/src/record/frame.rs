@@ -76,18 +76,7 @@ impl EpisodeFrame {
 impl StepFrame {
     /// The moving parts of `scene` now; the events of `outcome` when it is the step just taken.
     pub fn of(scene: &Scene, outcome: Option<&StepOutcome>) -> Self {
-        use yana_actor::sim::reward::StepEvent;
-        let events = outcome.map_or_else(Vec::new, |o| {
-            o.events
-                .iter()
-                .enumerate()
-                .filter_map(|(i, e)| match e {
-                    Some(StepEvent::Goal) => Some((i, Event::Goal)),
-                    Some(StepEvent::Collision) => Some((i, Event::Collision(scene.stats()[i].collision.unwrap_or(CollisionKind::Static)))),
-                    _ => None,
-                })
-                .collect()
-        });
+        let events = outcome.map_or_else(Vec::new, |o| Self::events_of(scene, o));
         Self {
             episode_step: scene.episode_step(),
             robots: scene.robots().iter().zip(scene.records()).map(|(r, rec)| RobotFrame { pose: r.pose, status: r.status, lidar: rec.lidar }).collect(),
@@ -95,6 +84,23 @@ impl StepFrame {
             walkers: scene.walkers().iter().map(|w| ([w.position.x, w.position.y], w.heading, w.spec.radius)).collect(),
             events,
         }
+    }
+}
+
+impl StepFrame {
+    /// The goals and collisions of the step `outcome` reports.
+    pub fn events_of(scene: &Scene, outcome: &StepOutcome) -> Vec<(usize, Event)> {
+        use yana_actor::sim::reward::StepEvent;
+        outcome
+            .events
+            .iter()
+            .enumerate()
+            .filter_map(|(i, e)| match e {
+                Some(StepEvent::Goal) => Some((i, Event::Goal)),
+                Some(StepEvent::Collision) => Some((i, Event::Collision(scene.stats()[i].collision.unwrap_or(CollisionKind::Static)))),
+                _ => None,
+            })
+            .collect()
     }
 }
 

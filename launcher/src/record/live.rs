@@ -1,9 +1,16 @@
 //! The live view of a training run: actor 0 shows its scene to a running Rerun viewer.
 //!
-//! The actor must not slow down for it, so the actor only copies a [`StepFrame`] (a few
-//! hundred bytes) into a bounded channel and moves on; a background thread turns frames into
-//! Rerun messages and sends them over gRPC. When the channel is full (the viewer or the
-//! network is slower than the actor) the frame is dropped, never waited for. An episode's
+//! The actor must not slow down for it. So it offers at most [`MAX_FRAMES_PER_S`] frames a
+//! second, skipping the steps between (goals and collisions of skipped steps ride along with
+//! the next frame offered; an episode too short to get a frame is not drawn);
+//! an offered frame is a copy of the scene's moving parts (a [`StepFrame`], a few hundred
+//! bytes) put into a bounded channel, and a background thread turns frames into Rerun
+//! messages and sends them over gRPC. When the channel is full (the viewer or the network is
+//! slower than that) the frame is dropped, never waited for. The cap is what keeps the
+//! background thread's CPU from competing with the actor on a small machine: an actor that
+//! runs unthrottled takes about 11,000 scene steps a second, and drawing every one of them
+//! made it 3 times slower on 2 cores (BENCHMARKS.md); a training actor runs at the learner's
+//! pace, usually below the cap, and is drawn step by step. An episode's
 //! first frame is kept until the channel takes it, so every episode that is drawn starts with
 //! its room, obstacles and goals. The `step` timeline counts the actor's scene steps since it
 //! started, so episodes follow each other; the `episode` timeline numbers them.
@@ -18,8 +25,10 @@ use std::time::Duration;
 use yana_actor::observer::SceneObserver;
 use yana_actor::sim::{Scene, StepOutcome};
 
-/// Frames the channel holds before new ones are dropped: about a second of a fast actor.
+/// Frames the channel holds before new ones are dropped: about a second of frames.
 pub const CHANNEL_FRAMES: usize = 256;
+/// At most this many step frames a second are offered to the viewer thread.
+pub const MAX_FRAMES_PER_S: f64 = 100.0;
 /// How long the viewer thread waits, at the end, for its last messages to go out.
 const FLUSH_TIMEOUT: Duration = Duration::from_secs(2);
 
@@ -35,6 +44,8 @@ pub struct LiveCounts {
     pub sent: u64,
     /// Frames dropped because the channel was full.
     pub dropped: u64,
+    /// Steps not offered, to keep within [`MAX_FRAMES_PER_S`].
+    pub skipped: u64,
 }
 
 /// An observer that streams a scene to a Rerun viewer at a gRPC address.
@@ -45,6 +56,10 @@ pub struct LiveViewer {
     pending: Option<Frame>,
     total_step: i64,
     counts: LiveCounts,
+    /// When the last frame was offered.
+    last_offer: Option<std::time::Instant>,
+    /// Goals and collisions of the steps since the last frame offered.
+    events: Vec<(usize, super::frame::Event)>,
 }
 
 impl LiveViewer {
@@ -63,7 +78,7 @@ impl LiveViewer {
     pub fn spawn(log: SceneLog) -> Self {
         let (tx, rx) = sync_channel(CHANNEL_FRAMES);
         let thread = std::thread::Builder::new().name("rerun-live".into()).spawn(move || draw(log, rx)).ok();
-        Self { tx: Some(tx), thread, pending: None, total_step: 0, counts: LiveCounts::default() }
+        Self { tx: Some(tx), thread, pending: None, total_step: 0, counts: LiveCounts::default(), last_offer: None, events: Vec::new() }
     }
 
     /// What was sent and dropped so far.
@@ -110,20 +125,31 @@ impl Drop for LiveViewer {
 
 impl SceneObserver for LiveViewer {
     fn episode_started(&mut self, scene: &Scene) {
-        // Kept until taken; a newer episode replaces an older one not yet sent.
+        // Offered with the next frame; a newer episode replaces one not yet taken.
         self.pending = Some(Frame::Episode(Box::new(EpisodeFrame::of(scene)), self.total_step));
-        self.send_pending();
+        self.events.clear();
     }
 
     fn stepped(&mut self, scene: &Scene, outcome: &StepOutcome) {
         self.total_step += 1;
+        if outcome.events.iter().flatten().any(|e| *e != yana_actor::sim::reward::StepEvent::Moving) {
+            self.events.extend(StepFrame::events_of(scene, outcome));
+        }
+        let now = std::time::Instant::now();
+        if self.last_offer.is_some_and(|t| now.duration_since(t).as_secs_f64() < 1.0 / MAX_FRAMES_PER_S) {
+            self.counts.skipped += 1;
+            return;
+        }
+        self.last_offer = Some(now);
         // A step is drawn only after its episode's first frame.
         if !self.send_pending() {
             self.counts.dropped += 1;
             return;
         }
         let Some(tx) = &self.tx else { return };
-        match tx.try_send(Frame::Step(StepFrame::of(scene, Some(outcome)), self.total_step)) {
+        let mut frame = StepFrame::of(scene, None);
+        frame.events = std::mem::take(&mut self.events);
+        match tx.try_send(Frame::Step(frame, self.total_step)) {
             Ok(()) => self.counts.sent += 1,
             Err(TrySendError::Full(_)) => self.counts.dropped += 1,
             Err(TrySendError::Disconnected(_)) => {}
