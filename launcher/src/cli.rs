@@ -25,6 +25,28 @@ pub struct Cli {
     pub less: u8,
 }
 
+/// `-v`/`-q` before a subcommand (`launcher -v eval ...`) moved after it: they are global
+/// flags, but clap refuses any option in front of a subcommand here, since the training
+/// options there conflict with subcommands.
+pub fn hoist_log_flags(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    use clap::CommandFactory;
+    let is_log_flag = |a: &std::ffi::OsString| {
+        let a = a.to_string_lossy();
+        a == "--verbose" || (a.len() > 1 && a.starts_with('-') && a[1..].chars().all(|c| c == 'v' || c == 'q'))
+    };
+    let leading = args.iter().skip(1).take_while(|a| is_log_flag(a)).count();
+    let Some(next) = args.get(1 + leading) else { return args };
+    let command = Cli::command();
+    let is_subcommand = command.get_subcommands().any(|c| c.get_name() == next.to_string_lossy());
+    if leading == 0 || !is_subcommand {
+        return args;
+    }
+    let mut out = vec![args[0].clone(), next.clone()];
+    out.extend(args[1..1 + leading].iter().cloned());
+    out.extend(args[2 + leading..].iter().cloned());
+    out
+}
+
 impl Cli {
     /// The log verbosity of `-v` and `-q`: 0 is info.
     pub fn verbosity(&self) -> i8 {
@@ -267,4 +289,25 @@ pub struct RoleArgs {
     /// Stream this actor's scenes to a Rerun viewer at this gRPC address (actors only).
     #[arg(long, value_name = "ADDR")]
     pub viewer: Option<String>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    fn parse(line: &str) -> Cli {
+        let args: Vec<std::ffi::OsString> = line.split_whitespace().map(Into::into).collect();
+        Cli::try_parse_from(hoist_log_flags(args)).unwrap_or_else(|e| panic!("{line}: {e}"))
+    }
+
+    #[test]
+    fn log_flags_go_before_or_after_a_subcommand_and_with_training_options() {
+        assert_eq!(parse("launcher -qq validate --model ORCA").verbosity(), -2);
+        assert_eq!(parse("launcher validate -v --model ORCA").verbosity(), 1);
+        assert_eq!(parse("launcher -v -q -v eval --model ORCA").verbosity(), 1);
+        let train = parse("launcher -v --actors 2");
+        assert_eq!((train.verbosity(), train.train.actors), (1, Some(2)));
+        assert!(matches!(parse("launcher --verbose train --actors 1").command, Some(Command::Train(_))));
+    }
 }

@@ -26,7 +26,7 @@ use cli::{Cli, Command};
 /// exits non-zero on failure. Shared by `launcher` and the test harness's copy of it.
 pub fn main_entry() {
     use clap::Parser;
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(cli::hoist_log_flags(std::env::args_os().collect()));
     // The processes a launcher starts tell it, by their exit status, what kind of failure
     // stopped them; the launcher itself exits 1 on any failure.
     let child = matches!(cli.command, Some(Command::Learner(_) | Command::Evaluator(_) | Command::Actor(_) | Command::Gateway(_)));
