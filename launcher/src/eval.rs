@@ -93,9 +93,15 @@ impl Model {
         let info_path = dir.join("model.toml");
         let edge_embedder = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?.edge_embedder;
         let curve = [dir.join("eval.csv"), dir.join("..").join("eval.csv")].into_iter().find(|p| p.exists());
-        let net = NetConfig { edge_embedder };
-        Policy::new(net).load(1, &weights).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
-        Ok(Self { name, method: Method::Network { weights, net }, curve, group: None })
+        let model = Self::network(name, weights, NetConfig { edge_embedder }).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
+        Ok(Self { curve, ..model })
+    }
+
+    /// A trained network of `weights` (checked to load), named `name`, with no curve and no
+    /// group.
+    pub fn network(name: String, weights: Vec<u8>, net: NetConfig) -> Result<Self, yana_actor::policy::LoadError> {
+        Policy::new(net).load(1, &weights)?;
+        Ok(Self { name, method: Method::Network { weights, net }, curve: None, group: None })
     }
 
     /// [`Model::load`], or for a DIR of several seeds (`seed-K/` run directories, as

@@ -14,12 +14,11 @@
 //! The launcher runs it when a training run finishes its budget; `launcher select --run-dir`
 //! runs it on any run directory with `snapshots/` (again after a resume, say).
 
+use crate::eval::Model;
+use crate::validate;
 use anyhow::{Context, Result, bail};
-use rayon::prelude::*;
 use std::path::PathBuf;
-use yana_actor::evaluate::{EpisodeSet, EvalSummary, run_episode};
-use yana_actor::policy::Policy;
-use yana_actor::sim::Scene;
+use yana_actor::evaluate::{EpisodeSet, EvalSummary};
 use yana_actor::sim::scene::RobotStats;
 use yana_shared::config::RunConfig;
 use yana_shared::csv_file::{self, CsvTable};
@@ -199,32 +198,10 @@ fn bootstrap_se(tallies: &[Vec<(f64, f64)>], pair: Option<(usize, usize)>) -> (V
     (scores.iter().map(|v| sd(v)).collect(), pair.map(|_| sd(&diffs)))
 }
 
-/// Runs episodes `0..episodes` of the validation set with `weights`, in parallel over
-/// episodes (the result does not depend on the thread count).
-fn validate_weights(cfg: &RunConfig, net: NetConfig, weights: &[u8], episodes: u32) -> Result<Vec<Vec<RobotStats>>> {
-    let mut check = Policy::new(net);
-    check.load(1, weights).map_err(|e| anyhow::anyhow!("{e}"))?;
-    (0..episodes)
-        .into_par_iter()
-        .map_init(
-            || {
-                let mut p = Policy::new(net);
-                p.load(1, weights).expect("checked above");
-                (p, Scene::new(cfg, cfg.train.seed))
-            },
-            |(policy, scene), i| match scene {
-                Ok(scene) => run_episode(policy, scene, cfg, EpisodeSet::Validation, i),
-                Err(e) => Err(e.clone()),
-            },
-        )
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(Into::into)
-}
-
-/// The choice for the run in `paths`, without writing anything; `None` if no evaluated epoch
-/// has a snapshot (a run from before snapshots were kept, or none closed yet).
-pub fn choose(paths: &RunPaths, candidates: u32, episodes: u32) -> Result<Option<Selection>> {
-    let cfg = RunConfig::load(&paths.config())?;
+/// The choice for the run in `paths` with its configuration `cfg`, without writing anything;
+/// `None` if no evaluated epoch has a snapshot (a run from before snapshots were kept, or none
+/// closed yet).
+pub fn choose(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32) -> Result<Option<Selection>> {
     if episodes == 0 {
         bail!("{}: select_episodes is 0: nothing to choose by", paths.config().display());
     }
@@ -237,7 +214,8 @@ pub fn choose(paths: &RunPaths, candidates: u32, episodes: u32) -> Result<Option
     for r in &nominated {
         let path = paths.snapshot(r.epoch);
         let weights = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
-        runs.push(validate_weights(&cfg, net, &weights, episodes).with_context(|| path.display().to_string())?);
+        let model = Model::network(format!("epoch {}", r.epoch), weights, net).with_context(|| path.display().to_string())?;
+        runs.push(validate::run_episodes(&model, cfg, EpisodeSet::Validation, episodes).with_context(|| path.display().to_string())?);
     }
     let mut scored: Vec<Scored> = nominated
         .iter()
@@ -287,11 +265,10 @@ pub fn to_csv(s: &Selection) -> String {
     csv_file::to_string(&SELECTION_HEADER, rows)
 }
 
-/// Chooses `best/` for the run in `paths` and writes it (weights, then `model.toml`, each
+/// Chooses `best/` for the run in `paths` (configuration `cfg`) and writes it (weights, then `model.toml`, each
 /// atomically) and `selection.csv`. `None` (and nothing written) without snapshots.
-pub fn select(paths: &RunPaths, candidates: u32, episodes: u32) -> Result<Option<Selection>> {
-    let Some(s) = choose(paths, candidates, episodes)? else { return Ok(None) };
-    let cfg = RunConfig::load(&paths.config())?;
+pub fn select(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32) -> Result<Option<Selection>> {
+    let Some(s) = choose(paths, cfg, candidates, episodes)? else { return Ok(None) };
     let b = s.best();
     let weights = std::fs::read(paths.snapshot(b.epoch)).with_context(|| format!("cannot read {}", paths.snapshot(b.epoch).display()))?;
     std::fs::create_dir_all(paths.dir.join("best")).with_context(|| format!("cannot create {}", paths.dir.join("best").display()))?;
@@ -318,7 +295,7 @@ pub fn run(a: &SelectArgs) -> Result<()> {
     let cfg = RunConfig::load(&paths.config())?;
     let candidates = a.candidates.unwrap_or(cfg.runner.select_candidates);
     let episodes = a.episodes.unwrap_or(cfg.runner.select_episodes);
-    match select(&paths, candidates, episodes)? {
+    match select(&paths, &cfg, candidates, episodes)? {
         Some(s) => {
             eprint!("{}", to_csv(&s));
             tracing::info!("best/ of {}: {}", a.run_dir.display(), s.describe());

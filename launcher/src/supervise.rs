@@ -449,7 +449,7 @@ fn select_best(paths: &RunPaths, cfg: &RunConfig) -> Result<()> {
     }
     let started = Instant::now();
     tracing::info!("choosing best/ by {} validation episodes per candidate ...", cfg.runner.select_episodes);
-    match crate::select::select(paths, cfg.runner.select_candidates, cfg.runner.select_episodes)? {
+    match crate::select::select(paths, cfg, cfg.runner.select_candidates, cfg.runner.select_episodes)? {
         Some(s) => tracing::info!("{} ({:.1} s; selection.csv)", s.describe(), started.elapsed().as_secs_f64()),
         None => tracing::info!("no snapshots to choose best/ from; the evaluator's choice stays"),
     }

@@ -6,8 +6,10 @@ use crate::eval::Model;
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use std::path::PathBuf;
-use yana_actor::evaluate::{EvalSummary, run_eval_episode};
+use yana_actor::evaluate::{EpisodeSet, EvalSummary, run_episode};
 use yana_actor::sim::Scene;
+use yana_actor::sim::layout::LayoutError;
+use yana_actor::sim::scene::RobotStats;
 use yana_shared::config::RunConfig;
 
 /// Arguments of `launcher validate`.
@@ -49,20 +51,26 @@ pub struct Validation {
 pub fn validate(models: &[Model], cfg: &RunConfig, episodes: u32) -> Result<Vec<Validation>> {
     let mut out = Vec::with_capacity(models.len());
     for m in models {
-        let runs = (0..episodes)
-            .into_par_iter()
-            .map_init(
-                || (m.controller(cfg), Scene::new(cfg, cfg.train.seed)),
-                |(controller, scene), i| match scene {
-                    Ok(scene) => run_eval_episode(controller.as_mut(), scene, cfg, i),
-                    Err(e) => Err(e.clone()),
-                },
-            )
-            .collect::<Result<Vec<_>, _>>()
-            .with_context(|| format!("--model {}", m.name))?;
+        let runs = run_episodes(m, cfg, EpisodeSet::Evaluation, episodes).with_context(|| format!("--model {}", m.name))?;
         out.push(Validation { name: m.name.clone(), summary: EvalSummary::of_episodes(runs.iter().map(Vec::as_slice)) });
     }
     Ok(out)
+}
+
+/// Episodes `0..episodes` of `set` of `cfg` (with `cfg.train.seed`), every robot driven by
+/// `model`, in parallel over episodes: each episode's robot stats, in episode order. The
+/// result does not depend on the thread count.
+pub fn run_episodes(model: &Model, cfg: &RunConfig, set: EpisodeSet, episodes: u32) -> Result<Vec<Vec<RobotStats>>, LayoutError> {
+    (0..episodes)
+        .into_par_iter()
+        .map_init(
+            || (model.controller(cfg), Scene::new(cfg, cfg.train.seed)),
+            |(controller, scene), i| match scene {
+                Ok(scene) => run_episode(controller.as_mut(), scene, cfg, set, i),
+                Err(e) => Err(e.clone()),
+            },
+        )
+        .collect()
 }
 
 /// The table `launcher validate` prints, as markdown.

@@ -115,10 +115,12 @@ impl Appender {
         let mut file = std::fs::OpenOptions::new().create(true).read(true).append(true).open(path).map_err(io)?;
         drop_torn_line(&mut file).map_err(io)?;
         let len = file.metadata().map_err(io)?.len();
+        // The header alone: the records of a long run's file are not read again at each open.
         let existing = if len > 0 {
             file.seek(SeekFrom::Start(0)).map_err(io)?;
-            let t = read_from(&mut file, path)?;
-            Some(t.header)
+            let mut r = csv::ReaderBuilder::new().flexible(true).has_headers(true).from_reader(&mut file);
+            let h = r.headers().map_err(|source| CsvError::Csv { path: path.to_path_buf(), source })?;
+            Some(h.iter().map(str::to_string).collect())
         } else {
             None
         };

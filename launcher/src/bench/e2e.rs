@@ -92,8 +92,7 @@ pub(super) fn e2e_with(actors: usize, seconds: f64, ingest_only: bool, sets: &[&
         .filter(|f| f.len() == 5)
         .filter_map(|f| Some((f[0].parse().ok()?, f[1].parse().ok()?, f[3].clone(), f[4].parse().ok()?)))
         .collect();
-    let rows: Vec<(f64, String, f64)> = all.iter().map(|r| (r.0, r.2.clone(), r.3)).collect();
-    let series = |name: &str| -> Vec<f64> { rows.iter().filter(|r| r.1 == name && r.0 >= warm).map(|r| r.2).collect() };
+    let series = |name: &str| -> Vec<f64> { all.iter().filter(|r| r.2 == name && r.0 >= warm).map(|r| r.3).collect() };
     let pick = |name: &str| -> f64 {
         let s = series(name);
         if s.is_empty() { f64::NAN } else { median(s) }
@@ -106,8 +105,8 @@ pub(super) fn e2e_with(actors: usize, seconds: f64, ingest_only: bool, sets: &[&
             (Some(a), Some(b)) if b.0 > a.0 => (b.1 - a.1) / (b.0 - a.0),
             // Too short a run for two episodes in the window (quick mode): the whole run.
             _ => {
-                let last = rows.iter().rfind(|r| r.1 == "counts/received");
-                last.map(|r| r.2 / r.0.max(1e-9)).unwrap_or(f64::NAN)
+                let last = all.iter().rfind(|r| r.2 == "counts/received");
+                last.map(|r| r.3 / r.0.max(1e-9)).unwrap_or(f64::NAN)
             }
         }
     } else {
