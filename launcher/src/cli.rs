@@ -226,11 +226,17 @@ pub struct EvalArgs {
     pub models: Vec<String>,
     /// Directory of scenario files (`*.toml`, in file-name order). Without it, the paper's six
     /// scenarios built into the binary (the same as `deploy/scenarios/`).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "suite")]
     pub scenarios: Option<PathBuf>,
     /// Robot counts, comma-separated; experiment k uses each scenario's first k robots.
-    #[arg(long, value_delimiter = ',', default_value = "2,3,4")]
+    #[arg(long, value_delimiter = ',', default_value = "2,3,4", conflicts_with = "suite")]
     pub robots: Vec<usize>,
+    /// A suite of experiments instead of `--scenarios`/`--robots`: `standard` is the paper's
+    /// six scenarios (2, 3, 4 robots), circle and square crossing (4, 8 robots) and 500 seeded
+    /// random test episodes drawn like the `--config`'s training episodes (2, 3, 4 robots),
+    /// without and with machinery and walkers (`launcher/src/suite.rs`).
+    #[arg(long, value_enum)]
+    pub suite: Option<Suite>,
     /// Repeats of each experiment.
     #[arg(long, default_value_t = 20)]
     pub repeats: usize,
@@ -250,6 +256,13 @@ pub struct EvalArgs {
     /// Whose lidar rays a recording draws.
     #[arg(long, value_enum, default_value_t = crate::record::LidarRays::Ego)]
     pub lidar: crate::record::LidarRays,
+}
+
+/// The suites of `launcher eval --suite`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Suite {
+    /// The paper's scenarios, circle and square crossing, and random test episodes.
+    Standard,
 }
 
 /// Arguments of `launcher export-model`.

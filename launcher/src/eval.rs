@@ -22,6 +22,7 @@
 //! position and velocity, which the policies do not.
 
 use crate::plot::{LineChart, Series, colour};
+use crate::suite::Part;
 use anyhow::{Context, Result, anyhow, bail};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -473,15 +474,15 @@ pub fn to_markdown(rows: &[Summary], scenarios: &[String]) -> String {
 pub struct EvalPlan<'a> {
     /// Models to compare.
     pub models: &'a [Model],
-    /// Scenarios, in table order.
-    pub scenarios: &'a [Scenario],
-    /// Robot counts.
-    pub robots: &'a [usize],
-    /// Repeats per experiment.
+    /// What to run: experiments and their robot counts ([`Part::of_scenarios`] for one list
+    /// of scenarios, [`crate::suite::standard`] for `--suite standard`).
+    pub parts: &'a [Part],
+    /// Repeats per scenario experiment (a random test set has its own count).
     pub repeats: usize,
-    /// Seed of the perturbations.
+    /// Seed of the perturbations and of the random test episodes.
     pub seed: u64,
-    /// Simulator settings (step limit, robot radius, thresholds).
+    /// Simulator settings (step limit, robot radius, thresholds; the random test episodes
+    /// are drawn like its training episodes).
     pub cfg: &'a RunConfig,
     /// Output directory.
     pub out: &'a Path,
@@ -491,60 +492,89 @@ pub struct EvalPlan<'a> {
 }
 
 /// Runs every experiment (in parallel over runs) and writes `eval.csv`, `eval.md` and a
-/// trajectory figure per method and robot count into `plan.out`.
+/// trajectory figure per method, part and robot count into `plan.out`.
 pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
     std::fs::create_dir_all(plan.out).with_context(|| format!("cannot create {}", plan.out.display()))?;
     let mut rows = Vec::new();
-    let names: Vec<String> = plan.scenarios.iter().map(|s| s.name.clone()).collect();
-    for model in plan.models {
-        for &k in plan.robots {
-            let jobs: Vec<(usize, usize)> = (0..plan.scenarios.len()).flat_map(|s| (0..plan.repeats).map(move |r| (s, r))).collect();
-            let record_dir = match plan.record {
-                Some((dir, _)) => {
-                    let d = dir.join(file_safe(&model.name));
-                    std::fs::create_dir_all(&d).with_context(|| format!("--record: cannot create {}", d.display()))?;
-                    Some(d)
-                }
-                None => None,
-            };
-            let trials: Vec<(usize, Trial)> = jobs
-                .par_iter()
-                .map_init(
-                    || model.controller(plan.cfg),
-                    |controller, &(s, r)| -> Result<(usize, Trial)> {
-                        let sc = &plan.scenarios[s];
-                        let seed = Rng::of(plan.seed, Stream::Trial { scenario: s as u32, robots: k as u32, repeat: r as u32 }).next_u64();
-                        let mut recorder = match (&record_dir, plan.record) {
-                            (Some(d), Some((_, style))) => Some(crate::record::RrdRecorder::one(d.join(format!("{}_{k}robots_r{r:02}.rrd", file_safe(&sc.name))), style)?),
-                            _ => None,
-                        };
-                        let observer = recorder.as_mut().map(|r| r as &mut dyn yana_actor::observer::SceneObserver);
-                        let trial = run_trial_observed(controller.as_mut(), plan.cfg, &sc.layout(k), seed, &Perturbation::default(), observer);
-                        if let Some(rec) = recorder {
-                            rec.finish()?;
-                        }
-                        Ok((s, trial))
-                    },
-                )
-                .collect::<Result<_>>()?;
-            let mut firsts = Vec::new();
-            for (s, sc) in plan.scenarios.iter().enumerate() {
-                let of: Vec<Trial> = trials.iter().filter(|(i, _)| *i == s).map(|(_, t)| t.clone()).collect();
-                rows.push(summarise(&model.name, k.min(sc.robots.len()), &sc.name, &of, &plan.cfg.sim));
-                firsts.push(of[0].clone());
+    // Experiment indices run on across parts: each trial's seed stream is its own.
+    let mut first = 0;
+    for part in plan.parts {
+        for model in plan.models {
+            for &k in &part.robots {
+                rows.extend(evaluate_part(plan, part, first, model, k)?);
             }
-            let panels: Vec<(&Scenario, &Trial)> = plan.scenarios.iter().zip(firsts.iter()).collect();
-            let fig = plan.out.join(format!("trajectories_{}_{k}robots.png", file_safe(&model.name)));
-            let title = format!("{}: {k} robots, first repeat of each scenario", model.name);
-            crate::plot::trajectory_figure(&fig, &title, plan.cfg.sim.robot_radius, &panels)?;
         }
+        first += part.experiments.len();
     }
     learning_curves(plan.models, plan.out)?;
     let rows = with_seeds_aggregated(plan.models, rows, plan.out)?;
     let csv = plan.out.join("eval.csv");
     yana_shared::run::write_atomic(&csv, to_csv(&rows).as_bytes()).with_context(|| format!("cannot write {}", csv.display()))?;
     let md = plan.out.join("eval.md");
-    yana_shared::run::write_atomic(&md, to_markdown(&rows, &names).as_bytes()).with_context(|| format!("cannot write {}", md.display()))?;
+    yana_shared::run::write_atomic(&md, parts_markdown(&rows, plan.parts).as_bytes()).with_context(|| format!("cannot write {}", md.display()))?;
+    Ok(rows)
+}
+
+/// The tables of `eval.md`: [`to_markdown`] of each part's rows (under the part's title when
+/// there are several parts).
+pub fn parts_markdown(rows: &[Summary], parts: &[Part]) -> String {
+    let mut s = String::new();
+    for part in parts {
+        let names: Vec<String> = part.experiments.iter().map(|e| e.name().to_string()).collect();
+        let of: Vec<Summary> = rows.iter().filter(|r| names.contains(&r.scenario) && part.robots.contains(&r.robots)).cloned().collect();
+        if parts.len() > 1 {
+            s += &format!("\n## {}\n", part.title);
+        }
+        s += &to_markdown(&of, &names);
+    }
+    s
+}
+
+/// One model's rows of one part with `k` robots, and its trajectory figure (the first repeat
+/// of each experiment); `first` is the index of the part's first experiment in the plan.
+fn evaluate_part(plan: &EvalPlan, part: &Part, first: usize, model: &Model, k: usize) -> Result<Vec<Summary>> {
+    let jobs: Vec<(usize, usize)> = part.experiments.iter().enumerate().flat_map(|(e, x)| (0..x.repeats(plan.repeats)).map(move |r| (e, r))).collect();
+    let record_dir = match plan.record {
+        Some((dir, _)) => {
+            let d = dir.join(file_safe(&model.name));
+            std::fs::create_dir_all(&d).with_context(|| format!("--record: cannot create {}", d.display()))?;
+            Some(d)
+        }
+        None => None,
+    };
+    let trials: Vec<(usize, Trial)> = jobs
+        .par_iter()
+        .map_init(
+            || model.controller(plan.cfg),
+            |controller, &(e, r)| -> Result<(usize, Trial)> {
+                let x = &part.experiments[e];
+                let sc = x.scene(k, r, plan.cfg, plan.seed).with_context(|| format!("{}: episode {r} with {k} robots", x.name()))?;
+                let seed = Rng::of(plan.seed, Stream::Trial { scenario: (first + e) as u32, robots: k as u32, repeat: r as u32 }).next_u64();
+                let mut recorder = match (&record_dir, plan.record) {
+                    (Some(d), Some((_, style))) => Some(crate::record::RrdRecorder::one(d.join(format!("{}_{k}robots_r{r:02}.rrd", file_safe(x.name()))), style)?),
+                    _ => None,
+                };
+                let observer = recorder.as_mut().map(|r| r as &mut dyn yana_actor::observer::SceneObserver);
+                let trial = run_trial_observed(controller.as_mut(), plan.cfg, &sc.layout(k), seed, &Perturbation::default(), observer);
+                if let Some(rec) = recorder {
+                    rec.finish()?;
+                }
+                Ok((e, trial))
+            },
+        )
+        .collect::<Result<_>>()?;
+    let mut rows = Vec::new();
+    let mut panels = Vec::new();
+    for (e, x) in part.experiments.iter().enumerate() {
+        let of: Vec<Trial> = trials.iter().filter(|(i, _)| *i == e).map(|(_, t)| t.clone()).collect();
+        rows.push(summarise(&model.name, x.robots(k), x.name(), &of, &plan.cfg.sim));
+        panels.push((x.scene(k, 0, plan.cfg, plan.seed)?.into_owned(), of[0].clone()));
+    }
+    let tag = part.name.as_ref().map(|n| format!("{n}_")).unwrap_or_default();
+    let fig = plan.out.join(format!("trajectories_{}_{tag}{k}robots.png", file_safe(&model.name)));
+    let title = format!("{}: {k} robots, first repeat of each experiment", model.name);
+    let panels: Vec<(&Scenario, &Trial)> = panels.iter().map(|(s, t)| (s, t)).collect();
+    crate::plot::trajectory_figure(&fig, &title, plan.cfg.sim.robot_radius, &panels)?;
     Ok(rows)
 }
 
@@ -742,7 +772,8 @@ mod tests {
         assert!(shared.strangers.any());
         let out = std::env::temp_dir().join(format!("yana-eval-shared-{}", std::process::id()));
         let orca = Model::load("ORCA").expect("built in");
-        let rows = evaluate(&EvalPlan { models: &[orca], scenarios: &scenarios, robots: &[2], repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None }).expect("evaluates");
+        let parts = [Part::of_scenarios(scenarios.clone(), &[2])];
+        let rows = evaluate(&EvalPlan { models: &[orca], parts: &parts, repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None }).expect("evaluates");
         assert_eq!(rows.len(), scenarios.len());
         assert!(rows.iter().all(|r| r.min_separation.is_some()));
         let success = rows.iter().map(|r| r.success_rate).sum::<f64>() / rows.len() as f64;
@@ -768,6 +799,48 @@ mod tests {
         let md = to_markdown(&[agg.clone()], &["head-on".into()]);
         assert!(md.contains("| YANA (3 seeds) |") && md.contains("0.333 [0.00, 1.00]"), "{md}");
         assert!(to_csv(&[agg]).lines().nth(1).expect("row").contains(",3,0.0000,1.0000,0.5000,1.0000,"));
+    }
+
+    #[test]
+    fn a_suite_runs_its_parts_with_their_robot_counts_and_random_episodes() {
+        use crate::suite::{Experiment, standard};
+        let mut cfg = RunConfig::default();
+        cfg.sim.max_episode_steps = 150;
+        let mut parts = standard(&cfg).expect("the standard suite");
+        // A small copy of it: two paper scenarios, both crossings, 6 random episodes a set.
+        parts[0].experiments.truncate(2);
+        parts[0].robots = vec![2];
+        parts[1].robots = vec![4];
+        for x in &mut parts[2].experiments {
+            if let Experiment::Random(r) = x {
+                r.episodes = 6;
+            }
+        }
+        parts[2].robots = vec![3];
+        let out = std::env::temp_dir().join(format!("yana-eval-suite-{}", std::process::id()));
+        let orca = Model::load("ORCA").expect("built in");
+        let rows = evaluate(&EvalPlan { models: &[orca], parts: &parts, repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None }).expect("evaluates");
+        let got: Vec<(&str, usize, usize)> = rows.iter().map(|r| (r.scenario.as_str(), r.robots, r.runs)).collect();
+        let paper: Vec<&str> = parts[0].experiments.iter().map(Experiment::name).collect();
+        assert_eq!(
+            got,
+            vec![(paper[0], 2, 2), (paper[1], 2, 2), ("circle-crossing", 4, 2), ("square-crossing", 4, 2), ("random", 3, 6), ("random-strangers", 3, 6)]
+        );
+        let strangers = &rows[5];
+        assert!(strangers.min_separation.is_some() && strangers.discomfort.is_some(), "the set with strangers has them");
+        assert!(rows[4].min_separation.is_none(), "the plain set has none");
+        let md = std::fs::read_to_string(out.join("eval.md")).expect("eval.md");
+        for title in parts.iter().map(|p| &p.title) {
+            assert!(md.contains(&format!("## {title}")), "{title} in eval.md");
+        }
+        assert!(md.contains("random-strangers"));
+        for f in ["trajectories_ORCA_paper_2robots.png", "trajectories_ORCA_crossing_4robots.png", "trajectories_ORCA_random_3robots.png"] {
+            assert!(out.join(f).exists(), "{f}");
+        }
+        // The same seed gives the same table.
+        let again = evaluate(&EvalPlan { models: &[Model::load("ORCA").expect("built in")], parts: &parts, repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None }).expect("evaluates");
+        assert_eq!(rows, again);
+        std::fs::remove_dir_all(&out).expect("clean up");
     }
 
     #[test]

@@ -14,6 +14,7 @@ pub mod overrides;
 pub mod plot;
 pub mod record;
 pub mod select;
+pub mod suite;
 pub mod supervise;
 pub mod supervisor;
 pub mod validate;
@@ -115,23 +116,24 @@ fn eval_command(args: &cli::EvalArgs) -> Result<()> {
         bail!("--robots {k}: each count must be in 1..={}", yana_shared::MAX_AGENTS);
     }
     let models: Vec<eval::Model> = args.models.iter().map(|m| eval::Model::load_all(m)).collect::<Result<Vec<_>>>()?.into_iter().flatten().collect();
-    let scenarios = eval::load_scenarios(args.scenarios.as_deref(), &cfg)?;
+    let parts = match args.suite {
+        Some(cli::Suite::Standard) => suite::standard(&cfg)?,
+        None => vec![suite::Part::of_scenarios(eval::load_scenarios(args.scenarios.as_deref(), &cfg)?, &args.robots)],
+    };
     let start = std::time::Instant::now();
     let rows = eval::evaluate(&eval::EvalPlan {
         models: &models,
-        scenarios: &scenarios,
-        robots: &args.robots,
+        parts: &parts,
         repeats: args.repeats,
         seed: args.seed,
         cfg: &cfg,
         out: &args.out,
         record: args.record.as_deref().map(|dir| (dir, record::SceneStyle { robot_radius: cfg.sim.robot_radius, lidar: args.lidar })),
     })?;
-    let names: Vec<String> = scenarios.iter().map(|s| s.name.clone()).collect();
-    println!("{}", eval::to_markdown(&rows, &names));
+    println!("{}", eval::parts_markdown(&rows, &parts));
     tracing::info!(
-        "{} experiments x {} repeats in {:.1} s; eval.csv, eval.md and trajectories_*.png in {}",
-        rows.len(), args.repeats, start.elapsed().as_secs_f64(), args.out.display()
+        "{} experiments in {:.1} s ({} repeats of each scenario); eval.csv, eval.md and trajectories_*.png in {}",
+        rows.len(), start.elapsed().as_secs_f64(), args.repeats, args.out.display()
     );
     Ok(())
 }

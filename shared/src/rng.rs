@@ -60,6 +60,17 @@ pub enum Stream {
         /// The repeat.
         repeat: u32,
     },
+    /// Test episode `episode` of random test set `set` with `robots` robots (`launcher eval
+    /// --suite standard`), under the eval command's `--seed`: drawn like training episodes,
+    /// from a domain no training, evaluation or validation episode draws from.
+    Test {
+        /// The set's index in the suite (below 2^16).
+        set: u32,
+        /// The robots in the scene (below 2^20).
+        robots: u32,
+        /// The episode's index (below 2^20).
+        episode: u32,
+    },
 }
 
 impl Stream {
@@ -84,6 +95,10 @@ impl Stream {
             Stream::Trial { scenario, robots, repeat } => {
                 debug_assert!(scenario < 1 << 16 && (1..1 << 20).contains(&robots) && repeat < 1 << 20);
                 (u64::from(scenario & 0xFFFF) << 40) | (u64::from(robots & 0xF_FFFF) << 20) | u64::from(repeat & 0xF_FFFF)
+            }
+            Stream::Test { set, robots, episode } => {
+                debug_assert!(set < 1 << 16 && robots < 1 << 20 && episode < 1 << 20);
+                domain(6, (u64::from(set & 0xFFFF) << 40) | (u64::from(robots & 0xF_FFFF) << 20) | u64::from(episode & 0xF_FFFF))
             }
         }
     }
@@ -195,6 +210,7 @@ mod tests {
             for k in [1, 2, 3, 8] {
                 for r in [0, 1, 19] {
                     add(Stream::Trial { scenario: s, robots: k, repeat: r });
+                    add(Stream::Test { set: s, robots: k, episode: r });
                 }
             }
         }

@@ -115,6 +115,23 @@ pub enum ScenarioError {
 }
 
 impl Scenario {
+    /// A scenario that is exactly `layout` (a drawn random episode, say): its robots' starts,
+    /// headings and goals, obstacles, machinery and walkers.
+    pub fn of_layout(name: &str, layout: &Layout) -> Self {
+        Self {
+            name: name.into(),
+            room_size: layout.room_size,
+            obstacles: layout.obstacles.clone(),
+            robots: layout
+                .robots
+                .iter()
+                .map(|s| RobotEntry { start: [s.start.x, s.start.y], heading_deg: Some(s.start.heading.to_degrees()), goal: [s.goal.x, s.goal.y] })
+                .collect(),
+            machinery: layout.machinery.clone(),
+            walkers: layout.walkers.clone(),
+        }
+    }
+
     /// Reads and checks a scenario file against the simulator's robot radius and the
     /// collision threshold (no robot may start in collision).
     pub fn load(path: &Path, sim: &SimConfig, reward: &RewardConfig) -> Result<Self, ScenarioError> {

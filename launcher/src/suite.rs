@@ -1,0 +1,199 @@
+//! What `launcher eval` runs: experiments grouped in parts, each part with its robot counts.
+//!
+//! An experiment is either a scenario file (its first k robots, every repeat the same scene
+//! with a small seeded perturbation) or a set of seeded random test episodes, every repeat a
+//! new scene drawn like a training episode. `--suite standard` is the field's usual test
+//! beside the paper's:
+//!
+//! | part | experiments | robots | repeats |
+//! |---|---|---|---|
+//! | `paper` | the paper's six scenarios (`deploy/scenarios/`) | 2, 3, 4 | `--repeats` (20) |
+//! | `crossing` | circle and square crossing (`deploy/scenarios-standard/`) | 4, 8 | `--repeats` |
+//! | `random` | [`TEST_EPISODES`] random test episodes, without and with machinery and walkers | 2, 3, 4 | [`TEST_EPISODES`] |
+//!
+//! The random test episodes are CrowdNav's test phase in yana's rooms: a fixed, seeded list
+//! of episodes (`Stream::Test`, a random domain of its own under `--seed`), drawn like the
+//! training episodes of the eval's `--config` (its obstacles, goal distance at the end of the
+//! curriculum, its `sim.encounter_rate`) with the robot count fixed per row, so that no
+//! training, in-training evaluation or validation episode is among them. The set with
+//! strangers has [`TEST_MACHINERY`] machines and [`TEST_WALKERS`] walkers in every episode,
+//! the config's `[strangers]` for the rest (speeds, sizes, `walkers_see_robots`).
+
+use anyhow::{Context, Result};
+use std::borrow::Cow;
+use yana_actor::sim::layout::{Layout, LayoutError, random_layout, random_strangers};
+use yana_actor::sim::scenario::Scenario;
+use yana_shared::config::{RunConfig, StrangersConfig};
+use yana_shared::rng::{Rng, Stream};
+
+/// Random test episodes per robot count and set (CrowdNav's test phase has 500).
+pub const TEST_EPISODES: usize = 500;
+/// Machines in every episode of the random set with strangers, `[lo, hi]`.
+pub const TEST_MACHINERY: [usize; 2] = [1, 1];
+/// Walkers in every episode of the random set with strangers, `[lo, hi]`.
+pub const TEST_WALKERS: [usize; 2] = [2, 4];
+
+/// Where an experiment's scenes come from.
+#[derive(Clone, Debug)]
+pub enum Experiment {
+    /// A scenario file: its first k robots, every repeat perturbed.
+    Scenario(Scenario),
+    /// Seeded random test episodes: every repeat a scene of its own.
+    Random(RandomTests),
+}
+
+/// A set of seeded random test episodes (see the module docs).
+#[derive(Clone, Debug)]
+pub struct RandomTests {
+    /// Name in tables (`random`, `random-strangers`).
+    pub name: String,
+    /// Index of the set in its suite: the episodes' random domain is `Stream::Test { set }`.
+    pub set: u32,
+    /// Episodes per robot count.
+    pub episodes: usize,
+    /// The machinery and walkers of every episode.
+    pub strangers: StrangersConfig,
+}
+
+impl Experiment {
+    /// Name in tables and figures.
+    pub fn name(&self) -> &str {
+        match self {
+            Experiment::Scenario(s) => &s.name,
+            Experiment::Random(r) => &r.name,
+        }
+    }
+
+    /// Repeats of the experiment: `repeats` for a scenario, its episodes for a random set.
+    pub fn repeats(&self, repeats: usize) -> usize {
+        match self {
+            Experiment::Scenario(_) => repeats,
+            Experiment::Random(r) => r.episodes,
+        }
+    }
+
+    /// The robots an experiment with `k` robots has (a scenario has at most its own).
+    pub fn robots(&self, k: usize) -> usize {
+        match self {
+            Experiment::Scenario(s) => k.min(s.robots.len()),
+            Experiment::Random(_) => k,
+        }
+    }
+
+    /// The scene of repeat `repeat` with `k` robots, as a scenario (a random set's episode is
+    /// drawn from `seed`, with the episodes of `cfg`).
+    pub fn scene(&self, k: usize, repeat: usize, cfg: &RunConfig, seed: u64) -> Result<Cow<'_, Scenario>, LayoutError> {
+        match self {
+            Experiment::Scenario(s) => Ok(Cow::Borrowed(s)),
+            Experiment::Random(r) => Ok(Cow::Owned(Scenario::of_layout(&r.name, &r.layout(k, repeat, cfg, seed)?))),
+        }
+    }
+}
+
+impl RandomTests {
+    /// Episode `episode` with `k` robots, drawn from `seed` like a training episode of `cfg`
+    /// (goal distance at the end of its curriculum), with this set's strangers.
+    pub fn layout(&self, k: usize, episode: usize, cfg: &RunConfig, seed: u64) -> Result<Layout, LayoutError> {
+        let mut sim = cfg.sim.clone();
+        (sim.robots, sim.robots_min) = (k, Some(k));
+        let mut rng = Rng::of(seed, Stream::Test { set: self.set, robots: k as u32, episode: episode as u32 });
+        let mut layout = random_layout(&sim, cfg.curriculum.end, &mut rng)?;
+        random_strangers(&sim, &self.strangers, &mut layout, &mut rng);
+        Ok(layout)
+    }
+}
+
+/// Experiments evaluated with the same robot counts: one block of `eval.md`.
+#[derive(Clone, Debug)]
+pub struct Part {
+    /// The part's name (`paper`, `crossing`, `random`), in figure names and headings; `None`
+    /// for a plain `launcher eval` (one part, the figures named as before).
+    pub name: Option<String>,
+    /// A heading for `eval.md`.
+    pub title: String,
+    /// Its experiments, in table order.
+    pub experiments: Vec<Experiment>,
+    /// Its robot counts.
+    pub robots: Vec<usize>,
+}
+
+impl Part {
+    /// One part of scenario files (a plain `launcher eval`).
+    pub fn of_scenarios(scenarios: Vec<Scenario>, robots: &[usize]) -> Self {
+        Self { name: None, title: String::new(), experiments: scenarios.into_iter().map(Experiment::Scenario).collect(), robots: robots.to_vec() }
+    }
+}
+
+/// The built-in scenarios of the standard suite (the same as `deploy/scenarios-standard/`).
+pub const STANDARD_SCENARIOS: [(&str, &str); 2] = [
+    ("1-circle-crossing.toml", include_str!("../../deploy/scenarios-standard/1-circle-crossing.toml")),
+    ("2-square-crossing.toml", include_str!("../../deploy/scenarios-standard/2-square-crossing.toml")),
+];
+
+/// `--suite standard`: the paper's six scenarios with 2, 3 and 4 robots, circle and square
+/// crossing with 4 and 8, and [`TEST_EPISODES`] random test episodes with 2, 3 and 4
+/// robots, without and with machinery and walkers.
+pub fn standard(cfg: &RunConfig) -> Result<Vec<Part>> {
+    let crossing = STANDARD_SCENARIOS
+        .iter()
+        .map(|(name, text)| Scenario::parse(text, &format!("the built-in scenario {name}"), &cfg.sim, &cfg.reward).map(Experiment::Scenario))
+        .collect::<Result<Vec<_>, _>>()
+        .context("the standard suite's crossing scenarios")?;
+    let strangers = StrangersConfig { machinery: TEST_MACHINERY, walkers: TEST_WALKERS, ..cfg.strangers.clone() };
+    let random = |set: u32, name: &str, strangers: StrangersConfig| Experiment::Random(RandomTests { name: name.into(), set, episodes: TEST_EPISODES, strangers });
+    Ok(vec![
+        Part {
+            name: Some("paper".into()),
+            title: "The paper's six scenarios (Tables 4-6)".into(),
+            experiments: crate::eval::load_scenarios(None, cfg)?.into_iter().map(Experiment::Scenario).collect(),
+            robots: vec![2, 3, 4],
+        },
+        Part { name: Some("crossing".into()), title: "Circle and square crossing".into(), experiments: crossing, robots: vec![4, 8] },
+        Part {
+            name: Some("random".into()),
+            title: format!("{TEST_EPISODES} random test episodes per robot count, without and with machinery and walkers"),
+            experiments: vec![
+                random(0, "random", StrangersConfig { machinery: [0, 0], walkers: [0, 0], ..cfg.strangers.clone() }),
+                random(1, "random-strangers", strangers),
+            ],
+            robots: vec![2, 3, 4],
+        },
+    ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_standard_suite_has_its_parts_and_its_random_episodes_are_seeded() {
+        let cfg = RunConfig::default();
+        let parts = standard(&cfg).expect("builds");
+        let names: Vec<Vec<&str>> = parts.iter().map(|p| p.experiments.iter().map(Experiment::name).collect()).collect();
+        assert_eq!(names[0].len(), 6);
+        assert_eq!(names[1], vec!["circle-crossing", "square-crossing"]);
+        assert_eq!(names[2], vec!["random", "random-strangers"]);
+        assert_eq!(parts[1].robots, vec![4, 8]);
+        let Experiment::Random(plain) = &parts[2].experiments[0] else { panic!("random") };
+        let Experiment::Random(with) = &parts[2].experiments[1] else { panic!("random") };
+        assert_eq!(parts[2].experiments[0].repeats(20), TEST_EPISODES);
+        // Seeded: the same episode twice; another episode, seed or set differs.
+        let a = plain.layout(3, 7, &cfg, 42).expect("draws");
+        assert_eq!(a, plain.layout(3, 7, &cfg, 42).expect("draws"));
+        assert_eq!(a.robots.len(), 3);
+        assert!(a.machinery.is_empty() && a.walkers.is_empty());
+        assert_ne!(a.robots, plain.layout(3, 8, &cfg, 42).expect("draws").robots);
+        assert_ne!(a.robots, plain.layout(3, 7, &cfg, 43).expect("draws").robots);
+        let b = with.layout(3, 7, &cfg, 42).expect("draws");
+        assert_eq!(b.machinery.len(), 1);
+        assert!((2..=4).contains(&b.walkers.len()));
+        // A random episode as a scenario keeps its scene.
+        let sc = parts[2].experiments[0].scene(3, 7, &cfg, 42).expect("draws");
+        let back = sc.layout(3);
+        assert_eq!(back.obstacles, a.obstacles);
+        for (x, y) in back.robots.iter().zip(&a.robots) {
+            assert_eq!((x.start.x, x.start.y, x.goal), (y.start.x, y.start.y, y.goal));
+            assert!((x.start.heading - y.start.heading).abs() < 1e-5);
+        }
+    }
+}
