@@ -253,10 +253,13 @@ pub fn field_metrics(trials: &[Trial], sim: &yana_shared::config::SimConfig) -> 
 
 /// How a metric spreads over the seeds of a method: 95 % bootstrap confidence intervals of
 /// the mean over seeds ([`bootstrap_ci`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct SeedSpread {
     /// Seeds aggregated.
     pub seeds: usize,
+    /// Each seed's mean collisions per run, in seed order (sums over experiments take their
+    /// intervals from these).
+    pub seed_collisions: Vec<f64>,
     /// Interval of the mean collisions per run.
     pub collisions: (f64, f64),
     /// Interval of the success rate.
@@ -311,6 +314,7 @@ pub fn aggregate_seeds(group: &str, per_seed: &[&Summary]) -> Summary {
         },
         seeds: Some(SeedSpread {
             seeds: per_seed.len(),
+            seed_collisions: per_seed.iter().map(|s| s.collisions.0).collect(),
             collisions: bootstrap_ci(&per_seed.iter().map(|s| s.collisions.0).collect::<Vec<_>>()),
             success_rate: bootstrap_ci(&per_seed.iter().map(|s| s.success_rate).collect::<Vec<_>>()),
         }),
@@ -384,7 +388,7 @@ pub fn to_csv(rows: &[Summary]) -> String {
             ];
             f.extend(k.iter().map(|v| format!("{v:.3}")));
             f.extend([opt(r.min_separation), opt(r.discomfort)]);
-            match r.seeds {
+            match &r.seeds {
                 Some(s) => f.extend([s.seeds.to_string(), format!("{:.4}", s.collisions.0), format!("{:.4}", s.collisions.1), format!("{:.4}", s.success_rate.0), format!("{:.4}", s.success_rate.1)]),
                 None => f.extend(std::iter::repeat_n(String::new(), 5)),
             }
@@ -410,33 +414,22 @@ pub fn to_markdown(rows: &[Summary], scenarios: &[String]) -> String {
         for (i, sc) in scenarios.iter().enumerate() {
             s += &format!("| **Exp. {}: {sc}** | | | | | | | |\n", i + 1);
             for r in rows.iter().filter(|r| r.robots == k && &r.scenario == sc) {
-                let (collisions, success) = match r.seeds {
+                let (collisions, success) = match &r.seeds {
                     Some(sp) => (
                         format!("{:.3} [{:.2}, {:.2}]", r.collisions.0, sp.collisions.0, sp.collisions.1),
                         format!("{:.2} [{:.2}, {:.2}]", r.success_rate, sp.success_rate.0, sp.success_rate.1),
                     ),
                     None => (format!("{:.3}", r.collisions.0), format!("{:.2}", r.success_rate)),
                 };
-                let method = r.seeds.map_or(r.method.clone(), |sp| format!("{} ({} seeds)", r.method, sp.seeds));
+                let method = r.seeds.as_ref().map_or(r.method.clone(), |sp| format!("{} ({} seeds)", r.method, sp.seeds));
                 s += &format!(
                     "| {method} | {:.3} | {:.3} | {:.2} | {:.3} | {collisions} | {:.3} | {success} |\n",
                     r.distance.0, r.distance.1, r.steps.0, r.steps.1, r.collisions.1
                 );
             }
         }
-        let total: Vec<String> = rows
-            .iter()
-            .filter(|r| r.robots == k)
-            .fold(Vec::<(String, f64)>::new(), |mut acc, r| {
-                match acc.iter_mut().find(|(m, _)| *m == r.method) {
-                    Some(e) => e.1 += r.collisions.0,
-                    None => acc.push((r.method.clone(), r.collisions.0)),
-                }
-                acc
-            })
-            .into_iter()
-            .map(|(m, c)| format!("{m} {c:.2}"))
-            .collect();
+        let of_k: Vec<&Summary> = rows.iter().filter(|r| r.robots == k).collect();
+        let total = collision_sums(&of_k);
         s += &format!("\nSum of mean collisions over the experiments: {}.\n", total.join(", "));
         s += &format!(
             "\n#### {k} robots: the field's metrics\n\nRates over all robots of all runs; times and path lengths of the robots that arrived; extra time = time to goal minus the straight line at v_max (50th / 75th / 90th percentiles); robot gap = the smallest distance between two robots' discs in a run, mean over runs.\n\n| Method | Experiment | Success | Collision | Timeout | Nav. time (s) | Extra time (s) | Path (m) | Robot gap (m) |\n|---|---|---|---|---|---|---|---|---|\n"
@@ -468,6 +461,36 @@ pub fn to_markdown(rows: &[Summary], scenarios: &[String]) -> String {
         s += "\nORCA is the classical baseline: it sees the true position and velocity of every agent and the exact obstacles; the networks see their lidar and the edges.\n";
     }
     s
+}
+
+/// Each method's sum of mean collisions over `rows` (in first-appearance order), as `NAME
+/// SUM`, or for a method of several seeds `NAME SUM [LO, HI]`: the 95 % bootstrap interval of
+/// the seeds' own sums.
+pub fn collision_sums(rows: &[&Summary]) -> Vec<String> {
+    let mut methods: Vec<&str> = Vec::new();
+    for r in rows {
+        if !methods.contains(&r.method.as_str()) {
+            methods.push(&r.method);
+        }
+    }
+    methods
+        .into_iter()
+        .map(|m| {
+            let of: Vec<&&Summary> = rows.iter().filter(|r| r.method == m).collect();
+            let sum: f64 = of.iter().map(|r| r.collisions.0).sum();
+            let per_seed: Option<Vec<f64>> = of.iter().try_fold(Vec::new(), |acc: Vec<f64>, r| {
+                let sp = r.seeds.as_ref()?;
+                Some(if acc.is_empty() { sp.seed_collisions.clone() } else if acc.len() == sp.seed_collisions.len() { acc.iter().zip(&sp.seed_collisions).map(|(a, b)| a + b).collect() } else { return None })
+            });
+            match per_seed {
+                Some(v) if v.len() > 1 => {
+                    let (lo, hi) = bootstrap_ci(&v);
+                    format!("{m} {sum:.2} [{lo:.2}, {hi:.2}]")
+                }
+                _ => format!("{m} {sum:.2}"),
+            }
+        })
+        .collect()
 }
 
 /// Options of one evaluation.
@@ -526,6 +549,13 @@ pub fn parts_markdown(rows: &[Summary], parts: &[Part]) -> String {
             s += &format!("\n## {}\n", part.title);
         }
         s += &to_markdown(&of, &names);
+        if part.robots.len() > 1 {
+            let all: Vec<&Summary> = of.iter().collect();
+            let mut experiments: Vec<(&str, usize)> = of.iter().map(|r| (r.scenario.as_str(), r.robots)).collect();
+            experiments.sort_unstable();
+            experiments.dedup();
+            s += &format!("\nSum of mean collisions over all {} experiments of this part: {}.\n", experiments.len(), collision_sums(&all).join(", "));
+        }
     }
     s
 }
@@ -793,8 +823,15 @@ mod tests {
         let agg = aggregate_seeds("YANA", &[&a, &b, &c]);
         assert_eq!((agg.method.as_str(), agg.runs), ("YANA", 3));
         assert!((agg.collisions.0 - 1.0 / 3.0).abs() < 1e-12);
-        let sp = agg.seeds.expect("spread");
+        let sp = agg.seeds.clone().expect("spread");
         assert_eq!(sp.seeds, 3);
+        assert_eq!(sp.seed_collisions, vec![0.0, 1.0, 0.0]);
+        // A sum over experiments takes its interval from each seed's own sum: seeds 1 and 3
+        // collide in a second experiment, seed 2 does not (sums 1, 1, 1: no spread at all).
+        let other = |c: f32| summarise("YANA/seed-1", 2, "yield", &[trial(1.0, 10, vec![Ending::Goal, if c > 0.0 { Ending::Collision } else { Ending::Goal }])], &SimConfig::default());
+        let agg2 = aggregate_seeds("YANA", &[&other(1.0), &other(0.0), &other(1.0)]);
+        assert_eq!(collision_sums(&[&agg, &agg2]), vec!["YANA 1.00 [1.00, 1.00]".to_string()]);
+        assert_eq!(collision_sums(&[&a]), vec!["YANA/seed-1 0.00".to_string()], "one run: no interval");
         assert!(sp.collisions.0 == 0.0 && sp.collisions.1 == 1.0, "{:?}", sp.collisions);
         let md = to_markdown(&[agg.clone()], &["head-on".into()]);
         assert!(md.contains("| YANA (3 seeds) |") && md.contains("0.333 [0.00, 1.00]"), "{md}");

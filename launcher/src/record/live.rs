@@ -9,8 +9,10 @@
 //! slower than that) the frame is dropped, never waited for. The cap is what keeps the
 //! background thread's CPU from competing with the actor on a small machine: an actor that
 //! runs unthrottled takes about 11,000 scene steps a second, and drawing every one of them
-//! made it 3 times slower on 2 cores (BENCHMARKS.md); a training actor runs at the learner's
-//! pace, usually below the cap, and is drawn step by step. An episode's
+//! made it 3 times slower on 2 cores; at 20 frames a second, sent every 0.1 s, the viewer's
+//! threads take 4.7-4.8 % of the actor's CPU time (BENCHMARKS.md §8, `launcher bench --only
+//! viewer`). A training actor, at the learner's pace of 100 to 200 steps a second, is drawn
+//! every 5 to 10 steps. An episode's
 //! first frame is kept until the channel takes it, so every episode that is drawn starts with
 //! its room, obstacles and goals. The `step` timeline counts the actor's scene steps since it
 //! started, so episodes follow each other; the `episode` timeline numbers them.
@@ -27,8 +29,12 @@ use yana_actor::sim::{Scene, StepOutcome};
 
 /// Frames the channel holds before new ones are dropped: about a second of frames.
 pub const CHANNEL_FRAMES: usize = 256;
-/// At most this many step frames a second are offered to the viewer thread.
-pub const MAX_FRAMES_PER_S: f64 = 100.0;
+/// At most this many step frames a second are offered to the viewer thread: smooth to
+/// watch, and each frame costs the SDK almost a millisecond of CPU (a dozen log calls, their
+/// encoding and the gRPC send).
+pub const MAX_FRAMES_PER_S: f64 = 20.0;
+/// How often the SDK sends what was logged: a tenth of a second behind the scene at most.
+pub const FLUSH_TICK: Duration = Duration::from_millis(100);
 /// How long the viewer thread waits, at the end, for its last messages to go out.
 const FLUSH_TIMEOUT: Duration = Duration::from_secs(2);
 
@@ -67,8 +73,14 @@ impl LiveViewer {
     /// an address that is not a Rerun proxy URL; a viewer that is not (yet) listening is
     /// retried in the background, and frames are dropped meanwhile.
     pub fn connect(addr: &str, recording_id: &str, style: SceneStyle) -> Result<Self> {
-        let rec = rerun::RecordingStreamBuilder::new("yana")
+        // The SDK flushes a gRPC stream every 8 ms by default; a flush of fewer, larger
+        // chunks costs a third of the CPU (BENCHMARKS.md). RERUN_FLUSH_TICK_SECS still wins.
+        let batching = re_sdk::log::ChunkBatcherConfig { flush_tick: FLUSH_TICK, ..re_sdk::log::ChunkBatcherConfig::DEFAULT }
+            .apply_env()
+            .context("RERUN_FLUSH_* environment variables")?;
+        let rec = re_sdk::RecordingStreamBuilder::new("yana")
             .recording_id(recording_id)
+            .batcher_config(batching)
             .connect_grpc_opts(addr)
             .with_context(|| format!("--viewer {addr}: not a Rerun gRPC address (e.g. rerun+http://127.0.0.1:9876/proxy)"))?;
         Ok(Self::spawn(SceneLog::new(rec, style)))

@@ -54,6 +54,6 @@ pub fn available() -> anyhow::Result<()> {
     if cfg!(feature = "rerun") {
         Ok(())
     } else {
-        anyhow::bail!("this launcher was built without the `rerun` feature: rebuild with `--features rerun` to record or view episodes")
+        anyhow::bail!("this launcher was built without the `rerun` feature (`--no-default-features`): rebuild with the default features to record or view episodes")
     }
 }

@@ -80,7 +80,7 @@ impl RrdRecorder {
             Target::One(file) => file.clone(),
         };
         let id = path.file_stem().map_or_else(|| "yana".into(), |s| s.to_string_lossy().into_owned());
-        let rec = rerun::RecordingStreamBuilder::new("yana")
+        let rec = re_sdk::RecordingStreamBuilder::new("yana")
             .recording_id(id)
             .save(&path)
             .with_context(|| format!("cannot create the recording {}", path.display()))?;

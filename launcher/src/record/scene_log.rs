@@ -3,8 +3,9 @@
 //! machinery, walkers and events at every step, on the `step` timeline.
 
 use super::frame::{EpisodeFrame, Event, StepFrame, circle_outline, footprint_outline, lidar_rays, obstacle_outline};
-use crate::plot::ROBOT_COLOURS;
-use rerun::{Arrows2D, Clear, Color, LineStrips2D, Points2D, RecordingStream, TextLog, TextLogLevel};
+use re_sdk::RecordingStream;
+use re_sdk_types::archetypes::{Arrows2D, Clear, LineStrips2D, Points2D, TextLog};
+use re_sdk_types::components::{Color, TextLogLevel};
 use super::style::{LidarRays, SceneStyle};
 use yana_actor::sim::robot::Status;
 
@@ -26,7 +27,7 @@ pub struct SceneLog {
 }
 
 fn colour(i: usize) -> Color {
-    let [r, g, b] = ROBOT_COLOURS[i % ROBOT_COLOURS.len()];
+    let [r, g, b] = crate::plot::colour(i);
     Color::from_rgb(r, g, b)
 }
 
@@ -43,7 +44,7 @@ impl SceneLog {
 
     /// A new episode at timeline position `at`: clears what the last episode drew, then draws
     /// the room, obstacles, goals and machinery routes, and step 0.
-    pub fn episode(&mut self, f: &EpisodeFrame, at: i64) -> rerun::RecordingStreamResult<()> {
+    pub fn episode(&mut self, f: &EpisodeFrame, at: i64) -> re_sdk::RecordingStreamResult<()> {
         let rec = &self.rec;
         rec.set_time_sequence("step", at);
         rec.set_time_sequence("episode", f.episode as i64);
@@ -71,7 +72,7 @@ impl SceneLog {
     }
 
     /// Every robot's whole trail, at the last step logged (an episode's end).
-    pub fn trails(&mut self) -> rerun::RecordingStreamResult<()> {
+    pub fn trails(&mut self) -> re_sdk::RecordingStreamResult<()> {
         for (i, trail) in self.trails.iter().enumerate() {
             self.rec.log(format!("world/robots/{i}/trail"), &LineStrips2D::new([trail.clone()]).with_colors([colour(i)]))?;
         }
@@ -79,7 +80,7 @@ impl SceneLog {
     }
 
     /// The scene after a step, at timeline position `at`.
-    pub fn step(&mut self, f: &StepFrame, at: i64) -> rerun::RecordingStreamResult<()> {
+    pub fn step(&mut self, f: &StepFrame, at: i64) -> re_sdk::RecordingStreamResult<()> {
         let rec = &self.rec;
         rec.set_time_sequence("step", at);
         // A frame of another episode than the one drawn (a live stream that lost frames) is
