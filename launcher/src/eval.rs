@@ -421,7 +421,7 @@ pub fn to_markdown(rows: &[Summary], scenarios: &[String]) -> String {
                     ),
                     None => (format!("{:.3}", r.collisions.0), format!("{:.2}", r.success_rate)),
                 };
-                let method = r.seeds.as_ref().map_or(r.method.clone(), |sp| format!("{} ({} seeds)", r.method, sp.seeds));
+                let method = r.seeds.as_ref().map_or(r.method.clone(), |sp| format!("{} ({} seed{})", r.method, sp.seeds, if sp.seeds == 1 { "" } else { "s" }));
                 s += &format!(
                     "| {method} | {:.3} | {:.3} | {:.2} | {:.3} | {collisions} | {:.3} | {success} |\n",
                     r.distance.0, r.distance.1, r.steps.0, r.steps.1, r.collisions.1
