@@ -9,8 +9,8 @@
 //! slower than that) the frame is dropped, never waited for. The cap is what keeps the
 //! background thread's CPU from competing with the actor on a small machine: an actor that
 //! runs unthrottled takes about 11,000 scene steps a second, and drawing every one of them
-//! made it 3 times slower on 2 cores; at 20 frames a second, sent every 0.1 s, the viewer's
-//! threads take 4.7-4.8 % of the actor's CPU time (BENCHMARKS.md §8, `launcher bench --only
+//! made it 3 times slower on 2 cores; at 20 frames a second, sent every 0.25 s, the viewer's
+//! threads take 3.2-3.6 % of the actor's CPU time (BENCHMARKS.md §8, `launcher bench --only
 //! viewer`). A training actor, at the learner's pace of 100 to 200 steps a second, is drawn
 //! every 5 to 10 steps. An episode's
 //! first frame is kept until the channel takes it, so every episode that is drawn starts with
@@ -33,8 +33,9 @@ pub const CHANNEL_FRAMES: usize = 256;
 /// watch, and each frame costs the SDK almost a millisecond of CPU (a dozen log calls, their
 /// encoding and the gRPC send).
 pub const MAX_FRAMES_PER_S: f64 = 20.0;
-/// How often the SDK sends what was logged: a tenth of a second behind the scene at most.
-pub const FLUSH_TICK: Duration = Duration::from_millis(100);
+/// How often the SDK sends what was logged: the view is at most a quarter of a second behind
+/// the scene. Each send has a cost of its own, whatever it holds (BENCHMARKS.md §8).
+pub const FLUSH_TICK: Duration = Duration::from_millis(250);
 /// How long the viewer thread waits, at the end, for its last messages to go out.
 const FLUSH_TIMEOUT: Duration = Duration::from_secs(2);
 
@@ -73,8 +74,8 @@ impl LiveViewer {
     /// an address that is not a Rerun proxy URL; a viewer that is not (yet) listening is
     /// retried in the background, and frames are dropped meanwhile.
     pub fn connect(addr: &str, recording_id: &str, style: SceneStyle) -> Result<Self> {
-        // The SDK flushes a gRPC stream every 8 ms by default; a flush of fewer, larger
-        // chunks costs a third of the CPU (BENCHMARKS.md). RERUN_FLUSH_TICK_SECS still wins.
+        // The SDK flushes a gRPC stream every 8 ms by default; fewer, larger flushes cost a
+        // fraction of the CPU (BENCHMARKS.md §8). RERUN_FLUSH_TICK_SECS still wins.
         let batching = re_sdk::log::ChunkBatcherConfig { flush_tick: FLUSH_TICK, ..re_sdk::log::ChunkBatcherConfig::DEFAULT }
             .apply_env()
             .context("RERUN_FLUSH_* environment variables")?;
