@@ -722,14 +722,16 @@ pub const PAPER_SCENARIOS: [(&str, &str); 6] = [
     ("6-parallel-lanes.toml", include_str!("../../deploy/scenarios/6-parallel-lanes.toml")),
 ];
 
+/// Scenario files compiled into the binary, `(file name, text)`, parsed in order.
+pub fn built_in_scenarios(files: &[(&str, &str)], cfg: &RunConfig) -> Result<Vec<Scenario>> {
+    files.iter().map(|(name, text)| Ok(Scenario::parse(text, &format!("the built-in scenario {name}"), &cfg.sim, &cfg.reward)?)).collect()
+}
+
 /// The scenarios of `--scenarios DIR` (its `*.toml` files in file-name order), or without
 /// it the paper's six built in ([`PAPER_SCENARIOS`]).
 pub fn load_scenarios(dir: Option<&Path>, cfg: &RunConfig) -> Result<Vec<Scenario>> {
     let Some(dir) = dir else {
-        return PAPER_SCENARIOS
-            .iter()
-            .map(|(name, text)| Ok(Scenario::parse(text, &format!("the built-in scenario {name}"), &cfg.sim, &cfg.reward)?))
-            .collect();
+        return built_in_scenarios(&PAPER_SCENARIOS, cfg);
     };
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("--scenarios {}: cannot read the directory", dir.display()))?

@@ -134,11 +134,11 @@ pub const STANDARD_SCENARIOS: [(&str, &str); 2] = [
 /// crossing with 4 and 8, and [`TEST_EPISODES`] random test episodes with 2, 3 and 4
 /// robots, without and with machinery and walkers.
 pub fn standard(cfg: &RunConfig) -> Result<Vec<Part>> {
-    let crossing = STANDARD_SCENARIOS
-        .iter()
-        .map(|(name, text)| Scenario::parse(text, &format!("the built-in scenario {name}"), &cfg.sim, &cfg.reward).map(Experiment::Scenario))
-        .collect::<Result<Vec<_>, _>>()
-        .context("the standard suite's crossing scenarios")?;
+    let crossing = crate::eval::built_in_scenarios(&STANDARD_SCENARIOS, cfg)
+        .context("the standard suite's crossing scenarios")?
+        .into_iter()
+        .map(Experiment::Scenario)
+        .collect();
     let strangers = StrangersConfig { machinery: TEST_MACHINERY, walkers: TEST_WALKERS, ..cfg.strangers.clone() };
     let random = |set: u32, name: &str, strangers: StrangersConfig| Experiment::Random(RandomTests { name: name.into(), set, episodes: TEST_EPISODES, strangers });
     Ok(vec![
