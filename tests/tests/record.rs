@@ -107,9 +107,38 @@ fn train_viewer_streams_actor_0_to_a_running_rerun_server() {
     // The actor's own count of what it handed to the viewer thread.
     let actor_log = std::fs::read_to_string(run.join("logs/actor-0.log")).unwrap_or_default();
     assert!(actor_log.contains("frames sent"), "{actor_log}");
-    let _ = Command::new("kill").args(["-INT", &server.id().to_string()]).status();
-    let _ = server.wait();
+    stop_server(&mut server);
     let said = check_rerun(&[std::ffi::OsStr::new("--live"), saved.as_os_str()]).unwrap_or_else(|e| panic!("check_rerun.py --live: {e}\nactor log:\n{actor_log}"));
     assert!(said.contains("robots ['0'"), "{said}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Stops the `rerun --save` server the way a user would (Ctrl-C: it then closes its file),
+/// then SIGTERM, then SIGKILL, each only if the one before did not stop it within its time. A
+/// process started with SIGINT ignored (`cargo test` from a background subshell without job
+/// control) keeps running on SIGINT; the test then goes on after the SIGTERM, or fails saying
+/// so, instead of waiting forever.
+fn stop_server(server: &mut std::process::Child) {
+    let wait = |server: &mut std::process::Child, secs: u64| {
+        let until = Instant::now() + Duration::from_secs(secs);
+        while Instant::now() < until {
+            if let Ok(Some(_)) = server.try_wait() {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        false
+    };
+    for (signal, secs) in [("-INT", 10), ("-TERM", 10)] {
+        let _ = Command::new("kill").args([signal, &server.id().to_string()]).status();
+        if wait(server, secs) {
+            if signal != "-INT" {
+                eprintln!("the rerun server ignored SIGINT and stopped on SIGTERM: is SIGINT ignored where the tests run (a background shell without job control)?");
+            }
+            return;
+        }
+    }
+    let _ = server.kill();
+    let _ = server.wait();
+    panic!("the rerun server stopped neither on SIGINT nor on SIGTERM; killed");
 }
