@@ -55,12 +55,7 @@ impl Policy {
     pub fn load(&mut self, version: u64, bytes: &[u8]) -> Result<(), LoadError> {
         let current = self.actor.take().expect("actor present");
         let fallback = current.clone();
-        let loaded = if flat_weights::is_flat(bytes) {
-            flat_weights::load(current, bytes).map_err(|e| e.to_string())
-        } else {
-            current.load_bytes(bytes).map_err(|e| e.to_string())
-        };
-        match loaded {
+        match flat_weights::load_any(current, bytes) {
             Ok(a) => {
                 self.actor = Some(a);
                 self.version = version;
@@ -68,7 +63,7 @@ impl Policy {
             }
             Err(e) => {
                 self.actor = Some(fallback);
-                Err(LoadError { version, message: e })
+                Err(LoadError { version, message: e.to_string() })
             }
         }
     }

@@ -152,9 +152,7 @@ fn export_model(args: &cli::ExportArgs) -> Result<()> {
         (None, Some(dir)) => {
             let info = yana_shared::model_info::ModelInfo::load(&dir.join("model.toml")).with_context(|| format!("--model {}", dir.display()))?;
             let bytes = std::fs::read(dir.join("actor.bpk")).with_context(|| format!("--model {}: cannot read actor.bpk", dir.display()))?;
-            let actor = NetConfig { edge_embedder: info.edge_embedder }
-                .init_actor(&burn::tensor::Device::flex())
-                .load_bytes(&bytes)
+            let actor = yana_shared::flat_weights::load_any(NetConfig { edge_embedder: info.edge_embedder }.init_actor(&burn::tensor::Device::flex()), &bytes)
                 .map_err(|e| anyhow::anyhow!("--model {}: actor.bpk: {e}", dir.display()))?;
             let (cfg, from) = export::config_near(dir)?;
             (actor, info, cfg, format!("{} (limits from {from})", dir.display()))

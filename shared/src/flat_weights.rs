@@ -58,6 +58,25 @@ pub fn is_flat(bytes: &[u8]) -> bool {
     bytes.starts_with(MAGIC)
 }
 
+/// Why actor weights in either form could not be adopted.
+#[derive(Debug, thiserror::Error)]
+pub enum WeightsError {
+    /// Flat weights that do not fit the actor.
+    #[error(transparent)]
+    Flat(#[from] FlatWeightsError),
+    /// A burnpack record that does not load.
+    #[error(transparent)]
+    Record(#[from] burn::store::RecordError),
+}
+
+/// `actor` with its weights replaced by `bytes` in either form yana writes: flat weights
+/// (what the learner broadcasts and the evaluator keeps as each epoch's snapshot, so every
+/// `best/` chosen from snapshots) or a burnpack record ([`Actor::to_bytes`], what
+/// `export-model` and the checkpoints write).
+pub fn load_any(actor: Actor, bytes: &[u8]) -> Result<Actor, WeightsError> {
+    if is_flat(bytes) { Ok(load(actor, bytes)?) } else { Ok(actor.load_bytes(bytes)?) }
+}
+
 /// The layers of `actor` in the format's order.
 fn layers(actor: &Actor) -> Vec<&Linear> {
     actor.named_layers().into_iter().map(|(_, l)| l).collect()
@@ -173,6 +192,15 @@ mod tests {
             nan[HEADER..HEADER + 4].copy_from_slice(&f32::NAN.to_le_bytes());
             assert_eq!(load(net.init_actor(&dev), &nan).err(), Some(FlatWeightsError::NonFinite));
             assert_eq!(load(net.init_actor(&dev), &trained.to_bytes().expect("burnpack")).err(), Some(FlatWeightsError::NotFlat));
+            // `load_any` takes both forms, to the same actions, and refuses either form of the
+            // other variant and bytes that are neither.
+            let record = trained.to_bytes().expect("burnpack");
+            assert_eq!(out(&load_any(net.init_actor(&dev), &bytes).expect("flat")), out(&trained));
+            assert_eq!(out(&load_any(net.init_actor(&dev), &record).expect("burnpack")), out(&trained));
+            let other = || NetConfig { edge_embedder: !edge_embedder }.init_actor(&dev);
+            assert!(matches!(load_any(other(), &bytes), Err(WeightsError::Flat(FlatWeightsError::Variant { .. }))));
+            assert!(matches!(load_any(other(), &record), Err(WeightsError::Record(_))));
+            assert!(matches!(load_any(net.init_actor(&dev), b"neither form"), Err(WeightsError::Record(_))));
         }
     }
 }

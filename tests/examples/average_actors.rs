@@ -44,7 +44,7 @@ fn main() -> Result<()> {
     for d in dirs {
         let path = d.join("actor.bpk");
         let bytes = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
-        let actor = net.init_actor(&device).load_bytes(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let actor = yana_shared::flat_weights::load_any(net.init_actor(&device), &bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         let mut c = Collect(Vec::new());
         actor.visit(&mut c);
         sums = Some(match sums {

@@ -66,6 +66,39 @@ fn exported_safetensors_reproduce_yanas_actions_in_numpy() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `export-model --model DIR` takes a model directory in either form yana writes one: a run's
+/// `best/` (flat weights: it is chosen from the evaluator's snapshots, which hold what the
+/// learner broadcast) and an exported `actor.bpk` (a burnpack record). The ONNX of each gives
+/// the actor's own actions in onnxruntime.
+#[test]
+fn export_model_takes_a_best_dir_of_flat_weights_and_an_exported_record() {
+    let dir = temp_dir("export-cli");
+    let mut rng = Rng::new(29);
+    let actor = NetConfig { edge_embedder: true }.init_actor(&Device::flex());
+    let case_file = dir.join("cases.json");
+    std::fs::create_dir_all(&dir).expect("dir");
+    std::fs::write(&case_file, serde_json::to_vec(&cases(&actor, &mut rng)).expect("json")).expect("write");
+    let info = yana_shared::model_info::ModelInfo { edge_embedder: true, ..Default::default() };
+    for (form, bytes) in [("flat", yana_shared::flat_weights::encode_actor(&actor)), ("burnpack", actor.to_bytes().expect("record"))] {
+        let model = dir.join(form);
+        std::fs::create_dir_all(&model).expect("dir");
+        std::fs::write(model.join("actor.bpk"), bytes).expect("write");
+        info.save(&model.join("model.toml"), "test").expect("model.toml");
+        let out_dir = dir.join(format!("{form}-onnx"));
+        let out = Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+            .args(["export-model", "--format", "onnx", "--model"])
+            .arg(&model)
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .expect("launcher runs");
+        assert!(out.status.success(), "export-model of {form} weights: {}", String::from_utf8_lossy(&out.stderr));
+        let said = python("check_onnx.py", &[&out_dir.join("actor.onnx"), &case_file]).unwrap_or_else(|e| panic!("onnx of {form} weights: {e}"));
+        assert!(said.contains("300 observations"), "{said}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn run_policy_py_computes_the_features_yana_computes_on_recorded_observations() {
     use yana_actor::sim::Scene;
