@@ -19,12 +19,10 @@ use crate::validate;
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
 use yana_actor::evaluate::{EpisodeSet, EvalSummary};
-use yana_actor::sim::scene::RobotStats;
 use yana_shared::config::RunConfig;
 use yana_shared::csv_file::{self, CsvTable};
 use yana_shared::model::NetConfig;
 use yana_shared::model_info::ModelInfo;
-use yana_shared::rng::Rng;
 use yana_shared::run::{RunPaths, write_atomic};
 
 /// Arguments of `launcher select`.
@@ -150,54 +148,6 @@ fn nominate(rows: &[EvalRow], k: usize, has_snapshot: impl Fn(u32) -> bool) -> V
     rows
 }
 
-/// Resamples of the bootstrap.
-const BOOTSTRAP: usize = 2000;
-
-/// Per episode: robots, and goals minus collisions.
-fn tallies(episodes: &[Vec<RobotStats>]) -> Vec<(f64, f64)> {
-    episodes
-        .iter()
-        .map(|e| {
-            let s = EvalSummary::of_episodes([e.as_slice()]);
-            (s.robot_episodes as f64, s.goals as f64 - s.collisions as f64)
-        })
-        .collect()
-}
-
-/// Bootstrap standard errors over episodes (the same resamples for every candidate): of each
-/// candidate's score, and of `a`'s score minus `b`'s.
-fn bootstrap_se(tallies: &[Vec<(f64, f64)>], pair: Option<(usize, usize)>) -> (Vec<f64>, Option<f64>) {
-    let n = tallies.first().map_or(0, Vec::len);
-    if n == 0 {
-        return (vec![0.0; tallies.len()], pair.map(|_| 0.0));
-    }
-    let mut rng = Rng::new(0x5e1ec7);
-    let mut scores = vec![Vec::with_capacity(BOOTSTRAP); tallies.len()];
-    let mut diffs = Vec::with_capacity(BOOTSTRAP);
-    let mut picks = vec![0usize; n];
-    for _ in 0..BOOTSTRAP {
-        picks.iter_mut().for_each(|p| *p = rng.below(n));
-        let s: Vec<f64> = tallies
-            .iter()
-            .map(|t| {
-                let (robots, net) = picks.iter().fold((0.0, 0.0), |(r, g), &i| (r + t[i].0, g + t[i].1));
-                net / robots.max(1.0)
-            })
-            .collect();
-        if let Some((a, b)) = pair {
-            diffs.push(s[a] - s[b]);
-        }
-        for (acc, v) in scores.iter_mut().zip(s) {
-            acc.push(v);
-        }
-    }
-    let sd = |v: &[f64]| {
-        let m = v.iter().sum::<f64>() / v.len() as f64;
-        (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-    };
-    (scores.iter().map(|v| sd(v)).collect(), pair.map(|_| sd(&diffs)))
-}
-
 /// The choice for the run in `paths` with its configuration `cfg`, without writing anything;
 /// `None` if no evaluated epoch has a snapshot (a run from before snapshots were kept, or none
 /// closed yet).
@@ -231,8 +181,10 @@ pub fn choose(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
         .collect();
     let chosen = (0..scored.len()).max_by(|&a, &b| order(&scored[a], &scored[b])).expect("not empty");
     let runner_up = (0..scored.len()).filter(|&i| i != chosen).max_by(|&a, &b| order(&scored[a], &scored[b]));
-    let t: Vec<_> = runs.iter().map(|e| tallies(e)).collect();
-    let (se, lead_se) = bootstrap_se(&t, runner_up.map(|r| (chosen, r)));
+    let t: Vec<_> = runs.iter().map(|e| validate::tallies(e)).collect();
+    let pair: Vec<(usize, usize)> = runner_up.map(|r| (chosen, r)).into_iter().collect();
+    let (se, leads) = validate::bootstrap_se(&t, &pair);
+    let lead_se = leads.first().copied();
     for (s, e) in scored.iter_mut().zip(se) {
         s.score_se = e;
     }
@@ -321,19 +273,5 @@ mod tests {
         assert_eq!(epochs(nominate(&rows, 2, |e| e != 4)), [3, 2, 6], "an epoch without a snapshot is passed over");
         assert_eq!(epochs(nominate(&rows, 0, |_| true)), [6]);
         assert!(nominate(&rows, 3, |_| false).is_empty());
-    }
-
-    #[test]
-    fn the_bootstrap_measures_scores_and_paired_leads() {
-        // Candidate 0 wins the same 100 episodes as candidate 1 plus 10 more: a lead the
-        // paired bootstrap sees far more precisely than either score.
-        let a: Vec<(f64, f64)> = (0..100).map(|i| (2.0, if i % 2 == 0 || i < 10 { 2.0 } else { 0.0 })).collect();
-        let b: Vec<(f64, f64)> = (0..100).map(|i| (2.0, if i % 2 == 0 { 2.0 } else { 0.0 })).collect();
-        let (se, lead) = bootstrap_se(&[a, b], Some((0, 1)));
-        // A score of 0.55 and 0.50 from 100 episodes of 0 or 1: SE near sqrt(p(1-p)/100) = 0.05.
-        assert!((0.04..0.06).contains(&se[0]) && (0.04..0.06).contains(&se[1]), "{se:?}");
-        let lead = lead.expect("paired");
-        // The lead is 5 episodes of 100 that differ: SE near sqrt(0.05 * 0.95 / 100) = 0.022.
-        assert!((0.015..0.03).contains(&lead), "{lead}");
     }
 }

@@ -11,6 +11,7 @@ use yana_actor::sim::Scene;
 use yana_actor::sim::layout::LayoutError;
 use yana_actor::sim::scene::RobotStats;
 use yana_shared::config::RunConfig;
+use yana_shared::rng::Rng;
 
 /// Arguments of `launcher validate`.
 #[derive(Debug, clap::Args)]
@@ -44,15 +45,40 @@ pub struct Validation {
     pub name: String,
     /// What the episodes came to.
     pub summary: EvalSummary,
+    /// Standard error of the score (bootstrap over episodes).
+    pub score_se: f64,
+    /// How far the score is below the best model's, and the standard error of that gap,
+    /// paired over the same episodes (every model sees the same ones); `None` for the best
+    /// model itself.
+    pub below_best: Option<(f64, f64)>,
 }
 
 /// Runs `episodes` evaluation episodes of `cfg` (with `cfg.train.seed`) for each model, in
 /// parallel over episodes; the result does not depend on the thread count.
 pub fn validate(models: &[Model], cfg: &RunConfig, episodes: u32) -> Result<Vec<Validation>> {
     let mut out = Vec::with_capacity(models.len());
+    let mut t = Vec::with_capacity(models.len());
     for m in models {
         let runs = run_episodes(m, cfg, EpisodeSet::Evaluation, episodes).with_context(|| format!("--model {}", m.name))?;
-        out.push(Validation { name: m.name.clone(), summary: EvalSummary::of_episodes(runs.iter().map(Vec::as_slice)) });
+        let summary = EvalSummary::of_episodes(runs.iter().map(Vec::as_slice));
+        out.push(Validation { name: m.name.clone(), summary, score_se: 0.0, below_best: None });
+        t.push(tallies(&runs));
+    }
+    // The best: the highest score, on a tie fewer collisions, then the first named.
+    let Some(best) = (0..out.len()).rev().max_by(|&a, &b| {
+        let (a, b) = (&out[a].summary, &out[b].summary);
+        a.score().total_cmp(&b.score()).then(b.collisions.cmp(&a.collisions))
+    }) else {
+        return Ok(out);
+    };
+    let pairs: Vec<(usize, usize)> = (0..out.len()).filter(|&i| i != best).map(|i| (best, i)).collect();
+    let (se, gaps) = bootstrap_se(&t, &pairs);
+    for (v, e) in out.iter_mut().zip(se) {
+        v.score_se = e;
+    }
+    let best_score = out[best].summary.score() as f64;
+    for (&(_, i), g) in pairs.iter().zip(gaps) {
+        out[i].below_best = Some((best_score - out[i].summary.score() as f64, g));
     }
     Ok(out)
 }
@@ -73,15 +99,71 @@ pub fn run_episodes(model: &Model, cfg: &RunConfig, set: EpisodeSet, episodes: u
         .collect()
 }
 
+/// Resamples of the bootstrap.
+const BOOTSTRAP: usize = 2000;
+
+/// Per episode: robots, and goals minus collisions.
+pub(crate) fn tallies(episodes: &[Vec<RobotStats>]) -> Vec<(f64, f64)> {
+    episodes
+        .iter()
+        .map(|e| {
+            let s = EvalSummary::of_episodes([e.as_slice()]);
+            (s.robot_episodes as f64, s.goals as f64 - s.collisions as f64)
+        })
+        .collect()
+}
+
+/// Bootstrap standard errors over episodes (the same resamples for every model, so that
+/// differences are paired): of each model's score, and of `a`'s score minus `b`'s for each
+/// `(a, b)` of `pairs`.
+pub(crate) fn bootstrap_se(tallies: &[Vec<(f64, f64)>], pairs: &[(usize, usize)]) -> (Vec<f64>, Vec<f64>) {
+    let n = tallies.first().map_or(0, Vec::len);
+    if n == 0 {
+        return (vec![0.0; tallies.len()], vec![0.0; pairs.len()]);
+    }
+    let mut rng = Rng::new(0x5e1ec7);
+    let mut scores = vec![Vec::with_capacity(BOOTSTRAP); tallies.len()];
+    let mut diffs = vec![Vec::with_capacity(BOOTSTRAP); pairs.len()];
+    let mut picks = vec![0usize; n];
+    for _ in 0..BOOTSTRAP {
+        picks.iter_mut().for_each(|p| *p = rng.below(n));
+        let s: Vec<f64> = tallies
+            .iter()
+            .map(|t| {
+                let (robots, net) = picks.iter().fold((0.0, 0.0), |(r, g), &i| (r + t[i].0, g + t[i].1));
+                net / robots.max(1.0)
+            })
+            .collect();
+        for (d, &(a, b)) in diffs.iter_mut().zip(pairs) {
+            d.push(s[a] - s[b]);
+        }
+        for (acc, v) in scores.iter_mut().zip(s) {
+            acc.push(v);
+        }
+    }
+    let sd = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    };
+    (scores.iter().map(|v| sd(v)).collect(), diffs.iter().map(|d| sd(d)).collect())
+}
+
 /// The table `launcher validate` prints, as markdown.
 pub fn to_markdown(rows: &[Validation]) -> String {
-    let mut s = String::from("| model | episodes | robot-episodes | success | collisions | timeouts | score |\n|---|---|---|---|---|---|---|\n");
+    let mut s = String::from(
+        "| model | episodes | robot-episodes | success | collisions | timeouts | score ± SE | below the best ± SE (paired) |\n|---|---|---|---|---|---|---|---|\n",
+    );
     for r in rows {
         let v = &r.summary;
+        let gap = match r.below_best {
+            Some((gap, se)) => format!("{gap:.4} ± {se:.4}"),
+            None if rows.len() > 1 => "best".into(),
+            None => "-".into(),
+        };
         s += &format!(
-            "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} |\n",
+            "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} ± {:.4} | {gap} |\n",
             r.name, v.episodes, v.robot_episodes, v.success_rate(), v.collision_rate(),
-            v.timeout_rate(), v.score()
+            v.timeout_rate(), v.score(), r.score_se
         );
     }
     s
@@ -104,10 +186,14 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     );
     if let Some(path) = &args.out {
         let csv = yana_shared::csv_file::to_string(
-            &["model", "episodes", "robot_episodes", "success_rate", "collision_rate", "timeout_rate", "score"],
+            &["model", "episodes", "robot_episodes", "success_rate", "collision_rate", "timeout_rate", "score", "score_se", "below_best", "below_best_se"],
             rows.iter().map(|r| {
                 let v = &r.summary;
-                vec![r.name.clone(), v.episodes.to_string(), v.robot_episodes.to_string(), v.success_rate().to_string(), v.collision_rate().to_string(), v.timeout_rate().to_string(), v.score().to_string()]
+                let (gap, gap_se) = r.below_best.map_or((String::new(), String::new()), |(g, e)| (format!("{g:.4}"), format!("{e:.4}")));
+                vec![
+                    r.name.clone(), v.episodes.to_string(), v.robot_episodes.to_string(), v.success_rate().to_string(),
+                    v.collision_rate().to_string(), v.timeout_rate().to_string(), v.score().to_string(), format!("{:.4}", r.score_se), gap, gap_se,
+                ]
             }),
         );
         yana_shared::run::write_atomic(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
@@ -137,6 +223,39 @@ mod tests {
         assert_eq!(v[0].summary, evaluate(&mut p, &cfg, 12).expect("evaluates"));
         assert_eq!(v[0].summary.robot_episodes, 36);
         assert!(to_markdown(&v).contains("| m | 12 | 36 |"));
+    }
+
+    #[test]
+    fn the_bootstrap_measures_scores_and_paired_leads() {
+        // Candidate 0 wins the same 100 episodes as candidate 1 plus 10 more: a lead the
+        // paired bootstrap sees far more precisely than either score.
+        let a: Vec<(f64, f64)> = (0..100).map(|i| (2.0, if i % 2 == 0 || i < 10 { 2.0 } else { 0.0 })).collect();
+        let b: Vec<(f64, f64)> = (0..100).map(|i| (2.0, if i % 2 == 0 { 2.0 } else { 0.0 })).collect();
+        let (se, leads) = bootstrap_se(&[a, b], &[(0, 1)]);
+        // A score of 0.55 and 0.50 from 100 episodes of 0 or 1: SE near sqrt(p(1-p)/100) = 0.05.
+        assert!((0.04..0.06).contains(&se[0]) && (0.04..0.06).contains(&se[1]), "{se:?}");
+        let lead = leads[0];
+        // The lead is 5 episodes of 100 that differ: SE near sqrt(0.05 * 0.95 / 100) = 0.022.
+        assert!((0.015..0.03).contains(&lead), "{lead}");
+    }
+
+    #[test]
+    fn every_model_is_measured_against_the_best_on_the_same_episodes() {
+        let mut cfg = RunConfig::default();
+        cfg.sim.max_episode_steps = 300;
+        let net = NetConfig { edge_embedder: true };
+        let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
+        let untrained = |name: &str| Model { name: name.into(), method: crate::eval::Method::Network { weights: weights.clone(), net }, curve: None, group: None };
+        let models = [untrained("a"), Model::load("ORCA").expect("built in"), untrained("b")];
+        let v = validate(&models, &cfg, 8).expect("validates");
+        assert!(v[1].below_best.is_none(), "ORCA, which reaches goals, is the best: {v:?}");
+        let (gap, se) = v[0].below_best.expect("below the best");
+        assert!((gap - (v[1].summary.score() - v[0].summary.score()) as f64).abs() < 1e-6 && gap > 0.0, "{v:?}");
+        assert!(se > 0.0 && v[1].score_se > 0.0, "{v:?}");
+        // The same weights on the same episodes: the same score, gap and errors.
+        assert_eq!((v[2].summary.clone(), v[2].score_se, v[2].below_best), (v[0].summary.clone(), v[0].score_se, v[0].below_best));
+        let md = to_markdown(&v);
+        assert!(md.contains("| best |") && md.contains(&format!("{gap:.4} ± {se:.4}")), "{md}");
     }
 
     #[test]
