@@ -478,10 +478,11 @@ pub fn collision_sums(rows: &[&Summary]) -> Vec<String> {
         .map(|m| {
             let of: Vec<&&Summary> = rows.iter().filter(|r| r.method == m).collect();
             let sum: f64 = of.iter().map(|r| r.collisions.0).sum();
-            let per_seed: Option<Vec<f64>> = of.iter().try_fold(Vec::new(), |acc: Vec<f64>, r| {
-                let sp = r.seeds.as_ref()?;
-                Some(if acc.is_empty() { sp.seed_collisions.clone() } else if acc.len() == sp.seed_collisions.len() { acc.iter().zip(&sp.seed_collisions).map(|(a, b)| a + b).collect() } else { return None })
-            });
+            // Each seed's own sum, where every row has the same seeds.
+            let seeds: Option<Vec<&[f64]>> = of.iter().map(|r| r.seeds.as_ref().map(|sp| sp.seed_collisions.as_slice())).collect();
+            let per_seed = seeds
+                .filter(|v| v.iter().all(|c| c.len() == v[0].len()))
+                .map(|v| (0..v[0].len()).map(|k| v.iter().map(|c| c[k]).sum::<f64>()).collect::<Vec<f64>>());
             match per_seed {
                 Some(v) if v.len() > 1 => {
                     let (lo, hi) = bootstrap_ci(&v);

@@ -98,7 +98,7 @@ impl Selection {
 
 /// Higher validation score first; on a tie fewer collisions, then the later epoch.
 fn order(a: &Scored, b: &Scored) -> std::cmp::Ordering {
-    a.summary.score().total_cmp(&b.summary.score()).then(b.summary.collisions.cmp(&a.summary.collisions)).then(a.epoch.cmp(&b.epoch))
+    validate::better(&a.summary, &b.summary).then(a.epoch.cmp(&b.epoch))
 }
 
 /// A row of `eval.csv` that was evaluated.

@@ -64,11 +64,8 @@ pub fn validate(models: &[Model], cfg: &RunConfig, episodes: u32) -> Result<Vec<
         out.push(Validation { name: m.name.clone(), summary, score_se: 0.0, below_best: None });
         t.push(tallies(&runs));
     }
-    // The best: the highest score, on a tie fewer collisions, then the first named.
-    let Some(best) = (0..out.len()).rev().max_by(|&a, &b| {
-        let (a, b) = (&out[a].summary, &out[b].summary);
-        a.score().total_cmp(&b.score()).then(b.collisions.cmp(&a.collisions))
-    }) else {
+    // The best; on a full tie the first named.
+    let Some(best) = (0..out.len()).rev().max_by(|&a, &b| better(&out[a].summary, &out[b].summary)) else {
         return Ok(out);
     };
     let pairs: Vec<(usize, usize)> = (0..out.len()).filter(|&i| i != best).map(|i| (best, i)).collect();
@@ -81,6 +78,12 @@ pub fn validate(models: &[Model], cfg: &RunConfig, episodes: u32) -> Result<Vec<
         out[i].below_best = Some((best_score - out[i].summary.score() as f64, g));
     }
     Ok(out)
+}
+
+/// How `a` compares with `b` on validation: the higher score is better, on a tie the one with
+/// fewer collisions.
+pub(crate) fn better(a: &EvalSummary, b: &EvalSummary) -> std::cmp::Ordering {
+    a.score().total_cmp(&b.score()).then(b.collisions.cmp(&a.collisions))
 }
 
 /// Episodes `0..episodes` of `set` of `cfg` (with `cfg.train.seed`), every robot driven by

@@ -37,16 +37,27 @@ fn thread_cpu_s() -> Result<f64> {
     Ok(ns / 1e9)
 }
 
-/// One timed actor run: (robot-steps a second, the actor thread's CPU seconds, the CPU seconds
-/// of the process's other threads), `finish` (closing the viewer) inside the measurement.
-fn measured(run: impl FnOnce() -> f64, finish: impl FnOnce()) -> Result<(f64, f64, f64)> {
-    let (p0, t0) = (process_cpu_s()?, thread_cpu_s()?);
-    let speed = run();
-    let t1 = thread_cpu_s()?;
-    finish();
-    let p1 = process_cpu_s()?;
-    let actor = t1 - t0;
-    Ok((speed, actor, (p1 - p0 - actor).max(0.0)))
+/// The process's and the calling thread's CPU clocks at a moment, to measure a stretch by.
+struct CpuMark {
+    process: f64,
+    thread: f64,
+}
+
+impl CpuMark {
+    fn now() -> Result<Self> {
+        Ok(Self { process: process_cpu_s()?, thread: thread_cpu_s()? })
+    }
+
+    /// The calling thread's CPU seconds since the mark.
+    fn thread_s(&self) -> Result<f64> {
+        Ok(thread_cpu_s()? - self.thread)
+    }
+
+    /// The CPU seconds of the process's other threads since the mark, given the calling
+    /// thread's own, `thread_s`.
+    fn others_s(&self, thread_s: f64) -> Result<f64> {
+        Ok((process_cpu_s()? - self.process - thread_s).max(0.0))
+    }
 }
 
 /// Rows `actor_robot_steps_per_s_3robots_plain`, `..._viewer`, `viewer_speed_ratio` and
@@ -59,17 +70,18 @@ pub(super) fn rows(t: &mut Table, quick: bool, runs: usize, addr: &str) -> Resul
     let (mut sent, mut dropped, mut skipped) = (0, 0, 0);
     for r in 0..runs.max(3) {
         let seed = 42 + r as u64;
-        let (p, _, p_other) = measured(|| robot_steps_per_second_observed(3, 0, 0, steps, seed, true, None), || {})?;
-        let viewer = LiveViewer::connect(addr, &format!("bench-viewer-{r}"), style)?;
+        let mark = CpuMark::now()?;
+        let p = robot_steps_per_second_observed(3, 0, 0, steps, seed, true, None);
+        let p_other = mark.others_s(mark.thread_s()?)?;
+        let mut viewer = LiveViewer::connect(addr, &format!("bench-viewer-{r}"), style)?;
         // Connected (threads started, gRPC handshake done) before the clock starts.
         std::thread::sleep(std::time::Duration::from_millis(500));
-        let viewer = std::cell::RefCell::new(Some(viewer));
-        let mut counts = crate::record::live::LiveCounts::default();
-        let (v, actor, v_other) = measured(
-            || robot_steps_per_second_observed(3, 0, 0, steps, seed, true, viewer.borrow_mut().as_mut().map(|v| v as &mut dyn yana_actor::observer::SceneObserver)),
-            || counts = viewer.borrow_mut().take().map(LiveViewer::close).unwrap_or_default(),
-        )?;
-        let c = counts;
+        let mark = CpuMark::now()?;
+        let v = robot_steps_per_second_observed(3, 0, 0, steps, seed, true, Some(&mut viewer));
+        let actor = mark.thread_s()?;
+        // Closing (the last frames' encoding and send) inside the measurement.
+        let c = viewer.close();
+        let v_other = mark.others_s(actor)?;
         (sent, dropped, skipped) = (sent + c.sent, dropped + c.dropped, skipped + c.skipped);
         eprintln!("  round {r}: {p:.0} / {v:.0} robot-steps/s plain / viewed; other threads {p_other:.3} / {v_other:.3} s CPU beside the actor's {actor:.3} s");
         plain.push(p);
