@@ -28,6 +28,8 @@ pub(crate) enum Swatch {
     Triangle(Rgb),
     /// A cross (a collision).
     Cross(Rgb),
+    /// A hollow square (where a robot that timed out was at the step limit).
+    Stop(Rgb),
     /// A filled square with an outline (an obstacle).
     Square {
         /// Fill.
@@ -100,6 +102,7 @@ fn swatch(area: &Area, s: Swatch, x: i32, y: i32) -> Result<(), DrawError> {
         Swatch::Ring(colour) => area.draw(&Circle::new((mid, y), 7, rgb(colour).stroke_width(2))),
         Swatch::Triangle(colour) => area.draw(&TriangleMarker::new((mid, y), 7, rgb(colour).filled())),
         Swatch::Cross(colour) => area.draw(&Cross::new((mid, y), 6, rgb(colour).stroke_width(3))),
+        Swatch::Stop(colour) => stop_marker(area, (mid, y), colour),
         Swatch::Square { fill, edge } => {
             area.draw(&Rectangle::new([(mid - 8, y - 8), (mid + 8, y + 8)], rgb(fill).filled()))?;
             area.draw(&Rectangle::new([(mid - 8, y - 8), (mid + 8, y + 8)], rgb(edge).stroke_width(1)))
@@ -113,6 +116,21 @@ fn swatch(area: &Area, s: Swatch, x: i32, y: i32) -> Result<(), DrawError> {
             }
         }
     }
+}
+
+/// Half the side of a [`Swatch::Stop`] square, pixels.
+const STOP_HALF: i32 = 5;
+
+/// A [`Swatch::Stop`] square centred on `at` (a pixel of a legend, a point of a chart): white
+/// inside, so that the line it ends does not run through it.
+pub(crate) fn stop_marker<'a, CT>(area: &DrawingArea<BitMapBackend<'a>, CT>, at: CT::From, colour: Rgb) -> Result<(), DrawError>
+where
+    CT: CoordTranslate,
+    CT::From: Clone,
+{
+    let corners = [(-STOP_HALF, -STOP_HALF), (STOP_HALF, STOP_HALF)];
+    area.draw(&(EmptyElement::at(at.clone()) + Rectangle::new(corners, WHITE.filled())))?;
+    area.draw(&(EmptyElement::at(at) + Rectangle::new(corners, rgb(colour).stroke_width(2))))
 }
 
 /// A line between two pixels, dashed (6 on, 4 off) or solid.

@@ -4,7 +4,8 @@
 //! In each panel: static obstacles filled; machinery as a dark grey dashed track with its
 //! footprint where it ended, walkers as a light grey dashed track with their disc where they
 //! ended; each robot's path in its colour ([`colour`]), its start a ring of the robot's
-//! size, its goal a filled triangle, and a black cross where it stopped if it collided.
+//! size, its goal a filled triangle, a black cross where it stopped if it collided, and a
+//! hollow black square where it was at the step limit if it timed out.
 
 use plotters::prelude::*;
 use std::path::Path;
@@ -72,6 +73,9 @@ fn legend_entries(panels: &[(&Scenario, &Trial)]) -> Vec<Entry> {
     entries.push(Entry { label: "start".into(), swatch: Swatch::Ring(MARK) });
     entries.push(Entry { label: "goal".into(), swatch: Swatch::Triangle(MARK) });
     entries.push(Entry { label: "collision (where it stopped)".into(), swatch: Swatch::Cross(MARK) });
+    if panels.iter().any(|(_, t)| t.endings.contains(&Ending::Timeout)) {
+        entries.push(Entry { label: "timed out (where it was at the step limit)".into(), swatch: Swatch::Stop(MARK) });
+    }
     if panels.iter().any(|(s, _)| !s.obstacles.is_empty()) {
         entries.push(Entry { label: "obstacle".into(), swatch: Swatch::Square { fill: OBSTACLE, edge: OBSTACLE } });
     }
@@ -181,9 +185,13 @@ fn panel(cell: &Area, sc: &Scenario, trial: &Trial, robot_radius: f32) -> Result
         }
     }
     for (i, path) in trial.paths.iter().enumerate() {
-        if let (Some(Ending::Collision), Some(&end)) = (trial.endings.get(i), path.last()) {
-            c.draw_series(std::iter::once(Cross::new(xy(end), 6, WHITE.stroke_width(5))))?;
-            c.draw_series(std::iter::once(Cross::new(xy(end), 6, rgb(MARK).stroke_width(3))))?;
+        match (trial.endings.get(i), path.last()) {
+            (Some(Ending::Collision), Some(&end)) => {
+                c.draw_series(std::iter::once(Cross::new(xy(end), 6, WHITE.stroke_width(5))))?;
+                c.draw_series(std::iter::once(Cross::new(xy(end), 6, rgb(MARK).stroke_width(3))))?;
+            }
+            (Some(Ending::Timeout), Some(&end)) => legend::stop_marker(c.plotting_area(), xy(end), MARK)?,
+            _ => {}
         }
     }
     Ok(())
@@ -254,6 +262,20 @@ goal = [-4.0, 1.5]
         assert!(png.count(|p| p == colour(0)) > 4 * 300 && png.count(|p| p == colour(1)) > 4 * 150, "each robot in its colour");
         assert!(png.count(|p| p == MACHINERY) > 4 * 100 && png.count(|p| p == WALKER) > 4 * 100, "machinery and walkers drawn");
         assert!(png.count(|p| p == MARK) > 4 * 40 + 1_000, "collision crosses (and text) in black");
+        let labels = |panels: &[(&Scenario, &Trial)]| legend_entries(panels).into_iter().map(|e| e.label).collect::<Vec<_>>();
+        assert!(!labels(&panels).iter().any(|l| l.starts_with("timed out")), "no timeout, no timeout entry");
+        // The robot that collided timed out instead: its entry in the legend, and a square
+        // where it was: a figure of two such panels has one square outline (about 80 pixels)
+        // more in black than one whose second panel has no timeout, with the same legend.
+        let timed_out = Trial { endings: vec![Ending::Goal, Ending::Timeout], ..trial() };
+        let arrived = Trial { endings: vec![Ending::Goal, Ending::Goal], ..trial() };
+        assert!(labels(&[(&sc, &timed_out)]).iter().any(|l| l == "timed out (where it was at the step limit)"));
+        let black = |panels: &[(&Scenario, &Trial)]| {
+            trajectory_figure(&path, "YANA: 2 robots", 0.2, panels).expect("drawn");
+            Png::read(&path).count(|p| p == MARK)
+        };
+        let extra = black(&[(&sc, &timed_out), (&sc, &timed_out)]) - black(&[(&sc, &timed_out), (&sc, &arrived)]);
+        assert!((40..200).contains(&extra), "one timeout square: {extra} black pixels");
         let _ = std::fs::remove_file(&path);
     }
 
