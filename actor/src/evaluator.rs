@@ -48,9 +48,11 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
         // best score of minus infinity that the next evaluation would silently replace.
         best = ModelInfo::load(&paths.best_info())?.score.unwrap_or(best);
     }
+    // Once told to stop, it stays stopping: it evaluates the closing weights it already has
+    // (a run's last, partial epoch is published just before the stop), then exits.
+    let mut stop = false;
     loop {
         beat();
-        let mut stop = false;
         while let Some(c) = control.receive().map_err(|e| anyhow!("{e:?}"))? {
             stop |= c.stop != 0;
         }

@@ -10,7 +10,7 @@ use crate::observer::SceneObserver;
 use crate::orca::Controller;
 use crate::sim::{CollisionKind, Ending, Layout, Scene};
 use yana_shared::config::RunConfig;
-use yana_shared::rng::Rng;
+use yana_shared::rng::{Rng, Stream};
 
 /// The seeded perturbation that makes repeats of a scenario differ.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -90,9 +90,11 @@ pub fn run_trial_observed(
         s.start.y += p.start_std_m * rng.normal();
         s.start.heading = crate::sim::robot::wrap_angle(s.start.heading + p.heading_std_deg.to_radians() * rng.normal());
     }
-    let mut scene = Scene::new(cfg, seed).expect("the default layout of a valid config");
+    // The scene's own generator (the lidar noise) is seeded apart from the start jitter
+    // above, and draws nothing before the trial: a trial depends on the layout, the seed and
+    // the world's physics, never on the training episodes `cfg` describes.
+    let mut scene = Scene::with_layout(cfg, layout, Rng::of(seed, Stream::TrialScene).next_u64());
     scene.set_lidar_noise(p.lidar_std_m);
-    scene.reset_to(layout);
     let mut paths: Vec<Vec<[f32; 2]>> = scene.robots().iter().map(|r| vec![[r.pose.x, r.pose.y]]).collect();
     let mut stranger_paths: Vec<StrangerPath> = scene
         .machines()

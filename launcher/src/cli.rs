@@ -233,14 +233,15 @@ pub struct EvalArgs {
     pub robots: Vec<usize>,
     /// A suite of experiments instead of `--scenarios`/`--robots`: `standard` is the paper's
     /// six scenarios (2, 3, 4 robots), circle and square crossing (4, 8 robots) and 500 seeded
-    /// random test episodes drawn like the `--config`'s training episodes (2, 3, 4 robots),
-    /// without and with machinery and walkers (`launcher/src/suite.rs`).
+    /// random test episodes of the suite's own fixed distribution (2, 3, 4 robots), without
+    /// and with machinery and walkers (`launcher/src/suite.rs`); none of it moves with a
+    /// training field of `--config`.
     #[arg(long, value_enum)]
     pub suite: Option<Suite>,
     /// Repeats of each experiment.
     #[arg(long, default_value_t = 20)]
     pub repeats: usize,
-    /// Seed of the perturbations.
+    /// Seed of the perturbations and of the random test episodes.
     #[arg(long, default_value_t = 42)]
     pub seed: u64,
     /// Simulator configuration (step limit, radii, thresholds); defaults if absent.

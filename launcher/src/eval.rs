@@ -505,8 +505,8 @@ pub struct EvalPlan<'a> {
     pub repeats: usize,
     /// Seed of the perturbations and of the random test episodes.
     pub seed: u64,
-    /// Simulator settings (step limit, robot radius, thresholds; the random test episodes
-    /// are drawn like its training episodes).
+    /// The world the trials run in (`[sim]`'s physics and step limit, `[reward]`'s
+    /// thresholds); its training fields change nothing here.
     pub cfg: &'a RunConfig,
     /// Output directory.
     pub out: &'a Path,
@@ -579,7 +579,7 @@ fn evaluate_part(plan: &EvalPlan, part: &Part, first: usize, model: &Model, k: u
             || model.controller(plan.cfg),
             |controller, &(e, r)| -> Result<(usize, Trial)> {
                 let x = &part.experiments[e];
-                let sc = x.scene(k, r, plan.cfg, plan.seed).with_context(|| format!("{}: episode {r} with {k} robots", x.name()))?;
+                let sc = x.scene(k, r, plan.seed).with_context(|| format!("{}: episode {r} with {k} robots", x.name()))?;
                 let seed = Rng::of(plan.seed, Stream::Trial { scenario: (first + e) as u32, robots: k as u32, repeat: r as u32 }).next_u64();
                 let mut recorder = match (&record_dir, plan.record) {
                     (Some(d), Some((_, style))) => Some(crate::record::RrdRecorder::one(d.join(format!("{}_{k}robots_r{r:02}.rrd", file_safe(x.name()))), style)?),
@@ -599,7 +599,7 @@ fn evaluate_part(plan: &EvalPlan, part: &Part, first: usize, model: &Model, k: u
     for (e, x) in part.experiments.iter().enumerate() {
         let of: Vec<Trial> = trials.iter().filter(|(i, _)| *i == e).map(|(_, t)| t.clone()).collect();
         rows.push(summarise(&model.name, x.robots(k), x.name(), &of, &plan.cfg.sim));
-        panels.push((x.scene(k, 0, plan.cfg, plan.seed)?.into_owned(), of[0].clone()));
+        panels.push((x.scene(k, 0, plan.seed)?.into_owned(), of[0].clone()));
     }
     let tag = part.name.as_ref().map(|n| format!("{n}_")).unwrap_or_default();
     let fig = plan.out.join(format!("trajectories_{}_{tag}{k}robots.png", file_safe(&model.name)));

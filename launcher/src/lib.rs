@@ -22,6 +22,7 @@ pub mod watchdog;
 
 use anyhow::Result;
 use cli::{Cli, Command};
+use yana_shared::exit::Exit;
 
 /// The whole binary: parses the command line, runs it, prints an error with its causes and
 /// exits non-zero on failure. Shared by `launcher` and the test harness's copy of it.
@@ -42,28 +43,49 @@ pub fn main_entry() {
     };
     yana_shared::log::init(&role, run_id.as_deref(), cli.verbosity());
     if let Err(e) = run(cli) {
-        // An interrupted or diverged run says so by its exit status (documented in README).
+        // An interrupted or diverged run says so by its exit status (the table in README).
         if let Some(stopped) = e.downcast_ref::<supervise::RunStopped>() {
             tracing::info!("{stopped}");
-            std::process::exit(stopped.exit_code());
+            std::process::exit(stopped.exit().code());
         }
-        eprintln!("error: {e:#}");
-        // A diverged learner says so, so that the launcher does not restart it.
-        let diverged = e.downcast_ref::<yana_learner::worker::Diverged>().is_some();
-        // A gateway refused by the learner host says so, so that its host stops.
-        let refused = matches!(e.downcast_ref::<gateway::JoinError>(), Some(gateway::JoinError::Refused(_)));
-        // No space, a read-only file system, a permission: a restart would fail the same way.
-        let recurring = child && e.chain().filter_map(|c| c.downcast_ref::<std::io::Error>()).any(yana_shared::run::is_recurring);
-        std::process::exit(if diverged {
-            yana_learner::worker::EXIT_DIVERGED
-        } else if refused {
-            gateway::EXIT_REFUSED
-        } else if recurring {
-            yana_shared::run::EXIT_RECURRING
-        } else {
-            1
-        });
+        eprintln!("error: {}", error_report(&e));
+        std::process::exit(exit_status(&e, child).code());
     }
+}
+
+/// The exit status of a failed command ([`Exit`]): a child process says what kind of failure
+/// stopped it, so that its launcher restarts it or not; the launcher itself exits 1.
+fn exit_status(e: &anyhow::Error, child: bool) -> Exit {
+    if e.downcast_ref::<yana_learner::worker::Diverged>().is_some() {
+        // A diverged learner says so, so that the launcher does not restart it.
+        Exit::Diverged
+    } else if matches!(e.downcast_ref::<gateway::JoinError>(), Some(gateway::JoinError::Refused(_))) {
+        // A gateway refused by the learner host says so, so that its host stops.
+        Exit::Refused
+    } else if child && e.chain().filter_map(|c| c.downcast_ref::<std::io::Error>()).any(yana_shared::run::is_recurring) {
+        // No space, a read-only file system, a permission: a restart would fail the same way.
+        Exit::Recurring
+    } else {
+        Exit::Failure
+    }
+}
+
+/// An error and its causes on one line, `outer: cause: root`, each cause once: a cause whose
+/// text the line already holds (an error type that prints its source in its own message, as
+/// `{path}: {source}` does) is not repeated.
+pub fn error_report(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
 }
 
 /// Runs a parsed command line.
@@ -174,4 +196,18 @@ fn export_model(args: &cli::ExportArgs) -> Result<()> {
     }
     tracing::info!("the actor of {source} in {} ({:?})", args.out.display(), args.format);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn an_error_report_names_each_cause_once() {
+        let io = || std::io::Error::new(std::io::ErrorKind::NotFound, "No such file or directory (os error 2)");
+        // A library error that prints its source in its own message, under a context.
+        let e = anyhow::Error::new(yana_shared::csv_file::CsvError::Io { path: "runs/x/eval.csv".into(), source: io() }).context("choosing best/");
+        assert_eq!(super::error_report(&e), "choosing best/: runs/x/eval.csv: No such file or directory (os error 2)");
+        // A context over a bare cause keeps both.
+        let e = anyhow::Error::new(io()).context("cannot read runs/x/config.toml");
+        assert_eq!(super::error_report(&e), "cannot read runs/x/config.toml: No such file or directory (os error 2)");
+    }
 }

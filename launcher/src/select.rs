@@ -111,8 +111,11 @@ struct EvalRow {
 }
 
 /// The evaluated rows of a run's `eval.csv` (columns found by name, so files with and
-/// without the `status` column read alike).
+/// without the `status` column read alike); none if the evaluator never wrote the file.
 fn eval_rows(paths: &RunPaths) -> Result<Vec<EvalRow>> {
+    if !paths.eval().exists() {
+        return Ok(Vec::new());
+    }
     let t = csv_file::read(&paths.eval())?;
     let (e, v, u, s, c) = (t.column("epoch")?, t.column("version")?, t.column("updates")?, t.column("success_rate")?, t.column("collision_rate")?);
     let status = t.column("status").ok();

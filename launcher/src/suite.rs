@@ -2,7 +2,7 @@
 //!
 //! An experiment is either a scenario file (its first k robots, every repeat the same scene
 //! with a small seeded perturbation) or a set of seeded random test episodes, every repeat a
-//! new scene drawn like a training episode. `--suite standard` is the field's usual test
+//! new scene drawn from the suite's own distribution. `--suite standard` is the field's usual test
 //! beside the paper's:
 //!
 //! | part | experiments | robots | repeats |
@@ -12,18 +12,26 @@
 //! | `random` | [`TEST_EPISODES`] random test episodes, without and with machinery and walkers | 2, 3, 4 | [`TEST_EPISODES`] |
 //!
 //! The random test episodes are CrowdNav's test phase in yana's rooms: a fixed, seeded list
-//! of episodes (`Stream::Test`, a random domain of its own under `--seed`), drawn like the
-//! training episodes of the eval's `--config` (its obstacles, goal distance at the end of the
-//! curriculum, its `sim.encounter_rate`) with the robot count fixed per row, so that no
-//! training, in-training evaluation or validation episode is among them. The set with
-//! strangers has [`TEST_MACHINERY`] machines and [`TEST_WALKERS`] walkers in every episode,
-//! the config's `[strangers]` for the rest (speeds, sizes, `walkers_see_robots`).
+//! of episodes (`Stream::Test`, a random domain of its own under `--seed`), so that no
+//! training, in-training evaluation or validation episode is among them. Their distribution
+//! is the suite's own, fixed here whatever `--config` says (a test must not move with a
+//! training setting): the default room and obstacles ([`SimConfig::default`]), goals up to
+//! [`TEST_MAX_GOAL_DISTANCE`] from their starts, [`TEST_ENCOUNTER_RATE`] of the episodes
+//! encounters, the robot count fixed per row. The set with strangers has [`TEST_MACHINERY`]
+//! machines and [`TEST_WALKERS`] walkers in every episode, with the default `[strangers]`
+//! speeds and sizes, half of the walkers seeing the robots. These are the episodes the seeds
+//! study drew through its config (`deploy/configs/study/*.toml`); before issue #28 they
+//! followed `--config`'s training episodes, so that without a config they had no encounters.
+//!
+//! `--config` still sets the world the trials run in: the robots' limits and size, the time
+//! step, the step limit, the thresholds (`[sim]`'s physics, `[reward]`'s η_c); and a trial's
+//! perturbation depends only on the experiment, the robot count, the repeat and `--seed`.
 
 use anyhow::{Context, Result};
 use std::borrow::Cow;
 use yana_actor::sim::layout::{Layout, LayoutError, random_layout, random_strangers};
 use yana_actor::sim::scenario::Scenario;
-use yana_shared::config::{RunConfig, StrangersConfig};
+use yana_shared::config::{RunConfig, SimConfig, StrangersConfig};
 use yana_shared::rng::{Rng, Stream};
 
 /// Random test episodes per robot count and set (CrowdNav's test phase has 500).
@@ -32,6 +40,11 @@ pub const TEST_EPISODES: usize = 500;
 pub const TEST_MACHINERY: [usize; 2] = [1, 1];
 /// Walkers in every episode of the random set with strangers, `[lo, hi]`.
 pub const TEST_WALKERS: [usize; 2] = [2, 4];
+/// The share of random test episodes that are encounters (`sim.encounter_rate`).
+pub const TEST_ENCOUNTER_RATE: f32 = 0.5;
+/// The farthest a random test episode's goal is from its start, metres (the end of the
+/// default curriculum).
+pub const TEST_MAX_GOAL_DISTANCE: f32 = 4.5;
 
 /// Where an experiment's scenes come from.
 #[derive(Clone, Debug)]
@@ -81,23 +94,22 @@ impl Experiment {
     }
 
     /// The scene of repeat `repeat` with `k` robots, as a scenario (a random set's episode is
-    /// drawn from `seed`, with the episodes of `cfg`).
-    pub fn scene(&self, k: usize, repeat: usize, cfg: &RunConfig, seed: u64) -> Result<Cow<'_, Scenario>, LayoutError> {
+    /// drawn from `seed`).
+    pub fn scene(&self, k: usize, repeat: usize, seed: u64) -> Result<Cow<'_, Scenario>, LayoutError> {
         match self {
             Experiment::Scenario(s) => Ok(Cow::Borrowed(s)),
-            Experiment::Random(r) => Ok(Cow::Owned(Scenario::of_layout(&r.name, &r.layout(k, repeat, cfg, seed)?))),
+            Experiment::Random(r) => Ok(Cow::Owned(Scenario::of_layout(&r.name, &r.layout(k, repeat, seed)?))),
         }
     }
 }
 
 impl RandomTests {
-    /// Episode `episode` with `k` robots, drawn from `seed` like a training episode of `cfg`
-    /// (goal distance at the end of its curriculum), with this set's strangers.
-    pub fn layout(&self, k: usize, episode: usize, cfg: &RunConfig, seed: u64) -> Result<Layout, LayoutError> {
-        let mut sim = cfg.sim.clone();
-        (sim.robots, sim.robots_min) = (k, Some(k));
+    /// Episode `episode` with `k` robots, drawn from `seed` from the suite's own distribution
+    /// (the module docs), with this set's strangers.
+    pub fn layout(&self, k: usize, episode: usize, seed: u64) -> Result<Layout, LayoutError> {
+        let sim = SimConfig { robots: k, robots_min: Some(k), encounter_rate: TEST_ENCOUNTER_RATE, ..SimConfig::default() };
         let mut rng = Rng::of(seed, Stream::Test { set: self.set, robots: k as u32, episode: episode as u32 });
-        let mut layout = random_layout(&sim, cfg.curriculum.end, &mut rng)?;
+        let mut layout = random_layout(&sim, TEST_MAX_GOAL_DISTANCE, &mut rng)?;
         random_strangers(&sim, &self.strangers, &mut layout, &mut rng);
         Ok(layout)
     }
@@ -139,7 +151,7 @@ pub fn standard(cfg: &RunConfig) -> Result<Vec<Part>> {
         .into_iter()
         .map(Experiment::Scenario)
         .collect();
-    let strangers = StrangersConfig { machinery: TEST_MACHINERY, walkers: TEST_WALKERS, ..cfg.strangers.clone() };
+    let strangers = StrangersConfig { machinery: TEST_MACHINERY, walkers: TEST_WALKERS, ..StrangersConfig::default() };
     let random = |set: u32, name: &str, strangers: StrangersConfig| Experiment::Random(RandomTests { name: name.into(), set, episodes: TEST_EPISODES, strangers });
     Ok(vec![
         Part {
@@ -153,7 +165,7 @@ pub fn standard(cfg: &RunConfig) -> Result<Vec<Part>> {
             name: Some("random".into()),
             title: format!("{TEST_EPISODES} random test episodes per robot count, without and with machinery and walkers"),
             experiments: vec![
-                random(0, "random", StrangersConfig { machinery: [0, 0], walkers: [0, 0], ..cfg.strangers.clone() }),
+                random(0, "random", StrangersConfig::default()),
                 random(1, "random-strangers", strangers),
             ],
             robots: vec![2, 3, 4],
@@ -178,17 +190,30 @@ mod tests {
         let Experiment::Random(with) = &parts[2].experiments[1] else { panic!("random") };
         assert_eq!(parts[2].experiments[0].repeats(20), TEST_EPISODES);
         // Seeded: the same episode twice; another episode, seed or set differs.
-        let a = plain.layout(3, 7, &cfg, 42).expect("draws");
-        assert_eq!(a, plain.layout(3, 7, &cfg, 42).expect("draws"));
+        let a = plain.layout(3, 7, 42).expect("draws");
+        assert_eq!(a, plain.layout(3, 7, 42).expect("draws"));
         assert_eq!(a.robots.len(), 3);
         assert!(a.machinery.is_empty() && a.walkers.is_empty());
-        assert_ne!(a.robots, plain.layout(3, 8, &cfg, 42).expect("draws").robots);
-        assert_ne!(a.robots, plain.layout(3, 7, &cfg, 43).expect("draws").robots);
-        let b = with.layout(3, 7, &cfg, 42).expect("draws");
+        assert_ne!(a.robots, plain.layout(3, 8, 42).expect("draws").robots);
+        assert_ne!(a.robots, plain.layout(3, 7, 43).expect("draws").robots);
+        let b = with.layout(3, 7, 42).expect("draws");
         assert_eq!(b.machinery.len(), 1);
         assert!((2..=4).contains(&b.walkers.len()));
+        // The suite's own distribution is the one the seeds study drew through its config
+        // (issue #28): the committed tables' random episodes are these.
+        let study = RunConfig::from_toml(include_str!("../../deploy/configs/study/yana.toml"), "study/yana.toml").expect("parses");
+        for (set, k, e) in [(0, 2, 0), (0, 3, 7), (1, 4, 499), (1, 2, 3)] {
+            let mut sim = study.sim.clone();
+            (sim.robots, sim.robots_min) = (k, Some(k));
+            let mut rng = Rng::of(42, Stream::Test { set, robots: k as u32, episode: e as u32 });
+            let mut old = random_layout(&sim, study.curriculum.end, &mut rng).expect("draws");
+            let strangers = if set == 0 { StrangersConfig::default() } else { StrangersConfig { machinery: TEST_MACHINERY, walkers: TEST_WALKERS, ..study.strangers.clone() } };
+            random_strangers(&sim, &strangers, &mut old, &mut rng);
+            let of = if set == 0 { plain } else { with };
+            assert_eq!(of.layout(k, e, 42).expect("draws"), old, "set {set}, {k} robots, episode {e}");
+        }
         // A random episode as a scenario keeps its scene.
-        let sc = parts[2].experiments[0].scene(3, 7, &cfg, 42).expect("draws");
+        let sc = parts[2].experiments[0].scene(3, 7, 42).expect("draws");
         let back = sc.layout(3);
         assert_eq!(back.obstacles, a.obstacles);
         for (x, y) in back.robots.iter().zip(&a.robots) {

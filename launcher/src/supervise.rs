@@ -22,13 +22,14 @@
 use crate::cli::{HostRole, TrainArgs};
 use crate::gateway::{self, GatewayArgs};
 use crate::overrides;
-use crate::supervisor::{ChildProcess, Exit, Outcome, Processes, Role, Supervisor};
+use crate::supervisor::{ChildExit, ChildProcess, Outcome, Processes, Role, Supervisor};
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use yana_shared::config::RunConfig;
+use yana_shared::exit::Exit;
 use yana_shared::ipc::{self, Control, RunServices, StopReason};
 use yana_shared::run::{RunPaths, write_atomic};
 
@@ -262,7 +263,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
 }
 
 /// A run that ended without finishing its budget, and not on a crash: the launcher's exit
-/// status tells which ([`RunStopped::exit_code`]).
+/// status tells which ([`RunStopped::exit`]).
 #[derive(Debug, thiserror::Error)]
 pub enum RunStopped {
     /// Ctrl-C or SIGTERM: every process stopped cleanly; `--resume` goes on.
@@ -274,18 +275,14 @@ pub enum RunStopped {
 }
 
 impl RunStopped {
-    /// The exit status: 130 for an interrupt (128 + SIGINT, the shell's convention), 3 for a
-    /// divergence (the learner's own [`yana_learner::worker::EXIT_DIVERGED`]).
-    pub fn exit_code(&self) -> i32 {
+    /// The exit status ([`Exit::Interrupted`], [`Exit::Diverged`]).
+    pub fn exit(&self) -> Exit {
         match self {
-            RunStopped::Interrupted(_) => EXIT_INTERRUPTED,
-            RunStopped::Diverged(_) => yana_learner::worker::EXIT_DIVERGED,
+            RunStopped::Interrupted(_) => Exit::Interrupted,
+            RunStopped::Diverged(_) => Exit::Diverged,
         }
     }
 }
-
-/// The launcher's exit status after an interrupt (Ctrl-C, SIGTERM).
-pub const EXIT_INTERRUPTED: i32 = 130;
 
 /// The directory of seed `seed` of a multi-seed run in `dir`.
 pub fn seed_dir(dir: &Path, seed: u64) -> PathBuf {
@@ -451,7 +448,7 @@ fn select_best(paths: &RunPaths, cfg: &RunConfig) -> Result<()> {
     tracing::info!("choosing best/ by {} validation episodes per candidate ...", cfg.runner.select_episodes);
     match crate::select::select(paths, cfg, cfg.runner.select_candidates, cfg.runner.select_episodes)? {
         Some(s) => tracing::info!("{} ({:.1} s; selection.csv)", s.describe(), started.elapsed().as_secs_f64()),
-        None => tracing::info!("no snapshots to choose best/ from; the evaluator's choice stays"),
+        None => tracing::warn!("no evaluated epoch has its weights in snapshots/: best/ is not chosen by validation (see {})", paths.dir.join("logs/evaluator.log").display()),
     }
     Ok(())
 }
@@ -554,8 +551,8 @@ impl ChildProcess for LiveChild {
     fn id(&self) -> u32 {
         self.child.id()
     }
-    fn try_wait(&mut self) -> Result<Option<Exit>> {
-        Ok(self.child.try_wait()?.map(Exit::from))
+    fn try_wait(&mut self) -> Result<Option<ChildExit>> {
+        Ok(self.child.try_wait()?.map(ChildExit::from))
     }
     fn kill(&mut self) {
         let _ = self.child.kill();

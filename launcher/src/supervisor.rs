@@ -15,6 +15,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
+use yana_shared::exit::Exit;
 use yana_shared::ipc::{self, ActorReport, Progress, StopReason};
 
 /// How long children get to stop after the stop message before they are killed.
@@ -51,27 +52,27 @@ impl Role {
 
 /// How a child exited.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Exit {
+pub struct ChildExit {
     /// Its exit code; `None` when a signal ended it.
     pub code: Option<i32>,
     /// The status in words, for messages (e.g. `exit status: 1`).
     pub text: String,
 }
 
-impl Exit {
+impl ChildExit {
     /// Exited with status 0.
     pub fn success(&self) -> bool {
         self.code == Some(0)
     }
 }
 
-impl From<std::process::ExitStatus> for Exit {
+impl From<std::process::ExitStatus> for ChildExit {
     fn from(s: std::process::ExitStatus) -> Self {
         Self { code: s.code(), text: s.to_string() }
     }
 }
 
-impl std::fmt::Display for Exit {
+impl std::fmt::Display for ChildExit {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(&self.text)
     }
@@ -82,7 +83,7 @@ pub trait ChildProcess {
     /// Its process id.
     fn id(&self) -> u32;
     /// Its exit, once it has exited (reaping it).
-    fn try_wait(&mut self) -> Result<Option<Exit>>;
+    fn try_wait(&mut self) -> Result<Option<ChildExit>>;
     /// Kills it (SIGKILL); it is reaped by a later [`ChildProcess::try_wait`].
     fn kill(&mut self);
     /// Kills it and waits for it.
@@ -427,7 +428,7 @@ impl<C: ChildProcess> Supervisor<C> {
                 self.learner_done = true;
                 continue;
             }
-            if role == Role::Gateway && status.code == Some(crate::gateway::EXIT_REFUSED) {
+            if role == Role::Gateway && Exit::Refused.is(status.code) {
                 let why = last_error_line(&log).unwrap_or_else(|| "the learner host refused this host".into());
                 self.failure.get_or_insert(format!("{why}; see {}", log.display()));
                 continue;
@@ -436,7 +437,7 @@ impl<C: ChildProcess> Supervisor<C> {
                 continue;
             }
             procs.reaped()?;
-            if role == Role::Learner && status.code == Some(yana_learner::worker::EXIT_DIVERGED) {
+            if role == Role::Learner && Exit::Diverged.is(status.code) {
                 let why = last_error_line(&log).unwrap_or_else(|| "training diverged".into());
                 self.failure.get_or_insert(format!("the learner stopped: {why}; see {}", log.display()));
                 self.diverged = true;
@@ -445,7 +446,7 @@ impl<C: ChildProcess> Supervisor<C> {
             // A failure that would recur (no space, read-only, permission; or the run directory
             // gone): restarting would only repeat it. The run stops with what to fix.
             let vanished = !self.dir.exists();
-            if status.code == Some(yana_shared::run::EXIT_RECURRING) || vanished {
+            if Exit::Recurring.is(status.code) || vanished {
                 let why = if vanished { format!("the run directory {} is gone", self.dir.display()) } else { last_error_line(&log).unwrap_or_else(|| "a failure that would recur".into()) };
                 self.failure.get_or_insert(format!(
                     "{} stopped ({status}): {why}; a restart would meet the same failure, so the run stops (fix it, e.g. free space, then `launcher --resume {}` continues from the last checkpoint and journal); see {}",
@@ -605,7 +606,7 @@ mod tests {
         /// (role, incarnation, pid) of every start, in order.
         spawned: Vec<(Role, u32, u32)>,
         /// pid → the exit it will report at its next `try_wait`.
-        exits: HashMap<u32, Exit>,
+        exits: HashMap<u32, ChildExit>,
         killed: Vec<u32>,
         stdin_closed: Vec<u32>,
         stops: Vec<StopReason>,
@@ -623,13 +624,13 @@ mod tests {
         fn id(&self) -> u32 {
             self.pid
         }
-        fn try_wait(&mut self) -> Result<Option<Exit>> {
+        fn try_wait(&mut self) -> Result<Option<ChildExit>> {
             Ok(self.world.borrow_mut().exits.remove(&self.pid))
         }
         fn kill(&mut self) {
             let mut w = self.world.borrow_mut();
             w.killed.push(self.pid);
-            w.exits.entry(self.pid).or_insert(Exit { code: None, text: "signal: 9 (SIGKILL)".into() });
+            w.exits.entry(self.pid).or_insert(ChildExit { code: None, text: "signal: 9 (SIGKILL)".into() });
         }
         fn kill_and_wait(&mut self) {
             self.kill();
@@ -701,7 +702,7 @@ mod tests {
 
         fn exit(&self, role: Role, code: i32) {
             let pid = self.pid(role);
-            self.world.borrow_mut().exits.insert(pid, Exit { code: Some(code), text: format!("exit status: {code}") });
+            self.world.borrow_mut().exits.insert(pid, ChildExit { code: Some(code), text: format!("exit status: {code}") });
         }
 
         fn step(&mut self, s: f64) {
@@ -858,8 +859,8 @@ mod tests {
     #[test]
     fn recurring_and_diverged_failures_stop_the_run_without_a_restart() {
         for (role, code, says) in [
-            (Role::Actor(0), yana_shared::run::EXIT_RECURRING, "a restart would meet the same failure"),
-            (Role::Learner, yana_learner::worker::EXIT_DIVERGED, "the learner stopped"),
+            (Role::Actor(0), Exit::Recurring.code(), "a restart would meet the same failure"),
+            (Role::Learner, Exit::Diverged.code(), "the learner stopped"),
         ] {
             let mut h = Harness::single_host();
             h.beat(0.0, 5);
@@ -870,6 +871,23 @@ mod tests {
             assert_eq!(h.world.borrow().stops, vec![StopReason::Failed]);
             let f = h.sup.outcome().failure.expect("a failure");
             assert!(f.contains(says), "{f}");
+        }
+    }
+
+    #[test]
+    fn a_gateway_that_meets_a_full_disk_is_not_reported_as_refused() {
+        // Issue #28: the two statuses were both 4, so this read "refused by the learner host".
+        for (code, says, not) in [
+            (Exit::Recurring.code(), "a restart would meet the same failure", "refused"),
+            (Exit::Refused.code(), "refused", "a restart would meet the same failure"),
+        ] {
+            let mut h = Harness::new(&cfg(), &[(Role::Gateway, 0), (Role::Actor(4), 7)], false);
+            h.exit(Role::Gateway, code);
+            h.step(1.0);
+            h.step(100.0);
+            assert_eq!(h.starts(Role::Gateway).len(), 1, "the gateway is not restarted");
+            let f = h.sup.outcome().failure.expect("a failure");
+            assert!(f.contains(says) && !f.contains(not), "{f}");
         }
     }
 

@@ -47,10 +47,6 @@ const RATE_WINDOW: usize = 50;
 /// How long the learner waits for the actors' goodbyes at the end of a run.
 const GOODBYE_TIMEOUT: Duration = Duration::from_secs(20);
 
-/// The learner's exit status when training diverged: the launcher ends the run rather than
-/// restarting a learner that would diverge again.
-pub const EXIT_DIVERGED: i32 = 3;
-
 /// Training produced a non-finite loss or weight. Nothing non-finite was broadcast, and the
 /// last checkpoint (written before) is left as it was.
 #[derive(Debug, thiserror::Error)]
@@ -503,6 +499,14 @@ impl Learner {
     /// The end of the run: stops the actors, collects their goodbyes and last transitions,
     /// closes a last partial epoch, checkpoints and writes `counts.csv`.
     fn finish(mut self, ports: &Ports, interrupted: bool) -> Result<()> {
+        if self.state.epoch < self.cfg.train.epochs_total() && !interrupted && self.state.inserted >= self.total() {
+            // A budget that is not a whole number of epochs (a run shorter than one epoch,
+            // say): close the last, partial one. Before the stop below, so that the evaluator
+            // has these weights when it hears the run is over, and evaluates them first.
+            self.state.epoch += 1;
+            let epoch = self.state.epoch;
+            self.publish_weights(ports, epoch)?;
+        }
         ports
             .control_pub
             .send_copy(Control::stop(if interrupted { StopReason::Interrupted } else { StopReason::Finished }))
@@ -532,12 +536,6 @@ impl Learner {
                 break;
             }
             ports.wait(Duration::from_millis(50));
-        }
-        if self.state.epoch < self.cfg.train.epochs_total() && !interrupted && self.state.inserted >= self.total() {
-            // A budget that is not a whole number of epochs: close the last, partial one.
-            self.state.epoch += 1;
-            let epoch = self.state.epoch;
-            self.publish_weights(ports, epoch)?;
         }
         self.save(self.cfg.runner.replay_checkpoint_every_epochs > 0)?;
         let counts = &self.intake.counts;

@@ -10,7 +10,7 @@
 //! |---|---|---|---|---|
 //! | `transitions` | publish–subscribe | actors → learner | `[SceneTransition]` slices | lossless: no overflow, publishers wait |
 //! | `reports` | publish–subscribe | actors → learner | [`ActorReport`] | lossless |
-//! | `weights` | publish–subscribe | learner → actors, evaluator | `[u8]` burn record, [`WeightsHeader`] | latest wins, history 1 for late joiners |
+//! | `weights` | publish–subscribe | learner → actors, evaluator | `[u8]` flat f32 values ([`crate::flat_weights`]), [`WeightsHeader`] | latest wins, history 1 for late joiners |
 //! | `progress` | publish–subscribe | learner → everyone | [`Progress`] | latest wins, history 1 |
 //! | `control` | publish–subscribe | launcher, learner → everyone | [`Control`] | latest wins, history 1 |
 //! | `wake/learner` | event | actors → learner | — | wakes the learner when data arrived |

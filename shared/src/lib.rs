@@ -10,6 +10,7 @@ pub mod agent_max;
 pub mod celu;
 pub mod config;
 pub mod csv_file;
+pub mod exit;
 pub mod features;
 pub mod flat_weights;
 pub mod flex;

@@ -61,8 +61,8 @@ pub enum Stream {
         repeat: u32,
     },
     /// Test episode `episode` of random test set `set` with `robots` robots (`launcher eval
-    /// --suite standard`), under the eval command's `--seed`: drawn like training episodes,
-    /// from a domain no training, evaluation or validation episode draws from.
+    /// --suite standard`), under the eval command's `--seed`: drawn from the suite's own
+    /// distribution, in a domain no training, evaluation or validation episode draws from.
     Test {
         /// The set's index in the suite (below 2^16).
         set: u32,
@@ -71,6 +71,9 @@ pub enum Stream {
         /// The episode's index (below 2^20).
         episode: u32,
     },
+    /// The scene's own generator in a trial of `launcher eval` (its lidar noise), under that
+    /// trial's seed: apart from the trial's start jitter, and from any training episode.
+    TrialScene,
 }
 
 impl Stream {
@@ -96,6 +99,7 @@ impl Stream {
                 debug_assert!(scenario < 1 << 16 && (1..1 << 20).contains(&robots) && repeat < 1 << 20);
                 (u64::from(scenario & 0xFFFF) << 40) | (u64::from(robots & 0xF_FFFF) << 20) | u64::from(repeat & 0xF_FFFF)
             }
+            Stream::TrialScene => domain(7, 0),
             Stream::Test { set, robots, episode } => {
                 debug_assert!(set < 1 << 16 && robots < 1 << 20 && episode < 1 << 20);
                 domain(6, (u64::from(set & 0xFFFF) << 40) | (u64::from(robots & 0xF_FFFF) << 20) | u64::from(episode & 0xF_FFFF))
@@ -198,6 +202,7 @@ mod tests {
             }
         }
         add(Stream::Exploration);
+        add(Stream::TrialScene);
         for u in [0, 1, 2, 3, 1 << 16, 1 << 32, 0x1ea2_0000] {
             add(Stream::TargetNoise { update: u });
             add(Stream::ReplaySampling { from_update: u });

@@ -109,11 +109,6 @@ where
     result
 }
 
-/// The exit status of a process that stopped on a failure a restart would meet again (no
-/// space left, a read-only file system, a permission denied): the launcher stops the run
-/// with its message instead of restarting it into the same failure.
-pub const EXIT_RECURRING: i32 = 4;
-
 /// Whether `e` is a failure that a restarted process would meet again at once: no space (or
 /// quota) left, a read-only file system, a permission denied. Waiting would not help either
 /// unless someone acts, so the run stops and says what to fix (docs/FAULTS.md).

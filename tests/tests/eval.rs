@@ -48,3 +48,37 @@ fn eval_smoke_run_writes_tables_csv_and_figures() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("actor.bpk"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue #28: a table must not move with a training setting. The same model and `--seed`
+/// give byte-identical `eval.csv` without `--config` and with one that changes only
+/// training fields (robot count and its range, encounters, epochs, the learner, the
+/// checkpoint choice): the trials' perturbations once depended on `sim.robots`.
+#[test]
+fn eval_tables_do_not_depend_on_training_fields_of_the_config() {
+    let dir = temp_dir("eval-config");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let config = dir.join("training-only.toml");
+    std::fs::write(
+        &config,
+        "[sim]\nrobots = 4\nrobots_min = 2\nencounter_rate = 0.5\n[curriculum]\nstart = 0.5\n[td3]\npreactivation_l2 = 0.01\n[train]\nepochs = 61\nseed = 9\n[runner]\neval_episodes = 100\nselect_episodes = 1000\n",
+    )
+    .expect("config");
+    let eval = |extra: &[&std::ffi::OsStr], out: &std::path::Path| {
+        let run = Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+            .args(["eval", "--robots", "2,3", "--repeats", "3", "--seed", "5", "--model", "ORCA", "--scenarios"])
+            .arg(format!("{root}/deploy/scenarios"))
+            .arg("--model")
+            .arg(format!("YANA={root}/results/models/yana"))
+            .args(extra)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .expect("launcher runs");
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        std::fs::read(out.join("eval.csv")).expect("eval.csv")
+    };
+    let plain = eval(&[], &dir.join("plain"));
+    let with = eval(&["--config".as_ref(), config.as_os_str()], &dir.join("with"));
+    assert_eq!(String::from_utf8_lossy(&plain), String::from_utf8_lossy(&with));
+    let _ = std::fs::remove_dir_all(&dir);
+}

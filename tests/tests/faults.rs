@@ -157,8 +157,8 @@ fn non_finite_losses_stop_the_learner_keep_the_good_checkpoint_and_fail_the_run(
         .output()
         .expect("launcher runs");
     let log = String::from_utf8_lossy(&out.stderr);
-    // A diverged run has an exit status of its own (the learner's EXIT_DIVERGED, 3).
-    assert_eq!(out.status.code(), Some(yana_learner::worker::EXIT_DIVERGED), "{log}");
+    // A diverged run has an exit status of its own (Exit::Diverged, 3).
+    assert_eq!(out.status.code(), Some(yana_shared::exit::Exit::Diverged.code()), "{log}");
     assert!(log.contains("diverged at update") && log.contains("scene step") && !log.contains("restarting it"), "{log}");
     // No checkpoint was written with non-finite weights: either none exists yet, or it loads
     // and is finite.
@@ -377,8 +377,28 @@ fn a_full_disk_stops_the_run_instead_of_restarting_into_it() {
         "the run should say why it stopped:\n{log}"
     );
     assert!(took < Duration::from_secs(300), "{took:?}");
+    // Each error line names its cause once (issue #28: "No space left on device (os error
+    // 28): No space left on device (os error 28)"), the children's logs too.
+    let logs: String = std::fs::read_dir(dir.join("logs")).map(|d| d.flatten().map(|e| std::fs::read_to_string(e.path()).unwrap_or_default()).collect()).unwrap_or_default();
+    for line in log.lines().chain(logs.lines()).filter(|l| l.contains("error")) {
+        assert!(line.matches("(os error 28)").count() <= 1, "a cause printed twice: {line}");
+    }
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&mnt);
+}
+
+#[test]
+fn an_error_names_its_cause_once() {
+    // Issue #28: "No such file or directory (os error 2): No such file or directory (os error 2)".
+    let ipc = IpcFiles::new("cause-once");
+    for args in [&["export-model", "--run-dir", "/nonexistent/run", "--out", "/nonexistent/out"][..], &["select", "--run-dir", "/nonexistent/run"]] {
+        let out = launcher(&ipc).args(args).output().expect("launcher runs");
+        let log = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}:\n{log}");
+        let line = log.lines().find(|l| l.starts_with("error: ")).unwrap_or_else(|| panic!("{args:?}: no error line:\n{log}"));
+        assert!(line.contains("/nonexistent/run"), "{line}");
+        assert_eq!(line.matches("(os error 2)").count(), 1, "{args:?}: the cause once: {line}");
+    }
 }
 
 #[test]

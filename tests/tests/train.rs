@@ -134,7 +134,7 @@ fn sigint_stops_the_run_with_a_loadable_checkpoint_and_no_shared_memory() {
     let out = child.wait_with_output().expect("launcher exits");
     let log = String::from_utf8_lossy(&out.stderr);
     // An interrupted run exits 130 (128 + SIGINT), after a clean stop.
-    assert_eq!(out.status.code(), Some(yana_launcher::supervise::EXIT_INTERRUPTED), "launcher after SIGINT:\n{log}");
+    assert_eq!(out.status.code(), Some(yana_shared::exit::Exit::Interrupted.code()), "launcher after SIGINT:\n{log}");
     assert!(log.contains("interrupted") && log.contains("--resume"), "{log}");
 
     let cfg = RunConfig::load(&paths.config()).expect("config");
@@ -190,6 +190,37 @@ fn several_seeds_train_one_after_the_other_go_on_where_they_stood_and_evaluate_t
     let rows = read_csv(&out_dir.join("eval.csv"));
     assert!(rows.iter().all(|r| r["method"] == "YANA" && r["seeds"] == "2"), "{rows:?}");
     assert_eq!(read_csv(&out_dir.join("eval_seeds.csv")).len(), 2 * 6, "per seed, per scenario");
+    ipc.assert_none_left();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A first try with a small `--steps` (issue #28): a budget shorter than one epoch of the
+/// embedded default config (5,000 scene steps) still ends with its one, partial epoch
+/// evaluated, a `best/` chosen by validation, and exit 0.
+#[test]
+fn a_run_shorter_than_one_epoch_is_evaluated_and_has_a_best_model() {
+    let _lock = exclusive();
+    let dir = temp_dir("short");
+    let ipc = IpcFiles::new("short");
+    let out = launcher(&ipc)
+        .args(["--actors", "2", "--steps", "300", "--quiet", "--set", "runner.select_episodes=8", "--run-dir"])
+        .arg(&dir)
+        .output()
+        .expect("launcher runs");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "launcher failed:\n{log}");
+    assert!(!log.contains("were not evaluated") && !log.contains("no best model"), "{log}");
+    let paths = RunPaths::new(&dir);
+    let cfg = RunConfig::load(&paths.config()).expect("config");
+    assert!(cfg.train.total_steps() < cfg.train.steps_per_epoch, "the budget is shorter than an epoch");
+    let eval = read_csv(&paths.eval());
+    assert_eq!(eval.len(), 1, "{eval:?}");
+    assert_eq!((eval[0]["epoch"].as_str(), eval[0]["status"].as_str()), ("1", "ok"));
+    assert!(paths.snapshot(1).exists() && paths.best_actor().exists() && paths.best_info().exists());
+    let selection = read_csv(&paths.selection());
+    assert_eq!(selection.len(), 1, "{selection:?}");
+    assert_eq!((selection[0]["epoch"].as_str(), selection[0]["chosen"].as_str(), selection[0]["episodes"].as_str()), ("1", "true", "8"));
+    assert!(read_csv(&paths.counts()).iter().all(|r| r["lost"] == "0" && r["sent"] == r["received"]));
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }

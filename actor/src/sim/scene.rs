@@ -132,7 +132,24 @@ impl Scene {
     /// A scene with `cfg.sim.robots` robots whose episodes are drawn from `seed`; the first
     /// episode is drawn at once.
     pub fn new(cfg: &RunConfig, seed: u64) -> Result<Self, LayoutError> {
-        let mut scene = Self {
+        let mut scene = Self::empty(cfg, seed);
+        scene.reset()?;
+        Ok(scene)
+    }
+
+    /// A scene that starts at `layout` (an evaluation scenario), its generator seeded with
+    /// `seed` and nothing drawn from it yet: unlike [`Scene::new`] then [`Scene::reset_to`],
+    /// what it draws later (lidar noise) depends on `seed` alone, not on the training
+    /// episodes `cfg` would draw (its robot count, obstacles, curriculum).
+    pub fn with_layout(cfg: &RunConfig, layout: Layout, seed: u64) -> Self {
+        let mut scene = Self::empty(cfg, seed);
+        scene.reset_to(layout);
+        scene
+    }
+
+    /// A scene of `cfg` with no episode yet.
+    fn empty(cfg: &RunConfig, seed: u64) -> Self {
+        Self {
             sim: cfg.sim.clone(),
             reward: cfg.reward.clone(),
             strangers: cfg.strangers.clone(),
@@ -151,9 +168,7 @@ impl Scene {
             stats: Vec::new(),
             step: 0,
             episodes: 0,
-        };
-        scene.reset()?;
-        Ok(scene)
+        }
     }
 
     /// Adds zero-mean Gaussian noise of this standard deviation (metres) to every lidar value,

@@ -81,7 +81,7 @@ pub(super) fn e2e_with(actors: usize, seconds: f64, ingest_only: bool, sets: &[&
     let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
     let status = child.wait()?;
     // Stopped by the interrupt above: a clean stop exits 130.
-    if status.code() != Some(crate::supervise::EXIT_INTERRUPTED) && !status.success() {
+    if status.code() != Some(yana_shared::exit::Exit::Interrupted.code()) && !status.success() {
         bail!("e2e run with {actors} actors failed ({status}); see {}", dir.join("logs").display());
     }
     let table = yana_shared::csv_file::read(&dir.join("metrics.csv")).context("e2e metrics")?;

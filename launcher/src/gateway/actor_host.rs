@@ -9,7 +9,7 @@
 //!   service keeps the latest for actors that start later); on (re)connecting it asks for the
 //!   latest weights, and checks with the learner host that this host still belongs to its
 //!   run: a learner host that now runs another run refuses it, and the gateway stops with
-//!   [`super::EXIT_REFUSED`].
+//!   [`yana_shared::exit::Exit::Refused`].
 
 use super::outbox::Outbox;
 use super::wire::{self, Down, JoinRequest, Keys, MAX_FRAME_TRANSITIONS, Up};

@@ -40,9 +40,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use wire::{Grant, JOIN_KEY, JoinReply, JoinRequest};
 
-/// The gateway's exit status when the learner host refused this host (another run, another
-/// version): the launcher stops the host with that message rather than restarting it.
-pub const EXIT_REFUSED: i32 = 4;
+/// How long an actor host waits between attempts to reach its learner host.
+const CONNECT_RETRY: Duration = Duration::from_millis(100);
 
 /// A link is declared broken after this long without any message (Zenoh's lease); keep-alives
 /// go out four times as often.
@@ -189,6 +188,9 @@ pub fn zenoh_config(side: Side, endpoint: &str, connect_timeout: Duration, secur
             set(&mut c, "connect/endpoints", format!("[{ep}]"))?;
             set(&mut c, "connect/timeout_ms", connect_timeout.as_millis().to_string())?;
             set(&mut c, "connect/exit_on_failure", "true".into())?;
+            // Zenoh's own retries within one open: its default first wait is 1 s, which an
+            // actor host started beside its learner host spent on every join (issue #28).
+            set(&mut c, "connect/retry", format!("{{ period_init_ms: {}, period_max_ms: 1000, period_increase_factor: 2 }}", CONNECT_RETRY.as_millis()))?;
         }
     }
     set(&mut c, "scouting/multicast/enabled", "false".into())?;
@@ -253,7 +255,10 @@ pub fn connect(endpoint: &str, security: &Security, deadline: Instant, stop: &At
                     tracing::info!("waiting for the learner host at {endpoint} ({e})");
                     said = true;
                 }
-                std::thread::sleep(Duration::from_millis(500));
+                // A learner host that is starting listens within tens of milliseconds, and a
+                // refused connection fails at once: retry soon, so that a host started beside
+                // its learner host joins within a fraction of a second (issue #28).
+                std::thread::sleep(CONNECT_RETRY);
             }
         }
     }

@@ -1,0 +1,91 @@
+//! Every exit status of yana's processes, in one table.
+//!
+//! The launcher, and the processes it starts (learner, evaluator, actors, gateway), tell what
+//! kind of failure stopped them by their exit status; the supervisor reads it to decide
+//! between restarting a process and stopping the run. Each status means one thing: the values
+//! are distinct (tested), and README's "Exit status" lists this table (tested too).
+
+/// How a yana process ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Exit {
+    /// The command did what it was asked (a training run finished or was continued to its end).
+    Success,
+    /// Any other failure, its causes printed.
+    Failure,
+    /// The learner met a non-finite loss or weight; nothing non-finite was broadcast or saved,
+    /// and a restart would diverge again, so the run stops.
+    Diverged,
+    /// A process of a run met a failure a restart would meet again (no space left, a read-only
+    /// file system, a permission denied): the run stops with what to fix.
+    Recurring,
+    /// An actor host's gateway was refused by the learner host (another run, another version):
+    /// the actor host stops.
+    Refused,
+    /// Interrupted (Ctrl-C or SIGTERM; 128 + SIGINT, the shell's convention): every process
+    /// stopped cleanly and `launcher --resume RUN_DIR` goes on.
+    Interrupted,
+}
+
+impl Exit {
+    /// Every status, in the order of the table.
+    pub const ALL: [Exit; 6] = [Exit::Success, Exit::Failure, Exit::Diverged, Exit::Recurring, Exit::Refused, Exit::Interrupted];
+
+    /// The process exit status.
+    pub const fn code(self) -> i32 {
+        match self {
+            Exit::Success => 0,
+            Exit::Failure => 1,
+            Exit::Diverged => 3,
+            Exit::Recurring => 4,
+            Exit::Refused => 5,
+            Exit::Interrupted => 130,
+        }
+    }
+
+    /// The status that `code` stands for, if it is one of the table's.
+    pub fn of_code(code: i32) -> Option<Exit> {
+        Exit::ALL.into_iter().find(|e| e.code() == code)
+    }
+
+    /// Whether a process's exit status `code` is this one.
+    pub fn is(self, code: Option<i32>) -> bool {
+        code == Some(self.code())
+    }
+
+    /// What the status means, one line (README's table).
+    pub const fn meaning(self) -> &'static str {
+        match self {
+            Exit::Success => "the command did what it was asked (a training run: its whole budget)",
+            Exit::Failure => "any other failure, with its causes printed",
+            Exit::Diverged => "the learner diverged (a non-finite loss; nothing non-finite was broadcast or saved; a restart would not help)",
+            Exit::Recurring => "a run's own process met a failure a restart would meet again (no space, a read-only file system, a permission); the launcher then stops the run and exits 1",
+            Exit::Refused => "an actor host's gateway was refused by the learner host (another run or version); the actor host then stops and exits 1",
+            Exit::Interrupted => "interrupted (Ctrl-C or SIGTERM): every process stopped cleanly; `launcher --resume RUN_DIR` goes on",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_status_has_a_value_of_its_own_and_reads_back() {
+        let codes: std::collections::BTreeSet<i32> = Exit::ALL.iter().map(|e| e.code()).collect();
+        assert_eq!(codes.len(), Exit::ALL.len(), "two statuses share a value");
+        for e in Exit::ALL {
+            assert_eq!(Exit::of_code(e.code()), Some(e));
+            assert!(e.is(Some(e.code())) && !e.is(None));
+        }
+        assert_eq!(Exit::of_code(2), None);
+    }
+
+    #[test]
+    fn readme_lists_the_table() {
+        let readme = include_str!("../../README.md");
+        for e in Exit::ALL {
+            let row = format!("| {} | {} |", e.code(), e.meaning());
+            assert!(readme.contains(&row), "README's \"Exit status\" lacks the row\n{row}");
+        }
+    }
+}
