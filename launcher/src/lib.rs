@@ -1,24 +1,29 @@
-//! yana's launcher: the command line and what each subcommand does. `supervise` starts and
-//! watches the processes of a training run; the process roles themselves live in the actor
-//! and learner crates and are reached through hidden subcommands of this same binary, so one
-//! `cargo run -p yana-launcher` builds everything a run needs.
+//! yana's launcher: the command line and what each subcommand does, one room per command:
+//!
+//! | command | room |
+//! |---|---|
+//! | `launcher` / `launcher train` | [`train`]: the run directory and resume, spawning, the actor-host join, the supervision loop ([`train::supervisor`], [`train::watchdog`]) |
+//! | `launcher eval`, `validate`, `select` | [`evaluate`]: models, suite and scenarios, trials, metrics, statistics, tables, curves |
+//! | `launcher export-model` | [`export`]: safetensors, ONNX |
+//! | `launcher sim` | [`sim`] |
+//! | `launcher bench` | [`bench`] |
+//! | the multi-host gateway (hidden `gateway`) | [`gateway`] |
+//!
+//! beside them the figures ([`plot`]), the Rerun recordings ([`record`]), `--set` overrides of
+//! a config ([`overrides`]) and the command line ([`cli`]). The process roles themselves live
+//! in the actor and learner crates and are reached through hidden subcommands of this same
+//! binary, so one `cargo run -p yana-launcher` builds everything a run needs.
 
 pub mod bench;
 pub mod cli;
-pub mod demo;
-pub mod eval;
+pub mod evaluate;
 pub mod export;
-pub mod onnx;
 pub mod gateway;
-pub mod overrides;
-pub mod plot;
-pub mod record;
-pub mod select;
-pub mod suite;
-pub mod supervise;
-pub mod supervisor;
-pub mod validate;
-pub mod watchdog;
+pub(crate) mod overrides;
+pub(crate) mod plot;
+pub(crate) mod record;
+pub(crate) mod sim;
+pub(crate) mod train;
 
 use anyhow::Result;
 use cli::{Cli, Command};
@@ -44,7 +49,7 @@ pub fn main_entry() {
     yana_shared::log::init(&role, run_id.as_deref(), cli.verbosity());
     if let Err(e) = run(cli) {
         // An interrupted or diverged run says so by its exit status (the table in README).
-        if let Some(stopped) = e.downcast_ref::<supervise::RunStopped>() {
+        if let Some(stopped) = e.downcast_ref::<train::RunStopped>() {
             tracing::info!("{stopped}");
             std::process::exit(stopped.exit().code());
         }
@@ -91,13 +96,13 @@ pub fn error_report(e: &anyhow::Error) -> String {
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        None => supervise::train(&cli.train),
-        Some(Command::Train(args)) => supervise::train(&args),
-        Some(Command::Sim(args)) => demo::run(&args),
-        Some(Command::Eval(args)) => eval_command(&args),
-        Some(Command::ExportModel(args)) => export_model(&args),
-        Some(Command::Validate(args)) => validate::run(&args),
-        Some(Command::Select(args)) => select::run(&args),
+        None => train::train(&cli.train),
+        Some(Command::Train(args)) => train::train(&args),
+        Some(Command::Sim(args)) => sim::run(&args),
+        Some(Command::Eval(args)) => evaluate::run(&args),
+        Some(Command::ExportModel(args)) => export::run(&args),
+        Some(Command::Validate(args)) => evaluate::validate::run(&args),
+        Some(Command::Select(args)) => evaluate::select::run(&args),
         Some(Command::Bench(args)) => bench::run(&args),
         Some(Command::BenchPublisher(a)) => bench::publisher(&a),
         Some(Command::BenchWeightsActor(a)) => bench::weights_actor(&a),
@@ -126,76 +131,6 @@ fn actor_command(a: cli::RoleArgs) -> Result<()> {
         eprintln!("actor {}: live viewer {addr}: {} frames sent, {} dropped, {} steps skipped (at most {} frames/s)", args.actor_id, c.sent, c.dropped, c.skipped, record::live::MAX_FRAMES_PER_S);
     }
     r
-}
-
-fn eval_command(args: &cli::EvalArgs) -> Result<()> {
-    use anyhow::bail;
-    let cfg = yana_shared::config::RunConfig::load_or_default(args.config.as_deref())?;
-    if args.repeats == 0 {
-        bail!("--repeats must be at least 1");
-    }
-    if let Some(&k) = args.robots.iter().find(|&&k| k == 0 || k > yana_shared::MAX_AGENTS) {
-        bail!("--robots {k}: each count must be in 1..={}", yana_shared::MAX_AGENTS);
-    }
-    let models: Vec<eval::Model> = args.models.iter().map(|m| eval::Model::load_all(m)).collect::<Result<Vec<_>>>()?.into_iter().flatten().collect();
-    let parts = match args.suite {
-        Some(cli::Suite::Standard) => suite::standard(&cfg)?,
-        None => vec![suite::Part::of_scenarios(eval::load_scenarios(args.scenarios.as_deref(), &cfg)?, &args.robots)],
-    };
-    let start = std::time::Instant::now();
-    let rows = eval::evaluate(&eval::EvalPlan {
-        models: &models,
-        parts: &parts,
-        repeats: args.repeats,
-        seed: args.seed,
-        cfg: &cfg,
-        out: &args.out,
-        record: args.record.as_deref().map(|dir| (dir, record::SceneStyle { robot_radius: cfg.sim.robot_radius, lidar: args.lidar })),
-    })?;
-    println!("{}", eval::parts_markdown(&rows, &parts));
-    tracing::info!(
-        "{} experiments in {:.1} s ({} repeats of each scenario); eval.csv, eval.md and trajectories_*.png in {}",
-        rows.len(), start.elapsed().as_secs_f64(), args.repeats, args.out.display()
-    );
-    Ok(())
-}
-
-fn export_model(args: &cli::ExportArgs) -> Result<()> {
-    use anyhow::Context;
-    use yana_shared::model::NetConfig;
-    let (actor, info, cfg, source) = match (&args.run_dir, &args.model) {
-        (Some(run_dir), _) => {
-            let paths = yana_shared::run::RunPaths::new(run_dir);
-            let cfg = yana_shared::config::RunConfig::load(&paths.config())?;
-            let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex())?;
-            let info = yana_shared::model_info::ModelInfo { edge_embedder: cfg.td3.edge_embedder, updates: Some(td3.updates()), ..Default::default() };
-            (td3.actor(), info, cfg, format!("the latest checkpoint of {} ({} updates)", run_dir.display(), td3.updates()))
-        }
-        (None, Some(dir)) => {
-            let info = yana_shared::model_info::ModelInfo::load(&dir.join("model.toml")).with_context(|| format!("--model {}", dir.display()))?;
-            let bytes = std::fs::read(dir.join("actor.bpk")).with_context(|| format!("--model {}: cannot read actor.bpk", dir.display()))?;
-            let actor = yana_shared::flat_weights::load_any(NetConfig { edge_embedder: info.edge_embedder }.init_actor(&burn::tensor::Device::flex()), &bytes)
-                .map_err(|e| anyhow::anyhow!("--model {}: actor.bpk: {e}", dir.display()))?;
-            let (cfg, from) = export::config_near(dir)?;
-            (actor, info, cfg, format!("{} (limits from {from})", dir.display()))
-        }
-        (None, None) => anyhow::bail!("export-model needs --run-dir DIR or --model DIR"),
-    };
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let write = |name: &str, data: &[u8]| {
-        let p = args.out.join(name);
-        yana_shared::run::write_atomic(&p, data).with_context(|| format!("cannot write {}", p.display()))
-    };
-    match args.format {
-        export::Format::Burnpack => {
-            write("actor.bpk", &actor.to_bytes().map_err(|e| anyhow::anyhow!("serialise the actor of {source}: {e}"))?)?;
-            info.save(&args.out.join("model.toml"), &format!("the actor of {source}; weights in actor.bpk"))?;
-        }
-        export::Format::Safetensors => write("actor.safetensors", &export::to_safetensors(&actor, &export::metadata(&actor, &cfg, &source))?)?,
-        export::Format::Onnx => write("actor.onnx", &onnx::to_onnx(&actor, &export::metadata(&actor, &cfg, &source)))?,
-    }
-    tracing::info!("the actor of {source} in {} ({:?})", args.out.display(), args.format);
-    Ok(())
 }
 
 #[cfg(test)]

@@ -59,7 +59,7 @@ fn exported_safetensors_reproduce_yanas_actions_in_numpy() {
         assert!(said.contains("300 observations"), "{said}");
 
         let model = dir.join(format!("actor-{edge_embedder}.onnx"));
-        std::fs::write(&model, yana_launcher::onnx::to_onnx(&actor, &yana_launcher::export::metadata(&actor, &cfg, "test"))).expect("write");
+        std::fs::write(&model, yana_launcher::export::to_onnx(&actor, &yana_launcher::export::metadata(&actor, &cfg, "test"))).expect("write");
         let said = python("check_onnx.py", &[&model, &case_file]).unwrap_or_else(|e| panic!("onnx, edge_embedder {edge_embedder}: {e}"));
         assert!(said.contains("300 observations") && said.contains(&format!("edge_embedder {edge_embedder}")), "{said}");
     }

@@ -88,7 +88,7 @@ fn two_actors_train_end_to_end_and_every_transition_arrives() {
     let out = launcher(&ipc).args(["export-model", "--run-dir"]).arg(&dir).arg("--out").arg(&latest).output().expect("export runs");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_eq!(std::fs::read(latest.join("actor.bpk")).expect("exported"), td3.actor_weights_bytes().expect("bytes"));
-    yana_launcher::eval::Model::load(&latest.display().to_string()).expect("eval loads the export");
+    yana_launcher::evaluate::Model::load(&latest.display().to_string()).expect("eval loads the export");
 
     // TensorBoard's own reader finds every metric of metrics.csv in the run's event files.
     let check = std::process::Command::new("python3")

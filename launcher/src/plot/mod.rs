@@ -12,7 +12,6 @@ pub mod trajectories;
 #[cfg(test)]
 mod test_png;
 
-pub use figure::PlotError;
 pub use line_chart::{LineChart, Series, line_chart};
 pub use trajectories::trajectory_figure;
 

@@ -94,11 +94,6 @@ impl LiveViewer {
         Self { tx: Some(tx), thread, pending: None, total_step: 0, counts: LiveCounts::default(), last_offer: None, events: Vec::new() }
     }
 
-    /// What was sent and dropped so far.
-    pub fn counts(&self) -> LiveCounts {
-        self.counts
-    }
-
     /// Hands the pending episode frame to the channel if it has room; true when nothing is
     /// pending any more.
     fn send_pending(&mut self) -> bool {

@@ -138,15 +138,15 @@ impl Part {
 
 /// The built-in scenarios of the standard suite (the same as `deploy/scenarios-standard/`).
 pub const STANDARD_SCENARIOS: [(&str, &str); 2] = [
-    ("1-circle-crossing.toml", include_str!("../../deploy/scenarios-standard/1-circle-crossing.toml")),
-    ("2-square-crossing.toml", include_str!("../../deploy/scenarios-standard/2-square-crossing.toml")),
+    ("1-circle-crossing.toml", include_str!("../../../deploy/scenarios-standard/1-circle-crossing.toml")),
+    ("2-square-crossing.toml", include_str!("../../../deploy/scenarios-standard/2-square-crossing.toml")),
 ];
 
 /// `--suite standard`: the paper's six scenarios with 2, 3 and 4 robots, circle and square
 /// crossing with 4 and 8, and [`TEST_EPISODES`] random test episodes with 2, 3 and 4
 /// robots, without and with machinery and walkers.
 pub fn standard(cfg: &RunConfig) -> Result<Vec<Part>> {
-    let crossing = crate::eval::built_in_scenarios(&STANDARD_SCENARIOS, cfg)
+    let crossing = super::scenarios::built_in_scenarios(&STANDARD_SCENARIOS, cfg)
         .context("the standard suite's crossing scenarios")?
         .into_iter()
         .map(Experiment::Scenario)
@@ -157,7 +157,7 @@ pub fn standard(cfg: &RunConfig) -> Result<Vec<Part>> {
         Part {
             name: Some("paper".into()),
             title: "The paper's six scenarios (Tables 4-6)".into(),
-            experiments: crate::eval::load_scenarios(None, cfg)?.into_iter().map(Experiment::Scenario).collect(),
+            experiments: super::scenarios::load_scenarios(None, cfg)?.into_iter().map(Experiment::Scenario).collect(),
             robots: vec![2, 3, 4],
         },
         Part { name: Some("crossing".into()), title: "Circle and square crossing".into(), experiments: crossing, robots: vec![4, 8] },
@@ -201,7 +201,7 @@ mod tests {
         assert!((2..=4).contains(&b.walkers.len()));
         // The suite's own distribution is the one the seeds study drew through its config
         // (issue #28): the committed tables' random episodes are these.
-        let study = RunConfig::from_toml(include_str!("../../deploy/configs/study/yana.toml"), "study/yana.toml").expect("parses");
+        let study = RunConfig::from_toml(include_str!("../../../deploy/configs/study/yana.toml"), "study/yana.toml").expect("parses");
         for (set, k, e) in [(0, 2, 0), (0, 3, 7), (1, 4, 499), (1, 2, 3)] {
             let mut sim = study.sim.clone();
             (sim.robots, sim.robots_min) = (k, Some(k));

@@ -1,61 +1,8 @@
-//! `launcher export-model`: the actor of a run (its latest checkpoint) or of a model
-//! directory, as burn's record (`actor.bpk`, what `launcher eval` loads) or as safetensors
-//! (`actor.safetensors`, for PyTorch, NumPy or any robot stack) or as an ONNX graph
-//! (`actor.onnx`, for onnxruntime and the runtimes of robot stacks; `crate::onnx`).
-//!
-//! # safetensors
-//! PyTorch's names and layouts: one `torch.nn.Linear` per layer, `edge1`, `edge2` (with the
-//! edge embedder), `node`, `hidden`, `out`, each `NAME.weight` `[out, in]` and `NAME.bias`
-//! `[out]`, f32. The forward pass they make (`deploy/python/yana_policy.py` has it in NumPy
-//! and PyTorch): `n = celu(node(x_node))`; with the edge embedder `h = celu(edge2(celu(edge1(
-//! x_edges))))` per other agent, masked-out slots set to −1, `e = max over agents` (−1 with
-//! none), `s = [n, e]`; `action = tanh(out(celu(hidden(s))))`, CELU with α = 1. The metadata
-//! holds the variant and the values that shape the inputs and scale the outputs (lidar
-//! sectors and range, the node and edge widths, v and ω limits), all as strings, as the
-//! format wants.
+//! safetensors files of an actor: PyTorch's names and `[out, in]` layouts (the layout is
+//! documented in [`super`]).
 
 use anyhow::{Context, Result, bail};
-use std::path::Path;
-use yana_shared::config::RunConfig;
 use yana_shared::model::Actor;
-
-/// The format `export-model` writes.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
-pub enum Format {
-    /// burn's record, `actor.bpk`, with `model.toml` (what `launcher eval` loads).
-    #[default]
-    Burnpack,
-    /// `actor.safetensors`: PyTorch names and `[out, in]` layouts, with metadata.
-    Safetensors,
-    /// `actor.onnx`: the forward pass as an ONNX graph, opset 13 (`crate::onnx`).
-    Onnx,
-}
-
-/// The metadata of an exported actor: its variant and the values its inputs and outputs
-/// depend on, from `cfg`.
-pub fn metadata(actor: &Actor, cfg: &RunConfig, source: &str) -> Vec<(String, String)> {
-    let s = &cfg.sim;
-    let edge = actor.net_config().edge_embedder;
-    [
-        ("format", "yana actor: torch.nn.Linear weights [out, in]; CELU(alpha=1) after every hidden layer; max over agents; tanh output".to_string()),
-        ("variant", if edge { "YANA (edge embedder)" } else { "YA(n)A or TD3 (no edge embedder)" }.to_string()),
-        ("edge_embedder", edge.to_string()),
-        ("yana_version", env!("CARGO_PKG_VERSION").to_string()),
-        ("source", source.to_string()),
-        ("node_dim", yana_shared::NODE_DIM.to_string()),
-        ("edge_dim", yana_shared::EDGE_DIM.to_string()),
-        ("lidar_sectors", yana_shared::LIDAR_SECTORS.to_string()),
-        ("lidar_range_m", s.lidar_range.to_string()),
-        ("v_min", s.v_min.to_string()),
-        ("v_max", s.v_max.to_string()),
-        ("omega_min", s.omega_min.to_string()),
-        ("omega_max", s.omega_max.to_string()),
-        ("dt_s", s.dt.to_string()),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect()
-}
 
 /// `actor` as a safetensors file: an 8-byte little-endian header length, the JSON header
 /// (padded with spaces to a multiple of 8), the tensors' bytes in header order.
@@ -91,20 +38,11 @@ pub fn to_safetensors(actor: &Actor, metadata: &[(String, String)]) -> Result<Ve
     Ok(out)
 }
 
-/// The run configuration that goes with a model directory: its run's `config.toml` when the
-/// directory is a run's `best/` (or beside one), else the defaults.
-pub fn config_near(model_dir: &Path) -> Result<(RunConfig, String)> {
-    for p in [model_dir.join("config.toml"), model_dir.join("..").join("config.toml")] {
-        if p.exists() {
-            return Ok((RunConfig::load(&p)?, p.display().to_string()));
-        }
-    }
-    Ok((RunConfig::default(), "the embedded defaults".into()))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::export::metadata;
+    use yana_shared::config::RunConfig;
     use burn::tensor::Device;
     use yana_shared::model::NetConfig;
 

@@ -2,14 +2,14 @@
 //! stands still, as a type whose steps are methods with the clock passed in. It reaches its
 //! children only through [`Processes`] and [`ChildProcess`], so the restart, hang, stall and
 //! back-off policies are unit-tested with fake children and a fake clock (the tests below);
-//! `crate::supervise` drives it with real processes and the run's shared memory.
+//! [`super`] drives it with real processes and the run's shared memory.
 //!
 //! One turn of the driver's loop: feed in what arrived ([`Supervisor::on_progress`],
 //! [`Supervisor::on_report`], [`Supervisor::interrupt`]), then [`Supervisor::step`], which
 //! watches heartbeats, watches progress, reaps exited children, starts the restarts whose
 //! back-off has passed and settles how the run stops; [`Supervisor::status_line`] renders.
 
-use crate::watchdog::{self, Restart, RestartLimit, Stuck, Verdict, Watchdog};
+use super::watchdog::{self, Restart, RestartLimit, Stuck, Verdict, Watchdog};
 use anyhow::Result;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -245,13 +245,9 @@ impl<C: ChildProcess> Supervisor<C> {
     }
 
     /// Whether the run is stopping.
+    #[cfg(test)]
     pub fn stopping(&self) -> bool {
         self.stopping.is_some()
-    }
-
-    /// The learner's latest progress.
-    pub fn progress(&self) -> &Progress {
-        &self.progress
     }
 
     /// What the supervisor said since the last call, oldest first.

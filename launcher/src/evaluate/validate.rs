@@ -2,7 +2,7 @@
 //! in-training evaluation of `actor/src/evaluate.rs` at any size and any episode mix. A
 //! validation set to choose checkpoints by, apart from the test scenarios of `launcher eval`.
 
-use crate::eval::Model;
+use crate::evaluate::Model;
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use std::path::PathBuf;
@@ -221,7 +221,7 @@ mod tests {
         let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
         let mut p = Policy::new(net);
         p.load(1, &weights).expect("loads");
-        let model = Model { name: "m".into(), method: crate::eval::Method::Network { weights, net }, curve: None, group: None };
+        let model = Model { name: "m".into(), method: crate::evaluate::Method::Network { weights, net }, curve: None, group: None };
         let v = validate(std::slice::from_ref(&model), &cfg, 12).expect("validates");
         assert_eq!(v[0].summary, evaluate(&mut p, &cfg, 12).expect("evaluates"));
         assert_eq!(v[0].summary.robot_episodes, 36);
@@ -248,7 +248,7 @@ mod tests {
         cfg.sim.max_episode_steps = 300;
         let net = NetConfig { edge_embedder: true };
         let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
-        let untrained = |name: &str| Model { name: name.into(), method: crate::eval::Method::Network { weights: weights.clone(), net }, curve: None, group: None };
+        let untrained = |name: &str| Model { name: name.into(), method: crate::evaluate::Method::Network { weights: weights.clone(), net }, curve: None, group: None };
         let models = [untrained("a"), Model::load("ORCA").expect("built in"), untrained("b")];
         let v = validate(&models, &cfg, 8).expect("validates");
         assert!(v[1].below_best.is_none(), "ORCA, which reaches goals, is the best: {v:?}");

@@ -14,15 +14,20 @@
 //! `runner.restart_backoff_max_s`. A run whose scene steps and updates stand still for
 //! `runner.progress_timeout_s` while every process is alive is stalled: the launcher logs the
 //! rate limiter's state, restarts the side that is stuck, and stops the run with an error if
-//! it stalls again without moving in between ([`crate::watchdog`]). A learner that diverged
+//! it stalls again without moving in between ([`watchdog`]). A learner that diverged
 //! (non-finite loss or weights) is not restarted: the run stops with its error, and so does a
 //! failure that would recur (a child's exit status 4: no space, read-only, permission). The
 //! evaluator is watched by its heartbeat reports like the others. See docs/FAULTS.md.
 
-use crate::cli::{HostRole, TrainArgs};
+
+pub(crate) mod args;
+pub(crate) mod supervisor;
+pub(crate) mod watchdog;
+
+use args::{HostRole, TrainArgs};
 use crate::gateway::{self, GatewayArgs};
+use supervisor::{ChildExit, ChildProcess, Outcome, Processes, Role, Supervisor};
 use crate::overrides;
-use crate::supervisor::{ChildExit, ChildProcess, Outcome, Processes, Role, Supervisor};
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -439,14 +444,14 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
 }
 
 /// The checkpoint choice by the validation set at the end of a finished run
-/// ([`crate::select`]); `runner.select_candidates = 0` keeps the evaluator's `best/`.
+/// ([`crate::evaluate::select`]); `runner.select_candidates = 0` keeps the evaluator's `best/`.
 fn select_best(paths: &RunPaths, cfg: &RunConfig) -> Result<()> {
     if cfg.runner.select_candidates == 0 || cfg.runner.select_episodes == 0 {
         return Ok(());
     }
     let started = Instant::now();
     tracing::info!("choosing best/ by {} validation episodes per candidate ...", cfg.runner.select_episodes);
-    match crate::select::select(paths, cfg, cfg.runner.select_candidates, cfg.runner.select_episodes)? {
+    match crate::evaluate::select::select(paths, cfg, cfg.runner.select_candidates, cfg.runner.select_episodes)? {
         Some(s) => tracing::info!("{} ({:.1} s; selection.csv)", s.describe(), started.elapsed().as_secs_f64()),
         None => tracing::warn!("no evaluated epoch has its weights in snapshots/: best/ is not chosen by validation (see {})", paths.dir.join("logs/evaluator.log").display()),
     }

@@ -14,8 +14,8 @@
 //! The launcher runs it when a training run finishes its budget; `launcher select --run-dir`
 //! runs it on any run directory with `snapshots/` (again after a resume, say).
 
-use crate::eval::Model;
-use crate::validate;
+use crate::evaluate::Model;
+use crate::evaluate::validate;
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
 use yana_actor::evaluate::{EpisodeSet, EvalSummary};

@@ -1,0 +1,119 @@
+//! The models `launcher eval`, `validate` and `select` drive with: a trained network's
+//! weights (`best/` of a run, a model directory, or one per seed of a `seed-K/` directory), or
+//! the ORCA baseline.
+
+use anyhow::{Context, Result, anyhow};
+use std::path::PathBuf;
+use yana_actor::orca::{Controller, Orca};
+use yana_actor::policy::Policy;
+use yana_shared::config::RunConfig;
+use yana_shared::model::NetConfig;
+use yana_shared::model_info::ModelInfo;
+
+/// How a model drives.
+#[derive(Clone, Debug)]
+pub enum Method {
+    /// A trained actor network.
+    Network {
+        /// The weights (burnpack bytes).
+        weights: Vec<u8>,
+        /// The variant.
+        net: NetConfig,
+    },
+    /// The ORCA baseline (weight-free; it sees every agent's true state).
+    Orca,
+}
+
+/// A method to evaluate: a trained model (actor weights and the network variant) or ORCA.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// Name in tables and file names.
+    pub name: String,
+    /// How it drives.
+    pub method: Method,
+    /// The training run's per-epoch evaluations, when DIR is (or is inside) a run directory.
+    pub curve: Option<PathBuf>,
+    /// The method this is one seed of (`NAME` of `NAME=DIR` where DIR holds `seed-K/` runs);
+    /// its rows are aggregated over the seeds.
+    pub group: Option<String>,
+}
+
+/// `NAME=DIR` as (NAME, DIR); a bare `DIR` is named after its last component.
+fn name_and_dir(spec: &str) -> (String, PathBuf) {
+    match spec.split_once('=') {
+        Some((n, d)) => (n.to_string(), PathBuf::from(d)),
+        None => {
+            let d = PathBuf::from(spec);
+            (d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| spec.into()), d)
+        }
+    }
+}
+
+/// The name `--model` takes for the ORCA baseline (any case; `NAME=ORCA` renames it).
+pub const ORCA: &str = "ORCA";
+
+impl Model {
+    /// Reads `NAME=DIR` or `DIR`. DIR holds `actor.bpk` and `model.toml`, or is a run
+    /// directory whose `best/` does; `ORCA` (where no such directory exists) is the built-in
+    /// baseline.
+    pub fn load(spec: &str) -> Result<Self> {
+        let (name, dir) = name_and_dir(spec);
+        if dir.as_os_str().eq_ignore_ascii_case(ORCA) && !dir.exists() {
+            return Ok(Self { name, method: Method::Orca, curve: None, group: None });
+        }
+        let dir = if dir.join("actor.bpk").exists() { dir } else { dir.join("best") };
+        let weights_path = dir.join("actor.bpk");
+        let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
+        let info_path = dir.join("model.toml");
+        let edge_embedder = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?.edge_embedder;
+        let curve = [dir.join("eval.csv"), dir.join("..").join("eval.csv")].into_iter().find(|p| p.exists());
+        let model = Self::network(name, weights, NetConfig { edge_embedder }).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
+        Ok(Self { curve, ..model })
+    }
+
+    /// A trained network of `weights` (checked to load), named `name`, with no curve and no
+    /// group.
+    pub fn network(name: String, weights: Vec<u8>, net: NetConfig) -> Result<Self, yana_actor::policy::LoadError> {
+        Policy::new(net).load(1, &weights)?;
+        Ok(Self { name, method: Method::Network { weights, net }, curve: None, group: None })
+    }
+
+    /// [`Model::load`], or for a DIR of several seeds (`seed-K/` run directories, as
+    /// `launcher train --seeds` makes them) one model per seed, each named `NAME/seed-K`
+    /// and grouped under `NAME`.
+    pub fn load_all(spec: &str) -> Result<Vec<Self>> {
+        let (name, dir) = name_and_dir(spec);
+        let mut seeds: Vec<(u64, PathBuf)> = std::fs::read_dir(&dir)
+            .map(|entries| {
+                entries
+                    .filter_map(|e| e.ok())
+                    .filter_map(|e| Some((e.file_name().to_str()?.strip_prefix("seed-")?.parse::<u64>().ok()?, e.path())))
+                    .collect()
+            })
+            .unwrap_or_default();
+        if seeds.is_empty() {
+            return Ok(vec![Self::load(spec)?]);
+        }
+        seeds.sort();
+        seeds
+            .into_iter()
+            .map(|(k, d)| {
+                let mut m = Self::load(&format!("{name}/seed-{k}={}", d.display()))?;
+                m.group = Some(name.clone());
+                Ok(m)
+            })
+            .collect()
+    }
+
+    /// A controller that drives robots of `cfg` the way this model does.
+    pub fn controller(&self, cfg: &RunConfig) -> Box<dyn Controller> {
+        match &self.method {
+            Method::Network { weights, net } => {
+                let mut p = Policy::new(*net);
+                p.load(1, weights).expect("checked at load");
+                Box::new(p)
+            }
+            Method::Orca => Box::new(Orca::new(&cfg.sim, &cfg.reward)),
+        }
+    }
+}
