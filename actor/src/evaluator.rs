@@ -71,7 +71,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
             }
             policy.load(h.version, &bytes)?;
             // Every epoch's closing weights, for the checkpoint choice after training.
-            std::fs::create_dir_all(paths.dir.join("snapshots")).with_context(|| format!("cannot create {}", paths.dir.join("snapshots").display()))?;
+            std::fs::create_dir_all(paths.snapshots_dir()).with_context(|| format!("cannot create {}", paths.snapshots_dir().display()))?;
             write_atomic(&paths.snapshot(h.epoch), &bytes).with_context(|| format!("cannot write {}", paths.snapshot(h.epoch).display()))?;
             let summary = evaluate_with(&mut policy, &cfg, cfg.runner.eval_episodes, &mut beat)?;
             append_eval(&paths, &h, &summary, start.elapsed().as_secs_f64())?;

@@ -30,7 +30,7 @@ use crate::arrivals::{ActorCounts, SeqSet};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use yana_shared::ipc::MAX_ACTORS;
-use yana_shared::run::{RunPaths, write_atomic};
+use yana_shared::run::write_atomic;
 
 /// Counters of the learner that a restart must continue from.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -107,10 +107,6 @@ pub enum LearnerStateError {
     },
 }
 
-/// Where a run's learner state is kept: beside its checkpoint.
-pub fn path(paths: &RunPaths) -> PathBuf {
-    paths.checkpoint().with_file_name("learner_state.toml")
-}
 
 impl LearnerState {
     /// The TOML text of these counters and of every actor index in `counts` that counted

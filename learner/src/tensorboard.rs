@@ -69,7 +69,7 @@ impl EventWriter {
     pub fn create(dir: &Path) -> std::io::Result<Self> {
         let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
         let host = std::fs::read_to_string("/proc/sys/kernel/hostname").map(|h| h.trim().to_string()).unwrap_or_else(|_| "host".into());
-        let path = dir.join(format!("events.out.tfevents.{}.{host}.{}.yana", now.as_secs(), std::process::id()));
+        let path = yana_shared::run::RunPaths::new(dir).tensorboard_events(now.as_secs(), &host, std::process::id());
         let out = BufWriter::new(std::fs::OpenOptions::new().create(true).append(true).open(&path)?);
         let mut w = Self { out, path, buf: Vec::with_capacity(128) };
         w.write(&Event { wall_time: now.as_secs_f64(), step: 0, file_version: Some("brain.Event:2".into()), summary: None })?;

@@ -68,7 +68,7 @@ pub struct Diverged {
 pub use crate::learner_state::LearnerState;
 
 fn state_path(paths: &RunPaths) -> PathBuf {
-    learner_state::path(paths)
+    paths.learner_state()
 }
 
 /// The counters of a run's latest checkpoint, or `None` if it has none or it is malformed
@@ -77,15 +77,6 @@ pub fn saved_state(paths: &RunPaths) -> Option<LearnerState> {
     learner_state::load(&state_path(paths), &mut learner_state::fresh_counts()).ok().flatten()
 }
 
-/// Where the replay buffer is checkpointed.
-pub fn replay_path(paths: &RunPaths) -> PathBuf {
-    paths.checkpoint().with_file_name("replay.bin")
-}
-
-/// Where the replay journal's segments are.
-pub fn journal_dir(paths: &RunPaths) -> PathBuf {
-    paths.checkpoint().with_file_name("journal")
-}
 
 /// The learner's ports on the run's services.
 struct Ports {
@@ -236,7 +227,7 @@ impl Learner {
             (Td3::new(cfg.td3.clone(), cfg.train.seed, &device), LearnerState::default())
         };
         let metrics = Metrics::open(&paths.metrics(), state.time_s).with_context(|| format!("cannot open {}", paths.metrics().display()))?;
-        let replay_file = replay_path(&paths);
+        let replay_file = paths.replay();
         let (replay, replay_saved_at) = if ckpt.exists() && replay_file.exists() {
             // A damaged replay file costs its transitions, not the run: start with an empty buffer
             // (and take from the journal what it still has).
@@ -253,7 +244,7 @@ impl Learner {
         } else {
             (Replay::new(cfg.td3.replay_capacity), 0)
         };
-        let journal = cfg.runner.replay_journal.then(|| journal_dir(&paths));
+        let journal = cfg.runner.replay_journal.then(|| paths.journal());
         let commit_every = Duration::from_millis(cfg.runner.journal_commit_ms);
         let (intake, found) = Intake::restore(counts, state.inserted, replay, replay_saved_at, journal.as_deref(), commit_every)?;
         if found.records > 0 || found.torn_bytes > 0 || found.damage.is_some() {
@@ -331,7 +322,7 @@ impl Learner {
         }
         let (counts, replay) = self.intake.for_checkpoint()?;
         if with_replay {
-            replay_file::save(replay, &replay_path(&self.paths))?;
+            replay_file::save(replay, &self.paths.replay())?;
             self.state.replay_saved_at = self.state.inserted;
         }
         checkpoint::save(&self.td3, &ckpt)?;

@@ -8,11 +8,19 @@
 //!   metrics.csv        time_s,scene_steps,updates,name,value (learner)
 //!   counts.csv         per actor: sent, received, lost (learner, at the end)
 //!   eval.csv           one row per epoch evaluation (evaluator)
-//!   checkpoint/        the latest learner checkpoint (learner.ckpt, learner_state.toml, replay.bin)
-//!   best/              the actor weights of the best evaluation so far; after training, of the
-//!                      checkpoint chosen by the validation set (selection.csv)
+//!   checkpoint/        the latest learner checkpoint: learner.ckpt, learner_state.toml (its
+//!                      counters), replay.bin (the replay buffer, when saved), journal/ (every
+//!                      transition acknowledged since)
+//!   best/              the actor weights of the best evaluation so far (actor.bpk, model.toml);
+//!                      after training, of the checkpoint chosen by the validation set
 //!   snapshots/         the actor weights that closed each epoch (epoch-0001.bpk, ...)
 //!   selection.csv      the checkpoint choice: each candidate's validation score (launcher)
+//!   events.out.tfevents.*  the metrics as TensorBoard event files (learner)
+//!   logs/<role>.log    each process's log lines (launcher)
+//!   launches           how many times the run was launched (launcher)
+//!   resumes.log        what each `--resume --set` changed (launcher)
+//!   hosts.toml         the actor hosts that joined (a multi-host run's learner host)
+//!   grant.toml         this host's place in a multi-host run (an actor host)
 //! ```
 
 use std::io::Write;
@@ -53,23 +61,75 @@ impl RunPaths {
     }
     /// The latest learner checkpoint file.
     pub fn checkpoint(&self) -> PathBuf {
-        self.dir.join("checkpoint").join("learner.ckpt")
+        self.checkpoint_dir().join("learner.ckpt")
     }
     /// The best model's actor weights.
     pub fn best_actor(&self) -> PathBuf {
-        self.dir.join("best").join("actor.bpk")
+        self.best_dir().join("actor.bpk")
     }
     /// What the best model is (version, epoch, variant, evaluation), as TOML.
     pub fn best_info(&self) -> PathBuf {
-        self.dir.join("best").join("model.toml")
+        self.best_dir().join("model.toml")
     }
     /// The actor weights that closed epoch `epoch` (the learner's broadcast format).
     pub fn snapshot(&self, epoch: u32) -> PathBuf {
-        self.dir.join("snapshots").join(format!("epoch-{epoch:04}.bpk"))
+        self.snapshots_dir().join(format!("epoch-{epoch:04}.bpk"))
     }
     /// The checkpoint choice by the validation set: one row per candidate.
     pub fn selection(&self) -> PathBuf {
         self.dir.join("selection.csv")
+    }
+    /// The directory of the learner's checkpoint files.
+    pub fn checkpoint_dir(&self) -> PathBuf {
+        self.dir.join("checkpoint")
+    }
+    /// The learner's counters at its checkpoint.
+    pub fn learner_state(&self) -> PathBuf {
+        self.checkpoint_dir().join("learner_state.toml")
+    }
+    /// The replay buffer saved with a checkpoint.
+    pub fn replay(&self) -> PathBuf {
+        self.checkpoint_dir().join("replay.bin")
+    }
+    /// The replay journal: every transition acknowledged since the checkpoint.
+    pub fn journal(&self) -> PathBuf {
+        self.checkpoint_dir().join("journal")
+    }
+    /// The best model's directory (`actor.bpk`, `model.toml`).
+    pub fn best_dir(&self) -> PathBuf {
+        self.dir.join("best")
+    }
+    /// The directory of the epochs' closing weights.
+    pub fn snapshots_dir(&self) -> PathBuf {
+        self.dir.join("snapshots")
+    }
+    /// The directory of the processes' logs.
+    pub fn logs_dir(&self) -> PathBuf {
+        self.dir.join("logs")
+    }
+    /// The log of the process with role `role` (`learner`, `evaluator`, `actor-0`, ...).
+    pub fn log(&self, role: &str) -> PathBuf {
+        self.logs_dir().join(format!("{role}.log"))
+    }
+    /// How many times the run was launched.
+    pub fn launches(&self) -> PathBuf {
+        self.dir.join("launches")
+    }
+    /// What each `--resume --set` changed.
+    pub fn resumes_log(&self) -> PathBuf {
+        self.dir.join("resumes.log")
+    }
+    /// The actor hosts that joined a multi-host run (on its learner host).
+    pub fn hosts(&self) -> PathBuf {
+        self.dir.join("hosts.toml")
+    }
+    /// What the join granted this actor host.
+    pub fn grant(&self) -> PathBuf {
+        self.dir.join("grant.toml")
+    }
+    /// A TensorBoard event file of the run, named as TensorBoard expects.
+    pub fn tensorboard_events(&self, secs: u64, host: &str, pid: u32) -> PathBuf {
+        self.dir.join(format!("events.out.tfevents.{secs}.{host}.{pid}.yana"))
     }
 }
 
@@ -153,6 +213,25 @@ impl Default for ParentWatch {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_file_of_a_run_directory_is_named_once_and_in_the_layout() {
+        let p = RunPaths::new("/r");
+        let all = [
+            p.config(), p.run_id(), p.metrics(), p.counts(), p.eval(), p.checkpoint(), p.learner_state(), p.replay(), p.journal(),
+            p.best_actor(), p.best_info(), p.snapshot(1), p.selection(), p.log("learner"), p.launches(), p.resumes_log(), p.hosts(),
+            p.grant(), p.tensorboard_events(1, "h", 2),
+        ];
+        let distinct: std::collections::BTreeSet<_> = all.iter().collect();
+        assert_eq!(distinct.len(), all.len(), "two files share a path");
+        let layout = include_str!("run.rs").split("```").nth(1).expect("the layout block").to_string();
+        for f in &all {
+            assert!(f.starts_with("/r"), "{}", f.display());
+            let name = f.file_name().and_then(|n| n.to_str()).expect("name");
+            let stem = name.split('.').next().expect("stem");
+            assert!(layout.contains(name) || (stem.len() > 3 && layout.contains(stem)) || name.starts_with("epoch-") || name == "learner.log", "the layout does not name {name}");
+        }
+    }
 
     #[test]
     fn full_disks_read_only_systems_and_permissions_are_recurring_failures() {

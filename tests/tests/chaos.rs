@@ -94,7 +94,7 @@ fn chaos_soak_kills_and_pauses_every_process_and_the_run_loses_nothing() {
     let mut first_seen: HashMap<u32, Instant> = HashMap::new();
     let mut paused: Vec<(u32, Instant)> = Vec::new();
     let mut faults: BTreeMap<String, u32> = BTreeMap::new();
-    let state_file = yana_learner::learner_state::path(&paths);
+    let state_file = paths.learner_state();
     let mut last_ckpt = mtime(&state_file);
     let mut next_fault = started + Duration::from_secs(8);
     // A deadlock bound, far above what the steps take even on a slow machine.
@@ -166,7 +166,7 @@ fn chaos_soak_kills_and_pauses_every_process_and_the_run_loses_nothing() {
     // No transition the learner took is lost, none is doubled.
     let cfg = yana_shared::config::RunConfig::load(&paths.config()).expect("config");
     let state = yana_learner::worker::saved_state(&paths).expect("learner state");
-    let replay = yana_learner::replay_file::load(&yana_learner::worker::replay_path(&paths), cfg.td3.replay_capacity).expect("final replay file");
+    let replay = yana_learner::replay_file::load(&paths.replay(), cfg.td3.replay_capacity).expect("final replay file");
     assert_eq!(replay.len() as u64, state.inserted, "replay holds every transition taken");
     let mut seqs: BTreeMap<(u32, u32), Vec<u64>> = BTreeMap::new();
     for t in replay.iter() {

@@ -140,7 +140,7 @@ fn sigint_stops_the_run_with_a_loadable_checkpoint_and_no_shared_memory() {
     let cfg = RunConfig::load(&paths.config()).expect("config");
     let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");
     assert!(td3.updates() > 0);
-    let state = std::fs::read_to_string(paths.checkpoint().with_file_name("learner_state.toml")).expect("learner state");
+    let state = std::fs::read_to_string(paths.learner_state()).expect("learner state");
     assert!(state.contains("inserted = "), "{state}");
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);

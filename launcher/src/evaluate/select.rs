@@ -226,7 +226,7 @@ pub fn select(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
     let Some(s) = choose(paths, cfg, candidates, episodes)? else { return Ok(None) };
     let b = s.best();
     let weights = std::fs::read(paths.snapshot(b.epoch)).with_context(|| format!("cannot read {}", paths.snapshot(b.epoch).display()))?;
-    std::fs::create_dir_all(paths.dir.join("best")).with_context(|| format!("cannot create {}", paths.dir.join("best").display()))?;
+    std::fs::create_dir_all(paths.best_dir()).with_context(|| format!("cannot create {}", paths.best_dir().display()))?;
     write_atomic(&paths.best_actor(), &weights).with_context(|| format!("cannot write {}", paths.best_actor().display()))?;
     let info = ModelInfo {
         edge_embedder: cfg.td3.edge_embedder,

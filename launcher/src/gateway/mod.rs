@@ -318,7 +318,7 @@ pub fn default_host_name() -> String {
 
 /// The run directory's file of a joined host: what the join granted.
 pub fn grant_path(run_dir: &std::path::Path) -> PathBuf {
-    run_dir.join("grant.toml")
+    yana_shared::run::RunPaths::new(run_dir).grant()
 }
 
 /// Writes what `grant` gave this host, for the record (and the gateway's rejoin check).

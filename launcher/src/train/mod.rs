@@ -128,7 +128,7 @@ fn resume_config(dir: &Path, args: &TrainArgs) -> Result<RunConfig> {
 /// taken for this run's, under a new run id.
 fn refuse_existing_run(dir: &Path) -> Result<()> {
     let paths = RunPaths::new(dir);
-    let marks = [paths.config(), paths.checkpoint().with_file_name(""), paths.metrics()];
+    let marks = [paths.config(), paths.checkpoint_dir(), paths.metrics()];
     if let Some(found) = marks.iter().find(|p| p.exists()) {
         bail!(
             "--run-dir {}: holds a run already ({} exists); continue it with `launcher --resume {}`, or choose a new directory",
@@ -145,7 +145,7 @@ fn record_resume_overrides(paths: &RunPaths, cfg: &RunConfig, launch: u32, overr
         return Ok(());
     }
     write_atomic(&paths.config(), cfg.to_toml().as_bytes()).with_context(|| format!("cannot write {}", paths.config().display()))?;
-    let log = paths.dir.join("resumes.log");
+    let log = paths.resumes_log();
     let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&log).with_context(|| format!("cannot append to {}", log.display()))?;
     // Where the change took effect: the steps of the checkpoint the run goes on from.
     let at = yana_learner::worker::saved_state(paths).map_or(0, |s| s.inserted);
@@ -155,9 +155,9 @@ fn record_resume_overrides(paths: &RunPaths, cfg: &RunConfig, launch: u32, overr
 
 fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<ChildStdin>)> {
     let paths = &host.paths;
-    let logs = paths.dir.join("logs");
+    let logs = paths.logs_dir();
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
-    let log_path = logs.join(format!("{}.log", role.name()));
+    let log_path = paths.log(&role.name());
     let log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path)
         .with_context(|| format!("cannot open {}", log_path.display()))?;
     let mut cmd = Command::new(&host.exe);
@@ -373,7 +373,7 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
     write_atomic(&paths.run_id(), run_id.as_bytes()).with_context(|| format!("cannot write {}", paths.run_id().display()))?;
     // Each launch of a run gets its own range of actor incarnations, so a resumed run's actors
     // draw fresh seed streams rather than replaying the first launch's.
-    let launches_path = dir.join("launches");
+    let launches_path = paths.launches();
     let launch: u32 = std::fs::read_to_string(&launches_path).ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0);
     write_atomic(&launches_path, (launch + 1).to_string().as_bytes()).with_context(|| format!("cannot write {}", launches_path.display()))?;
     if args.resume.is_some() {
@@ -453,7 +453,7 @@ fn select_best(paths: &RunPaths, cfg: &RunConfig) -> Result<()> {
     tracing::info!("choosing best/ by {} validation episodes per candidate ...", cfg.runner.select_episodes);
     match crate::evaluate::select::select(paths, cfg, cfg.runner.select_candidates, cfg.runner.select_episodes)? {
         Some(s) => tracing::info!("{} ({:.1} s; selection.csv)", s.describe(), started.elapsed().as_secs_f64()),
-        None => tracing::warn!("no evaluated epoch has its weights in snapshots/: best/ is not chosen by validation (see {})", paths.dir.join("logs/evaluator.log").display()),
+        None => tracing::warn!("no evaluated epoch has its weights in snapshots/: best/ is not chosen by validation (see {})", paths.log("evaluator").display()),
     }
     Ok(())
 }
@@ -477,7 +477,7 @@ fn evaluation_warning(paths: &RunPaths) -> Option<String> {
         out.push(format!("{} of {closed} epochs were not evaluated (epochs {}; eval.csv marks those it knew of as missed)", missed.len(), list(&missed)));
     }
     if !paths.best_info().exists() {
-        out.push(format!("there is no best model: best/ is missing (see {})", paths.dir.join("logs/evaluator.log").display()));
+        out.push(format!("there is no best model: best/ is missing (see {})", paths.log("evaluator").display()));
     } else if missed.last() == Some(&closed) {
         let last_ok = evaluated.iter().next_back().map_or("none".to_string(), u32::to_string);
         out.push(format!("best/ is stale: chosen among evaluations up to epoch {last_ok}, not the last epoch {closed}"));

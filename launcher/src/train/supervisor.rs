@@ -265,7 +265,7 @@ impl<C: ChildProcess> Supervisor<C> {
     }
 
     fn log_of(&self, role: Role) -> PathBuf {
-        self.dir.join("logs").join(format!("{}.log", role.name()))
+        yana_shared::run::RunPaths::new(&self.dir).log(&role.name())
     }
 
     /// Ctrl-C or SIGTERM: every process is told to stop cleanly (once).
@@ -390,7 +390,7 @@ impl<C: ChildProcess> Supervisor<C> {
         if verdict == Verdict::StalledAgain {
             self.failure.get_or_insert(format!(
                 "the run stalled again at {} scene steps and {} updates after restarting the stuck side, with no progress in between ({why}); see the logs in {}",
-                progress.inserted, progress.updates, self.dir.join("logs").display()
+                progress.inserted, progress.updates, yana_shared::run::RunPaths::new(&self.dir).logs_dir().display()
             ));
             return;
         }
