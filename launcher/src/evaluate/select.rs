@@ -186,7 +186,7 @@ pub fn choose(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
     let runner_up = (0..scored.len()).filter(|&i| i != chosen).max_by(|&a, &b| order(&scored[a], &scored[b]));
     let t: Vec<_> = runs.iter().map(|e| validate::tallies(e)).collect();
     let pair: Vec<(usize, usize)> = runner_up.map(|r| (chosen, r)).into_iter().collect();
-    let (se, leads) = validate::bootstrap_se(&t, &pair);
+    let (se, leads) = crate::evaluate::stats::bootstrap_se(&t, &pair);
     let lead_se = leads.first().copied();
     for (s, e) in scored.iter_mut().zip(se) {
         s.score_se = e;

@@ -1,5 +1,14 @@
-//! The statistics of the tables: means with population standard deviations, and the
-//! bootstrap confidence interval of a mean over seeds.
+//! Every statistic of yana's tables, in one place:
+//!
+//! - [`mean_std`]: the mean and population standard deviation over an experiment's repeats
+//!   (`eval.csv`'s means and deviations, as the paper's tables give them);
+//! - [`bootstrap_ci`]: the 95 % percentile interval of a mean over seeds, 10,000 resamples
+//!   (`eval.csv`'s `*_ci_lo`/`*_ci_hi`, the sums' intervals in `eval.md`);
+//! - [`bootstrap_se`]: standard errors (sample deviation, n − 1) of scores over episodes,
+//!   2,000 resamples shared by every model so that differences are paired (`launcher
+//!   validate`, `selection.csv`).
+//!
+//! Each draws from a fixed seed of its own, so the same inputs give the same numbers.
 
 use yana_shared::rng::Rng;
 
@@ -21,9 +30,48 @@ pub fn bootstrap_ci(values: &[f64]) -> (f64, f64) {
     (at(0.025), at(0.975))
 }
 
-
+/// The mean of `v` and its population standard deviation.
 pub(crate) fn mean_std(v: &[f64]) -> (f64, f64) {
     let n = v.len().max(1) as f64;
     let m = v.iter().sum::<f64>() / n;
     (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt())
+}
+
+/// Resamples of [`bootstrap_se`].
+const BOOTSTRAP: usize = 2000;
+
+/// Bootstrap standard errors over episodes (the same resamples for every model, so that
+/// differences are paired): of each model's score, and of `a`'s score minus `b`'s for each
+/// `(a, b)` of `pairs`. `tallies[m][e]` is model `m`'s episode `e`: its robots, and its goals
+/// minus collisions; a score is the ratio of their sums.
+pub(crate) fn bootstrap_se(tallies: &[Vec<(f64, f64)>], pairs: &[(usize, usize)]) -> (Vec<f64>, Vec<f64>) {
+    let n = tallies.first().map_or(0, Vec::len);
+    if n == 0 {
+        return (vec![0.0; tallies.len()], vec![0.0; pairs.len()]);
+    }
+    let mut rng = Rng::new(0x5e1ec7);
+    let mut scores = vec![Vec::with_capacity(BOOTSTRAP); tallies.len()];
+    let mut diffs = vec![Vec::with_capacity(BOOTSTRAP); pairs.len()];
+    let mut picks = vec![0usize; n];
+    for _ in 0..BOOTSTRAP {
+        picks.iter_mut().for_each(|p| *p = rng.below(n));
+        let s: Vec<f64> = tallies
+            .iter()
+            .map(|t| {
+                let (robots, net) = picks.iter().fold((0.0, 0.0), |(r, g), &i| (r + t[i].0, g + t[i].1));
+                net / robots.max(1.0)
+            })
+            .collect();
+        for (d, &(a, b)) in diffs.iter_mut().zip(pairs) {
+            d.push(s[a] - s[b]);
+        }
+        for (acc, v) in scores.iter_mut().zip(s) {
+            acc.push(v);
+        }
+    }
+    let sd = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    };
+    (scores.iter().map(|v| sd(v)).collect(), diffs.iter().map(|d| sd(d)).collect())
 }

@@ -3,6 +3,7 @@
 //! validation set to choose checkpoints by, apart from the test scenarios of `launcher eval`.
 
 use crate::evaluate::Model;
+use crate::evaluate::stats::bootstrap_se;
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use std::path::PathBuf;
@@ -11,7 +12,6 @@ use yana_actor::sim::Scene;
 use yana_actor::sim::layout::LayoutError;
 use yana_actor::sim::scene::RobotStats;
 use yana_shared::config::RunConfig;
-use yana_shared::rng::Rng;
 
 /// Arguments of `launcher validate`.
 #[derive(Debug, clap::Args)]
@@ -102,9 +102,6 @@ pub fn run_episodes(model: &Model, cfg: &RunConfig, set: EpisodeSet, episodes: u
         .collect()
 }
 
-/// Resamples of the bootstrap.
-const BOOTSTRAP: usize = 2000;
-
 /// Per episode: robots, and goals minus collisions.
 pub(crate) fn tallies(episodes: &[Vec<RobotStats>]) -> Vec<(f64, f64)> {
     episodes
@@ -116,40 +113,6 @@ pub(crate) fn tallies(episodes: &[Vec<RobotStats>]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Bootstrap standard errors over episodes (the same resamples for every model, so that
-/// differences are paired): of each model's score, and of `a`'s score minus `b`'s for each
-/// `(a, b)` of `pairs`.
-pub(crate) fn bootstrap_se(tallies: &[Vec<(f64, f64)>], pairs: &[(usize, usize)]) -> (Vec<f64>, Vec<f64>) {
-    let n = tallies.first().map_or(0, Vec::len);
-    if n == 0 {
-        return (vec![0.0; tallies.len()], vec![0.0; pairs.len()]);
-    }
-    let mut rng = Rng::new(0x5e1ec7);
-    let mut scores = vec![Vec::with_capacity(BOOTSTRAP); tallies.len()];
-    let mut diffs = vec![Vec::with_capacity(BOOTSTRAP); pairs.len()];
-    let mut picks = vec![0usize; n];
-    for _ in 0..BOOTSTRAP {
-        picks.iter_mut().for_each(|p| *p = rng.below(n));
-        let s: Vec<f64> = tallies
-            .iter()
-            .map(|t| {
-                let (robots, net) = picks.iter().fold((0.0, 0.0), |(r, g), &i| (r + t[i].0, g + t[i].1));
-                net / robots.max(1.0)
-            })
-            .collect();
-        for (d, &(a, b)) in diffs.iter_mut().zip(pairs) {
-            d.push(s[a] - s[b]);
-        }
-        for (acc, v) in scores.iter_mut().zip(s) {
-            acc.push(v);
-        }
-    }
-    let sd = |v: &[f64]| {
-        let m = v.iter().sum::<f64>() / v.len() as f64;
-        (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-    };
-    (scores.iter().map(|v| sd(v)).collect(), diffs.iter().map(|d| sd(d)).collect())
-}
 
 /// The table `launcher validate` prints, as markdown.
 pub fn to_markdown(rows: &[Validation]) -> String {
