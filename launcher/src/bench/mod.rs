@@ -25,6 +25,7 @@
 mod e2e;
 mod journal;
 mod learner;
+mod markdown;
 mod report;
 mod sim;
 mod transport;
@@ -58,6 +59,10 @@ pub struct BenchArgs {
     /// Measure nothing: redraw `bench.png` from the `bench.csv` in `--out`.
     #[arg(long)]
     pub replot: bool,
+    /// Measure nothing: rewrite the generated tables of this Markdown file (BENCHMARKS.md)
+    /// from the `bench.csv` in `--out`.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
     /// Only the replay journal's cost: the default configuration (rate limiter on, 2 actors)
     /// with `runner.replay_journal` on and off, interleaved, `--rounds` times each for
     /// `--e2e-seconds` (default 40); prints the medians and the cost in percent.
@@ -109,6 +114,9 @@ fn cpu_model() -> String {
 
 /// Runs every bench and writes the table, CSV and plot.
 pub fn run(a: &BenchArgs) -> Result<()> {
+    if let Some(doc) = &a.report {
+        return markdown::report(&a.out.join("bench.csv"), doc);
+    }
     if a.replot {
         return plot_scaling(&a.out.join("bench.csv"), &a.out.join("bench.png"));
     }
