@@ -7,7 +7,7 @@
 //! | `yana/<run>/up/<host>` | actor host → learner host | [`Up`]: a batch of transitions, or of reports |
 //! | `yana/<run>/down/progress` | learner host → actor hosts | [`Progress`] |
 //! | `yana/<run>/down/control` | learner host → actor hosts | [`Control`] |
-//! | `yana/<run>/down/weights` | learner host → actor hosts, once per version | [`WeightsHeader`] + the burn record |
+//! | `yana/<run>/down/weights` | learner host → actor hosts, once per version | [`WeightsHeader`] + the flat f32 weights (`yana_shared::flat_weights`) |
 //! | `yana/<run>/weights/latest` | actor host → learner host (query) | the latest weights, for a host that joins |
 //! | `yana/<run>/alive/learner` | learner host (liveliness token) | — |
 //! | `yana/<run>/alive/host/<host>` | actor host (liveliness token) | — |

@@ -16,9 +16,8 @@
 //! rate limiter's state, restarts the side that is stuck, and stops the run with an error if
 //! it stalls again without moving in between ([`watchdog`]). A learner that diverged
 //! (non-finite loss or weights) is not restarted: the run stops with its error, and so does a
-//! failure that would recur (a child's exit status 4: no space, read-only, permission). The
+//! failure that would recur (a child's [`Exit::Recurring`]: no space, read-only, permission). The
 //! evaluator is watched by its heartbeat reports like the others. See docs/FAULTS.md.
-
 
 pub(crate) mod args;
 pub(crate) mod supervisor;
