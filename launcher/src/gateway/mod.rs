@@ -25,11 +25,11 @@
 //! its standard input closes (the launcher closes it once the others are done, and it
 //! closes by itself if the launcher dies), on SIGINT or SIGTERM.
 
-pub mod actor_host;
-pub mod bench;
-pub mod hosts;
-pub mod learner_host;
-pub mod outbox;
+pub(crate) mod actor_host;
+pub(crate) mod bench;
+pub(crate) mod hosts;
+pub(crate) mod learner_host;
+pub(crate) mod outbox;
 pub mod wire;
 
 use anyhow::{Context, Result, anyhow, bail};

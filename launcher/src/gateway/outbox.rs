@@ -88,11 +88,13 @@ impl Outbox {
     }
 
     /// Transitions held, all actors together.
+    #[cfg(test)]
     pub fn len(&self) -> usize {
         self.actors.iter().flatten().map(|p| p.queue.len()).sum()
     }
 
     /// Whether nothing is held.
+    #[cfg(test)]
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
