@@ -107,7 +107,6 @@ pub enum LearnerStateError {
     },
 }
 
-
 impl LearnerState {
     /// The TOML text of these counters and of every actor index in `counts` that counted
     /// anything.

@@ -67,16 +67,11 @@ pub struct Diverged {
 
 pub use crate::learner_state::LearnerState;
 
-fn state_path(paths: &RunPaths) -> PathBuf {
-    paths.learner_state()
-}
-
 /// The counters of a run's latest checkpoint, or `None` if it has none or it is malformed
 /// ([`learner_state::load`] says why).
 pub fn saved_state(paths: &RunPaths) -> Option<LearnerState> {
-    learner_state::load(&state_path(paths), &mut learner_state::fresh_counts()).ok().flatten()
+    learner_state::load(&paths.learner_state(), &mut learner_state::fresh_counts()).ok().flatten()
 }
-
 
 /// The learner's ports on the run's services.
 struct Ports {
@@ -220,7 +215,7 @@ impl Learner {
         let (td3, mut state) = if ckpt.exists() {
             let td3 = checkpoint::load(&ckpt, &cfg.td3, &device)?;
             // A checkpoint without its counters (a crash between the two writes) counts from zero.
-            let state = learner_state::load(&state_path(&paths), &mut counts)?.unwrap_or_default();
+            let state = learner_state::load(&paths.learner_state(), &mut counts)?.unwrap_or_default();
             tracing::info!("resumed from {} at {} scene steps, {} updates", ckpt.display(), state.inserted, td3.updates());
             (td3, state)
         } else {
@@ -327,7 +322,7 @@ impl Learner {
         }
         checkpoint::save(&self.td3, &ckpt)?;
         let s = LearnerState { time_s: self.metrics.elapsed(), ..self.state };
-        learner_state::save(&state_path(&self.paths), &s, counts)?;
+        learner_state::save(&self.paths.learner_state(), &s, counts)?;
         // The journal keeps what neither the replay file nor the ring's overwriting makes
         // useless (the counters just saved hold everything before it).
         let state = &self.state;

@@ -42,11 +42,6 @@ impl Exit {
         }
     }
 
-    /// The status that `code` stands for, if it is one of the table's.
-    pub fn of_code(code: i32) -> Option<Exit> {
-        Exit::ALL.into_iter().find(|e| e.code() == code)
-    }
-
     /// Whether a process's exit status `code` is this one.
     pub fn is(self, code: Option<i32>) -> bool {
         code == Some(self.code())
@@ -70,14 +65,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_status_has_a_value_of_its_own_and_reads_back() {
+    fn every_status_has_a_value_of_its_own() {
         let codes: std::collections::BTreeSet<i32> = Exit::ALL.iter().map(|e| e.code()).collect();
         assert_eq!(codes.len(), Exit::ALL.len(), "two statuses share a value");
         for e in Exit::ALL {
-            assert_eq!(Exit::of_code(e.code()), Some(e));
             assert!(e.is(Some(e.code())) && !e.is(None));
+            assert!(Exit::ALL.iter().filter(|o| o.is(Some(e.code()))).count() == 1);
         }
-        assert_eq!(Exit::of_code(2), None);
     }
 
     #[test]

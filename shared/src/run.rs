@@ -229,7 +229,8 @@ mod tests {
             assert!(f.starts_with("/r"), "{}", f.display());
             let name = f.file_name().and_then(|n| n.to_str()).expect("name");
             let stem = name.split('.').next().expect("stem");
-            assert!(layout.contains(name) || (stem.len() > 3 && layout.contains(stem)) || name.starts_with("epoch-") || name == "learner.log", "the layout does not name {name}");
+            // A role's log is named by its pattern, `logs/<role>.log`.
+            assert!(layout.contains(name) || (stem.len() > 3 && layout.contains(stem)) || name == "learner.log", "the layout does not name {name}");
         }
     }
 

@@ -82,9 +82,9 @@ pub(super) fn e2e_with(actors: usize, seconds: f64, ingest_only: bool, sets: &[&
     let status = child.wait()?;
     // Stopped by the interrupt above: a clean stop exits 130.
     if status.code() != Some(yana_shared::exit::Exit::Interrupted.code()) && !status.success() {
-        bail!("e2e run with {actors} actors failed ({status}); see {}", dir.join("logs").display());
+        bail!("e2e run with {actors} actors failed ({status}); see {}", yana_shared::run::RunPaths::new(&dir).logs_dir().display());
     }
-    let table = yana_shared::csv_file::read(&dir.join("metrics.csv")).context("e2e metrics")?;
+    let table = yana_shared::csv_file::read(&yana_shared::run::RunPaths::new(&dir).metrics()).context("e2e metrics")?;
     // (time_s, scene_steps, name, value) of every well-formed row.
     let all: Vec<(f64, f64, String, f64)> = table
         .rows

@@ -110,24 +110,27 @@ pub fn render(csv: &str, origin: &Path) -> Result<String> {
     );
 
     s += "**5. End to end**: `launcher train`, rate limiter off, 20 s\n\n| actors | scene steps/s into replay | updates/s | policy lag | CPU: learner | CPU: each actor |\n|---|---|---|---|---|---|\n";
+    // The CPU share of each of `a` actors, of figures named `{prefix}cpu_actor-{i}_actors_{a}`.
+    let actor_cpus = |prefix: &str, a: usize| -> Result<String> {
+        let cpus: Vec<String> = (0..a).map(|i| g(&format!("{prefix}cpu_actor-{i}_actors_{a}")).map(|c| format!("{c:.0} %"))).collect::<Result<_>>()?;
+        Ok(cpus.join(", "))
+    };
     for a in [1usize, 2, 4] {
-        let cpus: Vec<String> = (0..a).map(|i| g(&format!("e2e_cpu_actor-{i}_actors_{a}")).map(|c| format!("{c:.0} %"))).collect::<Result<_>>()?;
         s += &format!(
             "| {a} | {} | {:.1} | {:.1} | {:.0} % | {} |\n",
             int(g(&format!("e2e_scene_steps_per_s_actors_{a}"))?),
             g(&format!("e2e_updates_per_s_actors_{a}"))?,
             g(&format!("e2e_policy_lag_actors_{a}"))?,
             g(&format!("e2e_cpu_learner_actors_{a}"))?,
-            cpus.join(", ")
+            actor_cpus("e2e_", a)?
         );
     }
     for a in [1usize, 2] {
-        let cpus: Vec<String> = (0..a).map(|i| g(&format!("e2e_ingest_only_cpu_actor-{i}_actors_{a}")).map(|c| format!("{c:.0} %"))).collect::<Result<_>>()?;
         s += &format!(
             "| {a}, learner only ingesting | {} | 0 | | {:.0} % | {} |\n",
             int(g(&format!("e2e_ingest_only_scene_steps_per_s_actors_{a}"))?),
             g(&format!("e2e_ingest_only_cpu_learner_actors_{a}"))?,
-            cpus.join(", ")
+            actor_cpus("e2e_ingest_only_", a)?
         );
     }
     s += &format!(

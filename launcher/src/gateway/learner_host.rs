@@ -42,7 +42,7 @@ pub fn run(args: &GatewayArgs, stop: &Arc<AtomicBool>) -> Result<()> {
     ipc::quiet_logs();
     let paths = RunPaths::new(&args.run_dir);
     let config_toml = std::fs::read_to_string(paths.config()).with_context(|| format!("cannot read {}", paths.config().display()))?;
-    let hosts_path = yana_shared::run::RunPaths::new(&args.run_dir).hosts();
+    let hosts_path = paths.hosts();
     let hosts = Hosts::load(&hosts_path, args.actors)?;
     let cfg = zenoh_config(Side::Learner, &args.endpoint, Duration::ZERO, &super::Security::of(args.tls.as_ref()))?;
     let session = zenoh::open(cfg).wait().map_err(|e| anyhow!("cannot listen on {}: {e}", args.endpoint))?;

@@ -316,11 +316,6 @@ pub fn default_host_name() -> String {
     if name.is_empty() { "host".into() } else { name }
 }
 
-/// The run directory's file of a joined host: what the join granted.
-pub fn grant_path(run_dir: &std::path::Path) -> PathBuf {
-    yana_shared::run::RunPaths::new(run_dir).grant()
-}
-
 /// Writes what `grant` gave this host, for the record (and the gateway's rejoin check).
 pub fn save_grant(run_dir: &std::path::Path, grant: &Grant, host: &str, endpoint: &str) -> Result<()> {
     #[derive(serde::Serialize)]
@@ -333,7 +328,7 @@ pub fn save_grant(run_dir: &std::path::Path, grant: &Grant, host: &str, endpoint
     }
     let record = Record { run_id: &grant.run_id, host, learner: endpoint, first_actor: grant.first_actor, first_incarnation: grant.first_incarnation };
     let text = format!("# this host's place in a multi-host run (written by the launcher at join)\n{}", toml::to_string(&record)?);
-    let p = grant_path(run_dir);
+    let p = yana_shared::run::RunPaths::new(run_dir).grant();
     yana_shared::run::write_atomic(&p, text.as_bytes()).with_context(|| format!("cannot write {}", p.display()))
 }
 

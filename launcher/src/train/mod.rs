@@ -23,10 +23,10 @@ pub(crate) mod args;
 pub(crate) mod supervisor;
 pub(crate) mod watchdog;
 
-use args::{HostRole, TrainArgs};
 use crate::gateway::{self, GatewayArgs};
-use supervisor::{ChildExit, ChildProcess, Outcome, Processes, Role, Supervisor};
 use crate::overrides;
+use args::{HostRole, TrainArgs};
+use supervisor::{ChildExit, ChildProcess, Outcome, Processes, Role, Supervisor};
 use anyhow::{Context, Result, anyhow, bail};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};

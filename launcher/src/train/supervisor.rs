@@ -169,7 +169,7 @@ pub struct Supervisor<C> {
     cfg: RunConfig,
     limits: Limits,
     /// The run directory: its `logs/` say why a child failed.
-    dir: PathBuf,
+    paths: yana_shared::run::RunPaths,
     /// The learner (and the evaluator) run on this host.
     learner_host: bool,
     /// The learner's latest progress.
@@ -222,7 +222,7 @@ impl<C: ChildProcess> Supervisor<C> {
             stall_watch: Watchdog::new(limits.progress_timeout, now),
             limits,
             cfg: cfg.clone(),
-            dir: dir.to_path_buf(),
+            paths: yana_shared::run::RunPaths::new(dir),
             learner_host,
             progress: Progress::default(),
             first_seen: None,
@@ -265,7 +265,7 @@ impl<C: ChildProcess> Supervisor<C> {
     }
 
     fn log_of(&self, role: Role) -> PathBuf {
-        yana_shared::run::RunPaths::new(&self.dir).log(&role.name())
+        self.paths.log(&role.name())
     }
 
     /// Ctrl-C or SIGTERM: every process is told to stop cleanly (once).
@@ -390,7 +390,7 @@ impl<C: ChildProcess> Supervisor<C> {
         if verdict == Verdict::StalledAgain {
             self.failure.get_or_insert(format!(
                 "the run stalled again at {} scene steps and {} updates after restarting the stuck side, with no progress in between ({why}); see the logs in {}",
-                progress.inserted, progress.updates, yana_shared::run::RunPaths::new(&self.dir).logs_dir().display()
+                progress.inserted, progress.updates, self.paths.logs_dir().display()
             ));
             return;
         }
@@ -441,12 +441,12 @@ impl<C: ChildProcess> Supervisor<C> {
             }
             // A failure that would recur (no space, read-only, permission; or the run directory
             // gone): restarting would only repeat it. The run stops with what to fix.
-            let vanished = !self.dir.exists();
+            let vanished = !self.paths.dir.exists();
             if Exit::Recurring.is(status.code) || vanished {
-                let why = if vanished { format!("the run directory {} is gone", self.dir.display()) } else { last_error_line(&log).unwrap_or_else(|| "a failure that would recur".into()) };
+                let why = if vanished { format!("the run directory {} is gone", self.paths.dir.display()) } else { last_error_line(&log).unwrap_or_else(|| "a failure that would recur".into()) };
                 self.failure.get_or_insert(format!(
                     "{} stopped ({status}): {why}; a restart would meet the same failure, so the run stops (fix it, e.g. free space, then `launcher --resume {}` continues from the last checkpoint and journal); see {}",
-                    role.name(), self.dir.display(), log.display()
+                    role.name(), self.paths.dir.display(), log.display()
                 ));
                 continue;
             }
