@@ -73,9 +73,10 @@ impl EvalSummary {
 /// each from a stream of its own, so that the two sets never share an episode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EpisodeSet {
-    /// The in-training evaluation after each epoch (and `launcher validate`).
+    /// The in-training evaluation after each epoch (`launcher validate --episodes-from
+    /// evaluation`).
     Evaluation,
-    /// The checkpoint choice after training (`launcher select`).
+    /// The checkpoint choice after training (`launcher select`, and `launcher validate`).
     Validation,
 }
 

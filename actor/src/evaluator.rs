@@ -1,12 +1,12 @@
 //! The evaluator process: evaluates the weights that close each epoch on the fixed seeded
-//! episodes of [`crate::evaluate`], appends the result to `eval.csv`, keeps the best model
+//! episodes of [`crate::evaluate`], appends the result to `epochs.csv`, keeps the best model
 //! so far in `best/` (written atomically, so a crash never leaves half a model there), and
 //! keeps each epoch's weights in `snapshots/` for the checkpoint choice after training.
 //!
 //! It sends the launcher a heartbeat (a report from [`ipc::EVALUATOR_ID`]) at least every
 //! second, between evaluation episodes too, so that a hung evaluator is found and restarted.
 //! An epoch whose closing weights it never saw (it was down, or busy with an earlier one) gets
-//! a row with status `missed` in `eval.csv`.
+//! a row with status `missed` in `epochs.csv`.
 
 use crate::evaluate::{EvalSummary, evaluate_with};
 use crate::policy::Policy;
@@ -40,7 +40,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
     let mut policy = Policy::new(NetConfig { edge_embedder: cfg.td3.edge_embedder });
     let start = Instant::now();
     let parent = ParentWatch::new();
-    // The last epoch with a row in eval.csv (a restarted evaluator goes on after it).
+    // The last epoch with a row in epochs.csv (a restarted evaluator goes on after it).
     let mut last_epoch = last_row_epoch(&paths);
     let mut best = f32::NEG_INFINITY;
     if paths.best_info().exists() {
@@ -101,16 +101,16 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
     }
 }
 
-/// The columns of `eval.csv`; `status` is `ok`, or `missed` for an epoch that was not
+/// The columns of `epochs.csv`; `status` is `ok`, or `missed` for an epoch that was not
 /// evaluated (its other columns then empty).
 pub const EVAL_HEADER: [&str; 11] =
     ["epoch", "version", "updates", "episodes", "robot_episodes", "success_rate", "collision_rate", "timeout_rate", "mean_return", "wall_s", "status"];
 
-/// The epochs of the rows of a run's `eval.csv`, in file order, each with whether it was
+/// The epochs of the rows of a run's `epochs.csv`, in file order, each with whether it was
 /// missed (status `missed`) rather than evaluated; none if there is no file (or it cannot be
 /// read).
 pub fn eval_epochs(paths: &RunPaths) -> Vec<(u32, bool)> {
-    let Ok(t) = yana_shared::csv_file::read(&paths.eval()) else { return Vec::new() };
+    let Ok(t) = yana_shared::csv_file::read(&paths.epochs()) else { return Vec::new() };
     let (Ok(e), status) = (t.column("epoch"), t.column("status").ok()) else { return Vec::new() };
     t.rows
         .iter()
@@ -118,7 +118,7 @@ pub fn eval_epochs(paths: &RunPaths) -> Vec<(u32, bool)> {
         .collect()
 }
 
-/// The epoch of the last row of `eval.csv`, or 0.
+/// The epoch of the last row of `epochs.csv`, or 0.
 fn last_row_epoch(paths: &RunPaths) -> u32 {
     eval_epochs(paths).iter().map(|&(e, _)| e).max().unwrap_or(0)
 }
@@ -126,7 +126,7 @@ fn last_row_epoch(paths: &RunPaths) -> u32 {
 /// Appends one row (and the header to a new file). A file of an older run without the
 /// `status` column gets rows without it.
 fn append_row(paths: &RunPaths, mut row: Vec<String>, status: &str) -> Result<()> {
-    let mut f = Appender::open(&paths.eval(), &EVAL_HEADER)?;
+    let mut f = Appender::open(&paths.epochs(), &EVAL_HEADER)?;
     if f.header().last().map(String::as_str) == Some("status") {
         row.push(status.to_string());
     }

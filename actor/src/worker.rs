@@ -18,10 +18,9 @@ use crate::observer::SceneObserver;
 use crate::policy::{Exploration, Policy};
 use crate::sim::{Ending, Scene};
 use anyhow::{Context, Result, bail};
-use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
-use yana_shared::ipc::{self, ActorReport, Progress, ReportKind, RunServices};
+use yana_shared::ipc::{self, ActorReport, Progress, ReportKind, RunServices, Unacked};
 use yana_shared::model::NetConfig;
 use yana_shared::rng::{Rng, Stream};
 use yana_shared::run::{ParentWatch, RunPaths};
@@ -139,13 +138,7 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
     // journal (or lost for good, a gap a network link left). In flight = sent - accounted.
     let accounted = |p: &Progress| if p.incarnation[id] == args.incarnation { p.next_seq[id] } else { 0 };
     // Sent and not yet acknowledged, oldest first: sent again to a learner that takes over.
-    let mut unacked: VecDeque<SceneTransition> = VecDeque::new();
-    let forget_acked = |unacked: &mut VecDeque<SceneTransition>, p: &Progress| {
-        let floor = accounted(p);
-        while unacked.front().is_some_and(|t| t.meta.seq < floor) {
-            unacked.pop_front();
-        }
-    };
+    let mut unacked = Unacked::new(id, args.incarnation);
     // Weights above this version are adopted; reset when another learner takes over.
     let mut adopt_above = 0u64;
     let mut last_report = Instant::now();
@@ -157,13 +150,13 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
         let _ = wake_learner.notify();
         Ok(())
     };
-    let flush = |pending: &mut Vec<SceneTransition>, sent: &mut u64, unacked: &mut VecDeque<SceneTransition>| -> Result<()> {
+    let flush = |pending: &mut Vec<SceneTransition>, sent: &mut u64, unacked: &mut Unacked| -> Result<()> {
         if pending.is_empty() {
             return Ok(());
         }
         publish(pending)?;
         *sent += pending.len() as u64;
-        unacked.extend(pending.drain(..));
+        unacked.sent(pending.drain(..));
         Ok(())
     };
 
@@ -175,18 +168,18 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
         if progress.learner_id != learner && progress.learner_id != 0 {
             // A restarted learner: it has what its journal held; send again what it lacks.
             flush(&mut pending, &mut sent, &mut unacked)?;
-            let resend_from = unacked.front().map_or(sent, |t| t.meta.seq);
+            let resend_from = unacked.oldest_seq().unwrap_or(sent);
             tracing::info!("learner {} took over from {learner}; saying hello again", progress.learner_id);
             let Some(l) = handshake(&mut progress, sent, resend_from)? else { break };
             learner = l;
             adopt_above = 0;
-            forget_acked(&mut unacked, &progress);
-            if !unacked.is_empty() {
-                tracing::warn!("sending {} unacknowledged transitions again (from seq {})", unacked.len(), unacked[0].meta.seq);
-                publish(unacked.make_contiguous())?;
+            unacked.acknowledge(&progress);
+            if let Some(from) = unacked.oldest_seq() {
+                tracing::warn!("sending {} unacknowledged transitions again (from seq {from})", unacked.len());
+                publish(unacked.as_slice())?;
             }
         } else if progress.learner_id == learner {
-            forget_acked(&mut unacked, &progress);
+            unacked.acknowledge(&progress);
         }
         // Adopt the newest weights, if any arrived: straight from the shared-memory sample
         // (flat f32 weights copied into the tensors), no copy of the message in between.

@@ -69,9 +69,9 @@ pub enum Command {
     /// Write the actor of a run's latest checkpoint as a model directory (`actor.bpk`,
     /// `model.toml`) for `launcher eval`, beside the best model the evaluator keeps in `best/`.
     ExportModel(ExportArgs),
-    /// Score models on seeded random episodes drawn like training ones (the in-training
-    /// evaluation, at any size): a validation set to choose checkpoints by, apart from the
-    /// test scenarios of `eval`.
+    /// Score models on seeded random episodes drawn like training ones, at any size: the
+    /// validation set `select` chooses checkpoints by (or the in-training evaluation's
+    /// episodes), apart from the test scenarios of `eval`.
     Validate(crate::evaluate::validate::ValidateArgs),
     /// Choose a run's `best/` by its validation set: the epochs with the best evaluation
     /// scores and the last epoch, scored again on validation episodes of their own

@@ -139,8 +139,8 @@ mod tests {
     fn an_error_report_names_each_cause_once() {
         let io = || std::io::Error::new(std::io::ErrorKind::NotFound, "No such file or directory (os error 2)");
         // A library error that prints its source in its own message, under a context.
-        let e = anyhow::Error::new(yana_shared::csv_file::CsvError::Io { path: "runs/x/eval.csv".into(), source: io() }).context("choosing best/");
-        assert_eq!(super::error_report(&e), "choosing best/: runs/x/eval.csv: No such file or directory (os error 2)");
+        let e = anyhow::Error::new(yana_shared::csv_file::CsvError::Io { path: "runs/x/epochs.csv".into(), source: io() }).context("choosing best/");
+        assert_eq!(super::error_report(&e), "choosing best/: runs/x/epochs.csv: No such file or directory (os error 2)");
         // A context over a bare cause keeps both.
         let e = anyhow::Error::new(io()).context("cannot read runs/x/config.toml");
         assert_eq!(super::error_report(&e), "cannot read runs/x/config.toml: No such file or directory (os error 2)");

@@ -9,14 +9,13 @@
 //! which is burn's formulation of the bias-corrected update.
 
 use burn::backend::tensor::FloatTensor;
-use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension};
-use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+use burn::backend::{Backend, Dispatch, Flex, backend_extension};
 use burn::optim::{AdamState, AdaptiveMomentumState, LearningRate, Optimizer};
 use burn::tensor::{DType, Device, Tensor};
-use yana_shared::flex::dense_owned_f32;
+use yana_shared::kernels::flex::dense_owned_f32;
 
 /// One fused Adam step as a backend operation: returns the new parameter and moments.
-#[backend_extension(Flex, Autodiff)]
+#[backend_extension(Flex, Autodiff: cfg(any(test, feature = "reference")))]
 pub trait AdamBackend: Backend {
     /// See the module documentation; `step` counts from 1.
     #[allow(clippy::too_many_arguments)]
@@ -60,12 +59,12 @@ fn factors(b1: f32, b2: f32, eps: f32, t: u32) -> (f32, f32) {
     (bc2 / (1.0 - b1.powi(t)), eps * bc2)
 }
 
-/// The step over slices, in place, vectorised for this CPU (`yana_shared::simd`; Rust does not
+/// The step over slices, in place, vectorised for this CPU (`yana_shared::kernels::simd`; Rust does not
 /// contract `a * b + c` into FMA, so every lane computes exactly what the scalar loop would).
 pub(crate) fn step_in_place(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], lr: f32, (b1, b2): (f32, f32), eps: f32, t: u32) {
     let (c, e) = factors(b1, b2, eps, t);
     let (k1, k2) = (1.0 - b1, 1.0 - b2);
-    yana_shared::simd::vectorized(|| {
+    yana_shared::kernels::simd::vectorized(|| {
         for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
             *m = b1 * *m + k1 * g;
             *v = b2 * *v + k2 * (g * g);
@@ -99,8 +98,9 @@ impl AdamBackend for Flex {
 }
 
 // Optimizers see the parameters without autodiff; this only routes a stray autodiff tensor to
-// burn's operations.
-impl<B: AdamBackend, C: CheckpointStrategy> AdamBackend for Autodiff<B, C> {}
+// burn's operations (the reference's optimizer steps modules trained under autodiff).
+#[cfg(any(test, feature = "reference"))]
+impl<B: AdamBackend, C: burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy> AdamBackend for burn::backend::Autodiff<B, C> {}
 
 /// Adam with PyTorch's defaults (β = (0.9, 0.999), ε = 1e-8), fused.
 #[derive(Clone, Debug)]

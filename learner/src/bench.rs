@@ -1,11 +1,13 @@
 //! Measurements of the TD3 update, shared by `cargo bench -p yana-learner` and
 //! `launcher bench`: updates/s and ego samples/s at a batch, the achieved GFLOP/s, and beside
 //! it burn's own matrix-product rate on the same machine in the same run; the hand-derived
-//! update ([`crate::td3`]) beside the burn autodiff one it replaced ([`crate::reference`]),
-//! interleaved, on a thread pool of a chosen size ([`compare_paths`], [`learner_rows`]).
+//! update ([`crate::td3`]) beside the burn autodiff one it replaced (`crate::reference`, with
+//! the `reference` feature), interleaved, on a thread pool of a chosen size (`compare_paths`,
+//! [`learner_rows`]).
 
 use crate::batch::{self, EgoBatch};
 use crate::dense::gemm::{matmul, MatMut, MatRef, Write};
+#[cfg(feature = "reference")]
 use crate::reference::BurnTd3;
 use crate::replay::Replay;
 use crate::td3::Td3;
@@ -157,6 +159,7 @@ pub fn td3_update(robots: usize, scenes: usize, runs: usize, per_run: usize) -> 
 }
 
 /// The hand-derived update beside burn's autodiff one, measured in one interleaved run.
+#[cfg(feature = "reference")]
 #[derive(Clone, Copy, Debug)]
 pub struct PathRates {
     /// Threads of the pool both ran on.
@@ -173,6 +176,7 @@ pub struct PathRates {
 /// Both updates on a rayon pool of `threads` threads, interleaved: `runs` rounds, each one
 /// run of `per_run` updates of the burn path then one of the dense path, after 20 warm-up
 /// updates of each; medians over the rounds.
+#[cfg(feature = "reference")]
 pub fn compare_paths(threads: usize, robots: usize, scenes: usize, runs: usize, per_run: usize) -> PathRates {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a rayon pool");
     let (batches, build_us) = batches(robots, scenes, 32);
@@ -263,8 +267,8 @@ pub fn weight_adoption_ms(reps: usize) -> (f64, f64, f64) {
 }
 
 /// The learner's rows of `launcher bench` (name, value, unit): for 1 and 2 threads, ego
-/// samples/s of the learner's update and of the burn update it replaced (interleaved) and
-/// their ratio, at the paper's batch (60 scenes × 3 robots); beside them the matrix-product
+/// samples/s of the learner's update and, with the `reference` feature, of the burn update it
+/// replaced (interleaved) and their ratio, at the paper's batch (60 scenes × 3 robots); beside them the matrix-product
 /// rates at the update's main shape (dense and burn) and burn's 1024² rate, in the same run,
 /// and the time an actor takes to adopt published weights (burnpack and flat).
 /// `quick`: tiny runs that only check the rows are produced.
@@ -272,12 +276,23 @@ pub fn learner_rows(quick: bool) -> Vec<(String, f64, &'static str)> {
     let (runs, per_run) = if quick { (1, 3) } else { (5, 100) };
     let mut rows = Vec::new();
     for threads in [1, 2] {
-        let r = compare_paths(threads, 3, 60, runs, per_run);
-        rows.push((format!("learner_ego_samples_per_s_{threads}thread"), r.dense.samples_per_s(), "ego samples/s"));
-        rows.push((format!("learner_updates_per_s_{threads}thread"), r.dense.updates_per_s(), "updates/s"));
-        rows.push((format!("learner_gflops_{threads}thread"), r.dense.gflops(), "GFLOP/s"));
-        rows.push((format!("learner_burn_ego_samples_per_s_{threads}thread"), r.burn.samples_per_s(), "ego samples/s"));
-        rows.push((format!("learner_speedup_over_burn_{threads}thread"), r.speedup, "x"));
+        #[cfg(feature = "reference")]
+        let (dense, burn) = {
+            let r = compare_paths(threads, 3, 60, runs, per_run);
+            (r.dense, Some((r.burn, r.speedup)))
+        };
+        #[cfg(not(feature = "reference"))]
+        let (dense, burn): (UpdateRate, Option<(UpdateRate, f64)>) = {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a rayon pool");
+            (pool.install(|| td3_update(3, 60, runs, per_run)), None)
+        };
+        rows.push((format!("learner_ego_samples_per_s_{threads}thread"), dense.samples_per_s(), "ego samples/s"));
+        rows.push((format!("learner_updates_per_s_{threads}thread"), dense.updates_per_s(), "updates/s"));
+        rows.push((format!("learner_gflops_{threads}thread"), dense.gflops(), "GFLOP/s"));
+        if let Some((burn, speedup)) = burn {
+            rows.push((format!("learner_burn_ego_samples_per_s_{threads}thread"), burn.samples_per_s(), "ego samples/s"));
+            rows.push((format!("learner_speedup_over_burn_{threads}thread"), speedup, "x"));
+        }
     }
     let (direct, burn) = matmul_at_shape(180, 480, 300, runs.max(3));
     rows.push(("matmul_gflops_180x480x300_gemm_1thread".into(), direct, "GFLOP/s"));

@@ -1,7 +1,8 @@
 //! The learning core of yana, as pure code the learner process drives: a replay buffer of
 //! whole-scene transitions ([`replay`]), their expansion into batches of ego samples
 //! ([`batch`]), the TD3 update ([`td3`], over the hand-derived passes of [`dense`]; the burn
-//! autodiff version it is checked against is [`reference`]) and checkpoints ([`checkpoint`]). No IPC, no clocks.
+//! autodiff version it is checked against, `reference`, is compiled only in tests and with the
+//! `reference` feature) and checkpoints ([`checkpoint`]). No IPC, no clocks.
 //! The process around them — ingest, rate limiting, weight broadcasts, epochs, metrics — is
 //! [`worker`].
 
@@ -16,6 +17,7 @@ pub mod intake;
 pub mod journal;
 pub mod metrics;
 pub mod rate_limit;
+#[cfg(any(test, feature = "reference"))]
 pub mod reference;
 pub mod replay;
 pub mod replay_file;

@@ -1,4 +1,4 @@
-//! The CSV files yana writes and reads (`metrics.csv`, `eval.csv`, `selection.csv`,
+//! The CSV files yana writes and reads (`metrics.csv`, `epochs.csv`, `eval.csv`, `selection.csv`,
 //! `bench.csv`, ...), through the `csv` crate: fields are quoted where they need it (a model
 //! called `a,b` stays one field), and a file appended to by a process that may be killed
 //! never gets a row joined onto a half-written one.

@@ -4,23 +4,21 @@
 //! paper's defaults ([`config`]), the per-agent state record of Eq. (2) and the whole-scene
 //! transition of Eq. (1) ([`state`]), the ego-frame node and edge features of Eqs. (3)–(6)
 //! ([`features`]), and the deterministic random number generator every process seeds from
-//! ([`rng`]).
+//! ([`rng`]), the networks ([`model`]) and the run directory's layout ([`run`]). The burn
+//! backend operations the networks use live apart, in [`kernels`].
 
-pub mod agent_max;
-pub mod celu;
 pub mod config;
 pub mod csv_file;
 pub mod exit;
 pub mod features;
 pub mod flat_weights;
-pub mod flex;
 pub mod ipc;
+pub mod kernels;
 pub mod log;
 pub mod model;
 pub mod model_info;
 pub mod rng;
 pub mod run;
-pub mod simd;
 pub mod state;
 
 /// Number of lidar values per robot: 20 sectors of 9° over a 180° field of view (Section 4.1).

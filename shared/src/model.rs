@@ -36,10 +36,10 @@ pub const NODE_EMBED: usize = 400;
 /// Width of the decoders' hidden layer (Tables 1–2: 300).
 pub const DECODER_HIDDEN: usize = 300;
 
-/// CELU with α = 1: one backend operation with its own backward (`crate::celu`).
-pub use crate::celu::celu;
-/// The max over other agents: one backend operation with its own backward (`crate::agent_max`).
-pub use crate::agent_max::agent_max;
+/// CELU with α = 1: one backend operation with its own backward (`crate::kernels::celu`).
+pub use crate::kernels::celu::celu;
+/// The max over other agents: one backend operation with its own backward (`crate::kernels::agent_max`).
+pub use crate::kernels::agent_max::agent_max;
 
 /// A batch of ego observations: node features and padded edge features.
 ///

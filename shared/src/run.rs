@@ -7,7 +7,8 @@
 //!   run_id             the run's id, which names its shared-memory services
 //!   metrics.csv        time_s,scene_steps,updates,name,value (learner)
 //!   counts.csv         per actor: sent, received, lost (learner, at the end)
-//!   eval.csv           one row per epoch evaluation (evaluator)
+//!   epochs.csv         one row per epoch's evaluation (evaluator; `eval.csv` in runs made
+//!                      before 2026-12-19, still read and appended to when resumed)
 //!   checkpoint/        the latest learner checkpoint: learner.ckpt, learner_state.toml (its
 //!                      counters), replay.bin (the replay buffer, when saved), journal/ (every
 //!                      transition acknowledged since)
@@ -55,9 +56,12 @@ impl RunPaths {
     pub fn counts(&self) -> PathBuf {
         self.dir.join("counts.csv")
     }
-    /// Evaluations per epoch.
-    pub fn eval(&self) -> PathBuf {
-        self.dir.join("eval.csv")
+    /// The in-training evaluation, one row per epoch (not `launcher eval`'s `eval.csv` tables).
+    /// A run directory made before the file had this name keeps its `eval.csv`, which is then
+    /// the one read and appended to.
+    pub fn epochs(&self) -> PathBuf {
+        let (now, before) = (self.dir.join("epochs.csv"), self.dir.join("eval.csv"));
+        if !now.exists() && before.is_file() { before } else { now }
     }
     /// The latest learner checkpoint file.
     pub fn checkpoint(&self) -> PathBuf {
@@ -218,7 +222,7 @@ mod tests {
     fn every_file_of_a_run_directory_is_named_once_and_in_the_layout() {
         let p = RunPaths::new("/r");
         let all = [
-            p.config(), p.run_id(), p.metrics(), p.counts(), p.eval(), p.checkpoint(), p.learner_state(), p.replay(), p.journal(),
+            p.config(), p.run_id(), p.metrics(), p.counts(), p.epochs(), p.checkpoint(), p.learner_state(), p.replay(), p.journal(),
             p.best_actor(), p.best_info(), p.snapshot(1), p.selection(), p.log("learner"), p.launches(), p.resumes_log(), p.hosts(),
             p.grant(), p.tensorboard_events(1, "h", 2),
         ];

@@ -419,7 +419,7 @@ fn a_stopped_evaluator_is_found_restarted_and_its_missed_epochs_reported() {
     assert!(log.contains("evaluator sent no heartbeat") && log.contains("evaluator exited with signal: 9"), "the stopped evaluator went unnoticed:\n{log}");
     // Every closed epoch has a row: evaluated, or marked missed; and the launcher says which
     // were missed, if any.
-    let rows = read_csv(&paths.eval());
+    let rows = read_csv(&paths.epochs());
     let epochs: Vec<u32> = rows.iter().map(|r| r["epoch"].parse().expect("epoch")).collect();
     assert_eq!(epochs, (1..=epochs.len() as u32).collect::<Vec<_>>(), "rows in epoch order, none twice: {rows:?}");
     let missed = rows.iter().filter(|r| r["status"] == "missed").count();

@@ -63,7 +63,7 @@ fn two_actors_train_end_to_end_and_every_transition_arrives() {
     assert_eq!((cfg.runner.actors, cfg.train.total_steps()), (2, 1200));
     let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");
     assert_eq!(td3.updates(), updates);
-    assert_eq!(read_csv(&paths.eval()).len(), 3, "one evaluation per epoch");
+    assert_eq!(read_csv(&paths.epochs()).len(), 3, "one evaluation per epoch");
     assert!(paths.best_actor().exists() && paths.best_info().exists());
 
     // best/ was chosen by the validation set among every epoch (3 < 5 candidates + the last):
@@ -213,7 +213,7 @@ fn a_run_shorter_than_one_epoch_is_evaluated_and_has_a_best_model() {
     let paths = RunPaths::new(&dir);
     let cfg = RunConfig::load(&paths.config()).expect("config");
     assert!(cfg.train.total_steps() < cfg.train.steps_per_epoch, "the budget is shorter than an epoch");
-    let eval = read_csv(&paths.eval());
+    let eval = read_csv(&paths.epochs());
     assert_eq!(eval.len(), 1, "{eval:?}");
     assert_eq!((eval[0]["epoch"].as_str(), eval[0]["status"].as_str()), ("1", "ok"));
     assert!(paths.snapshot(1).exists() && paths.best_actor().exists() && paths.best_info().exists());

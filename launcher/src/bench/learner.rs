@@ -1,6 +1,7 @@
 //! Learner: TD3 updates/s and ego samples/s at the default batch (60 scenes of 3 robots), the
 //! GFLOP/s they reach, and burn's own matrix-product rate in the same run as the ceiling; then
-//! per thread count the hand-derived update beside burn's autodiff update (its baseline).
+//! per thread count the hand-derived update beside burn's autodiff update (its baseline; only
+//! in a launcher built with `--features reference`).
 
 use super::Table;
 use yana_learner::bench::{matmul_gflops, td3_update};

@@ -83,12 +83,13 @@ pub fn render(csv: &str, origin: &Path) -> Result<String> {
     s += "**3. Learner**: one TD3 update of the paper's batch (60 scenes × 3 robots = 180 ego samples), hand-derived passes beside burn's autodiff update in the same run\n\n| threads | ego samples/s | updates/s | GFLOP/s | burn autodiff, ego samples/s | hand-derived ÷ burn |\n|---|---|---|---|---|---|\n";
     for th in [1, 2] {
         s += &format!(
-            "| {th} | {} | {:.1} | {:.1} | {} | {:.2}× |\n",
+            "| {th} | {} | {:.1} | {:.1} | {} | {} |\n",
             int(g(&format!("learner_ego_samples_per_s_{th}thread"))?),
             g(&format!("learner_updates_per_s_{th}thread"))?,
             g(&format!("learner_gflops_{th}thread"))?,
-            int(g(&format!("learner_burn_ego_samples_per_s_{th}thread"))?),
-            g(&format!("learner_speedup_over_burn_{th}thread"))?
+            // Absent from a bench built without the `reference` feature.
+            g(&format!("learner_burn_ego_samples_per_s_{th}thread")).map_or("—".into(), int),
+            g(&format!("learner_speedup_over_burn_{th}thread")).map_or("—".into(), |x| format!("{x:.2}×"))
         );
     }
     s += &format!(

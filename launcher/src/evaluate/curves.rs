@@ -1,5 +1,5 @@
 //! The learning curves of the models evaluated: each run's per-epoch in-training evaluation
-//! (its `eval.csv`), one line per model, the seeds of a method as a mean with a band.
+//! (its `epochs.csv`), one line per model, the seeds of a method as a mean with a band.
 
 use crate::plot::{LineChart, Series, colour};
 use anyhow::Result;
@@ -7,7 +7,7 @@ use std::path::Path;
 use yana_shared::csv_file;
 use super::model::Model;
 
-/// One training run's per-epoch evaluation (its `eval.csv`): (epoch, success rate, collision
+/// One training run's per-epoch evaluation (its `epochs.csv`): (epoch, success rate, collision
 /// rate) of each row.
 fn read_curve(path: &Path) -> Result<Vec<(f64, f64, f64)>> {
     let t = csv_file::read(path)?;

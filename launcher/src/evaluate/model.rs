@@ -66,7 +66,7 @@ impl Model {
         let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
         let info_path = dir.join("model.toml");
         let edge_embedder = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?.edge_embedder;
-        let curve = [dir.join("eval.csv"), dir.join("..").join("eval.csv")].into_iter().find(|p| p.exists());
+        let curve = [dir.join("epochs.csv"), dir.join("..").join("epochs.csv")].into_iter().find(|p| p.exists());
         let model = Self::network(name, weights, NetConfig { edge_embedder }).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
         Ok(Self { curve, ..model })
     }

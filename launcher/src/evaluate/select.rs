@@ -28,7 +28,7 @@ use yana_shared::run::{RunPaths, write_atomic};
 /// Arguments of `launcher select`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct SelectArgs {
-    /// The run directory (its `eval.csv`, `snapshots/` and `config.toml` are read; `best/`
+    /// The run directory (its `epochs.csv`, `snapshots/` and `config.toml` are read; `best/`
     /// and `selection.csv` are written).
     #[arg(long)]
     pub run_dir: PathBuf,
@@ -101,7 +101,7 @@ fn order(a: &Scored, b: &Scored) -> std::cmp::Ordering {
     validate::better(&a.summary, &b.summary).then(a.epoch.cmp(&b.epoch))
 }
 
-/// A row of `eval.csv` that was evaluated.
+/// A row of `epochs.csv` that was evaluated.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct EvalRow {
     epoch: u32,
@@ -110,13 +110,13 @@ struct EvalRow {
     score: f32,
 }
 
-/// The evaluated rows of a run's `eval.csv` (columns found by name, so files with and
+/// The evaluated rows of a run's `epochs.csv` (columns found by name, so files with and
 /// without the `status` column read alike); none if the evaluator never wrote the file.
 fn eval_rows(paths: &RunPaths) -> Result<Vec<EvalRow>> {
-    if !paths.eval().exists() {
+    if !paths.epochs().exists() {
         return Ok(Vec::new());
     }
-    let t = csv_file::read(&paths.eval())?;
+    let t = csv_file::read(&paths.epochs())?;
     let (e, v, u, s, c) = (t.column("epoch")?, t.column("version")?, t.column("updates")?, t.column("success_rate")?, t.column("collision_rate")?);
     let status = t.column("status").ok();
     let mut rows = Vec::new();

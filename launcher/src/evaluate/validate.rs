@@ -1,6 +1,8 @@
-//! `launcher validate`: models on seeded random episodes drawn like training ones: the
-//! in-training evaluation of `actor/src/evaluate.rs` at any size and any episode mix. A
-//! validation set to choose checkpoints by, apart from the test scenarios of `launcher eval`.
+//! `launcher validate`: models on seeded random episodes drawn like training ones, at any size
+//! and any episode mix: by default the validation set that `launcher select` chooses
+//! checkpoints by ([`EpisodeSet::Validation`]), or with `--episodes-from evaluation` the
+//! in-training evaluation's episodes (`actor/src/evaluate.rs`). Either is apart from the test
+//! scenarios of `launcher eval`.
 
 use crate::evaluate::Model;
 use crate::evaluate::stats::bootstrap_se;
@@ -33,9 +35,32 @@ pub struct ValidateArgs {
     /// in-training evaluation never showed.
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
+    /// Which seeded episodes of that seed: `validation`, the set `launcher select` scores
+    /// checkpoints on, or `evaluation`, the in-training evaluation's (its `epochs.csv`). The
+    /// two never share an episode.
+    #[arg(long, value_enum, default_value_t = EpisodesFrom::Validation)]
+    pub episodes_from: EpisodesFrom,
     /// Also write the table as CSV here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// The episode sets `launcher validate` draws from (`--episodes-from`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EpisodesFrom {
+    /// The validation set (`launcher select`).
+    Validation,
+    /// The in-training evaluation's episodes.
+    Evaluation,
+}
+
+impl From<EpisodesFrom> for EpisodeSet {
+    fn from(e: EpisodesFrom) -> Self {
+        match e {
+            EpisodesFrom::Validation => EpisodeSet::Validation,
+            EpisodesFrom::Evaluation => EpisodeSet::Evaluation,
+        }
+    }
 }
 
 /// One model's validation.
@@ -53,13 +78,13 @@ pub struct Validation {
     pub below_best: Option<(f64, f64)>,
 }
 
-/// Runs `episodes` evaluation episodes of `cfg` (with `cfg.train.seed`) for each model, in
+/// Runs episodes `0..episodes` of `set` of `cfg` (with `cfg.train.seed`) for each model, in
 /// parallel over episodes; the result does not depend on the thread count.
-pub fn validate(models: &[Model], cfg: &RunConfig, episodes: u32) -> Result<Vec<Validation>> {
+pub fn validate(models: &[Model], cfg: &RunConfig, set: EpisodeSet, episodes: u32) -> Result<Vec<Validation>> {
     let mut out = Vec::with_capacity(models.len());
     let mut t = Vec::with_capacity(models.len());
     for m in models {
-        let runs = run_episodes(m, cfg, EpisodeSet::Evaluation, episodes).with_context(|| format!("--model {}", m.name))?;
+        let runs = run_episodes(m, cfg, set, episodes).with_context(|| format!("--model {}", m.name))?;
         let summary = EvalSummary::of_episodes(runs.iter().map(Vec::as_slice));
         out.push(Validation { name: m.name.clone(), summary, score_se: 0.0, below_best: None });
         t.push(tallies(&runs));
@@ -144,7 +169,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     cfg.train.seed = args.seed;
     let models: Vec<Model> = args.models.iter().map(|m| Model::load_all(m)).collect::<Result<Vec<_>>>()?.into_iter().flatten().collect();
     let start = std::time::Instant::now();
-    let rows = validate(&models, &cfg, args.episodes)?;
+    let rows = validate(&models, &cfg, args.episodes_from.into(), args.episodes)?;
     println!("{}", to_markdown(&rows));
     tracing::info!(
         "{} episode(s) per model, robots {}, encounter rate {}, seed {}, {:.1} s",
@@ -185,7 +210,7 @@ mod tests {
         let mut p = Policy::new(net);
         p.load(1, &weights).expect("loads");
         let model = Model { name: "m".into(), method: crate::evaluate::Method::Network { weights, net }, curve: None, group: None };
-        let v = validate(std::slice::from_ref(&model), &cfg, 12).expect("validates");
+        let v = validate(std::slice::from_ref(&model), &cfg, EpisodeSet::Evaluation, 12).expect("validates");
         assert_eq!(v[0].summary, evaluate(&mut p, &cfg, 12).expect("evaluates"));
         assert_eq!(v[0].summary.robot_episodes, 36);
         assert!(to_markdown(&v).contains("| m | 12 | 36 |"));
@@ -213,7 +238,7 @@ mod tests {
         let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
         let untrained = |name: &str| Model { name: name.into(), method: crate::evaluate::Method::Network { weights: weights.clone(), net }, curve: None, group: None };
         let models = [untrained("a"), Model::load("ORCA").expect("built in"), untrained("b")];
-        let v = validate(&models, &cfg, 8).expect("validates");
+        let v = validate(&models, &cfg, EpisodeSet::Evaluation, 8).expect("validates");
         assert!(v[1].below_best.is_none(), "ORCA, which reaches goals, is the best: {v:?}");
         let (gap, se) = v[0].below_best.expect("below the best");
         assert!((gap - (v[1].summary.score() - v[0].summary.score()) as f64).abs() < 1e-6 && gap > 0.0, "{v:?}");
@@ -230,10 +255,10 @@ mod tests {
         cfg.sim.max_episode_steps = 300;
         (cfg.strangers.machinery, cfg.strangers.walkers) = ([1, 1], [2, 4]);
         let orca = Model::load("ORCA").expect("built in");
-        let v = validate(std::slice::from_ref(&orca), &cfg, 8).expect("validates");
+        let v = validate(std::slice::from_ref(&orca), &cfg, EpisodeSet::Evaluation, 8).expect("validates");
         let s = &v[0].summary;
         assert_eq!(s.robot_episodes, 24);
         assert!(s.success_rate() > 0.5, "ORCA reaches most goals among them: {}", s.success_rate());
-        assert_eq!(validate(std::slice::from_ref(&orca), &cfg, 8).expect("again")[0].summary, *s, "repeatable");
+        assert_eq!(validate(std::slice::from_ref(&orca), &cfg, EpisodeSet::Evaluation, 8).expect("again")[0].summary, *s, "repeatable");
     }
 }

@@ -1,6 +1,8 @@
 //! An actor host's copy of every transition it sent to the learner host and the learner has
-//! not yet acknowledged, so that what a broken link lost is sent again. Pure: the gateway
-//! feeds it what it sent and the learner's progress, and asks it what is due again.
+//! not yet acknowledged, so that what a broken link lost is sent again: one
+//! [`yana_shared::ipc::Unacked`] per actor (the buffer the actors themselves keep for a learner
+//! that takes over), and a retransmission timeout. Pure: the gateway feeds it what it sent and
+//! the learner's progress, and asks it what is due again.
 //!
 //! The learner acknowledges with its progress: `next_seq[i]` is one past the highest
 //! sequence number it received from actor `i`'s current incarnation, so every transition of
@@ -9,16 +11,14 @@
 //! (`seq < next_seq`), so a resend never counts twice. Nothing is resent before the learner
 //! has acknowledged the actor's incarnation: it would count as another incarnation's.
 
-use std::collections::VecDeque;
 use std::time::{Duration, Instant};
-use yana_shared::ipc::{MAX_ACTORS, Progress};
+use yana_shared::ipc::{MAX_ACTORS, Progress, Unacked};
 use yana_shared::state::SceneTransition;
 
 /// Transitions of one actor incarnation, sent and not yet acknowledged.
 #[derive(Debug)]
 struct Pending {
-    incarnation: u32,
-    queue: VecDeque<SceneTransition>,
+    unacked: Unacked,
     /// Last time something was sent or acknowledged.
     last_activity: Instant,
 }
@@ -42,27 +42,21 @@ impl Outbox {
     /// Records that `t` was sent at `now`. A transition of a new incarnation of its actor
     /// drops what the old one had pending: that incarnation is gone.
     pub fn sent(&mut self, t: &SceneTransition, now: Instant) {
-        let Some(slot) = self.actors.get_mut(t.meta.actor_id as usize) else { return };
-        let p = slot.get_or_insert_with(|| Pending { incarnation: t.meta.incarnation, queue: VecDeque::new(), last_activity: now });
-        if p.incarnation != t.meta.incarnation {
-            *p = Pending { incarnation: t.meta.incarnation, queue: VecDeque::new(), last_activity: now };
+        let actor = t.meta.actor_id as usize;
+        let Some(slot) = self.actors.get_mut(actor) else { return };
+        let fresh = || Pending { unacked: Unacked::new(actor, t.meta.incarnation), last_activity: now };
+        let p = slot.get_or_insert_with(fresh);
+        if p.unacked.incarnation() != t.meta.incarnation {
+            *p = fresh();
         }
-        p.queue.push_back(*t);
+        p.unacked.sent([*t]);
         p.last_activity = now;
     }
 
     /// Drops what the learner's progress acknowledges.
     pub fn acknowledge(&mut self, progress: &Progress, now: Instant) {
-        for (i, slot) in self.actors.iter_mut().enumerate() {
-            let Some(p) = slot else { continue };
-            if progress.incarnation[i] != p.incarnation || progress.acked[i] == 0 {
-                continue;
-            }
-            let before = p.queue.len();
-            while p.queue.front().is_some_and(|t| t.meta.seq < progress.next_seq[i]) {
-                p.queue.pop_front();
-            }
-            if p.queue.len() < before {
+        for p in self.actors.iter_mut().flatten() {
+            if p.unacked.acknowledge(progress) > 0 {
                 p.last_activity = now;
             }
         }
@@ -73,13 +67,12 @@ impl Outbox {
     /// acknowledges and that saw no activity for the retransmission timeout.
     pub fn due(&mut self, progress: &Progress, now: Instant) -> Vec<SceneTransition> {
         let mut out = Vec::new();
-        for (i, slot) in self.actors.iter_mut().enumerate() {
-            let Some(p) = slot else { continue };
-            if p.queue.is_empty() || progress.incarnation[i] != p.incarnation || progress.acked[i] == 0 {
+        for p in self.actors.iter_mut().flatten() {
+            if p.unacked.is_empty() || !p.unacked.is_acknowledged_by(progress) {
                 continue;
             }
             if now.duration_since(p.last_activity) >= self.rto {
-                out.extend(p.queue.iter().copied());
+                out.extend_from_slice(p.unacked.as_slice());
                 p.last_activity = now;
             }
         }
@@ -90,7 +83,7 @@ impl Outbox {
     /// Transitions held, all actors together.
     #[cfg(test)]
     pub fn len(&self) -> usize {
-        self.actors.iter().flatten().map(|p| p.queue.len()).sum()
+        self.actors.iter().flatten().map(|p| p.unacked.len()).sum()
     }
 
     /// Whether nothing is held.

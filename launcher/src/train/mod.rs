@@ -473,7 +473,7 @@ fn evaluation_warning(paths: &RunPaths) -> Option<String> {
     let list = |v: &[u32]| v.iter().map(u32::to_string).collect::<Vec<_>>().join(", ");
     let mut out = Vec::new();
     if !missed.is_empty() {
-        out.push(format!("{} of {closed} epochs were not evaluated (epochs {}; eval.csv marks those it knew of as missed)", missed.len(), list(&missed)));
+        out.push(format!("{} of {closed} epochs were not evaluated (epochs {}; epochs.csv marks those it knew of as missed)", missed.len(), list(&missed)));
     }
     if !paths.best_info().exists() {
         out.push(format!("there is no best model: best/ is missing (see {})", paths.log("evaluator").display()));

@@ -17,10 +17,13 @@
 //! | `wake/actors` | event | learner, launcher → actors | — | wakes actors on progress, weights, control |
 //!
 //! [`messages`] holds the payload types (what crosses: reports, progress, control, the
-//! weights header), [`services`] the iceoryx2 settings and ports (how it crosses).
+//! weights header), [`services`] the iceoryx2 settings and ports (how it crosses), [`unacked`]
+//! what a sender keeps until the learner's progress acknowledges it.
 
 pub mod messages;
 pub mod services;
+pub mod unacked;
 
 pub use messages::*;
 pub use services::*;
+pub use unacked::Unacked;

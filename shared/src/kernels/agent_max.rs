@@ -12,21 +12,19 @@
 //! equal slots, as `max_dim` does: the copies are the same function of the weights, so the
 //! weights' gradient is the same whichever copy receives it.
 //!
-//! Like [`crate::celu`], a burn backend extension for flex and for `Autodiff` over it; other
-//! backends use burn's `max_dim` (the trait's default bodies).
+//! Like [`crate::kernels::celu`], a burn backend extension for flex and, with the `autodiff`
+//! feature, for `Autodiff` over it; other backends use burn's `max_dim` (the trait's default
+//! bodies).
 
-use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
-use burn::backend::autodiff::grads::Gradients;
-use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, unary};
 use burn::backend::tensor::FloatTensor;
-use burn::backend::{Autodiff, Backend, Dispatch, Flex, TensorMetadata, backend_extension};
+use burn::backend::{Backend, Dispatch, Flex, TensorMetadata, backend_extension};
 use burn::tensor::{DType, Tensor};
 
-use crate::flex::f32_tensor;
-use crate::simd::vectorized;
+use crate::kernels::flex::f32_tensor;
+use crate::kernels::simd::vectorized;
 
 /// The maximum over the second-to-last axis (the agent slots), that axis kept with size 1.
-#[backend_extension(Flex, Autodiff)]
+#[backend_extension(Flex, Autodiff: cfg(any(test, feature = "autodiff")))]
 pub trait AgentMaxBackend: Backend {
     /// `y[.., 0, c] = max_k x[.., k, c]`.
     fn agent_max(x: FloatTensor<Self>) -> FloatTensor<Self> {
@@ -165,29 +163,41 @@ impl AgentMaxBackend for Flex {
     }
 }
 
-/// The backward step of [`AgentMaxBackend::agent_max`] under autodiff: its state is the input
-/// and the output.
-#[derive(Debug)]
-struct AgentMaxStep;
+/// [`AgentMaxBackend::agent_max`] under burn's autodiff, with its own backward step.
+#[cfg(any(test, feature = "autodiff"))]
+mod autodiff {
+    use burn::backend::Autodiff;
+    use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
+    use burn::backend::autodiff::grads::Gradients;
+    use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, unary};
+    use burn::backend::tensor::FloatTensor;
 
-impl<B: AgentMaxBackend> Backward<B, 1> for AgentMaxStep {
-    type State = (FloatTensor<B>, FloatTensor<B>);
+    use super::AgentMaxBackend;
 
-    fn backward(self, ops: Ops<Self::State, 1>, grads: &mut Gradients, _checkpointer: &mut Checkpointer) {
-        let (x, y) = ops.state;
-        unary::<B, _>(ops.parents, ops.node, grads, |grad| B::agent_max_backward(x, y, grad));
+    /// The backward step of [`AgentMaxBackend::agent_max`] under autodiff: its state is the input
+    /// and the output.
+    #[derive(Debug)]
+    struct AgentMaxStep;
+
+    impl<B: AgentMaxBackend> Backward<B, 1> for AgentMaxStep {
+        type State = (FloatTensor<B>, FloatTensor<B>);
+
+        fn backward(self, ops: Ops<Self::State, 1>, grads: &mut Gradients, _checkpointer: &mut Checkpointer) {
+            let (x, y) = ops.state;
+            unary::<B, _>(ops.parents, ops.node, grads, |grad| B::agent_max_backward(x, y, grad));
+        }
     }
-}
 
-impl<B: AgentMaxBackend, C: CheckpointStrategy> AgentMaxBackend for Autodiff<B, C> {
-    fn agent_max(x: FloatTensor<Self>) -> FloatTensor<Self> {
-        let (x, node) = x.into_parts();
-        match AgentMaxStep.prepare::<C>([node]).compute_bound().stateful() {
-            OpsKind::Tracked(prep) => {
-                let y = B::agent_max(x.clone());
-                prep.finish((x, y.clone()), y)
+    impl<B: AgentMaxBackend, C: CheckpointStrategy> AgentMaxBackend for Autodiff<B, C> {
+        fn agent_max(x: FloatTensor<Self>) -> FloatTensor<Self> {
+            let (x, node) = x.into_parts();
+            match AgentMaxStep.prepare::<C>([node]).compute_bound().stateful() {
+                OpsKind::Tracked(prep) => {
+                    let y = B::agent_max(x.clone());
+                    prep.finish((x, y.clone()), y)
+                }
+                OpsKind::UnTracked(prep) => prep.finish(B::agent_max(x)),
             }
-            OpsKind::UnTracked(prep) => prep.finish(B::agent_max(x)),
         }
     }
 }

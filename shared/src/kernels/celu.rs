@@ -6,22 +6,21 @@
 //! TD3 update in `perf`). Backward: `CELU'(x) = 1` where `x > 0`, else `exp(x) = y + 1`, so it
 //! needs only the output and no exponential at all.
 //!
-//! It is a burn backend extension: implemented for the flex backend and for `Autodiff` over
-//! it (whose backward calls [`CeluBackend::celu_backward`]); other backends compute the same
-//! function from burn's operations (the trait's default bodies).
+//! It is a burn backend extension: implemented for the flex backend and, with the `autodiff`
+//! feature (the learner's burn reference and the tests), for `Autodiff` over it (whose
+//! backward calls [`CeluBackend::celu_backward`]); other backends compute the same function
+//! from burn's operations (the trait's default bodies). The production binaries run no burn
+//! autodiff and build without it.
 
-use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
-use burn::backend::autodiff::grads::Gradients;
-use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, unary};
 use burn::backend::tensor::FloatTensor;
-use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension};
+use burn::backend::{Backend, Dispatch, Flex, backend_extension};
 use burn::tensor::{DType, Tensor};
 
-use crate::flex::dense_owned_f32;
-use crate::simd::vectorized;
+use crate::kernels::flex::dense_owned_f32;
+use crate::kernels::simd::vectorized;
 
 /// CELU with α = 1 as a backend operation.
-#[backend_extension(Flex, Autodiff)]
+#[backend_extension(Flex, Autodiff: cfg(any(test, feature = "autodiff")))]
 pub trait CeluBackend: Backend {
     /// `y = x` where `x > 0`, else `exp(x) − 1`.
     fn celu(x: FloatTensor<Self>) -> FloatTensor<Self> {
@@ -87,7 +86,7 @@ fn celu_value(x: f32) -> f32 {
 }
 
 /// CELU of one value: the loop body of [`celu_in_place`], for fused loops elsewhere (the
-/// learner's bias + CELU epilogues). Call it inside a `crate::simd::vectorized` body.
+/// learner's bias + CELU epilogues). Call it inside a `crate::kernels::simd::vectorized` body.
 #[inline(always)]
 pub fn celu_scalar(x: f32) -> f32 {
     celu_value(x)
@@ -99,7 +98,7 @@ pub fn celu_derivative_from_output(y: f32) -> f32 {
     if y > 0.0 { 1.0 } else { y + 1.0 }
 }
 
-/// CELU over a slice, in place, vectorised for this CPU (`crate::simd`).
+/// CELU over a slice, in place, vectorised for this CPU (`crate::kernels::simd`).
 pub fn celu_in_place(v: &mut [f32]) {
     vectorized(|| {
         for x in v.iter_mut() {
@@ -139,28 +138,40 @@ impl CeluBackend for Flex {
     }
 }
 
-/// The backward step of [`CeluBackend::celu`] under autodiff: its state is the output.
-#[derive(Debug)]
-struct CeluStep;
+/// [`CeluBackend::celu`] under burn's autodiff, with its own backward step.
+#[cfg(any(test, feature = "autodiff"))]
+mod autodiff {
+    use burn::backend::Autodiff;
+    use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
+    use burn::backend::autodiff::grads::Gradients;
+    use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, unary};
+    use burn::backend::tensor::FloatTensor;
 
-impl<B: CeluBackend> Backward<B, 1> for CeluStep {
-    type State = FloatTensor<B>;
+    use super::CeluBackend;
 
-    fn backward(self, ops: Ops<Self::State, 1>, grads: &mut Gradients, _checkpointer: &mut Checkpointer) {
-        let y = ops.state;
-        unary::<B, _>(ops.parents, ops.node, grads, |grad| B::celu_backward(y, grad));
+    /// The backward step of [`CeluBackend::celu`] under autodiff: its state is the output.
+    #[derive(Debug)]
+    struct CeluStep;
+
+    impl<B: CeluBackend> Backward<B, 1> for CeluStep {
+        type State = FloatTensor<B>;
+
+        fn backward(self, ops: Ops<Self::State, 1>, grads: &mut Gradients, _checkpointer: &mut Checkpointer) {
+            let y = ops.state;
+            unary::<B, _>(ops.parents, ops.node, grads, |grad| B::celu_backward(y, grad));
+        }
     }
-}
 
-impl<B: CeluBackend, C: CheckpointStrategy> CeluBackend for Autodiff<B, C> {
-    fn celu(x: FloatTensor<Self>) -> FloatTensor<Self> {
-        let (x, node) = x.into_parts();
-        match CeluStep.prepare::<C>([node]).compute_bound().stateful() {
-            OpsKind::Tracked(prep) => {
-                let y = B::celu(x);
-                prep.finish(y.clone(), y)
+    impl<B: CeluBackend, C: CheckpointStrategy> CeluBackend for Autodiff<B, C> {
+        fn celu(x: FloatTensor<Self>) -> FloatTensor<Self> {
+            let (x, node) = x.into_parts();
+            match CeluStep.prepare::<C>([node]).compute_bound().stateful() {
+                OpsKind::Tracked(prep) => {
+                    let y = B::celu(x);
+                    prep.finish(y.clone(), y)
+                }
+                OpsKind::UnTracked(prep) => prep.finish(B::celu(x)),
             }
-            OpsKind::UnTracked(prep) => prep.finish(B::celu(x)),
         }
     }
 }
