@@ -5,7 +5,7 @@
 use crate::policy::{Exploration, Policy};
 use crate::sim::Scene;
 use std::time::Instant;
-use yana_shared::config::RunConfig;
+use yana_shared::config::{ObservationConfig, RunConfig};
 use yana_shared::model::NetConfig;
 use yana_shared::rng::Rng;
 
@@ -31,12 +31,26 @@ pub fn robot_steps_per_second_observed(
     scene_steps: usize,
     seed: u64,
     inference: bool,
-    mut observer: Option<&mut dyn crate::observer::SceneObserver>,
+    observer: Option<&mut dyn crate::observer::SceneObserver>,
 ) -> f64 {
     let mut cfg = RunConfig::default();
     cfg.sim.robots = robots;
     (cfg.strangers.machinery, cfg.strangers.walkers) = ([machinery; 2], [walkers; 2]);
-    let mut scene = Scene::new(&cfg, seed).expect("layout");
+    steps_per_second(&cfg, scene_steps, seed, inference, observer)
+}
+
+/// [`robot_steps_per_second_among`] with random actions, every robot observing under
+/// `observation` (noise, latency, losses, perceived edges: what `[observation]` costs).
+pub fn robot_steps_per_second_imperfect(robots: usize, machinery: usize, walkers: usize, scene_steps: usize, seed: u64, observation: ObservationConfig) -> f64 {
+    let mut cfg = RunConfig { observation, ..RunConfig::default() };
+    cfg.sim.robots = robots;
+    (cfg.strangers.machinery, cfg.strangers.walkers) = ([machinery; 2], [walkers; 2]);
+    steps_per_second(&cfg, scene_steps, seed, false, None)
+}
+
+fn steps_per_second(cfg: &RunConfig, scene_steps: usize, seed: u64, inference: bool, mut observer: Option<&mut dyn crate::observer::SceneObserver>) -> f64 {
+    let robots = cfg.sim.robots;
+    let mut scene = Scene::new(cfg, seed).expect("layout");
     let mut rng = Rng::new(seed);
     let mut policy = inference.then(|| Policy::new(NetConfig { edge_embedder: true }));
     let mut exploration = Exploration::new(&cfg.exploration, Rng::new(seed ^ 1));
@@ -48,7 +62,7 @@ pub fn robot_steps_per_second_observed(
     for _ in 0..scene_steps {
         match policy.as_mut() {
             Some(p) => {
-                for (a, g) in actions.iter_mut().zip(p.act(scene.records(), scene.strangers())) {
+                for (a, g) in actions.iter_mut().zip(p.act_in(&scene)) {
                     *a = exploration.perturb(g);
                 }
                 exploration.step();

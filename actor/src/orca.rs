@@ -13,9 +13,12 @@
 //! **Its privilege**: it sees the true positions and velocities of every agent, and the exact
 //! shapes of the room and obstacles, where the policies see a 20-sector lidar and the edges.
 //! That is the usual footing of the classical baseline (CrowdNav's ORCA rows too); tables say
-//! so.
+//! so. Under `[observation]` it gets what the policies get instead: each robot's believed pose
+//! and the agents it believes in, late, noisy or missing alike (the room's and obstacles'
+//! shapes and the agents' sizes stay exact).
 
 use crate::sim::Scene;
+use crate::sim::perception::Source;
 use crate::sim::walkers::v2;
 use dodgy_2d::{Agent, AvoidanceOptions};
 use nalgebra::Vector2;
@@ -38,7 +41,7 @@ pub trait Controller {
 
 impl Controller for crate::policy::Policy {
     fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]> {
-        self.act(scene.records(), scene.strangers())
+        self.act_in(scene)
     }
 }
 
@@ -98,6 +101,35 @@ impl Controller for Orca {
             .collect();
         let world = scene.orca_world();
         let options = AvoidanceOptions { obstacle_margin: self.radius, time_horizon: TIME_HORIZON_S, obstacle_time_horizon: OBSTACLE_HORIZON_S };
+        if let Some(observations) = scene.observations() {
+            // Under `[observation]`: from what each robot observes, as the policies do (its
+            // believed pose and the agents it believes in); the shapes' sizes stay known.
+            let strangers: Vec<(f32, f32)> = machines.iter().chain(&walkers).map(|a| (a.radius, a.avoidance_responsibility)).collect();
+            return (0..robots.len())
+                .map(|i| {
+                    let (r, o) = (&robots[i], &observations[i]);
+                    if !r.is_driving() {
+                        return [-1.0, 0.0];
+                    }
+                    let position = Vector2::new(o.me.x, o.me.y);
+                    let agent = Agent { position: v2(position), velocity: v2(velocity(o.me.heading, o.me.v_prev)), radius: self.radius, avoidance_responsibility: 1.0 };
+                    let neighbours: Vec<Cow<'_, Agent>> = o
+                        .others
+                        .iter()
+                        .map(|b| {
+                            let (radius, avoidance_responsibility) = match b.source {
+                                Source::Robot(j) => (self.sim.robot_radius, if robots[j].is_driving() { 1.0 } else { 0.0 }),
+                                Source::Stranger(k) => strangers[k],
+                            };
+                            let at = Vector2::new(b.record.x, b.record.y);
+                            Cow::Owned(Agent { position: v2(at), velocity: v2(velocity(b.record.heading, b.record.v_prev)), radius, avoidance_responsibility })
+                        })
+                        .collect();
+                    let u = self.avoid(&agent, &neighbours, world, r.goal - nalgebra::Point2::from(position), &nalgebra::Point2::from(position), &options);
+                    self.action_for(u, o.me.heading)
+                })
+                .collect();
+        }
         (0..robots.len())
             .map(|i| {
                 let r = &robots[i];
@@ -113,15 +145,23 @@ impl Controller for Orca {
                     .chain(walkers.iter().map(Cow::Borrowed))
                     .chain(machines.iter().map(Cow::Borrowed))
                     .collect();
-                let to_goal = r.goal - r.pose.position();
-                let d = to_goal.norm();
-                let preferred = if d < 1e-6 { Vector2::zeros() } else { to_goal * (self.sim.v_max * d.min(1.0) / d) };
-                let obstacles = world.near(&r.pose.position(), self.sim.v_max * OBSTACLE_HORIZON_S + self.radius + 0.5);
-                let u = agent.compute_avoiding_velocity(&neighbours, &obstacles, v2(preferred), self.sim.v_max, self.sim.dt, &options);
-                let u = Vector2::new(u.x, u.y);
-                self.action_for(if u.iter().all(|c| c.is_finite()) { u } else { Vector2::zeros() }, r.pose.heading)
+                let u = self.avoid(&agent, &neighbours, world, r.goal - r.pose.position(), &r.pose.position(), &options);
+                self.action_for(u, r.pose.heading)
             })
             .collect()
+    }
+}
+
+impl Orca {
+    /// ORCA's velocity for `agent` at `position`, `to_goal` from its goal, among `neighbours`
+    /// and the obstacles near it (zero where ORCA gives no finite one).
+    fn avoid(&self, agent: &Agent, neighbours: &[Cow<'_, Agent>], world: &crate::sim::walkers::OrcaWorld, to_goal: Vector2<f32>, position: &nalgebra::Point2<f32>, options: &AvoidanceOptions) -> Vector2<f32> {
+        let d = to_goal.norm();
+        let preferred = if d < 1e-6 { Vector2::zeros() } else { to_goal * (self.sim.v_max * d.min(1.0) / d) };
+        let obstacles = world.near(position, self.sim.v_max * OBSTACLE_HORIZON_S + self.radius + 0.5);
+        let u = agent.compute_avoiding_velocity(neighbours, &obstacles, v2(preferred), self.sim.v_max, self.sim.dt, options);
+        let u = Vector2::new(u.x, u.y);
+        if u.iter().all(|c| c.is_finite()) { u } else { Vector2::zeros() }
     }
 }
 
@@ -156,6 +196,28 @@ mod tests {
         let pair = run(Layout { room_size: 10.0, obstacles: vec![], robots: vec![spawn(-3.0, 0.0, 3.0), spawn(3.0, std::f32::consts::PI, -3.0)], machinery: vec![], walkers: vec![] }, 500);
         let endings: Vec<_> = pair.stats().iter().map(|s| s.ending).collect();
         assert_eq!(endings, vec![Some(Ending::Goal), Some(Ending::Goal)], "head-on, both arrive");
+    }
+
+    #[test]
+    fn under_realistic_noise_orca_drives_from_what_each_robot_observes() {
+        let spawn = |x: f32, h: f32, gx: f32| Spawn { start: Pose { x, y: 0.0, heading: h }, goal: Point2::new(gx, 0.05) };
+        let layout = Layout { room_size: 10.0, obstacles: vec![], robots: vec![spawn(-3.0, 0.0, 3.0), spawn(3.0, std::f32::consts::PI, -3.0)], machinery: vec![], walkers: vec![] };
+        let drive = |observation: yana_shared::config::ObservationConfig| {
+            let cfg = RunConfig { observation, ..RunConfig::default() };
+            let mut scene = Scene::with_layout(&cfg, layout.clone(), 3);
+            let mut orca = Orca::new(&cfg.sim, &cfg.reward);
+            let first = orca.drive(&scene);
+            while !scene.episode_over() {
+                let a = orca.drive(&scene);
+                scene.step(&a);
+            }
+            (first, scene.stats().iter().map(|s| s.ending).collect::<Vec<_>>())
+        };
+        let (exact, endings) = drive(Default::default());
+        assert_eq!(endings, vec![Some(Ending::Goal), Some(Ending::Goal)]);
+        let (noisy, endings) = drive(yana_shared::config::ObservationConfig::realistic());
+        assert_eq!(endings, vec![Some(Ending::Goal), Some(Ending::Goal)], "head-on under realistic noise, both arrive");
+        assert_ne!(exact, noisy, "the noisy pose changes ORCA's first command");
     }
 
     #[test]

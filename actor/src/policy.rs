@@ -3,7 +3,9 @@
 
 use burn::tensor::Device;
 use yana_shared::config::ExplorationConfig;
-use yana_shared::features::ego_sample;
+use crate::sim::Scene;
+use crate::sim::perception::Observation;
+use yana_shared::features::{edge_features, ego_sample, node_features};
 use yana_shared::flat_weights;
 use yana_shared::model::{Actor, NetConfig, ObsBatch};
 use yana_shared::rng::Rng;
@@ -76,6 +78,32 @@ impl Policy {
             let node = ego_sample(records, strangers, ego, &mut self.edges);
             batch.push(&node, &self.edges);
         }
+        self.forward(&batch)
+    }
+
+    /// The network's normalised action for every robot from what it observes
+    /// ([`Observation`]: its own noisy record, the agents it believes around it).
+    pub fn act_observed(&mut self, observations: &[Observation]) -> Vec<[f32; ACTION_DIM]> {
+        let k = observations.iter().map(|o| o.others.len()).max().unwrap_or(0);
+        let mut batch = ObsBatch::with_capacity(observations.len(), k);
+        for o in observations {
+            self.edges.clear();
+            self.edges.extend(o.others.iter().map(|b| edge_features(&o.me, &b.record)));
+            batch.push(&node_features(&o.me), &self.edges);
+        }
+        self.forward(&batch)
+    }
+
+    /// The action for every robot of `scene` from what it observes: its observations under
+    /// `[observation]`, else the true records (the paper).
+    pub fn act_in(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]> {
+        match scene.observations() {
+            Some(o) => self.act_observed(o),
+            None => self.act(scene.records(), scene.strangers()),
+        }
+    }
+
+    fn forward(&mut self, batch: &ObsBatch) -> Vec<[f32; ACTION_DIM]> {
         let out = self.actor().forward(&batch.to_tensors(&self.device));
         let flat = out.into_data().try_to_vec::<f32>().unwrap_or_default();
         flat.chunks_exact(ACTION_DIM).map(|c| [c[0], c[1]]).collect()

@@ -210,7 +210,7 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
             continue;
         }
 
-        let greedy = policy.act(scene.records(), scene.strangers());
+        let greedy = policy.act_in(&scene);
         let actions: Vec<[f32; 2]> = greedy.into_iter().map(|a| exploration.perturb(a)).collect();
         exploration.step();
         let out = scene.step(&actions);

@@ -8,6 +8,9 @@ use crate::{MAX_AGENTS, MAX_STRANGERS};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+mod observation;
+pub use observation::{EdgeSource, MAX_EDGE_LATENCY, ObservationConfig};
+
 /// The room, the robots and their sensor: the simulator's parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -449,6 +452,8 @@ pub struct RunConfig {
     pub rate: RateConfig,
     /// Processes and their cadence.
     pub runner: RunnerConfig,
+    /// Sensor noise, latency, loss and perceived edges (not in the paper; all off by default).
+    pub observation: ObservationConfig,
 }
 
 /// Why a configuration was refused.
@@ -704,6 +709,9 @@ impl RunConfig {
         if !(1..=256).contains(&n.learner_threads) {
             return err("runner.learner_threads", format!("must be in 1..=256, got {}", n.learner_threads));
         }
+        if let Some((field, problem)) = self.observation.problem() {
+            return err(field, problem);
+        }
         Ok(())
     }
 }
@@ -808,5 +816,22 @@ mod tests {
             let e = RunConfig::from_toml(text, "f.toml").expect_err(text).to_string();
             assert!(e.contains(field), "{text}: {e}");
         }
+    }
+
+    #[test]
+    fn observation_values_out_of_range_name_the_file_and_the_field() {
+        for (text, field) in [
+            ("[observation]\nlidar_std_m = -0.1", "observation.lidar_std_m"),
+            ("[observation]\nedge_loss = 1.5", "observation.edge_loss"),
+            ("[observation]\nedge_latency_steps = 11", "observation.edge_latency_steps"),
+            ("[observation]\nedges = \"radar\"", "edges"),
+        ] {
+            let e = RunConfig::from_toml(text, "noisy.toml").expect_err(text).to_string();
+            assert!(e.contains(field) && e.contains("noisy.toml"), "{text}: {e}");
+        }
+        let cfg = RunConfig::from_toml("[observation]\nedges = \"perceived\"\nedge_latency_steps = 2\nperception_range_m = 4.0", "ok.toml").expect("valid");
+        assert_eq!((cfg.observation.edges, cfg.observation.edge_latency_steps), (EdgeSource::Perceived, 2));
+        assert_eq!(RunConfig::from_toml(&cfg.to_toml(), "again").expect("round trip"), cfg);
+        assert!(RunConfig::default().observation.is_exact(), "the paper's world by default");
     }
 }

@@ -74,6 +74,9 @@ pub enum Stream {
     /// The scene's own generator in a trial of `launcher eval` (its lidar noise), under that
     /// trial's seed: apart from the trial's start jitter, and from any training episode.
     TrialScene,
+    /// A scene's observation noise, losses and actuation noise (`[observation]`), under the
+    /// scene's seed: apart from everything the scene draws for its episodes.
+    Perception,
 }
 
 impl Stream {
@@ -100,6 +103,7 @@ impl Stream {
                 (u64::from(scenario & 0xFFFF) << 40) | (u64::from(robots & 0xF_FFFF) << 20) | u64::from(repeat & 0xF_FFFF)
             }
             Stream::TrialScene => domain(7, 0),
+            Stream::Perception => domain(8, 0),
             Stream::Test { set, robots, episode } => {
                 debug_assert!(set < 1 << 16 && robots < 1 << 20 && episode < 1 << 20);
                 domain(6, (u64::from(set & 0xFFFF) << 40) | (u64::from(robots & 0xF_FFFF) << 20) | u64::from(episode & 0xF_FFFF))
@@ -203,6 +207,7 @@ mod tests {
         }
         add(Stream::Exploration);
         add(Stream::TrialScene);
+        add(Stream::Perception);
         for u in [0, 1, 2, 3, 1 << 16, 1 << 32, 0x1ea2_0000] {
             add(Stream::TargetNoise { update: u });
             add(Stream::ReplaySampling { from_update: u });

@@ -1,5 +1,6 @@
 //! Docs that cannot drift from the tree: ARCHITECTURE.md's table of rooms names every source
-//! file of the four crates.
+//! file of the four crates, and the figures README.md and RESULTS.md quote match the committed
+//! files they come from (`results/bench.csv`, the committed `eval.md` tables).
 
 use std::path::{Path, PathBuf};
 
@@ -71,4 +72,76 @@ fn the_rule_reads_each_form() {
     assert!(names("| x | `a/src/s/` (`world`, `robot`) |", "a/src/s/robot.rs"));
     assert!(!names("| x | `a/src/s/` (`world`, `robot`) |", "a/src/s/lidar.rs"));
     assert!(names("| x | `a/src/dense/` |", "a/src/dense/gemm.rs"));
+}
+
+/// Where a figure quoted in a doc comes from.
+enum From {
+    /// A row of the committed `results/bench.csv`, rounded to this many decimals (thousands
+    /// separated when 0).
+    Bench(&'static str, usize),
+    /// Text that a committed table (an `eval.md`, a CSV) holds.
+    Table(&'static str, &'static str),
+}
+
+/// Figures the docs quote, each with the committed file it must match: (doc, the figure as the
+/// doc writes it, where it comes from).
+const QUOTES: &[(&str, &str, From)] = &[
+    ("README.md", "30,741 ego samples/s on 2 threads", From::Bench("learner_ego_samples_per_s_2thread", 0)),
+    ("README.md", "18,172 on 1 at the paper's batch", From::Bench("learner_ego_samples_per_s_1thread", 0)),
+    ("README.md", "1.47× and 1.13× burn's autodiff update", From::Bench("learner_speedup_over_burn_2thread", 2)),
+    ("README.md", "1.47× and 1.13× burn's autodiff update", From::Bench("learner_speedup_over_burn_1thread", 2)),
+    ("README.md", "trains at 227 updates/s", From::Bench("e2e_default_run_updates_per_s", 0)),
+    ("README.md", "0.26 ms p50 with one actor", From::Bench("weights_latency_ms_p50_1actors", 2)),
+    ("README.md", "0.25 ms with two", From::Bench("weights_latency_ms_p50_2actors", 2)),
+    ("README.md", "summed 1.65 [1.54, 1.75] against 2.05 [2.01, 2.06]", From::Table("results/study/eval/eval.md", "YANA 1.65 [1.54, 1.75], YA(n)A 2.05 [2.01, 2.06]")),
+    ("README.md", "YANA sums 0.08 [0.00, 0.25] against 0.50 [0.10, 0.75]", From::Table("results/study/eval/eval.md", "18 experiments of this part: YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75]")),
+    ("RESULTS.md", "| **0.08 [0.00, 0.25]** | 0.50 [0.10, 0.75] | 4.75 | 0.00 |", From::Table("results/study/eval/eval.md", "YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75], TD3 4.75, ORCA 0.00.")),
+    ("RESULTS.md", "| **1.65 [1.54, 1.75]** | 2.05 [2.01, 2.06] | 2.73 | 1.19 |", From::Table("results/study/eval/eval.md", "YANA 1.65 [1.54, 1.75], YA(n)A 2.05 [2.01, 2.06], TD3 2.73, ORCA 1.19.")),
+];
+
+/// `v` rounded to `decimals`, with thousands separators when 0.
+fn rounded(v: f64, decimals: usize) -> String {
+    if decimals > 0 {
+        return format!("{v:.decimals$}");
+    }
+    let s = format!("{v:.0}");
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+#[test]
+fn every_quoted_figure_matches_the_committed_file_it_comes_from() {
+    let bench = std::fs::read_to_string(root().join("results/bench.csv")).expect("results/bench.csv");
+    let value = |row: &str| -> f64 {
+        bench.lines().find_map(|l| l.strip_prefix(&format!("{row},"))).and_then(|rest| rest.split(',').next()).and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("results/bench.csv has no row {row}"))
+    };
+    let mut wrong = Vec::new();
+    for (doc, quote, from) in QUOTES {
+        let text = std::fs::read_to_string(root().join(doc)).expect("doc");
+        if !text.contains(quote) {
+            wrong.push(format!("{doc} no longer says {quote:?}"));
+            continue;
+        }
+        match from {
+            From::Bench(row, decimals) => {
+                let figure = rounded(value(row), *decimals);
+                if !quote.contains(&figure) {
+                    wrong.push(format!("{doc}: {quote:?} quotes results/bench.csv's {row}, which gives {figure}"));
+                }
+            }
+            From::Table(file, holds) => {
+                let table = std::fs::read_to_string(root().join(file)).expect("table");
+                if !table.contains(holds) {
+                    wrong.push(format!("{doc}: {quote:?} quotes {file}, which no longer holds {holds:?}"));
+                }
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }

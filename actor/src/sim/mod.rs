@@ -8,6 +8,7 @@ pub mod curriculum;
 pub mod layout;
 pub mod lidar;
 pub mod machinery;
+pub mod perception;
 pub mod reward;
 pub mod robot;
 pub mod scenario;

@@ -2,20 +2,23 @@
 //! `step`, which turns every robot's action into the whole-scene transition of Eq. (1).
 //!
 //! Pure and deterministic: no clocks, no I/O; all randomness (layouts, optional lidar noise)
-//! comes from the scene's own generator, seeded at construction.
+//! comes from the scene's own generator, seeded at construction, and what `[observation]`
+//! adds (the robots' imperfect observations and actuation, [`super::perception`]) from a
+//! stream of its own under the same seed.
 
 use super::curriculum::Curriculum;
 use super::layout::{Layout, LayoutError, random_layout, random_strangers};
 use super::lidar::{Disc, scan};
 use super::machinery::Machine;
+use super::perception::{Observation, Perception, Truth};
 use super::reward::{StepEvent, reward};
 use super::robot::{Pose, Robot, Status, command_from_action, integrate};
 use super::walkers::{self, Mover, Walker};
 use super::world::{Obstacle, World};
 use nalgebra::Vector2;
-use yana_shared::config::{RewardConfig, RunConfig, SimConfig, StrangersConfig};
+use yana_shared::config::{ObservationConfig, RewardConfig, RunConfig, SimConfig, StrangersConfig};
 use yana_shared::features::relative_bearing;
-use yana_shared::rng::Rng;
+use yana_shared::rng::{Rng, Stream};
 use yana_shared::state::{AgentRecord, SceneTransition, StrangerKind, StrangerRecord};
 use yana_shared::{ACTION_DIM, MAX_AGENTS, MAX_STRANGERS};
 
@@ -126,6 +129,12 @@ pub struct Scene {
     stats: Vec<RobotStats>,
     step: u32,
     episodes: u64,
+    /// The robots' observations and actuation under `[observation]`; `None` when they are
+    /// the paper's (exact, at once), so that nothing more is drawn.
+    perception: Option<Perception>,
+    /// With `observation.control_delay_steps = 1`: each robot's command of the step before,
+    /// executed this step.
+    delayed: Vec<(f32, f32)>,
 }
 
 impl Scene {
@@ -168,7 +177,20 @@ impl Scene {
             stats: Vec::new(),
             step: 0,
             episodes: 0,
+            perception: (!cfg.observation.is_exact()).then(|| Perception::new(&cfg.observation, &cfg.sim, Rng::of(seed, Stream::Perception))),
+            delayed: Vec::new(),
         }
+    }
+
+    /// What the robots observe and how they actuate (`[observation]`).
+    pub fn observation_config(&self) -> Option<&ObservationConfig> {
+        self.perception.as_ref().map(Perception::config)
+    }
+
+    /// Every robot's observation as of now, when `[observation]` makes them differ from the
+    /// true records ([`Scene::records`]); `None` when they are the paper's.
+    pub fn observations(&self) -> Option<&[Observation]> {
+        self.perception.as_ref().filter(|p| !p.config().observes_exactly()).map(Perception::observations)
     }
 
     /// Adds zero-mean Gaussian noise of this standard deviation (metres) to every lidar value,
@@ -205,6 +227,10 @@ impl Scene {
         self.layout = layout;
         self.step = 0;
         self.episodes += 1;
+        self.delayed = vec![(0.0, 0.0); self.robots.len()];
+        if let Some(p) = &mut self.perception {
+            p.reset();
+        }
         self.observe();
     }
 
@@ -293,7 +319,13 @@ impl Scene {
         for (i, robot) in self.robots.iter_mut().enumerate() {
             if robot.is_driving() {
                 let a = [actions[i][0].clamp(-1.0, 1.0), actions[i][1].clamp(-1.0, 1.0)];
-                let (v, omega) = command_from_action(a, &self.sim);
+                let (mut v, mut omega) = command_from_action(a, &self.sim);
+                if let Some(p) = &mut self.perception {
+                    if p.config().control_delay_steps > 0 {
+                        (v, omega) = std::mem::replace(&mut self.delayed[i], (v, omega));
+                    }
+                    (v, omega) = p.actuate(v, omega, &self.sim);
+                }
                 let before = robot.pose.position();
                 robot.pose = integrate(robot.pose, v, omega, self.sim.dt);
                 robot.last_command = (v, omega);
@@ -301,6 +333,7 @@ impl Scene {
                 t.action[i] = a;
             } else {
                 robot.last_command = (0.0, 0.0);
+                self.delayed[i] = (0.0, 0.0);
                 t.completed[i] = 1;
             }
         }
@@ -464,6 +497,19 @@ impl Scene {
                 y,
                 heading,
             };
+        }
+        if let Some(p) = self.perception.as_mut().filter(|p| !p.config().observes_exactly()) {
+            let goals: Vec<_> = self.robots.iter().map(|r| r.goal).collect();
+            let radii: Vec<f32> = self.machines.iter().map(|m| m.spec.footprint.bounding_radius()).chain(self.walkers.iter().map(|w| w.spec.radius)).collect();
+            p.observe(&Truth {
+                robots: &self.records,
+                goals: &goals,
+                strangers: &self.stranger_records,
+                stranger_radii: &radii,
+                machine_shapes: &self.machine_shapes,
+                world: &self.world,
+                robot_radius: self.sim.robot_radius,
+            });
         }
     }
 }

@@ -121,6 +121,8 @@ pub struct SeedSpread {
     /// Each seed's mean collisions per run, in seed order (sums over experiments take their
     /// intervals from these).
     pub seed_collisions: Vec<f64>,
+    /// Each seed's success rate, in seed order.
+    pub seed_success: Vec<f64>,
     /// Interval of the mean collisions per run.
     pub collisions: (f64, f64),
     /// Interval of the success rate.
@@ -159,6 +161,7 @@ pub fn aggregate_seeds(group: &str, per_seed: &[&Summary]) -> Summary {
         seeds: Some(SeedSpread {
             seeds: per_seed.len(),
             seed_collisions: per_seed.iter().map(|s| s.collisions.0).collect(),
+            seed_success: per_seed.iter().map(|s| s.success_rate).collect(),
             collisions: bootstrap_ci(&per_seed.iter().map(|s| s.collisions.0).collect::<Vec<_>>()),
             success_rate: bootstrap_ci(&per_seed.iter().map(|s| s.success_rate).collect::<Vec<_>>()),
         }),

@@ -10,6 +10,7 @@
 //! | [`trials`] | the trial runner |
 //! | [`metrics`], [`stats`] | what an experiment came to; means, deviations, bootstrap intervals |
 //! | [`report`] | `eval.csv` and `eval.md` |
+//! | [`robustness`] | `--perturb`: every method at each level of an `[observation]` knob |
 //! | [`curves`] | the learning curves of the models' runs |
 //! | [`validate`], [`select`] | `launcher validate`, `launcher select` |
 //!
@@ -37,6 +38,7 @@ pub(crate) mod curves;
 pub(crate) mod metrics;
 pub(crate) mod model;
 pub(crate) mod report;
+pub(crate) mod robustness;
 pub(crate) mod scenarios;
 pub(crate) mod select;
 pub(crate) mod stats;
@@ -67,6 +69,11 @@ pub fn run(args: &crate::cli::EvalArgs) -> Result<()> {
         Some(crate::cli::Suite::Standard) => suite::standard(&cfg)?,
         None => vec![suite::Part::of_scenarios(load_scenarios(args.scenarios.as_deref(), &cfg)?, &args.robots)],
     };
+    if !args.perturb.is_empty() {
+        // The standard suite's random test episodes only: the study's test of robustness.
+        let parts: Vec<suite::Part> = if args.suite.is_some() { parts.into_iter().filter(|p| p.name.as_deref() == Some("random")).collect() } else { parts };
+        return robustness::run(&args.perturb, &models, &parts, &cfg, args);
+    }
     let start = std::time::Instant::now();
     let rows = evaluate(&EvalPlan {
         models: &models,
