@@ -22,3 +22,35 @@ fn bench_quick_mode_writes_a_well_formed_csv_and_plot() {
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn the_scaling_sweep_s_quick_mode_writes_its_csv_with_the_model_beside_each_point() {
+    let _lock = exclusive();
+    let out = temp_dir("scaling");
+    let ipc = IpcFiles::new("scaling");
+    let run = ipc.command(env!("CARGO_BIN_EXE_yana-test-launcher"))
+        .args(["bench", "--scaling", "--quick", "--e2e-seconds", "2", "--out"])
+        .arg(&out)
+        .output()
+        .expect("launcher runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let csv = std::fs::read_to_string(out.join("scaling.csv")).expect("scaling.csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    assert_eq!(header, yana_launcher::bench::SCALING_CSV_HEADER);
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert!(!rows.is_empty(), "{csv}");
+    let col = |name: &str| header.iter().position(|h| *h == name).expect("column");
+    for r in &rows {
+        assert_eq!(r.len(), header.len(), "{r:?}");
+        for name in ["scene_steps_per_s", "predicted_scene_steps_per_s", "cores"] {
+            let v: f64 = r[col(name)].parse().unwrap_or_else(|_| panic!("{name}: {r:?}"));
+            assert!(v.is_finite() && v > 0.0, "{name} = {v}");
+        }
+    }
+    for png in ["scaling.png", "scaling_learner.png", "scaling_model.png"] {
+        assert_eq!(&std::fs::read(out.join(png)).expect(png)[..8], b"\x89PNG\r\n\x1a\n");
+    }
+    ipc.assert_none_left();
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -63,7 +63,17 @@ pub fn render(csv: &str, origin: &Path) -> Result<String> {
     for k in [1, 3, 8] {
         s += &format!("| {k} | {} | {} |\n", int(g(&format!("sim_robot_steps_per_s_{k}robots"))?), int(g(&format!("actor_robot_steps_per_s_{k}robots"))?));
     }
-    s += &format!("| 3, among 2 machines and 6 walkers | {} | |\n\n", int(g("sim_robot_steps_per_s_3robots_2machinery_6walkers")?));
+    s += &format!("| 3, among 2 machines and 6 walkers | {} | |\n", int(g("sim_robot_steps_per_s_3robots_2machinery_6walkers")?));
+    // The imperfect world's rows (`[observation]`), beside the exact world in the same run.
+    if let (Ok(exact), Ok(realistic), Ok(perceived)) = (
+        g("sim_robot_steps_per_s_3robots_2machinery_6walkers_exact"),
+        g("sim_robot_steps_per_s_3robots_2machinery_6walkers_realistic"),
+        g("sim_robot_steps_per_s_3robots_2machinery_6walkers_perceived"),
+    ) {
+        s += &format!("| the same, `[observation]` at its realistic level, shared edges | {} ({:.2}× the exact world's {}) | |\n", int(realistic), realistic / exact, int(exact));
+        s += &format!("| the same, perceived edges (line of sight and a tracker for every pair) | {} ({:.2}×) | |\n", int(perceived), perceived / exact);
+    }
+    s += "\n";
 
     s += &format!(
         "**2. Transport**: whole-scene transitions into the learner's replay, lossless ({} bytes a transition in shared memory, {} with bincode)\n\n| publisher processes | iceoryx2, transitions/s | GB/s | Unix socket + bincode, transitions/s | ratio |\n|---|---|---|---|---|\n",

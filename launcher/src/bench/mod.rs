@@ -20,13 +20,16 @@
 //!
 //! One file per benchmark, each beside its baseline: [`sim`], [`transport`], [`learner`],
 //! [`weights`], [`e2e`] and [`journal`] (`--journal`); [`report`] writes the table, the CSV
-//! and the plot.
+//! and the plot. `--scaling` is a sweep of training runs of its own ([`scaling`]) beside a
+//! calibrated model of the system ([`model`]).
 
 mod e2e;
 mod journal;
 mod learner;
 mod markdown;
+mod model;
 mod report;
+mod scaling;
 mod sim;
 mod transport;
 mod weights;
@@ -34,6 +37,7 @@ mod weights;
 mod viewer;
 
 pub use report::{check_csv, plot_scaling};
+pub use scaling::SCALING_CSV_HEADER;
 pub use transport::{PublisherArgs, publisher, template};
 pub use weights::{WeightsActorArgs, weights_actor};
 
@@ -68,6 +72,15 @@ pub struct BenchArgs {
     /// `--e2e-seconds` (default 40); prints the medians and the cost in percent.
     #[arg(long)]
     pub journal: bool,
+    /// Only the scaling sweep: training runs over actor counts (1, 2, 4, ... up to
+    /// `--max-actors`), robots per scene, `rate.updates_per_step`, learner threads, the rate
+    /// limiter on and off, each beside the model's prediction from costs measured first;
+    /// writes `scaling.csv`, `scaling.png`, `scaling_learner.png`, `scaling_model.png`.
+    #[arg(long)]
+    pub scaling: bool,
+    /// The most actor processes of `--scaling`.
+    #[arg(long, default_value_t = 4)]
+    pub max_actors: usize,
     /// Rounds of `--journal`'s A/B.
     #[arg(long, default_value_t = 3)]
     pub rounds: usize,
@@ -122,6 +135,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     }
     if a.journal {
         return journal::journal_cost(a);
+    }
+    if a.scaling {
+        return scaling::sweep(a);
     }
     let q = a.quick;
     let runs = if q { 1 } else { 5 };

@@ -70,9 +70,10 @@ pub fn run(args: &crate::cli::EvalArgs) -> Result<()> {
         None => vec![suite::Part::of_scenarios(load_scenarios(args.scenarios.as_deref(), &cfg)?, &args.robots)],
     };
     if !args.perturb.is_empty() {
-        // The standard suite's random test episodes only: the study's test of robustness.
-        let parts: Vec<suite::Part> = if args.suite.is_some() { parts.into_iter().filter(|p| p.name.as_deref() == Some("random")).collect() } else { parts };
-        return robustness::run(&args.perturb, &models, &parts, &cfg, args);
+        // The standard suite's random test episodes only (the study's test of robustness),
+        // each trial with the seed it has in the whole suite.
+        let only = args.suite.is_some().then_some("random");
+        return robustness::run(&args.perturb, &models, &parts, only, &cfg, args);
     }
     let start = std::time::Instant::now();
     let rows = evaluate(&EvalPlan {
@@ -83,6 +84,7 @@ pub fn run(args: &crate::cli::EvalArgs) -> Result<()> {
         cfg: &cfg,
         out: &args.out,
         record: args.record.as_deref().map(|dir| (dir, crate::record::SceneStyle { robot_radius: cfg.sim.robot_radius, lidar: args.lidar })),
+        only: None,
     })?;
     println!("{}", parts_markdown(&rows, &parts));
     tracing::info!(

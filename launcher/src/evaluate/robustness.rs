@@ -122,14 +122,28 @@ pub const ROBUSTNESS_CSV_HEADER: [&str; 11] =
 /// module's documentation into `out`, and returns each knob's points per level.
 pub fn sweep(knobs: &[Knob], plan: &EvalPlan, out: &Path) -> Result<Vec<(Knob, Vec<Vec<Point>>)>> {
     let mut all = Vec::new();
+    // A level whose world was evaluated already (every knob's 0 is the exact world) is not
+    // run again: its tables are copied.
+    let mut done: Vec<(RunConfig, std::path::PathBuf, Vec<Point>)> = Vec::new();
     for knob in knobs {
         let mut per_level = Vec::new();
         for l in 0..knob.levels.len() {
             let cfg = knob.config(plan.cfg, l)?;
             let dir = out.join("perturb").join(format!("{}={}", knob.key, knob.levels[l]));
+            if let Some((_, before, pts)) = done.iter().find(|(c, _, _)| c.observation == cfg.observation) {
+                tracing::info!("--perturb {}={}: the same world as {}, not run again", knob.key, knob.levels[l], before.display());
+                std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+                for f in ["eval.csv", "eval.md"] {
+                    std::fs::copy(before.join(f), dir.join(f)).with_context(|| format!("cannot copy {} into {}", before.join(f).display(), dir.display()))?;
+                }
+                per_level.push(pts.clone());
+                continue;
+            }
             tracing::info!("--perturb {}={}: evaluating into {}", knob.key, knob.levels[l], dir.display());
             let rows = evaluate(&EvalPlan { cfg: &cfg, out: &dir, record: None, ..*plan })?;
-            per_level.push(points(&rows));
+            let pts = points(&rows);
+            done.push((cfg, dir, pts.clone()));
+            per_level.push(pts);
         }
         all.push((knob.clone(), per_level));
     }
@@ -243,11 +257,11 @@ fn figures(knob: &Knob, levels: &[Vec<Point>], out: &Path) -> Result<()> {
     Ok(())
 }
 
-/// `launcher eval --perturb`: `parts` (with `--suite standard`, its random test episodes only)
-/// at each level of each knob.
-pub fn run(specs: &[String], models: &[Model], parts: &[Part], cfg: &RunConfig, args: &crate::cli::EvalArgs) -> Result<()> {
+/// `launcher eval --perturb`: `parts` (or only the part named `only`: with `--suite standard`,
+/// its random test episodes) at each level of each knob.
+pub fn run(specs: &[String], models: &[Model], parts: &[Part], only: Option<&str>, cfg: &RunConfig, args: &crate::cli::EvalArgs) -> Result<()> {
     let knobs = specs.iter().map(|s| Knob::parse(s, cfg)).collect::<Result<Vec<_>>>()?;
-    let plan = EvalPlan { models, parts, repeats: args.repeats, seed: args.seed, cfg, out: &args.out, record: None };
+    let plan = EvalPlan { models, parts, repeats: args.repeats, seed: args.seed, cfg, out: &args.out, record: None, only };
     let start = std::time::Instant::now();
     let all = sweep(&knobs, &plan, &args.out)?;
     for (knob, levels) in &all {

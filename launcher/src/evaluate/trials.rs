@@ -33,6 +33,9 @@ pub struct EvalPlan<'a> {
     /// Where to write every trial as a Rerun recording
     /// (`DIR/<model>/<scenario>_<k>robots_r<repeat>.rrd`), and how to draw it; none if `None`.
     pub record: Option<(&'a Path, crate::record::SceneStyle)>,
+    /// Run only the part of this name; the others keep their experiments' indices (and so
+    /// every trial its seed), as in the whole plan.
+    pub only: Option<&'a str>,
 }
 
 /// Runs every experiment (in parallel over runs) and writes `eval.csv`, `eval.md` and a
@@ -42,7 +45,12 @@ pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
     let mut rows = Vec::new();
     // Experiment indices run on across parts: each trial's seed stream is its own.
     let mut first = 0;
+    let runs = |part: &Part| plan.only.is_none_or(|n| part.name.as_deref() == Some(n));
     for part in plan.parts {
+        if !runs(part) {
+            first += part.experiments.len();
+            continue;
+        }
         for model in plan.models {
             for &k in &part.robots {
                 rows.extend(evaluate_part(plan, part, first, model, k)?);
@@ -55,7 +63,8 @@ pub fn evaluate(plan: &EvalPlan) -> Result<Vec<Summary>> {
     let csv = plan.out.join("eval.csv");
     yana_shared::run::write_atomic(&csv, to_csv(&rows).as_bytes()).with_context(|| format!("cannot write {}", csv.display()))?;
     let md = plan.out.join("eval.md");
-    yana_shared::run::write_atomic(&md, parts_markdown(&rows, plan.parts).as_bytes()).with_context(|| format!("cannot write {}", md.display()))?;
+    let shown: Vec<Part> = plan.parts.iter().filter(|p| runs(p)).cloned().collect();
+    yana_shared::run::write_atomic(&md, parts_markdown(&rows, &shown).as_bytes()).with_context(|| format!("cannot write {}", md.display()))?;
     Ok(rows)
 }
 

@@ -1,0 +1,245 @@
+//! `launcher bench --scaling`: training runs swept over the actor count and the settings that
+//! decide where the time goes (robots per scene, `rate.updates_per_step`, learner threads, the
+//! rate limiter on and off), each beside what [`super::model`] predicts from costs measured in
+//! the same command. Writes `scaling.csv` (one row per point, with the machine's cores and CPU),
+//! `scaling.png` (scene steps/s against actors, measured and predicted, the ideal line for the
+//! rate limiter off), `scaling_learner.png` (learner utilisation and policy lag) and
+//! `scaling_model.png` (the model to 64 actors on 8 hosts of this machine's cores).
+
+use super::e2e::e2e_with;
+use super::model::{Costs, Prediction, Setup, predict};
+use super::{BenchArgs, cpu_model, median};
+use crate::plot::{LineChart, Series, colour};
+use anyhow::{Context, Result};
+use std::path::Path;
+use yana_actor::bench::robot_steps_per_second;
+use yana_learner::bench::{td3_update, update_flop_per_sample};
+
+/// One setting of the sweep: what it sets, and at which actor counts.
+#[derive(Clone, Debug)]
+struct Setting {
+    name: &'static str,
+    robots: usize,
+    learner_threads: usize,
+    rate: Option<f64>,
+    ingest_only: bool,
+    actors: Vec<usize>,
+}
+
+impl Setting {
+    fn sets(&self) -> Vec<String> {
+        let mut s = vec![format!("sim.robots={}", self.robots), format!("runner.learner_threads={}", self.learner_threads)];
+        match self.rate {
+            Some(r) => s.push(format!("rate.updates_per_step={r}")),
+            None => s.push("rate.enabled=false".into()),
+        }
+        if self.ingest_only {
+            s.push("rate.learning_starts=1000000000".into());
+        }
+        s
+    }
+
+    fn setup(&self, actors: usize, cores: usize) -> Setup {
+        Setup { actors, hosts: 1, cores, robots: self.robots, learner_threads: self.learner_threads, rate: self.rate, ingest_only: self.ingest_only }
+    }
+}
+
+/// The sweep's settings, actors up to `max` (1, 2, 4, ...).
+fn settings(max: usize, quick: bool) -> Vec<Setting> {
+    let counts: Vec<usize> = std::iter::successors(Some(1usize), |n| Some(n * 2)).take_while(|&n| n <= max.max(1)).collect();
+    let upto = |m: usize| counts.iter().copied().filter(|&n| n <= m).collect::<Vec<_>>();
+    if quick {
+        return vec![Setting { name: "rate limiter off", robots: 3, learner_threads: 2, rate: None, ingest_only: false, actors: vec![1] }];
+    }
+    vec![
+        Setting { name: "rate limiter off", robots: 3, learner_threads: 2, rate: None, ingest_only: false, actors: counts.clone() },
+        Setting { name: "learner only ingesting", robots: 3, learner_threads: 2, rate: None, ingest_only: true, actors: counts.clone() },
+        Setting { name: "rate limiter off, 1 learner thread", robots: 3, learner_threads: 1, rate: None, ingest_only: false, actors: upto(2) },
+        Setting { name: "rate limiter on, 1 update per step (default)", robots: 3, learner_threads: 2, rate: Some(1.0), ingest_only: false, actors: upto(2) },
+        Setting { name: "rate limiter on, 0.25 updates per step, 8 robots", robots: 8, learner_threads: 2, rate: Some(0.25), ingest_only: false, actors: counts },
+    ]
+}
+
+/// The costs the model takes, measured here: an actor's step (1 thread, inference included)
+/// at 3 and 8 robots, the update on 1 and 2 threads at 3 robots, scaled to other robot counts
+/// by the update's FLOP.
+fn measure_costs(quick: bool) -> Costs {
+    let steps = if quick { 20 } else { 2_000 };
+    let step_s = [3usize, 8]
+        .iter()
+        .map(|&r| {
+            let robot_steps = median((0..3).map(|k| robot_steps_per_second(r, steps, 42 + k, true)).collect());
+            (r, r as f64 / robot_steps)
+        })
+        .collect();
+    let per_run = if quick { 3 } else { 60 };
+    let mut update_s = Vec::new();
+    let mut learner_cores = Vec::new();
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a rayon pool");
+        let (cpu0, t0) = (own_cpu_seconds(), std::time::Instant::now());
+        let r = pool.install(|| td3_update(3, 60, 3, per_run));
+        let cores = (own_cpu_seconds() - cpu0) / t0.elapsed().as_secs_f64();
+        update_s.push((threads, r.ms_per_update / 1e3));
+        learner_cores.push((threads, cores.clamp(1.0, threads as f64)));
+    }
+    Costs { step_s, update_s, learner_cores, link_s: 9e-6 }
+}
+
+/// CPU seconds (user + system) this process has used so far.
+fn own_cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let rest = stat.rfind(')').map_or("", |i| &stat[i + 2..]);
+    let f: Vec<f64> = rest.split_whitespace().skip(11).take(2).filter_map(|v| v.parse().ok()).collect();
+    f.iter().sum::<f64>() / 100.0
+}
+
+/// An update's cost at `robots` robots a scene relative to 3: samples times FLOP per sample.
+fn update_factor(robots: usize) -> f64 {
+    robots as f64 * update_flop_per_sample(robots.saturating_sub(1).max(1)) / (3.0 * update_flop_per_sample(2))
+}
+
+/// The model's prediction for a setting, its update cost scaled to the setting's robots.
+fn predicted(c: &Costs, s: &Setting, actors: usize, cores: usize) -> Prediction {
+    let f = update_factor(s.robots);
+    let scaled = Costs { update_s: c.update_s.iter().map(|&(t, u)| (t, u * f)).collect(), ..c.clone() };
+    predict(&scaled, &s.setup(actors, cores))
+}
+
+/// The header of `scaling.csv`.
+pub const SCALING_CSV_HEADER: [&str; 18] = [
+    "setting", "actors", "hosts", "robots", "updates_per_step", "learner_threads", "scene_steps_per_s", "updates_per_s", "policy_lag",
+    "learner_cpu", "learner_utilisation", "predicted_scene_steps_per_s", "predicted_updates_per_s", "predicted_limit", "error_scene_steps",
+    "error_updates", "cores", "cpu_model",
+];
+
+/// `launcher bench --scaling`.
+pub(super) fn sweep(a: &BenchArgs) -> Result<()> {
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let cpu = cpu_model();
+    let secs = a.e2e_seconds.unwrap_or(if a.quick { 2.0 } else { 20.0 });
+    eprintln!("scaling sweep on {cpu} ({cores} cores), {secs} s a point");
+    let costs = measure_costs(a.quick);
+    eprintln!("  costs: step {:?} s, update {:?} s, learner cores busy {:?}", costs.step_s, costs.update_s, costs.learner_cores);
+    let mut rows = Vec::new();
+    let mut measured: Vec<(Setting, Vec<(usize, f64, f64, f64, f64)>)> = Vec::new();
+    for s in settings(a.max_actors, a.quick) {
+        let mut pts = Vec::new();
+        for &n in &s.actors {
+            let sets = s.sets();
+            let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+            let e = e2e_with(n, secs, s.ingest_only, &sets)?;
+            let learner_cpu = e.cpu.iter().find(|(r, _)| r == "learner").map_or(f64::NAN, |c| c.1);
+            let p = predicted(&costs, &s, n, cores);
+            let update = costs.update(s.learner_threads) * update_factor(s.robots);
+            let utilisation = if s.ingest_only { 0.0 } else { (e.updates_per_s * update).min(1.0) };
+            let err = |m: f64, p: f64| if m > 0.0 && m.is_finite() { format!("{:.3}", p / m - 1.0) } else { String::new() };
+            eprintln!(
+                "  {:<48} {n:>2} actors: {:>8.1} steps/s (model {:>8.1}), {:>6.1} updates/s (model {:>6.1}), lag {:.1}, learner {:.0} % busy",
+                s.name, e.steps_per_s, p.steps_per_s, e.updates_per_s, p.updates_per_s, e.policy_lag, utilisation * 100.0
+            );
+            rows.push(vec![
+                s.name.to_string(),
+                n.to_string(),
+                "1".into(),
+                s.robots.to_string(),
+                s.rate.map_or("off".into(), |r| r.to_string()),
+                s.learner_threads.to_string(),
+                format!("{:.2}", e.steps_per_s),
+                if s.ingest_only { String::new() } else { format!("{:.2}", e.updates_per_s) },
+                if e.policy_lag.is_finite() { format!("{:.2}", e.policy_lag) } else { String::new() },
+                format!("{:.3}", learner_cpu),
+                format!("{utilisation:.3}"),
+                format!("{:.2}", p.steps_per_s),
+                format!("{:.2}", p.updates_per_s),
+                p.limit.to_string(),
+                err(e.steps_per_s, p.steps_per_s),
+                if s.ingest_only { String::new() } else { err(e.updates_per_s, p.updates_per_s) },
+                cores.to_string(),
+                cpu.clone(),
+            ]);
+            pts.push((n, e.steps_per_s, p.steps_per_s, utilisation, e.policy_lag));
+        }
+        measured.push((s, pts));
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
+    let csv = a.out.join("scaling.csv");
+    yana_shared::run::write_atomic(&csv, yana_shared::csv_file::to_string(&SCALING_CSV_HEADER, rows).as_bytes()).with_context(|| format!("cannot write {}", csv.display()))?;
+    figures(&measured, &costs, cores, &a.out)?;
+    eprintln!("scaling.csv, scaling.png, scaling_learner.png and scaling_model.png in {}", a.out.display());
+    Ok(())
+}
+
+fn figures(measured: &[(Setting, Vec<(usize, f64, f64, f64, f64)>)], costs: &Costs, cores: usize, out: &Path) -> Result<()> {
+    let max_actors = measured.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).max().unwrap_or(1) as f64;
+    let mut series = Vec::new();
+    let mut top: f64 = 1.0;
+    for (i, (s, pts)) in measured.iter().enumerate() {
+        let m: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, p.1)).collect();
+        let model: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, p.2)).collect();
+        top = top.max(m.iter().chain(&model).map(|p| p.1).filter(|v| v.is_finite()).fold(0.0, f64::max));
+        series.push(Series { markers: true, ..Series::line(format!("{} (measured)", s.name), colour(i), m) });
+        series.push(Series { dashed: true, ..Series::line(format!("{} (model)", s.name), colour(i), model) });
+    }
+    if let Some((_, pts)) = measured.first()
+        && let Some(one) = pts.iter().find(|p| p.0 == 1)
+    {
+        let ideal: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, one.1 * p.0 as f64)).collect();
+        series.push(Series { dashed: true, ..Series::line("ideal for the rate limiter off (1-actor rate × actors)", [150, 150, 150], ideal) });
+    }
+    let chart = LineChart {
+        title: format!("Scene steps/s against actor processes ({cores} cores)"),
+        x_label: "actor processes".into(),
+        y_label: "scene steps/s into the replay".into(),
+        x_range: Some((0.0, max_actors + 0.5)),
+        y_range: (0.0, top * 1.15),
+        x_ticks: max_actors as usize + 1,
+        series,
+    };
+    crate::plot::line_chart(&out.join("scaling.png"), &chart)?;
+    let mut series = Vec::new();
+    for (i, (s, pts)) in measured.iter().enumerate().filter(|(_, (s, _))| !s.ingest_only) {
+        series.push(Series { markers: true, ..Series::line(format!("{}: learner busy", s.name), colour(i), pts.iter().map(|p| (p.0 as f64, p.3)).collect()) });
+    }
+    let chart = LineChart {
+        title: "Learner utilisation (share of wall time updating) against actor processes".into(),
+        x_label: "actor processes".into(),
+        y_label: "learner utilisation".into(),
+        x_range: Some((0.0, max_actors + 0.5)),
+        y_range: (0.0, 1.05),
+        x_ticks: max_actors as usize + 1,
+        series,
+    };
+    crate::plot::line_chart(&out.join("scaling_learner.png"), &chart)?;
+    // The model beyond this machine: 1 to 64 actors on 1, 2, 4 and 8 hosts of these cores,
+    // the settings that show where a second machine pays.
+    let mut series = Vec::new();
+    let mut top: f64 = 1.0;
+    let spread = [1usize, 2, 4, 8];
+    let ratio = Setting { name: "rate limiter on, 0.25 updates per step, 8 robots", robots: 8, learner_threads: 2, rate: Some(0.25), ingest_only: false, actors: vec![] };
+    for (i, hosts) in spread.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = [1usize, 2, 4, 8, 16, 32, 64]
+            .iter()
+            .filter(|&&n| n >= *hosts)
+            .map(|&n| {
+                let f = update_factor(ratio.robots);
+                let scaled = Costs { update_s: costs.update_s.iter().map(|&(t, u)| (t, u * f)).collect(), ..costs.clone() };
+                let p = predict(&scaled, &Setup { hosts: *hosts, ..ratio.setup(n, cores) });
+                top = top.max(p.steps_per_s);
+                (n as f64, p.steps_per_s)
+            })
+            .collect();
+        series.push(Series { markers: true, ..Series::line(format!("{hosts} host(s) of {cores} cores"), colour(i), pts) });
+    }
+    let chart = LineChart {
+        title: "The model: 0.25 updates per step, 8 robots a scene, up to 64 actors".into(),
+        x_label: "actor processes, all hosts".into(),
+        y_label: "predicted scene steps/s".into(),
+        x_range: Some((0.0, 66.0)),
+        y_range: (0.0, top * 1.15),
+        x_ticks: 9,
+        series,
+    };
+    crate::plot::line_chart(&out.join("scaling_model.png"), &chart)?;
+    Ok(())
+}
