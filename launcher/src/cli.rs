@@ -126,15 +126,6 @@ pub struct SimArgs {
     /// Whose lidar rays a recording draws.
     #[arg(long, value_enum, default_value_t = crate::record::LidarRays::Ego)]
     pub lidar: crate::record::LidarRays,
-    /// Sweep one `[observation]` knob over levels, `KEY=V1,V2,...` (e.g.
-    /// `lidar_std_m=0,0.05,0.1`, `edges=shared,perceived`, or `preset=exact,realistic` for the
-    /// whole section at once); repeat for more knobs. Every method,
-    /// ORCA included, meets the same test episodes at each level (with `--suite standard`, its
-    /// random test episodes only), on top of `--config`'s world; writes `robustness.csv`,
-    /// `robustness.md`, `robustness_<KEY>_*.png`, and each level's tables in
-    /// `perturb/<KEY>=<V>/`.
-    #[arg(long = "perturb", value_name = "KEY=V1,V2,...", conflicts_with = "record")]
-    pub perturb: Vec<String>,
 }
 
 /// Arguments of `launcher eval`.

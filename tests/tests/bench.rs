@@ -34,17 +34,13 @@ fn the_scaling_sweep_s_quick_mode_writes_its_csv_with_the_model_beside_each_poin
         .output()
         .expect("launcher runs");
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
-    let csv = std::fs::read_to_string(out.join("scaling.csv")).expect("scaling.csv");
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    assert_eq!(header, yana_launcher::bench::SCALING_CSV_HEADER);
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert!(!rows.is_empty(), "{csv}");
-    let col = |name: &str| header.iter().position(|h| *h == name).expect("column");
-    for r in &rows {
-        assert_eq!(r.len(), header.len(), "{r:?}");
+    let t = yana_shared::csv_file::read(&out.join("scaling.csv")).expect("scaling.csv parses");
+    assert_eq!(t.header, yana_launcher::bench::SCALING_CSV_HEADER);
+    assert!(!t.rows.is_empty(), "no points");
+    for r in &t.rows {
+        assert_eq!(r.len(), t.header.len(), "{r:?}");
         for name in ["scene_steps_per_s", "predicted_scene_steps_per_s", "cores"] {
-            let v: f64 = r[col(name)].parse().unwrap_or_else(|_| panic!("{name}: {r:?}"));
+            let v: f64 = r[t.column(name).expect("column")].parse().unwrap_or_else(|_| panic!("{name}: {r:?}"));
             assert!(v.is_finite() && v > 0.0, "{name} = {v}");
         }
     }

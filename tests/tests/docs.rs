@@ -79,6 +79,8 @@ enum From {
     /// A row of the committed `results/bench.csv`, rounded to this many decimals (thousands
     /// separated when 0).
     Bench(&'static str, usize),
+    /// A row of another committed `name,value,unit` CSV, rounded likewise.
+    Row(&'static str, &'static str, usize),
     /// Text that a committed table (an `eval.md`, a CSV) holds.
     Table(&'static str, &'static str),
 }
@@ -97,6 +99,15 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("README.md", "YANA sums 0.08 [0.00, 0.25] against 0.50 [0.10, 0.75]", From::Table("results/study/eval/eval.md", "18 experiments of this part: YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75]")),
     ("RESULTS.md", "| **0.08 [0.00, 0.25]** | 0.50 [0.10, 0.75] | 4.75 | 0.00 |", From::Table("results/study/eval/eval.md", "YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75], TD3 4.75, ORCA 0.00.")),
     ("RESULTS.md", "| **1.65 [1.54, 1.75]** | 2.05 [2.01, 2.06] | 2.73 | 1.19 |", From::Table("results/study/eval/eval.md", "YANA 1.65 [1.54, 1.75], YA(n)A 2.05 [2.01, 2.06], TD3 2.73, ORCA 1.19.")),
+    ("README.md", "from 1.65 [1.54, 1.75] to 1.81 [1.64, 1.93] (1.10×), ORCA's from 1.19 to\n3.51", From::Table("results/robustness/perturb/preset=realistic/eval.md", "YANA 1.81 [1.64, 1.93], YA(n)A 2.18 [2.10, 2.26], TD3 2.85, ORCA 3.51.")),
+    ("BENCHMARKS.md", "| exact (the paper's world) | 257,139 |", From::Row("results/bench-observation.csv", "sim_robot_steps_per_s_3robots_2machinery_6walkers_exact", 0)),
+    ("BENCHMARKS.md", "| realistic, shared edges | 125,223 |", From::Row("results/bench-observation.csv", "sim_robot_steps_per_s_3robots_2machinery_6walkers_realistic", 0)),
+    ("BENCHMARKS.md", "| realistic, perceived edges | 135,671 |", From::Row("results/bench-observation.csv", "sim_robot_steps_per_s_3robots_2machinery_6walkers_perceived", 0)),
+    ("README.md", "(2.10 in all, against 6.45 and 15.80)", From::Table("results/appendix/eval.md", "YANA 2.10, YA(n)A 6.45, TD3 15.80,")),
+    ("RESULTS.md", "| all | 2.10 | 6.45 | 15.80 | 2.70 | 1.95 | 1.95 | **0.00** | 0.15 | **0.00** |", From::Table("results/appendix/eval.md", "YANA-54ep 2.70, YANA 2.10, YA(n)A 6.45, TD3 15.80, YANA-mixed 1.95, YANA-mixed-lr 1.95, YANA-encounter 0.00, YANA-enc-61ep 0.15, YANA-enc-61ep-best 0.00.")),
+    ("docs/SCALING.md", "| rate limiter off: scene steps/s (updates/s) | 13,972 (91.8) |", From::Table("results/scaling/scaling.csv", "rate limiter off,1,1,3,off,2,13971.87,91.85,")),
+    ("docs/SCALING.md", "| 189 (215) | 228 (221) |", From::Table("results/scaling/scaling.csv", "\"rate limiter on, 1 update per step (default)\",2,1,3,1,2,227.77,220.6")),
+    ("RESULTS.md", "YANA sums 1.73 [1.60, 1.88], below YA(n)A (no edges) at 2.05 [2.01, 2.06]", From::Table("results/robustness/perturb/edges=perceived/eval.md", "YANA 1.73 [1.60, 1.88], YA(n)A 2.05 [2.01, 2.06], TD3 2.73, ORCA 2.13.")),
 ];
 
 /// `v` rounded to `decimals`, with thousands separators when 0.
@@ -117,9 +128,9 @@ fn rounded(v: f64, decimals: usize) -> String {
 
 #[test]
 fn every_quoted_figure_matches_the_committed_file_it_comes_from() {
-    let bench = std::fs::read_to_string(root().join("results/bench.csv")).expect("results/bench.csv");
-    let value = |row: &str| -> f64 {
-        bench.lines().find_map(|l| l.strip_prefix(&format!("{row},"))).and_then(|rest| rest.split(',').next()).and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("results/bench.csv has no row {row}"))
+    let value = |file: &str, row: &str| -> f64 {
+        let csv = std::fs::read_to_string(root().join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        csv.lines().find_map(|l| l.strip_prefix(&format!("{row},"))).and_then(|rest| rest.split(',').next()).and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{file} has no row {row}"))
     };
     let mut wrong = Vec::new();
     for (doc, quote, from) in QUOTES {
@@ -129,10 +140,11 @@ fn every_quoted_figure_matches_the_committed_file_it_comes_from() {
             continue;
         }
         match from {
-            From::Bench(row, decimals) => {
-                let figure = rounded(value(row), *decimals);
+            From::Bench(row, decimals) | From::Row(_, row, decimals) => {
+                let file = if let From::Row(f, _, _) = from { f } else { "results/bench.csv" };
+                let figure = rounded(value(file, row), *decimals);
                 if !quote.contains(&figure) {
-                    wrong.push(format!("{doc}: {quote:?} quotes results/bench.csv's {row}, which gives {figure}"));
+                    wrong.push(format!("{doc}: {quote:?} quotes {file}'s {row}, which gives {figure}"));
                 }
             }
             From::Table(file, holds) => {
@@ -144,4 +156,25 @@ fn every_quoted_figure_matches_the_committed_file_it_comes_from() {
         }
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+/// RESULTS.md's robustness table: each row is the committed sweep's level
+/// (`results/robustness/perturb/<KEY>=<LEVEL>/eval.md`), its summed collisions over the random
+/// test episodes as that file gives them.
+#[test]
+fn the_robustness_table_is_the_committed_sweep() {
+    let results = std::fs::read_to_string(root().join("RESULTS.md")).expect("RESULTS.md");
+    let lines: Vec<&str> = results.lines().collect();
+    let start = lines.iter().position(|l| l.starts_with("| `[observation]` | YANA")).expect("the robustness table");
+    let rows: Vec<&str> = lines[start + 2..].iter().take_while(|l| l.starts_with('|')).copied().collect();
+    assert!(rows.len() >= 10, "{} rows", rows.len());
+    for row in rows {
+        let cells: Vec<&str> = row.split('|').map(str::trim).filter(|c| !c.is_empty()).collect();
+        let (knob, level) = cells[0].split_once(" = ").expect("KEY = LEVEL");
+        let file = root().join(format!("results/robustness/perturb/{knob}={level}/eval.md"));
+        let md = std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let sums = md.lines().find(|l| l.contains("all 6 experiments")).expect("the random part's sums");
+        let want = format!("YANA {}, YA(n)A {}, TD3 {}, ORCA {}.", cells[1], cells[2], cells[3], cells[4]);
+        assert!(sums.ends_with(&want), "RESULTS.md row {row:?} against {}: {sums}", file.display());
+    }
 }

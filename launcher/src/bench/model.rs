@@ -37,6 +37,9 @@ pub struct Costs {
     /// Cores the learner's update loop keeps busy with `threads` threads (its passes do not
     /// all run in parallel): `(threads, cores)`.
     pub learner_cores: Vec<(usize, f64)>,
+    /// The update's cost at a number of robots a scene (the batch holds 60 scenes) over its
+    /// cost at the first count: `(robots, factor)`.
+    pub update_robots: Vec<(usize, f64)>,
     /// Core-seconds of one transition through a host link (Zenoh), on each side.
     pub link_s: f64,
 }
@@ -47,9 +50,9 @@ impl Costs {
         interpolate(&self.step_s, robots)
     }
 
-    /// An update with `threads` learner threads.
-    pub fn update(&self, threads: usize) -> f64 {
-        interpolate(&self.update_s, threads)
+    /// An update with `threads` learner threads, of scenes of `robots` robots.
+    pub fn update(&self, threads: usize, robots: usize) -> f64 {
+        interpolate(&self.update_s, threads) * interpolate(&self.update_robots, robots)
     }
 
     /// Cores a learner of `threads` threads keeps busy while it updates.
@@ -115,7 +118,7 @@ pub fn predict(c: &Costs, s: &Setup) -> Prediction {
     let remote_each = if hosts > 1 { (s.actors - local) as f64 / (hosts - 1) as f64 } else { 0.0 };
     let cores = s.cores as f64;
     let l = if s.ingest_only { 0 } else { s.learner_threads };
-    let update = c.update(s.learner_threads.max(1));
+    let update = c.update(s.learner_threads.max(1), s.robots);
     // A remote host: its actors alone, and its gateway's share of each transition.
     let remote_rate = |n: f64| if n <= 0.0 { 0.0 } else { n.min(cores) / step * (step / (step + c.link_s)) };
     match (s.rate, s.ingest_only) {
@@ -153,7 +156,7 @@ mod tests {
     /// 1 ms a scene step of 3 robots, 2 ms of 8; an update 10 ms on 1 thread (1 core busy), 6
     /// ms on 2 (1.5 cores busy).
     fn costs() -> Costs {
-        Costs { step_s: vec![(3, 1e-3), (8, 2e-3)], update_s: vec![(1, 10e-3), (2, 6e-3)], learner_cores: vec![(1, 1.0), (2, 1.5)], link_s: 1e-5 }
+        Costs { step_s: vec![(3, 1e-3), (8, 2e-3)], update_s: vec![(1, 10e-3), (2, 6e-3)], learner_cores: vec![(1, 1.0), (2, 1.5)], update_robots: vec![(3, 1.0), (8, 2.0)], link_s: 1e-5 }
     }
 
     fn setup(actors: usize, rate: Option<f64>) -> Setup {
@@ -165,7 +168,8 @@ mod tests {
         let c = costs();
         assert_eq!((c.step(3), c.step(8), c.step(1), c.step(12)), (1e-3, 2e-3, 1e-3, 2e-3));
         assert!((c.step(5) - 1.4e-3).abs() < 1e-12, "two fifths of the way from 3 to 8");
-        assert_eq!((c.update(2), c.learner_cores(2)), (6e-3, 1.5));
+        assert_eq!((c.update(2, 3), c.learner_cores(2)), (6e-3, 1.5));
+        assert!((c.update(1, 8) - 20e-3).abs() < 1e-12, "twice the cost at 8 robots");
     }
 
     #[test]

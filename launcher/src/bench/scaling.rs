@@ -13,7 +13,7 @@ use crate::plot::{LineChart, Series, colour};
 use anyhow::{Context, Result};
 use std::path::Path;
 use yana_actor::bench::robot_steps_per_second;
-use yana_learner::bench::{td3_update, update_flop_per_sample};
+use yana_learner::bench::td3_update;
 
 /// One setting of the sweep: what it sets, and at which actor counts.
 #[derive(Clone, Debug)]
@@ -61,8 +61,7 @@ fn settings(max: usize, quick: bool) -> Vec<Setting> {
 }
 
 /// The costs the model takes, measured here: an actor's step (1 thread, inference included)
-/// at 3 and 8 robots, the update on 1 and 2 threads at 3 robots, scaled to other robot counts
-/// by the update's FLOP.
+/// at 3 and 8 robots, the update on 1 and 2 threads at 3 robots and on 2 at 8 robots.
 fn measure_costs(quick: bool) -> Costs {
     let steps = if quick { 20 } else { 2_000 };
     let step_s = [3usize, 8]
@@ -83,7 +82,13 @@ fn measure_costs(quick: bool) -> Costs {
         update_s.push((threads, r.ms_per_update / 1e3));
         learner_cores.push((threads, cores.clamp(1.0, threads as f64)));
     }
-    Costs { step_s, update_s, learner_cores, link_s: 9e-6 }
+    // The update at 8 robots a scene (480 ego samples, 7 edges each) on the 2-thread pool, as a
+    // factor on the 3-robot one: larger batches run the products more efficiently than their
+    // FLOP alone says.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("a rayon pool");
+    let eight = pool.install(|| td3_update(8, 60, 3, per_run.div_ceil(3))).ms_per_update / 1e3;
+    let three = update_s.last().map_or(f64::NAN, |u: &(usize, f64)| u.1);
+    Costs { step_s, update_s, learner_cores, update_robots: vec![(3, 1.0), (8, eight / three)], link_s: 9e-6 }
 }
 
 /// CPU seconds (user + system) this process has used so far.
@@ -94,16 +99,9 @@ fn own_cpu_seconds() -> f64 {
     f.iter().sum::<f64>() / 100.0
 }
 
-/// An update's cost at `robots` robots a scene relative to 3: samples times FLOP per sample.
-fn update_factor(robots: usize) -> f64 {
-    robots as f64 * update_flop_per_sample(robots.saturating_sub(1).max(1)) / (3.0 * update_flop_per_sample(2))
-}
-
-/// The model's prediction for a setting, its update cost scaled to the setting's robots.
+/// The model's prediction for a setting.
 fn predicted(c: &Costs, s: &Setting, actors: usize, cores: usize) -> Prediction {
-    let f = update_factor(s.robots);
-    let scaled = Costs { update_s: c.update_s.iter().map(|&(t, u)| (t, u * f)).collect(), ..c.clone() };
-    predict(&scaled, &s.setup(actors, cores))
+    predict(c, &s.setup(actors, cores))
 }
 
 /// The header of `scaling.csv`.
@@ -120,7 +118,7 @@ pub(super) fn sweep(a: &BenchArgs) -> Result<()> {
     let secs = a.e2e_seconds.unwrap_or(if a.quick { 2.0 } else { 20.0 });
     eprintln!("scaling sweep on {cpu} ({cores} cores), {secs} s a point");
     let costs = measure_costs(a.quick);
-    eprintln!("  costs: step {:?} s, update {:?} s, learner cores busy {:?}", costs.step_s, costs.update_s, costs.learner_cores);
+    eprintln!("  costs: step {:?} s, update {:?} s (× {:?} by robots), learner cores busy {:?}", costs.step_s, costs.update_s, costs.update_robots, costs.learner_cores);
     let mut rows = Vec::new();
     let mut measured: Vec<(Setting, Vec<(usize, f64, f64, f64, f64)>)> = Vec::new();
     for s in settings(a.max_actors, a.quick) {
@@ -131,7 +129,7 @@ pub(super) fn sweep(a: &BenchArgs) -> Result<()> {
             let e = e2e_with(n, secs, s.ingest_only, &sets)?;
             let learner_cpu = e.cpu.iter().find(|(r, _)| r == "learner").map_or(f64::NAN, |c| c.1);
             let p = predicted(&costs, &s, n, cores);
-            let update = costs.update(s.learner_threads) * update_factor(s.robots);
+            let update = costs.update(s.learner_threads, s.robots);
             let utilisation = if s.ingest_only { 0.0 } else { (e.updates_per_s * update).min(1.0) };
             let err = |m: f64, p: f64| if m > 0.0 && m.is_finite() { format!("{:.3}", p / m - 1.0) } else { String::new() };
             eprintln!(
@@ -222,9 +220,7 @@ fn figures(measured: &[(Setting, Vec<(usize, f64, f64, f64, f64)>)], costs: &Cos
             .iter()
             .filter(|&&n| n >= *hosts)
             .map(|&n| {
-                let f = update_factor(ratio.robots);
-                let scaled = Costs { update_s: costs.update_s.iter().map(|&(t, u)| (t, u * f)).collect(), ..costs.clone() };
-                let p = predict(&scaled, &Setup { hosts: *hosts, ..ratio.setup(n, cores) });
+                let p = predict(costs, &Setup { hosts: *hosts, ..ratio.setup(n, cores) });
                 top = top.max(p.steps_per_s);
                 (n as f64, p.steps_per_s)
             })
