@@ -142,6 +142,11 @@ impl Perception {
         Self { cfg: *cfg, rng, dt: sim.dt, lidar_range: sim.lidar_range, history: VecDeque::new(), tracks: Vec::new(), observations: Vec::new() }
     }
 
+    /// A standard normal value from the perception's stream.
+    fn normal(&mut self) -> f32 {
+        self.rng.normal()
+    }
+
     /// Forgets the previous episode: no history, no tracks.
     pub fn reset(&mut self) {
         self.history.clear();
@@ -162,31 +167,39 @@ impl Perception {
     /// The executed command for a commanded `(v, ω)`: gain and additive noise, within the
     /// robot's limits.
     pub fn actuate(&mut self, v: f32, omega: f32, sim: &SimConfig) -> (f32, f32) {
-        let c = &self.cfg;
+        let c = self.cfg;
         if c.actuation_gain_std == 0.0 && c.actuation_std == 0.0 {
             return (v, omega);
         }
-        let v = v * (1.0 + c.actuation_gain_std * self.rng.normal()) + c.actuation_std * self.rng.normal();
-        let omega = omega * (1.0 + c.actuation_gain_std * self.rng.normal()) + c.actuation_std * self.rng.normal();
+        let v = v * (1.0 + c.actuation_gain_std * self.normal()) + c.actuation_std * self.normal();
+        let omega = omega * (1.0 + c.actuation_gain_std * self.normal()) + c.actuation_std * self.normal();
         (v.clamp(sim.v_min, sim.v_max), omega.clamp(sim.omega_min, sim.omega_max))
     }
 
     /// Makes every robot's observation of `truth`, one control step after the last.
     pub fn observe(&mut self, truth: &Truth<'_>) {
         let (n, m) = (truth.robots.len(), truth.strangers.len());
-        self.history.push_back(Snapshot { robots: truth.robots.to_vec(), strangers: truth.strangers.to_vec() });
-        while self.history.len() > self.cfg.edge_latency_steps as usize + 1 {
-            self.history.pop_front();
-        }
+        // The oldest snapshot's buffers are reused for the newest once the history is full.
+        let mut snap = if self.history.len() > self.cfg.edge_latency_steps as usize { self.history.pop_front().unwrap_or_default() } else { Snapshot::default() };
+        snap.robots.clear();
+        snap.robots.extend_from_slice(truth.robots);
+        snap.strangers.clear();
+        snap.strangers.extend_from_slice(truth.strangers);
+        self.history.push_back(snap);
         if self.tracks.len() != n || self.tracks.first().is_some_and(|t| t.len() != n + m) {
             self.tracks = vec![vec![None; n + m]; n];
         }
-        let seen = self.history.front().cloned().unwrap_or_default();
-        let mut observations = Vec::with_capacity(n);
+        // Taken out for the loop (it reads the oldest snapshot while the tracks change), then
+        // put back; last step's observation vectors are reused.
+        let history = std::mem::take(&mut self.history);
+        let seen = history.front().expect("just pushed");
+        let mut observations = std::mem::take(&mut self.observations);
+        observations.resize_with(n, Observation::default);
         for i in 0..n {
             let me = self.own_record(&truth.robots[i], truth.goals[i]);
             let ego = &truth.robots[i];
-            let mut others = Vec::new();
+            let mut others = std::mem::take(&mut observations[i].others);
+            others.clear();
             for o in 0..n + m {
                 if o == i {
                     continue;
@@ -202,34 +215,35 @@ impl Perception {
                     others.push(Believed { source, record: t.record() });
                 }
             }
-            observations.push(Observation { me, others });
+            observations[i] = Observation { me, others };
         }
         self.observations = observations;
+        self.history = history;
     }
 
     /// Robot `i`'s own record as its sensors give it.
     fn own_record(&mut self, truth: &AgentRecord, goal: Point2<f32>) -> AgentRecord {
-        let c = &self.cfg;
+        let c = self.cfg;
         let mut r = *truth;
         for l in &mut r.lidar {
             if c.lidar_dropout > 0.0 && (self.rng.uniform() as f32) < c.lidar_dropout {
                 *l = self.lidar_range;
             } else if c.lidar_std_m > 0.0 || c.lidar_bias_m != 0.0 {
-                *l = (*l + c.lidar_bias_m + c.lidar_std_m * self.rng.normal()).clamp(0.0, self.lidar_range);
+                *l = (*l + c.lidar_bias_m + c.lidar_std_m * self.normal()).clamp(0.0, self.lidar_range);
             }
         }
         if c.pose_std_m > 0.0 || c.heading_std_rad > 0.0 {
-            r.x += c.pose_std_m * self.rng.normal();
-            r.y += c.pose_std_m * self.rng.normal();
-            r.heading = wrap_angle(r.heading + c.heading_std_rad * self.rng.normal());
+            r.x += c.pose_std_m * self.normal();
+            r.y += c.pose_std_m * self.normal();
+            r.heading = wrap_angle(r.heading + c.heading_std_rad * self.normal());
             let (dx, dy) = (goal.x - r.x, goal.y - r.y);
             let (hs, hc) = r.heading.sin_cos();
             let (cos_t, sin_t) = relative_bearing(hc, hs, dx, dy);
             (r.goal_dist, r.cos_theta, r.sin_theta) = ((dx * dx + dy * dy).sqrt(), cos_t, sin_t);
         }
         if c.velocity_std > 0.0 {
-            r.v_prev += c.velocity_std * self.rng.normal();
-            r.omega_prev += c.velocity_std * self.rng.normal();
+            r.v_prev += c.velocity_std * self.normal();
+            r.omega_prev += c.velocity_std * self.normal();
         }
         r
     }
@@ -250,23 +264,24 @@ impl Perception {
             EdgeSource::Perceived => !gated && dist <= self.lidar_range + radius && in_fov(LIDAR_FOV_DEG) && line_of_sight(ego, state, radius, i, source, truth),
         };
         let lost = c.edge_loss > 0.0 && (self.rng.uniform() as f32) < c.edge_loss;
-        let slot = &mut self.tracks[i][o];
+        let mut slot = self.tracks[i][o];
         if gated {
-            *slot = None;
+            self.tracks[i][o] = None;
             return None;
         }
         if visible && !lost {
-            let noisy = |rng: &mut Rng, x: f32, s: f32| if s > 0.0 { x + s * rng.normal() } else { x };
-            let z = Vector2::new(noisy(&mut self.rng, state.x, c.edge_position_std_m), noisy(&mut self.rng, state.y, c.edge_position_std_m));
+            let dt = self.dt;
+            let mut noisy = |x: f32, s: f32| if s > 0.0 { x + s * self.normal() } else { x };
+            let z = Vector2::new(noisy(state.x, c.edge_position_std_m), noisy(state.y, c.edge_position_std_m));
             let next = match c.edges {
                 EdgeSource::Shared => {
-                    let heading = if c.edge_heading_std_rad > 0.0 { wrap_angle(noisy(&mut self.rng, state.heading, c.edge_heading_std_rad)) } else { state.heading };
-                    let v = noisy(&mut self.rng, state.v_prev, c.edge_velocity_std);
-                    let omega = noisy(&mut self.rng, state.omega_prev, c.edge_velocity_std);
+                    let heading = if c.edge_heading_std_rad > 0.0 { wrap_angle(noisy(state.heading, c.edge_heading_std_rad)) } else { state.heading };
+                    let v = noisy(state.v_prev, c.edge_velocity_std);
+                    let omega = noisy(state.omega_prev, c.edge_velocity_std);
                     let (s, co) = heading.sin_cos();
                     Track { position: z, velocity: Vector2::new(co, s) * v, heading, v, omega, age: 0 }
                 }
-                EdgeSource::Perceived => match *slot {
+                EdgeSource::Perceived => match slot {
                     None => {
                         let heading = rel.y.atan2(rel.x);
                         Track { position: z, velocity: Vector2::zeros(), heading, v: 0.0, omega: 0.0, age: 0 }
@@ -274,25 +289,26 @@ impl Perception {
                     Some(t) => {
                         // α–β over the measured centre; heading from the direction of motion.
                         let steps = (t.age + 1) as f32;
-                        let predicted = t.position + t.velocity * (self.dt * steps);
+                        let predicted = t.position + t.velocity * (dt * steps);
                         let r = z - predicted;
                         let position = predicted + r * ALPHA;
-                        let velocity = t.velocity + r * (BETA / (self.dt * steps));
+                        let velocity = t.velocity + r * (BETA / (dt * steps));
                         let speed = velocity.norm();
                         let heading = if speed > HEADING_FROM_MOTION_MPS { velocity.y.atan2(velocity.x) } else { t.heading };
-                        let omega = t.omega + BETA * (wrap_angle(heading - t.heading) / (self.dt * steps) - t.omega);
+                        let omega = t.omega + BETA * (wrap_angle(heading - t.heading) / (dt * steps) - t.omega);
                         Track { position, velocity, heading, v: speed, omega, age: 0 }
                     }
                 },
             };
-            *slot = Some(next);
-        } else if let Some(t) = slot {
+            slot = Some(next);
+        } else if let Some(t) = &mut slot {
             t.coast(self.dt);
             if t.age > c.track_timeout_steps {
-                *slot = None;
+                slot = None;
             }
         }
-        *slot
+        self.tracks[i][o] = slot;
+        slot
     }
 }
 
