@@ -47,6 +47,12 @@ fn the_scaling_sweep_s_quick_mode_writes_its_csv_with_the_model_beside_each_poin
     for png in ["scaling.png", "scaling_learner.png", "scaling_model.png"] {
         assert_eq!(&std::fs::read(out.join(png)).expect(png)[..8], b"\x89PNG\r\n\x1a\n");
     }
+    // --replot draws the measured figures again from the CSV, the same pixels.
+    let drawn = std::fs::read(out.join("scaling.png")).expect("scaling.png");
+    std::fs::remove_file(out.join("scaling.png")).expect("removed");
+    let again = ipc.command(env!("CARGO_BIN_EXE_yana-test-launcher")).args(["bench", "--scaling", "--replot", "--out"]).arg(&out).output().expect("runs");
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    assert_eq!(std::fs::read(out.join("scaling.png")).expect("redrawn"), drawn);
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -130,14 +130,14 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if let Some(doc) = &a.report {
         return markdown::report(&a.out.join("bench.csv"), doc);
     }
+    if a.scaling {
+        return if a.replot { scaling::replot(&a.out) } else { scaling::sweep(a) };
+    }
     if a.replot {
         return plot_scaling(&a.out.join("bench.csv"), &a.out.join("bench.png"));
     }
     if a.journal {
         return journal::journal_cost(a);
-    }
-    if a.scaling {
-        return scaling::sweep(a);
     }
     let q = a.quick;
     let runs = if q { 1 } else { 5 };

@@ -2,8 +2,9 @@
 //! decide where the time goes (robots per scene, `rate.updates_per_step`, learner threads, the
 //! rate limiter on and off), each beside what [`super::model`] predicts from costs measured in
 //! the same command. Writes `scaling.csv` (one row per point, with the machine's cores and CPU),
-//! `scaling.png` (scene steps/s against actors, measured and predicted, the ideal line for the
-//! rate limiter off), `scaling_learner.png` (learner utilisation and policy lag) and
+//! `scaling.png` (scene steps/s against actors with the rate limiter off, measured and
+//! predicted, and the ideal line), `scaling_rate_limited.png` (the same for the rate-limited
+//! settings, at the learner's pace), `scaling_learner.png` (learner utilisation) and
 //! `scaling_model.png` (the model to 64 actors on 8 hosts of this machine's cores).
 
 use super::e2e::e2e_with;
@@ -18,7 +19,7 @@ use yana_learner::bench::td3_update;
 /// One setting of the sweep: what it sets, and at which actor counts.
 #[derive(Clone, Debug)]
 struct Setting {
-    name: &'static str,
+    name: String,
     robots: usize,
     learner_threads: usize,
     rate: Option<f64>,
@@ -49,14 +50,14 @@ fn settings(max: usize, quick: bool) -> Vec<Setting> {
     let counts: Vec<usize> = std::iter::successors(Some(1usize), |n| Some(n * 2)).take_while(|&n| n <= max.max(1)).collect();
     let upto = |m: usize| counts.iter().copied().filter(|&n| n <= m).collect::<Vec<_>>();
     if quick {
-        return vec![Setting { name: "rate limiter off", robots: 3, learner_threads: 2, rate: None, ingest_only: false, actors: vec![1] }];
+        return vec![Setting { name: "rate limiter off".into(), robots: 3, learner_threads: 2, rate: None, ingest_only: false, actors: vec![1] }];
     }
     vec![
-        Setting { name: "rate limiter off", robots: 3, learner_threads: 2, rate: None, ingest_only: false, actors: counts.clone() },
-        Setting { name: "learner only ingesting", robots: 3, learner_threads: 2, rate: None, ingest_only: true, actors: counts.clone() },
-        Setting { name: "rate limiter off, 1 learner thread", robots: 3, learner_threads: 1, rate: None, ingest_only: false, actors: upto(2) },
-        Setting { name: "rate limiter on, 1 update per step (default)", robots: 3, learner_threads: 2, rate: Some(1.0), ingest_only: false, actors: upto(2) },
-        Setting { name: "rate limiter on, 0.25 updates per step, 8 robots", robots: 8, learner_threads: 2, rate: Some(0.25), ingest_only: false, actors: counts },
+        Setting { name: "rate limiter off".into(), robots: 3, learner_threads: 2, rate: None, ingest_only: false, actors: counts.clone() },
+        Setting { name: "learner only ingesting".into(), robots: 3, learner_threads: 2, rate: None, ingest_only: true, actors: counts.clone() },
+        Setting { name: "rate limiter off, 1 learner thread".into(), robots: 3, learner_threads: 1, rate: None, ingest_only: false, actors: upto(2) },
+        Setting { name: "rate limiter on, 1 update per step (default)".into(), robots: 3, learner_threads: 2, rate: Some(1.0), ingest_only: false, actors: upto(2) },
+        Setting { name: "rate limiter on, 0.25 updates per step, 8 robots".into(), robots: 8, learner_threads: 2, rate: Some(0.25), ingest_only: false, actors: counts },
     ]
 }
 
@@ -120,7 +121,7 @@ pub(super) fn sweep(a: &BenchArgs) -> Result<()> {
     let costs = measure_costs(a.quick);
     eprintln!("  costs: step {:?} s, update {:?} s (× {:?} by robots), learner cores busy {:?}", costs.step_s, costs.update_s, costs.update_robots, costs.learner_cores);
     let mut rows = Vec::new();
-    let mut measured: Vec<(Setting, Vec<(usize, f64, f64, f64, f64)>)> = Vec::new();
+    let mut measured: Vec<(Setting, Points)> = Vec::new();
     for s in settings(a.max_actors, a.quick) {
         let mut pts = Vec::new();
         for &n in &s.actors {
@@ -137,7 +138,7 @@ pub(super) fn sweep(a: &BenchArgs) -> Result<()> {
                 s.name, e.steps_per_s, p.steps_per_s, e.updates_per_s, p.updates_per_s, e.policy_lag, utilisation * 100.0
             );
             rows.push(vec![
-                s.name.to_string(),
+                s.name.clone(),
                 n.to_string(),
                 "1".into(),
                 s.robots.to_string(),
@@ -164,15 +165,79 @@ pub(super) fn sweep(a: &BenchArgs) -> Result<()> {
     let csv = a.out.join("scaling.csv");
     yana_shared::run::write_atomic(&csv, yana_shared::csv_file::to_string(&SCALING_CSV_HEADER, rows).as_bytes()).with_context(|| format!("cannot write {}", csv.display()))?;
     figures(&measured, &costs, cores, &a.out)?;
-    eprintln!("scaling.csv, scaling.png, scaling_learner.png and scaling_model.png in {}", a.out.display());
+    eprintln!("scaling.csv, scaling.png, scaling_rate_limited.png, scaling_learner.png and scaling_model.png in {}", a.out.display());
     Ok(())
 }
 
-fn figures(measured: &[(Setting, Vec<(usize, f64, f64, f64, f64)>)], costs: &Costs, cores: usize, out: &Path) -> Result<()> {
+/// Each setting's points: (actors, scene steps/s, predicted scene steps/s, learner
+/// utilisation, policy lag).
+type Points = Vec<(usize, f64, f64, f64, f64)>;
+
+fn figures(measured: &[(Setting, Points)], costs: &Costs, cores: usize, out: &Path) -> Result<()> {
+    measured_figures(measured, cores, out)?;
+    model_figure(costs, cores, out)
+}
+
+/// `launcher bench --scaling --replot`: the measured figures again from `scaling.csv` in `out`
+/// (the model's figure needs the costs of a sweep, so it stays as it is).
+pub(super) fn replot(out: &Path) -> Result<()> {
+    let csv = out.join("scaling.csv");
+    let t = yana_shared::csv_file::read(&csv)?;
+    let col = |n: &str| t.column(n);
+    let (name, actors, robots, ratio, threads, steps, updates, predicted, util, lag, cores) = (
+        col("setting")?, col("actors")?, col("robots")?, col("updates_per_step")?, col("learner_threads")?, col("scene_steps_per_s")?,
+        col("updates_per_s")?, col("predicted_scene_steps_per_s")?, col("learner_utilisation")?, col("policy_lag")?, col("cores")?,
+    );
+    let num = |r: &[String], k: usize| r.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    let mut measured: Vec<(Setting, Points)> = Vec::new();
+    let mut machine_cores = 1;
+    for r in &t.rows {
+        machine_cores = num(r, cores) as usize;
+        let setting = Setting {
+            name: r[name].clone(),
+            robots: num(r, robots) as usize,
+            learner_threads: num(r, threads) as usize,
+            rate: r[ratio].parse().ok(),
+            ingest_only: r[updates].is_empty(),
+            actors: Vec::new(),
+        };
+        let point = (num(r, actors) as usize, num(r, steps), num(r, predicted), num(r, util), num(r, lag));
+        match measured.iter_mut().find(|(s, _)| s.name == setting.name) {
+            Some((_, pts)) => pts.push(point),
+            None => measured.push((setting, vec![point])),
+        }
+    }
+    measured_figures(&measured, machine_cores, out).with_context(|| format!("figures of {}", csv.display()))
+}
+
+fn measured_figures(measured: &[(Setting, Points)], cores: usize, out: &Path) -> Result<()> {
     let max_actors = measured.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).max().unwrap_or(1) as f64;
+    // The rate-limited settings run at the learner's pace, two orders of magnitude below the
+    // others: a figure of their own.
+    let mut limited = Vec::new();
+    let mut limited_top: f64 = 1.0;
+    for (i, (s, pts)) in measured.iter().enumerate().filter(|(_, (s, _))| s.rate.is_some()) {
+        let m: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, p.1)).collect();
+        let model: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, p.2)).collect();
+        limited_top = limited_top.max(m.iter().chain(&model).map(|p| p.1).filter(|v| v.is_finite()).fold(0.0, f64::max));
+        limited.push(Series { markers: true, ..Series::line(format!("{} (measured)", s.name), colour(i), m) });
+        limited.push(Series { dashed: true, ..Series::line(format!("{} (model)", s.name), colour(i), model) });
+    }
+    if !limited.is_empty() {
+        let chart = LineChart {
+            title: format!("Rate limiter on: scene steps/s against actor processes ({cores} cores)"),
+            x_label: "actor processes".into(),
+            y_label: "scene steps/s into the replay".into(),
+            x_range: Some((0.0, max_actors + 0.5)),
+            y_range: (0.0, limited_top * 1.15),
+            x_ticks: max_actors as usize + 1,
+            series: limited,
+        };
+        crate::plot::line_chart(&out.join("scaling_rate_limited.png"), &chart)?;
+    }
     let mut series = Vec::new();
     let mut top: f64 = 1.0;
-    for (i, (s, pts)) in measured.iter().enumerate() {
+    for (i, (s, pts)) in measured.iter().enumerate().filter(|(_, (s, _))| s.rate.is_none()) {
         let m: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, p.1)).collect();
         let model: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, p.2)).collect();
         top = top.max(m.iter().chain(&model).map(|p| p.1).filter(|v| v.is_finite()).fold(0.0, f64::max));
@@ -186,7 +251,7 @@ fn figures(measured: &[(Setting, Vec<(usize, f64, f64, f64, f64)>)], costs: &Cos
         series.push(Series { dashed: true, ..Series::line("ideal for the rate limiter off (1-actor rate × actors)", [150, 150, 150], ideal) });
     }
     let chart = LineChart {
-        title: format!("Scene steps/s against actor processes ({cores} cores)"),
+        title: format!("Rate limiter off: scene steps/s against actor processes ({cores} cores)"),
         x_label: "actor processes".into(),
         y_label: "scene steps/s into the replay".into(),
         x_range: Some((0.0, max_actors + 0.5)),
@@ -209,12 +274,17 @@ fn figures(measured: &[(Setting, Vec<(usize, f64, f64, f64, f64)>)], costs: &Cos
         series,
     };
     crate::plot::line_chart(&out.join("scaling_learner.png"), &chart)?;
+    Ok(())
+}
+
+/// `scaling_model.png`: the model beyond this machine.
+fn model_figure(costs: &Costs, cores: usize, out: &Path) -> Result<()> {
     // The model beyond this machine: 1 to 64 actors on 1, 2, 4 and 8 hosts of these cores,
     // the settings that show where a second machine pays.
     let mut series = Vec::new();
     let mut top: f64 = 1.0;
     let spread = [1usize, 2, 4, 8];
-    let ratio = Setting { name: "rate limiter on, 0.25 updates per step, 8 robots", robots: 8, learner_threads: 2, rate: Some(0.25), ingest_only: false, actors: vec![] };
+    let ratio = Setting { name: "rate limiter on, 0.25 updates per step, 8 robots".into(), robots: 8, learner_threads: 2, rate: Some(0.25), ingest_only: false, actors: vec![] };
     for (i, hosts) in spread.iter().enumerate() {
         let pts: Vec<(f64, f64)> = [1usize, 2, 4, 8, 16, 32, 64]
             .iter()
