@@ -133,8 +133,11 @@ pub struct SimArgs {
 pub struct EvalArgs {
     /// A model: `NAME=DIR` or `DIR`, where DIR holds `actor.bpk` and `model.toml` or is a run
     /// directory (its `best/` is used). Repeat to compare methods.
-    #[arg(long = "model", required = true)]
+    #[arg(long = "model", required_unless_present = "replot")]
     pub models: Vec<String>,
+    /// Evaluate nothing: draw `--perturb`'s figures again from the `robustness.csv` in `--out`.
+    #[arg(long)]
+    pub replot: bool,
     /// Directory of scenario files (`*.toml`, in file-name order). Without it, the paper's six
     /// scenarios built into the binary (the same as `deploy/scenarios/`).
     #[arg(long, conflicts_with = "suite")]

@@ -76,25 +76,25 @@ fn the_rule_reads_each_form() {
 
 /// Where a figure quoted in a doc comes from.
 enum From {
-    /// A row of the committed `results/bench.csv`, rounded to this many decimals (thousands
-    /// separated when 0).
-    Bench(&'static str, usize),
-    /// A row of another committed `name,value,unit` CSV, rounded likewise.
+    /// A row of a committed `name,value,unit` CSV (`results/bench.csv` and its like), rounded
+    /// to this many decimals (thousands separated when 0).
     Row(&'static str, &'static str, usize),
     /// Text that a committed table (an `eval.md`, a CSV) holds.
     Table(&'static str, &'static str),
 }
 
+const BENCH: &str = "results/bench.csv";
+
 /// Figures the docs quote, each with the committed file it must match: (doc, the figure as the
 /// doc writes it, where it comes from).
 const QUOTES: &[(&str, &str, From)] = &[
-    ("README.md", "30,741 ego samples/s on 2 threads", From::Bench("learner_ego_samples_per_s_2thread", 0)),
-    ("README.md", "18,172 on 1 at the paper's batch", From::Bench("learner_ego_samples_per_s_1thread", 0)),
-    ("README.md", "1.47× and 1.13× burn's autodiff update", From::Bench("learner_speedup_over_burn_2thread", 2)),
-    ("README.md", "1.47× and 1.13× burn's autodiff update", From::Bench("learner_speedup_over_burn_1thread", 2)),
-    ("README.md", "trains at 227 updates/s", From::Bench("e2e_default_run_updates_per_s", 0)),
-    ("README.md", "0.26 ms p50 with one actor", From::Bench("weights_latency_ms_p50_1actors", 2)),
-    ("README.md", "0.25 ms with two", From::Bench("weights_latency_ms_p50_2actors", 2)),
+    ("README.md", "30,741 ego samples/s on 2 threads", From::Row(BENCH, "learner_ego_samples_per_s_2thread", 0)),
+    ("README.md", "18,172 on 1 at the paper's batch", From::Row(BENCH, "learner_ego_samples_per_s_1thread", 0)),
+    ("README.md", "1.47× and 1.13× burn's autodiff update", From::Row(BENCH, "learner_speedup_over_burn_2thread", 2)),
+    ("README.md", "1.47× and 1.13× burn's autodiff update", From::Row(BENCH, "learner_speedup_over_burn_1thread", 2)),
+    ("README.md", "trains at 227 updates/s", From::Row(BENCH, "e2e_default_run_updates_per_s", 0)),
+    ("README.md", "0.26 ms p50 with one actor", From::Row(BENCH, "weights_latency_ms_p50_1actors", 2)),
+    ("README.md", "0.25 ms with two", From::Row(BENCH, "weights_latency_ms_p50_2actors", 2)),
     ("README.md", "summed 1.65 [1.54, 1.75] against 2.05 [2.01, 2.06]", From::Table("results/study/eval/eval.md", "YANA 1.65 [1.54, 1.75], YA(n)A 2.05 [2.01, 2.06]")),
     ("README.md", "YANA sums 0.08 [0.00, 0.25] against 0.50 [0.10, 0.75]", From::Table("results/study/eval/eval.md", "18 experiments of this part: YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75]")),
     ("RESULTS.md", "| **0.08 [0.00, 0.25]** | 0.50 [0.10, 0.75] | 4.75 | 0.00 |", From::Table("results/study/eval/eval.md", "YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75], TD3 4.75, ORCA 0.00.")),
@@ -140,8 +140,7 @@ fn every_quoted_figure_matches_the_committed_file_it_comes_from() {
             continue;
         }
         match from {
-            From::Bench(row, decimals) | From::Row(_, row, decimals) => {
-                let file = if let From::Row(f, _, _) = from { f } else { "results/bench.csv" };
+            From::Row(file, row, decimals) => {
                 let figure = rounded(value(file, row), *decimals);
                 if !quote.contains(&figure) {
                     wrong.push(format!("{doc}: {quote:?} quotes {file}'s {row}, which gives {figure}"));

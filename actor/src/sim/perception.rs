@@ -142,11 +142,6 @@ impl Perception {
         Self { cfg: *cfg, rng, dt: sim.dt, lidar_range: sim.lidar_range, history: VecDeque::new(), tracks: Vec::new(), observations: Vec::new() }
     }
 
-    /// A standard normal value from the perception's stream.
-    fn normal(&mut self) -> f32 {
-        self.rng.normal()
-    }
-
     /// Forgets the previous episode: no history, no tracks.
     pub fn reset(&mut self) {
         self.history.clear();
@@ -171,8 +166,8 @@ impl Perception {
         if c.actuation_gain_std == 0.0 && c.actuation_std == 0.0 {
             return (v, omega);
         }
-        let v = v * (1.0 + c.actuation_gain_std * self.normal()) + c.actuation_std * self.normal();
-        let omega = omega * (1.0 + c.actuation_gain_std * self.normal()) + c.actuation_std * self.normal();
+        let v = v * (1.0 + c.actuation_gain_std * self.rng.normal()) + c.actuation_std * self.rng.normal();
+        let omega = omega * (1.0 + c.actuation_gain_std * self.rng.normal()) + c.actuation_std * self.rng.normal();
         (v.clamp(sim.v_min, sim.v_max), omega.clamp(sim.omega_min, sim.omega_max))
     }
 
@@ -229,21 +224,21 @@ impl Perception {
             if c.lidar_dropout > 0.0 && (self.rng.uniform() as f32) < c.lidar_dropout {
                 *l = self.lidar_range;
             } else if c.lidar_std_m > 0.0 || c.lidar_bias_m != 0.0 {
-                *l = (*l + c.lidar_bias_m + c.lidar_std_m * self.normal()).clamp(0.0, self.lidar_range);
+                *l = (*l + c.lidar_bias_m + c.lidar_std_m * self.rng.normal()).clamp(0.0, self.lidar_range);
             }
         }
         if c.pose_std_m > 0.0 || c.heading_std_rad > 0.0 {
-            r.x += c.pose_std_m * self.normal();
-            r.y += c.pose_std_m * self.normal();
-            r.heading = wrap_angle(r.heading + c.heading_std_rad * self.normal());
+            r.x += c.pose_std_m * self.rng.normal();
+            r.y += c.pose_std_m * self.rng.normal();
+            r.heading = wrap_angle(r.heading + c.heading_std_rad * self.rng.normal());
             let (dx, dy) = (goal.x - r.x, goal.y - r.y);
             let (hs, hc) = r.heading.sin_cos();
             let (cos_t, sin_t) = relative_bearing(hc, hs, dx, dy);
             (r.goal_dist, r.cos_theta, r.sin_theta) = ((dx * dx + dy * dy).sqrt(), cos_t, sin_t);
         }
         if c.velocity_std > 0.0 {
-            r.v_prev += c.velocity_std * self.normal();
-            r.omega_prev += c.velocity_std * self.normal();
+            r.v_prev += c.velocity_std * self.rng.normal();
+            r.omega_prev += c.velocity_std * self.rng.normal();
         }
         r
     }
@@ -271,7 +266,7 @@ impl Perception {
         }
         if visible && !lost {
             let dt = self.dt;
-            let mut noisy = |x: f32, s: f32| if s > 0.0 { x + s * self.normal() } else { x };
+            let mut noisy = |x: f32, s: f32| if s > 0.0 { x + s * self.rng.normal() } else { x };
             let z = Vector2::new(noisy(state.x, c.edge_position_std_m), noisy(state.y, c.edge_position_std_m));
             let next = match c.edges {
                 EdgeSource::Shared => {

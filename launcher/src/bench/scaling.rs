@@ -8,7 +8,7 @@
 //! `scaling_model.png` (the model to 64 actors on 8 hosts of this machine's cores).
 
 use super::e2e::e2e_with;
-use super::model::{Costs, Prediction, Setup, predict};
+use super::model::{Costs, Setup, predict};
 use super::{BenchArgs, cpu_model, median};
 use crate::plot::{LineChart, Series, colour};
 use anyhow::{Context, Result};
@@ -100,11 +100,6 @@ fn own_cpu_seconds() -> f64 {
     f.iter().sum::<f64>() / 100.0
 }
 
-/// The model's prediction for a setting.
-fn predicted(c: &Costs, s: &Setting, actors: usize, cores: usize) -> Prediction {
-    predict(c, &s.setup(actors, cores))
-}
-
 /// The header of `scaling.csv`.
 pub const SCALING_CSV_HEADER: [&str; 18] = [
     "setting", "actors", "hosts", "robots", "updates_per_step", "learner_threads", "scene_steps_per_s", "updates_per_s", "policy_lag",
@@ -129,7 +124,7 @@ pub(super) fn sweep(a: &BenchArgs) -> Result<()> {
             let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
             let e = e2e_with(n, secs, s.ingest_only, &sets)?;
             let learner_cpu = e.cpu.iter().find(|(r, _)| r == "learner").map_or(f64::NAN, |c| c.1);
-            let p = predicted(&costs, &s, n, cores);
+            let p = predict(&costs, &s.setup(n, cores));
             let update = costs.update(s.learner_threads, s.robots);
             let utilisation = if s.ingest_only { 0.0 } else { (e.updates_per_s * update).min(1.0) };
             let err = |m: f64, p: f64| if m > 0.0 && m.is_finite() { format!("{:.3}", p / m - 1.0) } else { String::new() };
@@ -210,69 +205,52 @@ pub(super) fn replot(out: &Path) -> Result<()> {
     measured_figures(&measured, machine_cores, out).with_context(|| format!("figures of {}", csv.display()))
 }
 
-fn measured_figures(measured: &[(Setting, Points)], cores: usize, out: &Path) -> Result<()> {
-    let max_actors = measured.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).max().unwrap_or(1) as f64;
-    // The rate-limited settings run at the learner's pace, two orders of magnitude below the
-    // others: a figure of their own.
-    let mut limited = Vec::new();
-    let mut limited_top: f64 = 1.0;
-    for (i, (s, pts)) in measured.iter().enumerate().filter(|(_, (s, _))| s.rate.is_some()) {
-        let m: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, p.1)).collect();
-        let model: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, p.2)).collect();
-        limited_top = limited_top.max(m.iter().chain(&model).map(|p| p.1).filter(|v| v.is_finite()).fold(0.0, f64::max));
-        limited.push(Series { markers: true, ..Series::line(format!("{} (measured)", s.name), colour(i), m) });
-        limited.push(Series { dashed: true, ..Series::line(format!("{} (model)", s.name), colour(i), model) });
-    }
-    if !limited.is_empty() {
-        let chart = LineChart {
-            title: format!("Rate limiter on: scene steps/s against actor processes ({cores} cores)"),
-            x_label: "actor processes".into(),
-            y_label: "scene steps/s into the replay".into(),
-            x_range: Some((0.0, max_actors + 0.5)),
-            y_range: (0.0, limited_top * 1.15),
-            x_ticks: max_actors as usize + 1,
-            series: limited,
-        };
-        crate::plot::line_chart(&out.join("scaling_rate_limited.png"), &chart)?;
-    }
+/// The measured and predicted scene steps/s of the settings `pick` keeps (solid and dashed,
+/// one colour a setting), and the highest value among them.
+fn steps_series(measured: &[(Setting, Points)], pick: impl Fn(&Setting) -> bool) -> (Vec<Series>, f64) {
     let mut series = Vec::new();
     let mut top: f64 = 1.0;
-    for (i, (s, pts)) in measured.iter().enumerate().filter(|(_, (s, _))| s.rate.is_none()) {
+    for (i, (s, pts)) in measured.iter().enumerate().filter(|(_, (s, _))| pick(s)) {
         let m: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, p.1)).collect();
         let model: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, p.2)).collect();
         top = top.max(m.iter().chain(&model).map(|p| p.1).filter(|v| v.is_finite()).fold(0.0, f64::max));
         series.push(Series { markers: true, ..Series::line(format!("{} (measured)", s.name), colour(i), m) });
         series.push(Series { dashed: true, ..Series::line(format!("{} (model)", s.name), colour(i), model) });
     }
+    (series, top)
+}
+
+/// A chart against actor processes, 0 to `max_actors`.
+fn against_actors(title: String, y_label: &str, y_top: f64, max_actors: f64, series: Vec<Series>) -> LineChart {
+    LineChart { title, x_label: "actor processes".into(), y_label: y_label.into(), x_range: Some((0.0, max_actors + 0.5)), y_range: (0.0, y_top), x_ticks: max_actors as usize + 1, series }
+}
+
+fn measured_figures(measured: &[(Setting, Points)], cores: usize, out: &Path) -> Result<()> {
+    let max_actors = measured.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).max().unwrap_or(1) as f64;
+    const STEPS: &str = "scene steps/s into the replay";
+    // The rate-limited settings run at the learner's pace, two orders of magnitude below the
+    // others: a figure of their own.
+    let (limited, top) = steps_series(measured, |s| s.rate.is_some());
+    if !limited.is_empty() {
+        let chart = against_actors(format!("Rate limiter on: scene steps/s against actor processes ({cores} cores)"), STEPS, top * 1.15, max_actors, limited);
+        crate::plot::line_chart(&out.join("scaling_rate_limited.png"), &chart)?;
+    }
+    let (mut series, top) = steps_series(measured, |s| s.rate.is_none());
     if let Some((_, pts)) = measured.first()
         && let Some(one) = pts.iter().find(|p| p.0 == 1)
     {
         let ideal: Vec<(f64, f64)> = pts.iter().map(|p| (p.0 as f64, one.1 * p.0 as f64)).collect();
         series.push(Series { dashed: true, ..Series::line("ideal for the rate limiter off (1-actor rate × actors)", [150, 150, 150], ideal) });
     }
-    let chart = LineChart {
-        title: format!("Rate limiter off: scene steps/s against actor processes ({cores} cores)"),
-        x_label: "actor processes".into(),
-        y_label: "scene steps/s into the replay".into(),
-        x_range: Some((0.0, max_actors + 0.5)),
-        y_range: (0.0, top * 1.15),
-        x_ticks: max_actors as usize + 1,
-        series,
-    };
+    let chart = against_actors(format!("Rate limiter off: scene steps/s against actor processes ({cores} cores)"), STEPS, top * 1.15, max_actors, series);
     crate::plot::line_chart(&out.join("scaling.png"), &chart)?;
-    let mut series = Vec::new();
-    for (i, (s, pts)) in measured.iter().enumerate().filter(|(_, (s, _))| !s.ingest_only) {
-        series.push(Series { markers: true, ..Series::line(format!("{}: learner busy", s.name), colour(i), pts.iter().map(|p| (p.0 as f64, p.3)).collect()) });
-    }
-    let chart = LineChart {
-        title: "Learner utilisation (share of wall time updating) against actor processes".into(),
-        x_label: "actor processes".into(),
-        y_label: "learner utilisation".into(),
-        x_range: Some((0.0, max_actors + 0.5)),
-        y_range: (0.0, 1.05),
-        x_ticks: max_actors as usize + 1,
-        series,
-    };
+    let series = measured
+        .iter()
+        .enumerate()
+        .filter(|(_, (s, _))| !s.ingest_only)
+        .map(|(i, (s, pts))| Series { markers: true, ..Series::line(format!("{}: learner busy", s.name), colour(i), pts.iter().map(|p| (p.0 as f64, p.3)).collect()) })
+        .collect();
+    let chart = against_actors("Learner utilisation (share of wall time updating) against actor processes".into(), "learner utilisation", 1.05, max_actors, series);
     crate::plot::line_chart(&out.join("scaling_learner.png"), &chart)?;
     Ok(())
 }

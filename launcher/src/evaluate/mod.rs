@@ -57,6 +57,9 @@ use trials::{EvalPlan, evaluate};
 
 /// `launcher eval`.
 pub fn run(args: &crate::cli::EvalArgs) -> Result<()> {
+    if args.replot {
+        return robustness::replot(&args.out);
+    }
     let cfg = yana_shared::config::RunConfig::load_or_default(args.config.as_deref())?;
     if args.repeats == 0 {
         bail!("--repeats must be at least 1");

@@ -22,6 +22,18 @@ pub const EVAL_CSV_HEADER: [&str; 29] = [
     "path_length_m", "min_robot_gap_m",
 ];
 
+/// The distinct items of `items`, in the order they first appear (methods and experiments in
+/// table order).
+pub(crate) fn distinct<T: PartialEq>(items: impl IntoIterator<Item = T>) -> Vec<T> {
+    let mut out = Vec::new();
+    for x in items {
+        if !out.contains(&x) {
+            out.push(x);
+        }
+    }
+    out
+}
+
 /// The CSV of summaries (the columns of `results/eval.csv`), fields quoted where needed.
 pub fn to_csv(rows: &[Summary]) -> String {
     let opt = |v: Option<f64>| v.map(|v| format!("{v:.4}")).unwrap_or_default();
@@ -123,13 +135,7 @@ pub fn to_markdown(rows: &[Summary], scenarios: &[String]) -> String {
 /// SUM`, or for a method of several seeds `NAME SUM [LO, HI]`: the 95 % bootstrap interval of
 /// the seeds' own sums.
 pub fn collision_sums(rows: &[&Summary]) -> Vec<String> {
-    let mut methods: Vec<&str> = Vec::new();
-    for r in rows {
-        if !methods.contains(&r.method.as_str()) {
-            methods.push(&r.method);
-        }
-    }
-    methods
+    distinct(rows.iter().map(|r| r.method.as_str()))
         .into_iter()
         .map(|m| {
             let of: Vec<&&Summary> = rows.iter().filter(|r| r.method == m).collect();

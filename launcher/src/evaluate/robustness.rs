@@ -16,6 +16,7 @@ use yana_shared::config::{ObservationConfig, RunConfig};
 
 use super::metrics::Summary;
 use super::model::Model;
+use super::report::distinct;
 use super::stats::bootstrap_ci;
 use super::suite::Part;
 use super::trials::{EvalPlan, evaluate};
@@ -86,14 +87,8 @@ pub struct Point {
 
 /// The points of one evaluation's rows: one per method and experiment, in row order.
 pub fn points(rows: &[Summary]) -> Vec<Point> {
-    let mut keys: Vec<(String, String)> = Vec::new();
-    for r in rows {
-        let k = (r.method.clone(), r.scenario.clone());
-        if !keys.contains(&k) {
-            keys.push(k);
-        }
-    }
-    keys.into_iter()
+    distinct(rows.iter().map(|r| (r.method.clone(), r.scenario.clone())))
+        .into_iter()
         .map(|(method, scenario)| {
             let of: Vec<&Summary> = rows.iter().filter(|r| r.method == method && r.scenario == scenario).collect();
             let weight: f64 = of.iter().map(|r| r.robots as f64).sum();
@@ -198,21 +193,49 @@ fn write(all: &[(Knob, Vec<Vec<Point>>)], out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// `launcher eval --replot`: the figures again from the `robustness.csv` in `out`.
+pub fn replot(out: &Path) -> Result<()> {
+    let csv = out.join("robustness.csv");
+    let t = yana_shared::csv_file::read(&csv)?;
+    let col = |n: &str| t.column(n);
+    let (knob, level, method, scenario, robots) = (col("knob")?, col("level")?, col("method")?, col("scenario")?, col("robots")?);
+    let (c, c_lo, c_hi, s, s_lo, s_hi) = (col("collisions")?, col("collisions_ci_lo")?, col("collisions_ci_hi")?, col("success")?, col("success_ci_lo")?, col("success_ci_hi")?);
+    let num = |r: &[String], k: usize| r[k].parse::<f64>().with_context(|| format!("{}: {} is not a number", csv.display(), t.header[k]));
+    let ci = |r: &[String], lo: usize, hi: usize| r[lo].parse::<f64>().ok().zip(r[hi].parse::<f64>().ok());
+    let mut all: Vec<(Knob, Vec<Vec<Point>>)> = Vec::new();
+    for r in &t.rows {
+        let point = Point {
+            method: r[method].clone(),
+            scenario: r[scenario].clone(),
+            robots: r[robots].split('+').filter_map(|k| k.parse().ok()).collect(),
+            collisions: (num(r, c)?, ci(r, c_lo, c_hi)),
+            success: (num(r, s)?, ci(r, s_lo, s_hi)),
+        };
+        if !all.iter().any(|(k, _)| k.key == r[knob]) {
+            all.push((Knob { key: r[knob].clone(), levels: Vec::new() }, Vec::new()));
+        }
+        let (k, levels) = all.iter_mut().find(|(k, _)| k.key == r[knob]).expect("just added");
+        let l = match k.levels.iter().position(|v| *v == r[level]) {
+            Some(l) => l,
+            None => {
+                k.levels.push(r[level].clone());
+                levels.push(Vec::new());
+                k.levels.len() - 1
+            }
+        };
+        levels[l].push(point);
+    }
+    for (knob, levels) in &all {
+        figures(knob, levels, out).with_context(|| format!("figures of {}", csv.display()))?;
+    }
+    Ok(())
+}
+
 /// `robustness_<key>_collisions.png` and `robustness_<key>_success.png`.
 fn figures(knob: &Knob, levels: &[Vec<Point>], out: &Path) -> Result<()> {
     let Some(first) = levels.first() else { return Ok(()) };
-    let methods: Vec<&str> = first.iter().fold(Vec::new(), |mut m, p| {
-        if !m.contains(&p.method.as_str()) {
-            m.push(&p.method);
-        }
-        m
-    });
-    let scenarios: Vec<&str> = first.iter().fold(Vec::new(), |mut m, p| {
-        if !m.contains(&p.scenario.as_str()) {
-            m.push(&p.scenario);
-        }
-        m
-    });
+    let methods = distinct(first.iter().map(|p| p.method.as_str()));
+    let scenarios = distinct(first.iter().map(|p| p.scenario.as_str()));
     let words = knob.levels.iter().any(|l| l.parse::<f64>().is_err());
     let x_label = if words {
         format!("observation.{} ({})", knob.key, knob.levels.iter().enumerate().map(|(i, l)| format!("{i} = {l}")).collect::<Vec<_>>().join(", "))
@@ -281,6 +304,22 @@ pub fn run(specs: &[String], models: &[Model], parts: &[Part], only: Option<&str
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn replot_draws_the_same_figures_from_the_csv() {
+        let point = |m: &str, x: &str, c: f64, ci: Option<(f64, f64)>| Point { method: m.into(), scenario: x.into(), robots: vec![2, 3], collisions: (c, ci), success: (0.9 - c / 10.0, ci.map(|_| (0.8, 0.95))) };
+        let levels = |f: f64| vec![point("YANA", "random", 1.0 * f, Some((0.8 * f, 1.2 * f))), point("ORCA", "random", 0.5 + f, None), point("ORCA", "random-strangers", 1.5 + f, None)];
+        let all = vec![(Knob { key: "edge_loss".into(), levels: vec!["0".into(), "0.5".into()] }, vec![levels(1.0), levels(2.0)])];
+        let dir = std::env::temp_dir().join(format!("yana-robustness-replot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        write(&all, &dir).expect("written");
+        let png = |f: &str| std::fs::read(dir.join(f)).expect(f);
+        let drawn = (png("robustness_edge_loss_collisions.png"), png("robustness_edge_loss_success.png"));
+        std::fs::remove_file(dir.join("robustness_edge_loss_collisions.png")).expect("removed");
+        replot(&dir).expect("redrawn");
+        assert_eq!((png("robustness_edge_loss_collisions.png"), png("robustness_edge_loss_success.png")), drawn);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn a_knob_parses_and_a_bad_level_names_the_flag_and_the_field() {

@@ -20,8 +20,14 @@ pub(crate) enum Swatch {
         /// Dashed.
         dashed: bool,
     },
-    /// A line over a light band (a mean and its min–max range).
-    Band(Rgb),
+    /// A line over a light band (a mean and its range), the line solid or dashed as the
+    /// series draws it.
+    Band {
+        /// Its colour.
+        colour: Rgb,
+        /// Dashed.
+        dashed: bool,
+    },
     /// A hollow circle (a start).
     Ring(Rgb),
     /// A filled triangle (a goal).
@@ -95,9 +101,9 @@ fn swatch(area: &Area, s: Swatch, x: i32, y: i32) -> Result<(), DrawError> {
     let (l, r, mid) = (x, x + SWATCH, x + SWATCH / 2);
     match s {
         Swatch::Line { colour, width, dashed } => line(area, colour, width, dashed, (l, y), (r, y)),
-        Swatch::Band(colour) => {
+        Swatch::Band { colour, dashed } => {
             area.draw(&Rectangle::new([(l, y - 7), (r, y + 7)], rgb(colour).mix(0.2).filled()))?;
-            line(area, colour, 2, false, (l, y), (r, y))
+            line(area, colour, 2, dashed, (l, y), (r, y))
         }
         Swatch::Ring(colour) => area.draw(&Circle::new((mid, y), 7, rgb(colour).stroke_width(2))),
         Swatch::Triangle(colour) => area.draw(&TriangleMarker::new((mid, y), 7, rgb(colour).filled())),

@@ -72,7 +72,7 @@ fn draw(root: &Area, chart: &LineChart) -> Result<(), DrawError> {
         .iter()
         .map(|s| Entry {
             label: s.name.clone(),
-            swatch: if s.band.is_empty() { Swatch::Line { colour: s.colour, width: 2, dashed: s.dashed } } else { Swatch::Band(s.colour) },
+            swatch: if s.band.is_empty() { Swatch::Line { colour: s.colour, width: 2, dashed: s.dashed } } else { Swatch::Band { colour: s.colour, dashed: s.dashed } },
         })
         .collect();
     let (w, _) = body.dim_in_pixel();
