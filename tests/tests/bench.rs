@@ -28,9 +28,12 @@ fn the_scaling_sweep_s_quick_mode_writes_its_csv_with_the_model_beside_each_poin
     let _lock = exclusive();
     let out = temp_dir("scaling");
     let ipc = IpcFiles::new("scaling");
+    // As root (CI), a two-host point too: network namespaces over Zenoh.
+    let root = std::fs::read_to_string("/proc/self/status").is_ok_and(|s| s.lines().any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(1) == Some("0")));
     let run = ipc.command(env!("CARGO_BIN_EXE_yana-test-launcher"))
         .args(["bench", "--scaling", "--quick", "--e2e-seconds", "2", "--out"])
         .arg(&out)
+        .args(root.then_some("--hosts"))
         .output()
         .expect("launcher runs");
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
@@ -44,6 +47,8 @@ fn the_scaling_sweep_s_quick_mode_writes_its_csv_with_the_model_beside_each_poin
             assert!(v.is_finite() && v > 0.0, "{name} = {v}");
         }
     }
+    let hosts = t.column("hosts").expect("hosts");
+    assert_eq!(t.rows.iter().any(|r| r[hosts] == "2"), root, "a two-host point exactly when run as root");
     for png in ["scaling.png", "scaling_learner.png", "scaling_model.png"] {
         assert_eq!(&std::fs::read(out.join(png)).expect(png)[..8], b"\x89PNG\r\n\x1a\n");
     }

@@ -105,8 +105,10 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("BENCHMARKS.md", "| realistic, perceived edges | 135,671 |", From::Row("results/bench-observation.csv", "sim_robot_steps_per_s_3robots_2machinery_6walkers_perceived", 0)),
     ("README.md", "(2.10 in all, against 6.45 and 15.80)", From::Table("results/appendix/eval.md", "YANA 2.10, YA(n)A 6.45, TD3 15.80,")),
     ("RESULTS.md", "| all | 2.10 | 6.45 | 15.80 | 2.70 | 1.95 | 1.95 | **0.00** | 0.15 | **0.00** |", From::Table("results/appendix/eval.md", "YANA-54ep 2.70, YANA 2.10, YA(n)A 6.45, TD3 15.80, YANA-mixed 1.95, YANA-mixed-lr 1.95, YANA-encounter 0.00, YANA-enc-61ep 0.15, YANA-enc-61ep-best 0.00.")),
-    ("docs/SCALING.md", "| rate limiter off: scene steps/s (updates/s) | 13,972 (91.8) |", From::Table("results/scaling/scaling.csv", "rate limiter off,1,1,3,off,2,13971.87,91.85,")),
-    ("docs/SCALING.md", "| 189 (215) | 228 (221) |", From::Table("results/scaling/scaling.csv", "\"rate limiter on, 1 update per step (default)\",2,1,3,1,2,227.77,220.6")),
+    ("docs/SCALING.md", "| rate limiter off: scene steps/s (updates/s) | 14,182 (82.8) |", From::Table("results/scaling/scaling.csv", "rate limiter off,1,1,3,off,2,14182.13,82.79,")),
+    ("docs/SCALING.md", "| 275 (314) | 267 (308) |", From::Table("results/scaling/scaling.csv", "\"rate limiter on, 1 update per step (default)\",2,1,3,1,2,267.49,308.11")),
+    ("docs/SCALING.md", "| 9,953 (19.9) | 12,343 (25.3) |", From::Table("results/scaling/scaling.csv", "\"rate limiter on, 0.002 updates per step, 8 robots\",1,1,8,0.002,2,9953.19,19.91")),
+    ("docs/SCALING.md", "| … two hosts on this machine, one actor each | | 14,552 (29.4) |", From::Table("results/scaling/scaling.csv", "\"two hosts on this machine, 0.002 updates per step, 8 robots\",2,2,8,0.002,2,14551.71,29.38")),
     ("RESULTS.md", "YANA sums 1.73 [1.60, 1.88], below YA(n)A (no edges) at 2.05 [2.01, 2.06]", From::Table("results/robustness/perturb/edges=perceived/eval.md", "YANA 1.73 [1.60, 1.88], YA(n)A 2.05 [2.01, 2.06], TD3 2.73, ORCA 2.13.")),
 ];
 

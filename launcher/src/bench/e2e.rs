@@ -39,6 +39,8 @@ pub(super) struct E2e {
     pub(super) steps_per_s: f64,
     pub(super) updates_per_s: f64,
     pub(super) policy_lag: f64,
+    /// Median ego samples per update batch (robots still driving in the replayed scenes).
+    pub(super) ego_samples: f64,
     pub(super) cpu: Vec<(String, f64)>,
 }
 
@@ -84,7 +86,14 @@ pub(super) fn e2e_with(actors: usize, seconds: f64, ingest_only: bool, sets: &[&
     if status.code() != Some(yana_shared::exit::Exit::Interrupted.code()) && !status.success() {
         bail!("e2e run with {actors} actors failed ({status}); see {}", yana_shared::run::RunPaths::new(&dir).logs_dir().display());
     }
-    let table = yana_shared::csv_file::read(&yana_shared::run::RunPaths::new(&dir).metrics()).context("e2e metrics")?;
+    let out = read_metrics(&dir, warm, ingest_only, cpu)?;
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(out)
+}
+
+/// The rates of the run in `dir` from its `metrics.csv`, after `warm` seconds (medians).
+pub(super) fn read_metrics(dir: &std::path::Path, warm: f64, ingest_only: bool, cpu: Vec<(String, f64)>) -> Result<E2e> {
+    let table = yana_shared::csv_file::read(&yana_shared::run::RunPaths::new(dir).metrics()).context("e2e metrics")?;
     // (time_s, scene_steps, name, value) of every well-formed row.
     let all: Vec<(f64, f64, String, f64)> = table
         .rows
@@ -112,9 +121,7 @@ pub(super) fn e2e_with(actors: usize, seconds: f64, ingest_only: bool, sets: &[&
     } else {
         pick("charts/SPS")
     };
-    let out = E2e { steps_per_s, updates_per_s: pick("charts/updates_per_s"), policy_lag: pick("charts/policy_lag"), cpu };
-    let _ = std::fs::remove_dir_all(&dir);
-    Ok(out)
+    Ok(E2e { steps_per_s, updates_per_s: pick("charts/updates_per_s"), policy_lag: pick("charts/policy_lag"), ego_samples: pick("charts/ego_samples"), cpu })
 }
 
 /// Section 5 of the bench.

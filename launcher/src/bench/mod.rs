@@ -24,6 +24,7 @@
 //! calibrated model of the system ([`model`]).
 
 mod e2e;
+mod hosts;
 mod journal;
 mod learner;
 mod markdown;
@@ -78,6 +79,10 @@ pub struct BenchArgs {
     /// writes `scaling.csv`, `scaling.png`, `scaling_learner.png`, `scaling_model.png`.
     #[arg(long)]
     pub scaling: bool,
+    /// With `--scaling`: also two-host points, the actors split over two network namespaces
+    /// of this machine (needs root and iproute2), beside one host at the same settings.
+    #[arg(long)]
+    pub hosts: bool,
     /// The most actor processes of `--scaling`.
     #[arg(long, default_value_t = 4)]
     pub max_actors: usize,

@@ -12,7 +12,11 @@
 //! the learner's `L` threads:
 //!
 //! - an actor makes one scene step in `step_s` seconds of a core (simulation and inference);
-//! - the learner makes one update in `update_s(L)` seconds of wall time on `L` free cores;
+//! - the learner makes one update in `update_s(L)` seconds of wall time on `L` free cores,
+//!   for a full batch (every robot of every replayed scene an ego sample, as the in-process
+//!   bench measures it); a training batch holds only the robots still driving, a share `e` of
+//!   the slots (a property of the policy and the episode mix, measured in a run), and costs
+//!   `e · update_s(L)`: the update's work is linear in its ego samples;
 //! - a transition crossing hosts costs `link_s` seconds of a core on each side (the gateways).
 //!
 //! **Rate limiter off.** Every actor wants a whole core and the learner `cores(L)` of them (what
@@ -25,6 +29,10 @@
 //! and what the cores hold (`C / (step_s + ratio · L · update_s)` on one host).
 //!
 //! The learner's utilisation is `U · update_s(L)`: the share of wall time it spends updating.
+//!
+//! **Hosts on one machine** (network namespaces, `bench --scaling --hosts`): the hosts share
+//! the machine's `C` cores, so it is one host whose remote share of the steps also pays the
+//! link on both sides (both gateways run on these cores).
 
 /// Costs measured on this machine.
 #[derive(Clone, Debug, PartialEq)]
@@ -94,6 +102,11 @@ pub struct Setup {
     pub rate: Option<f64>,
     /// The learner only receives (no updates): the actors' and the transport's own scaling.
     pub ingest_only: bool,
+    /// The share of robot slots in an update batch that are ego samples (robots still
+    /// driving), in (0, 1]: 1 prices full batches.
+    pub ego_share: f64,
+    /// The hosts are network namespaces of one machine of `cores` cores, not machines.
+    pub same_machine: bool,
 }
 
 /// What the model predicts for a [`Setup`].
@@ -118,9 +131,12 @@ pub fn predict(c: &Costs, s: &Setup) -> Prediction {
     let remote_each = if hosts > 1 { (s.actors - local) as f64 / (hosts - 1) as f64 } else { 0.0 };
     let cores = s.cores as f64;
     let l = if s.ingest_only { 0 } else { s.learner_threads };
-    let update = c.update(s.learner_threads.max(1), s.robots);
+    let update = c.update(s.learner_threads.max(1), s.robots) * s.ego_share;
     // A remote host: its actors alone, and its gateway's share of each transition.
     let remote_rate = |n: f64| if n <= 0.0 { 0.0 } else { n.min(cores) / step * (step / (step + c.link_s)) };
+    if s.same_machine && hosts > 1 {
+        return one_machine(c, s, step, update);
+    }
     match (s.rate, s.ingest_only) {
         (_, true) | (None, _) => {
             // Every actor wants a core, the learner what its loop keeps busy: a fair share on
@@ -149,6 +165,31 @@ pub fn predict(c: &Costs, s: &Setup) -> Prediction {
     }
 }
 
+/// Hosts that are namespaces of one machine: its cores hold every actor, the learner and both
+/// gateways' share of the remote steps.
+fn one_machine(c: &Costs, s: &Setup, step: f64, update: f64) -> Prediction {
+    let local = s.actors.div_ceil(s.hosts);
+    let remote_share = 1.0 - local as f64 / s.actors.max(1) as f64;
+    let per_step = step + remote_share * 2.0 * c.link_s;
+    let cores = s.cores as f64;
+    let actors_cap = s.actors as f64 / step;
+    let (steps, updates, limit) = match s.rate {
+        Some(ratio) => {
+            let learner_cap = 1.0 / (ratio * update);
+            let cores_cap = cores / (per_step + ratio * c.learner_cores(s.learner_threads.max(1)) * update);
+            let (steps, limit) = [(actors_cap, "actors"), (learner_cap, "learner"), (cores_cap, "cores")].into_iter().fold((f64::INFINITY, "actors"), |b, x| if x.0 < b.0 { x } else { b });
+            (steps, ratio * steps, limit)
+        }
+        // Rate limiter off: everyone's fair share of the cores, the learner's beside the actors'.
+        None => {
+            let threads = s.actors as f64 + c.learner_cores(s.learner_threads);
+            let share = if threads > cores { cores / threads } else { 1.0 };
+            (s.actors as f64 * share / per_step, share / update, if threads > cores { "fair share" } else { "actors" })
+        }
+    };
+    Prediction { steps_per_s: steps, updates_per_s: updates, learner_utilisation: (updates * update).min(1.0), limit }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -160,7 +201,7 @@ mod tests {
     }
 
     fn setup(actors: usize, rate: Option<f64>) -> Setup {
-        Setup { actors, hosts: 1, cores: 2, robots: 3, learner_threads: 1, rate, ingest_only: false }
+        Setup { actors, hosts: 1, cores: 2, robots: 3, learner_threads: 1, rate, ingest_only: false, ego_share: 1.0, same_machine: false }
     }
 
     #[test]
@@ -204,6 +245,19 @@ mod tests {
     }
 
     #[test]
+    fn half_full_batches_cost_half_an_update() {
+        // Ratio 1, half the slots ego samples: an update costs 5 ms, so the learner allows 200
+        // steps/s; the cores 2 / (1 ms + 5 ms) = 333.3; the actors 2000: the learner limits.
+        let s = Setup { ego_share: 0.5, ..setup(2, Some(1.0)) };
+        let p = predict(&costs(), &s);
+        assert!((p.steps_per_s - 200.0).abs() < 1e-9 && (p.updates_per_s - 200.0).abs() < 1e-9, "{p:?}");
+        assert_eq!((p.limit, p.learner_utilisation), ("learner", 1.0));
+        // Rate limiter off, 1 actor: a whole core each, 1 / 5 ms = 200 updates/s.
+        let p = predict(&costs(), &Setup { ego_share: 0.5, ..setup(1, None) });
+        assert!((p.updates_per_s - 200.0).abs() < 1e-9, "{p:?}");
+    }
+
+    #[test]
     fn a_second_host_adds_its_actors_and_costs_the_link() {
         // 4 actors on 2 hosts of 2 cores, ratio 0.01: 2 local (2000/s) + 2 remote (2000/s
         // less the link's share 1e-5 / 1.01e-3) = 3980.2; the learner host's cores per step:
@@ -214,5 +268,18 @@ mod tests {
         let cores = 2.0 / (0.5e-3 + 0.01 * 10e-3 + 0.5e-5);
         assert!((p.steps_per_s - actors.min(cores)).abs() < 1e-6, "{p:?} vs {actors} {cores}");
         assert!(p.steps_per_s > predict(&costs(), &setup(2, Some(0.01))).steps_per_s * 1.3, "two hosts pay off here");
+    }
+
+    #[test]
+    fn two_namespaces_of_one_machine_share_its_cores_and_pay_the_link_twice() {
+        // 2 actors, one per namespace, ratio 0.01 on 2 cores: half the steps cross, each
+        // crossing costs both gateways 1e-5 s; cores: 2 / (1 ms + 0.5 · 2e-5 + 0.01 · 10 ms) =
+        // 1801.8 steps/s, below the actors' 2000 and the learner's 10,000.
+        let s = Setup { hosts: 2, same_machine: true, ..setup(2, Some(0.01)) };
+        let p = predict(&costs(), &s);
+        assert!((p.steps_per_s - 2.0 / (1e-3 + 1e-5 + 1e-4)).abs() < 1e-6, "{p:?}");
+        assert_eq!(p.limit, "cores");
+        // One actor on one host is the actors' limit, 1000 steps/s: the second namespace gives 1.8x.
+        assert!((predict(&costs(), &setup(1, Some(0.01))).steps_per_s - 1000.0).abs() < 1e-9);
     }
 }
