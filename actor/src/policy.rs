@@ -5,7 +5,7 @@ use burn::tensor::Device;
 use yana_shared::config::ExplorationConfig;
 use crate::sim::Scene;
 use crate::sim::perception::Observation;
-use yana_shared::features::{edge_features, ego_sample, node_features};
+use yana_shared::features::{ego_sample, view_sample};
 use yana_shared::flat_weights;
 use yana_shared::model::{Actor, NetConfig, ObsBatch};
 use yana_shared::rng::Rng;
@@ -84,14 +84,20 @@ impl Policy {
     /// The network's normalised action for every robot from what it observes
     /// ([`Observation`]: its own noisy record, the agents it believes around it).
     pub fn act_observed(&mut self, observations: &[Observation]) -> Vec<[f32; ACTION_DIM]> {
+        let batch = self.observed_batch(observations);
+        self.forward(&batch)
+    }
+
+    /// The network's input for `observations`: each robot's view as the transition carries
+    /// it, through the one function the learner builds the actor's input with.
+    pub fn observed_batch(&mut self, observations: &[Observation]) -> ObsBatch {
         let k = observations.iter().map(|o| o.others.len()).max().unwrap_or(0);
         let mut batch = ObsBatch::with_capacity(observations.len(), k);
         for o in observations {
-            self.edges.clear();
-            self.edges.extend(o.others.iter().map(|b| edge_features(&o.me, &b.record)));
-            batch.push(&node_features(&o.me), &self.edges);
+            let node = view_sample(&o.view(), &mut self.edges);
+            batch.push(&node, &self.edges);
         }
-        self.forward(&batch)
+        batch
     }
 
     /// The action for every robot of `scene` from what it observes: its observations under

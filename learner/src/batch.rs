@@ -2,7 +2,8 @@
 //! completion flag c is unset becomes one ego sample, with its node features and the edges of
 //! all the other agents of the scene (completed agents still broadcast, so they stay edges).
 
-use yana_shared::features::{edges_of, node_features};
+use std::borrow::Borrow;
+use yana_shared::features::{edges_of, node_features, view_sample};
 use yana_shared::model::ObsBatch;
 use yana_shared::state::SceneTransition;
 use yana_shared::{ACTION_DIM, MAX_AGENTS, MAX_STRANGERS};
@@ -22,6 +23,10 @@ pub struct EgoBatch {
     pub terminal: Vec<f32>,
     /// Next observations s'.
     pub next_obs: ObsBatch,
+    /// What the robots observed of s and s', where that was not the truth (runs under
+    /// `[observation]`): the actor's input, while the critics take `obs` and `next_obs` (an
+    /// asymmetric actor–critic). `None`: the actor takes the true states too.
+    pub observed: Option<(ObsBatch, ObsBatch)>,
 }
 
 impl EgoBatch {
@@ -38,8 +43,11 @@ impl EgoBatch {
 
 /// The ego samples of `scenes`, edges padded to the largest scene's `n − 1` other robots plus
 /// its non-learning agents (at least 1).
+/// Where any scene carries the robots' observed views, the actor's input is built from them
+/// (and from the true states for a scene without views).
 /// Transitions must have passed [`SceneTransition::validate`].
-pub fn build(scenes: &[&SceneTransition]) -> EgoBatch {
+pub fn build<T: Borrow<SceneTransition>>(scenes: &[T]) -> EgoBatch {
+    let scenes: Vec<&SceneTransition> = scenes.iter().map(Borrow::borrow).collect();
     let egos: usize = scenes.iter().map(|t| t.active_agents().count()).sum();
     let k = scenes.iter().map(|t| t.n_agents().saturating_sub(1) + t.n_strangers()).max().unwrap_or(0).max(1);
     let mut b = EgoBatch {
@@ -49,9 +57,10 @@ pub fn build(scenes: &[&SceneTransition]) -> EgoBatch {
         reward: Vec::with_capacity(egos),
         terminal: Vec::with_capacity(egos),
         next_obs: ObsBatch::with_capacity(egos, k),
+        observed: None,
     };
     let mut edges = Vec::with_capacity(MAX_AGENTS + MAX_STRANGERS);
-    for t in scenes {
+    for t in &scenes {
         let (n, m) = (t.n_agents(), t.n_strangers());
         let (state, next) = (&t.state[..n], &t.next_state[..n]);
         let (strangers, next_strangers) = (&t.strangers[..m], &t.next_strangers[..m]);
@@ -65,7 +74,43 @@ pub fn build(scenes: &[&SceneTransition]) -> EgoBatch {
             b.terminal.push(f32::from(t.terminal[i]));
         }
     }
+    if scenes.iter().any(|t| t.views.is_set()) {
+        b.observed = Some(observed(&scenes, egos));
+    }
     b
+}
+
+/// The actor's input of each ego sample of `scenes`, of s and of s': the robot's view where the
+/// scene has views, else its true sample.
+fn observed(scenes: &[&SceneTransition], egos: usize) -> (ObsBatch, ObsBatch) {
+    let k = scenes
+        .iter()
+        .flat_map(|t| {
+            let truth = t.n_agents().saturating_sub(1) + t.n_strangers();
+            t.active_agents().map(move |i| if t.views.is_set() { t.views.views[i].n_others.max(t.views.next_views[i].n_others) as usize } else { truth })
+        })
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    let (mut obs, mut next) = (ObsBatch::with_capacity(egos, k), ObsBatch::with_capacity(egos, k));
+    let mut edges = Vec::with_capacity(k);
+    for t in scenes {
+        let (n, m) = (t.n_agents(), t.n_strangers());
+        for i in t.active_agents() {
+            if t.views.is_set() {
+                let node = view_sample(&t.views.views[i], &mut edges);
+                obs.push(&node, &edges);
+                let node = view_sample(&t.views.next_views[i], &mut edges);
+                next.push(&node, &edges);
+            } else {
+                edges_of(&t.state[..n], &t.strangers[..m], i, &mut edges);
+                obs.push(&node_features(&t.state[i]), &edges);
+                edges_of(&t.next_state[..n], &t.next_strangers[..m], i, &mut edges);
+                next.push(&node_features(&t.next_state[i]), &edges);
+            }
+        }
+    }
+    (obs, next)
 }
 
 #[cfg(test)]

@@ -286,6 +286,7 @@ mod tests {
             action: (0..2 * n).map(|_| rng.range(-1.0, 1.0)).collect(),
             reward: (0..n).map(|_| rng.range(-1.0, 1.0)).collect(),
             terminal: (0..n).map(|i| (i % 4 == 0) as u8 as f32).collect(),
+            observed: None,
         }
     }
 

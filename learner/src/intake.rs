@@ -199,14 +199,14 @@ mod tests {
         assert_eq!((p.next_seq[0], p.next_seq[1]), (30, 30), "acks only what was committed (40 taken)");
         assert!(!a.take(&from(0, 0, 5, &mut rng), now), "a copy is not taken again");
         // The learner dies here: records 30..40 were never acknowledged.
-        let held: Vec<SceneTransition> = a.replay.iter().copied().collect();
+        let held: Vec<SceneTransition> = a.replay.iter().collect();
         drop(a);
         let (counts, inserted) = checkpoint.expect("checkpoint");
         let mut counts = counts;
         counts.iter_mut().for_each(|c| c.acked = false);
         let (b, found) = Intake::restore(counts, inserted, Replay::new(100), 0, Some(&dir), Duration::from_secs(3600)).expect("restore");
         assert_eq!((found.records, found.end, b.inserted), (60, 60, 60));
-        let back: Vec<SceneTransition> = b.replay.iter().copied().collect();
+        let back: Vec<SceneTransition> = b.replay.iter().collect();
         assert_eq!(back[..], held[..60], "replay holds every committed transition, in order");
         assert_eq!((b.counts[0].received, b.counts[0].seqs.floor(), b.counts[1].received, b.counts[1].incarnation), (30, 30, 30, 4));
         let p = b.acknowledge(arrivals::progress_message(Progress::default(), &b.counts, now));

@@ -88,12 +88,15 @@ impl BurnTd3 {
             // Target policy smoothing: a' = clip(π_targ(s') + clip(ε, ±c), −1, 1), ε ~ N(0, σ²).
             // The noise of update i comes from its own stream of the seed, so a resumed run draws the same.
             let next_obs = batch.next_obs.to_tensors(&plain);
+            // The target actor acts on what the robots observed of s' (an asymmetric
+            // actor–critic where the run trains on observations); the critics judge s'.
+            let next_seen = batch.observed.as_ref().map_or_else(|| next_obs.clone(), |(_, n)| n.to_tensors(&plain));
             let mut rng = Rng::of(self.seed, Stream::TargetNoise { update });
             let noise: Vec<f32> = (0..b * ACTION_DIM)
                 .map(|_| (rng.normal() * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip))
                 .collect();
             let noise = Tensor::<2>::from_data(TensorData::new(noise, [b, ACTION_DIM]), &plain);
-            let next_action = (target_actor.forward(&next_obs) + noise).clamp(-1.0, 1.0);
+            let next_action = (target_actor.forward(&next_seen) + noise).clamp(-1.0, 1.0);
 
             // y = r + γ (1 − τ) min(Q1_targ, Q2_targ)(s', a').
             let q_next = target_critic.forward(&next_obs, next_action); // [2, B, 1]
@@ -132,12 +135,13 @@ impl BurnTd3 {
             let grads = GradientsParams::from_grads(critic_loss.backward(), &**critic);
             critic.apply(|c| critic_optim.step(cfg.critic_lr, c, grads));
         };
-        let ((), pre) = rayon::join(critic_step, || actor_turn.then(|| actor.forward_preactivation(&obs)));
+        let seen = batch.observed.as_ref().map_or_else(|| obs.clone(), |(o, _)| o.to_tensors(&self.device));
+        let ((), pre) = rayon::join(critic_step, || actor_turn.then(|| actor.forward_preactivation(&seen)));
         self.updates += 1;
 
         let mut actor_loss_value = None;
         if let Some(pre) = pre {
-            // Actor loss: −mean Q1(s, π(s)). The critic is frozen for this backward pass, so
+            // Actor loss: −mean Q1(s, π(o)), o = s unless the run trains on observations. The critic is frozen for this backward pass, so
             // no gradient of its weights is computed, only the one through it to the action.
             let (actor, critic) = (&*self.actor, &*self.critic);
             let actor_step = || {

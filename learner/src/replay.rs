@@ -1,14 +1,27 @@
 //! The replay buffer of Section 4: whole-scene transitions, Eq. (1), in a ring of fixed
 //! capacity (the oldest is overwritten), sampled uniformly by scene.
+//!
+//! A transition is held as the bytes of its scene (2.3 KB); the robots' observed views
+//! (6.7 KB, only in runs that train on observations) beside it, so that a run that observes
+//! the truth holds what it always held.
 
+use bytemuck::Zeroable;
 use yana_shared::rng::Rng;
-use yana_shared::state::SceneTransition;
+use yana_shared::state::{SceneTransition, SceneViews};
+
+/// Bytes of a transition before its views: what every slot holds.
+const SCENE_BYTES: usize = std::mem::offset_of!(SceneTransition, views);
 
 /// A ring buffer of scene transitions. Memory grows with use up to the capacity, so a large
 /// configured capacity (Table 3's runs use 10⁶) costs nothing until it is filled.
 #[derive(Clone, Debug)]
 pub struct Replay {
-    buf: Vec<SceneTransition>,
+    scenes: Vec<[u8; SCENE_BYTES]>,
+    /// The views of each slot, once any transition held views (empty before: a run that
+    /// observes the truth never allocates them); unset views where a transition had none.
+    views: Vec<SceneViews>,
+    /// Whether `views` is kept (a transition with views has come).
+    holds_views: bool,
     capacity: usize,
     /// Slot the next push writes once the ring is full.
     next: usize,
@@ -18,27 +31,51 @@ impl Replay {
     /// An empty buffer holding at most `capacity` (≥ 1) transitions.
     pub fn new(capacity: usize) -> Self {
         assert!(capacity > 0, "replay capacity must be positive");
-        Self { buf: Vec::new(), capacity, next: 0 }
+        Self { scenes: Vec::new(), views: Vec::new(), holds_views: false, capacity, next: 0 }
     }
 
     /// Stores a transition, overwriting the oldest when full.
     pub fn push(&mut self, t: SceneTransition) {
-        if self.buf.len() < self.capacity {
-            self.buf.push(t);
-        } else {
-            self.buf[self.next] = t;
-            self.next = (self.next + 1) % self.capacity;
+        let scene: [u8; SCENE_BYTES] = bytemuck::bytes_of(&t)[..SCENE_BYTES].try_into().expect("the scene's bytes");
+        if t.views.is_set() && !self.holds_views {
+            self.views = vec![SceneViews::default(); self.scenes.len()];
+            self.holds_views = true;
         }
+        let slot = if self.scenes.len() < self.capacity {
+            self.scenes.push(scene);
+            if self.holds_views {
+                self.views.push(SceneViews::default());
+            }
+            self.scenes.len() - 1
+        } else {
+            let slot = self.next;
+            self.scenes[slot] = scene;
+            self.next = (self.next + 1) % self.capacity;
+            slot
+        };
+        if let Some(v) = self.views.get_mut(slot) {
+            *v = t.views;
+        }
+    }
+
+    /// The transition in `slot`.
+    fn get(&self, slot: usize) -> SceneTransition {
+        let mut t = SceneTransition::zeroed();
+        bytemuck::bytes_of_mut(&mut t)[..SCENE_BYTES].copy_from_slice(&self.scenes[slot]);
+        if let Some(v) = self.views.get(slot) {
+            t.views = *v;
+        }
+        t
     }
 
     /// Transitions held.
     pub fn len(&self) -> usize {
-        self.buf.len()
+        self.scenes.len()
     }
 
     /// Whether nothing is held.
     pub fn is_empty(&self) -> bool {
-        self.buf.is_empty()
+        self.scenes.is_empty()
     }
 
     /// The configured capacity.
@@ -46,20 +83,26 @@ impl Replay {
         self.capacity
     }
 
-    /// The held transitions from oldest to newest.
-    pub fn iter(&self) -> impl Iterator<Item = &SceneTransition> {
-        let (newer, older) = self.buf.split_at(self.next);
-        older.iter().chain(newer)
+    /// Bytes the held transitions take.
+    pub fn bytes(&self) -> usize {
+        self.scenes.len() * SCENE_BYTES + self.views.len() * std::mem::size_of::<SceneViews>()
+    }
+
+    /// The held transitions from oldest to newest (copies).
+    pub fn iter(&self) -> impl Iterator<Item = SceneTransition> + '_ {
+        let n = self.scenes.len();
+        let start = if n < self.capacity { 0 } else { self.next };
+        (0..n).map(move |k| self.get((start + k) % n))
     }
 
     /// `scenes` transitions drawn uniformly with replacement (as CleanRL's and the authors'
-    /// buffers do), appended to `out` after clearing it. Empty buffer: `out` stays empty.
-    pub fn sample<'a>(&'a self, scenes: usize, rng: &mut Rng, out: &mut Vec<&'a SceneTransition>) {
+    /// buffers do), copied into `out` after clearing it. Empty buffer: `out` stays empty.
+    pub fn sample(&self, scenes: usize, rng: &mut Rng, out: &mut Vec<SceneTransition>) {
         out.clear();
-        if self.buf.is_empty() {
+        if self.scenes.is_empty() {
             return;
         }
-        out.extend((0..scenes).map(|_| &self.buf[rng.below(self.buf.len())]));
+        out.extend((0..scenes).map(|_| self.get(rng.below(self.scenes.len()))));
     }
 }
 
@@ -85,6 +128,26 @@ mod tests {
         assert_eq!(held, vec![2, 3, 4]);
         r.push(tagged(5));
         assert_eq!(r.iter().map(|t| t.meta.seq).collect::<Vec<_>>(), vec![3, 4, 5]);
+    }
+
+    #[test]
+    fn views_are_held_only_once_a_transition_has_them_and_come_back_as_they_went_in() {
+        let mut t = tagged(1);
+        t.views.observed = 1;
+        t.views.views[0].me.x = 1.5;
+        t.views.next_views[0].n_others = 1;
+        let mut first = Replay::new(2);
+        first.push(t);
+        assert_eq!(first.iter().collect::<Vec<_>>(), vec![t], "views of the very first transition");
+        let mut r = Replay::new(3);
+        r.push(tagged(0));
+        assert_eq!(r.bytes(), SCENE_BYTES, "no views held for a run that observes the truth");
+        r.push(t);
+        r.push(tagged(2));
+        r.push(t);
+        let held: Vec<SceneTransition> = r.iter().collect();
+        assert_eq!(held, vec![t, tagged(2), t]);
+        assert_eq!(r.bytes(), 3 * std::mem::size_of::<SceneTransition>());
     }
 
     #[test]

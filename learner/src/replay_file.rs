@@ -39,8 +39,7 @@ const CHECKSUM: u64 = 4;
 const META: u64 = META_BYTES as u64;
 const AGENT: u64 = AGENT_BYTES as u64;
 const STRANGER: u64 = STRANGER_BYTES as u64;
-/// The most bytes one encoded transition takes.
-const MAX_TRANSITION_BYTES: usize = META_BYTES + MAX_AGENTS * AGENT_BYTES + MAX_STRANGERS * STRANGER_BYTES;
+const MAX_TRANSITION_BYTES: usize = transition_codec::MAX_ENCODED_BYTES;
 
 /// Why a replay file could not be saved or loaded. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -123,7 +122,7 @@ pub fn save(replay: &Replay, path: &Path) -> Result<(), ReplayFileError> {
         let mut buf = Vec::with_capacity(MAX_TRANSITION_BYTES);
         for t in replay.iter() {
             buf.clear();
-            transition_codec::encode(t, &mut buf);
+            transition_codec::encode(&t, &mut buf);
             w.put(&buf)?;
         }
         let hash = w.hash.finalize();
@@ -169,7 +168,8 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
         if n == 0 || n > MAX_AGENTS {
             return Err(corrupt(format!("transition {k} has {n} agents")));
         }
-        let m = u32::from_le_bytes(buf[12..16].try_into().expect("4 bytes")) as usize;
+        let word = u32::from_le_bytes(buf[12..16].try_into().expect("4 bytes"));
+        let m = (word & !transition_codec::VIEWS_FLAG) as usize;
         if m > MAX_STRANGERS {
             return Err(corrupt(format!("transition {k} has {m} machinery and walkers")));
         }
@@ -177,8 +177,30 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
         if read + CHECKSUM > size {
             return Err(corrupt(format!("truncated in transition {k}")));
         }
-        let len = META_BYTES + n * AGENT_BYTES + m * STRANGER_BYTES;
+        let mut len = META_BYTES + n * AGENT_BYTES + m * STRANGER_BYTES;
         r.fill(&mut buf[META_BYTES..len]).map_err(io)?;
+        if word & transition_codec::VIEWS_FLAG != 0 {
+            // The robots' views of s and s': each its head, then as many others as it says.
+            use transition_codec::{VIEW_HEAD_BYTES, VIEW_OTHER_BYTES};
+            for _ in 0..2 * n {
+                read += VIEW_HEAD_BYTES as u64;
+                if read + CHECKSUM > size {
+                    return Err(corrupt(format!("truncated in transition {k}")));
+                }
+                r.fill(&mut buf[len..len + VIEW_HEAD_BYTES]).map_err(io)?;
+                let others = u32::from_le_bytes(buf[len + VIEW_HEAD_BYTES - 4..len + VIEW_HEAD_BYTES].try_into().expect("4 bytes")) as usize;
+                if others > yana_shared::state::MAX_OTHERS {
+                    return Err(corrupt(format!("transition {k} has a view of {others} agents")));
+                }
+                len += VIEW_HEAD_BYTES;
+                read += (others * VIEW_OTHER_BYTES) as u64;
+                if read + CHECKSUM > size {
+                    return Err(corrupt(format!("truncated in transition {k}")));
+                }
+                r.fill(&mut buf[len..len + others * VIEW_OTHER_BYTES]).map_err(io)?;
+                len += others * VIEW_OTHER_BYTES;
+            }
+        }
         let (t, _) = transition_codec::decode(&buf[..len]).map_err(|e| corrupt(format!("transition {k}: {e}")))?;
         t.validate().map_err(|e| corrupt(format!("transition {k}: {e}")))?;
         replay.push(t);
@@ -229,6 +251,27 @@ mod tests {
         let small = load(&path, 10).expect("load smaller");
         assert_eq!(small.iter().map(|t| t.meta.seq).collect::<Vec<_>>(), (60..70).collect::<Vec<_>>());
         assert_eq!(fs::read_dir(&dir).expect("dir").count(), 1, "no temporary left behind");
+        fs::remove_dir_all(&dir).expect("cleanup");
+    }
+
+    #[test]
+    fn observed_views_survive_a_save_and_load_and_a_cut_in_them_is_an_error() {
+        let dir = tmp("views");
+        let path = dir.join("replay.bin");
+        let mut rng = Rng::new(6);
+        let mut replay = Replay::new(20);
+        for s in 0..20 {
+            let t = crate::transition_codec::tests::random_observed_transition(&mut rng, s);
+            t.validate().expect("a valid transition");
+            replay.push(t);
+        }
+        save(&replay, &path).expect("save");
+        let back = load(&path, 20).expect("load");
+        assert_eq!(back.iter().collect::<Vec<_>>(), replay.iter().collect::<Vec<_>>());
+        // Cut inside the last transition's views: the size no longer adds up.
+        let bytes = fs::read(&path).expect("read");
+        fs::write(&path, &bytes[..bytes.len() - 40]).expect("write");
+        assert!(matches!(load(&path, 20), Err(ReplayFileError::Corrupt { .. })), "a cut file loads");
         fs::remove_dir_all(&dir).expect("cleanup");
     }
 

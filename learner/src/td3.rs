@@ -238,6 +238,12 @@ impl Td3 {
         let (cfg, seed, b) = (&self.cfg, self.seed, batch.len());
         let (al, cl) = (&self.actor_layout, &self.critic_layout);
         let (obs, next_obs) = (ObsView::of(&batch.obs), ObsView::of(&batch.next_obs));
+        // The actors' input: what the robots observed, where a run trains on observations (an
+        // asymmetric actor–critic: the critics judge the true states); else the same states.
+        let (seen, next_seen) = match &batch.observed {
+            Some((o, n)) => (ObsView::of(o), ObsView::of(n)),
+            None => (obs, next_obs),
+        };
         let actor_turn = update.is_multiple_of(u64::from(cfg.policy_delay));
         let ws = &mut self.ws;
         // The two halves of the batch the actors' passes are split into, one per thread.
@@ -248,8 +254,10 @@ impl Td3 {
         // on half the batch each, so that two threads share the work evenly).
         let (target_actor, target_critic) = (&self.target_actor, &self.target_critic);
         let (critic_w, actor_w) = (&self.critic, &self.actor);
-        let (n0, n1) = (next_obs.rows(halves[0].clone()), next_obs.rows(halves[1].clone()));
-        let (r0, r1) = (obs.rows(halves[0].clone()), obs.rows(halves[1].clone()));
+        let (n0, n1) = (next_seen.rows(halves[0].clone()), next_seen.rows(halves[1].clone()));
+        let (r0, r1) = (seen.rows(halves[0].clone()), seen.rows(halves[1].clone()));
+        // The critic's rows of the same samples, for Q1(s, π(o)) in the actor's loss.
+        let (s0, s1) = (obs.rows(halves[0].clone()), obs.rows(halves[1].clone()));
         {
             let [ta0, ta1] = &mut ws.target_actor;
             let (c0, c1) = critic_w.split_at(cl.len);
@@ -327,8 +335,9 @@ impl Td3 {
             return Ok(UpdateStats { critic_loss, actor_loss: None, q_mean, qf_loss, qf_values, samples: b });
         }
 
-        // Actor loss: −mean Q1(s, π(s)) through the stepped critic 1, frozen (only the gradient
-        // to the action is computed), on half the batch per thread.
+        // Actor loss: −mean Q1(s, π(o)) through the stepped critic 1, frozen (only the gradient
+        // to the action is computed), on half the batch per thread; o = s unless the run trains
+        // on observations.
         let (q1_w, actor_w) = (&self.critic[..cl.len], &self.actor);
         let q1 = |pass: &mut ActorPass, rows: ObsView<'_>| {
             let n = rows.n;
@@ -339,7 +348,7 @@ impl Td3 {
             critic::forward(q1_w, cl, rows, action, &mut pass.q1);
         };
         let [h0, h1] = &mut ws.actor;
-        par.join(|| q1(h0, r0), || q1(h1, r1));
+        par.join(|| q1(h0, s0), || q1(h1, s1));
         let q1_sum: f64 = h0.q1.q.iter().chain(&h1.q1.q).map(|&q| f64::from(q)).sum();
         let pre_sq: f64 = h0.acts.pre.iter().chain(&h1.acts.pre).map(|&p| f64::from(p * p)).sum();
         // Keeps the tanh out of saturation, where no gradient could bring it back.

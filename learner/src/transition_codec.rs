@@ -9,12 +9,18 @@
 //!                         terminal u8, completed u8, next_state (28 f32)
 //! per stranger j < n_strangers: before (x, y, heading, v, ω f32, kind u32),
 //!                               after (the same 6 values)
+//! only if the views are set: per agent i < n_agents, its view of s then of s':
+//!                               me (28 f32), n_others u32, n_others × (x, y, heading, v, ω f32)
 //! ```
-//! Files written before machinery and walkers existed hold 0 where `n_strangers` is, so they
-//! read as scenes without them.
+//! The views' flag is the top bit of the `n_strangers` word ([`VIEWS_FLAG`]): a run that
+//! observes the truth writes what it always wrote. Files written before machinery and walkers
+//! existed hold 0 where `n_strangers` is, so they read as scenes without them.
 
-use yana_shared::state::{AgentRecord, SceneTransition, StrangerRecord};
+use yana_shared::state::{AgentRecord, EgoView, MAX_OTHERS, SceneTransition, StrangerRecord};
 use yana_shared::{LIDAR_SECTORS, MAX_AGENTS, MAX_STRANGERS};
+
+/// The bit of the header's `n_strangers` word that says the robots' views follow.
+pub const VIEWS_FLAG: u32 = 1 << 31;
 
 /// Bytes of the header of one encoded transition.
 pub const META_BYTES: usize = 4 * 4 + 8 + 8;
@@ -26,7 +32,27 @@ pub const STRANGER_BYTES: usize = 2 * 6 * 4;
 
 /// Bytes `t` takes encoded.
 pub fn encoded_len(t: &SceneTransition) -> usize {
-    META_BYTES + t.n_agents() * AGENT_BYTES + t.n_strangers() * STRANGER_BYTES
+    META_BYTES + t.n_agents() * AGENT_BYTES + t.n_strangers() * STRANGER_BYTES + views_len(t)
+}
+
+/// Bytes of one encoded view before its other agents (its own record and their count).
+pub const VIEW_HEAD_BYTES: usize = (RECORD_F32 + 1) * 4;
+/// Bytes of one other agent of an encoded view.
+pub const VIEW_OTHER_BYTES: usize = 5 * 4;
+/// The most bytes one encoded transition takes.
+pub const MAX_ENCODED_BYTES: usize =
+    META_BYTES + MAX_AGENTS * AGENT_BYTES + MAX_STRANGERS * STRANGER_BYTES + 2 * MAX_AGENTS * (VIEW_HEAD_BYTES + MAX_OTHERS * VIEW_OTHER_BYTES);
+
+fn view_len(v: &EgoView) -> usize {
+    VIEW_HEAD_BYTES + VIEW_OTHER_BYTES * (v.n_others as usize).min(MAX_OTHERS)
+}
+
+fn views_len(t: &SceneTransition) -> usize {
+    if !t.views.is_set() {
+        return 0;
+    }
+    let n = t.n_agents();
+    t.views.views[..n].iter().chain(&t.views.next_views[..n]).map(view_len).sum()
 }
 
 fn stranger_bytes(s: &StrangerRecord, out: &mut Vec<u8>) {
@@ -60,7 +86,8 @@ fn record_from(v: &[f32]) -> AgentRecord {
 pub fn encode(t: &SceneTransition, out: &mut Vec<u8>) {
     let m = &t.meta;
     out.reserve(encoded_len(t));
-    for v in [m.actor_id, m.n_agents, m.incarnation, m.n_strangers] {
+    let strangers_word = m.n_strangers | if t.views.is_set() { VIEWS_FLAG } else { 0 };
+    for v in [m.actor_id, m.n_agents, m.incarnation, strangers_word] {
         out.extend_from_slice(&v.to_le_bytes());
     }
     out.extend_from_slice(&m.policy_version.to_le_bytes());
@@ -77,6 +104,19 @@ pub fn encode(t: &SceneTransition, out: &mut Vec<u8>) {
     for j in 0..t.n_strangers() {
         stranger_bytes(&t.strangers[j], out);
         stranger_bytes(&t.next_strangers[j], out);
+    }
+    if t.views.is_set() {
+        let n = t.n_agents();
+        for v in t.views.views[..n].iter().chain(&t.views.next_views[..n]) {
+            let k = (v.n_others as usize).min(MAX_OTHERS);
+            for x in record_values(&v.me) {
+                out.extend_from_slice(&x.to_le_bytes());
+            }
+            out.extend_from_slice(&(k as u32).to_le_bytes());
+            for x in v.others[..k].iter().flatten() {
+                out.extend_from_slice(&x.to_le_bytes());
+            }
+        }
     }
 }
 
@@ -97,6 +137,9 @@ pub enum DecodeError {
     /// More non-learning agents than MAX_STRANGERS.
     #[error("{0} machinery and walkers (expected at most {MAX_STRANGERS})")]
     StrangerCount(u32),
+    /// A robot's view holds more agents than MAX_OTHERS.
+    #[error("a view of {0} other agents (expected at most {MAX_OTHERS})")]
+    ViewCount(u32),
 }
 
 /// Decodes the transition at the start of `bytes`; returns it and the bytes it took. The
@@ -111,7 +154,8 @@ pub fn decode(bytes: &[u8]) -> Result<(SceneTransition, usize), DecodeError> {
     t.meta.actor_id = u32_at(0);
     t.meta.n_agents = u32_at(4);
     t.meta.incarnation = u32_at(8);
-    t.meta.n_strangers = u32_at(12);
+    let strangers_word = u32_at(12);
+    t.meta.n_strangers = strangers_word & !VIEWS_FLAG;
     t.meta.policy_version = u64_at(16);
     t.meta.seq = u64_at(24);
     let n = t.meta.n_agents as usize;
@@ -142,7 +186,35 @@ pub fn decode(bytes: &[u8]) -> Result<(SceneTransition, usize), DecodeError> {
         t.strangers[j] = stranger_from(&bytes[o..o + STRANGER_BYTES / 2]);
         t.next_strangers[j] = stranger_from(&bytes[o + STRANGER_BYTES / 2..o + STRANGER_BYTES]);
     }
-    Ok((t, needed))
+    if strangers_word & VIEWS_FLAG == 0 {
+        return Ok((t, needed));
+    }
+    t.views.observed = 1;
+    let mut at = needed;
+    for k in 0..2 * n {
+        let head = VIEW_HEAD_BYTES;
+        if bytes.len() < at + head {
+            return Err(DecodeError::Truncated { needed: at + head, have: bytes.len() });
+        }
+        let me = record_from(&f32s(at, RECORD_F32));
+        let count = u32_at(at + RECORD_F32 * 4);
+        if count as usize > MAX_OTHERS {
+            return Err(DecodeError::ViewCount(count));
+        }
+        let len = head + VIEW_OTHER_BYTES * count as usize;
+        if bytes.len() < at + len {
+            return Err(DecodeError::Truncated { needed: at + len, have: bytes.len() });
+        }
+        let view = if k < n { &mut t.views.views[k] } else { &mut t.views.next_views[k - n] };
+        view.me = me;
+        view.n_others = count;
+        let values = f32s(at + head, 5 * count as usize);
+        for (slot, v) in view.others.iter_mut().zip(values.chunks_exact(5)) {
+            slot.copy_from_slice(v);
+        }
+        at += len;
+    }
+    Ok((t, at))
 }
 
 #[cfg(test)]
@@ -172,6 +244,53 @@ pub(crate) mod tests {
             }
         }
         t
+    }
+
+    /// [`random_transition`] with every robot's views of s and s' drawn too.
+    pub(crate) fn random_observed_transition(rng: &mut Rng, seq: u64) -> SceneTransition {
+        let mut t = random_transition(rng, seq);
+        t.views.observed = 1;
+        for i in 0..t.n_agents() {
+            for k in 0..2 {
+                let me = if k == 0 { t.state[i] } else { t.next_state[i] };
+                let v = if k == 0 { &mut t.views.views[i] } else { &mut t.views.next_views[i] };
+                v.me = me;
+                v.me.lidar.iter_mut().for_each(|x| *x += rng.range(-0.05, 0.05));
+                v.n_others = rng.below(MAX_OTHERS + 1) as u32;
+                v.others[..v.n_others as usize].iter_mut().flatten().for_each(|x| *x = rng.range(-5.0, 5.0));
+            }
+        }
+        t
+    }
+
+    #[test]
+    fn observed_views_round_trip_exactly_and_cost_only_their_agents() {
+        let mut rng = Rng::new(5);
+        let ts: Vec<SceneTransition> = (0..50).map(|s| random_observed_transition(&mut rng, s)).collect();
+        let mut bytes = Vec::new();
+        ts.iter().for_each(|t| encode(t, &mut bytes));
+        let mut at = 0;
+        for t in &ts {
+            let (d, used) = decode(&bytes[at..]).expect("decode");
+            assert_eq!(&d, t, "a view differs after the round trip");
+            assert_eq!(used, encoded_len(t));
+            at += used;
+        }
+        assert_eq!(at, bytes.len());
+        // Truncated anywhere in the views: an error, not a panic.
+        let one = encoded_len(&ts[0]);
+        let plain = one - views_len(&ts[0]);
+        for cut in [plain, plain + 3, one - 1] {
+            assert!(matches!(decode(&bytes[..cut]), Err(DecodeError::Truncated { .. })), "cut at {cut}");
+        }
+        // A count beyond MAX_OTHERS is refused.
+        let mut bad = bytes[..one].to_vec();
+        bad[plain + RECORD_F32 * 4..plain + RECORD_F32 * 4 + 4].copy_from_slice(&(MAX_OTHERS as u32 + 1).to_le_bytes());
+        assert_eq!(decode(&bad).unwrap_err(), DecodeError::ViewCount(MAX_OTHERS as u32 + 1));
+        // Without views, the bytes are what they were.
+        let mut t = ts[0];
+        t.views = Default::default();
+        assert_eq!(encoded_len(&t), plain);
     }
 
     #[test]

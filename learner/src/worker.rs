@@ -401,6 +401,7 @@ impl Learner {
         let mut sampled = Vec::with_capacity(self.cfg.td3.batch_scenes);
         self.intake.replay.sample(self.cfg.td3.batch_scenes, &mut self.rng, &mut sampled);
         let b = batch::build(&sampled);
+        let observed = b.observed.is_some();
         let stats = match self.td3.update(&b) {
             Ok(s) => s,
             Err(e @ Td3Error::NonFinite { .. }) => {
@@ -432,6 +433,8 @@ impl Learner {
             m.log(st, up, "losses/qf1_values", stats.qf_values[0] as f64)?;
             m.log(st, up, "losses/qf2_values", stats.qf_values[1] as f64)?;
             m.log(st, up, "charts/ego_samples", stats.samples as f64)?;
+            // 1 where the actor trained on what the robots observed ([observation]), 0 on the truth.
+            m.log(st, up, "charts/actor_on_observations", f64::from(u8::from(observed)))?;
             let (since, st0, up0) = self.last_rates;
             let dt = since.elapsed().as_secs_f64().max(1e-9);
             m.log(st, up, "charts/SPS", (st - st0) as f64 / dt)?;

@@ -7,7 +7,7 @@
 //! agent's stored pose and last velocities, and depend only on their relative pose, so they
 //! are invariant to any rotation and translation of the whole scene.
 
-use crate::state::{AgentRecord, StrangerRecord};
+use crate::state::{AgentRecord, EgoView, StrangerRecord};
 use crate::{EDGE_DIM, LIDAR_SECTORS, NODE_DIM};
 
 /// Node features N, Eq. (5): `(l, d, cos θ, sin θ, v_{t−1}, ω_{t−1})`.
@@ -54,6 +54,15 @@ pub fn edges_of(scene: &[AgentRecord], strangers: &[StrangerRecord], ego: usize,
     let me = &scene[ego];
     edges.extend(scene.iter().enumerate().filter(|&(i, _)| i != ego).map(|(_, other)| edge_features(me, other)));
     edges.extend(strangers.iter().map(|s| edge_features(me, &s.as_agent())));
+}
+
+/// The node features of a robot's observed view, and its edges (one per agent it believed
+/// in, in the view's order) in `edges`: the actor's input when it acts on what it observes,
+/// and the learner's when it trains the actor on the same view.
+pub fn view_sample(view: &EgoView, edges: &mut Vec<[f32; EDGE_DIM]>) -> [f32; NODE_DIM] {
+    edges.clear();
+    edges.extend(view.others().map(|o| edge_features(&view.me, &o)));
+    node_features(&view.me)
 }
 
 /// The ego sample of agent `ego` in a scene: its node features, and its edges ([`edges_of`])

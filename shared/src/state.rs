@@ -2,11 +2,15 @@
 //!
 //! Both are plain `#[repr(C)]` values of fixed size, so that the same bytes serve the
 //! simulator, the shared-memory transport and the replay buffer without conversion. Every
-//! bit pattern is a value of them ([`AnyBitPattern`]): what arrives from another process is
+//! bit pattern is a value of them (they are [`Pod`]): what arrives from another process is
 //! never undefined, only possibly invalid, which [`SceneTransition::validate`] checks.
 
 use crate::{ACTION_DIM, LIDAR_SECTORS, MAX_AGENTS, MAX_STRANGERS};
-use bytemuck::{AnyBitPattern, Pod, Zeroable};
+
+/// The most other agents one robot's observation holds: every other robot and every
+/// non-learning agent of a scene.
+pub const MAX_OTHERS: usize = MAX_AGENTS - 1 + MAX_STRANGERS;
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
@@ -116,10 +120,89 @@ impl StrangerRecord {
     }
 }
 
+/// One robot's observation under `[observation]`, as its policy saw it: its own record as its
+/// sensors gave it (noisy lidar, pose and last command) and the agents it believed around it,
+/// each as the pose and velocities of Eq. (6). The learner rebuilds the actor's input from
+/// this, bit for bit.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
+#[type_name("yana::EgoView.v1")]
+pub struct EgoView {
+    /// The robot's own record as observed; `x`, `y`, `heading` its believed pose.
+    pub me: AgentRecord,
+    /// The agents it believed in, `others[..n_others]`: `(x, y, heading, v, ω)` each.
+    pub others: [[f32; 5]; MAX_OTHERS],
+    /// How many of `others` are set, 0..=[`MAX_OTHERS`].
+    pub n_others: u32,
+}
+
+impl Default for EgoView {
+    fn default() -> Self {
+        Zeroable::zeroed()
+    }
+}
+
+impl EgoView {
+    /// The believed agents as records (pose and velocities set, the rest zero): what
+    /// `features::edge_features` takes.
+    pub fn others(&self) -> impl Iterator<Item = AgentRecord> + '_ {
+        self.others[..(self.n_others as usize).min(MAX_OTHERS)]
+            .iter()
+            .map(|o| AgentRecord { x: o[0], y: o[1], heading: o[2], v_prev: o[3], omega_prev: o[4], ..AgentRecord::default() })
+    }
+
+    /// Sets the believed agents from records (their pose and velocities); at most
+    /// [`MAX_OTHERS`] are kept.
+    pub fn set_others<'a>(&mut self, others: impl IntoIterator<Item = &'a AgentRecord>) {
+        let mut n = 0;
+        for (slot, r) in self.others.iter_mut().zip(others) {
+            *slot = [r.x, r.y, r.heading, r.v_prev, r.omega_prev];
+            n += 1;
+        }
+        self.others[n..].fill([0.0; 5]);
+        self.n_others = n as u32;
+    }
+
+    fn is_valid(&self) -> bool {
+        self.me.is_finite() && (self.n_others as usize) <= MAX_OTHERS && self.others[..self.n_others as usize].iter().flatten().all(|v| v.is_finite())
+    }
+}
+
+/// Every robot's observation before and after a step, for runs that train on what the robots
+/// observe (`[observation]` not exact): the actor network learns on these, the critics on the
+/// true states (an asymmetric actor–critic). All zero, with `observed == 0`, in the paper's
+/// runs, where the observation is the true state.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
+#[type_name("yana::SceneViews.v1")]
+pub struct SceneViews {
+    /// 1: the views are set; 0: the robots observed the true states.
+    pub observed: u32,
+    /// Unused (keeps the records aligned).
+    pub reserved: u32,
+    /// Each robot's observation of s.
+    pub views: [EgoView; MAX_AGENTS],
+    /// Each robot's observation of s'.
+    pub next_views: [EgoView; MAX_AGENTS],
+}
+
+impl Default for SceneViews {
+    fn default() -> Self {
+        Zeroable::zeroed()
+    }
+}
+
+impl SceneViews {
+    /// Whether the views are set.
+    pub fn is_set(&self) -> bool {
+        self.observed == 1
+    }
+}
+
 /// Where a transition came from: which actor, which of its steps, which policy chose the
 /// actions. Sample Factory's "every transition knows the policy version that made it".
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ZeroCopySend, AnyBitPattern)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
 #[type_name("yana::TransitionMeta.v3")]
 pub struct TransitionMeta {
     /// Index of the actor process that simulated the scene.
@@ -148,8 +231,8 @@ pub struct TransitionMeta {
 /// they stay in the scene, their records still feed the others' edge features, and their
 /// action, reward and terminal flag are zero.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, AnyBitPattern)]
-#[type_name("yana::SceneTransition.v3")]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
+#[type_name("yana::SceneTransition.v4")]
 pub struct SceneTransition {
     /// Origin and size of the scene.
     pub meta: TransitionMeta,
@@ -169,6 +252,8 @@ pub struct SceneTransition {
     pub strangers: [StrangerRecord; MAX_STRANGERS],
     /// The non-learning agents after the step.
     pub next_strangers: [StrangerRecord; MAX_STRANGERS],
+    /// What each robot observed before and after the step, when that was not the truth.
+    pub views: SceneViews,
 }
 
 impl Default for SceneTransition {
@@ -183,6 +268,7 @@ impl Default for SceneTransition {
             next_state: [AgentRecord::default(); MAX_AGENTS],
             strangers: [StrangerRecord::default(); MAX_STRANGERS],
             next_strangers: [StrangerRecord::default(); MAX_STRANGERS],
+            views: SceneViews::default(),
         }
     }
 }
@@ -218,6 +304,15 @@ pub enum TransitionError {
         seq: u64,
         /// The count it claimed.
         n_strangers: u32,
+    },
+    /// The observed views are flagged neither set nor unset, or one is not finite or holds
+    /// more agents than there can be.
+    #[error("transition {seq} from actor {actor_id} has bad observed views")]
+    Views {
+        /// Sending actor.
+        actor_id: u32,
+        /// Its sequence number.
+        seq: u64,
     },
     /// A flag is neither 0 nor 1.
     #[error("transition {seq} from actor {actor_id} has a {field} flag that is not 0 or 1")]
@@ -276,6 +371,10 @@ impl SceneTransition {
                 return Err(TransitionError::BadFlag { actor_id, seq, field });
             }
         }
+        let v = &self.views;
+        if v.observed > 1 || (v.is_set() && !v.views[..n].iter().chain(&v.next_views[..n]).all(EgoView::is_valid)) {
+            return Err(TransitionError::Views { actor_id, seq });
+        }
         Ok(())
     }
 }
@@ -320,6 +419,19 @@ mod tests {
         assert!(matches!(t.validate(), Err(TransitionError::Stranger { .. })));
         t.meta.n_strangers = MAX_STRANGERS as u32 + 1;
         assert!(matches!(t.validate(), Err(TransitionError::Stranger { .. })));
+        // Views: checked only when flagged set, and only the scene's robots.
+        let mut t = valid();
+        t.views.views[0].me.x = f32::NAN;
+        assert_eq!(t.validate(), Ok(()), "unset views are not looked at");
+        t.views.observed = 1;
+        assert!(matches!(t.validate(), Err(TransitionError::Views { .. })));
+        t.views.views[0].me.x = 0.0;
+        t.views.next_views[2].n_others = MAX_OTHERS as u32 + 1;
+        assert!(matches!(t.validate(), Err(TransitionError::Views { .. })));
+        t.views.next_views[2].n_others = 1;
+        assert_eq!(t.validate(), Ok(()));
+        t.views.observed = 2;
+        assert!(matches!(t.validate(), Err(TransitionError::Views { .. })));
         // Slots beyond n_agents are not looked at.
         let mut t = valid();
         t.reward[5] = f32::NAN;

@@ -253,7 +253,7 @@ fn replay_file_loader() {
     let mut at = 24;
     for t in replay.iter() {
         boundaries.push(at);
-        at += yana_learner::transition_codec::encoded_len(t);
+        at += yana_learner::transition_codec::encoded_len(&t);
     }
     boundaries.push(valid.len() - 4);
     let mut length_fields = vec![LengthField::le(16, 8)];
@@ -506,6 +506,17 @@ fn usable(t: &SceneTransition) -> bool {
                 && t.terminal[i] <= 1
                 && t.completed[i] <= 1
         })
+        && views_usable(&t.views, n)
+}
+
+/// The robots' views: unset, or set with every view of the scene's robots finite and holding
+/// at most `MAX_OTHERS` agents.
+fn views_usable(v: &yana_shared::state::SceneViews, n: usize) -> bool {
+    let view_ok = |e: &yana_shared::state::EgoView| {
+        let k = e.n_others as usize;
+        e.me.is_finite() && k <= yana_shared::state::MAX_OTHERS && e.others[..k].iter().flatten().all(|x| x.is_finite())
+    };
+    v.observed == 0 || (v.observed == 1 && v.views[..n.min(MAX_AGENTS)].iter().chain(&v.next_views[..n.min(MAX_AGENTS)]).all(view_ok))
 }
 
 #[test]
@@ -526,7 +537,16 @@ fn transition_payload_validation() {
     let floats = std::mem::offset_of!(SceneTransition, state);
     let target = Target {
         valid,
-        boundaries: vec![n_at, m_at, floats, std::mem::offset_of!(SceneTransition, terminal), std::mem::offset_of!(SceneTransition, next_state), std::mem::offset_of!(SceneTransition, strangers)],
+        boundaries: vec![
+            n_at,
+            m_at,
+            floats,
+            std::mem::offset_of!(SceneTransition, terminal),
+            std::mem::offset_of!(SceneTransition, next_state),
+            std::mem::offset_of!(SceneTransition, strangers),
+            std::mem::offset_of!(SceneTransition, views),
+            std::mem::offset_of!(SceneTransition, views) + std::mem::offset_of!(yana_shared::state::SceneViews, views),
+        ],
         length_fields: vec![LengthField::le(n_at, 4), LengthField::le(m_at, 4)],
         tokens: vec![],
         text: false,

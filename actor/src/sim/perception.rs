@@ -23,7 +23,7 @@ use nalgebra::{Point2, Vector2};
 use yana_shared::config::{EdgeSource, ObservationConfig, SimConfig};
 use yana_shared::features::relative_bearing;
 use yana_shared::rng::Rng;
-use yana_shared::state::{AgentRecord, StrangerRecord};
+use yana_shared::state::{AgentRecord, EgoView, StrangerRecord};
 
 use super::robot::wrap_angle;
 use super::world::{Obstacle, World};
@@ -65,6 +65,16 @@ pub struct Observation {
     pub me: AgentRecord,
     /// The other agents it believes in.
     pub others: Vec<Believed>,
+}
+
+impl Observation {
+    /// The observation as the transition carries it to the learner, and as the policy acts on
+    /// it: its own record and each believed agent's pose and velocities.
+    pub fn view(&self) -> EgoView {
+        let mut v = EgoView { me: self.me, ..EgoView::default() };
+        v.set_others(self.others.iter().map(|b| &b.record));
+        v
+    }
 }
 
 /// The truth a step's observations are made from.
@@ -126,6 +136,10 @@ struct Snapshot {
 /// The observations of every robot of a scene, step after step.
 #[derive(Clone, Debug)]
 pub struct Perception {
+    /// The configured levels.
+    base: ObservationConfig,
+    /// This episode's levels: `base`, or `base` scaled by a factor drawn at the episode's
+    /// start when its `level_range` is a range (domain randomisation).
     cfg: ObservationConfig,
     rng: Rng,
     dt: f32,
@@ -139,17 +153,32 @@ pub struct Perception {
 impl Perception {
     /// Observations under `cfg` for robots of `sim`, drawn from `rng`.
     pub fn new(cfg: &ObservationConfig, sim: &SimConfig, rng: Rng) -> Self {
-        Self { cfg: *cfg, rng, dt: sim.dt, lidar_range: sim.lidar_range, history: VecDeque::new(), tracks: Vec::new(), observations: Vec::new() }
+        let mut p = Self { base: *cfg, cfg: *cfg, rng, dt: sim.dt, lidar_range: sim.lidar_range, history: VecDeque::new(), tracks: Vec::new(), observations: Vec::new() };
+        p.draw_levels();
+        p
     }
 
-    /// Forgets the previous episode: no history, no tracks.
+    /// Forgets the previous episode (no history, no tracks) and draws the next one's levels.
     pub fn reset(&mut self) {
         self.history.clear();
         self.tracks.clear();
         self.observations.clear();
+        self.draw_levels();
     }
 
-    /// What it models.
+    /// This episode's levels: a factor of `level_range` (nothing drawn when it is one value).
+    fn draw_levels(&mut self) {
+        let [lo, hi] = self.base.level_range;
+        self.cfg = if self.base.randomises() {
+            self.base.scaled(self.rng.range(lo, hi))
+        } else if lo == 1.0 {
+            self.base
+        } else {
+            self.base.scaled(lo)
+        };
+    }
+
+    /// What it models in this episode (the configured levels, or this episode's draw).
     pub fn config(&self) -> &ObservationConfig {
         &self.cfg
     }

@@ -315,6 +315,14 @@ impl Scene {
         (t.meta.n_agents, t.meta.n_strangers) = (n as u32, m as u32);
         t.state[..n].copy_from_slice(&self.records);
         t.strangers[..m].copy_from_slice(&self.stranger_records);
+        // What the robots observed, where that is not the truth: the learner trains the actor
+        // on it (the critics on the true states above).
+        if let Some(obs) = self.observations() {
+            t.views.observed = 1;
+            for (v, o) in t.views.views.iter_mut().zip(obs) {
+                *v = o.view();
+            }
+        }
 
         for (i, robot) in self.robots.iter_mut().enumerate() {
             if robot.is_driving() {
@@ -384,6 +392,11 @@ impl Scene {
         self.step += 1;
         t.next_state[..n].copy_from_slice(&self.records);
         t.next_strangers[..m].copy_from_slice(&self.stranger_records);
+        if let Some(obs) = self.observations() {
+            for (v, o) in t.views.next_views.iter_mut().zip(obs) {
+                *v = o.view();
+            }
+        }
         let episode_over = self.episode_over();
         if episode_over {
             for s in self.stats.iter_mut().filter(|s| s.ending.is_none()) {

@@ -14,7 +14,9 @@
 //!
 //! Every frame starts with [`MAGIC`] and [`WIRE_VERSION`], then its body in bincode
 //! (little-endian whatever the hosts' own byte order); a weights frame carries the record's
-//! bytes raw after its header. A frame of another version or shape is refused with a
+//! bytes raw after its header; transitions travel in the replay journal's compact encoding
+//! (`yana_learner::transition_codec`: only the scene's agents, and the robots' views only
+//! when a run trains on observations). A frame of another version or shape is refused with a
 //! [`WireError`] that says which, never half-read.
 
 use serde::{Deserialize, Serialize, de::DeserializeOwned};
@@ -25,7 +27,7 @@ use yana_shared::state::SceneTransition;
 pub const MAGIC: [u8; 4] = *b"YANA";
 /// The version of the frames and of the records inside them. A host that speaks another
 /// one is refused at join; its frames are refused too.
-pub const WIRE_VERSION: u32 = 3;
+pub const WIRE_VERSION: u32 = 4;
 /// Where a learner host answers joins. Not run-scoped: a joining host learns the run here.
 pub const JOIN_KEY: &str = "yana/join";
 /// The most transitions one `up` frame carries (about 0.5 MB): a gateway batches what its
@@ -134,9 +136,63 @@ pub enum JoinReply {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Up {
     /// Transitions, in the order the host's gateway received them.
-    Transitions(Vec<SceneTransition>),
+    Transitions(#[serde(with = "compact")] Vec<SceneTransition>),
     /// Actor reports (hello, episode, heartbeat, goodbye).
     Reports(Vec<ActorReport>),
+}
+
+/// Transitions as one byte string of their compact encodings, one after the other.
+mod compact {
+    use serde::de::{Error, SeqAccess, Visitor};
+    use serde::{Deserializer, Serializer};
+    use yana_learner::transition_codec::{decode, encode};
+    use yana_shared::state::SceneTransition;
+
+    pub fn serialize<S: Serializer>(ts: &[SceneTransition], s: S) -> Result<S::Ok, S::Error> {
+        let mut bytes = Vec::new();
+        for t in ts {
+            encode(t, &mut bytes);
+        }
+        s.serialize_bytes(&bytes)
+    }
+
+    struct Bytes;
+
+    impl<'de> Visitor<'de> for Bytes {
+        type Value = Vec<u8>;
+
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("encoded transitions")
+        }
+
+        fn visit_bytes<E: Error>(self, v: &[u8]) -> Result<Vec<u8>, E> {
+            Ok(v.to_vec())
+        }
+
+        fn visit_byte_buf<E: Error>(self, v: Vec<u8>) -> Result<Vec<u8>, E> {
+            Ok(v)
+        }
+
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<u8>, A::Error> {
+            let mut v = Vec::new();
+            while let Some(b) = seq.next_element::<u8>()? {
+                v.push(b);
+            }
+            Ok(v)
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<SceneTransition>, D::Error> {
+        let bytes = d.deserialize_byte_buf(Bytes)?;
+        let mut out = Vec::new();
+        let mut at = 0;
+        while at < bytes.len() {
+            let (t, used) = decode(&bytes[at..]).map_err(|e| D::Error::custom(format!("transition {}: {e}", out.len())))?;
+            out.push(t);
+            at += used;
+        }
+        Ok(out)
+    }
 }
 
 /// What the learner host sends to the actor hosts, besides weights.

@@ -83,21 +83,7 @@ pub fn config_from_args(args: &TrainArgs) -> Result<RunConfig> {
         cfg.train.seed = s;
     }
     cfg.validate("the command line (--actors, --steps, --seed)")?;
-    refuse_imperfect_observations(&cfg, args.config.as_deref())?;
     Ok(cfg)
-}
-
-/// Training in an imperfect world (`[observation]` beyond its actuation knobs) is refused: a
-/// transition carries the true states only, so the learner would train the actor on exact
-/// observations it never acts on. `launcher eval --perturb`, `validate` and `sim` run in it.
-fn refuse_imperfect_observations(cfg: &RunConfig, config: Option<&Path>) -> Result<()> {
-    if cfg.observation.observes_exactly() {
-        return Ok(());
-    }
-    let origin = config.map_or("the command line".to_string(), |p| p.display().to_string());
-    bail!(
-        "config {origin}: field `observation`: training with noisy, late, lost or perceived observations is not supported yet (a transition carries the true states, so the actor would be trained on observations it never acts on); evaluate in them with `launcher eval --perturb` or a `--config` with `[observation]`. Only the actuation knobs (actuation_gain_std, actuation_std, control_delay_steps) train."
-    )
 }
 
 /// The keys `--set` may change on `--resume`: rates, regularisation, the episode mix and the
@@ -662,13 +648,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_run_in_an_imperfect_world_is_refused_but_noisy_actuation_trains() {
+    fn a_run_trains_in_an_imperfect_world_and_a_bad_level_names_its_field() {
         let args = |sets: &[&str]| TrainArgs { overrides: sets.iter().map(|s| s.to_string()).collect(), ..TrainArgs::default() };
-        let e = format!("{:#}", config_from_args(&args(&["observation.edge_loss=0.1"])).expect_err("refused"));
-        assert!(e.contains("field `observation`") && e.contains("command line"), "{e}");
-        assert!(config_from_args(&args(&["observation.edges=\"perceived\""])).is_err());
-        let cfg = config_from_args(&args(&["observation.actuation_gain_std=0.05", "observation.control_delay_steps=1"])).expect("trains");
-        assert_eq!(cfg.observation.control_delay_steps, 1);
+        let cfg = config_from_args(&args(&["observation.edge_loss=0.1", "observation.edges=\"perceived\"", "observation.level_range=[0.0, 2.5]"])).expect("trains");
+        assert_eq!((cfg.observation.edge_loss, cfg.observation.level_range), (0.1, [0.0, 2.5]));
+        let e = format!("{:#}", config_from_args(&args(&["observation.edge_loss=1.5"])).expect_err("refused"));
+        assert!(e.contains("observation.edge_loss") && e.contains("--set"), "{e}");
     }
 
     #[test]

@@ -35,14 +35,17 @@ fn one_step_batch(rng: &mut Rng, n: usize) -> EgoBatch {
     b
 }
 
+/// `n` random observations with `others(i)` other agents each.
+fn random_obs(rng: &mut Rng, n: usize, others: impl Fn(usize) -> usize) -> ObsBatch {
+    let nodes: Vec<[f32; NODE_DIM]> = (0..n).map(|_| std::array::from_fn(|_| rng.range(-2.0, 3.0))).collect();
+    let edges: Vec<Vec<[f32; EDGE_DIM]>> = (0..n).map(|i| (0..others(i)).map(|_| std::array::from_fn(|_| rng.range(-3.0, 3.0))).collect()).collect();
+    ObsBatch::pack(nodes.iter().zip(&edges).map(|(n, e)| (n, e.as_slice())))
+}
+
 /// A batch of `n` samples with `others(i)` other agents each (masks where some have none),
 /// random rewards and terminals, and distinct next observations.
 fn random_batch(rng: &mut Rng, n: usize, others: impl Fn(usize) -> usize) -> EgoBatch {
-    let obs = |rng: &mut Rng| {
-        let nodes: Vec<[f32; NODE_DIM]> = (0..n).map(|_| std::array::from_fn(|_| rng.range(-2.0, 3.0))).collect();
-        let edges: Vec<Vec<[f32; EDGE_DIM]>> = (0..n).map(|i| (0..others(i)).map(|_| std::array::from_fn(|_| rng.range(-3.0, 3.0))).collect()).collect();
-        ObsBatch::pack(nodes.iter().zip(&edges).map(|(n, e)| (n, e.as_slice())))
-    };
+    let obs = |rng: &mut Rng| random_obs(rng, n, &others);
     EgoBatch {
         scenes: n,
         obs: obs(rng),
@@ -50,6 +53,7 @@ fn random_batch(rng: &mut Rng, n: usize, others: impl Fn(usize) -> usize) -> Ego
         action: (0..2 * n).map(|_| rng.range(-1.0, 1.0)).collect(),
         reward: (0..n).map(|_| rng.range(-2.0, 1.0)).collect(),
         terminal: (0..n).map(|i| f32::from(u8::from(i % 5 == 0))).collect(),
+        observed: None,
     }
 }
 
@@ -175,11 +179,13 @@ fn rel_err(a: &[f32], b: &[f32]) -> f32 {
 /// (4 with the actor) on random batches with 0 to 7 other agents give losses within 1e-5
 /// relative and weights within 2e-5 of each buffer's largest value, but for the few entries
 /// (at most 0.1 %) where Adam's step, ±lr-sized wherever a gradient is near 0, took the other
-/// sign in one of them: those differ by at most 2 lr per update.
+/// sign in one of them: those differ by at most 2 lr per update. The same with the actors on
+/// observations of their own (an asymmetric actor–critic), with other edge counts than the
+/// critics' true states.
 #[test]
 fn updates_match_the_burn_reference() {
     let mut rng = Rng::new(12);
-    for edge_embedder in [true, false] {
+    for (edge_embedder, observed) in [(true, false), (false, false), (true, true)] {
         let cfg = Td3Config { edge_embedder, ..Td3Config::default() };
         let mut burn = BurnTd3::new(cfg.clone(), 21, &Device::flex());
         // The same initial weights (taken from burn's modules: `Device::seed` is shared by the
@@ -189,7 +195,11 @@ fn updates_match_the_burn_reference() {
         let mut dense = Td3::from_networks(cfg, 21, nets, [Moments::zeros(0), Moments::zeros(0)]);
         let (al, cl) = (dense.actor_layout, dense.critic_layout);
         for i in 0..8 {
-            let b = random_batch(&mut rng, [60, 180, 7, 33, 1, 90, 15, 120][i], |j| [0, 7, (i + j) % 8][i % 3]);
+            let n = [60, 180, 7, 33, 1, 90, 15, 120][i];
+            let mut b = random_batch(&mut rng, n, |j| [0, 7, (i + j) % 8][i % 3]);
+            if observed {
+                b.observed = Some((random_obs(&mut rng, n, |j| (i + 2 * j) % 15), random_obs(&mut rng, n, |j| j % 4)));
+            }
             let (x, y) = (burn.update(&b).expect("burn update"), dense.update(&b).expect("dense update"));
             assert!((x.critic_loss - y.critic_loss).abs() <= 1e-5 * x.critic_loss.abs(), "update {i}: {x:?} vs {y:?}");
             assert!((x.q_mean - y.q_mean).abs() <= 1e-5 * x.q_mean.abs().max(1e-3), "update {i}: {x:?} vs {y:?}");
@@ -213,7 +223,7 @@ fn updates_match_the_burn_reference() {
             (&dense.target_critic, cl.read_twin(&burn.target_critic)),
         ];
         let e: Vec<f32> = pairs.iter().map(|(a, b)| rel_err(a, b)).collect();
-        eprintln!("edge_embedder {edge_embedder}: weight errors (relative to the largest weight) {e:?}");
+        eprintln!("edge_embedder {edge_embedder}, observed {observed}: weight errors (relative to the largest weight) {e:?}");
         for (a, b) in &pairs {
             let scale = b.iter().fold(1e-30f32, |m, v| m.max(v.abs()));
             let off: Vec<f32> = a.iter().zip(b.iter()).map(|(x, y)| (x - y).abs()).filter(|d| *d > 2e-5 * scale).collect();

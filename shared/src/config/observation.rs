@@ -87,6 +87,14 @@ pub struct ObservationConfig {
     /// Control steps between a command and its execution, 0 or 1: with 1, a robot executes
     /// the command of the step before. Realistic: 0 (the paper's ROS pipeline also acted at once).
     pub control_delay_steps: u32,
+    /// Domain randomisation for training: at each episode every level above (each σ, the
+    /// bias, the dropout and loss shares, the edge latency, rounded) is scaled by a factor
+    /// drawn uniformly in `[lo, hi]` (shares capped at 1, the latency at `MAX_EDGE_LATENCY`);
+    /// the ranges, field of view, edge source and delays stay as written. `[1, 1]`: the levels
+    /// as written, nothing drawn. The noise-trained recipe uses `[0, 2.5]` around the
+    /// realistic level: from exact to 2.5 times realistic (edge σ 0.25 m, latency 5 steps,
+    /// 25 % loss).
+    pub level_range: [f32; 2],
 }
 
 impl Default for ObservationConfig {
@@ -110,6 +118,7 @@ impl Default for ObservationConfig {
             actuation_gain_std: 0.0,
             actuation_std: 0.0,
             control_delay_steps: 0,
+            level_range: [1.0, 1.0],
         }
     }
 }
@@ -160,6 +169,33 @@ impl ObservationConfig {
             && self.field_of_view_deg >= 360.0
     }
 
+    /// Whether an episode's levels are drawn ([`Self::level_range`] is a range).
+    pub fn randomises(&self) -> bool {
+        self.level_range[0] != self.level_range[1]
+    }
+
+    /// These levels scaled by `factor` (see [`Self::level_range`]); the range itself is kept.
+    pub fn scaled(&self, factor: f32) -> Self {
+        let f = factor.max(0.0);
+        let share = |p: f32| (p * f).min(1.0);
+        Self {
+            lidar_std_m: self.lidar_std_m * f,
+            lidar_dropout: share(self.lidar_dropout),
+            lidar_bias_m: self.lidar_bias_m * f,
+            pose_std_m: self.pose_std_m * f,
+            heading_std_rad: self.heading_std_rad * f,
+            velocity_std: self.velocity_std * f,
+            edge_position_std_m: self.edge_position_std_m * f,
+            edge_heading_std_rad: self.edge_heading_std_rad * f,
+            edge_velocity_std: self.edge_velocity_std * f,
+            edge_latency_steps: ((self.edge_latency_steps as f32 * f).round() as u32).min(MAX_EDGE_LATENCY),
+            edge_loss: share(self.edge_loss),
+            actuation_gain_std: self.actuation_gain_std * f,
+            actuation_std: self.actuation_std * f,
+            ..*self
+        }
+    }
+
     /// Whether commands are executed exactly and at once.
     pub fn actuates_exactly(&self) -> bool {
         self.actuation_gain_std == 0.0 && self.actuation_std == 0.0 && self.control_delay_steps == 0
@@ -205,6 +241,10 @@ impl ObservationConfig {
         if self.control_delay_steps > 1 {
             return Some(("observation.control_delay_steps", format!("must be 0 or 1, got {}", self.control_delay_steps)));
         }
+        let [lo, hi] = self.level_range;
+        if !(lo >= 0.0 && lo <= hi && hi.is_finite()) {
+            return Some(("observation.level_range", format!("must be [lo, hi] with 0 ≤ lo ≤ hi, got [{lo}, {hi}]")));
+        }
         None
     }
 }
@@ -234,5 +274,22 @@ mod tests {
         assert_eq!(field(ObservationConfig { perception_range_m: Some(0.0), ..Default::default() }), Some("observation.perception_range_m"));
         assert_eq!(field(ObservationConfig { field_of_view_deg: 400.0, ..Default::default() }), Some("observation.field_of_view_deg"));
         assert_eq!(field(ObservationConfig { control_delay_steps: 2, ..Default::default() }), Some("observation.control_delay_steps"));
+        assert_eq!(field(ObservationConfig { level_range: [1.0, 0.5], ..Default::default() }), Some("observation.level_range"));
+        assert_eq!(field(ObservationConfig { level_range: [-0.5, 1.0], ..Default::default() }), Some("observation.level_range"));
+    }
+
+    #[test]
+    fn scaling_moves_every_level_and_nothing_else() {
+        let r = ObservationConfig { perception_range_m: Some(5.0), field_of_view_deg: 270.0, level_range: [0.0, 2.5], ..ObservationConfig::realistic() };
+        let twice = r.scaled(2.0);
+        assert_eq!((twice.edge_position_std_m, twice.edge_latency_steps, twice.edge_loss, twice.lidar_dropout), (0.2, 4, 0.2, 0.04));
+        assert_eq!((twice.perception_range_m, twice.field_of_view_deg, twice.edges, twice.level_range), (Some(5.0), 270.0, r.edges, r.level_range));
+        let zero = ObservationConfig::realistic().scaled(0.0);
+        assert!(zero.observes_exactly() && zero.actuates_exactly(), "a zero factor of the realistic level is the paper's world");
+        assert!(!r.scaled(0.0).observes_exactly(), "the range and field of view are not levels");
+        assert_eq!(r.scaled(20.0).edge_loss, 1.0);
+        assert_eq!(r.scaled(20.0).edge_latency_steps, MAX_EDGE_LATENCY);
+        assert_eq!(r.scaled(1.0), r);
+        assert!(r.randomises() && !ObservationConfig::realistic().randomises());
     }
 }
