@@ -48,6 +48,24 @@ pub fn random_scene(rng: &mut Rng, n: usize) -> SceneTransition {
     t
 }
 
+/// [`random_scene`] with every robot's views of s and s' set, as a run under `[observation]`
+/// sends it: each robot's own record moved by a little noise, and the other robots it believes
+/// in, as noisy poses.
+pub fn random_observed_scene(rng: &mut Rng, n: usize) -> SceneTransition {
+    let mut t = random_scene(rng, n);
+    t.views.observed = 1;
+    for i in 0..n {
+        for (records, view) in [(&t.state, &mut t.views.views[i]), (&t.next_state, &mut t.views.next_views[i])] {
+            view.me = records[i];
+            view.me.lidar.iter_mut().for_each(|l| *l += rng.range(-0.02, 0.02));
+            let mut others: Vec<_> = records[..n].iter().enumerate().filter(|&(j, _)| j != i).map(|(_, r)| *r).collect();
+            others.iter_mut().for_each(|r| r.x += rng.range(-0.1, 0.1));
+            view.set_others(&others);
+        }
+    }
+    t
+}
+
 /// Multiply–adds ×2 of one forward pass of one network (actor or one critic) per ego sample
 /// with `k` other agents.
 fn forward_flop(k: usize, critic: bool) -> f64 {
@@ -114,10 +132,14 @@ impl UpdateRate {
 /// `count` batches of `scenes` random scenes of `robots` robots, and the microseconds to
 /// sample and build one.
 fn batches(robots: usize, scenes: usize, count: usize) -> (Vec<EgoBatch>, f64) {
+    batches_of(robots, scenes, count, false)
+}
+
+fn batches_of(robots: usize, scenes: usize, count: usize, observed: bool) -> (Vec<EgoBatch>, f64) {
     let mut rng = Rng::new(42);
     let mut replay = Replay::new(10_000);
     for _ in 0..2_000 {
-        replay.push(random_scene(&mut rng, robots));
+        replay.push(if observed { random_observed_scene(&mut rng, robots) } else { random_scene(&mut rng, robots) });
     }
     let mut sampled = Vec::new();
     let batches: Vec<_> = (0..count)
@@ -147,7 +169,13 @@ fn time_run(batches: &[EgoBatch], per_run: usize, mut update: impl FnMut(&EgoBat
 /// robots: `runs` runs of `per_run` updates after 20 warm-up updates; the median run counts.
 /// Runs on the calling thread's rayon pool (`RAYON_NUM_THREADS`).
 pub fn td3_update(robots: usize, scenes: usize, runs: usize, per_run: usize) -> UpdateRate {
-    let (batches, build_us) = batches(robots, scenes, 32);
+    td3_update_of(robots, scenes, runs, per_run, false)
+}
+
+/// [`td3_update`] on batches whose scenes carry the robots' views (`observed`), so that the
+/// actors train on observations and the critics on the true states; or on plain ones.
+pub fn td3_update_of(robots: usize, scenes: usize, runs: usize, per_run: usize, observed: bool) -> UpdateRate {
+    let (batches, build_us) = batches_of(robots, scenes, 32, observed);
     let mut td3 = Td3::new(Td3Config { batch_scenes: scenes, ..Td3Config::default() }, 42, &Device::flex());
     for b in batches.iter().take(20) {
         td3.update(b).expect("finite warm-up update");

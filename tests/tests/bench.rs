@@ -61,3 +61,20 @@ fn the_scaling_sweep_s_quick_mode_writes_its_csv_with_the_model_beside_each_poin
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn the_imperfect_world_s_bench_writes_its_rows_each_beside_the_exact_world_s() {
+    let _lock = exclusive();
+    let out = temp_dir("observation-bench");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_yana-test-launcher")).args(["bench", "--observation", "--quick", "--out"]).arg(&out).output().expect("launcher runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let t = yana_shared::csv_file::read(&out.join("bench-observation.csv")).expect("bench-observation.csv parses");
+    let value = |name: &str| -> f64 { t.rows.iter().find(|r| r[0] == name).unwrap_or_else(|| panic!("no row {name}"))[1].parse().expect("a number") };
+    for name in ["sim_robot_steps_per_s_3robots_2machinery_6walkers_exact", "sim_robot_steps_per_s_3robots_2machinery_6walkers_realistic", "learner_ego_samples_per_s_2thread_observed", "learner_batch_build_us_observed"] {
+        assert!(value(name).is_finite() && value(name) > 0.0, "{name}");
+    }
+    let (exact, observed) = (value("transition_encoded_bytes_3robots_2machinery_6walkers_exact"), value("transition_encoded_bytes_3robots_2machinery_6walkers_observed"));
+    assert!(observed > exact, "views cost bytes: {observed} vs {exact}");
+    assert_eq!(value("transition_slot_bytes"), std::mem::size_of::<yana_shared::state::SceneTransition>() as f64);
+    let _ = std::fs::remove_dir_all(&out);
+}

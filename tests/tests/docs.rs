@@ -84,6 +84,7 @@ enum From {
 }
 
 const BENCH: &str = "results/bench.csv";
+const OBS: &str = "results/bench-observation.csv";
 
 /// Figures the docs quote, each with the committed file it must match: (doc, the figure as the
 /// doc writes it, where it comes from).
@@ -100,9 +101,12 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "| **0.08 [0.00, 0.25]** | 0.50 [0.10, 0.75] | 4.75 | 0.00 |", From::Table("results/study/eval/eval.md", "YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75], TD3 4.75, ORCA 0.00.")),
     ("RESULTS.md", "| **1.65 [1.54, 1.75]** | 2.05 [2.01, 2.06] | 2.73 | 1.19 |", From::Table("results/study/eval/eval.md", "YANA 1.65 [1.54, 1.75], YA(n)A 2.05 [2.01, 2.06], TD3 2.73, ORCA 1.19.")),
     ("README.md", "from 1.65 [1.54, 1.75] to 1.81 [1.64, 1.93] (1.10×), ORCA's from 1.19 to\n3.51", From::Table("results/robustness/perturb/preset=realistic/eval.md", "YANA 1.81 [1.64, 1.93], YA(n)A 2.18 [2.10, 2.26], TD3 2.85, ORCA 3.51.")),
-    ("BENCHMARKS.md", "| exact (the paper's world) | 257,139 |", From::Row("results/bench-observation.csv", "sim_robot_steps_per_s_3robots_2machinery_6walkers_exact", 0)),
-    ("BENCHMARKS.md", "| realistic, shared edges | 125,223 |", From::Row("results/bench-observation.csv", "sim_robot_steps_per_s_3robots_2machinery_6walkers_realistic", 0)),
-    ("BENCHMARKS.md", "| realistic, perceived edges | 135,671 |", From::Row("results/bench-observation.csv", "sim_robot_steps_per_s_3robots_2machinery_6walkers_perceived", 0)),
+    ("BENCHMARKS.md", "| exact (the paper's world) | 344,704 |", From::Row(OBS, "sim_robot_steps_per_s_3robots_2machinery_6walkers_exact", 0)),
+    ("BENCHMARKS.md", "| realistic, shared edges | 163,144 |", From::Row(OBS, "sim_robot_steps_per_s_3robots_2machinery_6walkers_realistic", 0)),
+    ("BENCHMARKS.md", "| realistic, perceived edges | 183,312 |", From::Row(OBS, "sim_robot_steps_per_s_3robots_2machinery_6walkers_perceived", 0)),
+    ("BENCHMARKS.md", "| 1,130 bytes | 3,026 bytes |", From::Row(OBS, "transition_encoded_bytes_3robots_2machinery_6walkers_observed", 0)),
+    ("BENCHMARKS.md", "| 28,208 | 29,292 (1.04×) |", From::Row(OBS, "learner_ego_samples_per_s_2thread_observed", 0)),
+    ("BENCHMARKS.md", "| 28,208 | 29,292 (1.04×) |", From::Row(OBS, "learner_ego_samples_per_s_2thread_exact", 0)),
     ("README.md", "(2.10 in all, against 6.45 and 15.80)", From::Table("results/appendix/eval.md", "YANA 2.10, YA(n)A 6.45, TD3 15.80,")),
     ("RESULTS.md", "| all | 2.10 | 6.45 | 15.80 | 2.70 | 1.95 | 1.95 | **0.00** | 0.15 | **0.00** |", From::Table("results/appendix/eval.md", "YANA-54ep 2.70, YANA 2.10, YA(n)A 6.45, TD3 15.80, YANA-mixed 1.95, YANA-mixed-lr 1.95, YANA-encounter 0.00, YANA-enc-61ep 0.15, YANA-enc-61ep-best 0.00.")),
     ("docs/SCALING.md", "| rate limiter off: scene steps/s (updates/s) | 14,182 (82.8) |", From::Table("results/scaling/scaling.csv", "rate limiter off,1,1,3,off,2,14182.13,82.79,")),

@@ -29,6 +29,7 @@ mod journal;
 mod learner;
 mod markdown;
 mod model;
+mod observation;
 mod report;
 mod scaling;
 mod sim;
@@ -79,6 +80,11 @@ pub struct BenchArgs {
     /// writes `scaling.csv`, `scaling.png`, `scaling_learner.png`, `scaling_model.png`.
     #[arg(long)]
     pub scaling: bool,
+    /// Only the imperfect world's costs (`[observation]`), each beside the exact world's in the
+    /// same run: the simulator, a transition's bytes with the robots' views, the learner's
+    /// update with the actor on observations; writes `bench-observation.csv` in `--out`.
+    #[arg(long)]
+    pub observation: bool,
     /// With `--scaling`: also two-host points, the actors split over two network namespaces
     /// of this machine (needs root and iproute2), beside one host at the same settings.
     #[arg(long)]
@@ -143,6 +149,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     }
     if a.journal {
         return journal::journal_cost(a);
+    }
+    if a.observation {
+        return observation::run(a);
     }
     let q = a.quick;
     let runs = if q { 1 } else { 5 };

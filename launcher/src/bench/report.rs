@@ -26,12 +26,17 @@ impl Table {
         self.rows.push(Row { name, value, unit });
     }
 
+    /// Writes the table as a `name,value,unit` CSV at `path`, atomically.
+    pub(super) fn write_csv(&self, path: &Path) -> Result<()> {
+        let csv = yana_shared::csv_file::to_string(&["name", "value", "unit"], self.rows.iter().map(|r| vec![r.name.clone(), r.value.to_string(), r.unit.to_string()]));
+        yana_shared::run::write_atomic(path, csv.as_bytes()).with_context(|| format!("cannot write {}", path.display()))
+    }
+
     /// Writes `bench.csv` and `bench.png` into `out` and prints the table as Markdown.
     pub(super) fn write(&self, out: &Path) -> Result<()> {
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-        let csv = yana_shared::csv_file::to_string(&["name", "value", "unit"], self.rows.iter().map(|r| vec![r.name.clone(), r.value.to_string(), r.unit.to_string()]));
         let csv_path = out.join("bench.csv");
-        yana_shared::run::write_atomic(&csv_path, csv.as_bytes()).with_context(|| format!("cannot write {}", csv_path.display()))?;
+        self.write_csv(&csv_path)?;
         let png = out.join("bench.png");
         plot_scaling(&csv_path, &png)?;
         self.print()?;

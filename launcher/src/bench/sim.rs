@@ -21,6 +21,12 @@ pub(super) fn rows(t: &mut Table, quick: bool, runs: usize) {
     let steps = if quick { 500 } else { 50_000 };
     let v = median((0..runs).map(|r| robot_steps_per_second_among(3, 2, 6, steps, 42 + r as u64, false)).collect());
     t.push("sim_robot_steps_per_s_3robots_2machinery_6walkers", v, "robot-steps/s");
+    imperfect_rows(t, quick, runs);
+}
+
+/// The shared space's scenes in the exact world and in imperfect ones.
+pub(super) fn imperfect_rows(t: &mut Table, quick: bool, runs: usize) {
+    let steps = if quick { 500 } else { 50_000 };
     // The same scenes in an imperfect world (`[observation]`): the realistic level with shared
     // edges, and with perceived edges (line of sight and a tracker for every pair), beside the
     // exact world in the same run.
