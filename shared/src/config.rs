@@ -183,11 +183,18 @@ pub struct RewardConfig {
     pub beta_omega: f32,
     /// β_l: weight of the obstacle-closeness penalty r_l (0.5).
     pub beta_l: f32,
+    /// Not in the paper: CrowdNav's discomfort distance, metres. A moving robot whose disc
+    /// comes closer than this to a walker's is penalised by `discomfort_penalty` per metre
+    /// inside it, each step. 0 (the default): off, the paper's reward.
+    pub discomfort_m: f32,
+    /// Weight of the discomfort term, per metre inside `discomfort_m` (CrowdNav: 0.5 per
+    /// metre and second at its 0.25 s step; 0 off).
+    pub discomfort_penalty: f32,
 }
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { goal: 100.0, collision: -100.0, eta_c: 0.35, eta_l: 1.0, beta_v: 1.0, beta_omega: 0.5, beta_l: 0.5 }
+        Self { goal: 100.0, collision: -100.0, eta_c: 0.35, eta_l: 1.0, beta_v: 1.0, beta_omega: 0.5, beta_l: 0.5, discomfort_m: 0.0, discomfort_penalty: 0.0 }
     }
 }
 
@@ -556,6 +563,11 @@ impl RunConfig {
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return err(field, format!("must be a positive number, got {v}"));
+            }
+        }
+        for (field, v) in [("reward.discomfort_m", self.reward.discomfort_m), ("reward.discomfort_penalty", self.reward.discomfort_penalty)] {
+            if !(v >= 0.0) {
+                return err(field, format!("must be ≥ 0 (0 turns the discomfort term off), got {v}"));
             }
         }
         let s = &self.sim;

@@ -13,8 +13,9 @@ fn files(dir: &str) -> Vec<std::path::PathBuf> {
 
 #[test]
 fn every_shipped_config_is_valid() {
-    let configs = files("deploy/configs");
-    assert!(configs.len() >= 3);
+    // The top folder and its studies' and recipe search's folders.
+    let configs: Vec<_> = ["deploy/configs", "deploy/configs/study", "deploy/configs/recipes"].iter().flat_map(|d| files(d)).collect();
+    assert!(configs.len() >= 12, "{configs:?}");
     for f in configs {
         RunConfig::load(&f).unwrap_or_else(|e| panic!("{e}"));
     }

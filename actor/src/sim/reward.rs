@@ -19,6 +19,12 @@ pub fn closeness(cfg: &RewardConfig, lidar_min: f32) -> f32 {
     if lidar_min < band { band - lidar_min } else { 0.0 }
 }
 
+/// The discomfort term for a moving robot whose disc is `walker_gap` metres from the nearest
+/// walker's (not in the paper; 0 when `discomfort_m` is 0 or no walker is that close).
+pub fn discomfort(cfg: &RewardConfig, walker_gap: f32) -> f32 {
+    if cfg.discomfort_m > 0.0 && walker_gap < cfg.discomfort_m { -cfg.discomfort_penalty * (cfg.discomfort_m - walker_gap.max(0.0)) } else { 0.0 }
+}
+
 /// r(s_t, a_t) of Eq. (8), with the immediate reward of Eq. (9) for executed command (v, ω).
 pub fn reward(cfg: &RewardConfig, event: StepEvent, v: f32, omega: f32, lidar_min: f32) -> f32 {
     match event {
@@ -46,5 +52,16 @@ mod tests {
         assert!((reward(&c, StepEvent::Moving, 0.5, 0.0, 0.85) - 0.25).abs() < 1e-6);
         // At the band's edge the penalty is zero.
         assert_eq!(closeness(&c, 1.35), 0.0);
+    }
+
+    #[test]
+    fn the_discomfort_term_is_off_by_default_and_grows_inside_its_distance() {
+        let off = RewardConfig::default();
+        assert_eq!(discomfort(&off, 0.01), 0.0);
+        let c = RewardConfig { discomfort_m: 0.3, discomfort_penalty: 2.0, ..off };
+        assert_eq!(discomfort(&c, 0.5), 0.0);
+        assert!((discomfort(&c, 0.1) + 0.4).abs() < 1e-6, "2 per metre, 0.2 m inside");
+        assert!((discomfort(&c, -0.1) + 0.6).abs() < 1e-6, "an overlap counts as touching");
+        assert_eq!(discomfort(&c, f32::INFINITY), 0.0, "no walker");
     }
 }

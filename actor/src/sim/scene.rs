@@ -11,7 +11,7 @@ use super::layout::{Layout, LayoutError, random_layout, random_strangers};
 use super::lidar::{Disc, scan};
 use super::machinery::Machine;
 use super::perception::{Observation, Perception, Truth};
-use super::reward::{StepEvent, reward};
+use super::reward::{StepEvent, discomfort, reward};
 use super::robot::{Pose, Robot, Status, command_from_action, integrate};
 use super::walkers::{self, Mover, Walker};
 use super::world::{Obstacle, World};
@@ -367,7 +367,10 @@ impl Scene {
             stats.min_stranger_gap = stats.min_stranger_gap.min(gaps.machinery.min(gaps.walker));
             stats.near_walker_steps += u32::from(gaps.walker < DISCOMFORT_M);
             let (v, omega) = self.robots[i].last_command;
-            let r = reward(&self.reward, event, v, omega, lidar_min);
+            let mut r = reward(&self.reward, event, v, omega, lidar_min);
+            if event == StepEvent::Moving {
+                r += discomfort(&self.reward, gaps.walker);
+            }
             t.reward[i] = r;
             let stats = &mut self.stats[i];
             stats.episode_return += r;
