@@ -22,6 +22,7 @@ pub mod gateway;
 pub(crate) mod overrides;
 pub(crate) mod plot;
 pub(crate) mod record;
+pub mod ros2;
 pub(crate) mod sim;
 pub(crate) mod train;
 
