@@ -114,6 +114,7 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("docs/SCALING.md", "| 9,953 (19.9) | 12,343 (25.3) |", From::Table("results/scaling/scaling.csv", "\"rate limiter on, 0.002 updates per step, 8 robots\",1,1,8,0.002,2,9953.19,19.91")),
     ("docs/SCALING.md", "| … two hosts on this machine, one actor each | | 14,552 (29.4) |", From::Table("results/scaling/scaling.csv", "\"two hosts on this machine, 0.002 updates per step, 8 robots\",2,2,8,0.002,2,14551.71,29.38")),
     ("RESULTS.md", "| preset = realistic | 1.81 [1.64, 1.93] | 1.71 | 3.51 |", From::Table("results/robustness-noisy/perturb/preset=realistic/eval.md", "YANA 1.81 [1.64, 1.93], YANA-noisy 1.71, ORCA 3.51.")),
+    ("RESULTS.md", "| 1.66 / 1.66 / 1.77 | 1.60 / 1.61 / 1.66 | 2.72 / 4.39 / 6.32 |", From::Table("results/robustness-noisy/perturb/edge_position_std_m=0.3/eval.md", "YANA 1.77 [1.56, 1.91], YANA-noisy 1.66, ORCA 6.32.")),
     ("RESULTS.md", "| edges = perceived (no communication) | 1.73 [1.60, 1.88] | 1.69 | 2.13 |", From::Table("results/robustness-noisy/perturb/edges=perceived/eval.md", "YANA 1.73 [1.60, 1.88], YANA-noisy 1.69, ORCA 2.13.")),
     ("RESULTS.md", "| preset = exact | 1.65 [1.54, 1.75] | 1.61 | 1.19 |", From::Table("results/robustness-noisy/perturb/preset=exact/eval.md", "YANA 1.65 [1.54, 1.75], YANA-noisy 1.61, ORCA 1.19.")),
     ("RESULTS.md", "| … of which with machinery and walkers | 1.64 [1.49, 1.76] | 1.55 | 2.15 |", From::Table("results/robustness-noisy/robustness.md", "| YANA-noisy | random-strangers | 1.48; 0.822 | 1.55; 0.811 |")),
