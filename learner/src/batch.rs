@@ -61,14 +61,8 @@ pub fn build<T: Borrow<SceneTransition>>(scenes: &[T]) -> EgoBatch {
     };
     let mut edges = Vec::with_capacity(MAX_AGENTS + MAX_STRANGERS);
     for t in &scenes {
-        let (n, m) = (t.n_agents(), t.n_strangers());
-        let (state, next) = (&t.state[..n], &t.next_state[..n]);
-        let (strangers, next_strangers) = (&t.strangers[..m], &t.next_strangers[..m]);
         for i in t.active_agents() {
-            edges_of(state, strangers, i, &mut edges);
-            b.obs.push(&node_features(&state[i]), &edges);
-            edges_of(next, next_strangers, i, &mut edges);
-            b.next_obs.push(&node_features(&next[i]), &edges);
+            push_truth(t, i, &mut edges, &mut b.obs, &mut b.next_obs);
             b.action.extend_from_slice(&t.action[i]);
             b.reward.push(t.reward[i]);
             b.terminal.push(f32::from(t.terminal[i]));
@@ -78,6 +72,16 @@ pub fn build<T: Borrow<SceneTransition>>(scenes: &[T]) -> EgoBatch {
         b.observed = Some(observed(&scenes, egos));
     }
     b
+}
+
+/// Agent `i`'s true samples of s and s' in `t` (its node features and edges), onto `obs` and
+/// `next`.
+fn push_truth(t: &SceneTransition, i: usize, edges: &mut Vec<[f32; yana_shared::EDGE_DIM]>, obs: &mut ObsBatch, next: &mut ObsBatch) {
+    let (n, m) = (t.n_agents(), t.n_strangers());
+    edges_of(&t.state[..n], &t.strangers[..m], i, edges);
+    obs.push(&node_features(&t.state[i]), edges);
+    edges_of(&t.next_state[..n], &t.next_strangers[..m], i, edges);
+    next.push(&node_features(&t.next_state[i]), edges);
 }
 
 /// The actor's input of each ego sample of `scenes`, of s and of s': the robot's view where the
@@ -95,7 +99,6 @@ fn observed(scenes: &[&SceneTransition], egos: usize) -> (ObsBatch, ObsBatch) {
     let (mut obs, mut next) = (ObsBatch::with_capacity(egos, k), ObsBatch::with_capacity(egos, k));
     let mut edges = Vec::with_capacity(k);
     for t in scenes {
-        let (n, m) = (t.n_agents(), t.n_strangers());
         for i in t.active_agents() {
             if t.views.is_set() {
                 let node = view_sample(&t.views.views[i], &mut edges);
@@ -103,10 +106,7 @@ fn observed(scenes: &[&SceneTransition], egos: usize) -> (ObsBatch, ObsBatch) {
                 let node = view_sample(&t.views.next_views[i], &mut edges);
                 next.push(&node, &edges);
             } else {
-                edges_of(&t.state[..n], &t.strangers[..m], i, &mut edges);
-                obs.push(&node_features(&t.state[i]), &edges);
-                edges_of(&t.next_state[..n], &t.next_strangers[..m], i, &mut edges);
-                next.push(&node_features(&t.next_state[i]), &edges);
+                push_truth(t, i, &mut edges, &mut obs, &mut next);
             }
         }
     }

@@ -17,11 +17,9 @@ const SCENE_BYTES: usize = std::mem::offset_of!(SceneTransition, views);
 #[derive(Clone, Debug)]
 pub struct Replay {
     scenes: Vec<[u8; SCENE_BYTES]>,
-    /// The views of each slot, once any transition held views (empty before: a run that
+    /// The views of each slot, once any transition held views (`None` before: a run that
     /// observes the truth never allocates them); unset views where a transition had none.
-    views: Vec<SceneViews>,
-    /// Whether `views` is kept (a transition with views has come).
-    holds_views: bool,
+    views: Option<Vec<SceneViews>>,
     capacity: usize,
     /// Slot the next push writes once the ring is full.
     next: usize,
@@ -31,20 +29,19 @@ impl Replay {
     /// An empty buffer holding at most `capacity` (≥ 1) transitions.
     pub fn new(capacity: usize) -> Self {
         assert!(capacity > 0, "replay capacity must be positive");
-        Self { scenes: Vec::new(), views: Vec::new(), holds_views: false, capacity, next: 0 }
+        Self { scenes: Vec::new(), views: None, capacity, next: 0 }
     }
 
     /// Stores a transition, overwriting the oldest when full.
     pub fn push(&mut self, t: SceneTransition) {
         let scene: [u8; SCENE_BYTES] = bytemuck::bytes_of(&t)[..SCENE_BYTES].try_into().expect("the scene's bytes");
-        if t.views.is_set() && !self.holds_views {
-            self.views = vec![SceneViews::default(); self.scenes.len()];
-            self.holds_views = true;
+        if t.views.is_set() && self.views.is_none() {
+            self.views = Some(vec![SceneViews::default(); self.scenes.len()]);
         }
         let slot = if self.scenes.len() < self.capacity {
             self.scenes.push(scene);
-            if self.holds_views {
-                self.views.push(SceneViews::default());
+            if let Some(views) = &mut self.views {
+                views.push(SceneViews::default());
             }
             self.scenes.len() - 1
         } else {
@@ -53,8 +50,8 @@ impl Replay {
             self.next = (self.next + 1) % self.capacity;
             slot
         };
-        if let Some(v) = self.views.get_mut(slot) {
-            *v = t.views;
+        if let Some(views) = &mut self.views {
+            views[slot] = t.views;
         }
     }
 
@@ -62,8 +59,8 @@ impl Replay {
     fn get(&self, slot: usize) -> SceneTransition {
         let mut t = SceneTransition::zeroed();
         bytemuck::bytes_of_mut(&mut t)[..SCENE_BYTES].copy_from_slice(&self.scenes[slot]);
-        if let Some(v) = self.views.get(slot) {
-            t.views = *v;
+        if let Some(views) = &self.views {
+            t.views = views[slot];
         }
         t
     }
@@ -85,7 +82,7 @@ impl Replay {
 
     /// Bytes the held transitions take.
     pub fn bytes(&self) -> usize {
-        self.scenes.len() * SCENE_BYTES + self.views.len() * std::mem::size_of::<SceneViews>()
+        self.scenes.len() * SCENE_BYTES + self.views.as_ref().map_or(0, |v| v.len() * std::mem::size_of::<SceneViews>())
     }
 
     /// The held transitions from oldest to newest (copies).

@@ -181,24 +181,22 @@ pub fn load(path: &Path, capacity: usize) -> Result<Replay, ReplayFileError> {
         r.fill(&mut buf[META_BYTES..len]).map_err(io)?;
         if word & transition_codec::VIEWS_FLAG != 0 {
             // The robots' views of s and s': each its head, then as many others as it says.
-            use transition_codec::{VIEW_HEAD_BYTES, VIEW_OTHER_BYTES};
+            use transition_codec::VIEW_HEAD_BYTES;
             for _ in 0..2 * n {
                 read += VIEW_HEAD_BYTES as u64;
                 if read + CHECKSUM > size {
                     return Err(corrupt(format!("truncated in transition {k}")));
                 }
                 r.fill(&mut buf[len..len + VIEW_HEAD_BYTES]).map_err(io)?;
-                let others = u32::from_le_bytes(buf[len + VIEW_HEAD_BYTES - 4..len + VIEW_HEAD_BYTES].try_into().expect("4 bytes")) as usize;
-                if others > yana_shared::state::MAX_OTHERS {
-                    return Err(corrupt(format!("transition {k} has a view of {others} agents")));
-                }
+                let view = transition_codec::view_len_from_head(&buf[len..len + VIEW_HEAD_BYTES]).map_err(|e| corrupt(format!("transition {k}: {e}")))?;
+                let others = view - VIEW_HEAD_BYTES;
                 len += VIEW_HEAD_BYTES;
-                read += (others * VIEW_OTHER_BYTES) as u64;
+                read += others as u64;
                 if read + CHECKSUM > size {
                     return Err(corrupt(format!("truncated in transition {k}")));
                 }
-                r.fill(&mut buf[len..len + others * VIEW_OTHER_BYTES]).map_err(io)?;
-                len += others * VIEW_OTHER_BYTES;
+                r.fill(&mut buf[len..len + others]).map_err(io)?;
+                len += others;
             }
         }
         let (t, _) = transition_codec::decode(&buf[..len]).map_err(|e| corrupt(format!("transition {k}: {e}")))?;

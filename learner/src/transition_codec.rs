@@ -47,6 +47,16 @@ fn view_len(v: &EgoView) -> usize {
     VIEW_HEAD_BYTES + VIEW_OTHER_BYTES * (v.n_others as usize).min(MAX_OTHERS)
 }
 
+/// The bytes of the encoded view whose first [`VIEW_HEAD_BYTES`] are `head`: its head and the
+/// other agents it announces (checked against [`MAX_OTHERS`]).
+pub fn view_len_from_head(head: &[u8]) -> Result<usize, DecodeError> {
+    let count = u32::from_le_bytes(head[RECORD_F32 * 4..VIEW_HEAD_BYTES].try_into().expect("4 bytes"));
+    if count as usize > MAX_OTHERS {
+        return Err(DecodeError::ViewCount(count));
+    }
+    Ok(VIEW_HEAD_BYTES + VIEW_OTHER_BYTES * count as usize)
+}
+
 fn views_len(t: &SceneTransition) -> usize {
     if !t.views.is_set() {
         return 0;
@@ -197,18 +207,15 @@ pub fn decode(bytes: &[u8]) -> Result<(SceneTransition, usize), DecodeError> {
             return Err(DecodeError::Truncated { needed: at + head, have: bytes.len() });
         }
         let me = record_from(&f32s(at, RECORD_F32));
-        let count = u32_at(at + RECORD_F32 * 4);
-        if count as usize > MAX_OTHERS {
-            return Err(DecodeError::ViewCount(count));
-        }
-        let len = head + VIEW_OTHER_BYTES * count as usize;
+        let len = view_len_from_head(&bytes[at..at + head])?;
+        let count = (len - head) / VIEW_OTHER_BYTES;
         if bytes.len() < at + len {
             return Err(DecodeError::Truncated { needed: at + len, have: bytes.len() });
         }
         let view = if k < n { &mut t.views.views[k] } else { &mut t.views.next_views[k - n] };
         view.me = me;
-        view.n_others = count;
-        let values = f32s(at + head, 5 * count as usize);
+        view.n_others = count as u32;
+        let values = f32s(at + head, 5 * count);
         for (slot, v) in view.others.iter_mut().zip(values.chunks_exact(5)) {
             slot.copy_from_slice(v);
         }

@@ -166,16 +166,12 @@ impl Perception {
         self.draw_levels();
     }
 
-    /// This episode's levels: a factor of `level_range` (nothing drawn when it is one value).
+    /// This episode's levels: a factor of `level_range` (nothing drawn when it is one value;
+    /// a factor of 1 gives the configured levels exactly).
     fn draw_levels(&mut self) {
         let [lo, hi] = self.base.level_range;
-        self.cfg = if self.base.randomises() {
-            self.base.scaled(self.rng.range(lo, hi))
-        } else if lo == 1.0 {
-            self.base
-        } else {
-            self.base.scaled(lo)
-        };
+        let factor = if self.base.randomises() { self.rng.range(lo, hi) } else { lo };
+        self.cfg = self.base.scaled(factor);
     }
 
     /// What it models in this episode (the configured levels, or this episode's draw).

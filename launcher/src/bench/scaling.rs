@@ -205,7 +205,7 @@ pub(super) fn sweep(a: &BenchArgs) -> Result<()> {
     let csv = a.out.join("scaling.csv");
     yana_shared::run::write_atomic(&csv, yana_shared::csv_file::to_string(&SCALING_CSV_HEADER, rows).as_bytes()).with_context(|| format!("cannot write {}", csv.display()))?;
     // The model beyond this machine at the 0.25-ratio, 8-robot setting's measured ego share.
-    let share = shares.iter().find(|(k, _)| *k == (8, 2, Some(0.25f64.to_bits()))).map_or(1.0, |x| x.1);
+    let share = shares.iter().find(|(k, _)| *k == model_setting().batch_key()).map_or(1.0, |x| x.1);
     figures(&measured, &costs, cores, share, &a.out)?;
     eprintln!("scaling.csv, scaling.png, scaling_rate_limited.png, scaling_learner.png and scaling_model.png in {}", a.out.display());
     Ok(())
@@ -311,6 +311,11 @@ fn measured_figures(measured: &[(Setting, Points)], cores: usize, out: &Path) ->
     Ok(())
 }
 
+/// The setting the model is drawn at beyond this machine (`scaling_model.png`).
+fn model_setting() -> Setting {
+    Setting { name: "rate limiter on, 0.25 updates per step, 8 robots".into(), robots: 8, learner_threads: 2, rate: Some(0.25), ingest_only: false, hosts: 1, actors: vec![] }
+}
+
 /// `scaling_model.png`: the model beyond this machine.
 fn model_figure(costs: &Costs, cores: usize, ego_share: f64, out: &Path) -> Result<()> {
     // The model beyond this machine: 1 to 64 actors on 1, 2, 4 and 8 hosts of these cores,
@@ -318,7 +323,7 @@ fn model_figure(costs: &Costs, cores: usize, ego_share: f64, out: &Path) -> Resu
     let mut series = Vec::new();
     let mut top: f64 = 1.0;
     let spread = [1usize, 2, 4, 8];
-    let ratio = Setting { name: "rate limiter on, 0.25 updates per step, 8 robots".into(), robots: 8, learner_threads: 2, rate: Some(0.25), ingest_only: false, hosts: 1, actors: vec![] };
+    let ratio = model_setting();
     for (i, hosts) in spread.iter().enumerate() {
         let pts: Vec<(f64, f64)> = [1usize, 2, 4, 8, 16, 32, 64]
             .iter()
