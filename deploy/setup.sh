@@ -25,9 +25,11 @@ fi
 # Python packages of those tests (user site when not root).
 # TensorBoard's reader (event files), safetensors with NumPy and onnxruntime (exported actors),
 # the Rerun SDK and viewer (recordings; the same minor version as the `rerun` crate in
-# Cargo.toml, 0.36: 0.41 needs rustc 1.98).
-if ! python3 -c "import tensorboard, safetensors, numpy, onnxruntime, rerun" 2>/dev/null \
+# Cargo.toml, 0.36: 0.41 needs rustc 1.98), Cyclone DDS (the robot of the ROS 2 tests: a DDS
+# that is not yana's; its wheel bundles libddsc) and mcap with mcap-ros2-support (the drive
+# node's recordings, read as ROS 2 bags).
+if ! python3 -c "import tensorboard, safetensors, numpy, onnxruntime, rerun, cyclonedds, mcap, mcap_ros2" 2>/dev/null \
     || ! python3 -c "import rerun, sys; sys.exit(not rerun.__version__.startswith('0.36.'))" 2>/dev/null; then
-  pkgs=("tensorboard>=2.17" "safetensors>=0.4" "numpy" "onnxruntime>=1.17" "rerun-sdk==0.36.*")
+  pkgs=("tensorboard>=2.17" "safetensors>=0.4" "numpy" "onnxruntime>=1.17" "rerun-sdk==0.36.*" "cyclonedds==11.*" "mcap>=1.2" "mcap-ros2-support>=0.5")
   python3 -m pip install -q "${pkgs[@]}" || python3 -m pip install -q --user --break-system-packages "${pkgs[@]}"
 fi

@@ -37,11 +37,23 @@ const MARGIN_M: f32 = 0.05;
 pub trait Controller {
     /// The normalised action of every robot of `scene`, each in [−1, 1]².
     fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]>;
+
+    /// The action of every robot heading for `targets[i]` (a global path's next waypoint,
+    /// [`crate::sim::follow`]) instead of its goal; reaching the goal still ends its episode.
+    /// By default the goals: a controller that cannot be guided ignores the targets.
+    fn drive_toward(&mut self, scene: &Scene, targets: &[[f32; 2]]) -> Vec<[f32; ACTION_DIM]> {
+        let _ = targets;
+        self.drive(scene)
+    }
 }
 
 impl Controller for crate::policy::Policy {
     fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]> {
         self.act_in(scene)
+    }
+
+    fn drive_toward(&mut self, scene: &Scene, targets: &[[f32; 2]]) -> Vec<[f32; ACTION_DIM]> {
+        self.act_toward(scene, targets)
     }
 }
 
@@ -76,6 +88,19 @@ impl Orca {
 
 impl Controller for Orca {
     fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]> {
+        let goals: Vec<nalgebra::Point2<f32>> = scene.robots().iter().map(|r| r.goal).collect();
+        self.drive_to(scene, &goals)
+    }
+
+    fn drive_toward(&mut self, scene: &Scene, targets: &[[f32; 2]]) -> Vec<[f32; ACTION_DIM]> {
+        let goals: Vec<nalgebra::Point2<f32>> = targets.iter().map(|t| nalgebra::Point2::new(t[0], t[1])).collect();
+        self.drive_to(scene, &goals)
+    }
+}
+
+impl Orca {
+    /// Every robot's action with robot i heading for `goals[i]`.
+    fn drive_to(&mut self, scene: &Scene, goals: &[nalgebra::Point2<f32>]) -> Vec<[f32; ACTION_DIM]> {
         let robots = scene.robots();
         let velocity = |heading: f32, v: f32| {
             let (s, c) = heading.sin_cos();
@@ -125,7 +150,7 @@ impl Controller for Orca {
                             Cow::Owned(Agent { position: v2(at), velocity: v2(velocity(b.record.heading, b.record.v_prev)), radius, avoidance_responsibility })
                         })
                         .collect();
-                    let u = self.avoid(&agent, &neighbours, world, r.goal - nalgebra::Point2::from(position), &nalgebra::Point2::from(position), &options);
+                    let u = self.avoid(&agent, &neighbours, world, goals[i] - nalgebra::Point2::from(position), &nalgebra::Point2::from(position), &options);
                     self.action_for(u, o.me.heading)
                 })
                 .collect();
@@ -145,7 +170,7 @@ impl Controller for Orca {
                     .chain(walkers.iter().map(Cow::Borrowed))
                     .chain(machines.iter().map(Cow::Borrowed))
                     .collect();
-                let u = self.avoid(&agent, &neighbours, world, r.goal - r.pose.position(), &r.pose.position(), &options);
+                let u = self.avoid(&agent, &neighbours, world, goals[i] - r.pose.position(), &r.pose.position(), &options);
                 self.action_for(u, r.pose.heading)
             })
             .collect()

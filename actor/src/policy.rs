@@ -5,7 +5,7 @@ use burn::tensor::Device;
 use yana_shared::config::ExplorationConfig;
 use crate::sim::Scene;
 use crate::sim::perception::Observation;
-use yana_shared::features::{ego_sample, view_sample};
+use yana_shared::features::{ego_sample, retarget, view_sample};
 use yana_shared::flat_weights;
 use yana_shared::model::{Actor, NetConfig, ObsBatch};
 use yana_shared::rng::Rng;
@@ -81,6 +81,15 @@ impl Policy {
         self.forward(&batch)
     }
 
+    /// The network's normalised action for one robot from its node features and its edges
+    /// (one per other agent, [`yana_shared::features::edge_features`]): a robot that builds its
+    /// own input, as the ROS 2 drive node does from its messages.
+    pub fn act_one(&mut self, node: &[f32; yana_shared::NODE_DIM], edges: &[[f32; EDGE_DIM]]) -> [f32; ACTION_DIM] {
+        let mut batch = ObsBatch::with_capacity(1, edges.len());
+        batch.push(node, edges);
+        self.forward(&batch)[0]
+    }
+
     /// The network's normalised action for every robot from what it observes
     /// ([`Observation`]: its own noisy record, the agents it believes around it).
     pub fn act_observed(&mut self, observations: &[Observation]) -> Vec<[f32; ACTION_DIM]> {
@@ -106,6 +115,27 @@ impl Policy {
         match scene.observations() {
             Some(o) => self.act_observed(o),
             None => self.act(scene.records(), scene.strangers()),
+        }
+    }
+
+    /// [`Policy::act_in`] with robot i's goal features toward `targets[i]` (a waypoint), from
+    /// the pose it acts on (its believed pose under `[observation]`).
+    pub fn act_toward(&mut self, scene: &Scene, targets: &[[f32; 2]]) -> Vec<[f32; ACTION_DIM]> {
+        match scene.observations() {
+            Some(o) => {
+                let mut o = o.to_vec();
+                for (ob, t) in o.iter_mut().zip(targets) {
+                    retarget(&mut ob.me, *t);
+                }
+                self.act_observed(&o)
+            }
+            None => {
+                let mut records = scene.records().to_vec();
+                for (r, t) in records.iter_mut().zip(targets) {
+                    retarget(r, *t);
+                }
+                self.act(&records, scene.strangers())
+            }
         }
     }
 

@@ -9,6 +9,8 @@
 use crate::observer::SceneObserver;
 use crate::orca::Controller;
 use crate::sim::{CollisionKind, Ending, Layout, Scene};
+use crate::sim::follow::{LOOKAHEAD_M, PathFollower};
+use crate::sim::planner::Planner;
 use yana_shared::config::RunConfig;
 use yana_shared::rng::{Rng, Stream};
 
@@ -81,7 +83,23 @@ pub fn run_trial_observed(
     layout: &Layout,
     seed: u64,
     p: &Perturbation,
+    observer: Option<&mut dyn SceneObserver>,
+) -> Trial {
+    run_trial_guided(controller, cfg, layout, seed, p, observer, false)
+}
+
+/// [`run_trial_observed`]; with `waypoints`, each robot follows a global path on the static
+/// map ([`crate::sim::planner`]) from where it starts: the controller heads for the path's
+/// next waypoint beyond [`crate::sim::follow::LOOKAHEAD_M`] ([`Controller::drive_toward`]),
+/// its goal still ending its episode. A robot with no path keeps its goal.
+pub fn run_trial_guided(
+    controller: &mut dyn Controller,
+    cfg: &RunConfig,
+    layout: &Layout,
+    seed: u64,
+    p: &Perturbation,
     mut observer: Option<&mut dyn SceneObserver>,
+    waypoints: bool,
 ) -> Trial {
     let mut rng = Rng::new(seed);
     let mut layout = layout.clone();
@@ -111,8 +129,26 @@ pub fn run_trial_observed(
     if let Some(o) = observer.as_deref_mut() {
         o.episode_started(&scene);
     }
+    let mut followers: Option<Vec<PathFollower>> = waypoints.then(|| {
+        let planner = Planner::new(scene.layout(), &cfg.reward);
+        scene
+            .robots()
+            .iter()
+            .map(|r| {
+                let goal = [r.goal.x, r.goal.y];
+                let path = planner.path([r.pose.x, r.pose.y], goal).unwrap_or_else(|| vec![goal]);
+                PathFollower::new(path, LOOKAHEAD_M).expect("a path ends at the goal")
+            })
+            .collect()
+    });
     while !scene.episode_over() {
-        let actions = controller.drive(&scene);
+        let actions = match followers.as_mut() {
+            Some(f) => {
+                let targets: Vec<[f32; 2]> = scene.robots().iter().zip(f.iter_mut()).map(|(r, f)| f.target([r.pose.x, r.pose.y])).collect();
+                controller.drive_toward(&scene, &targets)
+            }
+            None => controller.drive(&scene),
+        };
         let driving: Vec<bool> = scene.robots().iter().map(|r| r.is_driving()).collect();
         let outcome = scene.step(&actions);
         if let Some(o) = observer.as_deref_mut() {

@@ -63,6 +63,9 @@ pub enum Command {
     /// Run simulated episodes with a hand-written go-to-goal controller and print how each
     /// robot's episode ended: a quick look at the simulator, no learning involved.
     Sim(SimArgs),
+    /// Drive one robot with a trained policy as a ROS 2 node over DDS: takes `scan`, `odom`,
+    /// `goal_pose`/`plan` and the neighbours' `odom`, publishes `cmd_vel` (README "On a robot").
+    Drive(crate::ros2::drive::DriveArgs),
     /// Evaluate trained models on the experiment scenarios (Tables 4–6 of the paper):
     /// every scenario with each robot count, repeated with a seeded perturbation.
     Eval(EvalArgs),
@@ -126,6 +129,29 @@ pub struct SimArgs {
     /// Whose lidar rays a recording draws.
     #[arg(long, value_enum, default_value_t = crate::record::LidarRays::Ego)]
     pub lidar: crate::record::LidarRays,
+    /// Drive the robots over ROS 2 (DDS) instead of the built-in controller: publish each
+    /// robot's `scan`, `odom` and goal under `robot_K` and `/clock`, take each robot's
+    /// `cmd_vel` (from `launcher drive` nodes), one episode of `--scenario`.
+    #[arg(long, requires = "scenario")]
+    pub ros2: bool,
+    /// With `--ros2`: the scenario, a file or the name of a built-in one (`head-on`,
+    /// `crossing`, ...: the paper's six, as in `deploy/scenarios/`).
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// With `--ros2`: the DDS domain (default: `ROS_DOMAIN_ID`, else 0).
+    #[arg(long)]
+    pub domain_id: Option<u16>,
+    /// With `--ros2`: how long a step waits for every driving robot's `cmd_vel`, seconds
+    /// (the first step waits at least 30 s, for the nodes to be discovered).
+    #[arg(long, default_value_t = 2.0)]
+    pub answer_timeout_s: f64,
+    /// With `--ros2`: give each robot a global path on `plan`, planned on the scenario's
+    /// static map (the drive nodes then follow it as local planners).
+    #[arg(long)]
+    pub waypoints: bool,
+    /// With `--ros2`: write every message sent and received to this MCAP file.
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
 }
 
 /// Arguments of `launcher eval`.
@@ -180,6 +206,11 @@ pub struct EvalArgs {
     /// `perturb/<KEY>=<V>/`.
     #[arg(long = "perturb", value_name = "KEY=V1,V2,...", conflicts_with = "record")]
     pub perturb: Vec<String>,
+    /// Every robot follows a global path planned on the scene's static map (A* over the
+    /// obstacles inflated by the collision distance): the policy (or ORCA) heads for the
+    /// path's next waypoint beyond 1 m, a local planner. Without it nothing changes.
+    #[arg(long)]
+    pub waypoints: bool,
 }
 
 /// The suites of `launcher eval --suite`.

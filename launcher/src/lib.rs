@@ -5,7 +5,8 @@
 //! | `launcher` / `launcher train` | [`train`]: the run directory and resume, spawning, the actor-host join, the supervision loop ([`train::supervisor`], [`train::watchdog`]) |
 //! | `launcher eval`, `validate`, `select` | [`evaluate`]: models, suite and scenarios, trials, metrics, statistics, tables, curves |
 //! | `launcher export-model` | [`export`]: safetensors, ONNX |
-//! | `launcher sim` | [`sim`] |
+//! | `launcher sim` | [`sim`]; `sim --ros2` in [`ros2::sim_bridge`] |
+//! | `launcher drive` | [`ros2`]: the ROS 2 node, its topics, its decisions, recordings |
 //! | `launcher bench` | [`bench`] |
 //! | the multi-host gateway (hidden `gateway`) | [`gateway`] |
 //!
@@ -100,6 +101,7 @@ pub fn run(cli: Cli) -> Result<()> {
         None => train::train(&cli.train),
         Some(Command::Train(args)) => train::train(&args),
         Some(Command::Sim(args)) => sim::run(&args),
+        Some(Command::Drive(args)) => ros2::drive::run(&args),
         Some(Command::Eval(args)) => evaluate::run(&args),
         Some(Command::ExportModel(args)) => export::run(&args),
         Some(Command::Validate(args)) => evaluate::validate::run(&args),

@@ -32,6 +32,9 @@ pub fn run(args: &SimArgs) -> Result<()> {
         cfg.train.seed = s;
     }
     cfg.validate("command line").context("--robots/--seed")?;
+    if args.ros2 {
+        return crate::ros2::sim_bridge::run(args, &cfg);
+    }
     let mut recorder = match &args.record {
         Some(dir) => Some(RrdRecorder::per_episode(dir, SceneStyle { robot_radius: cfg.sim.robot_radius, lidar: args.lidar })?),
         None => None,

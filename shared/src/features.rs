@@ -32,6 +32,15 @@ pub fn relative_bearing(hx: f32, hy: f32, tx: f32, ty: f32) -> (f32, f32) {
     ((hx * tx + hy * ty) / norm, (hx * ty - hy * tx) / norm)
 }
 
+/// `rec`'s goal features (distance and bearing, Eqs. 3–4) toward `target` instead of its
+/// goal, from its pose: a global path's waypoint as the policy's goal.
+pub fn retarget(rec: &mut AgentRecord, target: [f32; 2]) {
+    let (dx, dy) = (target[0] - rec.x, target[1] - rec.y);
+    let (s, c) = rec.heading.sin_cos();
+    (rec.cos_theta, rec.sin_theta) = relative_bearing(c, s, dx, dy);
+    rec.goal_dist = (dx * dx + dy * dy).sqrt();
+}
+
 /// Edge features E_i, Eq. (6), of agent `other` seen from `ego`:
 /// `(v_i, ω_i, d_i, cos θ_o, sin θ_o, cos θ_α, sin θ_α)` where θ_o is the bearing of the other
 /// agent from the ego's heading and θ_α the other's heading minus the ego's.

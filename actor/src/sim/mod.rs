@@ -5,10 +5,12 @@
 //! than real time.
 
 pub mod curriculum;
+pub mod follow;
 pub mod layout;
 pub mod lidar;
 pub mod machinery;
 pub mod perception;
+pub mod planner;
 pub mod reward;
 pub mod robot;
 pub mod scenario;

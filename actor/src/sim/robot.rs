@@ -40,6 +40,14 @@ pub fn command_from_action(action: [f32; 2], sim: &SimConfig) -> (f32, f32) {
     (lerp(action[0], sim.v_min, sim.v_max), lerp(action[1], sim.omega_min, sim.omega_max))
 }
 
+/// The normalised action of a physical command (v, ω): the inverse of
+/// [`command_from_action`], clamped to [−1, 1]² (a command beyond the limits is the limit). A
+/// limit pair with no range (`v_min == v_max`) gives 0 for that component.
+pub fn action_from_command(v: f32, omega: f32, sim: &SimConfig) -> [f32; 2] {
+    let unlerp = |x: f32, lo: f32, hi: f32| if hi > lo { (2.0 * (x - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0) } else { 0.0 };
+    [unlerp(v, sim.v_min, sim.v_max), unlerp(omega, sim.omega_min, sim.omega_max)]
+}
+
 /// Advances a pose by the command (v, ω) held for `dt` seconds, integrating the unicycle
 /// exactly (along the arc of radius v/ω, a straight line when ω is zero).
 pub fn integrate(p: Pose, v: f32, omega: f32, dt: f32) -> Pose {
@@ -98,6 +106,13 @@ mod tests {
         assert_eq!(command_from_action([1.0, 1.0], &sim), (0.5, 1.0));
         assert_eq!(command_from_action([0.0, 0.0], &sim), (0.25, 0.0));
         assert_eq!(command_from_action([7.0, -3.0], &sim), (0.5, -1.0));
+        // And back: a command's action maps onto the same command.
+        for a in [[-1.0, -1.0], [0.3, -0.7], [1.0, 0.25]] {
+            let (v, w) = command_from_action(a, &sim);
+            let b = action_from_command(v, w, &sim);
+            assert!((a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6, "{a:?} -> {b:?}");
+        }
+        assert_eq!(action_from_command(9.0, -4.0, &sim), [1.0, -1.0]);
     }
 
     #[test]

@@ -30,6 +30,7 @@ mod learner;
 mod markdown;
 mod model;
 mod observation;
+mod ros2;
 mod report;
 mod scaling;
 mod sim;
@@ -85,6 +86,10 @@ pub struct BenchArgs {
     /// update with the actor on observations; writes `bench-observation.csv` in `--out`.
     #[arg(long)]
     pub observation: bool,
+    /// Only the ROS 2 drive node's latency: scan in to `cmd_vel` out (inside the node and the
+    /// robot's round trip over DDS), p50 and p99 over 1,000 scans; writes `bench-ros2.csv`.
+    #[arg(long)]
+    pub ros2: bool,
     /// With `--scaling`: also two-host points, the actors split over two network namespaces
     /// of this machine (needs root and iproute2), beside one host at the same settings.
     #[arg(long)]
@@ -152,6 +157,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     }
     if a.observation {
         return observation::run(a);
+    }
+    if a.ros2 {
+        return ros2::run(a);
     }
     let q = a.quick;
     let runs = if q { 1 } else { 5 };

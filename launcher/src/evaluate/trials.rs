@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use rayon::prelude::*;
 use std::path::Path;
 use yana_actor::sim::scenario::Scenario;
-use yana_actor::trial::{Perturbation, Trial, run_trial_observed};
+use yana_actor::trial::{Perturbation, Trial, run_trial_guided};
 use yana_shared::config::RunConfig;
 use yana_shared::rng::{Rng, Stream};
 use super::curves::learning_curves;
@@ -36,6 +36,9 @@ pub struct EvalPlan<'a> {
     /// Run only the part of this name; the others keep their experiments' indices (and so
     /// every trial its seed), as in the whole plan.
     pub only: Option<&'a str>,
+    /// Every robot follows a global path on the static map (`--waypoints`,
+    /// [`yana_actor::trial::run_trial_guided`]).
+    pub waypoints: bool,
 }
 
 /// Runs every experiment (in parallel over runs) and writes `eval.csv`, `eval.md` and a
@@ -94,7 +97,7 @@ fn evaluate_part(plan: &EvalPlan, part: &Part, first: usize, model: &Model, k: u
                     _ => None,
                 };
                 let observer = recorder.as_mut().map(|r| r as &mut dyn yana_actor::observer::SceneObserver);
-                let trial = run_trial_observed(controller.as_mut(), plan.cfg, &sc.layout(k), seed, &Perturbation::default(), observer);
+                let trial = run_trial_guided(controller.as_mut(), plan.cfg, &sc.layout(k), seed, &Perturbation::default(), observer, plan.waypoints);
                 if let Some(rec) = recorder {
                     rec.finish()?;
                 }

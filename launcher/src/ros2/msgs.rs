@@ -22,6 +22,11 @@ impl Time {
         let sec = seconds.floor();
         Self { sec: sec as i32, nanosec: ((seconds - sec) * 1e9).round().min(999_999_999.0) as u32 }
     }
+
+    /// The time in seconds.
+    pub fn as_secs(&self) -> f64 {
+        f64::from(self.sec) + f64::from(self.nanosec) * 1e-9
+    }
 }
 
 /// `std_msgs/Header`.
@@ -219,25 +224,93 @@ pub struct Clock {
     pub clock: Time,
 }
 
-/// A message's ROS package and name (its DDS type is `<pkg>::msg::dds_::<Name>_`).
+/// A message's ROS package and name (its DDS type is `<pkg>::msg::dds_::<Name>_`), and its
+/// `.msg` definition with the types it uses (what an MCAP file's `ros2msg` schema holds).
 pub trait RosMessage {
     /// `(package, name)`, e.g. `("sensor_msgs", "LaserScan")`.
     const TYPE: (&'static str, &'static str);
+    /// Its own `.msg` text (fields in order).
+    const MSG: &'static str;
+    /// The types its fields use, nested ones too, as `pkg/Name` ([`MSG_TEXTS`] has each).
+    const USES: &'static [&'static str];
+}
+
+/// The `.msg` text of every type the messages above use.
+pub const MSG_TEXTS: [(&str, &str); 11] = [
+    ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n"),
+    ("std_msgs/Header", "builtin_interfaces/Time stamp\nstring frame_id\n"),
+    ("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n"),
+    ("geometry_msgs/Point", "float64 x\nfloat64 y\nfloat64 z\n"),
+    ("geometry_msgs/Quaternion", "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"),
+    ("geometry_msgs/Pose", "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n"),
+    ("geometry_msgs/PoseWithCovariance", "geometry_msgs/Pose pose\nfloat64[36] covariance\n"),
+    ("geometry_msgs/Twist", "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n"),
+    ("geometry_msgs/TwistWithCovariance", "geometry_msgs/Twist twist\nfloat64[36] covariance\n"),
+    ("geometry_msgs/PoseStamped", "std_msgs/Header header\ngeometry_msgs/Pose pose\n"),
+    ("rosgraph_msgs/Clock", "builtin_interfaces/Time clock\n"),
+];
+
+/// The `ros2msg` schema of `M` as `ros2 bag` writes it into MCAP: its `.msg` text, then each
+/// type it uses after a line of 80 `=` and a line `MSG: pkg/Name`.
+pub fn schema<M: RosMessage>() -> String {
+    let mut s = M::MSG.to_string();
+    for used in M::USES {
+        let text = MSG_TEXTS.iter().find(|(n, _)| n == used).map(|(_, t)| *t).unwrap_or_else(|| panic!("no .msg text for {used}"));
+        s.push_str(&"=".repeat(80));
+        s.push_str(&format!("\nMSG: {used}\n{text}"));
+    }
+    s
 }
 
 macro_rules! ros_type {
-    ($t:ty, $pkg:literal, $name:literal) => {
+    ($t:ty, $pkg:literal, $name:literal, $msg:expr, [$($uses:literal),*]) => {
         impl RosMessage for $t {
             const TYPE: (&'static str, &'static str) = ($pkg, $name);
+            const MSG: &'static str = $msg;
+            const USES: &'static [&'static str] = &[$($uses),*];
         }
     };
 }
-ros_type!(LaserScan, "sensor_msgs", "LaserScan");
-ros_type!(Odometry, "nav_msgs", "Odometry");
-ros_type!(Path, "nav_msgs", "Path");
-ros_type!(PoseStamped, "geometry_msgs", "PoseStamped");
-ros_type!(Twist, "geometry_msgs", "Twist");
-ros_type!(Clock, "rosgraph_msgs", "Clock");
+ros_type!(
+    LaserScan,
+    "sensor_msgs",
+    "LaserScan",
+    "std_msgs/Header header\nfloat32 angle_min\nfloat32 angle_max\nfloat32 angle_increment\nfloat32 time_increment\nfloat32 scan_time\nfloat32 range_min\nfloat32 range_max\nfloat32[] ranges\nfloat32[] intensities\n",
+    ["std_msgs/Header", "builtin_interfaces/Time"]
+);
+ros_type!(
+    Odometry,
+    "nav_msgs",
+    "Odometry",
+    "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\ngeometry_msgs/TwistWithCovariance twist\n",
+    [
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/PoseWithCovariance",
+        "geometry_msgs/Pose",
+        "geometry_msgs/Point",
+        "geometry_msgs/Quaternion",
+        "geometry_msgs/TwistWithCovariance",
+        "geometry_msgs/Twist",
+        "geometry_msgs/Vector3"
+    ]
+);
+ros_type!(
+    Path,
+    "nav_msgs",
+    "Path",
+    "std_msgs/Header header\ngeometry_msgs/PoseStamped[] poses\n",
+    ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/PoseStamped", "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion"]
+);
+ros_type!(
+    PoseStamped,
+    "geometry_msgs",
+    "PoseStamped",
+    "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
+    ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion"]
+);
+ros_type!(Twist, "geometry_msgs", "Twist", "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n", ["geometry_msgs/Vector3"]);
+ros_type!(Clock, "rosgraph_msgs", "Clock", "builtin_interfaces/Time clock\n", ["builtin_interfaces/Time"]);
 
 /// The DDS type name of `M`, as ROS 2's RMWs and Cyclone DDS name it.
 pub fn dds_type_name<M: RosMessage>() -> String {

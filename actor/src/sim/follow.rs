@@ -1,6 +1,10 @@
 //! A global path as the policy's goal: the next waypoint beyond a lookahead distance, as a
 //! learned local planner is used on real robots (a reactive policy cannot find its way between
-//! rooms alone). Pure: the node feeds it the path and the robot's position.
+//! rooms alone). Pure: the ROS 2 drive node and `launcher eval --waypoints` feed it a path (a
+//! `nav_msgs/Path`, or [`super::planner`]'s) and the robot's position.
+
+/// The lookahead of `launcher eval --waypoints` and the drive node's default, metres.
+pub const LOOKAHEAD_M: f32 = 1.0;
 
 /// Follows one path: its waypoints in the world frame, and how far along the robot has come.
 #[derive(Clone, Debug, PartialEq)]

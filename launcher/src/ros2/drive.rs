@@ -1,0 +1,366 @@
+//! `launcher drive`: a ROS 2 node that drives one robot with a trained policy, over DDS
+//! (RustDDS through `ros2-client`; no installed ROS). The worker: topics, the poll loop,
+//! recording, shutdown. What it decides is [`super::pilot`]'s, pure.
+//!
+//! Under the robot's namespace it takes `scan`, `odom`, `goal_pose` and `plan`, and each
+//! neighbour's `<ns>/odom`, and publishes `cmd_vel` ([`super::topics`] has the QoS of each).
+
+use super::msgs::{LaserScan, Odometry, Path, PoseStamped, Twist, Vector3};
+use super::pilot::{Command, Pilot, PilotConfig, Why};
+use super::recording::{Recorder, now_ns};
+use super::topics;
+use anyhow::{Context as _, Result, anyhow, bail};
+use clap::Args;
+use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use ros2_client::{Node, Publisher, Subscription};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+use yana_actor::policy::Policy;
+use yana_shared::config::RunConfig;
+
+/// Arguments of `launcher drive`.
+#[derive(Clone, Debug, Args)]
+pub struct DriveArgs {
+    /// The model: a directory holding `actor.bpk` and `model.toml` (e.g. `results/models/yana`),
+    /// or a run directory (its `best/`).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// A run configuration whose `[sim]` gives the control period, the v and ω limits, the
+    /// lidar cap and the goal threshold; by default the model's own `config.toml` (beside
+    /// `actor.bpk`), else the embedded defaults (Table 3).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// The robot's namespace (`robot_1`): its topics are `/robot_1/scan`, ...; empty for none.
+    #[arg(long, default_value = "")]
+    pub namespace: String,
+    /// The other robots' namespaces, comma-separated: each one's `odom` is an edge.
+    #[arg(long, value_delimiter = ',')]
+    pub neighbours: Vec<String>,
+    /// The DDS domain (default: `ROS_DOMAIN_ID`, else 0).
+    #[arg(long)]
+    pub domain_id: Option<u16>,
+    /// No scan or no odometry for this long (seconds) stops the robot.
+    #[arg(long, default_value_t = 0.5)]
+    pub timeout_s: f64,
+    /// A neighbour not heard from for this long (seconds) is no longer an edge.
+    #[arg(long, default_value_t = 1.0)]
+    pub neighbour_timeout_s: f64,
+    /// With a `plan`: the waypoint at least this far ahead is the policy's goal, metres.
+    #[arg(long, default_value_t = 1.0)]
+    pub lookahead_m: f32,
+    /// Write every message the node takes and sends to this MCAP file (ROS 2 bag format).
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
+    /// Stop after this many seconds (default: run until Ctrl-C or SIGTERM).
+    #[arg(long)]
+    pub max_runtime_s: Option<f64>,
+}
+
+/// Token of the own topics; neighbour `i` is `NEIGHBOUR + i`.
+const SCAN: Token = Token(0);
+const ODOM: Token = Token(1);
+const GOAL: Token = Token(2);
+const PLAN: Token = Token(3);
+const NEIGHBOUR: usize = 16;
+
+/// What one node did.
+#[derive(Clone, Debug, Default)]
+pub struct DriveSummary {
+    /// Commands sent.
+    pub commands: u64,
+    /// Messages dropped as malformed.
+    pub dropped: u64,
+    /// Per command answering a scan: from taking the scan to publishing the command, µs.
+    pub answer_us: Vec<f64>,
+}
+
+/// A drive node: its DDS entities, its pilot, its recording.
+pub struct DriveNode {
+    pilot: Pilot,
+    ns: String,
+    scan: Subscription<LaserScan>,
+    odom: Subscription<Odometry>,
+    goal: Subscription<PoseStamped>,
+    plan: Subscription<Path>,
+    neighbours: Vec<(String, Subscription<Odometry>)>,
+    cmd_vel: Publisher<Twist>,
+    poll: Poll,
+    events: Events,
+    recorder: Option<Recorder>,
+    clock: Instant,
+    /// When the pending scan was taken (for the answer time).
+    scan_taken: Option<Instant>,
+    why: Option<Why>,
+    warned: Option<Instant>,
+    summary: DriveSummary,
+    // Last: the entities above are dropped before the participant they live on (RustDDS
+    // complains of every entity left when its participant stops first).
+    _node: Node,
+}
+
+/// A model directory's weights, variant and config: `--model` and `--config` of `drive`.
+pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> Result<(Policy, RunConfig)> {
+    let m = crate::evaluate::model::Model::load(&model.display().to_string())?;
+    let crate::evaluate::model::Method::Network { weights, net } = m.method else { bail!("--model {}: drive needs a trained network, not ORCA", model.display()) };
+    let mut policy = Policy::new(net);
+    policy.load(1, &weights).map_err(|e| anyhow!("--model {}: {e}", model.display()))?;
+    let dir = if model.join("actor.bpk").exists() { model.to_path_buf() } else { model.join("best") };
+    let own = [dir.join("config.toml"), dir.join("..").join("config.toml")].into_iter().find(|p| p.exists());
+    let cfg = RunConfig::load_or_default(config.or(own.as_deref()))?;
+    Ok((policy, cfg))
+}
+
+impl DriveNode {
+    /// A node for the robot of namespace `ns` with neighbours `neighbours` (namespaces as
+    /// given), driving with `pilot`.
+    pub fn open(pilot: Pilot, domain: u16, ns: &str, neighbours: &[String], record: Option<&std::path::Path>) -> Result<Self> {
+        let ns = topics::namespace(ns)?;
+        let mut node = topics::node(domain, &ns, "yana_drive")?;
+        let sensor = topics::sensor_qos();
+        let reliable = topics::reliable_qos();
+        let sub = |node: &mut Node, ns: &str, name: &str| -> Result<Subscription<Odometry>> {
+            let t = topics::topic::<Odometry>(node, ns, name, &sensor)?;
+            node.create_subscription(&t, Some(sensor.clone())).with_context(|| format!("subscribing {ns}/{name}"))
+        };
+        let scan_t = topics::topic::<LaserScan>(&node, &ns, topics::SCAN, &sensor)?;
+        let mut scan = node.create_subscription(&scan_t, Some(sensor.clone())).context("subscribing scan")?;
+        let mut odom = sub(&mut node, &ns, topics::ODOM)?;
+        let goal_t = topics::topic::<PoseStamped>(&node, &ns, topics::GOAL, &reliable)?;
+        let mut goal = node.create_subscription(&goal_t, Some(reliable.clone())).context("subscribing goal_pose")?;
+        let plan_t = topics::topic::<Path>(&node, &ns, topics::PLAN, &reliable)?;
+        let mut plan = node.create_subscription(&plan_t, Some(reliable.clone())).context("subscribing plan")?;
+        let mut subs = Vec::new();
+        for n in neighbours {
+            let nns = topics::namespace(n).with_context(|| format!("--neighbours {n}"))?;
+            if nns == ns {
+                bail!("--neighbours {n}: that is this robot's own namespace");
+            }
+            subs.push((format!("{nns}/{}", topics::ODOM), sub(&mut node, &nns, topics::ODOM)?));
+        }
+        let cmd_t = topics::topic::<Twist>(&node, &ns, topics::CMD_VEL, &reliable)?;
+        let cmd_vel = node.create_publisher(&cmd_t, Some(reliable.clone())).context("publishing cmd_vel")?;
+        let poll = Poll::new().context("mio poll")?;
+        let reg = poll.registry();
+        reg.register(&mut scan, SCAN, Interest::READABLE)?;
+        reg.register(&mut odom, ODOM, Interest::READABLE)?;
+        reg.register(&mut goal, GOAL, Interest::READABLE)?;
+        reg.register(&mut plan, PLAN, Interest::READABLE)?;
+        for (i, (_, s)) in subs.iter_mut().enumerate() {
+            reg.register(s, Token(NEIGHBOUR + i), Interest::READABLE)?;
+        }
+        let recorder = record.map(Recorder::create).transpose()?;
+        Ok(Self {
+            pilot,
+            _node: node,
+            ns,
+            scan,
+            odom,
+            goal,
+            plan,
+            neighbours: subs,
+            cmd_vel,
+            poll,
+            events: Events::with_capacity(64),
+            recorder,
+            clock: Instant::now(),
+            scan_taken: None,
+            why: None,
+            warned: None,
+            summary: DriveSummary::default(),
+        })
+    }
+
+    fn topic(&self, name: &str) -> String {
+        if self.ns == "/" { format!("/{name}") } else { format!("{}/{name}", self.ns) }
+    }
+
+    fn now(&self) -> f64 {
+        self.clock.elapsed().as_secs_f64()
+    }
+
+    fn record<M: super::msgs::RosMessage + Serialize>(&mut self, topic: &str, msg: &M, stamp: Option<super::msgs::Time>) {
+        if let Some(r) = self.recorder.as_mut() {
+            let log = now_ns();
+            let publish = stamp.map_or(log, |t| (t.as_secs() * 1e9) as u64);
+            if let Err(e) = r.write(topic, msg, log, publish) {
+                tracing::warn!("recording stopped: {e:#}");
+                self.recorder = None;
+            }
+        }
+    }
+
+    fn drop_message(&mut self, what: &str, e: &dyn std::fmt::Display) {
+        self.summary.dropped += 1;
+        // At most one warning a second: a flood of bad messages must not flood the log.
+        if self.warned.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+            tracing::warn!("{}: dropped a malformed {what} message ({} so far): {e}", self.ns, self.summary.dropped);
+            self.warned = Some(Instant::now());
+        }
+    }
+
+    /// Takes everything that has arrived on every topic.
+    fn take_all(&mut self) {
+        loop {
+            match self.scan.take() {
+                Ok(Some((m, _))) => {
+                    let now = self.now();
+                    match self.pilot.scan(&m, now) {
+                        Ok(()) => self.scan_taken = Some(Instant::now()),
+                        Err(e) => self.drop_message("scan", &e),
+                    }
+                    self.record(&self.topic(topics::SCAN), &m, Some(m.header.stamp));
+                }
+                Ok(None) => break,
+                Err(e) => self.drop_message("scan", &e),
+            }
+        }
+        loop {
+            match self.odom.take() {
+                Ok(Some((m, _))) => {
+                    let now = self.now();
+                    if let Err(e) = self.pilot.odom(&m, now) {
+                        self.drop_message("odom", &e);
+                    }
+                    self.record(&self.topic(topics::ODOM), &m, Some(m.header.stamp));
+                }
+                Ok(None) => break,
+                Err(e) => self.drop_message("odom", &e),
+            }
+        }
+        loop {
+            match self.goal.take() {
+                Ok(Some((m, _))) => {
+                    match self.pilot.goal(&m) {
+                        Ok(()) => tracing::info!("{}: goal ({:.2}, {:.2})", self.ns, m.pose.position.x, m.pose.position.y),
+                        Err(e) => self.drop_message("goal_pose", &e),
+                    }
+                    self.record(&self.topic(topics::GOAL), &m, Some(m.header.stamp));
+                }
+                Ok(None) => break,
+                Err(e) => self.drop_message("goal_pose", &e),
+            }
+        }
+        loop {
+            match self.plan.take() {
+                Ok(Some((m, _))) => {
+                    match self.pilot.path(&m) {
+                        Ok(()) => tracing::info!("{}: a path of {} waypoints", self.ns, m.poses.len()),
+                        Err(e) => self.drop_message("plan", &e),
+                    }
+                    self.record(&self.topic(topics::PLAN), &m, Some(m.header.stamp));
+                }
+                Ok(None) => break,
+                Err(e) => self.drop_message("plan", &e),
+            }
+        }
+        for i in 0..self.neighbours.len() {
+            loop {
+                match self.neighbours[i].1.take() {
+                    Ok(Some((m, _))) => {
+                        let now = self.now();
+                        if let Err(e) = self.pilot.neighbour_odom(i, &m, now) {
+                            self.drop_message("neighbour odom", &e);
+                        }
+                        let topic = self.neighbours[i].0.clone();
+                        self.record(&topic, &m, Some(m.header.stamp));
+                    }
+                    Ok(None) => break,
+                    Err(e) => self.drop_message("neighbour odom", &e),
+                }
+            }
+        }
+    }
+
+    fn send(&mut self, c: Command) {
+        let twist = Twist { linear: Vector3 { x: f64::from(c.v), ..Default::default() }, angular: Vector3 { z: f64::from(c.omega), ..Default::default() } };
+        if let Err(e) = self.cmd_vel.publish(twist) {
+            tracing::warn!("{}: cmd_vel not sent: {e:?}", self.ns);
+            return;
+        }
+        self.summary.commands += 1;
+        if let Some(t) = self.scan_taken.take() {
+            self.summary.answer_us.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+        self.record(&self.topic(topics::CMD_VEL), &twist, None);
+        if self.why != Some(c.why) {
+            let text = match c.why {
+                Why::Driving => format!("driving ({} neighbour(s) heard from)", c.edges),
+                Why::GoalReached => "goal reached: stopped".into(),
+                Why::NoGoal => "no goal: stopped".into(),
+                Why::NoScan => format!("no scan for {:.2} s: stopped", self.pilot.config().timeout_s),
+                Why::NoOdom => format!("no odometry for {:.2} s: stopped", self.pilot.config().timeout_s),
+            };
+            if matches!(c.why, Why::NoScan | Why::NoOdom) {
+                tracing::warn!("{}: {text}", self.ns);
+            } else {
+                tracing::info!("{}: {text}", self.ns);
+            }
+            self.why = Some(c.why);
+        }
+    }
+
+    /// Waits up to `timeout` for messages, takes them, and sends a command if one is due.
+    pub fn spin_once(&mut self, timeout: Duration) -> Result<Option<Command>> {
+        match self.poll.poll(&mut self.events, Some(timeout)) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e).context("mio poll"),
+        }
+        self.take_all();
+        let c = self.pilot.poll(self.now());
+        if let Some(c) = c {
+            self.send(c);
+        }
+        Ok(c)
+    }
+
+    /// Spins until `stop` says so; then a robot that was moving gets a zero command, and the
+    /// recording is finished.
+    pub fn run_until(mut self, mut stop: impl FnMut() -> bool) -> Result<DriveSummary> {
+        let mut moving = false;
+        while !stop() {
+            if let Some(c) = self.spin_once(Duration::from_millis(10))? {
+                moving = c.v != 0.0 || c.omega != 0.0;
+            }
+        }
+        if moving {
+            self.send(Command { v: 0.0, omega: 0.0, why: Why::NoGoal, edges: 0 });
+        }
+        if let Some(r) = self.recorder.take() {
+            let n = r.finish()?;
+            tracing::info!("{}: recorded {n} messages", self.ns);
+        }
+        Ok(self.summary)
+    }
+}
+
+/// Runs `launcher drive`.
+pub fn run(args: &DriveArgs) -> Result<()> {
+    let (policy, cfg) = load_model(&args.model, args.config.as_deref())?;
+    if !(args.timeout_s > 0.0 && args.neighbour_timeout_s > 0.0 && args.lookahead_m >= 0.0) {
+        bail!("--timeout-s and --neighbour-timeout-s must be positive and --lookahead-m not negative");
+    }
+    let pilot_cfg = PilotConfig { timeout_s: args.timeout_s, neighbour_timeout_s: args.neighbour_timeout_s, lookahead_m: args.lookahead_m, ..PilotConfig::new(cfg.sim.clone()) };
+    let pilot = Pilot::new(pilot_cfg, policy, args.neighbours.len());
+    let domain = topics::domain_id(args.domain_id)?;
+    let node = DriveNode::open(pilot, domain, &args.namespace, &args.neighbours, args.record.as_deref())?;
+    tracing::info!(
+        "drive: {} on domain {domain}, model {}, {} neighbour(s); v in [{}, {}] m/s, omega in [{}, {}] rad/s, every {} s",
+        node.ns,
+        args.model.display(),
+        args.neighbours.len(),
+        cfg.sim.v_min,
+        cfg.sim.v_max,
+        cfg.sim.omega_min,
+        cfg.sim.omega_max,
+        cfg.sim.dt
+    );
+    // Installs the SIGINT/SIGTERM handler (iceoryx2's, as every other yana process).
+    let _ = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
+    let start = Instant::now();
+    let limit = args.max_runtime_s.map(Duration::from_secs_f64);
+    let summary = node.run_until(|| iceoryx2_bb_posix::signal::SignalHandler::termination_requested() || limit.is_some_and(|l| start.elapsed() >= l))?;
+    tracing::info!("drive: stopped after {:.1} s: {} commands sent, {} malformed messages dropped", start.elapsed().as_secs_f64(), summary.commands, summary.dropped);
+    Ok(())
+}

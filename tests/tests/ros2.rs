@@ -1,0 +1,234 @@
+//! `launcher drive` and `launcher sim --ros2` against DDS implementations and readers that are
+//! not yana's: Cyclone DDS (the PyPI `cyclonedds` package) plays the robot; the recordings are
+//! read by Python `mcap` + `mcap-ros2-support`; the simulator and three drive nodes run an
+//! episode over DDS only. `deploy/setup.sh` installs the Python packages.
+//!
+//! Each test takes its own DDS domain (from the process id), so that runs beside each other,
+//! or a robot on the same network, do not cross.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use yana_actor::policy::Policy;
+use yana_actor::sim::robot::command_from_action;
+use yana_shared::config::RunConfig;
+use yana_shared::features::{ego_sample, relative_bearing};
+use yana_shared::model::NetConfig;
+use yana_shared::state::AgentRecord;
+use yana_shared::LIDAR_SECTORS;
+use yana_tests::temp_dir;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A DDS domain of this test process's own (10..=229), `offset` apart for each test.
+fn domain(offset: u32) -> u16 {
+    (10 + (std::process::id() * 7 + offset) % 220) as u16
+}
+
+fn python(script: &str, args: &[&Path]) -> Result<String, String> {
+    let out = Command::new("python3")
+        .arg(repo().join("deploy/python").join(script))
+        .args(args)
+        .output()
+        .map_err(|e| format!("python3 does not run ({e}); deploy/setup.sh installs it with cyclonedds and mcap-ros2-support"))?;
+    let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    if out.status.success() { Ok(said) } else { Err(said) }
+}
+
+/// A child process stopped (SIGTERM, then a wait) when dropped.
+struct Running(Child, &'static str);
+
+impl Running {
+    fn spawn(mut c: Command, what: &'static str) -> Self {
+        Self(c.spawn().unwrap_or_else(|e| panic!("{what} does not start: {e}")), what)
+    }
+
+    /// Stops it with SIGTERM and returns its exit status and stderr.
+    fn stop(mut self) -> (std::process::ExitStatus, String) {
+        let _ = Command::new("kill").arg("-TERM").arg(self.0.id().to_string()).status();
+        let start = Instant::now();
+        loop {
+            if let Some(s) = self.0.try_wait().expect("wait") {
+                let mut err = String::new();
+                if let Some(mut e) = self.0.stderr.take() {
+                    use std::io::Read;
+                    let _ = e.read_to_string(&mut err);
+                }
+                return (s, err);
+            }
+            assert!(start.elapsed() < Duration::from_secs(20), "{} did not stop on SIGTERM", self.1);
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn launcher() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+}
+
+/// The scan a case sends: 180 beams a degree apart from −89.5° (nine per sector, none on a
+/// sector's edge), some of them NaN or ±inf (REP 117), and the sectors yana must make of them,
+/// computed here without yana's scan mapping: the minimum over each nine valid beams, −inf as
+/// `range_min`, and the cap where a sector has none.
+fn scan_case(seed: u64, cap: f32) -> (serde_json::Value, [f32; LIDAR_SECTORS]) {
+    let mut rng = yana_shared::rng::Rng::new(seed);
+    let range_min = 0.12f32;
+    let mut ranges: Vec<serde_json::Value> = Vec::new();
+    let mut sectors = [cap; LIDAR_SECTORS];
+    for j in 0..180 {
+        let k = j / 9;
+        let u = rng.range(0.0, 1.0);
+        if u < 0.05 {
+            ranges.push("nan".into());
+        } else if u < 0.15 || k == 4 {
+            // Sector 4 sees nothing at all: +inf is "no return".
+            ranges.push("inf".into());
+        } else if u < 0.17 {
+            ranges.push("-inf".into());
+            sectors[k] = sectors[k].min(range_min);
+        } else {
+            let r = rng.range(0.4, 9.0);
+            ranges.push(serde_json::json!(r));
+            sectors[k] = sectors[k].min(r);
+        }
+    }
+    let deg = std::f32::consts::PI / 180.0;
+    (serde_json::json!({"angle_min": -89.5 * deg, "angle_increment": deg, "range_min": range_min, "range_max": 12.0, "ranges": ranges}), sectors)
+}
+
+#[test]
+fn a_robot_on_cyclone_dds_gets_yanas_own_action_for_0_1_and_3_neighbours_and_a_stop_when_the_scan_stops_and_the_recording_reads_back() {
+    let dir = temp_dir("ros2-cyclone");
+    let model = repo().join("results/models/yana");
+    let cfg = RunConfig::load(&model.join("config.toml")).expect("the model's config");
+    let d = domain(1);
+    let neighbours = ["robot_2", "robot_3", "robot_4"];
+    let goal = [3.0f32, 1.5];
+    // Three cases: no neighbour, one, three; the robot a little further on each time.
+    let all_n = [[1.2f32, 0.4, 2.5, 0.3, -0.2], [-0.8, 1.9, -1.0, 0.1, 0.5], [2.0, -1.0, 0.3, 0.45, 0.0]];
+    let mut cases = Vec::new();
+    let mut expected_inputs = Vec::new();
+    for (i, k) in [0usize, 1, 3].into_iter().enumerate() {
+        let own = [0.1 * i as f32, -0.2, 0.6 + 0.05 * i as f32];
+        let (scan, sectors) = scan_case(40 + i as u64, cfg.sim.lidar_range);
+        cases.push(serde_json::json!({"stamp": 0.1 * (i + 1) as f64, "own": own, "neighbours": &all_n[..k], "scan": scan}));
+        expected_inputs.push((own, sectors, k));
+    }
+    let spec = serde_json::json!({"domain": d, "ns": "robot_1", "neighbours": neighbours, "goal": goal, "cases": cases});
+    let spec_path = dir.join("cases.json");
+    std::fs::write(&spec_path, spec.to_string()).expect("write cases");
+    let mcap = dir.join("drive.mcap");
+    let mut c = launcher();
+    c.args(["drive", "--model"]).arg(&model).args(["--namespace", "robot_1", "--neighbours", &neighbours.join(","), "--domain-id", &d.to_string(), "--record"]).arg(&mcap);
+    c.stdout(Stdio::null()).stderr(Stdio::piped());
+    let node = Running::spawn(c, "launcher drive");
+    let out_path = dir.join("out.json");
+    let robot = python("ros2_robot.py", &[&spec_path, &out_path]);
+    let (status, stderr) = node.stop();
+    robot.unwrap_or_else(|e| panic!("the Cyclone DDS robot failed: {e}\nthe node said: {stderr}"));
+    assert!(status.success(), "drive exits 0 on SIGTERM: {status:?}\n{stderr}");
+    let out: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out_path).expect("out.json")).expect("json");
+    let twists: Vec<[f64; 2]> = serde_json::from_value(out["twists"].clone()).expect("twists");
+    assert_eq!(twists.len(), 3);
+
+    // yana's own action for each case, in-process, from the records the simulator would hold.
+    let mut policy = Policy::new(NetConfig { edge_embedder: true });
+    policy.load(1, &std::fs::read(model.join("actor.bpk")).expect("weights")).expect("loads");
+    let mut prev = (0.0f32, 0.0f32);
+    for (i, ((own, sectors, k), t)) in expected_inputs.iter().zip(&twists).enumerate() {
+        let (dx, dy) = (goal[0] - own[0], goal[1] - own[1]);
+        let (s, co) = own[2].sin_cos();
+        let (ct, st) = relative_bearing(co, s, dx, dy);
+        let ego = AgentRecord { lidar: *sectors, goal_dist: (dx * dx + dy * dy).sqrt(), cos_theta: ct, sin_theta: st, v_prev: prev.0, omega_prev: prev.1, x: own[0], y: own[1], heading: own[2] };
+        let mut scene = vec![ego];
+        scene.extend(all_n[..*k].iter().map(|n| AgentRecord { x: n[0], y: n[1], heading: n[2], v_prev: n[3], omega_prev: n[4], ..Default::default() }));
+        let mut edges = Vec::new();
+        let node = ego_sample(&scene, &[], 0, &mut edges);
+        assert_eq!(edges.len(), *k);
+        let (v, w) = command_from_action(policy.act_one(&node, &edges), &cfg.sim);
+        assert!((t[0] - f64::from(v)).abs() < 1e-5 && (t[1] - f64::from(w)).abs() < 1e-5, "case {i} ({k} neighbours): DDS {t:?}, in-process ({v}, {w})");
+        assert!(t[0] != 0.0 || t[1] != 0.0, "case {i}: the robot drives");
+        prev = (t[0] as f32, t[1] as f32);
+    }
+    let stop_after = out["stop_after_s"].as_f64().unwrap_or_else(|| panic!("no zero Twist after the scans stopped: {out}"));
+    assert!((0.4..2.0).contains(&stop_after), "stopped {stop_after} s after the last scan (timeout 0.5 s)");
+    assert!(stderr.contains("no scan for"), "the stop is logged: {stderr}");
+
+    // The recording, read by mcap + mcap-ros2-support: every cmd_vel the node sent, the scans
+    // and odometry it took.
+    let said = python("check_mcap.py", &[&mcap]).unwrap_or_else(|e| panic!("check_mcap.py: {e}"));
+    let rec: serde_json::Value = serde_json::from_str(said.trim()).unwrap_or_else(|e| panic!("{e}: {said}"));
+    let topics = &rec["topics"];
+    assert_eq!(topics["/robot_1/cmd_vel"]["schema"], "geometry_msgs/msg/Twist");
+    assert_eq!(topics["/robot_1/scan"]["encoding"], "cdr");
+    assert!(topics["/robot_1/scan"]["count"].as_u64().expect("scans") >= 3);
+    assert!(topics["/robot_2/odom"]["count"].as_u64().expect("neighbour odom") >= 2);
+    let sent: Vec<[f64; 2]> = serde_json::from_value(rec["cmd_vel"]["/robot_1/cmd_vel"].clone()).expect("cmd_vel");
+    let driving: Vec<[f64; 2]> = sent.iter().copied().filter(|t| t[0] != 0.0 || t[1] != 0.0).collect();
+    assert_eq!(driving, twists, "the recording's commands are the ones the robot received");
+    assert!(sent.last().is_some_and(|t| *t == [0.0, 0.0]), "and the stop: {sent:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_and_crossing_as_the_in_process_eval_does() {
+    let dir = temp_dir("ros2-closed-loop");
+    let model = repo().join("results/models/yana");
+    let cfg = RunConfig::load(&model.join("config.toml")).expect("the model's config");
+    let scenarios = yana_launcher::ros2::sim_bridge::scenario("head-on", &cfg).map(|s| vec![s]).expect("head-on");
+    let crossing = yana_launcher::ros2::sim_bridge::scenario("crossing", &cfg).expect("crossing");
+    for (n, sc) in scenarios.into_iter().chain([crossing]).enumerate() {
+        let d = domain(10 + n as u32);
+        // In-process: the same layout, the same model.
+        let mut policy = Policy::new(NetConfig { edge_embedder: true });
+        policy.load(1, &std::fs::read(model.join("actor.bpk")).expect("weights")).expect("loads");
+        let layout = sc.layout(3);
+        let trial = yana_actor::trial::run_trial(&mut policy, &cfg, &layout, 1, &yana_actor::trial::Perturbation { start_std_m: 0.0, heading_std_deg: 0.0, lidar_std_m: 0.0 });
+        assert_eq!((trial.reached, trial.collisions), (3, 0), "{}: the in-process eval", sc.name);
+        // Over DDS: three nodes, each told the other two.
+        let names = ["robot_1", "robot_2", "robot_3"];
+        let nodes: Vec<Running> = (0..3)
+            .map(|k| {
+                let others: Vec<&str> = names.iter().enumerate().filter(|&(j, _)| j != k).map(|(_, n)| *n).collect();
+                let mut c = launcher();
+                c.args(["drive", "--model"]).arg(&model).args(["--namespace", names[k], "--neighbours", &others.join(","), "--domain-id", &d.to_string()]);
+                c.stdout(Stdio::null()).stderr(Stdio::piped());
+                Running::spawn(c, "launcher drive")
+            })
+            .collect();
+        let mcap = dir.join(format!("{}.mcap", sc.name));
+        let out = launcher()
+            .args(["sim", "--ros2", "--scenario", &sc.name, "--robots", "3", "--domain-id", &d.to_string(), "--config"])
+            .arg(model.join("config.toml"))
+            .arg("--mcap")
+            .arg(&mcap)
+            .output()
+            .expect("sim --ros2 runs");
+        let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        let mut node_logs = String::new();
+        for node in nodes {
+            let (status, err) = node.stop();
+            assert!(status.success(), "a drive node: {status:?}\n{err}");
+            node_logs.push_str(&err);
+        }
+        assert!(out.status.success(), "{}: sim --ros2 failed:\n{said}\nnodes:\n{node_logs}", sc.name);
+        assert!(said.contains("3 of 3 at their goals, 0 collided"), "{}: over DDS\n{said}", sc.name);
+        // About as long as in-process (the same policy on the same states; the first step
+        // over DDS may see a neighbour's odometry a step late).
+        let steps: u32 = said.split("collided, ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).expect("scene steps");
+        assert!(steps.abs_diff(trial.steps) <= 5, "{}: {steps} scene steps over DDS, {} in-process", sc.name, trial.steps);
+        assert!(node_logs.contains("goal reached"), "the nodes log their arrival");
+        let rec = python("check_mcap.py", &[&mcap]).unwrap_or_else(|e| panic!("check_mcap.py: {e}"));
+        assert!(rec.contains("\"/robot_3/cmd_vel\"") && rec.contains("\"/clock\""), "{rec}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
