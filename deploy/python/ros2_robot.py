@@ -173,6 +173,10 @@ def main():
     goal_w.write(goal)
     time.sleep(0.2)
 
+    # A malformed scan first (no angle increment): the node must drop it, say so, go on.
+    scan_w.write(LaserScan(header=Header(frame_id=ns + "/base_scan"), angle_increment=0.0, range_max=10.0, ranges=[1.0] * 10))
+    time.sleep(0.1)
+
     twists = []
     for case in spec["cases"]:
         s = case["stamp"]

@@ -19,7 +19,8 @@ pub const FILTER_ENV: &str = "RUST_LOG";
 
 /// The filter of verbosity `v` (`-q` is −1, `-qq` −2, `-v` 1, `-vv` 2): `info` by default,
 /// Zenoh's own crates and RustDDS (with `ros2-client`) at `warn` below `-vv` (they are chatty
-/// at `info`).
+/// at `info`); RustDDS's publisher/subscriber module off (0.15 logs an error for each entity
+/// removed after its participant's event loop stopped: at every exit of a ROS 2 node).
 pub fn default_filter(verbosity: i8) -> String {
     let level = match verbosity {
         i8::MIN..=-2 => "error",
@@ -28,7 +29,7 @@ pub fn default_filter(verbosity: i8) -> String {
         1 => "debug",
         _ => "trace",
     };
-    if verbosity >= 2 { level.to_string() } else { format!("{level},zenoh=warn,zenoh_transport=warn,zenoh_link_tcp=warn,zenoh_link_tls=warn,rustdds=warn,ros2_client=warn") }
+    if verbosity >= 2 { level.to_string() } else { format!("{level},zenoh=warn,zenoh_transport=warn,zenoh_link_tcp=warn,zenoh_link_tls=warn,rustdds=warn,rustdds::dds::pubsub=off,ros2_client=warn") }
 }
 
 /// The time, then the process's role and run id, in front of every line.
@@ -81,7 +82,7 @@ mod tests {
 
     #[test]
     fn verbosity_moves_the_level_and_keeps_zenoh_quiet_below_vv() {
-        assert_eq!(default_filter(0), "info,zenoh=warn,zenoh_transport=warn,zenoh_link_tcp=warn,zenoh_link_tls=warn,rustdds=warn,ros2_client=warn");
+        assert_eq!(default_filter(0), "info,zenoh=warn,zenoh_transport=warn,zenoh_link_tcp=warn,zenoh_link_tls=warn,rustdds=warn,rustdds::dds::pubsub=off,ros2_client=warn");
         assert!(default_filter(-1).starts_with("warn,") && default_filter(-5).starts_with("error,") && default_filter(1).starts_with("debug,"));
         assert_eq!(default_filter(2), "trace");
         for v in -3..=3 {

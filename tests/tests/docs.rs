@@ -85,10 +85,21 @@ enum From {
 
 const BENCH: &str = "results/bench.csv";
 const OBS: &str = "results/bench-observation.csv";
+const ROS2: &str = "results/ros2/bench-ros2.csv";
+const DIRECT: &str = "results/waypoints/direct/eval.csv";
+const PLANNED: &str = "results/waypoints/planned/eval.csv";
 
 /// Figures the docs quote, each with the committed file it must match: (doc, the figure as the
 /// doc writes it, where it comes from).
 const QUOTES: &[(&str, &str, From)] = &[
+    ("README.md", "p50\n121 µs, p99 1,100 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p50", 0)),
+    ("README.md", "p50\n121 µs, p99 1,100 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
+    ("README.md", "p50 371 µs, p99 2,512 µs", From::Row(ROS2, "ros2_round_trip_us_p50", 0)),
+    ("README.md", "p50 371 µs, p99 2,512 µs", From::Row(ROS2, "ros2_round_trip_us_p99", 0)),
+    ("RESULTS.md", "| wall detour | 0.50 / 0.33 / 0.38 | 1.00 / 1.00 / 1.00 |", From::Table(DIRECT, "YANA,3,wall detour,20,0.3333")),
+    ("RESULTS.md", "| two rooms | 0.55 / 0.57 / 0.45 | 1.00 / 0.92 / 0.99 | 0.00 / 0.00 / 0.00 | 1.00 / 1.00 / 0.94 |", From::Table(PLANNED, "YANA,3,two rooms,20,0.9167")),
+    ("RESULTS.md", "| two rooms | 0.55 / 0.57 / 0.45 | 1.00 / 0.92 / 0.99 | 0.00 / 0.00 / 0.00 | 1.00 / 1.00 / 0.94 |", From::Table(PLANNED, "ORCA,4,two rooms,20,0.9375")),
+    ("README.md", "arrives in 0.33–0.57 of its\nruns alone and 0.92–1.00 with waypoints", From::Table(DIRECT, "YANA,3,two rooms,20,0.5667")),
     ("README.md", "30,741 ego samples/s on 2 threads", From::Row(BENCH, "learner_ego_samples_per_s_2thread", 0)),
     ("README.md", "18,172 on 1 at the paper's batch", From::Row(BENCH, "learner_ego_samples_per_s_1thread", 0)),
     ("README.md", "1.47× and 1.13× burn's autodiff update", From::Row(BENCH, "learner_speedup_over_burn_2thread", 2)),

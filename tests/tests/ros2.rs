@@ -162,6 +162,7 @@ fn a_robot_on_cyclone_dds_gets_yanas_own_action_for_0_1_and_3_neighbours_and_a_s
     let stop_after = out["stop_after_s"].as_f64().unwrap_or_else(|| panic!("no zero Twist after the scans stopped: {out}"));
     assert!((0.4..2.0).contains(&stop_after), "stopped {stop_after} s after the last scan (timeout 0.5 s)");
     assert!(stderr.contains("no scan for"), "the stop is logged: {stderr}");
+    assert!(stderr.contains("dropped a malformed scan message"), "a scan with no angle increment is dropped with a warning: {stderr}");
 
     // The recording, read by mcap + mcap-ros2-support: every cmd_vel the node sent, the scans
     // and odometry it took.
@@ -180,19 +181,22 @@ fn a_robot_on_cyclone_dds_gets_yanas_own_action_for_0_1_and_3_neighbours_and_a_s
 }
 
 #[test]
-fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_and_crossing_as_the_in_process_eval_does() {
+fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_crossing_and_a_wall_detour_on_waypoints_as_the_in_process_eval_does() {
     let dir = temp_dir("ros2-closed-loop");
     let model = repo().join("results/models/yana");
     let cfg = RunConfig::load(&model.join("config.toml")).expect("the model's config");
-    let scenarios = yana_launcher::ros2::sim_bridge::scenario("head-on", &cfg).map(|s| vec![s]).expect("head-on");
-    let crossing = yana_launcher::ros2::sim_bridge::scenario("crossing", &cfg).expect("crossing");
-    for (n, sc) in scenarios.into_iter().chain([crossing]).enumerate() {
+    // The paper's head-on and crossing, and a detour round a wall on a global path
+    // (`--waypoints`: the nodes follow the simulator's `plan`, as `eval --waypoints` does).
+    let wall = repo().join("deploy/scenarios-waypoints/1-wall-detour.toml").display().to_string();
+    for (n, (spec, waypoints)) in [("head-on", false), ("crossing", false), (wall.as_str(), true)].into_iter().enumerate() {
+        let sc = yana_launcher::ros2::sim_bridge::scenario(spec, &cfg).expect("the scenario");
         let d = domain(10 + n as u32);
         // In-process: the same layout, the same model.
         let mut policy = Policy::new(NetConfig { edge_embedder: true });
         policy.load(1, &std::fs::read(model.join("actor.bpk")).expect("weights")).expect("loads");
         let layout = sc.layout(3);
-        let trial = yana_actor::trial::run_trial(&mut policy, &cfg, &layout, 1, &yana_actor::trial::Perturbation { start_std_m: 0.0, heading_std_deg: 0.0, lidar_std_m: 0.0 });
+        let exact = yana_actor::trial::Perturbation { start_std_m: 0.0, heading_std_deg: 0.0, lidar_std_m: 0.0 };
+        let trial = yana_actor::trial::run_trial_guided(&mut policy, &cfg, &layout, 1, &exact, None, waypoints);
         assert_eq!((trial.reached, trial.collisions), (3, 0), "{}: the in-process eval", sc.name);
         // Over DDS: three nodes, each told the other two.
         let names = ["robot_1", "robot_2", "robot_3"];
@@ -206,13 +210,12 @@ fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_and_crossing_as_the_
             })
             .collect();
         let mcap = dir.join(format!("{}.mcap", sc.name));
-        let out = launcher()
-            .args(["sim", "--ros2", "--scenario", &sc.name, "--robots", "3", "--domain-id", &d.to_string(), "--config"])
-            .arg(model.join("config.toml"))
-            .arg("--mcap")
-            .arg(&mcap)
-            .output()
-            .expect("sim --ros2 runs");
+        let mut sim = launcher();
+        sim.args(["sim", "--ros2", "--scenario", spec, "--robots", "3", "--domain-id", &d.to_string(), "--config"]).arg(model.join("config.toml")).arg("--mcap").arg(&mcap);
+        if waypoints {
+            sim.arg("--waypoints");
+        }
+        let out = sim.output().expect("sim --ros2 runs");
         let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
         let mut node_logs = String::new();
         for node in nodes {

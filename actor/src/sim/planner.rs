@@ -16,7 +16,7 @@ pub const CELL_M: f32 = 0.1;
 /// The spacing of the path's waypoints, metres.
 pub const SPACING_M: f32 = 0.25;
 /// Clearance kept beyond the collision distance where the map allows it, metres.
-pub const MARGIN_M: f32 = 0.25;
+pub const MARGIN_M: f32 = 0.5;
 
 /// The planner of one layout's static map.
 #[derive(Clone, Debug)]

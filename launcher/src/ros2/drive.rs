@@ -93,6 +93,7 @@ pub struct DriveNode {
     scan_taken: Option<Instant>,
     why: Option<Why>,
     warned: Option<Instant>,
+    last_goal: Option<[f64; 2]>,
     summary: DriveSummary,
     // Last: the entities above are dropped before the participant they live on (RustDDS
     // complains of every entity left when its participant stops first).
@@ -167,6 +168,7 @@ impl DriveNode {
             scan_taken: None,
             why: None,
             warned: None,
+            last_goal: None,
             summary: DriveSummary::default(),
         })
     }
@@ -232,7 +234,14 @@ impl DriveNode {
             match self.goal.take() {
                 Ok(Some((m, _))) => {
                     match self.pilot.goal(&m) {
-                        Ok(()) => tracing::info!("{}: goal ({:.2}, {:.2})", self.ns, m.pose.position.x, m.pose.position.y),
+                        Ok(()) => {
+                            // One line per new goal (a goal sent again is not news).
+                            let at = [m.pose.position.x, m.pose.position.y];
+                            if self.last_goal != Some(at) {
+                                tracing::info!("{}: goal ({:.2}, {:.2})", self.ns, at[0], at[1]);
+                                self.last_goal = Some(at);
+                            }
+                        }
                         Err(e) => self.drop_message("goal_pose", &e),
                     }
                     self.record(&self.topic(topics::GOAL), &m, Some(m.header.stamp));
