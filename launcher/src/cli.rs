@@ -76,6 +76,10 @@ pub enum Command {
     /// validation set `select` chooses checkpoints by (or the in-training evaluation's
     /// episodes), apart from the test scenarios of `eval`.
     Validate(crate::evaluate::validate::ValidateArgs),
+    /// Check a model on a short fixed suite of test episodes (the paper's 18 experiments, 5
+    /// repeats; 100 random episodes per robot count without and with strangers) beside the
+    /// recommended model's figures on the same episodes: what a finished run prints.
+    Check(crate::evaluate::check::CheckArgs),
     /// Choose a run's `best/` by its validation set: the epochs with the best evaluation
     /// scores and the last epoch, scored again on validation episodes of their own
     /// (`runner.select_*`); writes `best/` and `selection.csv`. Training runs it when a run

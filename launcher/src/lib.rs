@@ -106,6 +106,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::ExportModel(args)) => export::run(&args),
         Some(Command::Validate(args)) => evaluate::validate::run(&args),
         Some(Command::Select(args)) => evaluate::select::run(&args),
+        Some(Command::Check(args)) => evaluate::check::run(&args),
         Some(Command::Bench(args)) => bench::run(&args),
         Some(Command::BenchPublisher(a)) => bench::publisher(&a),
         Some(Command::BenchWeightsActor(a)) => bench::weights_actor(&a),

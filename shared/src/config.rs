@@ -372,6 +372,10 @@ pub struct RunnerConfig {
     /// `selection.csv` states the standard error of every score and of the chosen one's
     /// lead). They are cheap: 100 episodes of the encounter recipe took 0.8 s on 2 cores.
     pub select_episodes: u32,
+    /// After a run finishes (and `best/` is chosen): check `best/` on a short fixed suite of
+    /// test episodes beside the recommended model's figures on the same episodes, and print
+    /// the comparison (`launcher check`; about a minute on 2 cores). Never a choice.
+    pub end_check: bool,
     /// A process that sends nothing for this many seconds is treated as hung: the launcher
     /// kills it and restarts it like a crashed one (the learner's heartbeat is its progress
     /// message, an actor's its reports).
@@ -423,6 +427,7 @@ impl Default for RunnerConfig {
             eval_episodes: 10,
             select_candidates: 5,
             select_episodes: 1000,
+            end_check: true,
             heartbeat_timeout_s: 30.0,
             progress_timeout_s: 120.0,
             replay_checkpoint_every_epochs: 5,

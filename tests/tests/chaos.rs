@@ -73,6 +73,7 @@ fn chaos_soak_kills_and_pauses_every_process_and_the_run_loses_nothing() {
             "--set", "train.steps_per_epoch=600",
             "--set", "runner.eval_episodes=1",
             "--set", "runner.select_episodes=4",
+            "--set", "runner.end_check=false",
             "--set", "runner.weights_every=20",
             "--set", "runner.replay_checkpoint_every_epochs=3",
             "--set", "runner.heartbeat_timeout_s=4",

@@ -92,6 +92,9 @@ const PLANNED: &str = "results/waypoints/planned/eval.csv";
 /// Figures the docs quote, each with the committed file it must match: (doc, the figure as the
 /// doc writes it, where it comes from).
 const QUOTES: &[(&str, &str, From)] = &[
+    ("README.md", "summed collisions 0.20 over 5 repeats of the paper's 18 experiments, 0.10 over 100 random test\nepisodes per robot count (success 0.96) and 1.40 among machinery and walkers (success 0.83)", From::Table("results/models/yana/check.toml", "paper_collisions = 0.2\nrandom_collisions = 0.1\nrandom_success = 0.96194")),
+    ("README.md", "summed collisions 0.20 over 5 repeats of the paper's 18 experiments, 0.10 over 100 random test\nepisodes per robot count (success 0.96) and 1.40 among machinery and walkers (success 0.83)", From::Table("results/models/yana/check.toml", "strangers_collisions = 1.4\nstrangers_success = 0.83472")),
+    ("README.md", "One seed of the recipe trained in 2,500 s", From::Table("results/study/yana/seed-1/epochs.csv", ",2499.7,ok")),
     ("README.md", "p50\n121 µs, p99 1,100 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p50", 0)),
     ("README.md", "p50\n121 µs, p99 1,100 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
     ("README.md", "p50 371 µs, p99 2,512 µs", From::Row(ROS2, "ros2_round_trip_us_p50", 0)),

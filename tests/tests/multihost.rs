@@ -126,6 +126,7 @@ const SMALL: [&str; 10] = [
     "--set", "train.steps_per_epoch=400",
     "--set", "runner.eval_episodes=1",
     "--set", "runner.select_episodes=4",
+    "--set", "runner.end_check=false",
     "--set", "runner.weights_every=20",
     "--set", "rate.tolerance_steps=600",
 ];

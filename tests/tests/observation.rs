@@ -97,7 +97,7 @@ fn a_run_trains_with_randomised_noise_and_perceived_edges_and_every_transition_a
         .command(env!("CARGO_BIN_EXE_yana-test-launcher"))
         .args(["--actors", "2", "--steps", "1200", "--quiet", "--run-dir"])
         .arg(&dir)
-        .args(["--set", "train.steps_per_epoch=600", "--set", "runner.eval_episodes=1", "--set", "runner.select_episodes=4"])
+        .args(["--set", "train.steps_per_epoch=600", "--set", "runner.eval_episodes=1", "--set", "runner.select_episodes=4", "--set", "runner.end_check=false"])
         .args(["--set", "sim.robots=3", "--set", "strangers.walkers=[0, 2]", "--set", "observation.edges=\"perceived\""])
         .args(["--set", "observation.lidar_std_m=0.02", "--set", "observation.edge_position_std_m=0.1", "--set", "observation.edge_loss=0.1"])
         .args(["--set", "observation.level_range=[0.0, 2.5]"])

@@ -97,7 +97,7 @@ fn train_viewer_streams_actor_0_to_a_running_rerun_server() {
         .command(env!("CARGO_BIN_EXE_yana-test-launcher"))
         .args(["--actors", "1", "--steps", "800", "--quiet", "--run-dir"])
         .arg(&run)
-        .args(["--set", "train.steps_per_epoch=400", "--set", "runner.eval_episodes=1", "--set", "runner.select_episodes=2"])
+        .args(["--set", "train.steps_per_epoch=400", "--set", "runner.eval_episodes=1", "--set", "runner.select_episodes=2", "--set", "runner.end_check=false"])
         .args(["--viewer", &format!("rerun+http://127.0.0.1:{port}/proxy")])
         .output()
         .expect("launcher runs");

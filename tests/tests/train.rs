@@ -15,6 +15,7 @@ const SMALL: [&str; 10] = [
     "--set", "train.steps_per_epoch=400",
     "--set", "runner.eval_episodes=1",
     "--set", "runner.select_episodes=4",
+    "--set", "runner.end_check=false",
     "--set", "runner.weights_every=20",
     "--set", "rate.tolerance_steps=600",
 ];
@@ -203,7 +204,7 @@ fn a_run_shorter_than_one_epoch_is_evaluated_and_has_a_best_model() {
     let dir = temp_dir("short");
     let ipc = IpcFiles::new("short");
     let out = launcher(&ipc)
-        .args(["--actors", "2", "--steps", "300", "--quiet", "--set", "runner.select_episodes=8", "--run-dir"])
+        .args(["--actors", "2", "--steps", "300", "--quiet", "--set", "runner.select_episodes=8", "--set", "runner.end_check=false", "--run-dir"])
         .arg(&dir)
         .output()
         .expect("launcher runs");

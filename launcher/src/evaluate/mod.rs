@@ -34,6 +34,7 @@
 //! classical baseline (`actor/src/orca.rs`): weight-free, and it sees every agent's true
 //! position and velocity, which the policies do not.
 
+pub(crate) mod check;
 pub(crate) mod curves;
 pub(crate) mod metrics;
 pub(crate) mod model;

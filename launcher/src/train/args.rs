@@ -18,7 +18,9 @@ pub struct TrainArgs {
     /// Actor processes (overrides `runner.actors`; default 2).
     #[arg(long)]
     pub actors: Option<usize>,
-    /// Run configuration (TOML); the embedded defaults (Table 3 of the paper) if absent.
+    /// Run configuration (TOML); if absent, the recommended recipe built into the binary
+    /// (`deploy/configs/recommended.toml`: the recipe of `results/models/yana`). The paper's
+    /// Table 3 is `deploy/configs/paper.toml`.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Total scene steps to train for (overrides `train.total_steps`).

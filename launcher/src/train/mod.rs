@@ -69,9 +69,22 @@ pub fn new_run_id() -> String {
     format!("{secs:x}{:x}", std::process::id())
 }
 
-/// The configuration a `train` command line asks for, validated.
+/// The recommended recipe, what a run without `--config` trains: the recipe that made
+/// `results/models/yana` (`deploy/configs/recommended.toml`, built in).
+pub const RECOMMENDED: &str = include_str!("../../../deploy/configs/recommended.toml");
+
+/// [`RECOMMENDED`] as a configuration.
+pub fn recommended() -> Result<RunConfig> {
+    Ok(RunConfig::from_toml(RECOMMENDED, "the built-in recommended recipe (deploy/configs/recommended.toml)")?)
+}
+
+/// The configuration a `train` command line asks for, validated: `--config`, else the
+/// recommended recipe.
 pub fn config_from_args(args: &TrainArgs) -> Result<RunConfig> {
-    let cfg = RunConfig::load_or_default(args.config.as_deref())?;
+    let cfg = match args.config.as_deref() {
+        Some(path) => RunConfig::load(path)?,
+        None => recommended()?,
+    };
     let mut cfg = overrides::apply(&cfg, &args.overrides)?;
     if let Some(n) = args.actors {
         cfg.runner.actors = n;
@@ -431,6 +444,9 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
     if let Ok(b) = std::fs::read_to_string(paths.best_info()) {
         let line: Vec<&str> = b.lines().filter(|l| !l.starts_with('#')).collect();
         tracing::info!("best model (best/): {}", line.join(", "));
+        if finished && cfg.runner.end_check {
+            crate::evaluate::check::after_run(&dir, &cfg)?;
+        }
     }
     if outcome.interrupted && !finished {
         return Err(RunStopped::Interrupted(format!(
@@ -646,6 +662,19 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_without_a_config_trains_the_recipe_of_the_recommended_model() {
+        let cfg = config_from_args(&TrainArgs::default()).expect("the built-in recipe");
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../results/models/yana/config.toml");
+        let mut model = RunConfig::load(std::path::Path::new(path)).expect("results/models/yana/config.toml");
+        // The recommended model is one seed of the recipe; the recipe's own seed is the default.
+        model.train.seed = cfg.train.seed;
+        assert_eq!(cfg, model, "deploy/configs/recommended.toml is not the recipe of results/models/yana");
+        assert_ne!(cfg, RunConfig::default(), "the paper's Table 3 is one --config away, not the default");
+        let paper = RunConfig::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/configs/paper.toml"))).expect("paper.toml");
+        assert_eq!(paper, RunConfig::default());
+    }
 
     #[test]
     fn a_run_trains_in_an_imperfect_world_and_a_bad_level_names_its_field() {
