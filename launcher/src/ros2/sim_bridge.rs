@@ -168,20 +168,20 @@ impl SimBridge {
 
     /// Takes every `cmd_vel` that has arrived: the latest per robot, if any.
     fn take_commands(&mut self, answers: &mut [Option<Twist>]) {
-        for k in 0..self.robots.len() {
+        for (robot, answer) in self.robots.iter().zip(answers.iter_mut()) {
             loop {
-                match self.robots[k].cmd_vel.take() {
+                match robot.cmd_vel.take() {
                     Ok(Some((t, _))) => {
                         let finite = [t.linear.x, t.angular.z].iter().all(|v| v.is_finite());
                         if finite {
-                            answers[k] = Some(t);
+                            *answer = Some(t);
                         } else {
-                            tracing::warn!("{}/cmd_vel: dropped a command that is not finite", self.robots[k].ns);
+                            tracing::warn!("{}/cmd_vel: dropped a command that is not finite", robot.ns);
                         }
                     }
                     Ok(None) => break,
                     Err(e) => {
-                        tracing::warn!("{}/cmd_vel: dropped a malformed message: {e}", self.robots[k].ns);
+                        tracing::warn!("{}/cmd_vel: dropped a malformed message: {e}", robot.ns);
                     }
                 }
             }
