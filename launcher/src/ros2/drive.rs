@@ -100,6 +100,24 @@ pub struct DriveNode {
     _node: Node,
 }
 
+/// Everything that has arrived on `sub`, a message that does not decode as its error. Stops at
+/// the first error (RustDDS moves past a sample that fails to decode; the rest is taken at
+/// the next turn of the loop, at most 10 ms later).
+fn drain<M: 'static + serde::de::DeserializeOwned>(sub: &Subscription<M>) -> Vec<Result<M, ros2_client::ReadError>> {
+    let mut out = Vec::new();
+    loop {
+        match sub.take() {
+            Ok(Some((m, _))) => out.push(Ok(m)),
+            Ok(None) => break,
+            Err(e) => {
+                out.push(Err(e));
+                break;
+            }
+        }
+    }
+    out
+}
+
 /// A model directory's weights, variant and config: `--model` and `--config` of `drive`.
 pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> Result<(Policy, RunConfig)> {
     let m = crate::evaluate::model::Model::load(&model.display().to_string())?;
@@ -203,36 +221,32 @@ impl DriveNode {
 
     /// Takes everything that has arrived on every topic.
     fn take_all(&mut self) {
-        loop {
-            match self.scan.take() {
-                Ok(Some((m, _))) => {
-                    let now = self.now();
-                    match self.pilot.scan(&m, now) {
+        for m in drain(&self.scan) {
+            match m {
+                Ok(m) => {
+                    match self.pilot.scan(&m, self.now()) {
                         Ok(()) => self.scan_taken = Some(Instant::now()),
                         Err(e) => self.drop_message("scan", &e),
                     }
                     self.record(&self.topic(topics::SCAN), &m, Some(m.header.stamp));
                 }
-                Ok(None) => break,
                 Err(e) => self.drop_message("scan", &e),
             }
         }
-        loop {
-            match self.odom.take() {
-                Ok(Some((m, _))) => {
-                    let now = self.now();
-                    if let Err(e) = self.pilot.odom(&m, now) {
+        for m in drain(&self.odom) {
+            match m {
+                Ok(m) => {
+                    if let Err(e) = self.pilot.odom(&m, self.now()) {
                         self.drop_message("odom", &e);
                     }
                     self.record(&self.topic(topics::ODOM), &m, Some(m.header.stamp));
                 }
-                Ok(None) => break,
                 Err(e) => self.drop_message("odom", &e),
             }
         }
-        loop {
-            match self.goal.take() {
-                Ok(Some((m, _))) => {
+        for m in drain(&self.goal) {
+            match m {
+                Ok(m) => {
                     match self.pilot.goal(&m) {
                         Ok(()) => {
                             // One line per new goal (a goal sent again is not news).
@@ -246,35 +260,31 @@ impl DriveNode {
                     }
                     self.record(&self.topic(topics::GOAL), &m, Some(m.header.stamp));
                 }
-                Ok(None) => break,
                 Err(e) => self.drop_message("goal_pose", &e),
             }
         }
-        loop {
-            match self.plan.take() {
-                Ok(Some((m, _))) => {
+        for m in drain(&self.plan) {
+            match m {
+                Ok(m) => {
                     match self.pilot.path(&m) {
                         Ok(()) => tracing::info!("{}: a path of {} waypoints", self.ns, m.poses.len()),
                         Err(e) => self.drop_message("plan", &e),
                     }
                     self.record(&self.topic(topics::PLAN), &m, Some(m.header.stamp));
                 }
-                Ok(None) => break,
                 Err(e) => self.drop_message("plan", &e),
             }
         }
         for i in 0..self.neighbours.len() {
-            loop {
-                match self.neighbours[i].1.take() {
-                    Ok(Some((m, _))) => {
-                        let now = self.now();
-                        if let Err(e) = self.pilot.neighbour_odom(i, &m, now) {
+            for m in drain(&self.neighbours[i].1) {
+                match m {
+                    Ok(m) => {
+                        if let Err(e) = self.pilot.neighbour_odom(i, &m, self.now()) {
                             self.drop_message("neighbour odom", &e);
                         }
                         let topic = self.neighbours[i].0.clone();
                         self.record(&topic, &m, Some(m.header.stamp));
                     }
-                    Ok(None) => break,
                     Err(e) => self.drop_message("neighbour odom", &e),
                 }
             }
