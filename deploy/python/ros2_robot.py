@@ -12,7 +12,7 @@ len of the list above), "scan": {"angle_min", "angle_increment", "range_min", "r
 "ranges"}}, ...]}. Ranges may be the strings "nan", "inf", "-inf".
 
 OUT.json: {"twists": [[linear.x, angular.z], ...] (one per case), "stop_after_s": seconds from
-the last scan to a zero Twist, "stop": [linear.x, angular.z]}.
+the last scan sent to a zero Twist, "stop": [linear.x, angular.z]}.
 """
 import json
 import sys
@@ -203,6 +203,7 @@ def main():
         while answer is None and time.monotonic() < deadline:
             # Best effort: a scan lost on the way is sent again (same stamp: the same answer).
             scan_w.write(msg)
+            last_scan = time.monotonic()
             until = time.monotonic() + 0.5
             while answer is None and time.monotonic() < until:
                 got = cmd_r.take(N=16)
@@ -215,8 +216,9 @@ def main():
         time.sleep(0.05)
         cmd_r.take(N=16)
 
-    # The scans stop; odometry goes on. The node must stop the robot.
-    last = time.monotonic()
+    # The scans stop; odometry goes on. The node must stop the robot: measured from the last
+    # scan sent.
+    last = last_scan
     stop, stop_after = None, None
     while time.monotonic() - last < 3.0 and stop is None:
         x, y, yaw = spec["cases"][-1]["own"]

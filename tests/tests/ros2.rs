@@ -160,7 +160,7 @@ fn a_robot_on_cyclone_dds_gets_yanas_own_action_for_0_1_and_3_neighbours_and_a_s
         prev = (t[0] as f32, t[1] as f32);
     }
     let stop_after = out["stop_after_s"].as_f64().unwrap_or_else(|| panic!("no zero Twist after the scans stopped: {out}"));
-    assert!((0.4..2.0).contains(&stop_after), "stopped {stop_after} s after the last scan (timeout 0.5 s)");
+    assert!((0.45..2.0).contains(&stop_after), "stopped {stop_after} s after the last scan (timeout 0.5 s)");
     assert!(stderr.contains("no scan for"), "the stop is logged: {stderr}");
     assert!(stderr.contains("dropped a malformed scan message"), "a scan with no angle increment is dropped with a warning: {stderr}");
 
