@@ -94,12 +94,13 @@ pub fn report(name: &str, f: &Figures, reference: &Figures) -> String {
         ("with machinery and walkers: summed collisions", f.strangers_collisions, reference.strangers_collisions),
         ("with machinery and walkers: success", f.strangers_success, reference.strangers_success),
     ];
+    let w = name.len().max(10);
     let mut s = format!(
-        "check ({} repeats of the paper's 18 experiments, {} random test episodes per robot count without and with strangers, seed {SEED}):\n  {:<48} {:>10} {:>12}\n",
-        REPEATS, RANDOM_EPISODES, "", name, "recommended"
+        "check ({REPEATS} repeats of the paper's 18 experiments, {RANDOM_EPISODES} random test episodes per robot count without and with strangers, seed {SEED}):\n  {:<48} {name:>w$} {:>12}\n",
+        "", "recommended"
     );
     for (what, mine, theirs) in rows {
-        s.push_str(&format!("  {what:<48} {mine:>10.2} {theirs:>12.2}\n"));
+        s.push_str(&format!("  {what:<48} {mine:>w$.2} {theirs:>12.2}\n"));
     }
     s
 }
