@@ -14,7 +14,7 @@ fn launcher(ipc: &IpcFiles) -> Command {
 }
 
 /// A small budget: epochs of 400 scene steps, weights every 20 updates, quick hang detection.
-const SMALL: [&str; 12] = [
+const SMALL: [&str; 14] = [
     "--set", "train.steps_per_epoch=400",
     "--set", "runner.eval_episodes=1",
     "--set", "runner.select_episodes=4",

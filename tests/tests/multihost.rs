@@ -122,7 +122,7 @@ fn wait_for(path: &Path, limit: Duration, pred: impl Fn(&str) -> bool) -> bool {
     false
 }
 
-const SMALL: [&str; 10] = [
+const SMALL: [&str; 12] = [
     "--set", "train.steps_per_epoch=400",
     "--set", "runner.eval_episodes=1",
     "--set", "runner.select_episodes=4",

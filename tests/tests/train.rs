@@ -11,7 +11,7 @@ fn launcher(ipc: &IpcFiles) -> Command {
 }
 
 /// A small budget: 3 epochs of 400 scene steps, weights every 20 updates.
-const SMALL: [&str; 10] = [
+const SMALL: [&str; 12] = [
     "--set", "train.steps_per_epoch=400",
     "--set", "runner.eval_episodes=1",
     "--set", "runner.select_episodes=4",
