@@ -92,6 +92,14 @@ const PLANNED: &str = "results/waypoints/planned/eval.csv";
 /// Figures the docs quote, each with the committed file it must match: (doc, the figure as the
 /// doc writes it, where it comes from).
 const QUOTES: &[(&str, &str, From)] = &[
+    ("RESULTS.md", "| preset = realistic | 1.81 [1.64, 1.93] | 1.79 [1.71, 1.87] | 3.51 |", From::Table("results/robustness-noisy/perturb/preset=realistic/eval.md", "YANA 1.81 [1.64, 1.93], YANA-noisy 1.79 [1.71, 1.87], ORCA 3.51.")),
+    ("RESULTS.md", "| preset = exact | 1.65 [1.54, 1.75] | 1.70 [1.61, 1.85] | 1.19 |", From::Table("results/robustness-noisy/perturb/preset=exact/eval.md", "YANA 1.65 [1.54, 1.75], YANA-noisy 1.70 [1.61, 1.85], ORCA 1.19.")),
+    ("RESULTS.md", "| … of which with machinery and walkers | 1.64 [1.49, 1.76] | 1.63 [1.55, 1.70] | 2.15 |", From::Table("results/robustness-noisy/robustness.md", "| YANA-noisy | random-strangers | 1.55 [1.48, 1.69]; 0.805 | 1.63 [1.55, 1.70]; 0.796 |")),
+    ("RESULTS.md", "| edges = perceived (no communication) | 1.73 [1.60, 1.88] | 1.81 [1.69, 1.89] | 2.13 |", From::Table("results/robustness-noisy/perturb/edges=perceived/eval.md", "YANA 1.73 [1.60, 1.88], YANA-noisy 1.81 [1.69, 1.89], ORCA 2.13.")),
+    ("RESULTS.md", "| 1.66 / 1.66 / 1.77 | 1.70 / 1.70 / 1.75 | 2.72 / 4.39 / 6.32 |", From::Table("results/robustness-noisy/perturb/edge_position_std_m=0.3/eval.md", "YANA 1.77 [1.56, 1.91], YANA-noisy 1.75 [1.66, 1.89], ORCA 6.32.")),
+    ("RESULTS.md", "| edge_latency_steps = 2 / 5 | 1.70 / 1.88 | 1.75 / 1.84 | 1.27 / 2.33 |", From::Table("results/robustness-noisy/perturb/edge_latency_steps=5/eval.md", "YANA 1.88 [1.71, 2.00], YANA-noisy 1.84 [1.78, 1.92], ORCA 2.33.")),
+    ("RESULTS.md", "| edge_loss = 0.1 / 0.3 / 0.5 | 1.62 / 1.63 / 1.64 | 1.73 / 1.71 / 1.70 | 1.19 / 1.27 / 1.34 |", From::Table("results/robustness-noisy/perturb/edge_loss=0.5/eval.md", "YANA 1.64 [1.50, 1.76], YANA-noisy 1.70 [1.64, 1.83], ORCA 1.34.")),
+    ("RESULTS.md", "| lidar_std_m = 0.05 / 0.1 | 1.65 / 1.66 | 1.72 / 1.70 | 1.18 / 1.18 |", From::Table("results/robustness-noisy/perturb/lidar_std_m=0.1/eval.md", "YANA 1.66 [1.53, 1.76], YANA-noisy 1.70 [1.63, 1.83], ORCA 1.18.")),
     ("README.md", "summed collisions 0.20 over 5 repeats of the paper's 18 experiments, 0.10 over 100 random test\nepisodes per robot count (success 0.96) and 1.40 among machinery and walkers (success 0.83)", From::Table("results/models/yana/check.toml", "paper_collisions = 0.2\nrandom_collisions = 0.1\nrandom_success = 0.96194")),
     ("README.md", "summed collisions 0.20 over 5 repeats of the paper's 18 experiments, 0.10 over 100 random test\nepisodes per robot count (success 0.96) and 1.40 among machinery and walkers (success 0.83)", From::Table("results/models/yana/check.toml", "strangers_collisions = 1.4\nstrangers_success = 0.83472")),
     ("README.md", "One seed of the recipe trained in 2,500 s", From::Table("results/study/yana/seed-1/epochs.csv", ",2499.7,ok")),
@@ -127,11 +135,6 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("docs/SCALING.md", "| 275 (314) | 267 (308) |", From::Table("results/scaling/scaling.csv", "\"rate limiter on, 1 update per step (default)\",2,1,3,1,2,267.49,308.11")),
     ("docs/SCALING.md", "| 9,953 (19.9) | 12,343 (25.3) |", From::Table("results/scaling/scaling.csv", "\"rate limiter on, 0.002 updates per step, 8 robots\",1,1,8,0.002,2,9953.19,19.91")),
     ("docs/SCALING.md", "| … two hosts on this machine, one actor each | | 14,552 (29.4) |", From::Table("results/scaling/scaling.csv", "\"two hosts on this machine, 0.002 updates per step, 8 robots\",2,2,8,0.002,2,14551.71,29.38")),
-    ("RESULTS.md", "| preset = realistic | 1.81 [1.64, 1.93] | 1.71 | 3.51 |", From::Table("results/robustness-noisy/perturb/preset=realistic/eval.md", "YANA 1.81 [1.64, 1.93], YANA-noisy 1.71, ORCA 3.51.")),
-    ("RESULTS.md", "| 1.66 / 1.66 / 1.77 | 1.60 / 1.61 / 1.66 | 2.72 / 4.39 / 6.32 |", From::Table("results/robustness-noisy/perturb/edge_position_std_m=0.3/eval.md", "YANA 1.77 [1.56, 1.91], YANA-noisy 1.66, ORCA 6.32.")),
-    ("RESULTS.md", "| edges = perceived (no communication) | 1.73 [1.60, 1.88] | 1.69 | 2.13 |", From::Table("results/robustness-noisy/perturb/edges=perceived/eval.md", "YANA 1.73 [1.60, 1.88], YANA-noisy 1.69, ORCA 2.13.")),
-    ("RESULTS.md", "| preset = exact | 1.65 [1.54, 1.75] | 1.61 | 1.19 |", From::Table("results/robustness-noisy/perturb/preset=exact/eval.md", "YANA 1.65 [1.54, 1.75], YANA-noisy 1.61, ORCA 1.19.")),
-    ("RESULTS.md", "| … of which with machinery and walkers | 1.64 [1.49, 1.76] | 1.55 | 2.15 |", From::Table("results/robustness-noisy/robustness.md", "| YANA-noisy | random-strangers | 1.48; 0.822 | 1.55; 0.811 |")),
     ("RESULTS.md", "YANA sums 1.73 [1.60, 1.88], below YA(n)A (no edges) at 2.05 [2.01, 2.06]", From::Table("results/robustness/perturb/edges=perceived/eval.md", "YANA 1.73 [1.60, 1.88], YA(n)A 2.05 [2.01, 2.06], TD3 2.73, ORCA 2.13.")),
 ];
 
