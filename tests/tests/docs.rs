@@ -92,6 +92,10 @@ const PLANNED: &str = "results/waypoints/planned/eval.csv";
 /// Figures the docs quote, each with the committed file it must match: (doc, the figure as the
 /// doc writes it, where it comes from).
 const QUOTES: &[(&str, &str, From)] = &[
+    ("BENCHMARKS.md", "| inside the node (sectors, features, forward pass, DDS write) | 121 µs | 1,100 µs |", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
+    ("BENCHMARKS.md", "| the robot's round trip over DDS (loopback, both ways) | 371 µs | 2,512 µs |", From::Row(ROS2, "ros2_round_trip_us_p99", 0)),
+    ("BENCHMARKS.md", "| the forward pass alone | 21.5 µs | 63.9 µs |", From::Row(ROS2, "ros2_forward_pass_us_p50", 1)),
+    ("BENCHMARKS.md", "| the forward pass alone | 21.5 µs | 63.9 µs |", From::Row(ROS2, "ros2_forward_pass_us_p99", 1)),
     ("RESULTS.md", "| preset = realistic | 1.81 [1.64, 1.93] | 1.79 [1.71, 1.87] | 3.51 |", From::Table("results/robustness-noisy/perturb/preset=realistic/eval.md", "YANA 1.81 [1.64, 1.93], YANA-noisy 1.79 [1.71, 1.87], ORCA 3.51.")),
     ("RESULTS.md", "| preset = exact | 1.65 [1.54, 1.75] | 1.70 [1.61, 1.85] | 1.19 |", From::Table("results/robustness-noisy/perturb/preset=exact/eval.md", "YANA 1.65 [1.54, 1.75], YANA-noisy 1.70 [1.61, 1.85], ORCA 1.19.")),
     ("RESULTS.md", "| … of which with machinery and walkers | 1.64 [1.49, 1.76] | 1.63 [1.55, 1.70] | 2.15 |", From::Table("results/robustness-noisy/robustness.md", "| YANA-noisy | random-strangers | 1.55 [1.48, 1.69]; 0.805 | 1.63 [1.55, 1.70]; 0.796 |")),
