@@ -15,6 +15,7 @@ OUT.json: {"twists": [[linear.x, angular.z], ...] (one per case), "stop_after_s"
 the last scan sent to a zero Twist, "stop": [linear.x, angular.z]}.
 """
 import json
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -153,7 +154,18 @@ def wait_matched(what, entities, matched, timeout_s=30.0):
         time.sleep(0.05)
 
 
+# Discovery also by unicast to this host's well-known ports, so that the robot finds the node
+# on a machine whose network has no multicast (RustDDS announces itself to localhost too).
+# A CYCLONEDDS_URI already set wins.
+LOCAL_PEERS = (
+    "<CycloneDDS><Domain Id='any'><Discovery><Peers><Peer Address='127.0.0.1'/></Peers>"
+    "<ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>30</MaxAutoParticipantIndex>"
+    "</Discovery></Domain></CycloneDDS>"
+)
+
+
 def main():
+    os.environ.setdefault("CYCLONEDDS_URI", LOCAL_PEERS)
     spec = json.load(open(sys.argv[1]))
     ns = spec["ns"]
     dp = DomainParticipant(spec["domain"])
