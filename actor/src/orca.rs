@@ -81,8 +81,7 @@ impl Orca {
             let err = crate::sim::robot::wrap_angle(u.y.atan2(u.x) - heading);
             ((speed * err.cos().max(0.0)).clamp(s.v_min, s.v_max), (err / s.dt).clamp(s.omega_min, s.omega_max))
         };
-        let norm = |x: f32, lo: f32, hi: f32| if hi > lo { (2.0 * (x - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0) } else { 0.0 };
-        [norm(v, s.v_min, s.v_max), norm(omega, s.omega_min, s.omega_max)]
+        crate::sim::robot::action_from_command(v, omega, s)
     }
 }
 

@@ -32,8 +32,8 @@ pub fn relative_bearing(hx: f32, hy: f32, tx: f32, ty: f32) -> (f32, f32) {
     ((hx * tx + hy * ty) / norm, (hx * ty - hy * tx) / norm)
 }
 
-/// `rec`'s goal features (distance and bearing, Eqs. 3–4) toward `target` instead of its
-/// goal, from its pose: a global path's waypoint as the policy's goal.
+/// `rec`'s goal features (distance and bearing, Eqs. 3–4) toward `target`, from its pose: the
+/// simulator's toward the goal, or a global path's waypoint as the policy's goal.
 pub fn retarget(rec: &mut AgentRecord, target: [f32; 2]) {
     let (dx, dy) = (target[0] - rec.x, target[1] - rec.y);
     let (s, c) = rec.heading.sin_cos();

@@ -17,7 +17,7 @@ use super::walkers::{self, Mover, Walker};
 use super::world::{Obstacle, World};
 use nalgebra::Vector2;
 use yana_shared::config::{ObservationConfig, RewardConfig, RunConfig, SimConfig, StrangersConfig};
-use yana_shared::features::relative_bearing;
+use yana_shared::features::retarget;
 use yana_shared::rng::{Rng, Stream};
 use yana_shared::state::{AgentRecord, SceneTransition, StrangerKind, StrangerRecord};
 use yana_shared::{ACTION_DIM, MAX_AGENTS, MAX_STRANGERS};
@@ -499,20 +499,9 @@ impl Scene {
                     *l = (*l + self.lidar_noise * self.rng.normal()).clamp(0.0, self.sim.lidar_range);
                 }
             }
-            let to_goal = robot.goal - robot.pose.position();
-            let (hs, hc) = heading.sin_cos();
-            let (cos_theta, sin_theta) = relative_bearing(hc, hs, to_goal.x, to_goal.y);
-            self.records[i] = AgentRecord {
-                lidar,
-                goal_dist: to_goal.norm(),
-                cos_theta,
-                sin_theta,
-                v_prev: robot.last_command.0,
-                omega_prev: robot.last_command.1,
-                x,
-                y,
-                heading,
-            };
+            let mut rec = AgentRecord { lidar, v_prev: robot.last_command.0, omega_prev: robot.last_command.1, x, y, heading, ..AgentRecord::default() };
+            retarget(&mut rec, [robot.goal.x, robot.goal.y]);
+            self.records[i] = rec;
         }
         if let Some(p) = self.perception.as_mut().filter(|p| !p.config().observes_exactly()) {
             let goals: Vec<_> = self.robots.iter().map(|r| r.goal).collect();

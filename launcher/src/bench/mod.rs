@@ -117,6 +117,15 @@ fn bench_id(tag: &str) -> String {
     format!("bench{tag}{:x}{:x}", std::process::id(), Instant::now().elapsed().subsec_nanos())
 }
 
+/// The `p` quantile (0..=1) of `v` by the nearest rank; NaN for no values.
+fn percentile(mut v: Vec<f64>, p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
 fn spawn_self(args: &[String]) -> Result<Child> {
     let exe = std::env::current_exe().context("own executable")?;
     Command::new(exe).args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::inherit()).spawn().context("spawn bench process")

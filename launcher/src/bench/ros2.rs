@@ -6,9 +6,9 @@
 //! the robot's round trip (that, plus DDS both ways over the loopback), and the forward pass
 //! alone; p50 and p99 over `--quick` 100 / 1,000 scans. Writes `bench-ros2.csv`.
 
-use super::{BenchArgs, Table};
+use super::{BenchArgs, Table, percentile};
 use crate::ros2::drive::{DriveNode, load_model};
-use crate::ros2::msgs::{Header, LaserScan, Odometry, PoseStamped, Quaternion, Time, Twist};
+use crate::ros2::msgs::{Header, LaserScan, Odometry, PoseStamped, Time, Twist};
 use crate::ros2::pilot::{Pilot, PilotConfig};
 use crate::ros2::topics;
 use anyhow::{Context, Result, bail};
@@ -17,21 +17,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-fn percentile(mut v: Vec<f64>, p: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v[((v.len() - 1) as f64 * p).round() as usize]
-}
-
 fn odom(x: f64, y: f64, yaw: f64, t: f64) -> Odometry {
-    let mut o = Odometry { header: Header { stamp: Time::from_secs(t), frame_id: "map".into() }, ..Default::default() };
-    o.pose.pose.position.x = x;
-    o.pose.pose.position.y = y;
-    o.pose.pose.orientation = Quaternion::from_yaw(yaw);
-    o.twist.twist.linear.x = 0.2;
-    o
+    Odometry::planar(Time::from_secs(t), "map", "", x, y, yaw, 0.2, 0.0)
 }
 
 /// `launcher bench --ros2`.

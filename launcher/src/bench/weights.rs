@@ -1,7 +1,7 @@
 //! Weight broadcast: milliseconds from the learner publishing a version to every actor process
 //! having adopted it (loaded into its policy), with 1, 2 and 4 actor processes.
 
-use super::{Table, bench_id, spawn_self, wait_all};
+use super::{Table, bench_id, percentile, spawn_self, wait_all};
 use anyhow::{Result, anyhow, bail};
 use std::time::{Duration, Instant};
 use yana_actor::policy::Policy;
@@ -122,11 +122,6 @@ fn weights_latency(actors: usize, versions: u64) -> Result<Vec<f64>> {
     let _ = wake_actors.notify();
     wait_all(children)?;
     Ok(lat)
-}
-
-fn percentile(mut v: Vec<f64>, p: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
 }
 
 /// Section 4 of the bench.

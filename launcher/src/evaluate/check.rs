@@ -125,7 +125,7 @@ pub struct CheckArgs {
 /// `launcher check`.
 pub fn run(args: &CheckArgs) -> Result<()> {
     let model = Model::load(&format!("model={}", args.model.display()))?;
-    let own = Some(args.model.join("config.toml")).filter(|p| p.exists());
+    let own = super::model::own_config(&args.model);
     let cfg = RunConfig::load_or_default(args.config.as_deref().or(own.as_deref()))?;
     let f = measure(&model, &cfg, &args.out)?;
     if let Some(path) = &args.write {

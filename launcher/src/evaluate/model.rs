@@ -3,7 +3,7 @@
 //! the ORCA baseline.
 
 use anyhow::{Context, Result, anyhow};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use yana_actor::orca::{Controller, Orca};
 use yana_actor::policy::Policy;
 use yana_shared::config::RunConfig;
@@ -49,6 +49,18 @@ fn name_and_dir(spec: &str) -> (String, PathBuf) {
     }
 }
 
+/// The directory holding a model's `actor.bpk`: `dir` itself, or a run directory's `best/`.
+pub fn weights_dir(dir: &Path) -> PathBuf {
+    if dir.join("actor.bpk").exists() { dir.to_path_buf() } else { dir.join("best") }
+}
+
+/// The run configuration model `dir` was trained with, if it has one: `config.toml` beside
+/// its weights (a model directory), or in the run directory above its `best/`.
+pub fn own_config(dir: &Path) -> Option<PathBuf> {
+    let w = weights_dir(dir);
+    [w.join("config.toml"), w.join("..").join("config.toml")].into_iter().find(|p| p.exists())
+}
+
 /// The name `--model` takes for the ORCA baseline (any case; `NAME=ORCA` renames it).
 pub const ORCA: &str = "ORCA";
 
@@ -61,7 +73,7 @@ impl Model {
         if dir.as_os_str().eq_ignore_ascii_case(ORCA) && !dir.exists() {
             return Ok(Self { name, method: Method::Orca, curve: None, group: None });
         }
-        let dir = if dir.join("actor.bpk").exists() { dir } else { dir.join("best") };
+        let dir = weights_dir(&dir);
         let weights_path = dir.join("actor.bpk");
         let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
         let info_path = dir.join("model.toml");

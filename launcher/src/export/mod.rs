@@ -66,12 +66,10 @@ pub fn metadata(actor: &Actor, cfg: &RunConfig, source: &str) -> Vec<(String, St
 /// The run configuration that goes with a model directory: its run's `config.toml` when the
 /// directory is a run's `best/` (or beside one), else the defaults.
 pub fn config_near(model_dir: &Path) -> Result<(RunConfig, String)> {
-    for p in [model_dir.join("config.toml"), model_dir.join("..").join("config.toml")] {
-        if p.exists() {
-            return Ok((RunConfig::load(&p)?, p.display().to_string()));
-        }
+    match crate::evaluate::model::own_config(model_dir) {
+        Some(p) => Ok((RunConfig::load(&p)?, p.display().to_string())),
+        None => Ok((RunConfig::default(), "the embedded defaults".into())),
     }
-    Ok((RunConfig::default(), "the embedded defaults".into()))
 }
 
 /// `launcher export-model`.

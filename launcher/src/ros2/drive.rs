@@ -5,9 +5,9 @@
 //! Under the robot's namespace it takes `scan`, `odom`, `goal_pose` and `plan`, and each
 //! neighbour's `<ns>/odom`, and publishes `cmd_vel` ([`super::topics`] has the QoS of each).
 
-use super::msgs::{LaserScan, Odometry, Path, PoseStamped, Twist, Vector3};
-use super::pilot::{Command, Pilot, PilotConfig, Why};
-use super::recording::{Recorder, now_ns};
+use super::msgs::{LaserScan, Odometry, Path, PoseStamped, Stamped, Twist, Vector3};
+use super::pilot::{Command, MessageError, Pilot, PilotConfig, Why};
+use super::recording::{self, Recorder};
 use super::topics;
 use anyhow::{Context as _, Result, anyhow, bail};
 use clap::Args;
@@ -124,8 +124,7 @@ pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> 
     let crate::evaluate::model::Method::Network { weights, net } = m.method else { bail!("--model {}: drive needs a trained network, not ORCA", model.display()) };
     let mut policy = Policy::new(net);
     policy.load(1, &weights).map_err(|e| anyhow!("--model {}: {e}", model.display()))?;
-    let dir = if model.join("actor.bpk").exists() { model.to_path_buf() } else { model.join("best") };
-    let own = [dir.join("config.toml"), dir.join("..").join("config.toml")].into_iter().find(|p| p.exists());
+    let own = crate::evaluate::model::own_config(model);
     let cfg = RunConfig::load_or_default(config.or(own.as_deref()))?;
     Ok((policy, cfg))
 }
@@ -155,7 +154,7 @@ impl DriveNode {
             if nns == ns {
                 bail!("--neighbours {n}: that is this robot's own namespace");
             }
-            subs.push((format!("{nns}/{}", topics::ODOM), sub(&mut node, &nns, topics::ODOM)?));
+            subs.push((topics::full_name(&nns, topics::ODOM), sub(&mut node, &nns, topics::ODOM)?));
         }
         let cmd_t = topics::topic::<Twist>(&node, &ns, topics::CMD_VEL, &reliable)?;
         let cmd_vel = node.create_publisher(&cmd_t, Some(reliable.clone())).context("publishing cmd_vel")?;
@@ -191,23 +190,8 @@ impl DriveNode {
         })
     }
 
-    fn topic(&self, name: &str) -> String {
-        if self.ns == "/" { format!("/{name}") } else { format!("{}/{name}", self.ns) }
-    }
-
     fn now(&self) -> f64 {
         self.clock.elapsed().as_secs_f64()
-    }
-
-    fn record<M: super::msgs::RosMessage + Serialize>(&mut self, topic: &str, msg: &M, stamp: Option<super::msgs::Time>) {
-        if let Some(r) = self.recorder.as_mut() {
-            let log = now_ns();
-            let publish = stamp.map_or(log, |t| (t.as_secs() * 1e9) as u64);
-            if let Err(e) = r.write(topic, msg, log, publish) {
-                tracing::warn!("recording stopped: {e:#}");
-                self.recorder = None;
-            }
-        }
     }
 
     fn drop_message(&mut self, what: &str, e: &dyn std::fmt::Display) {
@@ -219,75 +203,54 @@ impl DriveNode {
         }
     }
 
+    /// Takes everything that has arrived on the subscription `sub` picks: each message to
+    /// `handle` (a message it refuses, or one that does not decode, is dropped with a warning
+    /// as a `what`), then into the recording as `topic`.
+    fn take<M>(&mut self, sub: impl Fn(&Self) -> &Subscription<M>, what: &'static str, topic: &str, mut handle: impl FnMut(&mut Self, &M) -> Result<(), MessageError>)
+    where
+        M: 'static + serde::de::DeserializeOwned + super::msgs::RosMessage + Serialize + Stamped,
+    {
+        for m in drain(sub(self)) {
+            match m {
+                Ok(m) => {
+                    if let Err(e) = handle(self, &m) {
+                        self.drop_message(what, &e);
+                    }
+                    recording::write_or_stop(&mut self.recorder, topic, &m, Some(m.stamp()));
+                }
+                Err(e) => self.drop_message(what, &e),
+            }
+        }
+    }
+
     /// Takes everything that has arrived on every topic.
     fn take_all(&mut self) {
-        for m in drain(&self.scan) {
-            match m {
-                Ok(m) => {
-                    match self.pilot.scan(&m, self.now()) {
-                        Ok(()) => self.scan_taken = Some(Instant::now()),
-                        Err(e) => self.drop_message("scan", &e),
-                    }
-                    self.record(&self.topic(topics::SCAN), &m, Some(m.header.stamp));
-                }
-                Err(e) => self.drop_message("scan", &e),
+        let name = |n: &str| topics::full_name(&self.ns, n);
+        let (scan, odom, goal, plan) = (name(topics::SCAN), name(topics::ODOM), name(topics::GOAL), name(topics::PLAN));
+        self.take(|n| &n.scan, "scan", &scan, |n, m| {
+            n.pilot.scan(m, n.now())?;
+            n.scan_taken = Some(Instant::now());
+            Ok(())
+        });
+        self.take(|n| &n.odom, "odom", &odom, |n, m| n.pilot.odom(m, n.now()));
+        self.take(|n| &n.goal, "goal_pose", &goal, |n, m| {
+            n.pilot.goal(m)?;
+            // One line per new goal (a goal sent again is not news).
+            let at = [m.pose.position.x, m.pose.position.y];
+            if n.last_goal != Some(at) {
+                tracing::info!("{}: goal ({:.2}, {:.2})", n.ns, at[0], at[1]);
+                n.last_goal = Some(at);
             }
-        }
-        for m in drain(&self.odom) {
-            match m {
-                Ok(m) => {
-                    if let Err(e) = self.pilot.odom(&m, self.now()) {
-                        self.drop_message("odom", &e);
-                    }
-                    self.record(&self.topic(topics::ODOM), &m, Some(m.header.stamp));
-                }
-                Err(e) => self.drop_message("odom", &e),
-            }
-        }
-        for m in drain(&self.goal) {
-            match m {
-                Ok(m) => {
-                    match self.pilot.goal(&m) {
-                        Ok(()) => {
-                            // One line per new goal (a goal sent again is not news).
-                            let at = [m.pose.position.x, m.pose.position.y];
-                            if self.last_goal != Some(at) {
-                                tracing::info!("{}: goal ({:.2}, {:.2})", self.ns, at[0], at[1]);
-                                self.last_goal = Some(at);
-                            }
-                        }
-                        Err(e) => self.drop_message("goal_pose", &e),
-                    }
-                    self.record(&self.topic(topics::GOAL), &m, Some(m.header.stamp));
-                }
-                Err(e) => self.drop_message("goal_pose", &e),
-            }
-        }
-        for m in drain(&self.plan) {
-            match m {
-                Ok(m) => {
-                    match self.pilot.path(&m) {
-                        Ok(()) => tracing::info!("{}: a path of {} waypoints", self.ns, m.poses.len()),
-                        Err(e) => self.drop_message("plan", &e),
-                    }
-                    self.record(&self.topic(topics::PLAN), &m, Some(m.header.stamp));
-                }
-                Err(e) => self.drop_message("plan", &e),
-            }
-        }
+            Ok(())
+        });
+        self.take(|n| &n.plan, "plan", &plan, |n, m| {
+            n.pilot.path(m)?;
+            tracing::info!("{}: a path of {} waypoints", n.ns, m.poses.len());
+            Ok(())
+        });
         for i in 0..self.neighbours.len() {
-            for m in drain(&self.neighbours[i].1) {
-                match m {
-                    Ok(m) => {
-                        if let Err(e) = self.pilot.neighbour_odom(i, &m, self.now()) {
-                            self.drop_message("neighbour odom", &e);
-                        }
-                        let topic = self.neighbours[i].0.clone();
-                        self.record(&topic, &m, Some(m.header.stamp));
-                    }
-                    Err(e) => self.drop_message("neighbour odom", &e),
-                }
-            }
+            let topic = self.neighbours[i].0.clone();
+            self.take(|n| &n.neighbours[i].1, "neighbour odom", &topic, |n, m| n.pilot.neighbour_odom(i, m, n.now()));
         }
     }
 
@@ -301,7 +264,7 @@ impl DriveNode {
         if let Some(t) = self.scan_taken.take() {
             self.summary.answer_us.push(t.elapsed().as_secs_f64() * 1e6);
         }
-        self.record(&self.topic(topics::CMD_VEL), &twist, None);
+        recording::write_or_stop(&mut self.recorder, &topics::full_name(&self.ns, topics::CMD_VEL), &twist, None);
         if self.why != Some(c.why) {
             let text = match c.why {
                 Why::Driving => format!("driving ({} neighbour(s) heard from)", c.edges),

@@ -27,6 +27,11 @@ impl Time {
     pub fn as_secs(&self) -> f64 {
         f64::from(self.sec) + f64::from(self.nanosec) * 1e-9
     }
+
+    /// The time in nanoseconds (an MCAP record's publish time); a time before 0 is 0.
+    pub fn as_nanos(&self) -> u64 {
+        (self.as_secs() * 1e9) as u64
+    }
 }
 
 /// `std_msgs/Header`.
@@ -199,6 +204,43 @@ pub struct Odometry {
     pub twist: TwistWithCovariance,
 }
 
+impl Odometry {
+    /// A planar robot's odometry: at (`x`, `y`) with heading `yaw` (radians, REP 103) in
+    /// `frame`, moving at `v` m/s and turning at `omega` rad/s in `child`, stamped `stamp`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn planar(stamp: Time, frame: &str, child: &str, x: f64, y: f64, yaw: f64, v: f64, omega: f64) -> Self {
+        let mut o = Self { header: Header { stamp, frame_id: frame.into() }, child_frame_id: child.into(), ..Default::default() };
+        o.pose.pose.position.x = x;
+        o.pose.pose.position.y = y;
+        o.pose.pose.orientation = Quaternion::from_yaw(yaw);
+        o.twist.twist.linear.x = v;
+        o.twist.twist.angular.z = omega;
+        o
+    }
+}
+
+impl LaserScan {
+    /// A scan of one beam per lidar sector, at each 9° sector's centre from the right
+    /// (−85.5°) to the left (85.5°), reading `sectors`: what the simulator's exact per-sector
+    /// lidar is as a `LaserScan` (the drive node's sectors of it are `sectors` again, bit for
+    /// bit, [`super::scan`]).
+    pub fn of_sectors(header: Header, sectors: &[f32; yana_shared::LIDAR_SECTORS], range_min: f32, range_max: f32, scan_time: f32) -> Self {
+        let inc = std::f32::consts::PI / yana_shared::LIDAR_SECTORS as f32;
+        Self {
+            header,
+            angle_min: -std::f32::consts::FRAC_PI_2 + inc / 2.0,
+            angle_max: std::f32::consts::FRAC_PI_2 - inc / 2.0,
+            angle_increment: inc,
+            time_increment: 0.0,
+            scan_time,
+            range_min,
+            range_max,
+            ranges: sectors.to_vec(),
+            intensities: Vec::new(),
+        }
+    }
+}
+
 /// `geometry_msgs/PoseStamped`: a goal (`goal_pose`) or a path's waypoint.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PoseStamped {
@@ -206,6 +248,15 @@ pub struct PoseStamped {
     pub header: Header,
     /// The pose.
     pub pose: Pose,
+}
+
+impl PoseStamped {
+    /// A pose at (`x`, `y`) (no rotation) with `header`: a goal or a path's waypoint.
+    pub fn at(header: Header, x: f64, y: f64) -> Self {
+        let mut p = Self { header, ..Default::default() };
+        (p.pose.position.x, p.pose.position.y) = (x, y);
+        p
+    }
 }
 
 /// `nav_msgs/Path`: a global plan.
@@ -223,6 +274,23 @@ pub struct Clock {
     /// The time.
     pub clock: Time,
 }
+
+/// A message with a header: its stamp.
+pub trait Stamped {
+    /// `header.stamp`.
+    fn stamp(&self) -> Time;
+}
+
+macro_rules! stamped {
+    ($($t:ty),*) => {
+        $(impl Stamped for $t {
+            fn stamp(&self) -> Time {
+                self.header.stamp
+            }
+        })*
+    };
+}
+stamped!(LaserScan, Odometry, PoseStamped, Path);
 
 /// A message's ROS package and name (its DDS type is `<pkg>::msg::dds_::<Name>_`), and its
 /// `.msg` definition with the types it uses (what an MCAP file's `ros2msg` schema holds).

@@ -28,7 +28,7 @@ use super::scan::{Scan, ScanError, sectors};
 use yana_actor::policy::Policy;
 use yana_actor::sim::robot::command_from_action;
 use yana_shared::config::SimConfig;
-use yana_shared::features::{edge_features, node_features, relative_bearing};
+use yana_shared::features::{edge_features, node_features, retarget};
 use yana_shared::state::AgentRecord;
 use yana_shared::{EDGE_DIM, LIDAR_SECTORS};
 
@@ -306,51 +306,31 @@ impl Pilot {
     /// The robot's record as the simulator would hold it: sectors, the goal's distance and
     /// bearing from the pose, the last command sent, the pose.
     fn record(&self, sectors: &[f32; LIDAR_SECTORS], own: &Odom, target: [f32; 2]) -> AgentRecord {
-        let (dx, dy) = (target[0] - own.x, target[1] - own.y);
-        let (s, c) = own.yaw.sin_cos();
-        let (cos_theta, sin_theta) = relative_bearing(c, s, dx, dy);
         let (v_prev, omega_prev) = self.last.map_or((0.0, 0.0), |(c, _)| (c.v, c.omega));
-        AgentRecord { lidar: *sectors, goal_dist: (dx * dx + dy * dy).sqrt(), cos_theta, sin_theta, v_prev, omega_prev, x: own.x, y: own.y, heading: own.yaw }
+        let mut me = AgentRecord { lidar: *sectors, v_prev, omega_prev, x: own.x, y: own.y, heading: own.yaw, ..AgentRecord::default() };
+        retarget(&mut me, target);
+        me
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros2::msgs::{Header, Quaternion, Time};
-    use yana_shared::features::ego_sample;
+    use crate::ros2::msgs::{Header, Time};
+    use yana_shared::features::{ego_sample, relative_bearing};
     use yana_shared::model::NetConfig;
 
     fn odom(x: f64, y: f64, yaw: f64, v: f64, w: f64, t: f64) -> Odometry {
-        let mut o = Odometry { header: Header { stamp: Time::from_secs(t), frame_id: "odom".into() }, ..Default::default() };
-        o.pose.pose.position.x = x;
-        o.pose.pose.position.y = y;
-        o.pose.pose.orientation = Quaternion::from_yaw(yaw);
-        o.twist.twist.linear.x = v;
-        o.twist.twist.angular.z = w;
-        o
+        Odometry::planar(Time::from_secs(t), "odom", "", x, y, yaw, v, w)
     }
 
     /// One beam per sector at its centre: the sectors are the ranges.
     fn scan(ranges: [f32; LIDAR_SECTORS], t: f64) -> LaserScan {
-        let inc = std::f32::consts::PI / LIDAR_SECTORS as f32;
-        LaserScan {
-            header: Header { stamp: Time::from_secs(t), frame_id: "base_scan".into() },
-            angle_min: -std::f32::consts::FRAC_PI_2 + inc / 2.0,
-            angle_increment: inc,
-            angle_max: std::f32::consts::FRAC_PI_2 - inc / 2.0,
-            range_min: 0.05,
-            range_max: 10.0,
-            ranges: ranges.to_vec(),
-            ..Default::default()
-        }
+        LaserScan::of_sectors(Header { stamp: Time::from_secs(t), frame_id: "base_scan".into() }, &ranges, 0.05, 10.0, 0.0)
     }
 
     fn goal(x: f64, y: f64) -> PoseStamped {
-        let mut g = PoseStamped::default();
-        g.pose.position.x = x;
-        g.pose.position.y = y;
-        g
+        PoseStamped::at(Header::default(), x, y)
     }
 
     /// The recommended model's weights (committed).

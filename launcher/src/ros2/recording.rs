@@ -31,6 +31,19 @@ pub fn now_ns() -> u64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
 }
 
+/// Appends `msg` on `topic` to `recorder`, if there is one, taken or sent now and stamped
+/// `stamp` (now without one); a recording that fails is stopped with a warning (the node
+/// goes on driving).
+pub fn write_or_stop<M: RosMessage + Serialize>(recorder: &mut Option<Recorder>, topic: &str, msg: &M, stamp: Option<super::msgs::Time>) {
+    if let Some(r) = recorder.as_mut() {
+        let log = now_ns();
+        if let Err(e) = r.write(topic, msg, log, stamp.map_or(log, |t| t.as_nanos())) {
+            tracing::warn!("recording stopped: {e:#}");
+            *recorder = None;
+        }
+    }
+}
+
 impl Recorder {
     /// Creates `path` (replacing a file there).
     pub fn create(path: &Path) -> Result<Self> {

@@ -17,8 +17,8 @@
 //! sector's centre, right to left, `range_max` the lidar's cap: the drive node's sectors are
 //! then the simulator's to the bit.
 
-use super::msgs::{Clock, Header, LaserScan, Odometry, Path, PoseStamped, Quaternion, Time, Twist};
-use super::recording::{Recorder, now_ns};
+use super::msgs::{Clock, Header, LaserScan, Odometry, Path, PoseStamped, Time, Twist};
+use super::recording::{self, Recorder};
 use super::topics;
 use anyhow::{Context as _, Result, bail};
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 use yana_actor::sim::Scene;
 use yana_actor::sim::robot::action_from_command;
 use yana_shared::config::SimConfig;
-use yana_shared::{ACTION_DIM, LIDAR_SECTORS};
+use yana_shared::ACTION_DIM;
 
 /// Robot `k`'s namespace (0-based index, 1-based name).
 pub fn robot_namespace(k: usize) -> String {
@@ -97,33 +97,20 @@ impl SimBridge {
     }
 
     fn record<M: super::msgs::RosMessage + serde::Serialize>(&mut self, topic: String, msg: &M, stamp: Time) {
-        if let Some(r) = self.recorder.as_mut()
-            && let Err(e) = r.write(&topic, msg, now_ns(), (stamp.as_secs() * 1e9) as u64)
-        {
-            tracing::warn!("recording stopped: {e:#}");
-            self.recorder = None;
-        }
+        recording::write_or_stop(&mut self.recorder, &topic, msg, Some(stamp));
     }
 
     fn publish_goals(&mut self, scene: &Scene, stamp: Time) -> Result<()> {
         for (k, r) in scene.robots().iter().enumerate() {
             let header = Header { stamp, frame_id: "map".into() };
-            let mut goal = PoseStamped { header: header.clone(), ..Default::default() };
-            (goal.pose.position.x, goal.pose.position.y) = (f64::from(r.goal.x), f64::from(r.goal.y));
+            let goal = PoseStamped::at(header.clone(), f64::from(r.goal.x), f64::from(r.goal.y));
             self.robots[k].goal.publish(goal.clone()).map_err(|e| anyhow::anyhow!("{}/goal_pose: {e:?}", self.robots[k].ns))?;
-            self.record(format!("{}/{}", self.robots[k].ns, topics::GOAL), &goal, stamp);
+            self.record(topics::full_name(&self.robots[k].ns, topics::GOAL), &goal, stamp);
             if let Some(points) = self.paths[k].clone() {
-                let poses = points
-                    .iter()
-                    .map(|p| {
-                        let mut w = PoseStamped { header: header.clone(), ..Default::default() };
-                        (w.pose.position.x, w.pose.position.y) = (f64::from(p[0]), f64::from(p[1]));
-                        w
-                    })
-                    .collect();
+                let poses = points.iter().map(|p| PoseStamped::at(header.clone(), f64::from(p[0]), f64::from(p[1]))).collect();
                 let path = Path { header: header.clone(), poses };
                 self.robots[k].plan.publish(path.clone()).map_err(|e| anyhow::anyhow!("{}/plan: {e:?}", self.robots[k].ns))?;
-                self.record(format!("{}/{}", self.robots[k].ns, topics::PLAN), &path, stamp);
+                self.record(topics::full_name(&self.robots[k].ns, topics::PLAN), &path, stamp);
             }
         }
         Ok(())
@@ -132,38 +119,28 @@ impl SimBridge {
     /// Publishes `/clock`, every robot's odometry, then every robot's scan, of the scene as
     /// it stands.
     fn publish_step(&mut self, scene: &Scene) -> Result<()> {
-        let stamp = Time::from_secs(f64::from(scene.episode_step()) * f64::from(self.sim.dt));
+        let stamp = self.stamp(scene);
         let clock = Clock { clock: stamp };
         self.clock.publish(clock).map_err(|e| anyhow::anyhow!("/clock: {e:?}"))?;
-        self.record(format!("/{}", topics::CLOCK), &clock, stamp);
+        self.record(topics::full_name("/", topics::CLOCK), &clock, stamp);
         for (k, rec) in scene.records().iter().enumerate() {
-            let mut o = Odometry { header: Header { stamp, frame_id: "map".into() }, child_frame_id: format!("robot_{}/base_link", k + 1), ..Default::default() };
-            o.pose.pose.position.x = f64::from(rec.x);
-            o.pose.pose.position.y = f64::from(rec.y);
-            o.pose.pose.orientation = Quaternion::from_yaw(f64::from(rec.heading));
-            o.twist.twist.linear.x = f64::from(rec.v_prev);
-            o.twist.twist.angular.z = f64::from(rec.omega_prev);
+            let (x, y, yaw) = (f64::from(rec.x), f64::from(rec.y), f64::from(rec.heading));
+            let o = Odometry::planar(stamp, "map", &format!("robot_{}/base_link", k + 1), x, y, yaw, f64::from(rec.v_prev), f64::from(rec.omega_prev));
             self.robots[k].odom.publish(o.clone()).map_err(|e| anyhow::anyhow!("{}/odom: {e:?}", self.robots[k].ns))?;
-            self.record(format!("{}/{}", self.robots[k].ns, topics::ODOM), &o, stamp);
+            self.record(topics::full_name(&self.robots[k].ns, topics::ODOM), &o, stamp);
         }
-        let inc = std::f32::consts::PI / LIDAR_SECTORS as f32;
         for (k, rec) in scene.records().iter().enumerate() {
-            let s = LaserScan {
-                header: Header { stamp, frame_id: format!("robot_{}/base_scan", k + 1) },
-                angle_min: -std::f32::consts::FRAC_PI_2 + inc / 2.0,
-                angle_max: std::f32::consts::FRAC_PI_2 - inc / 2.0,
-                angle_increment: inc,
-                time_increment: 0.0,
-                scan_time: self.sim.dt,
-                range_min: 0.0,
-                range_max: self.sim.lidar_range,
-                ranges: rec.lidar.to_vec(),
-                intensities: Vec::new(),
-            };
+            let header = Header { stamp, frame_id: format!("robot_{}/base_scan", k + 1) };
+            let s = LaserScan::of_sectors(header, &rec.lidar, 0.0, self.sim.lidar_range, self.sim.dt);
             self.robots[k].scan.publish(s.clone()).map_err(|e| anyhow::anyhow!("{}/scan: {e:?}", self.robots[k].ns))?;
-            self.record(format!("{}/{}", self.robots[k].ns, topics::SCAN), &s, stamp);
+            self.record(topics::full_name(&self.robots[k].ns, topics::SCAN), &s, stamp);
         }
         Ok(())
+    }
+
+    /// The stamp of the scene's current step: simulated time, `sim.dt` a step.
+    fn stamp(&self, scene: &Scene) -> Time {
+        Time::from_secs(f64::from(scene.episode_step()) * f64::from(self.sim.dt))
     }
 
     /// Takes every `cmd_vel` that has arrived: the latest per robot, if any.
@@ -191,7 +168,7 @@ impl SimBridge {
     fn record_commands(&mut self, answers: &[Option<Twist>], stamp: Time) {
         for (k, a) in answers.iter().enumerate() {
             if let Some(t) = a {
-                self.record(format!("{}/{}", self.robots[k].ns, topics::CMD_VEL), t, stamp);
+                self.record(topics::full_name(&self.robots[k].ns, topics::CMD_VEL), t, stamp);
             }
         }
     }
@@ -202,7 +179,7 @@ impl SimBridge {
         let n = scene.robots().len();
         let driving: Vec<bool> = scene.robots().iter().map(|r| r.is_driving()).collect();
         let mut answers: Vec<Option<Twist>> = vec![None; n];
-        let stamp = Time::from_secs(f64::from(scene.episode_step()) * f64::from(self.sim.dt));
+        let stamp = self.stamp(scene);
         let first = self.steps == 0;
         // Copies of earlier answers must not count for this step.
         self.take_commands(&mut answers);

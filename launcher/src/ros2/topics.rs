@@ -83,6 +83,12 @@ pub fn namespace(ns: &str) -> Result<String> {
     Ok(format!("/{trimmed}"))
 }
 
+/// The full name of topic `name` under namespace `ns` (absolute, [`namespace`]):
+/// `/robot_1/scan`, or `/clock` under `/`.
+pub fn full_name(ns: &str, name: &str) -> String {
+    if ns == "/" { format!("/{name}") } else { format!("{ns}/{name}") }
+}
+
 /// A node `name` in `ns` (absolute, [`namespace`]) on its own DDS participant of `domain`.
 pub fn node(domain: u16, ns: &str, name: &str) -> Result<Node> {
     let context = Context::with_options(ContextOptions::new().domain_id(domain)).context("cannot start a DDS participant")?;
@@ -106,6 +112,8 @@ mod tests {
         assert_eq!(namespace("robot_1").expect("ok"), "/robot_1");
         assert_eq!(namespace("/team/robot_2/").expect("ok"), "/team/robot_2");
         assert_eq!(namespace("").expect("ok"), "/");
+        assert_eq!(full_name("/robot_1", "scan"), "/robot_1/scan");
+        assert_eq!(full_name("/", "clock"), "/clock");
         assert!(namespace("robot-1").is_err());
         assert!(namespace("1robot").is_err());
         assert_eq!(domain_id(Some(7)).expect("ok"), 7);
