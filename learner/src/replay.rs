@@ -1,13 +1,14 @@
 //! The replay buffer of Section 4: whole-scene transitions, Eq. (1), in a ring of fixed
 //! capacity (the oldest is overwritten), sampled uniformly by scene.
 //!
-//! A transition is held as the bytes of its scene (2.3 KB); the robots' observed views
-//! (6.7 KB, only in runs that train on observations) beside it, so that a run that observes
-//! the truth holds what it always held.
+//! A transition is held as the bytes of its scene (3.7 KB with room for 12 robots and 16
+//! strangers); the robots' observed views (only in runs that train on observations) beside it,
+//! just the scene's robots' (0.7 KB a robot and a step, where the record has room for 12), so
+//! that a run that observes the truth holds only its scenes.
 
 use bytemuck::Zeroable;
 use yana_shared::rng::Rng;
-use yana_shared::state::{SceneTransition, SceneViews};
+use yana_shared::state::{EgoView, SceneTransition};
 
 /// Bytes of a transition before its views: what every slot holds.
 const SCENE_BYTES: usize = std::mem::offset_of!(SceneTransition, views);
@@ -17,9 +18,9 @@ const SCENE_BYTES: usize = std::mem::offset_of!(SceneTransition, views);
 #[derive(Clone, Debug)]
 pub struct Replay {
     scenes: Vec<[u8; SCENE_BYTES]>,
-    /// The views of each slot, once any transition held views (`None` before: a run that
-    /// observes the truth never allocates them); unset views where a transition had none.
-    views: Option<Vec<SceneViews>>,
+    /// The views of each slot: its robots' views of s, then of s' (`2 × n_agents`); empty
+    /// where the transition had none (a run that observes the truth allocates none).
+    views: Vec<Box<[EgoView]>>,
     capacity: usize,
     /// Slot the next push writes once the ring is full.
     next: usize,
@@ -29,29 +30,21 @@ impl Replay {
     /// An empty buffer holding at most `capacity` (≥ 1) transitions.
     pub fn new(capacity: usize) -> Self {
         assert!(capacity > 0, "replay capacity must be positive");
-        Self { scenes: Vec::new(), views: None, capacity, next: 0 }
+        Self { scenes: Vec::new(), views: Vec::new(), capacity, next: 0 }
     }
 
     /// Stores a transition, overwriting the oldest when full.
     pub fn push(&mut self, t: SceneTransition) {
         let scene: [u8; SCENE_BYTES] = bytemuck::bytes_of(&t)[..SCENE_BYTES].try_into().expect("the scene's bytes");
-        if t.views.is_set() && self.views.is_none() {
-            self.views = Some(vec![SceneViews::default(); self.scenes.len()]);
-        }
-        let slot = if self.scenes.len() < self.capacity {
+        let n = t.n_agents().min(t.views.views.len());
+        let views: Box<[EgoView]> = if t.views.is_set() { t.views.views[..n].iter().chain(&t.views.next_views[..n]).copied().collect() } else { Box::default() };
+        if self.scenes.len() < self.capacity {
             self.scenes.push(scene);
-            if let Some(views) = &mut self.views {
-                views.push(SceneViews::default());
-            }
-            self.scenes.len() - 1
+            self.views.push(views);
         } else {
             let slot = self.next;
-            self.scenes[slot] = scene;
+            (self.scenes[slot], self.views[slot]) = (scene, views);
             self.next = (self.next + 1) % self.capacity;
-            slot
-        };
-        if let Some(views) = &mut self.views {
-            views[slot] = t.views;
         }
     }
 
@@ -59,8 +52,12 @@ impl Replay {
     fn get(&self, slot: usize) -> SceneTransition {
         let mut t = SceneTransition::zeroed();
         bytemuck::bytes_of_mut(&mut t)[..SCENE_BYTES].copy_from_slice(&self.scenes[slot]);
-        if let Some(views) = &self.views {
-            t.views = views[slot];
+        let views = &self.views[slot];
+        if !views.is_empty() {
+            let (before, after) = views.split_at(views.len() / 2);
+            t.views.observed = 1;
+            t.views.views[..before.len()].copy_from_slice(before);
+            t.views.next_views[..after.len()].copy_from_slice(after);
         }
         t
     }
@@ -82,7 +79,7 @@ impl Replay {
 
     /// Bytes the held transitions take.
     pub fn bytes(&self) -> usize {
-        self.scenes.len() * SCENE_BYTES + self.views.as_ref().map_or(0, |v| v.len() * std::mem::size_of::<SceneViews>())
+        self.scenes.len() * SCENE_BYTES + self.views.iter().map(|v| v.len() * std::mem::size_of::<EgoView>()).sum::<usize>()
     }
 
     /// The held transitions from oldest to newest (copies).
@@ -144,7 +141,7 @@ mod tests {
         r.push(t);
         let held: Vec<SceneTransition> = r.iter().collect();
         assert_eq!(held, vec![t, tagged(2), t]);
-        assert_eq!(r.bytes(), 3 * std::mem::size_of::<SceneTransition>());
+        assert_eq!(r.bytes(), 3 * SCENE_BYTES + 2 * 2 * std::mem::size_of::<EgoView>(), "only the scene's robot's views");
     }
 
     #[test]

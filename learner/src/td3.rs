@@ -209,6 +209,16 @@ impl Td3 {
         }
     }
 
+    /// Starts the online and target actor from `actor`'s weights (`train.init_actor`), keeping
+    /// the critics, the optimizers' state and the counters.
+    ///
+    /// # Panics
+    /// If `actor` is not of this run's variant (`td3.edge_embedder`).
+    pub fn start_actor_from(&mut self, actor: &Actor) {
+        self.actor = self.actor_layout.read(actor);
+        self.target_actor = self.actor.clone();
+    }
+
     /// Runs the update's independent passes one after the other on the calling thread
     /// (`true`) or side by side through rayon (`false`, the default). Both give the same
     /// results, bit for bit.
@@ -244,7 +254,10 @@ impl Td3 {
             Some((o, n)) => (ObsView::of(o), ObsView::of(n)),
             None => (obs, next_obs),
         };
-        let actor_turn = update.is_multiple_of(u64::from(cfg.policy_delay));
+        // Every policy_delay-th update steps the actor and the targets; while the critics warm
+        // up (a trained actor beside fresh critics), only the target critics.
+        let delay_turn = update.is_multiple_of(u64::from(cfg.policy_delay));
+        let actor_turn = delay_turn && update >= cfg.critic_warmup;
         let ws = &mut self.ws;
         // The two halves of the batch the actors' passes are split into, one per thread.
         let halves = [0..b.div_ceil(2), b.div_ceil(2)..b];
@@ -331,6 +344,9 @@ impl Td3 {
         }
         self.critic_adam.steps = t;
         self.updates += 1;
+        if delay_turn && !actor_turn {
+            soft_update(&mut self.target_critic, &self.critic, cfg.tau);
+        }
         if !actor_turn {
             return Ok(UpdateStats { critic_loss, actor_loss: None, q_mean, qf_loss, qf_values, samples: b });
         }

@@ -27,6 +27,8 @@ use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
+use yana_shared::model::{Actor, NetConfig};
+use yana_shared::model_info::{ModelInfo, weights_dir};
 use yana_shared::ipc::{self, Control, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, StopReason, WeightsHeader};
 use iceoryx2::port::subscriber::Subscriber;
 use yana_shared::rng::{Rng, Stream};
@@ -204,6 +206,22 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
     l.finish(&ports, interrupted)
 }
 
+/// The saved actor `train.init_actor` names (a model directory, or a run directory's `best/`),
+/// checked to be of the run's variant.
+pub fn initial_actor(dir: &std::path::Path, cfg: &RunConfig) -> Result<Actor> {
+    let weights = weights_dir(dir);
+    let (file, info) = (weights.join("actor.bpk"), weights.join("model.toml"));
+    let field = format!("train.init_actor = {}", dir.display());
+    let edge_embedder = ModelInfo::load(&info).with_context(|| field.clone())?.edge_embedder;
+    if edge_embedder != cfg.td3.edge_embedder {
+        let variant = |e: bool| if e { "with the edge embedder" } else { "without the edge embedder" };
+        return Err(anyhow!("{field}: {} is an actor {}, the run trains one {} (td3.edge_embedder)", file.display(), variant(edge_embedder), variant(cfg.td3.edge_embedder)));
+    }
+    let bytes = std::fs::read(&file).with_context(|| format!("{field}: cannot read {}", file.display()))?;
+    // Saved as flat weights (or burnpack, the older format): whatever a model directory holds.
+    yana_shared::flat_weights::load_any(NetConfig { edge_embedder }.init_actor(&Device::flex()), &bytes).map_err(|e| anyhow!("{field}: {}: {e}", file.display()))
+}
+
 impl Learner {
     /// A fresh learner, or the one of the run's latest checkpoint: networks, optimiser
     /// state, counters, per-actor counts, the replay buffer if one was saved, then the
@@ -219,7 +237,12 @@ impl Learner {
             tracing::info!("resumed from {} at {} scene steps, {} updates", ckpt.display(), state.inserted, td3.updates());
             (td3, state)
         } else {
-            (Td3::new(cfg.td3.clone(), cfg.train.seed, &device), LearnerState::default())
+            let mut td3 = Td3::new(cfg.td3.clone(), cfg.train.seed, &device);
+            if let Some(dir) = &cfg.train.init_actor {
+                td3.start_actor_from(&initial_actor(dir, &cfg)?);
+                tracing::info!("the actor starts from {}; the critics learn alone for {} updates", dir.display(), cfg.td3.critic_warmup);
+            }
+            (td3, LearnerState::default())
         };
         let metrics = Metrics::open(&paths.metrics(), state.time_s).with_context(|| format!("cannot open {}", paths.metrics().display()))?;
         let replay_file = paths.replay();

@@ -6,7 +6,7 @@
 
 use crate::{MAX_AGENTS, MAX_STRANGERS};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 mod observation;
 pub use observation::{EdgeSource, MAX_EDGE_LATENCY, ObservationConfig};
@@ -269,6 +269,11 @@ pub struct Td3Config {
     /// bounds for good (a paper-exact run evaluated 0 % success, 100 % timeouts, for 6 epochs;
     /// with 0.01, 87 % success and no collision at epoch 9). Set 0 for the paper's loss.
     pub preactivation_l2: f32,
+    /// Critic updates during which only the critics learn (0): no actor step, the target
+    /// critics still follow every `policy_delay` updates. For a run whose actor starts trained
+    /// (`train.init_actor`) beside fresh critics, whose first gradients would otherwise undo
+    /// it. Not in the paper.
+    pub critic_warmup: u64,
 }
 
 impl Default for Td3Config {
@@ -285,6 +290,7 @@ impl Default for Td3Config {
             critic_lr: 1e-3,
             replay_capacity: 1_000_000,
             preactivation_l2: 0.01,
+            critic_warmup: 0,
         }
     }
 }
@@ -301,6 +307,12 @@ pub struct TrainConfig {
     pub steps_per_epoch: u64,
     /// Total scene steps of the run; `epochs × steps_per_epoch` when absent.
     pub total_steps: Option<u64>,
+    /// Start the actor (and its target) from a saved actor instead of fresh weights: a model
+    /// directory holding `actor.bpk` and `model.toml` (e.g. `results/models/yana`) or a run
+    /// directory (its `best/`), relative to the working directory; its variant must be
+    /// `td3.edge_embedder`'s. The critics start fresh (see `td3.critic_warmup`); a resumed run
+    /// takes everything from its own checkpoint instead. Absent: fresh weights (the paper).
+    pub init_actor: Option<PathBuf>,
 }
 
 impl TrainConfig {
@@ -321,7 +333,7 @@ impl TrainConfig {
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        Self { seed: 42, epochs: 100, steps_per_epoch: 5000, total_steps: None }
+        Self { seed: 42, epochs: 100, steps_per_epoch: 5000, total_steps: None, init_actor: None }
     }
 }
 

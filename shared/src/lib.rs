@@ -30,9 +30,11 @@ pub const NODE_DIM: usize = LIDAR_SECTORS + 5;
 pub const EDGE_DIM: usize = 7;
 /// Action width: linear and angular velocity, both normalised to [−1, 1].
 pub const ACTION_DIM: usize = 2;
-/// The most robots one scene (and so one transition) can hold. Fixed so that a transition is
-/// a plain fixed-size record that shared memory can carry without serialisation.
-pub const MAX_AGENTS: usize = 8;
+/// The most robots one scene (and so one transition) can hold: a 12-robot circle. Fixed so
+/// that a transition is a plain fixed-size record that shared memory can carry without
+/// serialisation (its size grows with the square of this: each robot's view has room for
+/// every other agent).
+pub const MAX_AGENTS: usize = 12;
 /// The most non-learning agents (machinery and walkers) one scene can hold, for the same
-/// reason.
-pub const MAX_STRANGERS: usize = 8;
+/// reason: a crowd of 16 walkers.
+pub const MAX_STRANGERS: usize = 16;

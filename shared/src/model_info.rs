@@ -74,6 +74,11 @@ pub enum ModelInfoError {
     },
 }
 
+/// The directory holding a model's `actor.bpk`: `dir` itself, or a run directory's `best/`.
+pub fn weights_dir(dir: &Path) -> PathBuf {
+    if dir.join("actor.bpk").exists() { dir.to_path_buf() } else { dir.join("best") }
+}
+
 impl ModelInfo {
     /// Parses the text of `path` (which only names it in errors).
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, ModelInfoError> {

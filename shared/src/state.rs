@@ -126,7 +126,7 @@ impl StrangerRecord {
 /// this, bit for bit.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
-#[type_name("yana::EgoView.v1")]
+#[type_name("yana::EgoView.v2")]
 pub struct EgoView {
     /// The robot's own record as observed; `x`, `y`, `heading` its believed pose.
     pub me: AgentRecord,
@@ -174,7 +174,7 @@ impl EgoView {
 /// runs, where the observation is the true state.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
-#[type_name("yana::SceneViews.v1")]
+#[type_name("yana::SceneViews.v2")]
 pub struct SceneViews {
     /// 1: the views are set; 0: the robots observed the true states.
     pub observed: u32,
@@ -232,7 +232,7 @@ pub struct TransitionMeta {
 /// action, reward and terminal flag are zero.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
-#[type_name("yana::SceneTransition.v4")]
+#[type_name("yana::SceneTransition.v5")]
 pub struct SceneTransition {
     /// Origin and size of the scene.
     pub meta: TransitionMeta,

@@ -82,3 +82,31 @@ fn eval_tables_do_not_depend_on_training_fields_of_the_config() {
     assert_eq!(String::from_utf8_lossy(&plain), String::from_utf8_lossy(&with));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_12_robot_circle_and_a_crowd_of_16_walkers_evaluate() {
+    let dir = temp_dir("eval-crowd");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let run = Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
+        .args(["eval", "--robots", "12", "--repeats", "2", "--model", "ORCA", "--scenarios"])
+        .arg(format!("{root}/deploy/scenarios-crowd"))
+        .arg("--model")
+        .arg(format!("YANA={root}/results/models/yana"))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .expect("launcher runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let rows = read_csv(&dir.join("eval.csv"));
+    let row = |method: &str, scenario: &str| rows.iter().find(|r| r["method"] == method && r["scenario"] == scenario).unwrap_or_else(|| panic!("{method} on {scenario}: {rows:?}"));
+    for method in ["ORCA", "YANA"] {
+        assert_eq!(row(method, "circle-crossing-12")["robots"], "12");
+        // The crowd scene has 4 robots among its 16 walkers, and the walkers are met.
+        let crowd = row(method, "walkers-16");
+        assert_eq!((crowd["robots"].as_str(), crowd["runs"].as_str()), ("4", "2"));
+        assert!(crowd["discomfort"].parse::<f64>().is_ok_and(|d| d > 0.0), "{crowd:?}");
+    }
+    // The recommended model, trained with 2 to 4 robots, gets all 12 across.
+    assert_eq!(row("YANA", "circle-crossing-12")["success_rate"], "1.0000");
+    let _ = std::fs::remove_dir_all(&dir);
+}

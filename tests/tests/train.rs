@@ -106,6 +106,74 @@ fn two_actors_train_end_to_end_and_every_transition_arrives() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The counts of a finished run: every actor sent something and lost nothing; the total.
+fn all_arrived(paths: &RunPaths) -> u64 {
+    let counts = read_csv(&paths.counts());
+    assert!(!counts.is_empty());
+    counts.iter().map(|row| {
+        let (sent, received): (u64, u64) = (row["sent"].parse().expect("sent"), row["received"].parse().expect("received"));
+        assert!(sent > 0 && sent == received && row["lost"] == "0", "actor {}: {row:?}", row["actor"]);
+        received
+    }).sum()
+}
+
+#[test]
+fn a_crowd_of_12_robots_among_16_strangers_trains_on_its_views_and_every_transition_arrives() {
+    let _lock = exclusive();
+    let dir = temp_dir("crowd");
+    let ipc = IpcFiles::new("crowd");
+    // The record's limits: 12 robots (each robot's view then holds 27 others) and 16 machines
+    // and walkers, with noisy poses so that every transition carries the robots' views.
+    let out = launcher(&ipc)
+        .args(["--actors", "2", "--steps", "800", "--quiet", "--run-dir"])
+        .arg(&dir)
+        .args(SMALL)
+        .args(["--set", "sim.robots=12", "--set", "sim.robots_min=12", "--set", "strangers.machinery=[4,4]", "--set", "strangers.walkers=[12,12]"])
+        .args(["--set", "observation.pose_std_m=0.05", "--set", "rate.learning_starts=200"])
+        .output()
+        .expect("launcher runs");
+    assert!(out.status.success(), "launcher failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    let paths = RunPaths::new(&dir);
+    assert!(all_arrived(&paths) >= 800);
+    let cfg = RunConfig::load(&paths.config()).expect("config");
+    assert_eq!((cfg.sim.robots, cfg.strangers.machinery[1] + cfg.strangers.walkers[1]), (yana_shared::MAX_AGENTS, yana_shared::MAX_STRANGERS));
+    let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");
+    assert!(td3.updates() > 0, "the learner trained on the crowd's transitions");
+    ipc.assert_none_left();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_run_started_from_a_saved_actor_keeps_it_while_its_critics_warm_up() {
+    let _lock = exclusive();
+    let dir = temp_dir("warm");
+    let ipc = IpcFiles::new("warm");
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../results/models/yana");
+    // Every update of the run is a warm-up one: the actor must come out as it went in.
+    let out = launcher(&ipc)
+        .args(["--actors", "1", "--steps", "800", "--quiet", "--run-dir"])
+        .arg(&dir)
+        .args(SMALL)
+        .args(["--set", &format!("train.init_actor=\"{model}\""), "--set", "td3.critic_warmup=100000", "--set", "rate.learning_starts=200"])
+        .output()
+        .expect("launcher runs");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "launcher failed:\n{log}");
+    let paths = RunPaths::new(&dir);
+    all_arrived(&paths);
+    let cfg = RunConfig::load(&paths.config()).expect("config");
+    let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");
+    assert!(td3.updates() > 0 && td3.actor_updates() == 0, "{} updates, {} of the actor", td3.updates(), td3.actor_updates());
+    let saved = std::fs::read(format!("{model}/actor.bpk")).expect("actor.bpk");
+    let saved = yana_shared::flat_weights::load_any(yana_shared::model::NetConfig { edge_embedder: true }.init_actor(&burn::tensor::Device::flex()), &saved).expect("loads");
+    assert_eq!(yana_shared::flat_weights::encode_actor(&td3.actor()), yana_shared::flat_weights::encode_actor(&saved), "the run's actor is the saved one");
+    // The actors drove with it from the first step: its evaluations are the saved model's, not a fresh network's.
+    let epochs = read_csv(&paths.epochs());
+    assert!(epochs.iter().all(|r| r["success_rate"].parse::<f64>().expect("rate") > 0.0), "{epochs:?}");
+    ipc.assert_none_left();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn sigint_stops_the_run_with_a_loadable_checkpoint_and_no_shared_memory() {
     let _lock = exclusive();

@@ -11,12 +11,12 @@
 //! half_extents = [0.5, 0.25]
 //! angle_deg = 30.0
 //!
-//! [[robots]]                     # 1..=8; a k-robot experiment uses the first k
+//! [[robots]]                     # 1..=12; a k-robot experiment uses the first k
 //! start = [-2.0, 0.0]
 //! heading_deg = 0.0              # optional: 0 = +x, counter-clockwise; absent = facing the goal
 //! goal = [2.0, 0.0]
 //!
-//! [[machinery]]                  # optional; machinery and walkers 8 at most together
+//! [[machinery]]                  # optional; machinery and walkers 16 at most together
 //! route = [[-4.0, 1.0], [4.0, 1.0]]  # waypoints, at least 2; starts at the first
 //! mode = "back_and_forth"        # or "loop"
 //! speed = 0.5                    # m/s

@@ -23,7 +23,7 @@ fn shared_space(observed: bool) -> SceneTransition {
         *s = StrangerRecord { x: j as f32 * 0.3, y: 1.0, kind: kind as u32, ..StrangerRecord::default() };
     }
     if observed {
-        let strangers = t.strangers.map(|s| s.as_agent());
+        let strangers: Vec<_> = t.strangers[..8].iter().map(StrangerRecord::as_agent).collect();
         for v in t.views.views[..3].iter_mut().chain(t.views.next_views[..3].iter_mut()) {
             let mut others: Vec<_> = v.others().collect();
             others.extend_from_slice(&strangers);

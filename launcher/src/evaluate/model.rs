@@ -49,10 +49,7 @@ fn name_and_dir(spec: &str) -> (String, PathBuf) {
     }
 }
 
-/// The directory holding a model's `actor.bpk`: `dir` itself, or a run directory's `best/`.
-pub fn weights_dir(dir: &Path) -> PathBuf {
-    if dir.join("actor.bpk").exists() { dir.to_path_buf() } else { dir.join("best") }
-}
+pub use yana_shared::model_info::weights_dir;
 
 /// The run configuration model `dir` was trained with, if it has one: `config.toml` beside
 /// its weights (a model directory), or in the run directory above its `best/`.

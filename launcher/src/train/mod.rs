@@ -370,6 +370,9 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
             let cfg = config_from_args(args)?;
             let dir = args.run_dir.clone().unwrap_or_else(|| PathBuf::from("runs").join(new_run_id()));
             refuse_existing_run(&dir)?;
+            if let Some(init) = &cfg.train.init_actor {
+                yana_learner::worker::initial_actor(init, &cfg)?;
+            }
             (cfg, dir)
         }
     };
@@ -674,6 +677,21 @@ mod tests {
         assert_ne!(cfg, RunConfig::default(), "the paper's Table 3 is one --config away, not the default");
         let paper = RunConfig::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/configs/paper.toml"))).expect("paper.toml");
         assert_eq!(paper, RunConfig::default());
+    }
+
+    #[test]
+    fn a_run_starts_from_a_saved_actor_of_its_own_variant_and_names_the_field_otherwise() {
+        let models = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../results/models"));
+        let mut cfg = recommended().expect("the built-in recipe");
+        cfg.train.init_actor = Some(models.join("yana"));
+        let actor = yana_learner::worker::initial_actor(&models.join("yana"), &cfg).expect("results/models/yana starts a YANA run");
+        let weights = std::fs::read(models.join("yana/actor.bpk")).expect("actor.bpk");
+        let saved = yana_shared::flat_weights::load_any(yana_shared::model::NetConfig { edge_embedder: true }.init_actor(&burn::tensor::Device::flex()), &weights).expect("loads");
+        assert_eq!(yana_shared::flat_weights::encode_actor(&actor), yana_shared::flat_weights::encode_actor(&saved));
+        for (dir, want) in [("yanna", "td3.edge_embedder"), ("none", "model.toml")] {
+            let e = format!("{:#}", yana_learner::worker::initial_actor(&models.join(dir), &cfg).expect_err("refused"));
+            assert!(e.contains("train.init_actor") && e.contains(want), "{e}");
+        }
     }
 
     #[test]

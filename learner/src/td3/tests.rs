@@ -245,3 +245,32 @@ fn the_broadcast_flat_weights_are_the_online_actor() {
         assert_eq!(values(received.forward(&obs)), values(td3.act(&obs)));
     }
 }
+
+#[test]
+fn a_warm_started_actor_waits_for_its_critics_while_the_target_critics_follow() {
+    let mut rng = Rng::new(21);
+    // The actor of another run's weights, then 4 critic-only updates.
+    let trained = Td3::new(Td3Config::default(), 77, &Device::flex());
+    let mut td3 = Td3::new(Td3Config { critic_warmup: 4, ..Td3Config::default() }, 9, &Device::flex());
+    assert_ne!(td3.actor, trained.actor);
+    td3.start_actor_from(&trained.actor());
+    assert_eq!((&td3.actor, &td3.target_actor), (&trained.actor, &trained.actor), "online and target actor start from it");
+    let batch = one_step_batch(&mut rng, 32);
+    for update in 0..4 {
+        let (critic, target_critic) = (td3.critic.clone(), td3.target_critic.clone());
+        let s = td3.update(&batch).expect("warm-up update");
+        assert!(s.actor_loss.is_none(), "update {update} is a critic-only one");
+        assert_eq!((&td3.actor, &td3.target_actor), (&trained.actor, &trained.actor), "update {update} left the actor alone");
+        assert_ne!(td3.critic, critic, "the critics learn");
+        if update % 2 == 0 {
+            for ((t0, c1), t1) in target_critic.iter().zip(&td3.critic).zip(&td3.target_critic) {
+                assert!((t1 - (0.995 * t0 + 0.005 * c1)).abs() < 1e-7, "the target critics follow on policy-delay turns");
+            }
+        } else {
+            assert_eq!(td3.target_critic, target_critic);
+        }
+    }
+    let s = td3.update(&batch).expect("update 4");
+    assert!(s.actor_loss.is_some(), "the actor learns once the warm-up is over");
+    assert_ne!(td3.actor, trained.actor);
+}
