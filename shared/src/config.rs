@@ -779,7 +779,7 @@ mod tests {
         assert!(e.contains("bad.toml") && e.contains("batch_scenes"), "{e}");
         let e = RunConfig::from_toml("[sim]\nv_min = 1.0\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("sim.v_min"), "{e}");
-        let e = RunConfig::from_toml("[sim]\nrobots = 9\n", "bad.toml").unwrap_err().to_string();
+        let e = RunConfig::from_toml(&format!("[sim]\nrobots = {}\n", MAX_AGENTS + 1), "bad.toml").unwrap_err().to_string();
         assert!(e.contains("sim.robots"), "{e}");
         let e = RunConfig::from_toml("[sim]\nrobots = 3\nrobots_min = 4\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("sim.robots_min"), "{e}");
@@ -797,7 +797,7 @@ mod tests {
         assert!(e.contains("/nonexistent/run.toml"), "{e}");
         for (text, field) in [
             ("machinery = [2, 1]", "strangers.machinery"),
-            ("walkers = [0, 9]", "strangers.walkers"),
+            ("walkers = [0, 17]", "strangers.walkers"),
             ("walker_speed = [1.0, 0.5]", "strangers.walker_speed"),
             ("machinery_speed = [0.0, 0.5]", "strangers.machinery_speed"),
             ("machinery_size = [6.0, 0.5]", "strangers.machinery_size"),

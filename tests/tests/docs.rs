@@ -92,6 +92,8 @@ const PLANNED: &str = "results/waypoints/planned/eval.csv";
 /// Figures the docs quote, each with the committed file it must match: (doc, the figure as the
 /// doc writes it, where it comes from).
 const QUOTES: &[(&str, &str, From)] = &[
+    ("README.md", "the first command took **70 min**", From::Table("results/default-run/wall_time.csv", "total,4209,")),
+    ("README.md", "converging: 1.6 collisions a repeat", From::Table("results/default-run/check-eval.csv", "this run,4,converge,5,0.4500,")),
     ("RESULTS.md", "| 1 | 1,872 s; best/ epoch 61 | **0.787 ± 0.008** (0.879 / 0.092 / 0.028) |", From::Table("results/recipes/validation.csv", "YANA-discomfort,2000,6040,0.879")),
     ("BENCHMARKS.md", "| inside the node (sectors, features, forward pass, DDS write) | 141 µs | 268 µs |", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
     ("BENCHMARKS.md", "| the robot's round trip over DDS (loopback, both ways) | 390 µs | 606 µs |", From::Row(ROS2, "ros2_round_trip_us_p99", 0)),
@@ -107,7 +109,6 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "| lidar_std_m = 0.05 / 0.1 | 1.65 / 1.66 | 1.72 / 1.70 | 1.18 / 1.18 |", From::Table("results/robustness-noisy/perturb/lidar_std_m=0.1/eval.md", "YANA 1.66 [1.53, 1.76], YANA-noisy 1.70 [1.63, 1.83], ORCA 1.18.")),
     ("README.md", "summed collisions 0.20 over 5 repeats of the paper's 18 experiments, 0.10 over 100 random test\nepisodes per robot count (success 0.96) and 1.40 among machinery and walkers (success 0.83)", From::Table("results/models/yana/check.toml", "paper_collisions = 0.2\nrandom_collisions = 0.1\nrandom_success = 0.96194")),
     ("README.md", "summed collisions 0.20 over 5 repeats of the paper's 18 experiments, 0.10 over 100 random test\nepisodes per robot count (success 0.96) and 1.40 among machinery and walkers (success 0.83)", From::Table("results/models/yana/check.toml", "strangers_collisions = 1.4\nstrangers_success = 0.83472")),
-    ("README.md", "One seed of the recipe trained in 2,500 s", From::Table("results/study/yana/seed-1/epochs.csv", ",2499.7,ok")),
     ("README.md", "p50\n141 µs, p99 268 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p50", 0)),
     ("README.md", "p50\n141 µs, p99 268 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
     ("README.md", "p50 390 µs, p99 606 µs", From::Row(ROS2, "ros2_round_trip_us_p50", 0)),

@@ -461,7 +461,7 @@ fn bad_configs_are_clear_errors_naming_the_file_or_flag_and_the_field() {
     refused(&["--config", &v], &["v.toml", "sim.v_min"]);
     refused(&["--config", "/nonexistent/yana.toml"], &["/nonexistent/yana.toml"]);
     refused(&["--actors", "0"], &["runner.actors"]);
-    refused(&["--set", "sim.robots=9"], &["sim.robots"]);
+    refused(&["--set", "sim.robots=13"], &["sim.robots"]);
     refused(&["--set", "runner.restart_window_s=0"], &["runner.restart_window_s"]);
     refused(&["--set", "runner.heartbeat_timeout_s=inf"], &["runner.heartbeat_timeout_s", "finite"]);
     refused(&["--set", "td3.tau=nan"], &["td3.tau", "finite"]);

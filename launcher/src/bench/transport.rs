@@ -112,7 +112,7 @@ pub fn publisher(a: &PublisherArgs) -> Result<()> {
             let stream = UnixStream::connect(&a.target).with_context(|| format!("connect {}", a.target))?;
             let mut w = BufWriter::with_capacity(1 << 20, stream);
             let cfg = bincode::config::standard();
-            let mut buf = vec![0u8; 16384];
+            let mut buf = vec![0u8; 2 * std::mem::size_of::<SceneTransition>()];
             for seq in 0..a.count {
                 t.meta.seq = seq;
                 let n = bincode::serde::encode_into_slice(t, &mut buf, cfg).map_err(|e| anyhow!("encode: {e}"))?;
@@ -202,7 +202,7 @@ fn uds_transport(pubs: usize, count: u64) -> Result<(f64, f64)> {
                     let mut r = BufReader::with_capacity(1 << 20, stream);
                     let cfg = bincode::config::standard();
                     let mut len = [0u8; 4];
-                    let mut buf = vec![0u8; 16384];
+                    let mut buf = vec![0u8; 2 * std::mem::size_of::<SceneTransition>()];
                     let mut n = 0u64;
                     let mut next = 0u64;
                     loop {
