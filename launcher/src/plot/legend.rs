@@ -82,10 +82,15 @@ pub(crate) fn width(area: &Area, entries: &[Entry]) -> Result<u32, DrawError> {
     Ok(widest + (SWATCH + 3 * PAD) as u32)
 }
 
+/// The height a legend of `entries` takes with its frame, pixels.
+pub(crate) fn height(entries: &[Entry]) -> u32 {
+    (entries.len() as i32 * ROW + PAD + 1) as u32
+}
+
 /// Draws `entries` from the top of `area`, framed.
 pub(crate) fn draw(area: &Area, entries: &[Entry]) -> Result<(), DrawError> {
     let (w, _) = area.dim_in_pixel();
-    let h = entries.len() as i32 * ROW + PAD;
+    let h = height(entries) as i32 - 1;
     area.draw(&Rectangle::new([(0, 0), (w as i32 - 1, h)], rgb([170, 170, 170]).stroke_width(1)))?;
     let label = text(TEXT).pos(Pos::new(HPos::Left, VPos::Center));
     for (i, e) in entries.iter().enumerate() {

@@ -53,7 +53,8 @@ pub fn trajectory_figure(path: &Path, title: &str, robot_radius: f32, panels: &[
     let cols = panels.len().clamp(1, COLUMNS);
     let rows = panels.len().div_ceil(cols).max(1);
     let (cell_w, cell_h) = (LABEL_Y + SIDE + RIGHT, CAPTION + SIDE + LABEL_X + BOTTOM);
-    let size = (cols as u32 * cell_w + legend_w + 30, TITLE + rows as u32 * cell_h);
+    // As tall as the panels, or as the legend where it is longer (a row per robot).
+    let size = (cols as u32 * cell_w + legend_w + 30, (TITLE + rows as u32 * cell_h).max(TITLE + CAPTION + legend::height(&entries) + 10));
     render(path, size, |root| {
         root.fill(&WHITE)?;
         let body = titled(root, title, 20.0, TITLE)?;
@@ -276,6 +277,23 @@ goal = [-4.0, 1.5]
         };
         let extra = black(&[(&sc, &timed_out), (&sc, &timed_out)]) - black(&[(&sc, &timed_out), (&sc, &arrived)]);
         assert!((40..200).contains(&extra), "one timeout square: {extra} black pixels");
+        // A legend longer than one row of panels (12 robots) makes the figure taller, so that
+        // none of its entries is cut off.
+        let line = |y: f32| (0..=10).map(|k| [-4.0 + 0.8 * k as f32, y]).collect::<Vec<_>>();
+        let crowd = Trial {
+            paths: (0..12).map(|i| line(i as f32 * 0.5 - 3.0)).collect(),
+            goals: vec![[4.0, 0.0]; 12],
+            endings: vec![Ending::Goal; 12],
+            collided_with: vec![None; 12],
+            min_stranger_gap: vec![1.0; 12],
+            near_walker: vec![(10, 0); 12],
+            ..trial()
+        };
+        let entries = legend_entries(&[(&sc, &crowd)]);
+        assert!(entries.len() > 12);
+        trajectory_figure(&path, "YANA: 12 robots", 0.2, &[(&sc, &crowd)]).expect("drawn");
+        let png = Png::read(&path);
+        assert!(png.h >= TITLE + CAPTION + legend::height(&entries) && png.h > TITLE + cell_h, "{} pixels tall", png.h);
         let _ = std::fs::remove_file(&path);
     }
 
