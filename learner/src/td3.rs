@@ -369,19 +369,36 @@ impl Td3 {
         let pre_sq: f64 = h0.acts.pre.iter().chain(&h1.acts.pre).map(|&p| f64::from(p * p)).sum();
         // Keeps the tanh out of saturation, where no gradient could bring it back.
         let l2 = cfg.preactivation_l2;
-        let actor_loss = (-q1_sum / b as f64 + f64::from(l2) * pre_sq / (b * ACTION_DIM) as f64) as f32;
+        // TD3+BC: the Q term scaled by λ = α / mean |Q|, plus the squared distance to the
+        // batch's own actions (off: λ = 1 and no distance, TD3's loss).
+        let (lambda, bc) = match cfg.bc_alpha {
+            None => (1.0, 0.0),
+            Some(alpha) => {
+                let q_abs: f64 = h0.q1.q.iter().chain(&h1.q1.q).map(|&q| f64::from(q.abs())).sum::<f64>() / b as f64;
+                let pi = h0.action.iter().chain(&h1.action);
+                let dist: f64 = pi.zip(&batch.action).map(|(&p, &a)| f64::from((p - a) * (p - a))).sum::<f64>() / b as f64;
+                ((f64::from(alpha) / q_abs.max(1e-6)) as f32, dist)
+            }
+        };
+        let actor_loss = (-f64::from(lambda) * q1_sum / b as f64 + bc + f64::from(l2) * pre_sq / (b * ACTION_DIM) as f64) as f32;
         if !actor_loss.is_finite() {
             return Err(Td3Error::NonFinite { update, what: "actor loss", value: actor_loss });
         }
 
         // The actor's backward pass (each half into its own gradient, then summed) and Adam
         // step; beside it the target critic's soft update, θ_targ ← τ θ + (1 − τ) θ_targ.
-        let backward = |pass: &mut ActorPass, rows: ObsView<'_>| {
+        let bc_on = cfg.bc_alpha.is_some();
+        let backward = |pass: &mut ActorPass, rows: ObsView<'_>, taken: &[f32]| {
             let n = rows.n;
             let dq = sized(&mut pass.dq, n);
-            dq.fill(-1.0 / b as f32);
+            dq.fill(-lambda / b as f32);
             let da = sized(&mut pass.da, n * ACTION_DIM);
             critic::action_grad(q1_w, cl, &pass.q1, dq, da, &mut pass.critic_scratch);
+            if bc_on {
+                for ((da, &a), &t) in da.iter_mut().zip(&pass.action).zip(taken) {
+                    *da += 2.0 * (a - t) / b as f32;
+                }
+            }
             let dpre = sized(&mut pass.dpre, n * ACTION_DIM);
             for (((d, &da), &a), &pre) in dpre.iter_mut().zip(&*da).zip(&pass.action).zip(&pass.acts.pre) {
                 *d = da * (1.0 - a * a) + l2 * pre / b as f32;
@@ -391,7 +408,8 @@ impl Td3 {
         };
         let tau = cfg.tau;
         let (critic_w, target_critic) = (&self.critic, &mut self.target_critic);
-        par.join(|| par.join(|| backward(h0, r0), || backward(h1, r1)), || soft_update(target_critic, critic_w, tau));
+        let (t0, t1) = batch.action.split_at(halves[1].start * ACTION_DIM);
+        par.join(|| par.join(|| backward(h0, r0, t0), || backward(h1, r1, t1)), || soft_update(target_critic, critic_w, tau));
         // The halves' gradients summed, Adam, and the target actor's soft update: elementwise,
         // so each thread takes half of every buffer.
         let [h0, h1] = &mut ws.actor;

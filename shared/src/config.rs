@@ -274,6 +274,11 @@ pub struct Td3Config {
     /// (`train.init_actor`) beside fresh critics, whose first gradients would otherwise undo
     /// it. Not in the paper.
     pub critic_warmup: u64,
+    /// TD3+BC's α (Fujimoto and Gu 2021; absent: off, the paper's loss): the actor's loss
+    /// becomes `−λ·mean Q1(s, π(s)) + mean ‖π(s) − a‖²` with `λ = α / mean |Q1(s, π(s))|` (of
+    /// the batch, not differentiated), `a` the batch's own actions. Holds a warm-started actor
+    /// near what its data did while its critics are new; TD3+BC's default is 2.5.
+    pub bc_alpha: Option<f32>,
 }
 
 impl Default for Td3Config {
@@ -291,6 +296,7 @@ impl Default for Td3Config {
             replay_capacity: 1_000_000,
             preactivation_l2: 0.01,
             critic_warmup: 0,
+            bc_alpha: None,
         }
     }
 }

@@ -274,3 +274,35 @@ fn a_warm_started_actor_waits_for_its_critics_while_the_target_critics_follow() 
     assert!(s.actor_loss.is_some(), "the actor learns once the warm-up is over");
     assert_ne!(td3.actor, trained.actor);
 }
+
+#[test]
+fn td3_bc_with_a_tiny_alpha_clones_the_batch_s_actions() {
+    // The batch's actions are a function of the state that its rewards say nothing of (all
+    // zero): only the behaviour-cloning term can teach it.
+    let mut rng = Rng::new(31);
+    let nodes: Vec<[f32; NODE_DIM]> = (0..64).map(|_| std::array::from_fn(|_| rng.range(-1.0, 1.0))).collect();
+    let mut b = EgoBatch { scenes: 64, ..Default::default() };
+    for node in &nodes {
+        b.action.extend_from_slice(&best_action(node));
+        b.reward.push(0.0);
+        b.terminal.push(1.0);
+    }
+    b.obs = ObsBatch::pack(nodes.iter().map(|n| (n, &[][..])));
+    b.next_obs = b.obs.clone();
+    let obs = b.obs.to_tensors(&Device::flex());
+    let error = |td3: &Td3| values(td3.act(&obs)).iter().zip(&b.action).map(|(p, t)| (p - t).powi(2)).sum::<f32>() / 64.0;
+    let mut td3 = Td3::new(Td3Config { bc_alpha: Some(1e-6), policy_delay: 1, ..Td3Config::default() }, 3, &Device::flex());
+    let before = error(&td3);
+    for _ in 0..300 {
+        let s = td3.update(&b).expect("update");
+        assert!(s.actor_loss.is_some_and(f32::is_finite));
+    }
+    let after = error(&td3);
+    assert!(after < 0.1 * before, "squared error to the batch's actions {before} -> {after}");
+    // Without the term the same updates do not clone them.
+    let mut plain = Td3::new(Td3Config { policy_delay: 1, ..Td3Config::default() }, 3, &Device::flex());
+    for _ in 0..300 {
+        plain.update(&b).expect("update");
+    }
+    assert!(error(&plain) > 3.0 * after, "{} against {after}", error(&plain));
+}
