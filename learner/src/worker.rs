@@ -27,8 +27,8 @@ use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
-use yana_shared::model::{Actor, NetConfig};
-use yana_shared::model_info::{ModelInfo, weights_dir};
+use yana_shared::model::Actor;
+use yana_shared::model_info::{load_actor, weights_dir};
 use yana_shared::ipc::{self, Control, PROGRESS_HEARTBEAT_MS, Progress, ReportKind, RunServices, StopReason, WeightsHeader};
 use iceoryx2::port::subscriber::Subscriber;
 use yana_shared::rng::{Rng, Stream};
@@ -210,16 +210,18 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
 /// checked to be of the run's variant.
 pub fn initial_actor(dir: &std::path::Path, cfg: &RunConfig) -> Result<Actor> {
     let weights = weights_dir(dir);
-    let (file, info) = (weights.join("actor.bpk"), weights.join("model.toml"));
-    let field = format!("train.init_actor = {}", dir.display());
-    let edge_embedder = ModelInfo::load(&info).with_context(|| field.clone())?.edge_embedder;
-    if edge_embedder != cfg.td3.edge_embedder {
+    let (actor, info) = load_actor(&weights).with_context(|| format!("train.init_actor = {}", dir.display()))?;
+    if info.edge_embedder != cfg.td3.edge_embedder {
         let variant = |e: bool| if e { "with the edge embedder" } else { "without the edge embedder" };
-        return Err(anyhow!("{field}: {} is an actor {}, the run trains one {} (td3.edge_embedder)", file.display(), variant(edge_embedder), variant(cfg.td3.edge_embedder)));
+        return Err(anyhow!(
+            "train.init_actor = {}: {} is an actor {}, the run trains one {} (td3.edge_embedder)",
+            dir.display(),
+            weights.join("actor.bpk").display(),
+            variant(info.edge_embedder),
+            variant(cfg.td3.edge_embedder)
+        ));
     }
-    let bytes = std::fs::read(&file).with_context(|| format!("{field}: cannot read {}", file.display()))?;
-    // Saved as flat weights (or burnpack, the older format): whatever a model directory holds.
-    yana_shared::flat_weights::load_any(NetConfig { edge_embedder }.init_actor(&Device::flex()), &bytes).map_err(|e| anyhow!("{field}: {}: {e}", file.display()))
+    Ok(actor)
 }
 
 impl Learner {

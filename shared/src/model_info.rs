@@ -79,6 +79,41 @@ pub fn weights_dir(dir: &Path) -> PathBuf {
     if dir.join("actor.bpk").exists() { dir.to_path_buf() } else { dir.join("best") }
 }
 
+/// Why a saved actor could not be loaded. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum SavedActorError {
+    /// Its `model.toml`.
+    #[error(transparent)]
+    Info(#[from] ModelInfoError),
+    /// Its `actor.bpk` could not be read.
+    #[error("actor weights {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Its `actor.bpk` is not weights of the actor `model.toml` describes.
+    #[error("actor weights {path}: {source}")]
+    Weights {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: crate::flat_weights::WeightsError,
+    },
+}
+
+/// The actor saved in the model directory `dir` (`model.toml` read first, then `actor.bpk` in
+/// either form yana writes, [`crate::flat_weights::load_any`]), with its `model.toml`.
+pub fn load_actor(dir: &Path) -> Result<(crate::model::Actor, ModelInfo), SavedActorError> {
+    let info = ModelInfo::load(&dir.join("model.toml"))?;
+    let path = dir.join("actor.bpk");
+    let bytes = std::fs::read(&path).map_err(|source| SavedActorError::Read { path: path.clone(), source })?;
+    let net = crate::model::NetConfig { edge_embedder: info.edge_embedder };
+    let actor = crate::flat_weights::load_any(net.init_actor(&burn::tensor::Device::flex()), &bytes).map_err(|source| SavedActorError::Weights { path, source })?;
+    Ok((actor, info))
+}
+
 impl ModelInfo {
     /// Parses the text of `path` (which only names it in errors).
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, ModelInfoError> {

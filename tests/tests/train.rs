@@ -38,17 +38,11 @@ fn two_actors_train_end_to_end_and_every_transition_arrives() {
     // Transitions arrived from both actors, and every one that was sent was received.
     let counts = read_csv(&paths.counts());
     assert_eq!(counts.len(), 2, "{counts:?}");
-    let mut total = 0;
+    let total = all_arrived(&paths);
     for row in &counts {
-        let sent: u64 = row["sent"].parse().expect("sent");
-        let received: u64 = row["received"].parse().expect("received");
-        assert!(sent > 0, "actor {} sent nothing", row["actor"]);
-        assert_eq!(sent, received, "actor {} lost transitions", row["actor"]);
-        assert_eq!(row["lost"], "0");
         // A weights version newer than the first (1) reached both actors and was used.
         let newest: u64 = row["newest_policy_version"].parse().expect("version");
         assert!(newest > 1, "actor {} never adopted new weights", row["actor"]);
-        total += received;
     }
     assert!(total >= 1200, "{total} transitions for a 1200-step budget");
 

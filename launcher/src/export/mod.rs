@@ -74,7 +74,6 @@ pub fn config_near(model_dir: &Path) -> Result<(RunConfig, String)> {
 
 /// `launcher export-model`.
 pub fn run(args: &crate::cli::ExportArgs) -> Result<()> {
-    use yana_shared::model::NetConfig;
     let (actor, info, cfg, source) = match (&args.run_dir, &args.model) {
         (Some(run_dir), _) => {
             let paths = yana_shared::run::RunPaths::new(run_dir);
@@ -84,10 +83,7 @@ pub fn run(args: &crate::cli::ExportArgs) -> Result<()> {
             (td3.actor(), info, cfg, format!("the latest checkpoint of {} ({} updates)", run_dir.display(), td3.updates()))
         }
         (None, Some(dir)) => {
-            let info = yana_shared::model_info::ModelInfo::load(&dir.join("model.toml")).with_context(|| format!("--model {}", dir.display()))?;
-            let bytes = std::fs::read(dir.join("actor.bpk")).with_context(|| format!("--model {}: cannot read actor.bpk", dir.display()))?;
-            let actor = yana_shared::flat_weights::load_any(NetConfig { edge_embedder: info.edge_embedder }.init_actor(&burn::tensor::Device::flex()), &bytes)
-                .map_err(|e| anyhow::anyhow!("--model {}: actor.bpk: {e}", dir.display()))?;
+            let (actor, info) = yana_shared::model_info::load_actor(dir).with_context(|| format!("--model {}", dir.display()))?;
             let (cfg, from) = config_near(dir)?;
             (actor, info, cfg, format!("{} (limits from {from})", dir.display()))
         }
