@@ -52,7 +52,7 @@ fn steps_per_second(cfg: &RunConfig, scene_steps: usize, seed: u64, inference: b
     let robots = cfg.sim.robots;
     let mut scene = Scene::new(cfg, seed).expect("layout");
     let mut rng = Rng::new(seed);
-    let mut policy = inference.then(|| Policy::new(NetConfig { edge_embedder: true }));
+    let mut policy = inference.then(|| Policy::new(NetConfig::new(true)));
     let mut exploration = Exploration::new(&cfg.exploration, Rng::new(seed ^ 1));
     let mut actions = vec![[0.0f32; 2]; robots];
     let start = Instant::now();

@@ -148,7 +148,7 @@ mod tests {
     fn evaluation_is_repeatable_and_accounts_for_every_robot() {
         let mut cfg = RunConfig::default();
         cfg.sim.max_episode_steps = 60;
-        let mut p = Policy::new(NetConfig { edge_embedder: true });
+        let mut p = Policy::new(NetConfig::new(true));
         let a = evaluate(&mut p, &cfg, 3).expect("layouts");
         let b = evaluate(&mut p, &cfg, 3).expect("layouts");
         assert_eq!(a, b);

@@ -37,7 +37,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
             last_beat = Some(Instant::now());
         }
     };
-    let mut policy = Policy::new(NetConfig { edge_embedder: cfg.td3.edge_embedder });
+    let mut policy = Policy::new(NetConfig::from(&cfg.td3));
     let start = Instant::now();
     let parent = ParentWatch::new();
     // The last epoch with a row in epochs.csv (a restarted evaluator goes on after it).
@@ -80,6 +80,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
                 write_atomic(&paths.best_actor(), &bytes)?;
                 let info = ModelInfo {
                     edge_embedder: h.edge_embedder == 1,
+                    edge_types: cfg.td3.edge_types,
                     version: Some(h.version),
                     epoch: Some(h.epoch),
                     updates: Some(h.updates),

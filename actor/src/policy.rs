@@ -5,12 +5,12 @@ use burn::tensor::Device;
 use yana_shared::config::ExplorationConfig;
 use crate::sim::Scene;
 use crate::sim::perception::Observation;
-use yana_shared::features::{ego_sample, retarget, view_sample};
+use yana_shared::features::{Edge, ego_sample, retarget, view_sample};
 use yana_shared::flat_weights;
 use yana_shared::model::{Actor, NetConfig, ObsBatch};
 use yana_shared::rng::Rng;
 use yana_shared::state::{AgentRecord, StrangerRecord};
-use yana_shared::{ACTION_DIM, EDGE_DIM};
+use yana_shared::ACTION_DIM;
 
 /// Weights could not be adopted.
 #[derive(Debug, thiserror::Error)]
@@ -27,7 +27,7 @@ pub struct Policy {
     actor: Option<Actor>,
     device: Device,
     version: u64,
-    edges: Vec<[f32; EDGE_DIM]>,
+    edges: Vec<Edge>,
 }
 
 impl Policy {
@@ -45,6 +45,11 @@ impl Policy {
     /// Which variant it is.
     pub fn net_config(&self) -> NetConfig {
         self.actor().net_config()
+    }
+
+    /// Values per edge its network reads.
+    fn edge_width(&self) -> usize {
+        self.net_config().edge_width()
     }
 
     fn actor(&self) -> &Actor {
@@ -73,7 +78,7 @@ impl Policy {
     /// The network's normalised action for every robot of the scene, each in [−1, 1]²; the
     /// non-learning agents are edges of every robot.
     pub fn act(&mut self, records: &[AgentRecord], strangers: &[StrangerRecord]) -> Vec<[f32; ACTION_DIM]> {
-        let mut batch = ObsBatch::with_capacity(records.len(), records.len().saturating_sub(1) + strangers.len());
+        let mut batch = ObsBatch::with_capacity(records.len(), records.len().saturating_sub(1) + strangers.len(), self.edge_width());
         for ego in 0..records.len() {
             let node = ego_sample(records, strangers, ego, &mut self.edges);
             batch.push(&node, &self.edges);
@@ -84,8 +89,8 @@ impl Policy {
     /// The network's normalised action for one robot from its node features and its edges
     /// (one per other agent, [`yana_shared::features::edge_features`]): a robot that builds its
     /// own input, as the ROS 2 drive node does from its messages.
-    pub fn act_one(&mut self, node: &[f32; yana_shared::NODE_DIM], edges: &[[f32; EDGE_DIM]]) -> [f32; ACTION_DIM] {
-        let mut batch = ObsBatch::with_capacity(1, edges.len());
+    pub fn act_one(&mut self, node: &[f32; yana_shared::NODE_DIM], edges: &[Edge]) -> [f32; ACTION_DIM] {
+        let mut batch = ObsBatch::with_capacity(1, edges.len(), self.edge_width());
         batch.push(node, edges);
         self.forward(&batch)[0]
     }
@@ -101,7 +106,7 @@ impl Policy {
     /// it, through the one function the learner builds the actor's input with.
     pub fn observed_batch(&mut self, observations: &[Observation]) -> ObsBatch {
         let k = observations.iter().map(|o| o.others.len()).max().unwrap_or(0);
-        let mut batch = ObsBatch::with_capacity(observations.len(), k);
+        let mut batch = ObsBatch::with_capacity(observations.len(), k, self.edge_width());
         for o in observations {
             let node = view_sample(&o.view(), &mut self.edges);
             batch.push(&node, &self.edges);
@@ -218,13 +223,13 @@ mod tests {
 
     #[test]
     fn the_policy_acts_for_every_agent_and_adopts_new_weights() {
-        let mut p = Policy::new(NetConfig { edge_embedder: true });
+        let mut p = Policy::new(NetConfig::new(true));
         let recs = vec![AgentRecord { x: 1.0, ..Default::default() }, AgentRecord::default(), AgentRecord { y: 2.0, ..Default::default() }];
         let a = p.act(&recs, &[]);
         assert_eq!(a.len(), 3);
         assert!(a.iter().flatten().all(|v| (-1.0..=1.0).contains(v)));
         // Weights of another network: adopting them changes the actions and the version.
-        let other = NetConfig { edge_embedder: true }.init_actor(&Device::flex());
+        let other = NetConfig::new(true).init_actor(&Device::flex());
         p.load(7, &other.to_bytes().expect("bytes")).expect("load");
         assert_eq!(p.version(), 7);
         assert_ne!(p.act(&recs, &[]), a);
@@ -235,13 +240,13 @@ mod tests {
         assert_eq!(p.act(&recs, &[]), before);
         // The learner's flat weights are adopted too, to the same actions as the same weights'
         // burnpack record; flat weights of the other variant are refused.
-        let third = NetConfig { edge_embedder: true }.init_actor(&Device::flex());
+        let third = NetConfig::new(true).init_actor(&Device::flex());
         p.load(9, &third.to_bytes().expect("bytes")).expect("burnpack");
         let want = p.act(&recs, &[]);
         p.load(6, &other.to_bytes().expect("bytes")).expect("back");
         p.load(10, &flat_weights::encode_actor(&third)).expect("flat");
         assert_eq!((p.version(), p.act(&recs, &[])), (10, want));
-        let ablated = NetConfig { edge_embedder: false }.init_actor(&Device::flex());
+        let ablated = NetConfig::new(false).init_actor(&Device::flex());
         assert!(p.load(11, &flat_weights::encode_actor(&ablated)).is_err());
         assert_eq!(p.version(), 10);
         // A single robot (no edges) works too.

@@ -204,7 +204,7 @@ mod tests {
         };
         let mut cfg = RunConfig::default();
         cfg.sim.max_episode_steps = 40;
-        let mut p = Policy::new(NetConfig { edge_embedder: true });
+        let mut p = Policy::new(NetConfig::new(true));
         let a = run_trial(&mut p, &cfg, &layout, 1, &Perturbation::default());
         let b = run_trial(&mut p, &cfg, &layout, 1, &Perturbation::default());
         let c = run_trial(&mut p, &cfg, &layout, 2, &Perturbation::default());

@@ -78,7 +78,7 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
     let seed = actor_seed(cfg.train.seed, args.actor_id, args.incarnation);
     let mut scene = Scene::new(&cfg, seed)?;
     let mut exploration = Exploration::new(&cfg.exploration, Rng::of(seed, Stream::Exploration));
-    let mut policy = Policy::new(NetConfig { edge_embedder: cfg.td3.edge_embedder });
+    let mut policy = Policy::new(NetConfig::from(&cfg.td3));
     let mut report = ActorReport {
         actor_id: args.actor_id,
         incarnation: args.incarnation,

@@ -21,7 +21,7 @@ def main(model_path, cases_path):
         n, k = c["n"], c["k"]
         feed = {
             "node": np.array(c["node"], dtype=np.float32).reshape(n, 25),
-            "edges": np.array(c["edges"], dtype=np.float32).reshape(n, k, 7),
+            "edges": np.array(c["edges"], dtype=np.float32).reshape(n, k, c.get("d", 7)),
             "mask": np.array(c["mask"], dtype=np.float32).reshape(n, k),
         }
         (got,) = session.run(["action"], feed)

@@ -24,7 +24,7 @@ def main(actor_path, cases_path):
     for c in cases:
         n, k = c["n"], c["k"]
         node = np.array(c["node"], dtype=np.float32).reshape(n, 25)
-        edges = np.array(c["edges"], dtype=np.float32).reshape(n, k, 7)
+        edges = np.array(c["edges"], dtype=np.float32).reshape(n, k, c.get("d", 7))
         mask = np.array(c["mask"], dtype=np.float32).reshape(n, k)
         want = np.array(c["action"], dtype=np.float32).reshape(n, 2)
         got = actor(node, edges, mask)

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """How a robot stack feeds an exported yana policy (`launcher export-model --format onnx`):
 from what a robot has, a laser scan, its pose and velocity, its goal, and the poses and
-velocities of the agents around it, to the network's 25 + 7*K inputs, then to (v, w) in m/s
+velocities of the agents around it, to the network's 25 + 7*K inputs (25 + 10*K for a model
+trained with `td3.edge_types`: each edge then ends in a one-hot of what it is), then to (v, w) in m/s
 and rad/s. The feature code mirrors shared/src/features.rs (Eqs. 3-6 of the paper); yana's
 tests check the two agree on observations recorded in its simulator.
 
@@ -10,13 +11,18 @@ tests check the two agree on observations recorded in its simulator.
 
 `pose` is (x, y, heading) in the world (map) frame, metres and radians; `last_cmd` the (v, w)
 the robot executed last; `goal` (x, y); `others` a list of (x, y, heading, v, w) of the other
-robots, machinery and people (for a person or a machine: its measured speed and turn rate).
+robots, machinery and people (for a person or a machine: its measured speed and turn rate),
+each with a sixth value, what it is (ROBOT, MACHINE or PERSON), where the model has edge types
+(metadata `edge_types = true`; a five-value agent is taken as a robot).
 """
 import math
 
 import numpy as np
 
 LIDAR_SECTORS = 20
+EDGE_DIM = 7
+# What an agent is, for a model with edge types (shared/src/state.rs, EdgeKind).
+ROBOT, MACHINE, PERSON = 0, 1, 2
 
 
 def lidar_sectors(ranges, angle_min, angle_increment, range_max=10.0):
@@ -52,17 +58,21 @@ def node_features(sectors, pose, last_cmd, goal):
     return np.concatenate([np.asarray(sectors, dtype=np.float32), np.array([math.hypot(tx, ty), c, s, last_cmd[0], last_cmd[1]], dtype=np.float32)])
 
 
-def edge_features(pose, other):
-    """Eq. (6) of agent `other` = (x, y, heading, v, w) seen from `pose`: its v and w, the
-    distance, cos and sin of its bearing from the ego's heading, cos and sin of its heading
-    minus the ego's."""
+def edge_features(pose, other, types=False):
+    """Eq. (6) of agent `other` = (x, y, heading, v, w[, kind]) seen from `pose`: its v and w,
+    the distance, cos and sin of its bearing from the ego's heading, cos and sin of its heading
+    minus the ego's; with `types`, then 1 at 7 + kind and 0 at the other two kinds."""
     x, y, heading = pose
-    ox, oy, oh, ov, ow = other
+    ox, oy, oh, ov, ow = other[:5]
+    kind = int(other[5]) if len(other) > 5 else ROBOT
     hc, hs = math.cos(heading), math.sin(heading)
     dx, dy = ox - x, oy - y
     co, so = relative_bearing(hc, hs, dx, dy)
     oc, os_ = math.cos(oh), math.sin(oh)
-    return np.array([ov, ow, math.hypot(dx, dy), co, so, hc * oc + hs * os_, hc * os_ - hs * oc], dtype=np.float32)
+    e = [ov, ow, math.hypot(dx, dy), co, so, hc * oc + hs * os_, hc * os_ - hs * oc]
+    if types:
+        e += [1.0 if kind == k else 0.0 for k in (ROBOT, MACHINE, PERSON)]
+    return np.array(e, dtype=np.float32)
 
 
 class Policy:
@@ -76,11 +86,13 @@ class Policy:
         self.v = (float(meta.get("v_min", 0.0)), float(meta.get("v_max", 0.5)))
         self.w = (float(meta.get("omega_min", -1.0)), float(meta.get("omega_max", 1.0)))
         self.range_max = float(meta.get("lidar_range_m", 10.0))
+        self.types = meta.get("edge_types", "false") == "true"
+        self.edge_width = int(meta.get("edge_dim", EDGE_DIM))
 
     def command(self, ranges, angle_min, angle_increment, pose, last_cmd, goal, others):
         """(v, w) in m/s and rad/s for one robot."""
         node = node_features(lidar_sectors(ranges, angle_min, angle_increment, self.range_max), pose, last_cmd, goal)[None, :]
-        edges = np.array([edge_features(pose, o) for o in others], dtype=np.float32).reshape(1, len(others), 7)
+        edges = np.array([edge_features(pose, o, self.types) for o in others], dtype=np.float32).reshape(1, len(others), self.edge_width)
         mask = np.ones((1, len(others)), dtype=np.float32)
         (a,) = self.session.run(["action"], {"node": node, "edges": edges, "mask": mask})
         lerp = lambda t, lo, hi: lo + (float(np.clip(t, -1.0, 1.0)) + 1.0) * 0.5 * (hi - lo)
@@ -97,9 +109,10 @@ def check_recorded(path):
         sector_angles = [-math.pi / 2 + (k + 0.5) * math.pi / LIDAR_SECTORS for k in range(LIDAR_SECTORS)]
         sectors = lidar_sectors(r["lidar"], sector_angles[0], math.pi / LIDAR_SECTORS)
         node = node_features(sectors, r["pose"], r["last_cmd"], r["goal"])
-        edges = np.array([edge_features(r["pose"], o) for o in r["others"]], dtype=np.float32).reshape(-1, 7)
+        width = r.get("edge_width", EDGE_DIM)
+        edges = np.array([edge_features(r["pose"], o, width > EDGE_DIM) for o in r["others"]], dtype=np.float32).reshape(-1, width)
         want_node = np.array(r["node"], dtype=np.float32)
-        want_edges = np.array(r["edges"], dtype=np.float32).reshape(-1, 7)
+        want_edges = np.array(r["edges"], dtype=np.float32).reshape(-1, width)
         worst = max(worst, float(np.abs(node - want_node).max()), float(np.abs(edges - want_edges).max()) if len(edges) else 0.0)
     return worst
 

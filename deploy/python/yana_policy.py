@@ -3,7 +3,7 @@ PyTorch: the same forward pass as yana's own (shared/src/model.rs).
 
     from yana_policy import NumpyActor
     actor = NumpyActor.load("actor.safetensors")
-    action = actor(node, edges, mask)      # [N, 25], [N, K, 7], [N, K] -> [N, 2] in [-1, 1]
+    action = actor(node, edges, mask)      # [N, 25], [N, K, 7 or 10], [N, K] -> [N, 2] in [-1, 1]
 
 `node` is the ego's 25 values (20 lidar sectors in metres, goal distance, cos and sin of the
 goal bearing, last v and w), `edges` one row of 7 per other agent (its v and w, distance,

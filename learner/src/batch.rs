@@ -3,7 +3,7 @@
 //! all the other agents of the scene (completed agents still broadcast, so they stay edges).
 
 use std::borrow::Borrow;
-use yana_shared::features::{edges_of, node_features, view_sample};
+use yana_shared::features::{Edge, edges_of, node_features, view_sample};
 use yana_shared::model::ObsBatch;
 use yana_shared::state::SceneTransition;
 use yana_shared::{ACTION_DIM, MAX_AGENTS, MAX_STRANGERS};
@@ -45,18 +45,20 @@ impl EgoBatch {
 /// its non-learning agents (at least 1).
 /// Where any scene carries the robots' observed views, the actor's input is built from them
 /// (and from the true states for a scene without views).
+/// Each edge is the first `edge_width` of its values (`NetConfig::edge_width`: the paper's 7,
+/// or 10 with the kinds one-hot).
 /// Transitions must have passed [`SceneTransition::validate`].
-pub fn build<T: Borrow<SceneTransition>>(scenes: &[T]) -> EgoBatch {
+pub fn build<T: Borrow<SceneTransition>>(scenes: &[T], edge_width: usize) -> EgoBatch {
     let scenes: Vec<&SceneTransition> = scenes.iter().map(Borrow::borrow).collect();
     let egos: usize = scenes.iter().map(|t| t.active_agents().count()).sum();
     let k = scenes.iter().map(|t| t.n_agents().saturating_sub(1) + t.n_strangers()).max().unwrap_or(0).max(1);
     let mut b = EgoBatch {
         scenes: scenes.len(),
-        obs: ObsBatch::with_capacity(egos, k),
+        obs: ObsBatch::with_capacity(egos, k, edge_width),
         action: Vec::with_capacity(egos * ACTION_DIM),
         reward: Vec::with_capacity(egos),
         terminal: Vec::with_capacity(egos),
-        next_obs: ObsBatch::with_capacity(egos, k),
+        next_obs: ObsBatch::with_capacity(egos, k, edge_width),
         observed: None,
     };
     let mut edges = Vec::with_capacity(MAX_AGENTS + MAX_STRANGERS);
@@ -69,14 +71,14 @@ pub fn build<T: Borrow<SceneTransition>>(scenes: &[T]) -> EgoBatch {
         }
     }
     if scenes.iter().any(|t| t.views.is_set()) {
-        b.observed = Some(observed(&scenes, egos));
+        b.observed = Some(observed(&scenes, egos, edge_width));
     }
     b
 }
 
 /// Agent `i`'s true samples of s and s' in `t` (its node features and edges), onto `obs` and
 /// `next`.
-fn push_truth(t: &SceneTransition, i: usize, edges: &mut Vec<[f32; yana_shared::EDGE_DIM]>, obs: &mut ObsBatch, next: &mut ObsBatch) {
+fn push_truth(t: &SceneTransition, i: usize, edges: &mut Vec<Edge>, obs: &mut ObsBatch, next: &mut ObsBatch) {
     let (n, m) = (t.n_agents(), t.n_strangers());
     edges_of(&t.state[..n], &t.strangers[..m], i, edges);
     obs.push(&node_features(&t.state[i]), edges);
@@ -86,7 +88,7 @@ fn push_truth(t: &SceneTransition, i: usize, edges: &mut Vec<[f32; yana_shared::
 
 /// The actor's input of each ego sample of `scenes`, of s and of s': the robot's view where the
 /// scene has views, else its true sample.
-fn observed(scenes: &[&SceneTransition], egos: usize) -> (ObsBatch, ObsBatch) {
+fn observed(scenes: &[&SceneTransition], egos: usize, edge_width: usize) -> (ObsBatch, ObsBatch) {
     let k = scenes
         .iter()
         .flat_map(|t| {
@@ -96,7 +98,7 @@ fn observed(scenes: &[&SceneTransition], egos: usize) -> (ObsBatch, ObsBatch) {
         .max()
         .unwrap_or(0)
         .max(1);
-    let (mut obs, mut next) = (ObsBatch::with_capacity(egos, k), ObsBatch::with_capacity(egos, k));
+    let (mut obs, mut next) = (ObsBatch::with_capacity(egos, k, edge_width), ObsBatch::with_capacity(egos, k, edge_width));
     let mut edges = Vec::with_capacity(k);
     for t in scenes {
         for i in t.active_agents() {
@@ -118,8 +120,9 @@ mod tests {
     use super::*;
     use yana_shared::features::edge_features;
     use yana_shared::rng::Rng;
-    use yana_shared::state::{StrangerKind, StrangerRecord};
-    use yana_shared::{EDGE_DIM, NODE_DIM};
+    use yana_shared::state::{EdgeKind, StrangerKind, StrangerRecord};
+    use yana_shared::{EDGE_DIM, EDGE_WIDTH, NODE_DIM};
+    const ROBOT: EdgeKind = EdgeKind::Robot;
 
     fn scene(rng: &mut Rng, n: usize) -> SceneTransition {
         let mut t = SceneTransition::default();
@@ -148,7 +151,7 @@ mod tests {
         let mut b = scene(&mut rng, 2);
         b.completed = [1; MAX_AGENTS];
         let c = scene(&mut rng, 1);
-        let batch = build(&[&a, &b, &c]);
+        let batch = build(&[&a, &b, &c], EDGE_DIM);
         assert_eq!(batch.scenes, 3);
         // Scene a gives agents 0 and 2, scene b none, scene c its lone agent.
         assert_eq!(batch.len(), 3);
@@ -160,8 +163,8 @@ mod tests {
         // Edges padded to 2 slots; the completed agent 1 is still an edge of agent 2.
         assert_eq!(batch.obs.k, 2);
         let e = &batch.obs.edges[2 * EDGE_DIM..];
-        assert_eq!(&e[..EDGE_DIM], &edge_features(&a.state[2], &a.state[0])[..]);
-        assert_eq!(&e[EDGE_DIM..2 * EDGE_DIM], &edge_features(&a.state[2], &a.state[1])[..]);
+        assert_eq!(&e[..EDGE_DIM], &edge_features(&a.state[2], &a.state[0], ROBOT)[..EDGE_DIM]);
+        assert_eq!(&e[EDGE_DIM..2 * EDGE_DIM], &edge_features(&a.state[2], &a.state[1], ROBOT)[..EDGE_DIM]);
         // The lone agent has no edges: its row is masked out.
         assert_eq!(batch.obs.mask.as_deref(), Some(&[1.0, 1.0, 1.0, 1.0, 0.0, 0.0][..]));
     }
@@ -175,13 +178,20 @@ mod tests {
         (a.strangers[0], a.strangers[1]) = (walker(1.0, 1.2), walker(-2.0, 0.7));
         (a.next_strangers[0], a.next_strangers[1]) = (walker(1.1, 1.2), walker(-2.1, 0.7));
         a.validate().expect("valid");
-        let b = build(&[&a]);
+        let b = build(&[&a], EDGE_DIM);
         assert_eq!((b.len(), b.obs.k), (2, 3), "each ego: one robot and two strangers");
         let e = &b.next_obs.edges[3 * EDGE_DIM..];
-        assert_eq!(&e[..EDGE_DIM], &edge_features(&a.next_state[1], &a.next_state[0])[..]);
-        assert_eq!(&e[EDGE_DIM..2 * EDGE_DIM], &edge_features(&a.next_state[1], &a.next_strangers[0].as_agent())[..]);
+        let walker = EdgeKind::Walker;
+        assert_eq!(&e[..EDGE_DIM], &edge_features(&a.next_state[1], &a.next_state[0], ROBOT)[..EDGE_DIM]);
+        assert_eq!(&e[EDGE_DIM..2 * EDGE_DIM], &edge_features(&a.next_state[1], &a.next_strangers[0].as_agent(), walker)[..EDGE_DIM]);
         assert_eq!(e[EDGE_DIM], 1.2, "the walker's speed in the place of v");
-        assert_eq!(&e[2 * EDGE_DIM..], &edge_features(&a.next_state[1], &a.next_strangers[1].as_agent())[..]);
+        assert_eq!(&e[2 * EDGE_DIM..], &edge_features(&a.next_state[1], &a.next_strangers[1].as_agent(), walker)[..EDGE_DIM]);
+        // With edge types each edge is 10 values: the same 7, then what it is.
+        let typed = build(&[&a], EDGE_WIDTH);
+        assert_eq!(typed.obs.d, EDGE_WIDTH);
+        let e = &typed.next_obs.edges[3 * EDGE_WIDTH..];
+        assert_eq!(&e[..EDGE_WIDTH], &edge_features(&a.next_state[1], &a.next_state[0], ROBOT)[..]);
+        assert_eq!(&e[EDGE_WIDTH + EDGE_DIM..2 * EDGE_WIDTH], &[0.0, 0.0, 1.0], "a walker");
     }
 
     #[test]
@@ -189,7 +199,7 @@ mod tests {
         let mut rng = Rng::new(2);
         let scenes: Vec<_> = (0..60).map(|_| scene(&mut rng, 3)).collect();
         let refs: Vec<_> = scenes.iter().collect();
-        let b = build(&refs);
+        let b = build(&refs, EDGE_DIM);
         assert_eq!((b.len(), b.obs.k, b.obs.mask.is_none()), (180, 2, true));
         assert_eq!(b.obs.edges.len(), 180 * 2 * EDGE_DIM);
         assert_eq!(b.next_obs.edges.len(), 180 * 2 * EDGE_DIM);

@@ -60,7 +60,7 @@ pub fn random_observed_scene(rng: &mut Rng, n: usize) -> SceneTransition {
             view.me.lidar.iter_mut().for_each(|l| *l += rng.range(-0.02, 0.02));
             let mut others: Vec<_> = records[..n].iter().enumerate().filter(|&(j, _)| j != i).map(|(_, r)| *r).collect();
             others.iter_mut().for_each(|r| r.x += rng.range(-0.1, 0.1));
-            view.set_others(&others);
+            view.set_others(others.iter().map(|r| (r, yana_shared::state::EdgeKind::Robot)));
         }
     }
     t
@@ -145,13 +145,13 @@ fn batches_of(robots: usize, scenes: usize, count: usize, observed: bool) -> (Ve
     let batches: Vec<_> = (0..count)
         .map(|_| {
             replay.sample(scenes, &mut rng, &mut sampled);
-            batch::build(&sampled)
+            batch::build(&sampled, EDGE_DIM)
         })
         .collect();
     let t = Instant::now();
     for _ in 0..200 {
         replay.sample(scenes, &mut rng, &mut sampled);
-        std::hint::black_box(batch::build(&sampled));
+        std::hint::black_box(batch::build(&sampled, EDGE_DIM));
     }
     (batches, t.elapsed().as_secs_f64() / 200.0 * 1e6)
 }
@@ -266,7 +266,7 @@ pub fn matmul_at_shape(m: usize, k: usize, n: usize, runs: usize) -> (f64, f64) 
 /// The forward pass is timed in: burn reads a burnpack record's tensors lazily, at first use.
 pub fn weight_adoption_ms(reps: usize) -> (f64, f64, f64) {
     let device = Device::flex();
-    let net = NetConfig { edge_embedder: true };
+    let net = NetConfig::new(true);
     let td3 = Td3::new(Td3Config::default(), 3, &device);
     let (burnpack, flat) = (td3.actor_weights_bytes().expect("burnpack"), td3.actor_weights_flat());
     let (scene_batch, _) = batches(3, 1, 1);

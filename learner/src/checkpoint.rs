@@ -240,7 +240,7 @@ pub fn load(path: &Path, cfg: &Td3Config, device: &Device) -> Result<Td3, Checkp
     }
     let record = |part: &'static str| move |e: burn::store::RecordError| CheckpointError::Record { path: p(), part, message: e.to_string() };
 
-    let net = NetConfig { edge_embedder: cfg.edge_embedder };
+    let net = NetConfig::from(cfg);
     let dev = device.clone().inner().autodiff();
     let nets = Networks {
         actor: module_from_bytes(net.init_actor(&dev), parts[0]).map_err(record(PARTS[0]))?,

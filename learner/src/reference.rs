@@ -50,7 +50,7 @@ impl BurnTd3 {
     pub fn new(cfg: Td3Config, seed: u64, device: &Device) -> Self {
         let device = device.clone().inner().autodiff();
         device.seed(seed);
-        let net = NetConfig { edge_embedder: cfg.edge_embedder };
+        let net = NetConfig::from(&cfg);
         let actor = net.init_actor(&device);
         let critic = net.init_critics(&device);
         Self {
@@ -306,7 +306,7 @@ mod tests {
     #[test]
     fn soft_update_moves_each_weight_tau_of_the_way() {
         let dev = Device::flex();
-        let net = NetConfig { edge_embedder: true };
+        let net = NetConfig::new(true);
         dev.seed(1);
         let (target, online) = (net.init_actor(&dev), net.init_actor(&dev));
         let (t0, o0) = (values(target.hidden.weight.val()), values(online.hidden.weight.val()));

@@ -171,7 +171,7 @@ impl Td3 {
     pub fn new(cfg: Td3Config, seed: u64, device: &Device) -> Self {
         let device = device.clone().inner().autodiff();
         device.seed(seed);
-        let net = NetConfig { edge_embedder: cfg.edge_embedder };
+        let net = NetConfig::from(&cfg);
         let actor = net.init_actor(&device);
         let critic = net.init_critics(&device);
         let nets = Networks { target_actor: actor.clone(), target_critic: critic.clone(), actor, critic };
@@ -181,7 +181,7 @@ impl Td3 {
     /// A `Td3` holding `nets` and Adam `moments` (actor, critic); zero-length moments mean
     /// none yet.
     fn from_networks(cfg: Td3Config, seed: u64, nets: Networks, moments: [Moments; 2]) -> Self {
-        let net = NetConfig { edge_embedder: cfg.edge_embedder };
+        let net = NetConfig::from(&cfg);
         let (al, cl) = (ActorLayout::new(net), CriticLayout::new(net));
         let [mut actor_adam, mut critic_adam] = moments;
         if actor_adam.m.is_empty() {
@@ -481,7 +481,7 @@ impl Td3 {
     /// (`ModuleOptimizer::into_bytes` of optimizers keyed by `nets`' online parameter ids),
     /// with these counters: what a checkpoint restores.
     pub fn from_parts(cfg: Td3Config, seed: u64, (updates, actor_updates): (u64, u64), nets: Networks, actor_optim: &[u8], critic_optim: &[u8]) -> Result<Self, (&'static str, MomentsError)> {
-        let net = NetConfig { edge_embedder: cfg.edge_embedder };
+        let net = NetConfig::from(&cfg);
         let (al, cl) = (ActorLayout::new(net), CriticLayout::new(net));
         let (m, v, steps) = moments::from_optimizer_bytes(actor_optim, &nets.actor).map_err(|e| ("actor optimizer", e))?;
         let actor_adam = Moments { m: al.read(&m), v: al.read(&v), steps };
@@ -502,7 +502,7 @@ impl Td3 {
     /// learner broadcasts: an actor copies them straight into its network (well under a
     /// millisecond, where a burnpack record took about 12 ms to deserialise).
     pub fn actor_weights_flat(&self) -> Vec<u8> {
-        yana_shared::flat_weights::encode(NetConfig { edge_embedder: self.cfg.edge_embedder }, &self.actor)
+        yana_shared::flat_weights::encode(NetConfig::from(&self.cfg), &self.actor)
     }
 
     /// Whether every weight of the online actor is finite: checked before each broadcast, so

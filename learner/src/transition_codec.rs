@@ -10,17 +10,24 @@
 //! per stranger j < n_strangers: before (x, y, heading, v, ω f32, kind u32),
 //!                               after (the same 6 values)
 //! only if the views are set: per agent i < n_agents, its view of s then of s':
-//!                               me (28 f32), n_others u32, n_others × (x, y, heading, v, ω f32)
+//!                               me (28 f32), n_others u32 | KINDS_FLAG,
+//!                               n_others × (x, y, heading, v, ω, kind f32)
 //! ```
 //! The views' flag is the top bit of the `n_strangers` word ([`VIEWS_FLAG`]): a run that
 //! observes the truth writes what it always wrote. Files written before machinery and walkers
-//! existed hold 0 where `n_strangers` is, so they read as scenes without them.
+//! existed hold 0 where `n_strangers` is, so they read as scenes without them. A view's count
+//! word has its top bit ([`KINDS_FLAG`]) set when each other agent carries its kind (an
+//! `EdgeKind` number): files written before edge kinds existed hold five values an agent and
+//! read as robots.
 
 use yana_shared::state::{AgentRecord, EgoView, MAX_OTHERS, SceneTransition, StrangerRecord};
 use yana_shared::{LIDAR_SECTORS, MAX_AGENTS, MAX_STRANGERS};
 
 /// The bit of the header's `n_strangers` word that says the robots' views follow.
 pub const VIEWS_FLAG: u32 = 1 << 31;
+/// The bit of a view's count word that says each other agent carries its kind (6 values, not
+/// the 5 of files written before edge kinds).
+pub const KINDS_FLAG: u32 = 1 << 31;
 
 /// Bytes of the header of one encoded transition.
 pub const META_BYTES: usize = 4 * 4 + 8 + 8;
@@ -38,7 +45,9 @@ pub fn encoded_len(t: &SceneTransition) -> usize {
 /// Bytes of one encoded view before its other agents (its own record and their count).
 pub const VIEW_HEAD_BYTES: usize = (RECORD_F32 + 1) * 4;
 /// Bytes of one other agent of an encoded view.
-pub const VIEW_OTHER_BYTES: usize = 5 * 4;
+pub const VIEW_OTHER_BYTES: usize = 6 * 4;
+/// Bytes of one other agent of a view written before edge kinds (no [`KINDS_FLAG`]).
+const VIEW_OTHER_BYTES_UNKINDED: usize = 5 * 4;
 /// The most bytes one encoded transition takes.
 pub const MAX_ENCODED_BYTES: usize =
     META_BYTES + MAX_AGENTS * AGENT_BYTES + MAX_STRANGERS * STRANGER_BYTES + 2 * MAX_AGENTS * (VIEW_HEAD_BYTES + MAX_OTHERS * VIEW_OTHER_BYTES);
@@ -50,11 +59,18 @@ fn view_len(v: &EgoView) -> usize {
 /// The bytes of the encoded view whose first [`VIEW_HEAD_BYTES`] are `head`: its head and the
 /// other agents it announces (checked against [`MAX_OTHERS`]).
 pub fn view_len_from_head(head: &[u8]) -> Result<usize, DecodeError> {
-    let count = u32::from_le_bytes(head[RECORD_F32 * 4..VIEW_HEAD_BYTES].try_into().expect("4 bytes"));
+    let (count, per_other) = view_count(head)?;
+    Ok(VIEW_HEAD_BYTES + per_other * count)
+}
+
+/// The other agents an encoded view's head announces, and the bytes each takes.
+fn view_count(head: &[u8]) -> Result<(usize, usize), DecodeError> {
+    let word = u32::from_le_bytes(head[RECORD_F32 * 4..VIEW_HEAD_BYTES].try_into().expect("4 bytes"));
+    let count = word & !KINDS_FLAG;
     if count as usize > MAX_OTHERS {
         return Err(DecodeError::ViewCount(count));
     }
-    Ok(VIEW_HEAD_BYTES + VIEW_OTHER_BYTES * count as usize)
+    Ok((count as usize, if word & KINDS_FLAG != 0 { VIEW_OTHER_BYTES } else { VIEW_OTHER_BYTES_UNKINDED }))
 }
 
 fn views_len(t: &SceneTransition) -> usize {
@@ -122,7 +138,7 @@ pub fn encode(t: &SceneTransition, out: &mut Vec<u8>) {
             for x in record_values(&v.me) {
                 out.extend_from_slice(&x.to_le_bytes());
             }
-            out.extend_from_slice(&(k as u32).to_le_bytes());
+            out.extend_from_slice(&(k as u32 | KINDS_FLAG).to_le_bytes());
             for x in v.others[..k].iter().flatten() {
                 out.extend_from_slice(&x.to_le_bytes());
             }
@@ -207,17 +223,18 @@ pub fn decode(bytes: &[u8]) -> Result<(SceneTransition, usize), DecodeError> {
             return Err(DecodeError::Truncated { needed: at + head, have: bytes.len() });
         }
         let me = record_from(&f32s(at, RECORD_F32));
-        let len = view_len_from_head(&bytes[at..at + head])?;
-        let count = (len - head) / VIEW_OTHER_BYTES;
+        let (count, per_other) = view_count(&bytes[at..at + head])?;
+        let len = head + per_other * count;
         if bytes.len() < at + len {
             return Err(DecodeError::Truncated { needed: at + len, have: bytes.len() });
         }
         let view = if k < n { &mut t.views.views[k] } else { &mut t.views.next_views[k - n] };
         view.me = me;
         view.n_others = count as u32;
-        let values = f32s(at + head, 5 * count);
-        for (slot, v) in view.others.iter_mut().zip(values.chunks_exact(5)) {
-            slot.copy_from_slice(v);
+        let width = per_other / 4;
+        let values = f32s(at + head, width * count);
+        for (slot, v) in view.others.iter_mut().zip(values.chunks_exact(width)) {
+            slot[..width].copy_from_slice(v);
         }
         at += len;
     }
@@ -264,7 +281,10 @@ pub(crate) mod tests {
                 v.me = me;
                 v.me.lidar.iter_mut().for_each(|x| *x += rng.range(-0.05, 0.05));
                 v.n_others = rng.below(MAX_OTHERS + 1) as u32;
-                v.others[..v.n_others as usize].iter_mut().flatten().for_each(|x| *x = rng.range(-5.0, 5.0));
+                for o in &mut v.others[..v.n_others as usize] {
+                    o[..5].iter_mut().for_each(|x| *x = rng.range(-5.0, 5.0));
+                    o[5] = rng.below(3) as f32;
+                }
             }
         }
         t
@@ -294,6 +314,31 @@ pub(crate) mod tests {
         let mut bad = bytes[..one].to_vec();
         bad[plain + RECORD_F32 * 4..plain + RECORD_F32 * 4 + 4].copy_from_slice(&(MAX_OTHERS as u32 + 1).to_le_bytes());
         assert_eq!(decode(&bad).unwrap_err(), DecodeError::ViewCount(MAX_OTHERS as u32 + 1));
+        // A view written before edge kinds (five values an agent, no KINDS_FLAG) reads with
+        // every agent a robot.
+        let mut t = SceneTransition::default();
+        t.meta.n_agents = 1;
+        t.views.observed = 1;
+        t.views.views[0].n_others = 2;
+        t.views.views[0].others[..2].copy_from_slice(&[[1.0, 2.0, 0.5, 0.3, 0.1, 2.0], [-1.0, 0.5, 3.0, 1.2, 0.0, 1.0]]);
+        let mut new = Vec::new();
+        encode(&t, &mut new);
+        let view0 = META_BYTES + AGENT_BYTES;
+        let mut old = new[..view0 + RECORD_F32 * 4].to_vec();
+        old.extend_from_slice(&2u32.to_le_bytes());
+        for o in &t.views.views[0].others[..2] {
+            o[..5].iter().for_each(|x| old.extend_from_slice(&x.to_le_bytes()));
+        }
+        let next_view = &new[new.len() - VIEW_HEAD_BYTES..];
+        old.extend_from_slice(&next_view[..RECORD_F32 * 4]);
+        old.extend_from_slice(&0u32.to_le_bytes());
+        let (d, used) = decode(&old).expect("an old view decodes");
+        assert_eq!(used, old.len());
+        assert_eq!(d.views.views[0].n_others, 2);
+        assert!(d.views.views[0].others().all(|(_, kind)| kind == yana_shared::state::EdgeKind::Robot));
+        let values = |v: &EgoView| v.others[..2].iter().map(|o| o[..5].to_vec()).collect::<Vec<_>>();
+        assert_eq!(values(&d.views.views[0]), values(&t.views.views[0]));
+        assert_eq!(decode(&new).expect("new").0, t, "the kinds round trip");
         // Without views, the bytes are what they were.
         let mut t = ts[0];
         t.views = Default::default();

@@ -211,15 +211,15 @@ pub fn run(args: &LearnerArgs) -> Result<()> {
 pub fn initial_actor(dir: &std::path::Path, cfg: &RunConfig) -> Result<Actor> {
     let weights = weights_dir(dir);
     let (actor, info) = load_actor(&weights).with_context(|| format!("train.init_actor = {}", dir.display()))?;
-    if info.edge_embedder != cfg.td3.edge_embedder {
-        let variant = |e: bool| if e { "with the edge embedder" } else { "without the edge embedder" };
-        return Err(anyhow!(
-            "train.init_actor = {}: {} is an actor {}, the run trains one {} (td3.edge_embedder)",
-            dir.display(),
-            weights.join("actor.bpk").display(),
-            variant(info.edge_embedder),
-            variant(cfg.td3.edge_embedder)
-        ));
+    let (saved, run) = (info.net_config(), yana_shared::model::NetConfig::from(&cfg.td3));
+    if saved != run {
+        let variant = |n: yana_shared::model::NetConfig| match (n.edge_embedder, n.edge_types) {
+            (false, _) => "without the edge embedder",
+            (true, false) => "with the edge embedder",
+            (true, true) => "with the edge embedder and edge types",
+        };
+        let field = if saved.edge_embedder != run.edge_embedder { "td3.edge_embedder" } else { "td3.edge_types" };
+        return Err(anyhow!("train.init_actor = {}: {} is an actor {}, the run trains one {} ({field})", dir.display(), weights.join("actor.bpk").display(), variant(saved), variant(run)));
     }
     Ok(actor)
 }
@@ -425,7 +425,7 @@ impl Learner {
     fn train_step(&mut self, ports: &Ports) -> Result<bool> {
         let mut sampled = Vec::with_capacity(self.cfg.td3.batch_scenes);
         self.intake.replay.sample(self.cfg.td3.batch_scenes, &mut self.rng, &mut sampled);
-        let b = batch::build(&sampled);
+        let b = batch::build(&sampled, yana_shared::model::NetConfig::from(&self.cfg.td3).edge_width());
         let observed = b.observed.is_some();
         let stats = match self.td3.update(&b) {
             Ok(s) => s,

@@ -42,11 +42,11 @@ fn td3_learns_the_values_and_the_policy_of_a_ten_step_chain() {
     for _ in 0..3000 {
         let mut s = Vec::new();
         replay.sample(128, &mut rng, &mut s);
-        td3.update(&batch::build(&s)).expect("finite");
+        td3.update(&batch::build(&s, yana_shared::EDGE_DIM)).expect("finite");
     }
     let xs: Vec<f32> = (0..20).map(|i| 0.025 + 0.05 * i as f32).collect();
     let nodes: Vec<[f32; NODE_DIM]> = xs.iter().map(|&x| { let mut n = [0.0; NODE_DIM]; n[0] = x; n }).collect();
-    let obs = ObsBatch::pack(nodes.iter().map(|n| (n, &[][..]))).to_tensors(&Device::flex());
+    let obs = ObsBatch::pack::<{ yana_shared::EDGE_DIM }>(nodes.iter().map(|n| (n, &[][..]))).to_tensors(&Device::flex());
     let act = td3.act(&obs).into_data().try_to_vec::<f32>().expect("f32");
     let best = burn::tensor::Tensor::<2>::from_data(burn::tensor::TensorData::new(xs.iter().flat_map(|_| [1.0f32, 0.0]).collect::<Vec<_>>(), [xs.len(), 2]), &Device::flex());
     let q = {

@@ -243,6 +243,10 @@ pub struct Td3Config {
     /// Use the edge embedder (YANA). `false` gives the ablation of Section 6 (YA(n)A, TD3):
     /// the decoders see only the 400 node features.
     pub edge_embedder: bool,
+    /// Append a one-hot of what each edge is (robot, machine, walker) to the paper's 7 edge
+    /// values (`false`, the paper's 7). Not in the paper: a robot running the same policy
+    /// yields, a machine never does. Needs the edge embedder.
+    pub edge_types: bool,
     /// γ: discount factor (0.99).
     pub gamma: f32,
     /// Scenes per batch (60); each yields one ego sample per agent still driving.
@@ -285,6 +289,7 @@ impl Default for Td3Config {
     fn default() -> Self {
         Self {
             edge_embedder: true,
+            edge_types: false,
             gamma: 0.99,
             batch_scenes: 60,
             tau: 0.005,
@@ -695,6 +700,9 @@ impl RunConfig {
         if t.replay_capacity == 0 {
             return err("td3.replay_capacity", "must be at least 1".into());
         }
+        if t.edge_types && !t.edge_embedder {
+            return err("td3.edge_types", "edge types are features of the edge embedder's input: they need td3.edge_embedder = true".into());
+        }
         if self.train.steps_per_epoch == 0 {
             return err("train.steps_per_epoch", "must be at least 1".into());
         }
@@ -799,6 +807,8 @@ mod tests {
         assert_eq!(ok.sim.robots_min, Some(2));
         let e = RunConfig::from_toml("[td3]\nbatch_scenes = -1\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("batch_scenes"), "{e}");
+        let e = RunConfig::from_toml("[td3]\nedge_embedder = false\nedge_types = true\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("td3.edge_types"), "{e}");
         let e = RunConfig::load(Path::new("/nonexistent/run.toml")).unwrap_err().to_string();
         assert!(e.contains("/nonexistent/run.toml"), "{e}");
         for (text, field) in [

@@ -6,9 +6,16 @@
 //! 25 values of the stored record; the edge features are computed from the ego's and the other
 //! agent's stored pose and last velocities, and depend only on their relative pose, so they
 //! are invariant to any rotation and translation of the whole scene.
+//!
+//! Each edge is computed [`EDGE_WIDTH`] values wide: the paper's 7, then a one-hot of what
+//! the other agent is (robot, machine, walker; not in the paper). A network reads the first
+//! 7, or all 10 with `td3.edge_types` (`model::ObsBatch::push` copies what it reads).
 
-use crate::state::{AgentRecord, EgoView, StrangerRecord};
-use crate::{EDGE_DIM, LIDAR_SECTORS, NODE_DIM};
+use crate::state::{AgentRecord, EdgeKind, EgoView, StrangerRecord};
+use crate::{EDGE_DIM, EDGE_WIDTH, LIDAR_SECTORS, NODE_DIM};
+
+/// One edge's values: Eq. (6)'s 7, then the kinds one-hot.
+pub type Edge = [f32; EDGE_WIDTH];
 
 /// Node features N, Eq. (5): `(l, d, cos θ, sin θ, v_{t−1}, ω_{t−1})`.
 pub fn node_features(rec: &AgentRecord) -> [f32; NODE_DIM] {
@@ -41,10 +48,11 @@ pub fn retarget(rec: &mut AgentRecord, target: [f32; 2]) {
     rec.goal_dist = (dx * dx + dy * dy).sqrt();
 }
 
-/// Edge features E_i, Eq. (6), of agent `other` seen from `ego`:
+/// Edge features E_i, Eq. (6), of agent `other` (a `kind`) seen from `ego`:
 /// `(v_i, ω_i, d_i, cos θ_o, sin θ_o, cos θ_α, sin θ_α)` where θ_o is the bearing of the other
-/// agent from the ego's heading and θ_α the other's heading minus the ego's.
-pub fn edge_features(ego: &AgentRecord, other: &AgentRecord) -> [f32; EDGE_DIM] {
+/// agent from the ego's heading and θ_α the other's heading minus the ego's; then 1 at
+/// `7 + kind` and 0 at the other two kinds.
+pub fn edge_features(ego: &AgentRecord, other: &AgentRecord, kind: EdgeKind) -> Edge {
     let (hs, hc) = ego.heading.sin_cos();
     let (dx, dy) = (other.x - ego.x, other.y - ego.y);
     let dist = (dx * dx + dy * dy).sqrt();
@@ -52,25 +60,27 @@ pub fn edge_features(ego: &AgentRecord, other: &AgentRecord) -> [f32; EDGE_DIM] 
     let (os, oc) = other.heading.sin_cos();
     let cos_a = hc * oc + hs * os;
     let sin_a = hc * os - hs * oc;
-    [other.v_prev, other.omega_prev, dist, cos_o, sin_o, cos_a, sin_a]
+    let mut e = [other.v_prev, other.omega_prev, dist, cos_o, sin_o, cos_a, sin_a, 0.0, 0.0, 0.0];
+    e[EDGE_DIM + kind as usize] = 1.0;
+    e
 }
 
 /// The edges of agent `ego` of a scene: one per other robot, in scene order, then one per
 /// non-learning agent ([`StrangerRecord`], its measured velocity in the place of a robot's
 /// last command), written into `edges` (which is cleared first).
-pub fn edges_of(scene: &[AgentRecord], strangers: &[StrangerRecord], ego: usize, edges: &mut Vec<[f32; EDGE_DIM]>) {
+pub fn edges_of(scene: &[AgentRecord], strangers: &[StrangerRecord], ego: usize, edges: &mut Vec<Edge>) {
     edges.clear();
     let me = &scene[ego];
-    edges.extend(scene.iter().enumerate().filter(|&(i, _)| i != ego).map(|(_, other)| edge_features(me, other)));
-    edges.extend(strangers.iter().map(|s| edge_features(me, &s.as_agent())));
+    edges.extend(scene.iter().enumerate().filter(|&(i, _)| i != ego).map(|(_, other)| edge_features(me, other, EdgeKind::Robot)));
+    edges.extend(strangers.iter().map(|s| edge_features(me, &s.as_agent(), s.edge_kind())));
 }
 
 /// The node features of a robot's observed view, and its edges (one per agent it believed
 /// in, in the view's order) in `edges`: the actor's input when it acts on what it observes,
 /// and the learner's when it trains the actor on the same view.
-pub fn view_sample(view: &EgoView, edges: &mut Vec<[f32; EDGE_DIM]>) -> [f32; NODE_DIM] {
+pub fn view_sample(view: &EgoView, edges: &mut Vec<Edge>) -> [f32; NODE_DIM] {
     edges.clear();
-    edges.extend(view.others().map(|o| edge_features(&view.me, &o)));
+    edges.extend(view.others().map(|(o, kind)| edge_features(&view.me, &o, kind)));
     node_features(&view.me)
 }
 
@@ -80,7 +90,7 @@ pub fn ego_sample(
     scene: &[AgentRecord],
     strangers: &[StrangerRecord],
     ego: usize,
-    edges: &mut Vec<[f32; EDGE_DIM]>,
+    edges: &mut Vec<Edge>,
 ) -> [f32; NODE_DIM] {
     edges_of(scene, strangers, ego, edges);
     node_features(&scene[ego])
@@ -132,8 +142,8 @@ mod tests {
         let ego = AgentRecord { x: 1.0, y: 1.0, heading: std::f32::consts::FRAC_PI_2, ..Default::default() };
         // Other at (0, 1): 1 m to the ego's left... the ego faces +y, so -x is its left.
         let other = AgentRecord { x: 0.0, y: 1.0, heading: std::f32::consts::PI, v_prev: 0.3, omega_prev: -0.2, ..Default::default() };
-        let e = edge_features(&ego, &other);
-        let want = [0.3, -0.2, 1.0, 0.0, 1.0, 0.0, 1.0];
+        let e = edge_features(&ego, &other, EdgeKind::Robot);
+        let want = [0.3, -0.2, 1.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0];
         for (a, b) in e.iter().zip(want) {
             assert!((a - b).abs() < 1e-6, "{e:?}");
         }
@@ -185,8 +195,20 @@ mod tests {
         let mut e = Vec::new();
         ego_sample(&scene, &others, 1, &mut e);
         assert_eq!(e.len(), 2 + 2, "two robots, then two strangers");
-        assert_eq!(e[2], edge_features(&scene[1], &others[0].as_agent()));
+        assert_eq!(e[2], edge_features(&scene[1], &others[0].as_agent(), EdgeKind::Walker));
         assert_eq!((e[3][0], e[3][1]), (1.1, -0.3), "the measured speed and turn rate in the place of the last command");
+        assert_eq!([&e[0][EDGE_DIM..], &e[2][EDGE_DIM..]], [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], "a robot's one-hot, a walker's");
+        let machine = StrangerRecord { kind: crate::state::StrangerKind::Machinery as u32, ..others[0] };
+        ego_sample(&scene, &[machine], 1, &mut e);
+        assert_eq!(e[2][EDGE_DIM..], [0.0, 1.0, 0.0], "a machine's");
+        assert_eq!(e[2][..EDGE_DIM], edge_features(&scene[1], &others[0].as_agent(), EdgeKind::Walker)[..EDGE_DIM], "the paper's 7 values do not depend on the kind");
+        // A view says what each agent is: its edges carry the same one-hot.
+        let mut view = EgoView { me: scene[1], ..EgoView::default() };
+        view.set_others([(&scene[0], EdgeKind::Robot), (&others[0].as_agent(), EdgeKind::Walker), (&machine.as_agent(), EdgeKind::Machinery)]);
+        let mut from_view = Vec::new();
+        view_sample(&view, &mut from_view);
+        assert_eq!(from_view.iter().map(|e| e[EDGE_DIM..].to_vec()).collect::<Vec<_>>(), vec![vec![1.0, 0.0, 0.0], vec![0.0, 0.0, 1.0], vec![0.0, 1.0, 0.0]]);
+        ego_sample(&scene, &others, 1, &mut e);
         // Moving the whole scene, strangers included, changes none of the edges.
         let (phi, tx, ty) = (1.3, -4.0, 2.5);
         let moved: Vec<_> = scene.iter().map(|r| transform(r, phi, tx, ty)).collect();
@@ -201,7 +223,7 @@ mod tests {
     #[test]
     fn an_agent_alone_has_no_edges() {
         let scene = [random_record(&mut Rng::new(9))];
-        let mut e = vec![[1.0; EDGE_DIM]];
+        let mut e = vec![[1.0; EDGE_WIDTH]];
         ego_sample(&scene, &[], 0, &mut e);
         assert!(e.is_empty());
     }

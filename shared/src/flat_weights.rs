@@ -8,7 +8,8 @@
 //! # Format, all little-endian
 //! ```text
 //! magic    8 bytes  "YANAFLT1"
-//! variant  u32      1: edge embedder (YANA), 0: without (YA(n)A, TD3)
+//! variant  u32      1: edge embedder (YANA), 0: without (YA(n)A, TD3), 2: edge embedder
+//!                   reading the kinds one-hot (`td3.edge_types`)
 //! count    u32      number of f32 values that follow
 //! values   count × f32, layer by layer in the order edge1, edge2 (with the edge embedder),
 //!          node, hidden, out; each layer's weight `[in, out]` row-major, then its bias
@@ -30,13 +31,13 @@ pub enum FlatWeightsError {
     /// Not flat actor weights (no magic, or shorter than the header).
     #[error("not flat actor weights")]
     NotFlat,
-    /// Weights of the other network variant.
-    #[error("flat weights of the variant with edge_embedder = {in_bytes}, the actor is edge_embedder = {actor}")]
+    /// Weights of another network variant.
+    #[error("flat weights of variant {in_bytes} ({}), the actor is variant {actor} ({})", variant_name(*in_bytes), variant_name(*actor))]
     Variant {
-        /// The variant in the bytes.
-        in_bytes: bool,
+        /// The variant number in the bytes.
+        in_bytes: u32,
         /// The receiving actor's.
-        actor: bool,
+        actor: u32,
     },
     /// The value count does not fit the network, or the bytes do not hold it.
     #[error("{found} values (in {bytes} bytes) where the actor has {expected}")]
@@ -51,6 +52,24 @@ pub enum FlatWeightsError {
     /// A value is NaN or infinite.
     #[error("a weight is not finite")]
     NonFinite,
+}
+
+/// The format's variant number of `net`.
+pub fn variant(net: NetConfig) -> u32 {
+    match (net.edge_embedder, net.edge_types) {
+        (false, _) => 0,
+        (true, false) => 1,
+        (true, true) => 2,
+    }
+}
+
+fn variant_name(v: u32) -> &'static str {
+    match v {
+        0 => "edge_embedder = false",
+        1 => "edge_embedder = true",
+        2 => "edge_embedder = true, edge_types = true",
+        _ => "unknown",
+    }
 }
 
 /// Whether `bytes` are flat actor weights (rather than a burnpack record).
@@ -91,7 +110,7 @@ pub fn len(actor: &Actor) -> usize {
 pub fn encode(net: NetConfig, values: &[f32]) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER + 4 * values.len());
     out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&u32::from(net.edge_embedder).to_le_bytes());
+    out.extend_from_slice(&variant(net).to_le_bytes());
     out.extend_from_slice(&(values.len() as u32).to_le_bytes());
     for v in values {
         out.extend_from_slice(&v.to_le_bytes());
@@ -120,8 +139,8 @@ pub fn load(actor: Actor, bytes: &[u8]) -> Result<Actor, FlatWeightsError> {
         return Err(FlatWeightsError::NotFlat);
     }
     let u32_at = |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
-    let (in_bytes, have) = (u32_at(8) == 1, actor.net_config().edge_embedder);
-    if in_bytes != have || u32_at(8) > 1 {
+    let (in_bytes, have) = (u32_at(8), variant(actor.net_config()));
+    if in_bytes != have {
         return Err(FlatWeightsError::Variant { in_bytes, actor: have });
     }
     let (found, body, expected) = (u32_at(12) as usize, &bytes[HEADER..], len(&actor));
@@ -173,19 +192,22 @@ mod tests {
     fn flat_weights_give_the_same_actor_as_its_burnpack_record() {
         let dev = Device::flex();
         let mut rng = Rng::new(1);
-        for edge_embedder in [true, false] {
-            let net = NetConfig { edge_embedder };
+        let typed = NetConfig { edge_embedder: true, edge_types: true };
+        for net in [NetConfig::new(true), NetConfig::new(false), typed] {
             let trained = net.init_actor(&dev);
             let bytes = encode_actor(&trained);
             assert!(is_flat(&bytes) && !is_flat(&trained.to_bytes().expect("burnpack")));
             let loaded = load(net.init_actor(&dev), &bytes).expect("load");
             let nodes: Vec<[f32; crate::NODE_DIM]> = (0..4).map(|_| std::array::from_fn(|_| rng.range(-1.0, 1.0))).collect();
-            let edges: Vec<Vec<[f32; crate::EDGE_DIM]>> = (0..4).map(|i| (0..i).map(|_| std::array::from_fn(|_| rng.range(-1.0, 1.0))).collect()).collect();
-            let obs = ObsBatch::pack(nodes.iter().zip(&edges).map(|(n, e)| (n, e.as_slice()))).to_tensors(&dev);
+            let edges: Vec<Vec<[f32; crate::EDGE_WIDTH]>> = (0..4).map(|i| (0..i).map(|_| std::array::from_fn(|_| rng.range(-1.0, 1.0))).collect()).collect();
+            let mut obs = ObsBatch::with_capacity(4, 3, net.edge_width());
+            nodes.iter().zip(&edges).for_each(|(n, e)| obs.push(n, e));
+            let obs = obs.to_tensors(&dev);
             let out = |a: &Actor| a.forward(&obs).into_data().try_to_vec::<f32>().expect("f32");
             assert_eq!(out(&trained), out(&loaded));
             // The other variant, a short body, a NaN and a burnpack record are refused.
-            let other = NetConfig { edge_embedder: !edge_embedder }.init_actor(&dev);
+            let other_net = if net == typed { NetConfig::new(true) } else if net.edge_embedder { typed } else { NetConfig::new(true) };
+            let other = other_net.init_actor(&dev);
             assert!(matches!(load(other, &bytes), Err(FlatWeightsError::Variant { .. })));
             assert!(matches!(load(net.init_actor(&dev), &bytes[..bytes.len() - 4]), Err(FlatWeightsError::Size { .. })));
             let mut nan = bytes.clone();
@@ -197,7 +219,7 @@ mod tests {
             let record = trained.to_bytes().expect("burnpack");
             assert_eq!(out(&load_any(net.init_actor(&dev), &bytes).expect("flat")), out(&trained));
             assert_eq!(out(&load_any(net.init_actor(&dev), &record).expect("burnpack")), out(&trained));
-            let other = || NetConfig { edge_embedder: !edge_embedder }.init_actor(&dev);
+            let other = || other_net.init_actor(&dev);
             assert!(matches!(load_any(other(), &bytes), Err(WeightsError::Flat(FlatWeightsError::Variant { .. }))));
             assert!(matches!(load_any(other(), &record), Err(WeightsError::Record(_))));
             assert!(matches!(load_any(net.init_actor(&dev), b"neither form"), Err(WeightsError::Record(_))));

@@ -28,6 +28,13 @@ pub const NODE_DIM: usize = LIDAR_SECTORS + 5;
 /// Edge feature width, Eq. (6): v, ω, distance, cos/sin of the bearing, cos/sin of the heading
 /// difference.
 pub const EDGE_DIM: usize = 7;
+/// Edge kinds of the optional one-hot after the paper's 7 values (`td3.edge_types`, not in the
+/// paper): robot, machine, walker.
+pub const EDGE_KINDS: usize = 3;
+/// Width of an edge as [`features::edge_features`] computes it: the paper's [`EDGE_DIM`] values
+/// then the [`EDGE_KINDS`] one-hot. A network without edge types reads the first
+/// [`EDGE_DIM`]; one with them reads all (`model::NetConfig::edge_width`).
+pub const EDGE_WIDTH: usize = EDGE_DIM + EDGE_KINDS;
 /// Action width: linear and angular velocity, both normalised to [−1, 1].
 pub const ACTION_DIM: usize = 2;
 /// The most robots one scene (and so one transition) can hold: a 12-robot circle. Fixed so

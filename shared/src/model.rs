@@ -25,7 +25,8 @@ use burn::nn::{Initializer, Linear, LinearConfig};
 use burn::tensor::{Bytes, Device, Tensor, TensorData};
 use burn::store::{ModuleRecord, RecordError};
 
-use crate::{ACTION_DIM, EDGE_DIM, NODE_DIM};
+use crate::config::Td3Config;
+use crate::{ACTION_DIM, EDGE_DIM, EDGE_WIDTH, NODE_DIM};
 
 /// Width of the edge encoder's hidden layer (Table 1: 40).
 pub const EDGE_HIDDEN: usize = 40;
@@ -45,15 +46,18 @@ pub use crate::kernels::agent_max::agent_max;
 ///
 /// Built from plain `f32` buffers with [`ObsBatch::pack`] (or by hand), then moved to a device
 /// with [`ObsBatch::to_tensors`].
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ObsBatch {
     /// Number of ego samples B.
     pub n: usize,
     /// Edge slots per sample K, at least 1.
     pub k: usize,
+    /// Values per edge D: the paper's 7, or 10 with the kinds one-hot
+    /// ([`NetConfig::edge_width`]).
+    pub d: usize,
     /// Node features, row-major `[B, 25]`.
     pub node: Vec<f32>,
-    /// Edge features, row-major `[B, K, 7]`.
+    /// Edge features, row-major `[B, K, D]`.
     pub edges: Vec<f32>,
     /// `[B, K]`: 1 for a slot whose content takes part in the max, 0 for one that does not.
     /// `None` means every slot takes part (the packer pads with copies, so it is only needed
@@ -61,46 +65,55 @@ pub struct ObsBatch {
     pub mask: Option<Vec<f32>>,
 }
 
+impl Default for ObsBatch {
+    fn default() -> Self {
+        Self { n: 0, k: 1, d: EDGE_DIM, node: Vec::new(), edges: Vec::new(), mask: None }
+    }
+}
+
 impl ObsBatch {
-    /// Packs ego samples `(node features, edges of the other agents)`; see the module docs
-    /// for the padding rule.
-    pub fn pack<'a>(samples: impl IntoIterator<Item = (&'a [f32; NODE_DIM], &'a [[f32; EDGE_DIM]])>) -> Self {
+    /// Packs ego samples `(node features, edges of the other agents)`, every value of each
+    /// edge (`D = W`); see the module docs for the padding rule.
+    pub fn pack<'a, const W: usize>(samples: impl IntoIterator<Item = (&'a [f32; NODE_DIM], &'a [[f32; W]])>) -> Self {
         let samples: Vec<_> = samples.into_iter().collect();
         let k = samples.iter().map(|(_, e)| e.len()).max().unwrap_or(0).max(1);
-        let mut out = Self::with_capacity(samples.len(), k);
+        let mut out = Self::with_capacity(samples.len(), k, W);
         for (node, edges) in samples {
             out.push(node, edges);
         }
         out
     }
 
-    /// An empty batch with room for `n` samples of `k` edge slots.
-    pub fn with_capacity(n: usize, k: usize) -> Self {
+    /// An empty batch with room for `n` samples of `k` edge slots of `d` values.
+    pub fn with_capacity(n: usize, k: usize, d: usize) -> Self {
         Self {
             n: 0,
             k: k.max(1),
+            d,
             node: Vec::with_capacity(n * NODE_DIM),
-            edges: Vec::with_capacity(n * k.max(1) * EDGE_DIM),
+            edges: Vec::with_capacity(n * k.max(1) * d),
             mask: None,
         }
     }
 
-    /// Appends one sample. `edges.len()` must not exceed `self.k`.
-    pub fn push(&mut self, node: &[f32; NODE_DIM], edges: &[[f32; EDGE_DIM]]) {
+    /// Appends one sample: its node features and the first `self.d` values of each edge.
+    /// `edges.len()` must not exceed `self.k`, nor `self.d` the edges' width.
+    pub fn push<const W: usize>(&mut self, node: &[f32; NODE_DIM], edges: &[[f32; W]]) {
         assert!(edges.len() <= self.k, "{} edges in a batch of {} slots", edges.len(), self.k);
+        assert!(self.d <= W, "edges of {W} values in a batch of {}", self.d);
         self.node.extend_from_slice(node);
         if let Some(first) = edges.first() {
             for e in edges {
-                self.edges.extend_from_slice(e);
+                self.edges.extend_from_slice(&e[..self.d]);
             }
             for _ in edges.len()..self.k {
-                self.edges.extend_from_slice(first);
+                self.edges.extend_from_slice(&first[..self.d]);
             }
             if let Some(mask) = &mut self.mask {
                 mask.extend(std::iter::repeat_n(1.0, self.k));
             }
         } else {
-            self.edges.extend(std::iter::repeat_n(0.0, self.k * EDGE_DIM));
+            self.edges.extend(std::iter::repeat_n(0.0, self.k * self.d));
             let n = self.n;
             let k = self.k;
             let mask = self.mask.get_or_insert_with(|| vec![1.0; n * k]);
@@ -111,10 +124,10 @@ impl ObsBatch {
 
     /// The batch as tensors on `device`.
     pub fn to_tensors(&self, device: &Device) -> Obs {
-        let (n, k) = (self.n, self.k);
+        let (n, k, d) = (self.n, self.k, self.d);
         Obs {
             node: Tensor::from_data(TensorData::new(self.node.clone(), [n, NODE_DIM]), device),
-            edges: Tensor::from_data(TensorData::new(self.edges.clone(), [n, k, EDGE_DIM]), device),
+            edges: Tensor::from_data(TensorData::new(self.edges.clone(), [n, k, d]), device),
             mask: self
                 .mask
                 .as_ref()
@@ -128,7 +141,7 @@ impl ObsBatch {
 pub struct Obs {
     /// `[B, 25]` node features.
     pub node: Tensor<2>,
-    /// `[B, K, 7]` edge features.
+    /// `[B, K, D]` edge features (D = 7, or 10 with edge types).
     pub edges: Tensor<3>,
     /// `[B, K, 1]`: 1 where a slot takes part in the max, 0 where not; `None`: all take part.
     pub mask: Option<Tensor<3>>,
@@ -146,14 +159,41 @@ fn apply_mask<const D: usize>(h: Tensor<D>, mask: &Option<Tensor<3>>) -> Tensor<
     }
 }
 
-/// Which network variant: with the edge embedder (YANA) or without it (YA(n)A and TD3).
+/// Which network variant: with the edge embedder (YANA) or without it (YA(n)A and TD3), and
+/// whether the edge embedder reads the kinds one-hot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct NetConfig {
     /// Use the edge embedder; `false` drops it and the decoder sees only the 400 node features.
     pub edge_embedder: bool,
+    /// The edge embedder's first layer reads 10 values per edge, the paper's 7 then the kinds
+    /// one-hot (`td3.edge_types`); `false`: the paper's 7.
+    pub edge_types: bool,
+}
+
+impl From<&Td3Config> for NetConfig {
+    fn from(t: &Td3Config) -> Self {
+        Self { edge_embedder: t.edge_embedder, edge_types: t.edge_types }
+    }
 }
 
 impl NetConfig {
+    /// The paper's variants: with the edge embedder (YANA) or without (YA(n)A, TD3), the
+    /// edges' 7 values.
+    pub const fn new(edge_embedder: bool) -> Self {
+        Self { edge_embedder, edge_types: false }
+    }
+
+    /// Values per edge the networks read: 7, or 10 with edge types.
+    pub fn edge_width(&self) -> usize {
+        if self.edge_types { EDGE_WIDTH } else { EDGE_DIM }
+    }
+
+    /// The variant whose edge embedder's first layer takes `edge_inputs` values per edge
+    /// (`None`: no edge embedder), as read back from a network's weights.
+    fn of_edge_inputs(edge_inputs: Option<usize>) -> Self {
+        Self { edge_embedder: edge_inputs.is_some(), edge_types: edge_inputs == Some(EDGE_WIDTH) }
+    }
+
     /// Width of the state embedding the decoders see: 480 with the edge embedder, 400 without.
     pub fn state_width(&self) -> usize {
         NODE_EMBED + if self.edge_embedder { EDGE_EMBED } else { 0 }
@@ -163,7 +203,7 @@ impl NetConfig {
     pub fn init_actor(&self, device: &Device) -> Actor {
         let lin = |i, o| LinearConfig::new(i, o).init(device);
         Actor {
-            edge1: self.edge_embedder.then(|| lin(EDGE_DIM, EDGE_HIDDEN)),
+            edge1: self.edge_embedder.then(|| lin(self.edge_width(), EDGE_HIDDEN)),
             edge2: self.edge_embedder.then(|| lin(EDGE_HIDDEN, EDGE_EMBED)),
             node: lin(NODE_DIM, NODE_EMBED),
             hidden: lin(self.state_width(), DECODER_HIDDEN),
@@ -175,7 +215,7 @@ impl NetConfig {
     pub fn init_critics(&self, device: &Device) -> TwinCritic {
         let w = self.state_width();
         TwinCritic {
-            edge1: self.edge_embedder.then(|| TwinLinear::init(EDGE_DIM, EDGE_HIDDEN, true, device)),
+            edge1: self.edge_embedder.then(|| TwinLinear::init(self.edge_width(), EDGE_HIDDEN, true, device)),
             edge2: self.edge_embedder.then(|| TwinLinear::init(EDGE_HIDDEN, EDGE_EMBED, true, device)),
             node: TwinLinear::init(NODE_DIM, NODE_EMBED, true, device),
             state: TwinLinear::init(w, DECODER_HIDDEN, true, device),
@@ -206,13 +246,14 @@ pub struct Actor {
 impl Actor {
     /// Which variant this actor is.
     pub fn net_config(&self) -> NetConfig {
-        NetConfig { edge_embedder: self.edge1.is_some() }
+        NetConfig::of_edge_inputs(self.edge1.as_ref().map(|l| l.weight.dims()[0]))
     }
 
     /// The normalised action of each ego sample.
     ///
     /// # Shapes
-    /// - `obs.node`: `[B, 25]`, `obs.edges`: `[B, K, 7]`, `obs.mask`: `[B, K, 1]`
+    /// - `obs.node`: `[B, 25]`, `obs.edges`: `[B, K, D]` (D = [`NetConfig::edge_width`]),
+    ///   `obs.mask`: `[B, K, 1]`
     /// - output: `[B, 2]`, every value in [−1, 1]
     pub fn forward(&self, obs: &Obs) -> Tensor<2> {
         self.forward_preactivation(obs).tanh()
@@ -344,7 +385,7 @@ pub struct TwinCritic {
 impl TwinCritic {
     /// Which variant these critics are.
     pub fn net_config(&self) -> NetConfig {
-        NetConfig { edge_embedder: self.edge1.is_some() }
+        NetConfig::of_edge_inputs(self.edge1.as_ref().map(|l| l.weight.dims()[1]))
     }
 
     /// Both critics' Q values.
@@ -376,8 +417,8 @@ impl TwinCritic {
         let node = celu(lin(&self.node, obs.node.clone().unsqueeze()));
         let state = match (&self.edge1, &self.edge2) {
             (Some(e1), Some(e2)) => {
-                let [_, k, _] = obs.edges.dims();
-                let x: Tensor<3> = obs.edges.clone().reshape([1, b * k, EDGE_DIM]);
+                let [_, k, d] = obs.edges.dims();
+                let x: Tensor<3> = obs.edges.clone().reshape([1, b * k, d]);
                 let h = celu(lin(e1, x));
                 let h: Tensor<4> = celu(lin(e2, h)).reshape([groups, b, k, EDGE_EMBED]);
                 let h = apply_mask(h, &obs.mask);
@@ -432,7 +473,7 @@ mod tests {
     fn shapes_and_actor_range() {
         let mut rng = Rng::new(1);
         for edge_embedder in [true, false] {
-            let cfg = NetConfig { edge_embedder };
+            let cfg = NetConfig::new(edge_embedder);
             let actor = cfg.init_actor(&dev());
             let critics = cfg.init_critics(&dev());
             let samples: Vec<_> = (0..7).map(|i| random_sample(&mut rng, i % 4)).collect();
@@ -459,7 +500,7 @@ mod tests {
     #[test]
     fn padding_never_changes_the_result() {
         let mut rng = Rng::new(2);
-        let cfg = NetConfig { edge_embedder: true };
+        let cfg = NetConfig::new(true);
         let actor = cfg.init_actor(&dev());
         let critics = cfg.init_critics(&dev());
         let (node, edges) = random_sample(&mut rng, 2);
@@ -489,7 +530,7 @@ mod tests {
     #[test]
     fn order_of_the_other_agents_does_not_matter() {
         let mut rng = Rng::new(3);
-        let cfg = NetConfig { edge_embedder: true };
+        let cfg = NetConfig::new(true);
         let actor = cfg.init_actor(&dev());
         let critics = cfg.init_critics(&dev());
         let (node, edges) = random_sample(&mut rng, 4);
@@ -506,7 +547,7 @@ mod tests {
     #[test]
     fn an_ego_alone_gets_an_edge_embedding_of_minus_one() {
         let mut rng = Rng::new(4);
-        let actor = NetConfig { edge_embedder: true }.init_actor(&dev());
+        let actor = NetConfig::new(true).init_actor(&dev());
         let (n1, _) = random_sample(&mut rng, 0);
         let (n2, e2) = random_sample(&mut rng, 3);
         let b = ObsBatch::pack([(&n1, &[][..]), (&n2, e2.as_slice())]);
@@ -515,7 +556,7 @@ mod tests {
         assert!(e[..EDGE_EMBED].iter().all(|&v| v == -1.0));
         assert!(e[EDGE_EMBED..].iter().all(|&v| v > -1.0));
         // A batch of only lone egos (the single-robot TD3 baseline) works too.
-        let b = ObsBatch::pack([(&n1, &[][..])]);
+        let b = ObsBatch::pack::<EDGE_DIM>([(&n1, &[][..])]);
         assert_eq!((b.k, b.mask.as_deref()), (1, Some(&[0.0][..])));
         let a = values(actor.forward(&b.to_tensors(&dev())));
         assert!(a.iter().all(|v| v.is_finite()));
@@ -524,7 +565,7 @@ mod tests {
     #[test]
     fn weights_round_trip_through_bytes_bit_identically() {
         let mut rng = Rng::new(5);
-        let cfg = NetConfig { edge_embedder: true };
+        let cfg = NetConfig::new(true);
         let trained = cfg.init_actor(&dev().autodiff());
         let bytes = trained.to_bytes().expect("serialise");
         let inference = cfg.init_actor(&dev()).load_bytes(&bytes).expect("load");
@@ -534,10 +575,48 @@ mod tests {
         let got = values(inference.forward(&b.to_tensors(&dev())));
         assert_eq!(want, got);
         // Another variant's weights, or garbage, are refused.
-        let ablated = NetConfig { edge_embedder: false }.init_actor(&dev());
+        let ablated = NetConfig::new(false).init_actor(&dev());
         assert!(ablated.load_bytes(&bytes).is_err());
         let garbage: Vec<u8> = (0..4096).map(|_| rng.below(256) as u8).collect();
         assert!(cfg.init_actor(&dev()).load_bytes(&garbage).is_err());
         assert!(cfg.init_actor(&dev()).load_bytes(&bytes[..bytes.len() / 2]).is_err());
+        // Nor do an actor with edge types and one without take each other's weights.
+        let typed = NetConfig { edge_embedder: true, edge_types: true };
+        assert!(typed.init_actor(&dev()).load_bytes(&bytes).is_err());
+        assert!(cfg.init_actor(&dev()).load_bytes(&typed.init_actor(&dev()).to_bytes().expect("serialise")).is_err());
+    }
+
+    #[test]
+    fn with_edge_types_the_networks_read_ten_values_an_edge_and_tell_the_kinds_apart() {
+        let mut rng = Rng::new(13);
+        let typed = NetConfig { edge_embedder: true, edge_types: true };
+        let actor = typed.init_actor(&dev());
+        let critics = typed.init_critics(&dev());
+        assert_eq!((actor.net_config(), critics.net_config()), (typed, typed), "the variant reads back from the weights");
+        assert_eq!(NetConfig::new(true).init_actor(&dev()).net_config(), NetConfig::new(true));
+        assert_eq!(typed.edge_width(), crate::EDGE_WIDTH);
+        // One other agent: the same 7 values as a robot, a machine, a walker.
+        let (node, e) = random_sample(&mut rng, 1);
+        let kinds: Vec<[f32; crate::EDGE_WIDTH]> = (0..3)
+            .map(|k| {
+                let mut w = [0.0; crate::EDGE_WIDTH];
+                w[..EDGE_DIM].copy_from_slice(&e[0]);
+                w[EDGE_DIM + k] = 1.0;
+                w
+            })
+            .collect();
+        let mut b = ObsBatch::with_capacity(3, 1, typed.edge_width());
+        kinds.iter().for_each(|w| b.push(&node, std::slice::from_ref(w)));
+        assert_eq!(b.edges.len(), 3 * crate::EDGE_WIDTH);
+        let obs = b.to_tensors(&dev());
+        let a = values(actor.forward(&obs));
+        assert!(a[..2] != a[2..4] && a[2..4] != a[4..6] && a[..2] != a[4..6], "the kind changes the action: {a:?}");
+        let q = critics.forward(&obs, Tensor::zeros([3, ACTION_DIM], &dev())).into_data().try_to_vec::<f32>().expect("f32");
+        assert!(q[0] != q[1] && q[1] != q[2], "and the value: {q:?}");
+        // A batch for the paper's networks takes only the 7 values of the same edges.
+        let mut plain = ObsBatch::with_capacity(3, 1, EDGE_DIM);
+        kinds.iter().for_each(|w| plain.push(&node, std::slice::from_ref(w)));
+        let a = values(NetConfig::new(true).init_actor(&dev()).forward(&plain.to_tensors(&dev())));
+        assert!(a[..2] == a[2..4] && a[2..4] == a[4..6], "without edge types the kinds are not seen: {a:?}");
     }
 }

@@ -25,6 +25,10 @@ use std::path::{Path, PathBuf};
 pub struct ModelInfo {
     /// The network variant: with the edge embedder (YANA) or without (YA(n)A, TD3).
     pub edge_embedder: bool,
+    /// The edge embedder reads the kinds one-hot after the paper's 7 values
+    /// (`td3.edge_types`); absent: it does not.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub edge_types: bool,
     /// The weights version the learner broadcast (the evaluator's models).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub version: Option<u64>,
@@ -109,12 +113,17 @@ pub fn load_actor(dir: &Path) -> Result<(crate::model::Actor, ModelInfo), SavedA
     let info = ModelInfo::load(&dir.join("model.toml"))?;
     let path = dir.join("actor.bpk");
     let bytes = std::fs::read(&path).map_err(|source| SavedActorError::Read { path: path.clone(), source })?;
-    let net = crate::model::NetConfig { edge_embedder: info.edge_embedder };
+    let net = info.net_config();
     let actor = crate::flat_weights::load_any(net.init_actor(&burn::tensor::Device::flex()), &bytes).map_err(|source| SavedActorError::Weights { path, source })?;
     Ok((actor, info))
 }
 
 impl ModelInfo {
+    /// The network these weights are.
+    pub fn net_config(&self) -> crate::model::NetConfig {
+        crate::model::NetConfig { edge_embedder: self.edge_embedder, edge_types: self.edge_types }
+    }
+
     /// Parses the text of `path` (which only names it in errors).
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, ModelInfoError> {
         toml::from_str(text).map_err(|e| ModelInfoError::Parse { path: path.to_path_buf(), message: e.to_string() })
@@ -150,6 +159,7 @@ mod tests {
         let path = dir.join("model.toml");
         let best = ModelInfo {
             edge_embedder: true,
+            edge_types: true,
             version: Some(12),
             epoch: Some(4),
             updates: Some(2000),

@@ -79,6 +79,31 @@ pub enum StrangerKind {
     Walker = 2,
 }
 
+/// What another agent in a robot's edges is: the one-hot after the paper's 7 edge values
+/// (`td3.edge_types`), and its number in a view ([`EgoView::others`]).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EdgeKind {
+    /// Another robot (of the same team: it runs the same policy).
+    #[default]
+    Robot = 0,
+    /// A machine ([`StrangerKind::Machinery`]).
+    Machinery = 1,
+    /// A walker ([`StrangerKind::Walker`]).
+    Walker = 2,
+}
+
+impl EdgeKind {
+    /// The kind numbered `k` (0, 1, 2), robot for any other number.
+    pub fn from_number(k: u32) -> Self {
+        match k {
+            1 => Self::Machinery,
+            2 => Self::Walker,
+            _ => Self::Robot,
+        }
+    }
+}
+
 /// A non-learning agent (machinery or walker) as the robots observe it: what a robot could
 /// measure with its sensors, its pose and its velocity.
 ///
@@ -114,6 +139,11 @@ impl StrangerRecord {
         AgentRecord { v_prev: self.v, omega_prev: self.omega, x: self.x, y: self.y, heading: self.heading, ..AgentRecord::default() }
     }
 
+    /// What it is as an edge.
+    pub fn edge_kind(&self) -> EdgeKind {
+        EdgeKind::from_number(self.kind)
+    }
+
     /// Whether every value is finite and the kind known.
     pub fn is_valid(&self) -> bool {
         [self.x, self.y, self.heading, self.v, self.omega].iter().all(|v| v.is_finite()) && matches!(self.kind, 1 | 2)
@@ -122,16 +152,17 @@ impl StrangerRecord {
 
 /// One robot's observation under `[observation]`, as its policy saw it: its own record as its
 /// sensors gave it (noisy lidar, pose and last command) and the agents it believed around it,
-/// each as the pose and velocities of Eq. (6). The learner rebuilds the actor's input from
-/// this, bit for bit.
+/// each as the pose and velocities of Eq. (6) and what it is. The learner rebuilds the actor's
+/// input from this, bit for bit.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
-#[type_name("yana::EgoView.v2")]
+#[type_name("yana::EgoView.v3")]
 pub struct EgoView {
     /// The robot's own record as observed; `x`, `y`, `heading` its believed pose.
     pub me: AgentRecord,
-    /// The agents it believed in, `others[..n_others]`: `(x, y, heading, v, ω)` each.
-    pub others: [[f32; 5]; MAX_OTHERS],
+    /// The agents it believed in, `others[..n_others]`: `(x, y, heading, v, ω, kind)` each,
+    /// the kind an [`EdgeKind`]'s number.
+    pub others: [[f32; 6]; MAX_OTHERS],
     /// How many of `others` are set, 0..=[`MAX_OTHERS`].
     pub n_others: u32,
 }
@@ -143,28 +174,28 @@ impl Default for EgoView {
 }
 
 impl EgoView {
-    /// The believed agents as records (pose and velocities set, the rest zero): what
-    /// `features::edge_features` takes.
-    pub fn others(&self) -> impl Iterator<Item = AgentRecord> + '_ {
-        self.others[..(self.n_others as usize).min(MAX_OTHERS)]
-            .iter()
-            .map(|o| AgentRecord { x: o[0], y: o[1], heading: o[2], v_prev: o[3], omega_prev: o[4], ..AgentRecord::default() })
+    /// The believed agents as records (pose and velocities set, the rest zero) with what
+    /// each is: what `features::edge_features` takes.
+    pub fn others(&self) -> impl Iterator<Item = (AgentRecord, EdgeKind)> + '_ {
+        self.others[..(self.n_others as usize).min(MAX_OTHERS)].iter().map(|o| {
+            (AgentRecord { x: o[0], y: o[1], heading: o[2], v_prev: o[3], omega_prev: o[4], ..AgentRecord::default() }, EdgeKind::from_number(o[5] as u32))
+        })
     }
 
-    /// Sets the believed agents from records (their pose and velocities); at most
+    /// Sets the believed agents from records (their pose and velocities) and kinds; at most
     /// [`MAX_OTHERS`] are kept.
-    pub fn set_others<'a>(&mut self, others: impl IntoIterator<Item = &'a AgentRecord>) {
+    pub fn set_others<'a>(&mut self, others: impl IntoIterator<Item = (&'a AgentRecord, EdgeKind)>) {
         let mut n = 0;
-        for (slot, r) in self.others.iter_mut().zip(others) {
-            *slot = [r.x, r.y, r.heading, r.v_prev, r.omega_prev];
+        for (slot, (r, kind)) in self.others.iter_mut().zip(others) {
+            *slot = [r.x, r.y, r.heading, r.v_prev, r.omega_prev, kind as u32 as f32];
             n += 1;
         }
-        self.others[n..].fill([0.0; 5]);
+        self.others[n..].fill([0.0; 6]);
         self.n_others = n as u32;
     }
 
     fn is_valid(&self) -> bool {
-        self.me.is_finite() && (self.n_others as usize) <= MAX_OTHERS && self.others[..self.n_others as usize].iter().flatten().all(|v| v.is_finite())
+        self.me.is_finite() && (self.n_others as usize) <= MAX_OTHERS && self.others[..self.n_others as usize].iter().all(|o| o.iter().all(|v| v.is_finite()) && matches!(o[5], 0.0 | 1.0 | 2.0))
     }
 }
 
@@ -174,7 +205,7 @@ impl EgoView {
 /// runs, where the observation is the true state.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
-#[type_name("yana::SceneViews.v2")]
+#[type_name("yana::SceneViews.v3")]
 pub struct SceneViews {
     /// 1: the views are set; 0: the robots observed the true states.
     pub observed: u32,
@@ -232,7 +263,7 @@ pub struct TransitionMeta {
 /// action, reward and terminal flag are zero.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, ZeroCopySend, Zeroable, Pod)]
-#[type_name("yana::SceneTransition.v5")]
+#[type_name("yana::SceneTransition.v6")]
 pub struct SceneTransition {
     /// Origin and size of the scene.
     pub meta: TransitionMeta,

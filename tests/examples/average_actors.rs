@@ -38,7 +38,7 @@ fn main() -> Result<()> {
         bail!("usage: average_actors OUT_DIR DIR...");
     }
     let device = Device::flex();
-    let net = NetConfig { edge_embedder: true };
+    let net = NetConfig::new(true);
     let mut sums: Option<Vec<Tensor<1>>> = None;
     let mut first: Option<Actor> = None;
     for d in dirs {

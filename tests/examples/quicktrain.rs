@@ -31,7 +31,7 @@ fn main() {
     }
     let dev = Device::flex();
     let mut td3 = Td3::new(cfg.td3.clone(), 1, &dev);
-    let mut policy = Policy::new(NetConfig { edge_embedder: cfg.td3.edge_embedder });
+    let mut policy = Policy::new(NetConfig::from(&cfg.td3));
     policy.load(1, &td3.actor_weights_bytes().unwrap()).unwrap();
     let mut scene = Scene::new(&cfg, 3).unwrap();
     let mut expl = Exploration::new(&cfg.exploration, Rng::new(4));
@@ -55,13 +55,13 @@ fn main() {
         if replay.len() >= starts {
             let mut s = Vec::new();
             replay.sample(60, &mut rng, &mut s);
-            let st = td3.update(&batch::build(&s)).unwrap();
+            let st = td3.update(&batch::build(&s, yana_shared::EDGE_DIM)).unwrap();
             if step % 50 == 0 {
                 policy.load(step, &td3.actor_weights_bytes().unwrap()).unwrap();
             }
             if step % 2500 == 0 {
                 let probe = policy.act(scene.records(), scene.strangers());
-                let obs = batch::build(&s).obs.to_tensors(&dev);
+                let obs = batch::build(&s, yana_shared::EDGE_DIM).obs.to_tensors(&dev);
                 let a = td3.actor().valid();
                 let node = yana_shared::model::celu(a.node.forward(obs.node.clone()));
                 let state = match a.edge_embedding(&obs) { Some(e) => burn::tensor::Tensor::cat(vec![node, e], 1), None => node };

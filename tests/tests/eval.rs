@@ -9,7 +9,7 @@ fn eval_smoke_run_writes_tables_csv_and_figures() {
     let dir = temp_dir("eval");
     let model = dir.join("model");
     std::fs::create_dir_all(&model).expect("model dir");
-    let actor = NetConfig { edge_embedder: true }.init_actor(&burn::tensor::Device::flex());
+    let actor = NetConfig::new(true).init_actor(&burn::tensor::Device::flex());
     std::fs::write(model.join("actor.bpk"), actor.to_bytes().expect("bytes")).expect("weights");
     std::fs::write(model.join("model.toml"), "edge_embedder = true\n").expect("info");
     let scenarios = concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/scenarios");

@@ -7,7 +7,7 @@ use burn::tensor::Device;
 use std::process::Command;
 use yana_shared::model::{NetConfig, ObsBatch};
 use yana_shared::rng::Rng;
-use yana_shared::{EDGE_DIM, NODE_DIM};
+use yana_shared::{EDGE_WIDTH, NODE_DIM};
 use yana_tests::temp_dir;
 
 /// Runs `deploy/python/SCRIPT ARGS...` (python3 and the packages deploy/setup.sh installs);
@@ -27,13 +27,15 @@ fn cases(actor: &yana_shared::model::Actor, rng: &mut Rng) -> serde_json::Value 
     for k in [0usize, 1, 7] {
         let n = 100;
         let nodes: Vec<[f32; NODE_DIM]> = (0..n).map(|_| std::array::from_fn(|_| rng.range(-1.0, 5.0))).collect();
-        let edges: Vec<Vec<[f32; EDGE_DIM]>> = (0..n).map(|_| (0..k).map(|_| std::array::from_fn(|_| rng.range(-1.0, 3.0))).collect()).collect();
-        let batch = ObsBatch::pack(nodes.iter().zip(&edges).map(|(a, e)| (a, e.as_slice())));
+        let d = actor.net_config().edge_width();
+        let edges: Vec<Vec<[f32; EDGE_WIDTH]>> = (0..n).map(|_| (0..k).map(|_| std::array::from_fn(|_| rng.range(-1.0, 3.0))).collect()).collect();
+        let mut batch = ObsBatch::with_capacity(n, k, d);
+        nodes.iter().zip(&edges).for_each(|(a, e)| batch.push(a, e));
         let action: Vec<f32> = actor.forward(&batch.to_tensors(&Device::flex())).into_data().iter::<f32>().collect();
         // The batch as its inputs, K slots (none for K = 0), every slot a real agent.
-        let flat_edges: Vec<f32> = edges.iter().flatten().flatten().copied().collect();
+        let flat_edges: Vec<f32> = edges.iter().flatten().flat_map(|e| e[..d].to_vec()).collect();
         out.push(serde_json::json!({
-            "n": n, "k": k,
+            "n": n, "k": k, "d": d,
             "node": nodes.iter().flatten().collect::<Vec<_>>(),
             "edges": flat_edges,
             "mask": vec![1.0f32; n * k],
@@ -48,19 +50,20 @@ fn exported_safetensors_reproduce_yanas_actions_in_numpy() {
     let dir = temp_dir("export");
     std::fs::create_dir_all(&dir).expect("dir");
     let mut rng = Rng::new(17);
-    for edge_embedder in [true, false] {
-        let actor = NetConfig { edge_embedder }.init_actor(&Device::flex());
+    let typed = NetConfig { edge_embedder: true, edge_types: true };
+    for (net, name) in [(NetConfig::new(true), "true"), (NetConfig::new(false), "false"), (typed, "true-types")] {
+        let (edge_embedder, actor) = (net.edge_embedder, net.init_actor(&Device::flex()));
         let cfg = yana_shared::config::RunConfig::default();
-        let file = dir.join(format!("actor-{edge_embedder}.safetensors"));
+        let file = dir.join(format!("actor-{name}.safetensors"));
         std::fs::write(&file, yana_launcher::export::to_safetensors(&actor, &yana_launcher::export::metadata(&actor, &cfg, "test")).expect("export")).expect("write");
-        let case_file = dir.join(format!("cases-{edge_embedder}.json"));
+        let case_file = dir.join(format!("cases-{name}.json"));
         std::fs::write(&case_file, serde_json::to_vec(&cases(&actor, &mut rng)).expect("json")).expect("write");
-        let said = python("check_safetensors.py", &[&file, &case_file]).unwrap_or_else(|e| panic!("safetensors, edge_embedder {edge_embedder}: {e}"));
+        let said = python("check_safetensors.py", &[&file, &case_file]).unwrap_or_else(|e| panic!("safetensors, {name}: {e}"));
         assert!(said.contains("300 observations"), "{said}");
 
-        let model = dir.join(format!("actor-{edge_embedder}.onnx"));
+        let model = dir.join(format!("actor-{name}.onnx"));
         std::fs::write(&model, yana_launcher::export::to_onnx(&actor, &yana_launcher::export::metadata(&actor, &cfg, "test"))).expect("write");
-        let said = python("check_onnx.py", &[&model, &case_file]).unwrap_or_else(|e| panic!("onnx, edge_embedder {edge_embedder}: {e}"));
+        let said = python("check_onnx.py", &[&model, &case_file]).unwrap_or_else(|e| panic!("onnx, {name}: {e}"));
         assert!(said.contains("300 observations") && said.contains(&format!("edge_embedder {edge_embedder}")), "{said}");
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -74,7 +77,7 @@ fn exported_safetensors_reproduce_yanas_actions_in_numpy() {
 fn export_model_takes_a_best_dir_of_flat_weights_and_an_exported_record() {
     let dir = temp_dir("export-cli");
     let mut rng = Rng::new(29);
-    let actor = NetConfig { edge_embedder: true }.init_actor(&Device::flex());
+    let actor = NetConfig::new(true).init_actor(&Device::flex());
     let case_file = dir.join("cases.json");
     std::fs::create_dir_all(&dir).expect("dir");
     std::fs::write(&case_file, serde_json::to_vec(&cases(&actor, &mut rng)).expect("json")).expect("write");
@@ -120,18 +123,21 @@ fn run_policy_py_computes_the_features_yana_computes_on_recorded_observations() 
             let node = ego_sample(recs, strangers, i, &mut edges);
             let r = &recs[i];
             // What the robot stack has: its pose, its last command, its goal, the others'
-            // poses and velocities (robots: their last command; strangers: as measured).
-            let others: Vec<[f32; 5]> = recs
+            // poses and velocities (robots: their last command; strangers: as measured) and
+            // what each is (for a model with edge types).
+            let others: Vec<[f32; 6]> = recs
                 .iter()
                 .enumerate()
                 .filter(|&(j, _)| j != i)
-                .map(|(_, o)| [o.x, o.y, o.heading, o.v_prev, o.omega_prev])
-                .chain(strangers.iter().map(|s| [s.x, s.y, s.heading, s.v, s.omega]))
+                .map(|(_, o)| [o.x, o.y, o.heading, o.v_prev, o.omega_prev, 0.0])
+                .chain(strangers.iter().map(|s| [s.x, s.y, s.heading, s.v, s.omega, s.kind as f32]))
                 .collect();
+            // Every other record the paper's 7 values, the rest the 10 with the one-hot.
+            let width = if records.len() % 2 == 0 { yana_shared::EDGE_DIM } else { yana_shared::EDGE_WIDTH };
             records.push(serde_json::json!({
                 "lidar": r.lidar, "pose": [r.x, r.y, r.heading], "last_cmd": [r.v_prev, r.omega_prev],
-                "goal": [robot.goal.x, robot.goal.y], "others": others,
-                "node": node.to_vec(), "edges": edges.iter().flatten().copied().collect::<Vec<f32>>(),
+                "goal": [robot.goal.x, robot.goal.y], "others": others, "edge_width": width,
+                "node": node.to_vec(), "edges": edges.iter().flat_map(|e| e[..width].to_vec()).collect::<Vec<f32>>(),
             }));
         }
     }

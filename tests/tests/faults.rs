@@ -508,7 +508,7 @@ fn bad_scenarios_and_model_files_are_clear_errors() {
     let dir = temp_dir("bad-scenario");
     let model = dir.join("model");
     std::fs::create_dir_all(&model).expect("mkdir");
-    let net = yana_shared::model::NetConfig { edge_embedder: true };
+    let net = yana_shared::model::NetConfig::new(true);
     let bytes = net.init_actor(&burn::tensor::Device::flex()).to_bytes().expect("bytes");
     std::fs::write(model.join("actor.bpk"), &bytes).expect("weights");
     std::fs::write(model.join("model.toml"), "edge_embedder = true\n").expect("info");

@@ -408,6 +408,7 @@ fn learner_state_parser() {
 fn model_info_parser() {
     let info = ModelInfo {
         edge_embedder: true,
+        edge_types: false,
         version: Some(12),
         epoch: Some(4),
         updates: Some(2000),
@@ -510,11 +511,11 @@ fn usable(t: &SceneTransition) -> bool {
 }
 
 /// The robots' views: unset, or set with every view of the scene's robots finite and holding
-/// at most `MAX_OTHERS` agents.
+/// at most `MAX_OTHERS` agents, each of a known kind.
 fn views_usable(v: &yana_shared::state::SceneViews, n: usize) -> bool {
     let view_ok = |e: &yana_shared::state::EgoView| {
         let k = e.n_others as usize;
-        e.me.is_finite() && k <= yana_shared::state::MAX_OTHERS && e.others[..k].iter().flatten().all(|x| x.is_finite())
+        e.me.is_finite() && k <= yana_shared::state::MAX_OTHERS && e.others[..k].iter().all(|o| o.iter().all(|x| x.is_finite()) && [0.0, 1.0, 2.0].contains(&o[5]))
     };
     v.observed == 0 || (v.observed == 1 && v.views[..n.min(MAX_AGENTS)].iter().chain(&v.next_views[..n.min(MAX_AGENTS)]).all(view_ok))
 }
@@ -564,7 +565,7 @@ fn transition_payload_validation() {
                 Ok(()) if usable(&t) => {
                     accepted = true;
                     // The batch builder takes it without a panic.
-                    let _ = yana_learner::batch::build(&[&t]);
+                    let _ = yana_learner::batch::build(&[&t], yana_shared::EDGE_WIDTH);
                 }
                 Ok(()) => return Err("validate accepted an unusable transition".into()),
                 Err(_) if usable(&t) => return Err("validate refused a usable transition".into()),

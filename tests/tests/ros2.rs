@@ -141,7 +141,7 @@ fn a_robot_on_cyclone_dds_gets_yanas_own_action_for_0_1_and_3_neighbours_and_a_s
     assert_eq!(twists.len(), 3);
 
     // yana's own action for each case, in-process, from the records the simulator would hold.
-    let mut policy = Policy::new(NetConfig { edge_embedder: true });
+    let mut policy = Policy::new(NetConfig::new(true));
     policy.load(1, &std::fs::read(model.join("actor.bpk")).expect("weights")).expect("loads");
     let mut prev = (0.0f32, 0.0f32);
     for (i, ((own, sectors, k), t)) in expected_inputs.iter().zip(&twists).enumerate() {
@@ -192,7 +192,7 @@ fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_crossing_and_a_wall_
         let sc = yana_launcher::ros2::sim_bridge::scenario(spec, &cfg).expect("the scenario");
         let d = domain(10 + n as u32);
         // In-process: the same layout, the same model.
-        let mut policy = Policy::new(NetConfig { edge_embedder: true });
+        let mut policy = Policy::new(NetConfig::new(true));
         policy.load(1, &std::fs::read(model.join("actor.bpk")).expect("weights")).expect("loads");
         let layout = sc.layout(3);
         let exact = yana_actor::trial::Perturbation { start_std_m: 0.0, heading_std_deg: 0.0, lidar_std_m: 0.0 };

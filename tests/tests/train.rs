@@ -112,27 +112,32 @@ fn all_arrived(paths: &RunPaths) -> u64 {
 }
 
 #[test]
-fn a_crowd_of_12_robots_among_16_strangers_trains_on_its_views_and_every_transition_arrives() {
+fn a_crowd_of_12_robots_among_16_strangers_trains_on_its_views_with_edge_types_and_every_transition_arrives() {
     let _lock = exclusive();
     let dir = temp_dir("crowd");
     let ipc = IpcFiles::new("crowd");
     // The record's limits: 12 robots (each robot's view then holds 27 others) and 16 machines
-    // and walkers, with noisy poses so that every transition carries the robots' views.
+    // and walkers, with noisy poses so that every transition carries the robots' views, each
+    // agent of a view with its kind, which the networks read (td3.edge_types).
     let out = launcher(&ipc)
         .args(["--actors", "2", "--steps", "800", "--quiet", "--run-dir"])
         .arg(&dir)
         .args(SMALL)
         .args(["--set", "sim.robots=12", "--set", "sim.robots_min=12", "--set", "strangers.machinery=[4,4]", "--set", "strangers.walkers=[12,12]"])
-        .args(["--set", "observation.pose_std_m=0.05", "--set", "rate.learning_starts=200"])
+        .args(["--set", "observation.pose_std_m=0.05", "--set", "rate.learning_starts=200", "--set", "td3.edge_types=true"])
         .output()
         .expect("launcher runs");
     assert!(out.status.success(), "launcher failed:\n{}", String::from_utf8_lossy(&out.stderr));
     let paths = RunPaths::new(&dir);
     assert!(all_arrived(&paths) >= 800);
+    let typed = yana_shared::model::NetConfig { edge_embedder: true, edge_types: true };
+    let (best, info) = yana_shared::model_info::load_actor(&paths.best_dir()).expect("best/ loads");
+    assert!(info.edge_types && best.net_config() == typed, "best/ is an actor with edge types: {info:?}");
     let cfg = RunConfig::load(&paths.config()).expect("config");
     assert_eq!((cfg.sim.robots, cfg.strangers.machinery[1] + cfg.strangers.walkers[1]), (yana_shared::MAX_AGENTS, yana_shared::MAX_STRANGERS));
     let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");
     assert!(td3.updates() > 0, "the learner trained on the crowd's transitions");
+    assert_eq!(td3.actor().net_config(), typed);
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -159,7 +164,7 @@ fn a_run_started_from_a_saved_actor_keeps_it_while_its_critics_warm_up() {
     let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex()).expect("checkpoint loads");
     assert!(td3.updates() > 0 && td3.actor_updates() == 0, "{} updates, {} of the actor", td3.updates(), td3.actor_updates());
     let saved = std::fs::read(format!("{model}/actor.bpk")).expect("actor.bpk");
-    let saved = yana_shared::flat_weights::load_any(yana_shared::model::NetConfig { edge_embedder: true }.init_actor(&burn::tensor::Device::flex()), &saved).expect("loads");
+    let saved = yana_shared::flat_weights::load_any(yana_shared::model::NetConfig::new(true).init_actor(&burn::tensor::Device::flex()), &saved).expect("loads");
     assert_eq!(yana_shared::flat_weights::encode_actor(&td3.actor()), yana_shared::flat_weights::encode_actor(&saved), "the run's actor is the saved one");
     // The actors drove with it from the first step: its evaluations are the saved model's, not a fresh network's.
     let epochs = read_csv(&paths.epochs());

@@ -23,7 +23,7 @@ use nalgebra::{Point2, Vector2};
 use yana_shared::config::{EdgeSource, ObservationConfig, SimConfig};
 use yana_shared::features::relative_bearing;
 use yana_shared::rng::Rng;
-use yana_shared::state::{AgentRecord, EgoView, StrangerRecord};
+use yana_shared::state::{AgentRecord, EdgeKind, EgoView, StrangerRecord};
 
 use super::robot::wrap_angle;
 use super::world::{Obstacle, World};
@@ -52,6 +52,8 @@ pub enum Source {
 pub struct Believed {
     /// Which agent it is.
     pub source: Source,
+    /// What it is (a robot tells a machine from a walker by its look, not its motion).
+    pub kind: EdgeKind,
     /// What the robot believes of it.
     pub record: AgentRecord,
 }
@@ -72,7 +74,7 @@ impl Observation {
     /// it: its own record and each believed agent's pose and velocities.
     pub fn view(&self) -> EgoView {
         let mut v = EgoView { me: self.me, ..EgoView::default() };
-        v.set_others(self.others.iter().map(|b| &b.record));
+        v.set_others(self.others.iter().map(|b| (&b.record, b.kind)));
         v
     }
 }
@@ -224,15 +226,15 @@ impl Perception {
                 if o == i {
                     continue;
                 }
-                let (source, state, radius) = if o < n {
-                    (Source::Robot(o), seen.robots.get(o).copied().unwrap_or(truth.robots[o]), truth.robot_radius)
+                let (source, kind, state, radius) = if o < n {
+                    (Source::Robot(o), EdgeKind::Robot, seen.robots.get(o).copied().unwrap_or(truth.robots[o]), truth.robot_radius)
                 } else {
                     let k = o - n;
-                    (Source::Stranger(k), seen.strangers.get(k).map_or(truth.strangers[k].as_agent(), StrangerRecord::as_agent), truth.stranger_radii[k])
+                    (Source::Stranger(k), truth.strangers[k].edge_kind(), seen.strangers.get(k).map_or(truth.strangers[k].as_agent(), StrangerRecord::as_agent), truth.stranger_radii[k])
                 };
                 let track = self.update(i, o, ego, &state, source, radius, truth);
                 if let Some(t) = track {
-                    others.push(Believed { source, record: t.record() });
+                    others.push(Believed { source, kind, record: t.record() });
                 }
             }
             observations[i] = Observation { me, others };
@@ -437,7 +439,7 @@ mod tests {
         for (i, o) in s.observations().expect("observed").iter().enumerate() {
             assert_eq!(node_features(&o.me), node_features(&s.records()[i]));
             edges_of(s.records(), s.strangers(), i, &mut want);
-            let got: Vec<_> = o.others.iter().map(|b| edge_features(&o.me, &b.record)).collect();
+            let got: Vec<_> = o.others.iter().map(|b| edge_features(&o.me, &b.record, b.kind)).collect();
             assert_eq!(got, want, "robot {i}");
         }
     }

@@ -23,11 +23,11 @@ fn shared_space(observed: bool) -> SceneTransition {
         *s = StrangerRecord { x: j as f32 * 0.3, y: 1.0, kind: kind as u32, ..StrangerRecord::default() };
     }
     if observed {
-        let strangers: Vec<_> = t.strangers[..8].iter().map(StrangerRecord::as_agent).collect();
+        let strangers: Vec<_> = t.strangers[..8].iter().map(|s| (s.as_agent(), s.edge_kind())).collect();
         for v in t.views.views[..3].iter_mut().chain(t.views.next_views[..3].iter_mut()) {
             let mut others: Vec<_> = v.others().collect();
             others.extend_from_slice(&strangers);
-            v.set_others(&others);
+            v.set_others(others.iter().map(|(r, k)| (r, *k)));
         }
     }
     t

@@ -29,7 +29,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<()> {
     let (mut policy, cfg) = load_model(&model, None)?;
     // The forward pass alone, on the same input size (3 edges).
     let node_in = [1.0f32; yana_shared::NODE_DIM];
-    let edges = [[0.5f32; yana_shared::EDGE_DIM]; 3];
+    let edges = [[0.5f32; yana_shared::EDGE_WIDTH]; 3];
     let forward: Vec<f64> = (0..n)
         .map(|_| {
             let t = Instant::now();

@@ -30,7 +30,7 @@ pub fn weights_actor(a: &WeightsActorArgs) -> Result<()> {
     let reports = ipc::report_publisher(&svc.reports)?;
     let wake_learner = ipc::wake_notifier(&svc.wake_learner)?;
     let wake = ipc::wake_listener(&svc.wake_actors)?;
-    let mut policy = Policy::new(NetConfig { edge_embedder: true });
+    let mut policy = Policy::new(NetConfig::new(true));
     let report = |v: u64| -> Result<()> {
         reports
             .send_copy(ActorReport { kind: ReportKind::Heartbeat as u32, actor_id: a.actor_id, policy_version: v, ..ActorReport::default() })
@@ -75,7 +75,7 @@ fn weights_latency(actors: usize, versions: u64) -> Result<Vec<f64>> {
     let wake_actors = ipc::wake_notifier(&svc.wake_actors)?;
     let wake = ipc::wake_listener(&svc.wake_learner)?;
     // The format the learner broadcasts: flat f32 weights (shared/src/flat_weights.rs).
-    let bytes = yana_shared::flat_weights::encode_actor(&NetConfig { edge_embedder: true }.init_actor(&burn::tensor::Device::flex()));
+    let bytes = yana_shared::flat_weights::encode_actor(&NetConfig::new(true).init_actor(&burn::tensor::Device::flex()));
     let children = (0..actors)
         .map(|i| spawn_self(&["bench-weights-actor".into(), "--run-id".into(), id.clone(), "--actor-id".into(), i.to_string()]))
         .collect::<Result<Vec<_>>>()?;

@@ -74,9 +74,9 @@ impl Model {
         let weights_path = dir.join("actor.bpk");
         let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
         let info_path = dir.join("model.toml");
-        let edge_embedder = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?.edge_embedder;
+        let net = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?.net_config();
         let curve = [dir.join("epochs.csv"), dir.join("..").join("epochs.csv")].into_iter().find(|p| p.exists());
-        let model = Self::network(name, weights, NetConfig { edge_embedder }).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
+        let model = Self::network(name, weights, net).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
         Ok(Self { curve, ..model })
     }
 

@@ -158,7 +158,7 @@ pub fn choose(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
     if episodes == 0 {
         bail!("{}: select_episodes is 0: nothing to choose by", paths.config().display());
     }
-    let net = NetConfig { edge_embedder: cfg.td3.edge_embedder };
+    let net = NetConfig::from(&cfg.td3);
     let nominated = nominate(&eval_rows(paths)?, candidates as usize, |e| paths.snapshot(e).exists());
     if nominated.is_empty() {
         return Ok(None);
@@ -230,6 +230,7 @@ pub fn select(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
     write_atomic(&paths.best_actor(), &weights).with_context(|| format!("cannot write {}", paths.best_actor().display()))?;
     let info = ModelInfo {
         edge_embedder: cfg.td3.edge_embedder,
+        edge_types: cfg.td3.edge_types,
         version: Some(b.version),
         epoch: Some(b.epoch),
         updates: Some(b.updates),

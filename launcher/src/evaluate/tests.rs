@@ -146,7 +146,7 @@ fn a_suite_runs_its_parts_with_their_robot_counts_and_random_episodes() {
 fn a_directory_of_seeds_loads_as_one_model_per_seed() {
     let dir = std::env::temp_dir().join(format!("yana-eval-seeds-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let net = NetConfig { edge_embedder: true };
+    let net = NetConfig::new(true);
     for k in [3, 1] {
         let best = dir.join(format!("seed-{k}")).join("best");
         std::fs::create_dir_all(&best).expect("dir");

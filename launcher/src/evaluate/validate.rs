@@ -205,7 +205,7 @@ mod tests {
         let mut cfg = RunConfig::default();
         cfg.sim.max_episode_steps = 40;
         cfg.sim.encounter_rate = 0.5;
-        let net = NetConfig { edge_embedder: true };
+        let net = NetConfig::new(true);
         let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
         let mut p = Policy::new(net);
         p.load(1, &weights).expect("loads");
@@ -234,7 +234,7 @@ mod tests {
     fn every_model_is_measured_against_the_best_on_the_same_episodes() {
         let mut cfg = RunConfig::default();
         cfg.sim.max_episode_steps = 300;
-        let net = NetConfig { edge_embedder: true };
+        let net = NetConfig::new(true);
         let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
         let untrained = |name: &str| Model { name: name.into(), method: crate::evaluate::Method::Network { weights: weights.clone(), net }, curve: None, group: None };
         let models = [untrained("a"), Model::load("ORCA").expect("built in"), untrained("b")];

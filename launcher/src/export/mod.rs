@@ -49,7 +49,8 @@ pub fn metadata(actor: &Actor, cfg: &RunConfig, source: &str) -> Vec<(String, St
         ("yana_version", env!("CARGO_PKG_VERSION").to_string()),
         ("source", source.to_string()),
         ("node_dim", yana_shared::NODE_DIM.to_string()),
-        ("edge_dim", yana_shared::EDGE_DIM.to_string()),
+        ("edge_types", actor.net_config().edge_types.to_string()),
+        ("edge_dim", actor.net_config().edge_width().to_string()),
         ("lidar_sectors", yana_shared::LIDAR_SECTORS.to_string()),
         ("lidar_range_m", s.lidar_range.to_string()),
         ("v_min", s.v_min.to_string()),
@@ -79,7 +80,7 @@ pub fn run(args: &crate::cli::ExportArgs) -> Result<()> {
             let paths = yana_shared::run::RunPaths::new(run_dir);
             let cfg = yana_shared::config::RunConfig::load(&paths.config())?;
             let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex())?;
-            let info = yana_shared::model_info::ModelInfo { edge_embedder: cfg.td3.edge_embedder, updates: Some(td3.updates()), ..Default::default() };
+            let info = yana_shared::model_info::ModelInfo { edge_embedder: cfg.td3.edge_embedder, edge_types: cfg.td3.edge_types, updates: Some(td3.updates()), ..Default::default() };
             (td3.actor(), info, cfg, format!("the latest checkpoint of {} ({} updates)", run_dir.display(), td3.updates()))
         }
         (None, Some(dir)) => {

@@ -243,7 +243,7 @@ pub fn to_onnx(actor: &Actor, metadata: &[(String, String)]) -> Vec<u8> {
         initializer: g.init,
         input: vec![
             value_info("node", &[Err("N"), Ok(yana_shared::NODE_DIM as i64)]),
-            value_info("edges", &[Err("N"), Err("K"), Ok(yana_shared::EDGE_DIM as i64)]),
+            value_info("edges", &[Err("N"), Err("K"), Ok(actor.net_config().edge_width() as i64)]),
             value_info("mask", &[Err("N"), Err("K")]),
         ],
         output: vec![value_info("action", &[Err("N"), Ok(yana_shared::ACTION_DIM as i64)])],

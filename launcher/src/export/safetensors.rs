@@ -48,7 +48,7 @@ mod tests {
 
     #[test]
     fn safetensors_hold_every_layer_transposed_with_aligned_header_and_metadata() {
-        let actor = NetConfig { edge_embedder: true }.init_actor(&Device::flex());
+        let actor = NetConfig::new(true).init_actor(&Device::flex());
         let bytes = to_safetensors(&actor, &metadata(&actor, &RunConfig::default(), "test")).expect("bytes");
         let n = u64::from_le_bytes(bytes[..8].try_into().expect("8")) as usize;
         assert_eq!(n % 8, 0);
@@ -65,7 +65,7 @@ mod tests {
         assert_eq!(header["__metadata__"]["v_max"], "0.5");
         let total: usize = header.as_object().expect("map").iter().filter(|(k, _)| *k != "__metadata__").map(|(_, v)| 4 * v["shape"].as_array().expect("shape").iter().map(|d| d.as_u64().expect("dim") as usize).product::<usize>()).sum();
         assert_eq!(bytes.len(), 8 + n + total, "every byte belongs to a tensor");
-        let plain = NetConfig { edge_embedder: false }.init_actor(&Device::flex());
+        let plain = NetConfig::new(false).init_actor(&Device::flex());
         let bytes = to_safetensors(&plain, &[]).expect("bytes");
         let n = u64::from_le_bytes(bytes[..8].try_into().expect("8")) as usize;
         let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).expect("json");

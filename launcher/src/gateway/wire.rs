@@ -28,7 +28,8 @@ pub const MAGIC: [u8; 4] = *b"YANA";
 /// The version of the frames and of the records inside them. A host that speaks another
 /// one is refused at join; its frames are refused too. 5: scenes of up to 12 robots and 16
 /// machines and walkers (`MAX_AGENTS`, `MAX_STRANGERS`), which a version-4 host refuses.
-pub const WIRE_VERSION: u32 = 5;
+/// 6: each agent of a robot's view says what it is (`EgoView::others`, `td3.edge_types`).
+pub const WIRE_VERSION: u32 = 6;
 /// Where a learner host answers joins. Not run-scoped: a joining host learns the run here.
 pub const JOIN_KEY: &str = "yana/join";
 /// The most transitions one `up` frame carries (about 0.5 MB): a gateway batches what its

@@ -28,9 +28,9 @@ use super::scan::{Scan, ScanError, sectors};
 use yana_actor::policy::Policy;
 use yana_actor::sim::robot::command_from_action;
 use yana_shared::config::SimConfig;
-use yana_shared::features::{edge_features, node_features, retarget};
-use yana_shared::state::AgentRecord;
-use yana_shared::{EDGE_DIM, LIDAR_SECTORS};
+use yana_shared::features::{Edge, edge_features, node_features, retarget};
+use yana_shared::state::{AgentRecord, EdgeKind};
+use yana_shared::LIDAR_SECTORS;
 
 /// The drive node's parameters (`launcher drive`'s flags), beside the model's `sim` limits.
 #[derive(Clone, Debug, PartialEq)]
@@ -165,7 +165,7 @@ pub struct Pilot {
     last: Option<(Command, f64)>,
     /// When a stop for a stale input was last sent (arrival-time clock).
     last_stop: Option<f64>,
-    edges: Vec<[f32; EDGE_DIM]>,
+    edges: Vec<Edge>,
 }
 
 impl Pilot {
@@ -296,7 +296,8 @@ impl Pilot {
         self.edges.clear();
         for n in self.neighbours.iter().flatten().filter(|n| now - n.received <= self.cfg.neighbour_timeout_s) {
             let other = AgentRecord { x: n.x, y: n.y, heading: n.yaw, v_prev: n.v, omega_prev: n.omega, ..AgentRecord::default() };
-            self.edges.push(edge_features(&me, &other));
+            // Its neighbours are the team's robots, publishing their odometry.
+            self.edges.push(edge_features(&me, &other, EdgeKind::Robot));
         }
         let action = self.policy.act_one(&node_features(&me), &self.edges);
         let (v, omega) = command_from_action(action, &self.cfg.sim);
@@ -339,7 +340,7 @@ mod tests {
     }
 
     fn policy() -> Policy {
-        let mut p = Policy::new(NetConfig { edge_embedder: true });
+        let mut p = Policy::new(NetConfig::new(true));
         p.load(1, &weights()).expect("the recommended model loads");
         p
     }

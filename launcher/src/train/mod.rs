@@ -415,7 +415,11 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
     tracing::info!(
         "run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}",
         dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots_label(), cfg.train.total_steps(),
-        if cfg.td3.edge_embedder { "on (YANA)" } else { "off" },
+        match (cfg.td3.edge_embedder, cfg.td3.edge_types) {
+            (true, false) => "on (YANA)",
+            (true, true) => "on (YANA), edges typed robot / machine / walker",
+            (false, _) => "off",
+        },
         args.listen.as_ref().map(|l| format!("; actor hosts join at {l}")).unwrap_or_default()
     );
     let mut roles = vec![(Role::Learner, 0), (Role::Evaluator, 0)];
@@ -686,7 +690,7 @@ mod tests {
         cfg.train.init_actor = Some(models.join("yana"));
         let actor = yana_learner::worker::initial_actor(&models.join("yana"), &cfg).expect("results/models/yana starts a YANA run");
         let weights = std::fs::read(models.join("yana/actor.bpk")).expect("actor.bpk");
-        let saved = yana_shared::flat_weights::load_any(yana_shared::model::NetConfig { edge_embedder: true }.init_actor(&burn::tensor::Device::flex()), &weights).expect("loads");
+        let saved = yana_shared::flat_weights::load_any(yana_shared::model::NetConfig::new(true).init_actor(&burn::tensor::Device::flex()), &weights).expect("loads");
         assert_eq!(yana_shared::flat_weights::encode_actor(&actor), yana_shared::flat_weights::encode_actor(&saved));
         for (dir, want) in [("yanna", "td3.edge_embedder"), ("none", "model.toml")] {
             let e = format!("{:#}", yana_learner::worker::initial_actor(&models.join(dir), &cfg).expect_err("refused"));

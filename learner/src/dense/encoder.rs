@@ -16,7 +16,7 @@ use pulp::{Simd, WithSimd};
 use yana_shared::kernels::celu::celu_derivative_from_output;
 use yana_shared::model::{EDGE_EMBED, EDGE_HIDDEN, NODE_EMBED};
 use yana_shared::kernels::simd::vectorized;
-use yana_shared::{EDGE_DIM, NODE_DIM};
+use yana_shared::NODE_DIM;
 
 /// What the encoder's forward pass keeps for its backward pass. Buffers grow to the largest
 /// batch seen and are reused.
@@ -150,7 +150,7 @@ pub fn backward(p: &[f32], lay: &EncoderLayout, obs: ObsView<'_>, acts: &Encoder
     matmul(MatMut::new(dz1, b * k, EDGE_HIDDEN), MatRef::new(dz2, b * k, EDGE_EMBED), MatRef::new(e2.w(p), EDGE_HIDDEN, EDGE_EMBED).t(), Write::Overwrite);
     celu_backward(h1, dz1, b * k, EDGE_HIDDEN, EDGE_HIDDEN);
     dense_param_grads(g, e1, obs.edges, b * k, dz1, EDGE_HIDDEN);
-    debug_assert_eq!(obs.edges.len(), b * k * EDGE_DIM);
+    debug_assert_eq!(obs.edges.len(), b * k * obs.d);
     debug_assert_eq!(obs.node.len(), b * NODE_DIM);
 }
 

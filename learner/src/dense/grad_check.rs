@@ -13,7 +13,7 @@ use burn::optim::GradientsParams;
 use burn::tensor::{Device, Tensor, TensorData};
 use yana_shared::model::{NetConfig, ObsBatch};
 use yana_shared::rng::Rng;
-use yana_shared::{ACTION_DIM, EDGE_DIM, NODE_DIM};
+use yana_shared::{ACTION_DIM, EDGE_WIDTH, NODE_DIM};
 
 /// `module` with every parameter replaced by its gradient in `grads` (zeros where none).
 fn grads_as_module<M: Module>(module: M, grads: &GradientsParams) -> M {
@@ -83,10 +83,13 @@ fn critic_ranges(l: &CriticLayout) -> Vec<(&'static str, std::ops::Range<usize>)
     both
 }
 
-fn batch(rng: &mut Rng, n: usize, others: impl Fn(usize) -> usize) -> ObsBatch {
+/// `n` random samples of edges `d` values wide.
+fn batch(rng: &mut Rng, n: usize, d: usize, others: impl Fn(usize) -> usize) -> ObsBatch {
     let nodes: Vec<[f32; NODE_DIM]> = (0..n).map(|_| std::array::from_fn(|_| rng.range(-2.0, 3.0))).collect();
-    let edges: Vec<Vec<[f32; EDGE_DIM]>> = (0..n).map(|i| (0..others(i)).map(|_| std::array::from_fn(|_| rng.range(-3.0, 3.0))).collect()).collect();
-    ObsBatch::pack(nodes.iter().zip(&edges).map(|(n, e)| (n, e.as_slice())))
+    let edges: Vec<Vec<[f32; EDGE_WIDTH]>> = (0..n).map(|i| (0..others(i)).map(|_| std::array::from_fn(|_| rng.range(-3.0, 3.0))).collect()).collect();
+    let mut b = ObsBatch::with_capacity(n, edges.iter().map(Vec::len).max().unwrap_or(0), d);
+    nodes.iter().zip(&edges).for_each(|(n, e)| b.push(n, e));
+    b
 }
 
 #[test]
@@ -95,20 +98,21 @@ fn gradients_equal_burns_autodiff() {
     let mut rng = Rng::new(31);
     let l2 = 0.05f32;
     let mut worst = (0.0f32, 0.0f32);
-    for edge_embedder in [true, false] {
-        let net = NetConfig { edge_embedder };
+    // The paper's two variants, and YANA whose edges end in the kinds one-hot.
+    for net in [NetConfig::new(true), NetConfig::new(false), NetConfig { edge_embedder: true, edge_types: true }] {
+        let (edge_embedder, d) = (net.edge_embedder, net.edge_width());
         let (al, cl) = (ActorLayout::new(net), CriticLayout::new(net));
         for (case, n) in [("0 others", 23), ("7 others", 31), ("mixed", 180), ("mixed", 1), ("0 others", 1), ("7 others", 4)] {
             dev.seed(rng.below(1 << 30) as u64);
             let (burn_actor, burn_critic) = (net.init_actor(&dev), net.init_critics(&dev));
-            let ob = batch(&mut rng, n, |i| match case {
+            let ob = batch(&mut rng, n, d, |i| match case {
                 "0 others" => 0,
                 "7 others" => 7,
                 _ => (i * 5 + 3) % 8,
             });
             let action: Vec<f32> = (0..n * ACTION_DIM).map(|_| rng.range(-1.0, 1.0)).collect();
             let y: Vec<f32> = (0..n).map(|_| rng.range(-3.0, 2.0)).collect();
-            let what = format!("{case}, {n} samples, edge embedder {edge_embedder}");
+            let what = format!("{case}, {n} samples, edge embedder {edge_embedder}, {d} values an edge");
             let (pa, pc) = (al.read(&burn_actor), cl.read_twin(&burn_critic));
             let view = ObsView::of(&ob);
 

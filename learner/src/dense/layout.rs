@@ -12,7 +12,7 @@ use burn::module::Param;
 use burn::nn::Linear;
 use burn::tensor::{Tensor, TensorData};
 use yana_shared::model::{Actor, NetConfig, TwinCritic, TwinLinear, DECODER_HIDDEN, EDGE_EMBED, EDGE_HIDDEN, NODE_EMBED};
-use yana_shared::{ACTION_DIM, EDGE_DIM, NODE_DIM};
+use yana_shared::{ACTION_DIM, NODE_DIM};
 
 /// One dense layer's place in a flat buffer: weight `[d_in, d_out]` at `w`, bias `[d_out]` at
 /// `b` (if it has one).
@@ -73,7 +73,7 @@ impl Dense {
 /// The node encoder and the edge embedder, shared in shape by the actor and the critics.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct EncoderLayout {
-    /// Edge encoder 7→40 and 40→80, `None` without the edge embedder.
+    /// Edge encoder 7→40 (10→40 with edge types) and 40→80, `None` without the edge embedder.
     pub edge: Option<[Dense; 2]>,
     /// Node encoder 25→400.
     pub node: Dense,
@@ -81,7 +81,7 @@ pub struct EncoderLayout {
 
 impl EncoderLayout {
     fn at(at: &mut usize, net: NetConfig) -> Self {
-        let edge = net.edge_embedder.then(|| [Dense::at(at, EDGE_DIM, EDGE_HIDDEN, true), Dense::at(at, EDGE_HIDDEN, EDGE_EMBED, true)]);
+        let edge = net.edge_embedder.then(|| [Dense::at(at, net.edge_width(), EDGE_HIDDEN, true), Dense::at(at, EDGE_HIDDEN, EDGE_EMBED, true)]);
         Self { edge, node: Dense::at(at, NODE_DIM, NODE_EMBED, true) }
     }
 
@@ -270,7 +270,7 @@ mod tests {
     fn layouts_cover_every_parameter_once_and_round_trip() {
         let dev = Device::flex();
         for edge_embedder in [true, false] {
-            let net = NetConfig { edge_embedder };
+            let net = NetConfig::new(edge_embedder);
             let (actor, critics) = (net.init_actor(&dev), net.init_critics(&dev));
             let (al, cl) = (ActorLayout::new(net), CriticLayout::new(net));
             assert_eq!(al.len, actor.num_params());

@@ -22,7 +22,7 @@ mod grad_check;
 
 use std::ops::Range;
 use yana_shared::model::ObsBatch;
-use yana_shared::{EDGE_DIM, NODE_DIM};
+use yana_shared::NODE_DIM;
 
 /// A batch of ego observations (or some of its rows) as slices.
 #[derive(Clone, Copy, Debug)]
@@ -31,9 +31,11 @@ pub struct ObsView<'a> {
     pub n: usize,
     /// Edge slots per sample K.
     pub k: usize,
+    /// Values per edge D (7, or 10 with edge types).
+    pub d: usize,
     /// `[B, 25]`.
     pub node: &'a [f32],
-    /// `[B, K, 7]`.
+    /// `[B, K, D]`.
     pub edges: &'a [f32],
     /// `[B, K]`, `None`: every slot takes part in the max.
     pub mask: Option<&'a [f32]>,
@@ -42,17 +44,18 @@ pub struct ObsView<'a> {
 impl<'a> ObsView<'a> {
     /// The whole batch.
     pub fn of(b: &'a ObsBatch) -> Self {
-        Self { n: b.n, k: b.k, node: &b.node, edges: &b.edges, mask: b.mask.as_deref() }
+        Self { n: b.n, k: b.k, d: b.d, node: &b.node, edges: &b.edges, mask: b.mask.as_deref() }
     }
 
     /// Samples `r` only.
     pub fn rows(self, r: Range<usize>) -> Self {
-        let k = self.k;
+        let (k, d) = (self.k, self.d);
         Self {
             n: r.len(),
             k,
+            d,
             node: &self.node[r.start * NODE_DIM..r.end * NODE_DIM],
-            edges: &self.edges[r.start * k * EDGE_DIM..r.end * k * EDGE_DIM],
+            edges: &self.edges[r.start * k * d..r.end * k * d],
             mask: self.mask.map(|m| &m[r.start * k..r.end * k]),
         }
     }

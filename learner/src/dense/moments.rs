@@ -172,7 +172,7 @@ mod tests {
     #[test]
     fn records_round_trip_and_agree_with_fused_adams_own_steps() {
         let dev = Device::flex().autodiff();
-        let net = NetConfig { edge_embedder: false };
+        let net = NetConfig::new(false);
         let lay = ActorLayout::new(net);
         let module = net.init_actor(&dev);
         let mut rng = Rng::new(2);

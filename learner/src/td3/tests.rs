@@ -239,7 +239,7 @@ fn the_broadcast_flat_weights_are_the_online_actor() {
     for edge_embedder in [true, false] {
         let mut td3 = Td3::new(Td3Config { edge_embedder, ..Td3Config::default() }, 2, &Device::flex());
         td3.update(&random_batch(&mut rng, 20, |i| i % 4)).expect("update");
-        let net = NetConfig { edge_embedder };
+        let net = NetConfig::new(edge_embedder);
         let received = yana_shared::flat_weights::load(net.init_actor(&Device::flex()), &td3.actor_weights_flat()).expect("flat weights");
         let obs = random_batch(&mut rng, 9, |i| i % 3).obs.to_tensors(&Device::flex());
         assert_eq!(values(received.forward(&obs)), values(td3.act(&obs)));
@@ -287,7 +287,7 @@ fn td3_bc_with_a_tiny_alpha_clones_the_batch_s_actions() {
         b.reward.push(0.0);
         b.terminal.push(1.0);
     }
-    b.obs = ObsBatch::pack(nodes.iter().map(|n| (n, &[][..])));
+    b.obs = ObsBatch::pack::<EDGE_DIM>(nodes.iter().map(|n| (n, &[][..])));
     b.next_obs = b.obs.clone();
     let obs = b.obs.to_tensors(&Device::flex());
     let error = |td3: &Td3| values(td3.act(&obs)).iter().zip(&b.action).map(|(p, t)| (p - t).powi(2)).sum::<f32>() / 64.0;
