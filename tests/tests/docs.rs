@@ -99,6 +99,7 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "| 1 | 1,872 s; best/ epoch 61 | **0.787 ± 0.008** (0.879 / 0.092 / 0.028) |", From::Table("results/recipes/validation.csv", "YANA-discomfort,2000,6040,0.879")),
     ("RESULTS.md", "| 1 | 2,097 s beside tests; best/ epoch 59 | 0.765 ± 0.009 (0.873 / 0.108 / 0.019) |", From::Table("results/recipes/validation.csv", "YANA-discomfort-s2,2000,6040,0.873")),
     ("RESULTS.md", "| 1 | 2,663 s beside builds and tests; best/ epoch 54 | 0.744 ± 0.009 (0.854 / 0.110 / 0.035) |", From::Table("results/recipes/validation.csv", "YANA-types,2000,6040,0.854")),
+    ("RESULTS.md", "| 1 | 1,822 s; best/ epoch 46 | 0.733 ± 0.009 (0.828 / 0.096 / 0.076) |", From::Table("results/recipes/validation.csv", "YANA-crowded,2000,6040,0.828")),
     ("BENCHMARKS.md", "| inside the node (sectors, features, forward pass, DDS write) | 141 µs | 268 µs |", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
     ("BENCHMARKS.md", "| the robot's round trip over DDS (loopback, both ways) | 390 µs | 606 µs |", From::Row(ROS2, "ros2_round_trip_us_p99", 0)),
     ("BENCHMARKS.md", "| the forward pass alone | 21.5 µs | 44.6 µs |", From::Row(ROS2, "ros2_forward_pass_us_p50", 1)),
