@@ -73,6 +73,11 @@ pub fn run(args: &crate::cli::EvalArgs) -> Result<()> {
         Some(crate::cli::Suite::Standard) => suite::standard(&cfg)?,
         None => vec![suite::Part::of_scenarios(load_scenarios(args.scenarios.as_deref(), &cfg)?, &args.robots)],
     };
+    if args.suite.is_none() {
+        for (name, asked, has) in parts.iter().flat_map(suite::Part::short_scenarios) {
+            tracing::warn!("scenario {name} has {has} robots: --robots {asked} runs it with its {has} (its rows say {has})");
+        }
+    }
     if !args.perturb.is_empty() {
         // The standard suite's random test episodes only (the study's test of robustness),
         // each trial with the seed it has in the whole suite.

@@ -134,6 +134,18 @@ impl Part {
     pub fn of_scenarios(scenarios: Vec<Scenario>, robots: &[usize]) -> Self {
         Self { name: None, title: String::new(), experiments: scenarios.into_iter().map(Experiment::Scenario).collect(), robots: robots.to_vec() }
     }
+
+    /// Each scenario with fewer robots than a count asked of it: its name, the count, and the
+    /// robots it runs with instead (its own).
+    pub fn short_scenarios(&self) -> Vec<(&str, usize, usize)> {
+        let mut out = Vec::new();
+        for e in &self.experiments {
+            if let Experiment::Scenario(s) = e {
+                out.extend(self.robots.iter().filter(|&&k| k > s.robots.len()).map(|&k| (s.name.as_str(), k, s.robots.len())));
+            }
+        }
+        out
+    }
 }
 
 /// The built-in scenarios of the standard suite (the same as `deploy/scenarios-standard/`).

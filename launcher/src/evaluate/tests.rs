@@ -170,6 +170,19 @@ fn the_standard_crossing_scenarios_load_with_eight_robots() {
 }
 
 #[test]
+fn a_count_beyond_a_scenarios_robots_is_named_with_what_it_runs() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/scenarios-crowd");
+    let scenarios = load_scenarios(Some(&dir), &RunConfig::default()).expect("deploy/scenarios-crowd");
+    let counts: Vec<(String, usize)> = scenarios.iter().map(|s| (s.name.clone(), s.robots.len())).collect();
+    let part = super::suite::Part::of_scenarios(scenarios, &[4, 12]);
+    // Every scene with fewer than 12 robots, and only those, is named with its own count.
+    let want: Vec<(&str, usize, usize)> = counts.iter().filter(|(_, n)| *n < 12).map(|(name, n)| (name.as_str(), 12, *n)).collect();
+    assert!(!want.is_empty() && want.len() < counts.len(), "the crowd scenes hold a 12-robot and a smaller scene: {counts:?}");
+    assert_eq!(part.short_scenarios(), want);
+    assert!(super::suite::Part::of_scenarios(Vec::new(), &[12]).short_scenarios().is_empty());
+}
+
+#[test]
 fn field_metrics_of_hand_built_trials() {
     let sim = SimConfig::default();
     // Robot 0 drives 2 m straight to a goal 2 m away in 50 steps (5 s; 4 s at 0.5 m/s);
