@@ -213,13 +213,8 @@ pub fn initial_actor(dir: &std::path::Path, cfg: &RunConfig) -> Result<Actor> {
     let (actor, info) = load_actor(&weights).with_context(|| format!("train.init_actor = {}", dir.display()))?;
     let (saved, run) = (info.net_config(), yana_shared::model::NetConfig::from(&cfg.td3));
     if saved != run {
-        let variant = |n: yana_shared::model::NetConfig| match (n.edge_embedder, n.edge_types) {
-            (false, _) => "without the edge embedder",
-            (true, false) => "with the edge embedder",
-            (true, true) => "with the edge embedder and edge types",
-        };
         let field = if saved.edge_embedder != run.edge_embedder { "td3.edge_embedder" } else { "td3.edge_types" };
-        return Err(anyhow!("train.init_actor = {}: {} is an actor {}, the run trains one {} ({field})", dir.display(), weights.join("actor.bpk").display(), variant(saved), variant(run)));
+        return Err(anyhow!("train.init_actor = {}: {} is an actor {}, the run trains one {} ({field})", dir.display(), weights.join("actor.bpk").display(), saved.describe(), run.describe()));
     }
     Ok(actor)
 }

@@ -64,12 +64,10 @@ pub fn variant(net: NetConfig) -> u32 {
 }
 
 fn variant_name(v: u32) -> &'static str {
-    match v {
-        0 => "edge_embedder = false",
-        1 => "edge_embedder = true",
-        2 => "edge_embedder = true, edge_types = true",
-        _ => "unknown",
-    }
+    [NetConfig::new(false), NetConfig::new(true), NetConfig { edge_embedder: true, edge_types: true }]
+        .into_iter()
+        .find(|&n| variant(n) == v)
+        .map_or("unknown", |n| n.describe())
 }
 
 /// Whether `bytes` are flat actor weights (rather than a burnpack record).

@@ -183,6 +183,15 @@ impl NetConfig {
         Self { edge_embedder, edge_types: false }
     }
 
+    /// The variant in words, for messages.
+    pub fn describe(&self) -> &'static str {
+        match (self.edge_embedder, self.edge_types) {
+            (false, _) => "without the edge embedder",
+            (true, false) => "with the edge embedder",
+            (true, true) => "with the edge embedder and edge types",
+        }
+    }
+
     /// Values per edge the networks read: 7, or 10 with edge types.
     pub fn edge_width(&self) -> usize {
         if self.edge_types { EDGE_WIDTH } else { EDGE_DIM }

@@ -413,13 +413,10 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
         tracing::info!("actor 0 streams its scenes to the Rerun viewer at {addr}");
     }
     tracing::info!(
-        "run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}",
+        "run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}{}",
         dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots_label(), cfg.train.total_steps(),
-        match (cfg.td3.edge_embedder, cfg.td3.edge_types) {
-            (true, false) => "on (YANA)",
-            (true, true) => "on (YANA), edges typed robot / machine / walker",
-            (false, _) => "off",
-        },
+        if cfg.td3.edge_embedder { "on (YANA)" } else { "off" },
+        if cfg.td3.edge_types { ", edges typed robot / machine / walker" } else { "" },
         args.listen.as_ref().map(|l| format!("; actor hosts join at {l}")).unwrap_or_default()
     );
     let mut roles = vec![(Role::Learner, 0), (Role::Evaluator, 0)];
@@ -696,6 +693,10 @@ mod tests {
             let e = format!("{:#}", yana_learner::worker::initial_actor(&models.join(dir), &cfg).expect_err("refused"));
             assert!(e.contains("train.init_actor") && e.contains(want), "{e}");
         }
+        // Nor does a run with edge types start from an actor without them.
+        cfg.td3.edge_types = true;
+        let e = format!("{:#}", yana_learner::worker::initial_actor(&models.join("yana"), &cfg).expect_err("refused"));
+        assert!(e.contains("td3.edge_types") && e.contains("with the edge embedder and edge types"), "{e}");
     }
 
     #[test]
