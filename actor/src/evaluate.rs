@@ -2,7 +2,6 @@
 //! goals at the curriculum's final distance. The same seeds every epoch, so epochs compare.
 
 use crate::orca::Controller;
-use crate::policy::Policy;
 use crate::sim::layout::{Layout, LayoutError, random_layout, random_strangers};
 use crate::sim::scene::RobotStats;
 use crate::sim::{Ending, Scene};
@@ -123,12 +122,12 @@ pub fn run_episode(controller: &mut dyn Controller, scene: &mut Scene, cfg: &Run
 
 /// Runs `episodes` seeded episodes ([`eval_layout`] `0..episodes`), every robot driven by the
 /// policy's deterministic action.
-pub fn evaluate(policy: &mut Policy, cfg: &RunConfig, episodes: u32) -> Result<EvalSummary, LayoutError> {
+pub fn evaluate(policy: &mut dyn Controller, cfg: &RunConfig, episodes: u32) -> Result<EvalSummary, LayoutError> {
     evaluate_with(policy, cfg, episodes, &mut || {})
 }
 
 /// [`evaluate`], calling `between` before each episode (the evaluator's heartbeat).
-pub fn evaluate_with(policy: &mut Policy, cfg: &RunConfig, episodes: u32, between: &mut dyn FnMut()) -> Result<EvalSummary, LayoutError> {
+pub fn evaluate_with(policy: &mut dyn Controller, cfg: &RunConfig, episodes: u32, between: &mut dyn FnMut()) -> Result<EvalSummary, LayoutError> {
     let mut scene = Scene::new(cfg, cfg.train.seed)?;
     let runs = (0..episodes)
         .map(|i| {
@@ -142,6 +141,7 @@ pub fn evaluate_with(policy: &mut Policy, cfg: &RunConfig, episodes: u32, betwee
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::policy::Policy;
     use yana_shared::model::NetConfig;
 
     #[test]

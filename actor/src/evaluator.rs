@@ -10,6 +10,7 @@
 
 use crate::evaluate::{EvalSummary, evaluate_with};
 use crate::policy::Policy;
+use crate::shield::Shielded;
 use anyhow::{Context, Result, anyhow};
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
@@ -73,7 +74,11 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
             // Every epoch's closing weights, for the checkpoint choice after training.
             std::fs::create_dir_all(paths.snapshots_dir()).with_context(|| format!("cannot create {}", paths.snapshots_dir().display()))?;
             write_atomic(&paths.snapshot(h.epoch), &bytes).with_context(|| format!("cannot write {}", paths.snapshot(h.epoch).display()))?;
-            let summary = evaluate_with(&mut policy, &cfg, cfg.runner.eval_episodes, &mut beat)?;
+            let summary = if cfg.shield.enabled {
+                evaluate_with(&mut Shielded::new(&mut policy, &cfg.sim, &cfg.reward), &cfg, cfg.runner.eval_episodes, &mut beat)?
+            } else {
+                evaluate_with(&mut policy, &cfg, cfg.runner.eval_episodes, &mut beat)?
+            };
             append_eval(&paths, &h, &summary, start.elapsed().as_secs_f64())?;
             if summary.score() > best {
                 best = summary.score();
@@ -81,6 +86,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
                 let info = ModelInfo {
                     edge_embedder: h.edge_embedder == 1,
                     edge_types: cfg.td3.edge_types,
+                    shield: cfg.shield.enabled,
                     version: Some(h.version),
                     epoch: Some(h.epoch),
                     updates: Some(h.updates),

@@ -9,6 +9,7 @@ pub mod evaluator;
 pub mod observer;
 pub mod orca;
 pub mod policy;
+pub mod shield;
 pub mod sim;
 pub mod trial;
 pub mod worker;

@@ -47,6 +47,16 @@ pub trait Controller {
     }
 }
 
+impl<C: Controller + ?Sized> Controller for &mut C {
+    fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]> {
+        (**self).drive(scene)
+    }
+
+    fn drive_toward(&mut self, scene: &Scene, targets: &[[f32; 2]]) -> Vec<[f32; ACTION_DIM]> {
+        (**self).drive_toward(scene, targets)
+    }
+}
+
 impl Controller for crate::policy::Policy {
     fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]> {
         self.act_in(scene)
@@ -72,7 +82,7 @@ impl Orca {
     }
 
     /// The normalised action that drives at the world-frame velocity `u` from `heading`.
-    fn action_for(&self, u: Vector2<f32>, heading: f32) -> [f32; ACTION_DIM] {
+    pub(crate) fn action_for(&self, u: Vector2<f32>, heading: f32) -> [f32; ACTION_DIM] {
         let s = &self.sim;
         let speed = u.norm();
         let (v, omega) = if speed < 1e-4 {
@@ -97,95 +107,132 @@ impl Controller for Orca {
     }
 }
 
-impl Orca {
-    /// Every robot's action with robot i heading for `goals[i]`.
-    fn drive_to(&mut self, scene: &Scene, goals: &[nalgebra::Point2<f32>]) -> Vec<[f32; ACTION_DIM]> {
-        let robots = scene.robots();
-        let velocity = |heading: f32, v: f32| {
-            let (s, c) = heading.sin_cos();
-            Vector2::new(c, s) * v
-        };
-        let me = |i: usize| {
-            let r = &robots[i];
-            Agent { position: v2(r.pose.position().coords), velocity: v2(velocity(r.pose.heading, r.last_command.0)), radius: self.radius, avoidance_responsibility: 1.0 }
-        };
-        // Robots that are done stand still and take no part in avoiding.
-        let others: Vec<Agent> = (0..robots.len())
-            .map(|j| Agent { avoidance_responsibility: if robots[j].is_driving() { 1.0 } else { 0.0 }, radius: self.sim.robot_radius, ..me(j) })
-            .collect();
-        let walkers: Vec<Agent> = scene
-            .walkers()
-            .iter()
-            .map(|w| Agent { position: v2(w.position.coords), velocity: v2(w.velocity), radius: w.spec.radius, avoidance_responsibility: if w.spec.sees_robots { 1.0 } else { 0.0 } })
-            .collect();
-        let machines: Vec<Agent> = scene
-            .machines()
-            .iter()
-            .map(|m| Agent { position: v2(m.pose.position().coords), velocity: v2(m.world_velocity()), radius: m.spec.footprint.bounding_radius(), avoidance_responsibility: 0.0 })
-            .collect();
-        let world = scene.orca_world();
-        let options = AvoidanceOptions { obstacle_margin: self.radius, time_horizon: TIME_HORIZON_S, obstacle_time_horizon: OBSTACLE_HORIZON_S };
-        if let Some(observations) = scene.observations() {
-            // Under `[observation]`: from what each robot observes, as the policies do (its
-            // believed pose and the agents it believes in); the shapes' sizes stay known.
-            let strangers: Vec<(f32, f32)> = machines.iter().chain(&walkers).map(|a| (a.radius, a.avoidance_responsibility)).collect();
-            return (0..robots.len())
-                .map(|i| {
-                    let (r, o) = (&robots[i], &observations[i]);
-                    if !r.is_driving() {
-                        return [-1.0, 0.0];
-                    }
-                    let position = Vector2::new(o.me.x, o.me.y);
-                    let agent = Agent { position: v2(position), velocity: v2(velocity(o.me.heading, o.me.v_prev)), radius: self.radius, avoidance_responsibility: 1.0 };
-                    let neighbours: Vec<Cow<'_, Agent>> = o
-                        .others
-                        .iter()
-                        .map(|b| {
-                            let (radius, avoidance_responsibility) = match b.source {
-                                Source::Robot(j) => (self.sim.robot_radius, if robots[j].is_driving() { 1.0 } else { 0.0 }),
-                                Source::Stranger(k) => strangers[k],
-                            };
-                            let at = Vector2::new(b.record.x, b.record.y);
-                            Cow::Owned(Agent { position: v2(at), velocity: v2(velocity(b.record.heading, b.record.v_prev)), radius, avoidance_responsibility })
-                        })
-                        .collect();
-                    let u = self.avoid(&agent, &neighbours, world, goals[i] - nalgebra::Point2::from(position), &nalgebra::Point2::from(position), &options);
-                    self.action_for(u, o.me.heading)
-                })
-                .collect();
-        }
-        (0..robots.len())
-            .map(|i| {
-                let r = &robots[i];
-                if !r.is_driving() {
-                    return [-1.0, 0.0];
-                }
-                let agent = me(i);
-                let neighbours: Vec<Cow<'_, Agent>> = others
-                    .iter()
-                    .enumerate()
-                    .filter(|&(j, _)| j != i)
-                    .map(|(_, a)| Cow::Borrowed(a))
-                    .chain(walkers.iter().map(Cow::Borrowed))
-                    .chain(machines.iter().map(Cow::Borrowed))
-                    .collect();
-                let u = self.avoid(&agent, &neighbours, world, goals[i] - r.pose.position(), &r.pose.position(), &options);
-                self.action_for(u, r.pose.heading)
-            })
-            .collect()
-    }
+/// What one robot's ORCA avoids: itself as an ORCA agent and the agents around it, from the
+/// true state or, under `[observation]`, from what the robot observes.
+pub(crate) struct Surroundings<'a> {
+    /// The robot: its (believed) position and velocity, and ORCA's disc for it.
+    pub me: Agent,
+    /// Its (believed) heading.
+    pub heading: f32,
+    /// The agents it avoids.
+    pub neighbours: Vec<Cow<'a, Agent>>,
+}
+
+/// Which agents [`Orca::surroundings`] gives a robot to avoid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Avoid {
+    /// Every other agent: the other robots, the machinery and the walkers (ORCA).
+    Everyone,
+    /// Only the machinery and the walkers ([`crate::shield`]).
+    Strangers,
+}
+
+/// A scene's agents as ORCA agents, built once for every robot's [`Orca::surroundings`].
+pub(crate) struct OrcaAgents {
+    robots: Vec<Agent>,
+    /// The machinery, then the walkers: the order of the scene's stranger records.
+    strangers: Vec<Agent>,
+    machines: usize,
 }
 
 impl Orca {
-    /// ORCA's velocity for `agent` at `position`, `to_goal` from its goal, among `neighbours`
-    /// and the obstacles near it (zero where ORCA gives no finite one).
-    fn avoid(&self, agent: &Agent, neighbours: &[Cow<'_, Agent>], world: &crate::sim::walkers::OrcaWorld, to_goal: Vector2<f32>, position: &nalgebra::Point2<f32>, options: &AvoidanceOptions) -> Vector2<f32> {
-        let d = to_goal.norm();
-        let preferred = if d < 1e-6 { Vector2::zeros() } else { to_goal * (self.sim.v_max * d.min(1.0) / d) };
-        let obstacles = world.near(position, self.sim.v_max * OBSTACLE_HORIZON_S + self.radius + 0.5);
-        let u = agent.compute_avoiding_velocity(neighbours, &obstacles, v2(preferred), self.sim.v_max, self.sim.dt, options);
+    /// Every robot of `scene` and every machine and walker as ORCA agents: machinery with no
+    /// responsibility (it never yields; a disc around its footprint), walkers reciprocal if
+    /// they see robots, robots that are done standing still with none.
+    pub(crate) fn agents(&self, scene: &Scene) -> OrcaAgents {
+        let robots = scene
+            .robots()
+            .iter()
+            .map(|r| Agent {
+                position: v2(r.pose.position().coords),
+                velocity: v2(velocity(r.pose.heading, r.last_command.0)),
+                radius: self.sim.robot_radius,
+                avoidance_responsibility: if r.is_driving() { 1.0 } else { 0.0 },
+            })
+            .collect();
+        let machines = scene
+            .machines()
+            .iter()
+            .map(|m| Agent { position: v2(m.pose.position().coords), velocity: v2(m.world_velocity()), radius: m.spec.footprint.bounding_radius(), avoidance_responsibility: 0.0 });
+        let walkers = scene
+            .walkers()
+            .iter()
+            .map(|w| Agent { position: v2(w.position.coords), velocity: v2(w.velocity), radius: w.spec.radius, avoidance_responsibility: if w.spec.sees_robots { 1.0 } else { 0.0 } });
+        OrcaAgents { robots, strangers: machines.chain(walkers).collect(), machines: scene.machines().len() }
+    }
+
+    /// What robot `i` avoids (`None` while it is not driving): from the true state, or under
+    /// `[observation]` from what it observes (its believed pose and the agents it believes
+    /// in, late, noisy or missing alike; the agents' sizes stay known).
+    pub(crate) fn surroundings<'a>(&self, scene: &Scene, agents: &'a OrcaAgents, i: usize, avoid: Avoid) -> Option<Surroundings<'a>> {
+        let r = &scene.robots()[i];
+        if !r.is_driving() {
+            return None;
+        }
+        let with_robots = avoid == Avoid::Everyone;
+        if let Some(observations) = scene.observations() {
+            let o = &observations[i];
+            let me = Agent { position: v2(Vector2::new(o.me.x, o.me.y)), velocity: v2(velocity(o.me.heading, o.me.v_prev)), radius: self.radius, avoidance_responsibility: 1.0 };
+            let neighbours = o
+                .others
+                .iter()
+                .filter_map(|b| {
+                    let known = match b.source {
+                        Source::Robot(j) if with_robots => &agents.robots[j],
+                        Source::Robot(_) => return None,
+                        Source::Stranger(k) => &agents.strangers[k],
+                    };
+                    let at = Vector2::new(b.record.x, b.record.y);
+                    Some(Cow::Owned(Agent { position: v2(at), velocity: v2(velocity(b.record.heading, b.record.v_prev)), ..known.clone() }))
+                })
+                .collect();
+            return Some(Surroundings { me, heading: o.me.heading, neighbours });
+        }
+        let me = Agent { radius: self.radius, avoidance_responsibility: 1.0, ..agents.robots[i].clone() };
+        let robots = agents.robots.iter().enumerate().filter(move |&(j, _)| with_robots && j != i).map(|(_, a)| Cow::Borrowed(a));
+        // Walkers before machinery, as ORCA's results were first measured.
+        let (machines, walkers) = agents.strangers.split_at(agents.machines);
+        let neighbours = robots.chain(walkers.iter().map(Cow::Borrowed)).chain(machines.iter().map(Cow::Borrowed)).collect();
+        Some(Surroundings { me, heading: r.pose.heading, neighbours })
+    }
+
+    /// Every robot's action with robot i heading for `goals[i]`.
+    fn drive_to(&mut self, scene: &Scene, goals: &[nalgebra::Point2<f32>]) -> Vec<[f32; ACTION_DIM]> {
+        let agents = self.agents(scene);
+        let world = scene.orca_world();
+        (0..scene.robots().len())
+            .map(|i| {
+                let Some(s) = self.surroundings(scene, &agents, i, Avoid::Everyone) else { return [-1.0, 0.0] };
+                let to_goal = goals[i] - nalgebra::Point2::new(s.me.position.x, s.me.position.y);
+                let d = to_goal.norm();
+                let preferred = if d < 1e-6 { Vector2::zeros() } else { to_goal * (self.sim.v_max * d.min(1.0) / d) };
+                let u = self.avoid(&s.me, &s.neighbours, world, preferred).unwrap_or_else(Vector2::zeros);
+                self.action_for(u, s.heading)
+            })
+            .collect()
+    }
+
+    /// ORCA's look-ahead and the margin it keeps from walls and obstacles.
+    pub(crate) fn options(&self) -> AvoidanceOptions {
+        AvoidanceOptions { obstacle_margin: self.radius, time_horizon: TIME_HORIZON_S, obstacle_time_horizon: OBSTACLE_HORIZON_S }
+    }
+}
+
+/// The world-frame velocity of driving at `v` along `heading`.
+fn velocity(heading: f32, v: f32) -> Vector2<f32> {
+    let (s, c) = heading.sin_cos();
+    Vector2::new(c, s) * v
+}
+
+impl Orca {
+    /// ORCA's velocity nearest `preferred` for `agent` among `neighbours` and the walls and
+    /// obstacles near it; `None` where ORCA gives no finite one.
+    pub(crate) fn avoid(&self, agent: &Agent, neighbours: &[Cow<'_, Agent>], world: &crate::sim::walkers::OrcaWorld, preferred: Vector2<f32>) -> Option<Vector2<f32>> {
+        let position = nalgebra::Point2::new(agent.position.x, agent.position.y);
+        let obstacles = world.near(&position, self.sim.v_max * OBSTACLE_HORIZON_S + self.radius + 0.5);
+        let u = agent.compute_avoiding_velocity(neighbours, &obstacles, v2(preferred), self.sim.v_max, self.sim.dt, &self.options());
         let u = Vector2::new(u.x, u.y);
-        if u.iter().all(|c| c.is_finite()) { u } else { Vector2::zeros() }
+        u.iter().all(|c| c.is_finite()).then_some(u)
     }
 }
 

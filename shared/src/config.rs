@@ -465,6 +465,19 @@ impl Default for RunnerConfig {
     }
 }
 
+/// The stranger shield (not in the paper; off by default).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ShieldConfig {
+    /// Drive the trained policy through the stranger shield (`actor/src/shield.rs`: where the
+    /// policy's command would run into a machine or a walker within ORCA's look-ahead, ORCA's
+    /// velocity nearest it instead) in the run's evaluations, so that `best/` is chosen
+    /// shielded and its `model.toml` says `shield = true`, which `launcher eval`, `validate`
+    /// and `check` then honour. The actors explore without it: the transitions are the
+    /// policy's own actions.
+    pub enabled: bool,
+}
+
 /// A whole run's configuration: one TOML file, one section per concern.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -489,6 +502,8 @@ pub struct RunConfig {
     pub runner: RunnerConfig,
     /// Sensor noise, latency, loss and perceived edges (not in the paper; all off by default).
     pub observation: ObservationConfig,
+    /// The stranger shield between the policy and the wheels (not in the paper; off).
+    pub shield: ShieldConfig,
 }
 
 /// Why a configuration was refused.

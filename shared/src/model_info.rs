@@ -29,6 +29,10 @@ pub struct ModelInfo {
     /// (`td3.edge_types`); absent: it does not.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub edge_types: bool,
+    /// The model drives through the stranger shield (`shield.enabled` of its run, the
+    /// shield that chose it); absent: it drives alone.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub shield: bool,
     /// The weights version the learner broadcast (the evaluator's models).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub version: Option<u64>,
@@ -160,6 +164,7 @@ mod tests {
         let best = ModelInfo {
             edge_embedder: true,
             edge_types: true,
+            shield: true,
             version: Some(12),
             epoch: Some(4),
             updates: Some(2000),
@@ -173,9 +178,11 @@ mod tests {
         let text = std::fs::read_to_string(&path).expect("read");
         assert!(text.starts_with("# the best evaluation so far; weights in actor.bpk\n"), "{text}");
         assert!(text.contains("score = 0.3\n"), "f32 values are written as they print: {text}");
+        assert!(text.contains("shield = true\n"), "{text}");
         assert_eq!(ModelInfo::load(&path).expect("load"), best);
         let export = ModelInfo { edge_embedder: false, updates: Some(7), ..ModelInfo::default() };
         assert_eq!(ModelInfo::from_toml(&export.to_toml(""), &path).expect("parse"), export);
+        assert!(!export.to_toml("").contains("shield"), "a model without the shield says nothing of it");
         let huge = ModelInfo { edge_embedder: true, version: Some(u64::MAX), ..ModelInfo::default() };
         assert_eq!(ModelInfo::from_toml(&huge.to_toml(""), &path).expect("u64 beyond i64"), huge);
         let averaged = ModelInfo::from_toml("edge_embedder = true\nsources = [\"a\", \"b\"]\n", &path).expect("parse");

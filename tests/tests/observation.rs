@@ -89,7 +89,7 @@ fn the_paper_s_world_carries_no_views_and_its_batches_train_the_actor_on_the_tru
 }
 
 #[test]
-fn a_run_trains_with_randomised_noise_and_perceived_edges_and_every_transition_arrives() {
+fn a_run_trains_with_randomised_noise_and_perceived_edges_every_transition_arrives_and_best_is_shielded() {
     let _lock = exclusive();
     let dir = temp_dir("noisy-train");
     let ipc = IpcFiles::new("noisytrain");
@@ -100,7 +100,7 @@ fn a_run_trains_with_randomised_noise_and_perceived_edges_and_every_transition_a
         .args(["--set", "train.steps_per_epoch=600", "--set", "runner.eval_episodes=1", "--set", "runner.select_episodes=4", "--set", "runner.end_check=false"])
         .args(["--set", "sim.robots=3", "--set", "strangers.walkers=[0, 2]", "--set", "observation.edges=\"perceived\""])
         .args(["--set", "observation.lidar_std_m=0.02", "--set", "observation.edge_position_std_m=0.1", "--set", "observation.edge_loss=0.1"])
-        .args(["--set", "observation.level_range=[0.0, 2.5]"])
+        .args(["--set", "observation.level_range=[0.0, 2.5]", "--set", "shield.enabled=true"])
         .output()
         .expect("launcher runs");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -116,6 +116,9 @@ fn a_run_trains_with_randomised_noise_and_perceived_edges_and_every_transition_a
     // level is exactly 0 would have none).
     let on_obs: Vec<f64> = metrics.iter().filter(|r| r["name"] == "charts/actor_on_observations").map(|r| r["value"].parse().expect("value")).collect();
     assert!(!on_obs.is_empty() && on_obs.iter().all(|&v| v == 1.0), "{on_obs:?}");
+    // Its evaluations and its choice drove through the stranger shield, and `best/` says so.
+    let best = yana_shared::model_info::ModelInfo::load(&yana_shared::run::RunPaths::new(&dir).best_info()).expect("best/model.toml");
+    assert!(best.shield && best.chosen_by.is_some(), "{best:?}");
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }

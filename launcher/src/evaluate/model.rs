@@ -6,6 +6,7 @@ use anyhow::{Context, Result, anyhow};
 use std::path::{Path, PathBuf};
 use yana_actor::orca::{Controller, Orca};
 use yana_actor::policy::Policy;
+use yana_actor::shield::Shielded;
 use yana_shared::config::RunConfig;
 use yana_shared::model::NetConfig;
 use yana_shared::model_info::ModelInfo;
@@ -19,6 +20,8 @@ pub enum Method {
         weights: Vec<u8>,
         /// The variant.
         net: NetConfig,
+        /// Driven through the stranger shield ([`yana_actor::shield`]).
+        shield: bool,
     },
     /// The ORCA baseline (weight-free; it sees every agent's true state).
     Orca,
@@ -61,6 +64,10 @@ pub fn own_config(dir: &Path) -> Option<PathBuf> {
 /// The name `--model` takes for the ORCA baseline (any case; `NAME=ORCA` renames it).
 pub const ORCA: &str = "ORCA";
 
+/// What ends a `--model` DIR to drive the model through the stranger shield
+/// (`NAME=DIR+shield`; a directory of that very name is taken as it is).
+pub const SHIELD_SUFFIX: &str = "+shield";
+
 impl Model {
     /// Reads `NAME=DIR` or `DIR`. DIR holds `actor.bpk` and `model.toml`, or is a run
     /// directory whose `best/` does; `ORCA` (where no such directory exists) is the built-in
@@ -70,21 +77,45 @@ impl Model {
         if dir.as_os_str().eq_ignore_ascii_case(ORCA) && !dir.exists() {
             return Ok(Self { name, method: Method::Orca, curve: None, group: None });
         }
+        let (dir, shield) = match dir.to_str().and_then(|d| d.strip_suffix(SHIELD_SUFFIX)) {
+            Some(plain) if !dir.exists() => (PathBuf::from(plain), true),
+            _ => (dir, false),
+        };
+        if shield && dir.as_os_str().eq_ignore_ascii_case(ORCA) {
+            anyhow::bail!("--model {spec}: ORCA has no shield (it avoids every agent itself)");
+        }
         let dir = weights_dir(&dir);
         let weights_path = dir.join("actor.bpk");
         let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
         let info_path = dir.join("model.toml");
-        let net = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?.net_config();
+        let info = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?;
+        let (net, shield) = (info.net_config(), shield || info.shield);
         let curve = [dir.join("epochs.csv"), dir.join("..").join("epochs.csv")].into_iter().find(|p| p.exists());
         let model = Self::network(name, weights, net).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
-        Ok(Self { curve, ..model })
+        if shield {
+            tracing::info!("--model {spec}: drives through the stranger shield{}", if info.shield { " (its model.toml says shield = true)" } else { "" });
+        }
+        Ok(Self { curve, ..model.shielded(shield) })
     }
 
     /// A trained network of `weights` (checked to load), named `name`, with no curve and no
     /// group.
     pub fn network(name: String, weights: Vec<u8>, net: NetConfig) -> Result<Self, yana_actor::policy::LoadError> {
         Policy::new(net).load(1, &weights)?;
-        Ok(Self { name, method: Method::Network { weights, net }, curve: None, group: None })
+        Ok(Self { name, method: Method::Network { weights, net, shield: false }, curve: None, group: None })
+    }
+
+    /// This model, driven through the stranger shield if `on` (a network only; ORCA stays).
+    pub fn shielded(mut self, on: bool) -> Self {
+        if let Method::Network { shield, .. } = &mut self.method {
+            *shield |= on;
+        }
+        self
+    }
+
+    /// Whether it drives through the stranger shield.
+    pub fn is_shielded(&self) -> bool {
+        matches!(self.method, Method::Network { shield: true, .. })
     }
 
     /// [`Model::load`], or for a DIR of several seeds (`seed-K/` run directories, as
@@ -92,6 +123,10 @@ impl Model {
     /// and grouped under `NAME`.
     pub fn load_all(spec: &str) -> Result<Vec<Self>> {
         let (name, dir) = name_and_dir(spec);
+        let (dir, suffix) = match dir.to_str().and_then(|d| d.strip_suffix(SHIELD_SUFFIX)) {
+            Some(plain) if !dir.exists() => (PathBuf::from(plain), SHIELD_SUFFIX),
+            _ => (dir, ""),
+        };
         let mut seeds: Vec<(u64, PathBuf)> = std::fs::read_dir(&dir)
             .map(|entries| {
                 entries
@@ -107,7 +142,7 @@ impl Model {
         seeds
             .into_iter()
             .map(|(k, d)| {
-                let mut m = Self::load(&format!("{name}/seed-{k}={}", d.display()))?;
+                let mut m = Self::load(&format!("{name}/seed-{k}={}{suffix}", d.display()))?;
                 m.group = Some(name.clone());
                 Ok(m)
             })
@@ -117,10 +152,10 @@ impl Model {
     /// A controller that drives robots of `cfg` the way this model does.
     pub fn controller(&self, cfg: &RunConfig) -> Box<dyn Controller> {
         match &self.method {
-            Method::Network { weights, net } => {
+            Method::Network { weights, net, shield } => {
                 let mut p = Policy::new(*net);
                 p.load(1, weights).expect("checked at load");
-                Box::new(p)
+                if *shield { Box::new(Shielded::new(p, &cfg.sim, &cfg.reward)) } else { Box::new(p) }
             }
             Method::Orca => Box::new(Orca::new(&cfg.sim, &cfg.reward)),
         }

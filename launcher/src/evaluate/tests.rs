@@ -156,7 +156,18 @@ fn a_directory_of_seeds_loads_as_one_model_per_seed() {
     let models = Model::load_all(&format!("YANA={}", dir.display())).expect("seeds");
     let names: Vec<_> = models.iter().map(|m| (m.name.as_str(), m.group.as_deref())).collect();
     assert_eq!(names, vec![("YANA/seed-1", Some("YANA")), ("YANA/seed-3", Some("YANA"))]);
+    assert!(models.iter().all(|m| !m.is_shielded()), "their model.toml says nothing of a shield");
     assert_eq!(Model::load_all("ORCA").expect("one").len(), 1);
+    // `+shield` drives every seed through the stranger shield, as does `shield = true` in a
+    // model.toml; ORCA has none.
+    let shielded = Model::load_all(&format!("YANA={}+shield", dir.display())).expect("seeds");
+    assert_eq!(shielded.len(), 2);
+    assert!(shielded.iter().all(Model::is_shielded) && shielded[0].name == "YANA/seed-1");
+    let one = dir.join("seed-1").join("best");
+    ModelInfo { edge_embedder: true, shield: true, ..Default::default() }.save(&one.join("model.toml"), "test").expect("info");
+    assert!(Model::load(&one.display().to_string()).expect("loads").is_shielded());
+    let err = Model::load("ORCA+shield").expect_err("no shield for ORCA").to_string();
+    assert!(err.contains("ORCA has no shield"), "{err}");
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
 

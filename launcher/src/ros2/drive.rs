@@ -121,7 +121,12 @@ fn drain<M: 'static + serde::de::DeserializeOwned>(sub: &Subscription<M>) -> Vec
 /// A model directory's weights, variant and config: `--model` and `--config` of `drive`.
 pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> Result<(Policy, RunConfig)> {
     let m = crate::evaluate::model::Model::load(&model.display().to_string())?;
-    let crate::evaluate::model::Method::Network { weights, net } = m.method else { bail!("--model {}: drive needs a trained network, not ORCA", model.display()) };
+    let crate::evaluate::model::Method::Network { weights, net, shield } = m.method else { bail!("--model {}: drive needs a trained network, not ORCA", model.display()) };
+    if shield {
+        // The shield needs every stranger's state and the room's shapes, which the node's
+        // topics do not carry: here the network drives alone.
+        tracing::warn!("--model {}: this model is evaluated behind the stranger shield; the drive node has no shield yet and drives the network alone", model.display());
+    }
     let mut policy = Policy::new(net);
     policy.load(1, &weights).map_err(|e| anyhow!("--model {}: {e}", model.display()))?;
     let own = crate::evaluate::model::own_config(model);
