@@ -65,8 +65,21 @@ pub fn own_config(dir: &Path) -> Option<PathBuf> {
 pub const ORCA: &str = "ORCA";
 
 /// What ends a `--model` DIR to drive the model through the stranger shield
-/// (`NAME=DIR+shield`; a directory of that very name is taken as it is).
-pub const SHIELD_SUFFIX: &str = "+shield";
+/// (`NAME=DIR+shield`), or without it whatever its `model.toml` says (`NAME=DIR+noshield`);
+/// a directory of that very name is taken as it is.
+pub const SHIELD_SUFFIXES: [(&str, bool); 2] = [("+shield", true), ("+noshield", false)];
+
+/// `dir` without a [`SHIELD_SUFFIXES`] suffix, and the suffix with what it asks for.
+fn shield_suffix(dir: &Path) -> (PathBuf, Option<(&'static str, bool)>) {
+    if !dir.exists() {
+        for (suffix, on) in SHIELD_SUFFIXES {
+            if let Some(plain) = dir.to_str().and_then(|d| d.strip_suffix(suffix)) {
+                return (PathBuf::from(plain), Some((suffix, on)));
+            }
+        }
+    }
+    (dir.to_path_buf(), None)
+}
 
 impl Model {
     /// Reads `NAME=DIR` or `DIR`. DIR holds `actor.bpk` and `model.toml`, or is a run
@@ -77,11 +90,8 @@ impl Model {
         if dir.as_os_str().eq_ignore_ascii_case(ORCA) && !dir.exists() {
             return Ok(Self { name, method: Method::Orca, curve: None, group: None });
         }
-        let (dir, shield) = match dir.to_str().and_then(|d| d.strip_suffix(SHIELD_SUFFIX)) {
-            Some(plain) if !dir.exists() => (PathBuf::from(plain), true),
-            _ => (dir, false),
-        };
-        if shield && dir.as_os_str().eq_ignore_ascii_case(ORCA) {
+        let (dir, asked) = shield_suffix(&dir);
+        if asked.is_some() && dir.as_os_str().eq_ignore_ascii_case(ORCA) {
             anyhow::bail!("--model {spec}: ORCA has no shield (it avoids every agent itself)");
         }
         let dir = weights_dir(&dir);
@@ -89,11 +99,13 @@ impl Model {
         let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
         let info_path = dir.join("model.toml");
         let info = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?;
-        let (net, shield) = (info.net_config(), shield || info.shield);
+        let (net, shield) = (info.net_config(), asked.map_or(info.shield, |(_, on)| on));
         let curve = [dir.join("epochs.csv"), dir.join("..").join("epochs.csv")].into_iter().find(|p| p.exists());
         let model = Self::network(name, weights, net).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
         if shield {
-            tracing::info!("--model {spec}: drives through the stranger shield{}", if info.shield { " (its model.toml says shield = true)" } else { "" });
+            tracing::info!("--model {spec}: drives through the stranger shield{}", if asked.is_none() { " (its model.toml says shield = true)" } else { "" });
+        } else if info.shield {
+            tracing::info!("--model {spec}: drives without the stranger shield its model.toml asks for");
         }
         Ok(Self { curve, ..model.shielded(shield) })
     }
@@ -105,10 +117,11 @@ impl Model {
         Ok(Self { name, method: Method::Network { weights, net, shield: false }, curve: None, group: None })
     }
 
-    /// This model, driven through the stranger shield if `on` (a network only; ORCA stays).
+    /// This model, driven through the stranger shield if `on`, else without it (a network
+    /// only; ORCA stays).
     pub fn shielded(mut self, on: bool) -> Self {
         if let Method::Network { shield, .. } = &mut self.method {
-            *shield |= on;
+            *shield = on;
         }
         self
     }
@@ -123,10 +136,8 @@ impl Model {
     /// and grouped under `NAME`.
     pub fn load_all(spec: &str) -> Result<Vec<Self>> {
         let (name, dir) = name_and_dir(spec);
-        let (dir, suffix) = match dir.to_str().and_then(|d| d.strip_suffix(SHIELD_SUFFIX)) {
-            Some(plain) if !dir.exists() => (PathBuf::from(plain), SHIELD_SUFFIX),
-            _ => (dir, ""),
-        };
+        let (dir, asked) = shield_suffix(&dir);
+        let suffix = asked.map_or("", |(s, _)| s);
         let mut seeds: Vec<(u64, PathBuf)> = std::fs::read_dir(&dir)
             .map(|entries| {
                 entries
