@@ -409,6 +409,7 @@ fn model_info_parser() {
     let info = ModelInfo {
         edge_embedder: true,
         edge_types: false,
+        shield: true,
         version: Some(12),
         epoch: Some(4),
         updates: Some(2000),
