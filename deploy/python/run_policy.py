@@ -16,6 +16,7 @@ each with a sixth value, what it is (ROBOT, MACHINE or PERSON), where the model 
 (metadata `edge_types = true`; a five-value agent is taken as a robot).
 """
 import math
+import sys
 
 import numpy as np
 
@@ -88,6 +89,11 @@ class Policy:
         self.range_max = float(meta.get("lidar_range_m", 10.0))
         self.types = meta.get("edge_types", "false") == "true"
         self.edge_width = int(meta.get("edge_dim", EDGE_DIM))
+        if meta.get("shield", "false") == "true":
+            # yana evaluates this actor behind its stranger shield (ORCA's velocity where the
+            # network's command would run into a machine or a walker); the file holds the
+            # network alone, and so does this class.
+            print(f"{path}: evaluated behind yana's stranger shield, which this file does not hold: the network drives alone", file=sys.stderr)
 
     def command(self, ranges, angle_min, angle_increment, pose, last_cmd, goal, others):
         """(v, w) in m/s and rad/s for one robot."""
@@ -118,8 +124,6 @@ def check_recorded(path):
 
 
 if __name__ == "__main__":
-    import sys
-
     if len(sys.argv) == 3 and sys.argv[1] == "--check":
         w = check_recorded(sys.argv[2])
         print(f"features agree with yana's: worst difference {w:.2e}")

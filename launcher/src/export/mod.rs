@@ -51,6 +51,9 @@ pub fn metadata(actor: &Actor, cfg: &RunConfig, source: &str) -> Vec<(String, St
         ("node_dim", yana_shared::NODE_DIM.to_string()),
         ("edge_types", actor.net_config().edge_types.to_string()),
         ("edge_dim", actor.net_config().edge_width().to_string()),
+        // `true`: yana evaluates this actor behind its stranger shield (`[shield]`,
+        // actor/src/shield.rs), which is not in the file: the network here drives alone.
+        ("shield", cfg.shield.enabled.to_string()),
         ("lidar_sectors", yana_shared::LIDAR_SECTORS.to_string()),
         ("lidar_range_m", s.lidar_range.to_string()),
         ("v_min", s.v_min.to_string()),
