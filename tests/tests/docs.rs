@@ -94,8 +94,10 @@ const PLANNED: &str = "results/waypoints/planned/eval.csv";
 const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "| circle crossing, 12 robots | **0.96** | 0.05 |", From::Table("results/crowd/eval.csv", "YANA,12,circle-crossing-12,20,0.9625,")),
     ("RESULTS.md", "(2.30 with walls) | **0.74** | 1.05 |", From::Table("results/crowd/eval.csv", "ORCA,4,walkers-16,20,0.7375,")),
-    ("README.md", "the first command took **70 min**", From::Table("results/default-run/wall_time.csv", "total,4209,")),
-    ("README.md", "converging: 1.6 collisions a repeat", From::Table("results/default-run/check-eval.csv", "this run,4,converge,5,0.4500,")),
+    ("README.md", "the first command took **52 min**", From::Table("results/default-run/wall_time.csv", "total,3132,")),
+    ("README.md", "0.20\nsummed collisions over the paper's 18 experiments** (the recommended 0.20; all of it one\ncollision in five repeats of 4 robots converging)", From::Table("results/default-run/check-eval.csv", "this run,4,converge,5,0.9500,")),
+    ("README.md", "0.20\nsummed collisions over the paper's 18 experiments** (the recommended 0.20; all of it one\ncollision in five repeats of 4 robots converging)", From::Table("results/default-run/check-eval.md", "all 18 experiments of this part: this run 0.20.")),
+    ("README.md", "**0.65 among machinery and walkers** (0.62), success 0.91 (0.90)", From::Table("results/default-run/check-eval.csv", "this run,4,random-strangers,100,0.8750,")),
     ("RESULTS.md", "| 1 | 1,872 s; best/ epoch 61 | **0.787 ± 0.008** (0.879 / 0.092 / 0.028) |", From::Table("results/recipes/validation.csv", "YANA-discomfort,2000,6040,0.879")),
     ("RESULTS.md", "| 1 | 2,097 s beside tests; best/ epoch 59 | 0.765 ± 0.009 (0.873 / 0.108 / 0.019) |", From::Table("results/recipes/validation.csv", "YANA-discomfort-s2,2000,6040,0.873")),
     ("RESULTS.md", "| 1 | 2,663 s beside builds and tests; best/ epoch 54 | 0.744 ± 0.009 (0.854 / 0.110 / 0.035) |", From::Table("results/recipes/validation.csv", "YANA-types,2000,6040,0.854")),
