@@ -81,6 +81,11 @@ impl Orca {
         Self { sim: sim.clone(), radius: sim.robot_radius.max(reward.eta_c) + MARGIN_M }
     }
 
+    /// ORCA's disc for a robot: its collision range plus the margin, metres.
+    pub(crate) fn radius(&self) -> f32 {
+        self.radius
+    }
+
     /// The normalised action that drives at the world-frame velocity `u` from `heading`.
     pub(crate) fn action_for(&self, u: Vector2<f32>, heading: f32) -> [f32; ACTION_DIM] {
         let s = &self.sim;
@@ -219,7 +224,7 @@ impl Orca {
 }
 
 /// The world-frame velocity of driving at `v` along `heading`.
-fn velocity(heading: f32, v: f32) -> Vector2<f32> {
+pub(crate) fn velocity(heading: f32, v: f32) -> Vector2<f32> {
     let (s, c) = heading.sin_cos();
     Vector2::new(c, s) * v
 }

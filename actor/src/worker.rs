@@ -16,6 +16,7 @@
 
 use crate::observer::SceneObserver;
 use crate::policy::{Exploration, Policy};
+use crate::shield::Shield;
 use crate::sim::{Ending, Scene};
 use anyhow::{Context, Result, bail};
 use std::time::{Duration, Instant};
@@ -78,6 +79,8 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
     let seed = actor_seed(cfg.train.seed, args.actor_id, args.incarnation);
     let mut scene = Scene::new(&cfg, seed)?;
     let mut exploration = Exploration::new(&cfg.exploration, Rng::of(seed, Stream::Exploration));
+    // `shield.in_training`: the robots explore behind the stranger shield.
+    let mut shield = cfg.shield.in_training.then(|| Shield::new(&cfg.sim, &cfg.reward));
     let mut policy = Policy::new(NetConfig::from(&cfg.td3));
     let mut report = ActorReport {
         actor_id: args.actor_id,
@@ -211,7 +214,10 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
         }
 
         let greedy = policy.act_in(&scene);
-        let actions: Vec<[f32; 2]> = greedy.into_iter().map(|a| exploration.perturb(a)).collect();
+        let mut actions: Vec<[f32; 2]> = greedy.into_iter().map(|a| exploration.perturb(a)).collect();
+        if let Some(s) = shield.as_mut() {
+            actions = s.filter(&scene, actions);
+        }
         exploration.step();
         let out = scene.step(&actions);
         if let Some(o) = observer.as_deref_mut() {
@@ -238,6 +244,10 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
             report.max_goal_distance = scene.curriculum().max_distance();
             report.noise_std = exploration.noise_std();
             report.policy_version = policy.version();
+            if let Some(s) = shield.as_mut() {
+                let c = s.take_counts();
+                (report.shield_steps, report.shield_changed) = (c.steps as u32, c.changed as u32);
+            }
             send_report(&report, ReportKind::Episode)?;
             last_report = Instant::now();
             if let Some(o) = observer.as_deref_mut() {

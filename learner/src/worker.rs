@@ -372,6 +372,11 @@ impl Learner {
                 m.log(st, up, "charts/episodic_length", r.episode_steps as f64)?;
                 m.log(st, up, "charts/max_goal_distance", r.max_goal_distance as f64)?;
                 m.log(st, up, "charts/noise_std", r.noise_std as f64)?;
+                if r.shield_steps > 0 {
+                    // `shield.in_training`: the share of robot-steps near strangers whose
+                    // explored action the shield replaced.
+                    m.log(st, up, "charts/shield_changed", f64::from(r.shield_changed) / f64::from(r.shield_steps))?;
+                }
             }
         }
         Ok(acked_new)

@@ -473,9 +473,11 @@ pub struct ShieldConfig {
     /// policy's command would run into a machine or a walker within ORCA's look-ahead, ORCA's
     /// velocity nearest it instead) in the run's evaluations, so that `best/` is chosen
     /// shielded and its `model.toml` says `shield = true`, which `launcher eval`, `validate`
-    /// and `check` then honour. The actors explore without it: the transitions are the
-    /// policy's own actions.
+    /// and `check` then honour. The actors explore without it unless `in_training`.
     pub enabled: bool,
+    /// The actors explore through it too: the transitions hold the shielded actions (the
+    /// critics learn the value of what the robots did). Needs `enabled`.
+    pub in_training: bool,
 }
 
 /// A whole run's configuration: one TOML file, one section per concern.
@@ -718,6 +720,9 @@ impl RunConfig {
         if t.edge_types && !t.edge_embedder {
             return err("td3.edge_types", "edge types are features of the edge embedder's input: they need td3.edge_embedder = true".into());
         }
+        if self.shield.in_training && !self.shield.enabled {
+            return err("shield.in_training", "training behind the stranger shield needs shield.enabled = true (the run's evaluations and best/ use it too)".into());
+        }
         if self.train.steps_per_epoch == 0 {
             return err("train.steps_per_epoch", "must be at least 1".into());
         }
@@ -824,6 +829,10 @@ mod tests {
         assert!(e.contains("batch_scenes"), "{e}");
         let e = RunConfig::from_toml("[td3]\nedge_embedder = false\nedge_types = true\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("td3.edge_types"), "{e}");
+        let e = RunConfig::from_toml("[shield]\nin_training = true\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("shield.in_training"), "{e}");
+        let ok = RunConfig::from_toml("[shield]\nenabled = true\nin_training = true\n", "ok.toml").expect("both");
+        assert!(ok.shield.enabled && ok.shield.in_training);
         let e = RunConfig::load(Path::new("/nonexistent/run.toml")).unwrap_err().to_string();
         assert!(e.contains("/nonexistent/run.toml"), "{e}");
         for (text, field) in [

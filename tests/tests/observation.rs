@@ -100,7 +100,7 @@ fn a_run_trains_with_randomised_noise_and_perceived_edges_every_transition_arriv
         .args(["--set", "train.steps_per_epoch=600", "--set", "runner.eval_episodes=1", "--set", "runner.select_episodes=4", "--set", "runner.end_check=false"])
         .args(["--set", "sim.robots=3", "--set", "strangers.walkers=[0, 2]", "--set", "observation.edges=\"perceived\""])
         .args(["--set", "observation.lidar_std_m=0.02", "--set", "observation.edge_position_std_m=0.1", "--set", "observation.edge_loss=0.1"])
-        .args(["--set", "observation.level_range=[0.0, 2.5]", "--set", "shield.enabled=true"])
+        .args(["--set", "observation.level_range=[0.0, 2.5]", "--set", "shield.enabled=true", "--set", "shield.in_training=true"])
         .output()
         .expect("launcher runs");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -116,7 +116,10 @@ fn a_run_trains_with_randomised_noise_and_perceived_edges_every_transition_arriv
     // level is exactly 0 would have none).
     let on_obs: Vec<f64> = metrics.iter().filter(|r| r["name"] == "charts/actor_on_observations").map(|r| r["value"].parse().expect("value")).collect();
     assert!(!on_obs.is_empty() && on_obs.iter().all(|&v| v == 1.0), "{on_obs:?}");
-    // Its evaluations and its choice drove through the stranger shield, and `best/` says so.
+    // Its actors explored behind the stranger shield (it replaced some of their actions), its
+    // evaluations and its choice drove through it, and `best/` says so.
+    let changed: Vec<f64> = metrics.iter().filter(|r| r["name"] == "charts/shield_changed").map(|r| r["value"].parse().expect("value")).collect();
+    assert!(!changed.is_empty() && changed.iter().any(|&c| c > 0.0) && changed.iter().all(|&c| (0.0..=1.0).contains(&c)), "{changed:?}");
     let best = yana_shared::model_info::ModelInfo::load(&yana_shared::run::RunPaths::new(&dir).best_info()).expect("best/model.toml");
     assert!(best.shield && best.chosen_by.is_some(), "{best:?}");
     ipc.assert_none_left();

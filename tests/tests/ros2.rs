@@ -235,3 +235,100 @@ fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_crossing_and_a_wall_
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The drive node's shield in-process: the policy's actions, each driving robot's filtered by
+/// `Shield::filter_one` among the scene's strangers as their `odom` gives them (discs of
+/// `radius`), as a node behind `--strangers` does.
+struct NodeShield {
+    policy: Policy,
+    shield: yana_actor::shield::Shield,
+    radius: f32,
+}
+
+impl yana_actor::orca::Controller for NodeShield {
+    fn drive(&mut self, scene: &yana_actor::sim::Scene) -> Vec<[f32; 2]> {
+        let mut actions = yana_actor::orca::Controller::drive(&mut self.policy, scene);
+        let near: Vec<yana_actor::shield::Stranger> = scene
+            .strangers()
+            .iter()
+            .map(|s| yana_actor::shield::Stranger { position: [s.x, s.y], velocity: [s.v * s.heading.cos(), s.v * s.heading.sin()], radius: self.radius })
+            .collect();
+        for (a, r) in actions.iter_mut().zip(scene.robots()) {
+            if let Some(b) = r.is_driving().then(|| self.shield.filter_one([r.pose.x, r.pose.y], r.pose.heading, r.last_command.0, &near, *a)).flatten() {
+                *a = b;
+            }
+        }
+        actions
+    }
+}
+
+#[test]
+fn drive_nodes_behind_the_shield_let_two_loaders_pass_over_dds_as_in_process_where_the_network_alone_runs_into_one() {
+    let dir = temp_dir("ros2-shield");
+    let model = repo().join("results/models/yana");
+    let cfg = RunConfig::load(&model.join("config.toml")).expect("the model's config");
+    let spec = repo().join("deploy/scenarios-shared/6-two-loaders.toml").display().to_string();
+    let sc = yana_launcher::ros2::sim_bridge::scenario(&spec, &cfg).expect("the scenario");
+    let layout = sc.layout(2);
+    let exact = yana_actor::trial::Perturbation { start_std_m: 0.0, heading_std_deg: 0.0, lidar_std_m: 0.0 };
+    let load = || {
+        let mut p = Policy::new(NetConfig::new(true));
+        p.load(1, &std::fs::read(model.join("actor.bpk")).expect("weights")).expect("loads");
+        p
+    };
+    // In-process: alone, robot 1 drives into a loader; behind the node's shield (every
+    // stranger a 0.5 m disc, as `drive`'s default) both arrive.
+    let alone = yana_actor::trial::run_trial(&mut load(), &cfg, &layout, 1, &exact);
+    assert_eq!(alone.collided_with[0], Some(yana_actor::sim::CollisionKind::Machinery), "{alone:?}");
+    let mut inproc = NodeShield { policy: load(), shield: yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward), radius: 0.5 };
+    let trial = yana_actor::trial::run_trial(&mut inproc, &cfg, &layout, 1, &exact);
+    assert_eq!((trial.reached, trial.collisions), (2, 0), "in-process behind the shield");
+    assert!(inproc.shield.counts().changed > 0);
+    // Over DDS: two nodes, each told of the other robot and of the two loaders and the walker
+    // (`stranger_1..3`, whose `odom` the simulator publishes).
+    let d = domain(40);
+    let names = ["robot_1", "robot_2"];
+    let nodes: Vec<Running> = (0..2)
+        .map(|k| {
+            let mut c = launcher();
+            c.args(["drive", "--model"]).arg(&model).args(["--namespace", names[k], "--neighbours", names[1 - k], "--strangers", "stranger_1,stranger_2,stranger_3"]);
+            c.args(["--domain-id", &d.to_string()]).stdout(Stdio::null()).stderr(Stdio::piped());
+            Running::spawn(c, "launcher drive")
+        })
+        .collect();
+    let mcap = dir.join("two-loaders.mcap");
+    let out = launcher()
+        .args(["sim", "--ros2", "--scenario", &spec, "--robots", "2", "--domain-id", &d.to_string(), "--config"])
+        .arg(model.join("config.toml"))
+        .arg("--mcap")
+        .arg(&mcap)
+        .output()
+        .expect("sim --ros2 runs");
+    let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let mut node_logs = String::new();
+    for node in nodes {
+        let (status, err) = node.stop();
+        assert!(status.success(), "a drive node: {status:?}\n{err}");
+        node_logs.push_str(&err);
+    }
+    assert!(out.status.success(), "sim --ros2 failed:\n{said}\nnodes:\n{node_logs}");
+    assert!(said.contains("strangers /stranger_1, /stranger_2, /stranger_3"), "{said}");
+    assert!(said.contains("2 of 2 at their goals, 0 collided"), "over DDS\n{said}\nnodes:\n{node_logs}");
+    let steps: u32 = said.split("collided, ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).expect("scene steps");
+    // About as long as in-process: the first step over DDS may see a neighbour or a stranger a
+    // step late, and a robot that waits for a loader to pass then waits a little longer.
+    assert!(steps.abs_diff(trial.steps) <= 15, "{steps} scene steps over DDS, {} in-process", trial.steps);
+    assert!(node_logs.contains("3 stranger(s) behind the stranger shield") && node_logs.contains("shielded: a stranger in the way"), "{node_logs}");
+    let rec = python("check_mcap.py", &[&mcap]).unwrap_or_else(|e| panic!("check_mcap.py: {e}"));
+    assert!(rec.contains("\"/stranger_3/odom\"") && rec.contains("\"/robot_2/cmd_vel\""), "{rec}");
+    // A model that is not evaluated behind the shield takes no --strangers.
+    let refused = launcher()
+        .args(["drive", "--model"])
+        .arg(format!("{}+noshield", model.display()))
+        .args(["--strangers", "stranger_1", "--max-runtime-s", "1"])
+        .output()
+        .expect("drive runs");
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--strangers"), "{}", String::from_utf8_lossy(&refused.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}

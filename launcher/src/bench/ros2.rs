@@ -26,7 +26,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<()> {
     let n = if a.quick { 100 } else { 1000 };
     let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/models/yana");
     let model = if model.exists() { model } else { std::path::PathBuf::from("results/models/yana") };
-    let (mut policy, cfg) = load_model(&model, None)?;
+    let (mut policy, cfg, _) = load_model(&model, None)?;
     // The forward pass alone, on the same input size (3 edges).
     let node_in = [1.0f32; yana_shared::NODE_DIM];
     let edges = [[0.5f32; yana_shared::EDGE_WIDTH]; 3];
@@ -40,7 +40,7 @@ pub(super) fn run(a: &BenchArgs) -> Result<()> {
     let domain = 200 + (std::process::id() % 30) as u16;
     let neighbours: Vec<String> = ["robot_2", "robot_3", "robot_4"].map(String::from).to_vec();
     let pilot = Pilot::new(PilotConfig::new(cfg.sim.clone()), policy, neighbours.len());
-    let node = DriveNode::open(pilot, domain, "robot_1", &neighbours, None)?;
+    let node = DriveNode::open(pilot, domain, "robot_1", &neighbours, &[], None)?;
     let stop = Arc::new(AtomicBool::new(false));
     let stop_node = stop.clone();
     let worker = std::thread::spawn(move || node.run_until(|| stop_node.load(Ordering::Relaxed)));

@@ -70,7 +70,7 @@ pub const ORCA: &str = "ORCA";
 pub const SHIELD_SUFFIXES: [(&str, bool); 2] = [("+shield", true), ("+noshield", false)];
 
 /// `dir` without a [`SHIELD_SUFFIXES`] suffix, and the suffix with what it asks for.
-fn shield_suffix(dir: &Path) -> (PathBuf, Option<(&'static str, bool)>) {
+pub fn shield_suffix(dir: &Path) -> (PathBuf, Option<(&'static str, bool)>) {
     if !dir.exists() {
         for (suffix, on) in SHIELD_SUFFIXES {
             if let Some(plain) = dir.to_str().and_then(|d| d.strip_suffix(suffix)) {

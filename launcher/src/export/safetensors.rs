@@ -64,7 +64,7 @@ mod tests {
         assert_eq!(header["__metadata__"]["edge_embedder"], "true");
         assert_eq!(header["__metadata__"]["v_max"], "0.5");
         assert_eq!(header["__metadata__"]["shield"], "false", "the defaults drive alone");
-        let shielded = RunConfig { shield: yana_shared::config::ShieldConfig { enabled: true }, ..RunConfig::default() };
+        let shielded = RunConfig { shield: yana_shared::config::ShieldConfig { enabled: true, ..Default::default() }, ..RunConfig::default() };
         assert!(metadata(&actor, &shielded, "test").contains(&("shield".into(), "true".into())), "a shielded recipe says so");
         let total: usize = header.as_object().expect("map").iter().filter(|(k, _)| *k != "__metadata__").map(|(_, v)| 4 * v["shape"].as_array().expect("shape").iter().map(|d| d.as_u64().expect("dim") as usize).product::<usize>()).sum();
         assert_eq!(bytes.len(), 8 + n + total, "every byte belongs to a tensor");

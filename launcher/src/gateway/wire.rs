@@ -29,7 +29,9 @@ pub const MAGIC: [u8; 4] = *b"YANA";
 /// one is refused at join; its frames are refused too. 5: scenes of up to 12 robots and 16
 /// machines and walkers (`MAX_AGENTS`, `MAX_STRANGERS`), which a version-4 host refuses.
 /// 6: each agent of a robot's view says what it is (`EgoView::others`, `td3.edge_types`).
-pub const WIRE_VERSION: u32 = 6;
+/// 7: an actor's episode report says how often the stranger shield stepped in
+/// (`ActorReport::shield_changed`, `shield.in_training`).
+pub const WIRE_VERSION: u32 = 7;
 /// Where a learner host answers joins. Not run-scoped: a joining host learns the run here.
 pub const JOIN_KEY: &str = "yana/join";
 /// The most transitions one `up` frame carries (about 0.5 MB): a gateway batches what its

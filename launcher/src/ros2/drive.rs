@@ -2,8 +2,9 @@
 //! (RustDDS through `ros2-client`; no installed ROS). The worker: topics, the poll loop,
 //! recording, shutdown. What it decides is [`super::pilot`]'s, pure.
 //!
-//! Under the robot's namespace it takes `scan`, `odom`, `goal_pose` and `plan`, and each
-//! neighbour's `<ns>/odom`, and publishes `cmd_vel` ([`super::topics`] has the QoS of each).
+//! Under the robot's namespace it takes `scan`, `odom`, `goal_pose` and `plan`, each
+//! neighbour's `<ns>/odom`, and behind the stranger shield each stranger's `<ns>/odom`, and
+//! publishes `cmd_vel` ([`super::topics`] has the QoS of each).
 
 use super::msgs::{LaserScan, Odometry, Path, PoseStamped, Stamped, Twist, Vector3};
 use super::pilot::{Command, MessageError, Pilot, PilotConfig, Why};
@@ -37,13 +38,23 @@ pub struct DriveArgs {
     /// The other robots' namespaces, comma-separated: each one's `odom` is an edge.
     #[arg(long, value_delimiter = ',')]
     pub neighbours: Vec<String>,
+    /// The machines' and people's namespaces, comma-separated: each one's `odom` (a machine's
+    /// own, or a person tracker's) is a stranger the stranger shield keeps the robot out of the
+    /// way of. Needs a model evaluated behind the shield (`shield = true` in its `model.toml`,
+    /// or `--model DIR+shield`); `DIR+noshield` drives the network alone.
+    #[arg(long, value_delimiter = ',')]
+    pub strangers: Vec<String>,
+    /// The disc each stranger is kept out of, metres (a person's, with room to spare; the
+    /// simulator's walkers are 0.25 m, its machines' footprints 0.3–0.6 m across).
+    #[arg(long, default_value_t = 0.5)]
+    pub stranger_radius_m: f32,
     /// The DDS domain (default: `ROS_DOMAIN_ID`, else 0).
     #[arg(long)]
     pub domain_id: Option<u16>,
     /// No scan or no odometry for this long (seconds) stops the robot.
     #[arg(long, default_value_t = 0.5)]
     pub timeout_s: f64,
-    /// A neighbour not heard from for this long (seconds) is no longer an edge.
+    /// A neighbour (or a stranger) not heard from for this long (seconds) is no longer there.
     #[arg(long, default_value_t = 1.0)]
     pub neighbour_timeout_s: f64,
     /// With a `plan`: the waypoint at least this far ahead is the policy's goal, metres.
@@ -57,7 +68,7 @@ pub struct DriveArgs {
     pub max_runtime_s: Option<f64>,
 }
 
-/// Token of the own topics; neighbour `i` is `NEIGHBOUR + i`.
+/// Token of the own topics; neighbour `i` is `NEIGHBOUR + i`, stranger `j` follows them.
 const SCAN: Token = Token(0);
 const ODOM: Token = Token(1);
 const GOAL: Token = Token(2);
@@ -71,6 +82,8 @@ pub struct DriveSummary {
     pub commands: u64,
     /// Messages dropped as malformed.
     pub dropped: u64,
+    /// Commands the stranger shield chose instead of the policy.
+    pub shielded: u64,
     /// Per command answering a scan: from taking the scan to publishing the command, µs.
     pub answer_us: Vec<f64>,
 }
@@ -84,6 +97,7 @@ pub struct DriveNode {
     goal: Subscription<PoseStamped>,
     plan: Subscription<Path>,
     neighbours: Vec<(String, Subscription<Odometry>)>,
+    strangers: Vec<(String, Subscription<Odometry>)>,
     cmd_vel: Publisher<Twist>,
     poll: Poll,
     events: Events,
@@ -118,26 +132,25 @@ fn drain<M: 'static + serde::de::DeserializeOwned>(sub: &Subscription<M>) -> Vec
     out
 }
 
-/// A model directory's weights, variant and config: `--model` and `--config` of `drive`.
-pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> Result<(Policy, RunConfig)> {
+/// A model directory's weights, variant and config, and whether it drives behind the
+/// stranger shield: `--model` (`DIR+shield`, `DIR+noshield` too) and `--config` of `drive`.
+pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> Result<(Policy, RunConfig, bool)> {
     let m = crate::evaluate::model::Model::load(&model.display().to_string())?;
     let crate::evaluate::model::Method::Network { weights, net, shield } = m.method else { bail!("--model {}: drive needs a trained network, not ORCA", model.display()) };
-    if shield {
-        // The shield needs every stranger's state and the room's shapes, which the node's
-        // topics do not carry: here the network drives alone.
-        tracing::warn!("--model {}: this model is evaluated behind the stranger shield; the drive node has no shield yet and drives the network alone", model.display());
-    }
+    let (model, _) = crate::evaluate::model::shield_suffix(model);
+    let model = model.as_path();
     let mut policy = Policy::new(net);
     policy.load(1, &weights).map_err(|e| anyhow!("--model {}: {e}", model.display()))?;
     let own = crate::evaluate::model::own_config(model);
     let cfg = RunConfig::load_or_default(config.or(own.as_deref()))?;
-    Ok((policy, cfg))
+    Ok((policy, cfg, shield))
 }
 
 impl DriveNode {
-    /// A node for the robot of namespace `ns` with neighbours `neighbours` (namespaces as
-    /// given), driving with `pilot`.
-    pub fn open(pilot: Pilot, domain: u16, ns: &str, neighbours: &[String], record: Option<&std::path::Path>) -> Result<Self> {
+    /// A node for the robot of namespace `ns` with neighbours `neighbours` and strangers
+    /// `strangers` (namespaces as given; strangers for a pilot behind the shield), driving
+    /// with `pilot`.
+    pub fn open(pilot: Pilot, domain: u16, ns: &str, neighbours: &[String], strangers: &[String], record: Option<&std::path::Path>) -> Result<Self> {
         let ns = topics::namespace(ns)?;
         let mut node = topics::node(domain, &ns, "yana_drive")?;
         let sensor = topics::sensor_qos();
@@ -161,6 +174,14 @@ impl DriveNode {
             }
             subs.push((topics::full_name(&nns, topics::ODOM), sub(&mut node, &nns, topics::ODOM)?));
         }
+        let mut stranger_subs = Vec::new();
+        for n in strangers {
+            let sns = topics::namespace(n).with_context(|| format!("--strangers {n}"))?;
+            if sns == ns || subs.iter().any(|(t, _)| *t == topics::full_name(&sns, topics::ODOM)) {
+                bail!("--strangers {n}: that is this robot or one of its --neighbours");
+            }
+            stranger_subs.push((topics::full_name(&sns, topics::ODOM), sub(&mut node, &sns, topics::ODOM)?));
+        }
         let cmd_t = topics::topic::<Twist>(&node, &ns, topics::CMD_VEL, &reliable)?;
         let cmd_vel = node.create_publisher(&cmd_t, Some(reliable.clone())).context("publishing cmd_vel")?;
         let poll = Poll::new().context("mio poll")?;
@@ -172,6 +193,9 @@ impl DriveNode {
         for (i, (_, s)) in subs.iter_mut().enumerate() {
             reg.register(s, Token(NEIGHBOUR + i), Interest::READABLE)?;
         }
+        for (j, (_, s)) in stranger_subs.iter_mut().enumerate() {
+            reg.register(s, Token(NEIGHBOUR + subs.len() + j), Interest::READABLE)?;
+        }
         let recorder = record.map(Recorder::create).transpose()?;
         Ok(Self {
             pilot,
@@ -182,6 +206,7 @@ impl DriveNode {
             goal,
             plan,
             neighbours: subs,
+            strangers: stranger_subs,
             cmd_vel,
             poll,
             events: Events::with_capacity(64),
@@ -257,6 +282,10 @@ impl DriveNode {
             let topic = self.neighbours[i].0.clone();
             self.take(|n| &n.neighbours[i].1, "neighbour odom", &topic, |n, m| n.pilot.neighbour_odom(i, m, n.now()));
         }
+        for j in 0..self.strangers.len() {
+            let topic = self.strangers[j].0.clone();
+            self.take(|n| &n.strangers[j].1, "stranger odom", &topic, |n, m| n.pilot.stranger_odom(j, m, n.now()));
+        }
     }
 
     fn send(&mut self, c: Command) {
@@ -266,6 +295,7 @@ impl DriveNode {
             return;
         }
         self.summary.commands += 1;
+        self.summary.shielded += u64::from(c.why == Why::Shielded);
         if let Some(t) = self.scan_taken.take() {
             self.summary.answer_us.push(t.elapsed().as_secs_f64() * 1e6);
         }
@@ -273,6 +303,7 @@ impl DriveNode {
         if self.why != Some(c.why) {
             let text = match c.why {
                 Why::Driving => format!("driving ({} neighbour(s) heard from)", c.edges),
+                Why::Shielded => format!("shielded: a stranger in the way, ORCA's velocity instead of the policy's ({} neighbour(s) heard from)", c.edges),
                 Why::GoalReached => "goal reached: stopped".into(),
                 Why::NoGoal => "no goal: stopped".into(),
                 Why::NoScan => format!("no scan for {:.2} s: stopped", self.pilot.config().timeout_s),
@@ -324,19 +355,39 @@ impl DriveNode {
 
 /// Runs `launcher drive`.
 pub fn run(args: &DriveArgs) -> Result<()> {
-    let (policy, cfg) = load_model(&args.model, args.config.as_deref())?;
+    let (policy, cfg, shield) = load_model(&args.model, args.config.as_deref())?;
     if !(args.timeout_s > 0.0 && args.neighbour_timeout_s > 0.0 && args.lookahead_m >= 0.0) {
         bail!("--timeout-s and --neighbour-timeout-s must be positive and --lookahead-m not negative");
     }
-    let pilot_cfg = PilotConfig { timeout_s: args.timeout_s, neighbour_timeout_s: args.neighbour_timeout_s, lookahead_m: args.lookahead_m, ..PilotConfig::new(cfg.sim.clone()) };
-    let pilot = Pilot::new(pilot_cfg, policy, args.neighbours.len());
+    if !(args.stranger_radius_m > 0.0 && args.stranger_radius_m.is_finite()) {
+        bail!("--stranger-radius-m must be positive, got {}", args.stranger_radius_m);
+    }
+    if !args.strangers.is_empty() && !shield {
+        bail!("--strangers: --model {} drives without the stranger shield (its model.toml says no shield); give --model DIR+shield to drive it behind one", args.model.display());
+    }
+    if shield && args.strangers.is_empty() {
+        tracing::warn!("--model {} is evaluated behind the stranger shield, but no --strangers are given: it has nothing to keep out of the way of, and the network drives alone", args.model.display());
+    }
+    let pilot_cfg = PilotConfig {
+        timeout_s: args.timeout_s,
+        neighbour_timeout_s: args.neighbour_timeout_s,
+        lookahead_m: args.lookahead_m,
+        stranger_radius_m: args.stranger_radius_m,
+        ..PilotConfig::new(cfg.sim.clone())
+    };
+    let mut pilot = Pilot::new(pilot_cfg, policy, args.neighbours.len());
+    if shield && !args.strangers.is_empty() {
+        pilot = pilot.with_shield(yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward), args.strangers.len());
+    }
     let domain = topics::domain_id(args.domain_id)?;
-    let node = DriveNode::open(pilot, domain, &args.namespace, &args.neighbours, args.record.as_deref())?;
+    let node = DriveNode::open(pilot, domain, &args.namespace, &args.neighbours, &args.strangers, args.record.as_deref())?;
     tracing::info!(
-        "drive: {} on domain {domain}, model {}, {} neighbour(s); v in [{}, {}] m/s, omega in [{}, {}] rad/s, every {} s",
+        "drive: {} on domain {domain}, model {}, {} neighbour(s), {} stranger(s){}; v in [{}, {}] m/s, omega in [{}, {}] rad/s, every {} s",
         node.ns,
         args.model.display(),
         args.neighbours.len(),
+        args.strangers.len(),
+        if shield && !args.strangers.is_empty() { " behind the stranger shield" } else { "" },
         cfg.sim.v_min,
         cfg.sim.v_max,
         cfg.sim.omega_min,
@@ -348,6 +399,12 @@ pub fn run(args: &DriveArgs) -> Result<()> {
     let start = Instant::now();
     let limit = args.max_runtime_s.map(Duration::from_secs_f64);
     let summary = node.run_until(|| iceoryx2_bb_posix::signal::SignalHandler::termination_requested() || limit.is_some_and(|l| start.elapsed() >= l))?;
-    tracing::info!("drive: stopped after {:.1} s: {} commands sent, {} malformed messages dropped", start.elapsed().as_secs_f64(), summary.commands, summary.dropped);
+    tracing::info!(
+        "drive: stopped after {:.1} s: {} commands sent ({} of them the shield's), {} malformed messages dropped",
+        start.elapsed().as_secs_f64(),
+        summary.commands,
+        summary.shielded,
+        summary.dropped
+    );
     Ok(())
 }

@@ -10,6 +10,13 @@
 //! - **edges** (Eq. 6): each neighbour's `odom` pose and twist (`linear.x`, `angular.z`: the
 //!   paper's shared states), one edge per neighbour heard from within `neighbour_timeout_s`.
 //!
+//! Behind the stranger shield ([`Pilot::with_shield`], a model evaluated behind it): each
+//! stranger's `odom` (a machine's own, or a tracker's for a person), heard from within
+//! `neighbour_timeout_s`, is a disc of `stranger_radius_m` that yields to nobody; where the
+//! policy's command would run into one within ORCA's look-ahead, the command is ORCA's velocity
+//! nearest it among the strangers ([`yana_actor::shield::Shield::filter_one`]; the node has no
+//! map of the room, so unlike the simulator's shield it does not avoid walls then).
+//!
 //! The goal, the path and every `odom` must be in one frame (the node does no tf lookups):
 //! the odometry's frame, or `map` where a localiser publishes the pose there.
 //!
@@ -26,6 +33,7 @@ use yana_actor::sim::follow::PathFollower;
 use super::msgs::{LaserScan, Odometry, Path, PoseStamped};
 use super::scan::{Scan, ScanError, sectors};
 use yana_actor::policy::Policy;
+use yana_actor::shield::{Shield, Stranger};
 use yana_actor::sim::robot::command_from_action;
 use yana_shared::config::SimConfig;
 use yana_shared::features::{Edge, edge_features, node_features, retarget};
@@ -46,12 +54,14 @@ pub struct PilotConfig {
     pub lookahead_m: f32,
     /// How long a scan waits for the robot's own odometry of its time, seconds.
     pub sync_wait_s: f64,
+    /// Behind the shield: the disc each stranger is kept out of, metres.
+    pub stranger_radius_m: f32,
 }
 
 impl PilotConfig {
     /// The defaults of `launcher drive` for a model's `sim` settings.
     pub fn new(sim: SimConfig) -> Self {
-        Self { sim, timeout_s: 0.5, neighbour_timeout_s: 1.0, lookahead_m: 1.0, sync_wait_s: 0.05 }
+        Self { sim, timeout_s: 0.5, neighbour_timeout_s: 1.0, lookahead_m: 1.0, sync_wait_s: 0.05, stranger_radius_m: 0.5 }
     }
 }
 
@@ -60,6 +70,8 @@ impl PilotConfig {
 pub enum Why {
     /// The policy's action.
     Driving,
+    /// The stranger shield's: the policy's would have run into a stranger.
+    Shielded,
     /// Within `goal_threshold` of the final goal: stopped.
     GoalReached,
     /// No goal (or an empty path): stopped.
@@ -166,13 +178,29 @@ pub struct Pilot {
     /// When a stop for a stale input was last sent (arrival-time clock).
     last_stop: Option<f64>,
     edges: Vec<Edge>,
+    /// Behind the shield: it, and the strangers' latest odometry.
+    shield: Option<Shield>,
+    strangers: Vec<Option<Odom>>,
 }
 
 impl Pilot {
     /// A pilot driving with `policy`, taking edges from `neighbours` robots (their indices
     /// are those of [`Pilot::neighbour_odom`]).
     pub fn new(cfg: PilotConfig, policy: Policy, neighbours: usize) -> Self {
-        Self { cfg, policy, own: None, neighbours: vec![None; neighbours], scan: None, last_scan: None, goal: None, last: None, last_stop: None, edges: Vec::new() }
+        Self { cfg, policy, own: None, neighbours: vec![None; neighbours], scan: None, last_scan: None, goal: None, last: None, last_stop: None, edges: Vec::new(), shield: None, strangers: Vec::new() }
+    }
+
+    /// The same pilot behind the stranger `shield`, told of `strangers` strangers (their
+    /// indices are those of [`Pilot::stranger_odom`]).
+    pub fn with_shield(mut self, shield: Shield, strangers: usize) -> Self {
+        self.shield = Some(shield);
+        self.strangers = vec![None; strangers];
+        self
+    }
+
+    /// How often its shield stepped in (zero without one).
+    pub fn shield_counts(&self) -> yana_actor::shield::ShieldCounts {
+        self.shield.as_ref().map(Shield::counts).unwrap_or_default()
     }
 
     /// Its parameters.
@@ -190,6 +218,15 @@ impl Pilot {
     pub fn neighbour_odom(&mut self, i: usize, o: &Odometry, now: f64) -> Result<(), MessageError> {
         let n = read_odom(o, "neighbour odom", now)?;
         if let Some(slot) = self.neighbours.get_mut(i) {
+            *slot = Some(n);
+        }
+        Ok(())
+    }
+
+    /// Stranger `i`'s odometry, arrived at `now`.
+    pub fn stranger_odom(&mut self, i: usize, o: &Odometry, now: f64) -> Result<(), MessageError> {
+        let n = read_odom(o, "stranger odom", now)?;
+        if let Some(slot) = self.strangers.get_mut(i) {
             *slot = Some(n);
         }
         Ok(())
@@ -299,9 +336,23 @@ impl Pilot {
             // Its neighbours are the team's robots, publishing their odometry.
             self.edges.push(edge_features(&me, &other, EdgeKind::Robot));
         }
-        let action = self.policy.act_one(&node_features(&me), &self.edges);
+        let mut action = self.policy.act_one(&node_features(&me), &self.edges);
+        let mut why = Why::Driving;
+        if let Some(shield) = self.shield.as_mut() {
+            let r = self.cfg.stranger_radius_m;
+            let near: Vec<Stranger> = self
+                .strangers
+                .iter()
+                .flatten()
+                .filter(|s| now - s.received <= self.cfg.neighbour_timeout_s)
+                .map(|s| Stranger { position: [s.x, s.y], velocity: [s.v * s.yaw.cos(), s.v * s.yaw.sin()], radius: r })
+                .collect();
+            if let Some(a) = shield.filter_one(p, own.yaw, me.v_prev, &near, action) {
+                (action, why) = (a, Why::Shielded);
+            }
+        }
         let (v, omega) = command_from_action(action, &self.cfg.sim);
-        Some(Command { v, omega, why: Why::Driving, edges: self.edges.len() })
+        Some(Command { v, omega, why, edges: self.edges.len() })
     }
 
     /// The robot's record as the simulator would hold it: sectors, the goal's distance and
@@ -377,6 +428,34 @@ mod tests {
         let (v2, w2) = command_from_action(reference.act_one(&node2, &edges), &sim);
         let c2 = p.poll(0.101).expect("a command");
         assert!((c2.v - v2).abs() < 1e-5 && (c2.omega - w2).abs() < 1e-5);
+    }
+
+    #[test]
+    fn behind_the_shield_a_stranger_in_the_way_changes_the_command_and_one_out_of_date_does_not() {
+        let sim = SimConfig::default();
+        let reward = yana_shared::config::RewardConfig::default();
+        let drive = |shielded: bool, stranger_heard: f64| {
+            let mut p = Pilot::new(PilotConfig::new(sim.clone()), policy(), 0);
+            if shielded {
+                p = p.with_shield(Shield::new(&sim, &reward), 1);
+            }
+            p.goal(&goal(3.0, 0.0)).expect("goal");
+            // A person coming head-on at 0.5 m/s, 1.2 m ahead, as its tracker says.
+            p.stranger_odom(0, &odom(1.2, 0.0, std::f64::consts::PI, 0.5, 0.0, stranger_heard), stranger_heard).expect("stranger");
+            p.odom(&odom(0.0, 0.0, 0.0, 0.5, 0.0, 5.0), 5.0).expect("odom");
+            p.scan(&scan([5.0; LIDAR_SECTORS], 5.0), 5.0).expect("scan");
+            let c = p.poll(5.001).expect("a command");
+            (c, p.shield_counts())
+        };
+        let (alone, none) = drive(false, 5.0);
+        assert_eq!((alone.why, none.steps), (Why::Driving, 0));
+        let (shielded, counts) = drive(true, 5.0);
+        assert_eq!((shielded.why, counts.steps, counts.changed), (Why::Shielded, 1, 1), "{shielded:?}");
+        assert!(shielded.v < alone.v || (shielded.omega - alone.omega).abs() > 1e-3, "{shielded:?} against {alone:?}");
+        assert_eq!(shielded.edges, 0, "a stranger is not an edge");
+        // Heard from 2 s ago (more than neighbour_timeout_s): not there any more.
+        let (stale, counts) = drive(true, 3.0);
+        assert_eq!((stale, counts.steps), (alone, 0));
     }
 
     #[test]

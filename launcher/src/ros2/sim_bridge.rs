@@ -1,6 +1,9 @@
 //! `launcher sim --ros2`: the simulator as a ROS 2 robot team. Robot k (1-based) is namespace
 //! `robot_k`; each step the simulator publishes `/clock`, every robot's `odom` and then its
-//! `scan`, and takes each driving robot's `cmd_vel`. Goals go out on `goal_pose` (and with
+//! `scan`, and takes each driving robot's `cmd_vel`. Machinery and walkers, where the scenario
+//! has them, are `stranger_k` (the machines first, then the walkers, as in the scene's stranger
+//! records), each publishing its `odom` before the robots' (what a machine's base or a person
+//! tracker would give a drive node's `--strangers`). Goals go out on `goal_pose` (and with
 //! `--waypoints` a `plan`), so `drive` nodes that talk to it through DDS only run a whole
 //! episode.
 //!
@@ -34,6 +37,11 @@ pub fn robot_namespace(k: usize) -> String {
     format!("/robot_{}", k + 1)
 }
 
+/// Stranger `k`'s namespace (0-based index, 1-based name).
+pub fn stranger_namespace(k: usize) -> String {
+    format!("/stranger_{}", k + 1)
+}
+
 struct RobotTopics {
     ns: String,
     odom: Publisher<Odometry>,
@@ -47,6 +55,8 @@ struct RobotTopics {
 pub struct SimBridge {
     clock: Publisher<Clock>,
     robots: Vec<RobotTopics>,
+    /// Each stranger's namespace and `odom`.
+    strangers: Vec<(String, Publisher<Odometry>)>,
     poll: Poll,
     events: Events,
     sim: SimConfig,
@@ -60,8 +70,8 @@ pub struct SimBridge {
 }
 
 impl SimBridge {
-    /// A bridge for `robots` robots on `domain`.
-    pub fn open(domain: u16, robots: usize, sim: &SimConfig, answer_timeout: Duration, record: Option<&std::path::Path>) -> Result<Self> {
+    /// A bridge for `robots` robots and `strangers` machines and walkers on `domain`.
+    pub fn open(domain: u16, robots: usize, strangers: usize, sim: &SimConfig, answer_timeout: Duration, record: Option<&std::path::Path>) -> Result<Self> {
         let mut node = topics::node(domain, "/", "yana_sim")?;
         let sensor = topics::sensor_qos();
         let reliable = topics::reliable_qos();
@@ -87,8 +97,14 @@ impl SimBridge {
                 ns,
             });
         }
+        let mut others = Vec::new();
+        for k in 0..strangers {
+            let ns = stranger_namespace(k);
+            let odom_t = topics::topic::<Odometry>(&node, &ns, topics::ODOM, &reliable)?;
+            others.push((ns.clone(), node.create_publisher(&odom_t, Some(reliable.clone())).with_context(|| format!("publishing {ns}/odom"))?));
+        }
         let recorder = record.map(Recorder::create).transpose()?;
-        Ok(Self { _node: node, clock, robots: list, poll, events: Events::with_capacity(64), sim: sim.clone(), answer_timeout, recorder, paths: vec![None; robots], steps: 0 })
+        Ok(Self { _node: node, clock, robots: list, strangers: others, poll, events: Events::with_capacity(64), sim: sim.clone(), answer_timeout, recorder, paths: vec![None; robots], steps: 0 })
     }
 
     /// Robot `k` follows `waypoints` (published on its `plan` with its goal).
@@ -123,6 +139,14 @@ impl SimBridge {
         let clock = Clock { clock: stamp };
         self.clock.publish(clock).map_err(|e| anyhow::anyhow!("/clock: {e:?}"))?;
         self.record(topics::full_name("/", topics::CLOCK), &clock, stamp);
+        for (k, rec) in scene.strangers().iter().enumerate().take(self.strangers.len()) {
+            let (x, y, yaw) = (f64::from(rec.x), f64::from(rec.y), f64::from(rec.heading));
+            let o = Odometry::planar(stamp, "map", &format!("stranger_{}/base_link", k + 1), x, y, yaw, f64::from(rec.v), f64::from(rec.omega));
+            let (ns, publisher) = &self.strangers[k];
+            publisher.publish(o.clone()).map_err(|e| anyhow::anyhow!("{ns}/odom: {e:?}"))?;
+            let topic = topics::full_name(ns, topics::ODOM);
+            self.record(topic, &o, stamp);
+        }
         for (k, rec) in scene.records().iter().enumerate() {
             let (x, y, yaw) = (f64::from(rec.x), f64::from(rec.y), f64::from(rec.heading));
             let o = Odometry::planar(stamp, "map", &format!("robot_{}/base_link", k + 1), x, y, yaw, f64::from(rec.v_prev), f64::from(rec.omega_prev));
@@ -272,7 +296,8 @@ pub fn run(args: &crate::cli::SimArgs, cfg: &yana_shared::config::RunConfig) -> 
         bail!("--answer-timeout-s must be positive, got {}", args.answer_timeout_s);
     }
     let n = layout.robots.len();
-    let mut bridge = SimBridge::open(domain, n, &cfg.sim, Duration::from_secs_f64(args.answer_timeout_s), args.mcap.as_deref())?;
+    let strangers = layout.machinery.len() + layout.walkers.len();
+    let mut bridge = SimBridge::open(domain, n, strangers, &cfg.sim, Duration::from_secs_f64(args.answer_timeout_s), args.mcap.as_deref())?;
     let mut scene = Scene::with_layout(cfg, layout, cfg.train.seed);
     if args.waypoints {
         let planner = yana_actor::sim::planner::Planner::new(scene.layout(), &cfg.reward);
@@ -282,7 +307,9 @@ pub fn run(args: &crate::cli::SimArgs, cfg: &yana_shared::config::RunConfig) -> 
         }
     }
     let names: Vec<String> = (0..n).map(robot_namespace).collect();
-    println!("sim --ros2: {} with {n} robots on domain {domain}: {} (waiting for their drive nodes)", sc.name, names.join(", "));
+    let others: Vec<String> = (0..strangers).map(stranger_namespace).collect();
+    let others = if others.is_empty() { String::new() } else { format!("; strangers {}", others.join(", ")) };
+    println!("sim --ros2: {} with {n} robots on domain {domain}: {}{others} (waiting for their drive nodes)", sc.name, names.join(", "));
     let start = Instant::now();
     while !scene.episode_over() {
         let actions = bridge.exchange(&scene)?;

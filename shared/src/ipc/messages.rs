@@ -46,7 +46,7 @@ pub enum ReportKind {
 /// A message from an actor to the learner.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
-#[type_name("yana::ActorReport.v2")]
+#[type_name("yana::ActorReport.v3")]
 pub struct ActorReport {
     /// A [`ReportKind`] as u32.
     pub kind: u32,
@@ -79,6 +79,11 @@ pub struct ActorReport {
     /// counts those below it that it never received as lost, and the actor sends the rest
     /// again.
     pub resend_from: u64,
+    /// Under `shield.in_training`, robot-steps of the episode the stranger shield filtered
+    /// (robots driving in a scene with strangers); 0 without it.
+    pub shield_steps: u32,
+    /// Of those, the robot-steps it replaced the explored action with ORCA's.
+    pub shield_changed: u32,
 }
 
 impl ActorReport {
