@@ -75,6 +75,37 @@ fn launcher() -> Command {
     Command::new(env!("CARGO_BIN_EXE_yana-test-launcher"))
 }
 
+/// The recommended model's directory and its config.
+fn recommended() -> (PathBuf, RunConfig) {
+    let model = repo().join("results/models/yana");
+    let cfg = RunConfig::load(&model.join("config.toml")).expect("the model's config");
+    (model, cfg)
+}
+
+/// The network of the model in `model`.
+fn network(model: &Path) -> Policy {
+    let mut p = Policy::new(NetConfig::new(true));
+    p.load(1, &std::fs::read(model.join("actor.bpk")).expect("weights")).expect("loads");
+    p
+}
+
+/// No perturbation: the scenario's layout exactly.
+const EXACT: yana_actor::trial::Perturbation = yana_actor::trial::Perturbation { start_std_m: 0.0, heading_std_deg: 0.0, lidar_std_m: 0.0 };
+
+/// `sim` run to its end, then every drive node stopped: what the simulator said, and the
+/// nodes' logs (each node must have exited cleanly).
+fn run_sim(mut sim: Command, nodes: Vec<Running>) -> (std::process::Output, String, String) {
+    let out = sim.output().expect("sim --ros2 runs");
+    let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let mut node_logs = String::new();
+    for node in nodes {
+        let (status, err) = node.stop();
+        assert!(status.success(), "a drive node: {status:?}\n{err}");
+        node_logs.push_str(&err);
+    }
+    (out, said, node_logs)
+}
+
 /// The scan a case sends: 180 beams a degree apart from −89.5° (nine per sector, none on a
 /// sector's edge), some of them NaN or ±inf (REP 117), and the sectors yana must make of them,
 /// computed here without yana's scan mapping: the minimum over each nine valid beams, −inf as
@@ -183,8 +214,7 @@ fn a_robot_on_cyclone_dds_gets_yanas_own_action_for_0_1_and_3_neighbours_and_a_s
 #[test]
 fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_crossing_and_a_wall_detour_on_waypoints_as_the_in_process_eval_does() {
     let dir = temp_dir("ros2-closed-loop");
-    let model = repo().join("results/models/yana");
-    let cfg = RunConfig::load(&model.join("config.toml")).expect("the model's config");
+    let (model, cfg) = recommended();
     // The paper's head-on and crossing, and a detour round a wall on a global path
     // (`--waypoints`: the nodes follow the simulator's `plan`, as `eval --waypoints` does).
     let wall = repo().join("deploy/scenarios-waypoints/1-wall-detour.toml").display().to_string();
@@ -192,11 +222,7 @@ fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_crossing_and_a_wall_
         let sc = yana_launcher::ros2::sim_bridge::scenario(spec, &cfg).expect("the scenario");
         let d = domain(10 + n as u32);
         // In-process: the same layout, the same model.
-        let mut policy = Policy::new(NetConfig::new(true));
-        policy.load(1, &std::fs::read(model.join("actor.bpk")).expect("weights")).expect("loads");
-        let layout = sc.layout(3);
-        let exact = yana_actor::trial::Perturbation { start_std_m: 0.0, heading_std_deg: 0.0, lidar_std_m: 0.0 };
-        let trial = yana_actor::trial::run_trial_guided(&mut policy, &cfg, &layout, 1, &exact, None, waypoints);
+        let trial = yana_actor::trial::run_trial_guided(&mut network(&model), &cfg, &sc.layout(3), 1, &EXACT, None, waypoints);
         assert_eq!((trial.reached, trial.collisions), (3, 0), "{}: the in-process eval", sc.name);
         // Over DDS: three nodes, each told the other two.
         let names = ["robot_1", "robot_2", "robot_3"];
@@ -215,14 +241,7 @@ fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_crossing_and_a_wall_
         if waypoints {
             sim.arg("--waypoints");
         }
-        let out = sim.output().expect("sim --ros2 runs");
-        let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-        let mut node_logs = String::new();
-        for node in nodes {
-            let (status, err) = node.stop();
-            assert!(status.success(), "a drive node: {status:?}\n{err}");
-            node_logs.push_str(&err);
-        }
+        let (out, said, node_logs) = run_sim(sim, nodes);
         assert!(out.status.success(), "{}: sim --ros2 failed:\n{said}\nnodes:\n{node_logs}", sc.name);
         assert!(said.contains("3 of 3 at their goals, 0 collided"), "{}: over DDS\n{said}", sc.name);
         // About as long as in-process (the same policy on the same states; the first step
@@ -265,23 +284,16 @@ impl yana_actor::orca::Controller for NodeShield {
 #[test]
 fn drive_nodes_behind_the_shield_let_two_loaders_pass_over_dds_as_in_process_where_the_network_alone_runs_into_one() {
     let dir = temp_dir("ros2-shield");
-    let model = repo().join("results/models/yana");
-    let cfg = RunConfig::load(&model.join("config.toml")).expect("the model's config");
+    let (model, cfg) = recommended();
     let spec = repo().join("deploy/scenarios-shared/6-two-loaders.toml").display().to_string();
     let sc = yana_launcher::ros2::sim_bridge::scenario(&spec, &cfg).expect("the scenario");
     let layout = sc.layout(2);
-    let exact = yana_actor::trial::Perturbation { start_std_m: 0.0, heading_std_deg: 0.0, lidar_std_m: 0.0 };
-    let load = || {
-        let mut p = Policy::new(NetConfig::new(true));
-        p.load(1, &std::fs::read(model.join("actor.bpk")).expect("weights")).expect("loads");
-        p
-    };
     // In-process: alone, robot 1 drives into a loader; behind the node's shield (every
     // stranger a 0.5 m disc, as `drive`'s default) both arrive.
-    let alone = yana_actor::trial::run_trial(&mut load(), &cfg, &layout, 1, &exact);
+    let alone = yana_actor::trial::run_trial(&mut network(&model), &cfg, &layout, 1, &EXACT);
     assert_eq!(alone.collided_with[0], Some(yana_actor::sim::CollisionKind::Machinery), "{alone:?}");
-    let mut inproc = NodeShield { policy: load(), shield: yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward), radius: 0.5 };
-    let trial = yana_actor::trial::run_trial(&mut inproc, &cfg, &layout, 1, &exact);
+    let mut inproc = NodeShield { policy: network(&model), shield: yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward), radius: 0.5 };
+    let trial = yana_actor::trial::run_trial(&mut inproc, &cfg, &layout, 1, &EXACT);
     assert_eq!((trial.reached, trial.collisions), (2, 0), "in-process behind the shield");
     assert!(inproc.shield.counts().changed > 0);
     // Over DDS: two nodes, each told of the other robot and of the two loaders and the walker
@@ -297,20 +309,9 @@ fn drive_nodes_behind_the_shield_let_two_loaders_pass_over_dds_as_in_process_whe
         })
         .collect();
     let mcap = dir.join("two-loaders.mcap");
-    let out = launcher()
-        .args(["sim", "--ros2", "--scenario", &spec, "--robots", "2", "--domain-id", &d.to_string(), "--config"])
-        .arg(model.join("config.toml"))
-        .arg("--mcap")
-        .arg(&mcap)
-        .output()
-        .expect("sim --ros2 runs");
-    let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    let mut node_logs = String::new();
-    for node in nodes {
-        let (status, err) = node.stop();
-        assert!(status.success(), "a drive node: {status:?}\n{err}");
-        node_logs.push_str(&err);
-    }
+    let mut sim = launcher();
+    sim.args(["sim", "--ros2", "--scenario", &spec, "--robots", "2", "--domain-id", &d.to_string(), "--config"]).arg(model.join("config.toml")).arg("--mcap").arg(&mcap);
+    let (out, said, node_logs) = run_sim(sim, nodes);
     assert!(out.status.success(), "sim --ros2 failed:\n{said}\nnodes:\n{node_logs}");
     assert!(said.contains("strangers /stranger_1, /stranger_2, /stranger_3"), "{said}");
     assert!(said.contains("2 of 2 at their goals, 0 collided"), "over DDS\n{said}\nnodes:\n{node_logs}");
