@@ -19,14 +19,15 @@
 //! believed pose and the strangers it believes in. [`Shielded`] puts a controller behind it
 //! (evaluations, `[shield] enabled`); the actors filter their explored actions with a bare
 //! [`Shield`] under `[shield] in_training`. Outside a scene, [`Shield::filter_one`] filters one
-//! robot's action among the [`Stranger`]s it is told of (the ROS 2 drive node): with no map of
-//! the room there, the velocity it steps in with avoids the strangers only.
+//! robot's action among the strangers it is told of (the ROS 2 drive node, [`Disc`]s): with no
+//! map of the room there, the velocity it steps in with avoids the strangers, the other robots
+//! and what the robot's lidar sees ([`ScanWalls`]).
 
 use crate::orca::{Avoid, Controller, Orca, velocity};
 use crate::sim::Scene;
 use crate::sim::robot::command_from_action;
 use crate::sim::walkers::v2;
-use dodgy_2d::Agent;
+use dodgy_2d::{Agent, Obstacle};
 use nalgebra::Vector2;
 use std::borrow::Cow;
 use yana_shared::ACTION_DIM;
@@ -48,10 +49,11 @@ pub struct Shielded<C> {
     shield: Shield,
 }
 
-/// A machine or a person near a robot, as a tracker or its own odometry gives it (the drive
-/// node's `--strangers`): none is assumed to yield.
+/// Something moving near a robot outside a scene: a machine or a person as a tracker or its own
+/// odometry gives it (the drive node's `--strangers`, assumed never to yield), or another robot
+/// (its `--neighbours`, which yield as this one does).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Stranger {
+pub struct Disc {
     /// Where it is, metres, in the robot's odometry frame.
     pub position: [f32; 2],
     /// How it moves, m/s, in that frame.
@@ -125,17 +127,21 @@ impl Shield {
     /// `strangers`. `None` where the action goes through unchanged; else the action of the
     /// velocity nearest the policy's that avoids the strangers (there is no map of the room
     /// here to avoid too).
-    pub fn filter_one(&mut self, position: [f32; 2], heading: f32, v_prev: f32, strangers: &[Stranger], action: [f32; ACTION_DIM]) -> Option<[f32; ACTION_DIM]> {
-        if strangers.is_empty() {
+    pub fn filter_one(&mut self, position: [f32; 2], heading: f32, v_prev: f32, near: Near<'_>, action: [f32; ACTION_DIM]) -> Option<[f32; ACTION_DIM]> {
+        if near.strangers.is_empty() {
             return None;
         }
         self.counts.steps += 1;
         let me = Agent { position: v2(Vector2::new(position[0], position[1])), velocity: v2(velocity(heading, v_prev)), radius: self.orca.radius(), avoidance_responsibility: 1.0 };
-        let neighbours: Vec<Cow<'_, Agent>> = strangers
-            .iter()
-            .map(|s| Cow::Owned(Agent { position: v2(Vector2::new(s.position[0], s.position[1])), velocity: v2(Vector2::new(s.velocity[0], s.velocity[1])), radius: s.radius, avoidance_responsibility: 0.0 }))
-            .collect();
-        let (_, u) = self.trigger(&me, heading, &neighbours, action)?;
+        let agent = |d: &Disc, responsibility: f32| Cow::Owned(Agent { position: v2(Vector2::new(d.position[0], d.position[1])), velocity: v2(Vector2::new(d.velocity[0], d.velocity[1])), radius: d.radius, avoidance_responsibility: responsibility });
+        let mut neighbours: Vec<Cow<'_, Agent>> = near.strangers.iter().map(|d| agent(d, 0.0)).collect();
+        let (preferred, u) = self.trigger(&me, heading, &neighbours, action)?;
+        // It steps in: the velocity that avoids the strangers, the other robots and what the
+        // lidar sees, or where ORCA finds none, the one that avoids the strangers.
+        neighbours.extend(near.robots.iter().map(|d| agent(d, 1.0)));
+        let all = me.compute_avoiding_velocity(&neighbours, &near.walls.0, v2(preferred), self.sim.v_max, self.sim.dt, &self.orca.options());
+        let all = Vector2::new(all.x, all.y);
+        let u = if all.iter().all(|c| c.is_finite()) { all } else { u };
         self.counts.changed += 1;
         Some(self.orca.action_for(u, heading))
     }
@@ -153,6 +159,152 @@ impl Shield {
         let u = me.compute_avoiding_velocity(strangers, &[], v2(preferred), self.sim.v_max, self.sim.dt, &self.orca.options());
         let u = Vector2::new(u.x, u.y);
         (u.iter().all(|c| c.is_finite()) && (u - preferred).norm() > UNCHANGED_MPS).then_some((preferred, u))
+    }
+}
+
+/// What [`Shield::filter_one`] keeps a robot out of: the strangers (the shield steps in only
+/// for them), and, when it does, the other robots and the walls as well.
+#[derive(Clone, Copy, Debug)]
+pub struct Near<'a> {
+    /// The machines and people, which never yield.
+    pub strangers: &'a [Disc],
+    /// The other robots.
+    pub robots: &'a [Disc],
+    /// What the robot's lidar sees.
+    pub walls: &'a ScanWalls,
+}
+
+/// What a robot's lidar sees, as ORCA's obstacles: the end points of its beams in the world
+/// frame, neighbouring ones joined where the robot could not pass between them (closer than
+/// ORCA's disc across), solid on the side away from the robot; a lone end point is a small
+/// square.
+#[derive(Clone, Debug, Default)]
+pub struct ScanWalls(Vec<Cow<'static, Obstacle>>);
+
+/// Half the side of the square a lone beam end point becomes, metres.
+const LONE_POINT_M: f32 = 0.02;
+
+impl ScanWalls {
+    /// The walls of a scan taken at `position` heading `heading`: `beams` are (angle from the
+    /// heading, radians, counter-clockwise; range, metres); a beam at or beyond `cap` (no
+    /// return) or not finite sees nothing. `disc` is the robot's disc across (a gap narrower is
+    /// closed).
+    pub fn from_beams(position: [f32; 2], heading: f32, beams: &[(f32, f32)], cap: f32, disc: f32) -> Self {
+        let mut beams: Vec<(f32, f32)> = beams.iter().copied().filter(|(a, _)| a.is_finite()).collect();
+        beams.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let ends: Vec<Option<dodgy_2d::Vec2>> = beams
+            .iter()
+            .map(|&(a, r)| (r.is_finite() && r < cap && r >= 0.0).then(|| dodgy_2d::Vec2::new(position[0] + r * (heading + a).cos(), position[1] + r * (heading + a).sin())))
+            .collect();
+        let mut out = Vec::new();
+        let mut run: Vec<dodgy_2d::Vec2> = Vec::new();
+        let close = |run: &mut Vec<dodgy_2d::Vec2>, out: &mut Vec<Cow<'static, Obstacle>>| {
+            match run.len() {
+                0 => {}
+                1 => {
+                    let p = run[0];
+                    let h = LONE_POINT_M;
+                    // Counter-clockwise: solid inside.
+                    out.push(Cow::Owned(Obstacle::Closed { vertices: vec![p + dodgy_2d::Vec2::new(-h, -h), p + dodgy_2d::Vec2::new(h, -h), p + dodgy_2d::Vec2::new(h, h), p + dodgy_2d::Vec2::new(-h, h)] }));
+                }
+                // Left to right as the robot sees them: the robot on the clear (right) side.
+                _ => out.push(Cow::Owned(Obstacle::Open { vertices: run.iter().rev().copied().collect() })),
+            }
+            run.clear();
+        };
+        for e in ends {
+            match e {
+                Some(p) if run.last().is_none_or(|q| (p - *q).length() < disc) => run.push(p),
+                Some(p) => {
+                    close(&mut run, &mut out);
+                    run.push(p);
+                }
+                None => close(&mut run, &mut out),
+            }
+        }
+        close(&mut run, &mut out);
+        Self(out)
+    }
+
+    /// How many obstacles it holds.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// Whether it holds none.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+impl Shield {
+    /// ORCA's disc for the robot across, metres: two walls closer than this leave it no way
+    /// between them ([`ScanWalls::from_beams`]).
+    pub fn disc_across(&self) -> f32 {
+        2.0 * self.orca.radius()
+    }
+}
+
+/// The disc the drive node keeps each stranger in by default (`--stranger-radius-m`), metres.
+pub const NODE_STRANGER_RADIUS_M: f32 = 0.5;
+
+/// A controller behind the drive node's shield, in a scene: each driving robot's action through
+/// [`Shield::filter_one`] with what a node behind `--strangers` is given when `sim --ros2`
+/// publishes the scene (`launcher/src/ros2/sim_bridge.rs`): every machine and walker a disc of
+/// [`NODE_STRANGER_RADIUS_M`] where its record says it is, the other robots as theirs say, and
+/// the walls the robot's lidar sees, one beam per sector at the sector's centre
+/// (`launcher eval --model DIR+nodeshield`: what the node's shield would do, measured).
+pub struct NodeShielded<C> {
+    inner: C,
+    shield: Shield,
+    sim: SimConfig,
+}
+
+impl<C: Controller> NodeShielded<C> {
+    /// `inner` behind the drive node's shield for robots of `sim`'s limits that keep out of
+    /// `reward.eta_c`.
+    pub fn new(inner: C, sim: &SimConfig, reward: &RewardConfig) -> Self {
+        Self { inner, shield: Shield::new(sim, reward), sim: sim.clone() }
+    }
+
+    /// How often its shield stepped in so far.
+    pub fn counts(&self) -> ShieldCounts {
+        self.shield.counts
+    }
+
+    fn filter(&mut self, scene: &Scene, mut actions: Vec<[f32; ACTION_DIM]>) -> Vec<[f32; ACTION_DIM]> {
+        let disc = |x: f32, y: f32, heading: f32, v: f32, radius: f32| Disc { position: [x, y], velocity: [v * heading.cos(), v * heading.sin()], radius };
+        let strangers: Vec<Disc> = scene.strangers().iter().map(|s| disc(s.x, s.y, s.heading, s.v, NODE_STRANGER_RADIUS_M)).collect();
+        if strangers.is_empty() {
+            return actions;
+        }
+        let records = scene.records();
+        let sector = std::f32::consts::PI / yana_shared::LIDAR_SECTORS as f32;
+        for (i, (a, r)) in actions.iter_mut().zip(scene.robots()).enumerate() {
+            if !r.is_driving() {
+                continue;
+            }
+            let robots: Vec<Disc> = records.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, o)| disc(o.x, o.y, o.heading, o.v_prev, self.sim.robot_radius)).collect();
+            let me = &records[i];
+            let beams: Vec<(f32, f32)> = me.lidar.iter().enumerate().map(|(k, &d)| (-std::f32::consts::FRAC_PI_2 + sector * (k as f32 + 0.5), d)).collect();
+            let walls = ScanWalls::from_beams([me.x, me.y], me.heading, &beams, self.sim.lidar_range, self.shield.disc_across());
+            if let Some(b) = self.shield.filter_one([me.x, me.y], me.heading, me.v_prev, Near { strangers: &strangers, robots: &robots, walls: &walls }, *a) {
+                *a = b;
+            }
+        }
+        actions
+    }
+}
+
+impl<C: Controller> Controller for NodeShielded<C> {
+    fn drive(&mut self, scene: &Scene) -> Vec<[f32; ACTION_DIM]> {
+        let a = self.inner.drive(scene);
+        self.filter(scene, a)
+    }
+
+    fn drive_toward(&mut self, scene: &Scene, targets: &[[f32; 2]]) -> Vec<[f32; ACTION_DIM]> {
+        let a = self.inner.drive_toward(scene, targets);
+        self.filter(scene, a)
     }
 }
 
@@ -241,8 +393,8 @@ mod tests {
             let wish = inner.drive(&scene);
             let filtered = shield.filter(&scene, wish.clone());
             let (r, m) = (&scene.robots()[0], &scene.machines()[0]);
-            let stranger = Stranger { position: [m.pose.x, m.pose.y], velocity: [m.world_velocity().x, m.world_velocity().y], radius: m.spec.footprint.bounding_radius() };
-            let alone = one.filter_one([r.pose.x, r.pose.y], r.pose.heading, r.last_command.0, &[stranger], wish[0]);
+            let stranger = Disc { position: [m.pose.x, m.pose.y], velocity: [m.world_velocity().x, m.world_velocity().y], radius: m.spec.footprint.bounding_radius() };
+            let alone = one.filter_one([r.pose.x, r.pose.y], r.pose.heading, r.last_command.0, Near { strangers: &[stranger], robots: &[], walls: &ScanWalls::default() }, wish[0]);
             assert_eq!(alone.is_some(), filtered[0] != wish[0], "step {}", scene.episode_step());
             if alone.is_some() {
                 stepped_in += 1;
@@ -254,13 +406,69 @@ mod tests {
         assert_eq!(one.counts(), shield.counts());
         assert_eq!(scene.stats()[0].ending, Some(Ending::Goal));
         // Nobody near, or nobody at all: the action goes through.
-        let away = Stranger { position: [-3.0, 0.0], velocity: [-0.5, 0.0], radius: 0.25 };
-        assert_eq!(one.filter_one([0.0, 0.0], 0.0, 0.5, &[away], [1.0, 0.0]), None);
-        assert_eq!(one.filter_one([0.0, 0.0], 0.0, 0.5, &[], [1.0, 0.0]), None);
+        let open = ScanWalls::default();
+        let away = [Disc { position: [-3.0, 0.0], velocity: [-0.5, 0.0], radius: 0.25 }];
+        assert_eq!(one.filter_one([0.0, 0.0], 0.0, 0.5, Near { strangers: &away, robots: &[], walls: &open }, [1.0, 0.0]), None);
+        assert_eq!(one.filter_one([0.0, 0.0], 0.0, 0.5, Near { strangers: &[], robots: &[], walls: &open }, [1.0, 0.0]), None);
         // Head-on: it slows or turns.
-        let coming = Stranger { position: [1.5, 0.0], velocity: [-0.5, 0.0], radius: 0.25 };
-        let a = one.filter_one([0.0, 0.0], 0.0, 0.5, &[coming], [1.0, 0.0]).expect("it steps in");
+        let coming = [Disc { position: [1.5, 0.0], velocity: [-0.5, 0.0], radius: 0.25 }];
+        let a = one.filter_one([0.0, 0.0], 0.0, 0.5, Near { strangers: &coming, robots: &[], walls: &open }, [1.0, 0.0]).expect("it steps in");
         assert!(a != [1.0, 0.0], "{a:?}");
+    }
+
+    /// A scan of 1° beams from −90° to 90° of a robot at the origin heading +x, with a wall
+    /// along y = `wall_y` (< 0) from x = −1 to x = 3 and nothing else within `cap`.
+    fn wall_scan(wall_y: f32, cap: f32) -> Vec<(f32, f32)> {
+        (-90..=90)
+            .map(|d| {
+                let a = (d as f32).to_radians();
+                let r = if a < -1e-3 { wall_y / a.sin() } else { f32::INFINITY };
+                let x = r * a.cos();
+                (a, if r < cap && (-1.0..=3.0).contains(&x) { r } else { f32::INFINITY })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn scan_walls_join_what_the_robot_cannot_pass_between_and_break_at_gaps() {
+        let cap = 3.5;
+        let wall = ScanWalls::from_beams([0.0, 0.0], 0.0, &wall_scan(-0.6, cap), cap, 0.8);
+        assert_eq!(wall.len(), 1, "one wall, one polyline");
+        let Obstacle::Open { vertices } = wall.0[0].as_ref() else { panic!("an open polyline") };
+        assert!(vertices.iter().all(|v| (v.y + 0.6).abs() < 1e-4), "on the wall");
+        assert!(vertices.first().unwrap().x > vertices.last().unwrap().x, "left to right as the robot sees it: the robot on the clear side");
+        // A beam with no return in the middle, and a lone return: two polylines and a square.
+        let mut beams = wall_scan(-0.6, cap);
+        beams[40].1 = f32::INFINITY;
+        beams.push((0.5, 2.0));
+        let split = ScanWalls::from_beams([0.0, 0.0], 0.0, &beams, cap, 0.8);
+        assert_eq!(split.len(), 3);
+        assert!(matches!(split.0[2].as_ref(), Obstacle::Closed { .. }));
+        assert!(ScanWalls::from_beams([0.0, 0.0], 0.0, &[(0.0, f32::INFINITY), (0.1, f32::NAN)], cap, 0.8).is_empty());
+    }
+
+    #[test]
+    fn where_it_steps_in_outside_a_scene_it_keeps_off_the_wall_the_lidar_sees() {
+        let cfg = RunConfig::default();
+        let mut shield = Shield::new(&cfg.sim, &cfg.reward);
+        // A person coming at the robot from ahead and a little to the left; a wall 0.6 m to
+        // its right.
+        let person = [Disc { position: [1.6, 0.3], velocity: [-0.6, -0.1], radius: 0.25 }];
+        let walls = ScanWalls::from_beams([0.0, 0.0], 0.0, &wall_scan(-0.6, cfg.sim.lidar_range), cfg.sim.lidar_range, shield.disc_across());
+        let open = ScanWalls::default();
+        let blind = shield.filter_one([0.0, 0.0], 0.0, 0.5, Near { strangers: &person, robots: &[], walls: &open }, [1.0, 0.0]).expect("it steps in");
+        let seeing = shield.filter_one([0.0, 0.0], 0.0, 0.5, Near { strangers: &person, robots: &[], walls: &walls }, [1.0, 0.0]).expect("it steps in");
+        // Where each command takes the robot in ORCA's look-ahead.
+        let toward = |a: [f32; ACTION_DIM]| {
+            let (v, omega) = command_from_action(a, &cfg.sim);
+            let h = omega * cfg.sim.dt;
+            (v, h, 2.0 * v * h.sin())
+        };
+        let (b, s) = (toward(blind), toward(seeing));
+        // Blind, it dodges right at speed, toward the wall; seeing the wall it slows and
+        // turns no closer to it.
+        assert!(b.0 > 0.2 && b.2 < 0.0, "blind: {b:?}");
+        assert!(s.0 < b.0 && s.2 >= b.2, "seeing the wall: {s:?} (blind: {b:?})");
     }
 
     #[test]

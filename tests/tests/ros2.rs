@@ -255,32 +255,6 @@ fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_crossing_and_a_wall_
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The drive node's shield in-process: the policy's actions, each driving robot's filtered by
-/// `Shield::filter_one` among the scene's strangers as their `odom` gives them (discs of
-/// `radius`), as a node behind `--strangers` does.
-struct NodeShield {
-    policy: Policy,
-    shield: yana_actor::shield::Shield,
-    radius: f32,
-}
-
-impl yana_actor::orca::Controller for NodeShield {
-    fn drive(&mut self, scene: &yana_actor::sim::Scene) -> Vec<[f32; 2]> {
-        let mut actions = yana_actor::orca::Controller::drive(&mut self.policy, scene);
-        let near: Vec<yana_actor::shield::Stranger> = scene
-            .strangers()
-            .iter()
-            .map(|s| yana_actor::shield::Stranger { position: [s.x, s.y], velocity: [s.v * s.heading.cos(), s.v * s.heading.sin()], radius: self.radius })
-            .collect();
-        for (a, r) in actions.iter_mut().zip(scene.robots()) {
-            if let Some(b) = r.is_driving().then(|| self.shield.filter_one([r.pose.x, r.pose.y], r.pose.heading, r.last_command.0, &near, *a)).flatten() {
-                *a = b;
-            }
-        }
-        actions
-    }
-}
-
 #[test]
 fn drive_nodes_behind_the_shield_let_two_loaders_pass_over_dds_as_in_process_where_the_network_alone_runs_into_one() {
     let dir = temp_dir("ros2-shield");
@@ -289,13 +263,13 @@ fn drive_nodes_behind_the_shield_let_two_loaders_pass_over_dds_as_in_process_whe
     let sc = yana_launcher::ros2::sim_bridge::scenario(&spec, &cfg).expect("the scenario");
     let layout = sc.layout(2);
     // In-process: alone, robot 1 drives into a loader; behind the node's shield (every
-    // stranger a 0.5 m disc, as `drive`'s default) both arrive.
+    // stranger a 0.5 m disc, as `drive`'s default; the walls its scan sees) both arrive.
     let alone = yana_actor::trial::run_trial(&mut network(&model), &cfg, &layout, 1, &EXACT);
     assert_eq!(alone.collided_with[0], Some(yana_actor::sim::CollisionKind::Machinery), "{alone:?}");
-    let mut inproc = NodeShield { policy: network(&model), shield: yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward), radius: 0.5 };
+    let mut inproc = yana_actor::shield::NodeShielded::new(network(&model), &cfg.sim, &cfg.reward);
     let trial = yana_actor::trial::run_trial(&mut inproc, &cfg, &layout, 1, &EXACT);
     assert_eq!((trial.reached, trial.collisions), (2, 0), "in-process behind the shield");
-    assert!(inproc.shield.counts().changed > 0);
+    assert!(inproc.counts().changed > 0);
     // Over DDS: two nodes, each told of the other robot and of the two loaders and the walker
     // (`stranger_1..3`, whose `odom` the simulator publishes).
     let d = domain(40);

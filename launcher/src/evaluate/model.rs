@@ -6,7 +6,7 @@ use anyhow::{Context, Result, anyhow};
 use std::path::{Path, PathBuf};
 use yana_actor::orca::{Controller, Orca};
 use yana_actor::policy::Policy;
-use yana_actor::shield::Shielded;
+use yana_actor::shield::{NodeShielded, Shielded};
 use yana_shared::config::RunConfig;
 use yana_shared::model::NetConfig;
 use yana_shared::model_info::ModelInfo;
@@ -20,11 +20,24 @@ pub enum Method {
         weights: Vec<u8>,
         /// The variant.
         net: NetConfig,
-        /// Driven through the stranger shield ([`yana_actor::shield`]).
-        shield: bool,
+        /// Driven through the stranger shield ([`yana_actor::shield`]), and which.
+        shield: Shield,
     },
     /// The ORCA baseline (weight-free; it sees every agent's true state).
     Orca,
+}
+
+/// Which stranger shield a network drives behind, if any.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shield {
+    /// None: the network alone.
+    Off,
+    /// The simulator's ([`yana_actor::shield::Shielded`]: every agent's state, the room's
+    /// shapes): what `[shield] enabled` and `model.toml`'s `shield = true` mean.
+    Scene,
+    /// The drive node's ([`yana_actor::shield::NodeShielded`]: strangers as 0.5 m discs, the
+    /// walls the lidar sees): what a ROS 2 robot behind `launcher drive --strangers` gets.
+    Node,
 }
 
 /// A method to evaluate: a trained model (actor weights and the network variant) or ORCA.
@@ -65,12 +78,13 @@ pub fn own_config(dir: &Path) -> Option<PathBuf> {
 pub const ORCA: &str = "ORCA";
 
 /// What ends a `--model` DIR to drive the model through the stranger shield
-/// (`NAME=DIR+shield`), or without it whatever its `model.toml` says (`NAME=DIR+noshield`);
-/// a directory of that very name is taken as it is.
-pub const SHIELD_SUFFIXES: [(&str, bool); 2] = [("+shield", true), ("+noshield", false)];
+/// (`NAME=DIR+shield`), through the drive node's (`NAME=DIR+nodeshield`), or without one
+/// whatever its `model.toml` says (`NAME=DIR+noshield`); a directory of that very name is
+/// taken as it is.
+pub const SHIELD_SUFFIXES: [(&str, Shield); 3] = [("+shield", Shield::Scene), ("+nodeshield", Shield::Node), ("+noshield", Shield::Off)];
 
 /// `dir` without a [`SHIELD_SUFFIXES`] suffix, and the suffix with what it asks for.
-pub fn shield_suffix(dir: &Path) -> (PathBuf, Option<(&'static str, bool)>) {
+pub fn shield_suffix(dir: &Path) -> (PathBuf, Option<(&'static str, Shield)>) {
     if !dir.exists() {
         for (suffix, on) in SHIELD_SUFFIXES {
             if let Some(plain) = dir.to_str().and_then(|d| d.strip_suffix(suffix)) {
@@ -99,36 +113,42 @@ impl Model {
         let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
         let info_path = dir.join("model.toml");
         let info = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?;
-        let (net, shield) = (info.net_config(), asked.map_or(info.shield, |(_, on)| on));
+        let own = if info.shield { Shield::Scene } else { Shield::Off };
+        let (net, shield) = (info.net_config(), asked.map_or(own, |(_, kind)| kind));
         let curve = [dir.join("epochs.csv"), dir.join("..").join("epochs.csv")].into_iter().find(|p| p.exists());
         let model = Self::network(name, weights, net).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
-        if shield {
-            tracing::info!("--model {spec}: drives through the stranger shield{}", if asked.is_none() { " (its model.toml says shield = true)" } else { "" });
-        } else if info.shield {
-            tracing::info!("--model {spec}: drives without the stranger shield its model.toml asks for");
+        match shield {
+            Shield::Scene => tracing::info!("--model {spec}: drives through the stranger shield{}", if asked.is_none() { " (its model.toml says shield = true)" } else { "" }),
+            Shield::Node => tracing::info!("--model {spec}: drives through the drive node's stranger shield"),
+            Shield::Off if info.shield => tracing::info!("--model {spec}: drives without the stranger shield its model.toml asks for"),
+            Shield::Off => {}
         }
-        Ok(Self { curve, ..model.shielded(shield) })
+        let mut model = model;
+        if let Method::Network { shield: s, .. } = &mut model.method {
+            *s = shield;
+        }
+        Ok(Self { curve, ..model })
     }
 
     /// A trained network of `weights` (checked to load), named `name`, with no curve and no
     /// group.
     pub fn network(name: String, weights: Vec<u8>, net: NetConfig) -> Result<Self, yana_actor::policy::LoadError> {
         Policy::new(net).load(1, &weights)?;
-        Ok(Self { name, method: Method::Network { weights, net, shield: false }, curve: None, group: None })
+        Ok(Self { name, method: Method::Network { weights, net, shield: Shield::Off }, curve: None, group: None })
     }
 
     /// This model, driven through the stranger shield if `on`, else without it (a network
     /// only; ORCA stays).
     pub fn shielded(mut self, on: bool) -> Self {
         if let Method::Network { shield, .. } = &mut self.method {
-            *shield = on;
+            *shield = if on { Shield::Scene } else { Shield::Off };
         }
         self
     }
 
-    /// Whether it drives through the stranger shield.
+    /// Whether it drives through a stranger shield (the simulator's or the drive node's).
     pub fn is_shielded(&self) -> bool {
-        matches!(self.method, Method::Network { shield: true, .. })
+        matches!(self.method, Method::Network { shield: Shield::Scene | Shield::Node, .. })
     }
 
     /// [`Model::load`], or for a DIR of several seeds (`seed-K/` run directories, as
@@ -166,7 +186,11 @@ impl Model {
             Method::Network { weights, net, shield } => {
                 let mut p = Policy::new(*net);
                 p.load(1, weights).expect("checked at load");
-                if *shield { Box::new(Shielded::new(p, &cfg.sim, &cfg.reward)) } else { Box::new(p) }
+                match shield {
+                    Shield::Off => Box::new(p),
+                    Shield::Scene => Box::new(Shielded::new(p, &cfg.sim, &cfg.reward)),
+                    Shield::Node => Box::new(NodeShielded::new(p, &cfg.sim, &cfg.reward)),
+                }
             }
             Method::Orca => Box::new(Orca::new(&cfg.sim, &cfg.reward)),
         }

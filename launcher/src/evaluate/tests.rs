@@ -167,6 +167,8 @@ fn a_directory_of_seeds_loads_as_one_model_per_seed() {
     ModelInfo { edge_embedder: true, shield: true, ..Default::default() }.save(&one.join("model.toml"), "test").expect("info");
     assert!(Model::load(&one.display().to_string()).expect("loads").is_shielded());
     assert!(!Model::load(&format!("{}+noshield", one.display())).expect("loads").is_shielded(), "+noshield drives it alone");
+    let node = Model::load(&format!("{}+nodeshield", one.display())).expect("loads");
+    assert!(matches!(node.method, Method::Network { shield: Shield::Node, .. }), "+nodeshield drives it behind the drive node's shield");
     let err = Model::load("ORCA+shield").expect_err("no shield for ORCA").to_string();
     assert!(err.contains("ORCA has no shield"), "{err}");
     std::fs::remove_dir_all(&dir).expect("clean up");

@@ -209,7 +209,7 @@ mod tests {
         let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
         let mut p = Policy::new(net);
         p.load(1, &weights).expect("loads");
-        let model = Model { name: "m".into(), method: crate::evaluate::Method::Network { weights, net, shield: false }, curve: None, group: None };
+        let model = Model { name: "m".into(), method: crate::evaluate::Method::Network { weights, net, shield: crate::evaluate::model::Shield::Off }, curve: None, group: None };
         let v = validate(std::slice::from_ref(&model), &cfg, EpisodeSet::Evaluation, 12).expect("validates");
         assert_eq!(v[0].summary, evaluate(&mut p, &cfg, 12).expect("evaluates"));
         assert_eq!(v[0].summary.robot_episodes, 36);
@@ -236,7 +236,7 @@ mod tests {
         cfg.sim.max_episode_steps = 300;
         let net = NetConfig::new(true);
         let weights = net.init_actor(&Device::flex()).to_bytes().expect("bytes");
-        let untrained = |name: &str| Model { name: name.into(), method: crate::evaluate::Method::Network { weights: weights.clone(), net, shield: false }, curve: None, group: None };
+        let untrained = |name: &str| Model { name: name.into(), method: crate::evaluate::Method::Network { weights: weights.clone(), net, shield: crate::evaluate::model::Shield::Off }, curve: None, group: None };
         let models = [untrained("a"), Model::load("ORCA").expect("built in"), untrained("b")];
         let v = validate(&models, &cfg, EpisodeSet::Evaluation, 8).expect("validates");
         assert!(v[1].below_best.is_none(), "ORCA, which reaches goals, is the best: {v:?}");

@@ -46,7 +46,7 @@ pub struct DriveArgs {
     pub strangers: Vec<String>,
     /// The disc each stranger is kept out of, metres (a person's, with room to spare; the
     /// simulator's walkers are 0.25 m, its machines' footprints 0.3–0.6 m across).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = yana_actor::shield::NODE_STRANGER_RADIUS_M)]
     pub stranger_radius_m: f32,
     /// The DDS domain (default: `ROS_DOMAIN_ID`, else 0).
     #[arg(long)]
@@ -137,6 +137,8 @@ fn drain<M: 'static + serde::de::DeserializeOwned>(sub: &Subscription<M>) -> Vec
 pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> Result<(Policy, RunConfig, bool)> {
     let m = crate::evaluate::model::Model::load(&model.display().to_string())?;
     let crate::evaluate::model::Method::Network { weights, net, shield } = m.method else { bail!("--model {}: drive needs a trained network, not ORCA", model.display()) };
+    // The node has one shield, its own: `DIR+shield` and `DIR+nodeshield` both ask for it.
+    let shield = shield != crate::evaluate::model::Shield::Off;
     let (model, _) = crate::evaluate::model::shield_suffix(model);
     let model = model.as_path();
     let mut policy = Policy::new(net);

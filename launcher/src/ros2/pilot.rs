@@ -14,8 +14,9 @@
 //! stranger's `odom` (a machine's own, or a tracker's for a person), heard from within
 //! `neighbour_timeout_s`, is a disc of `stranger_radius_m` that yields to nobody; where the
 //! policy's command would run into one within ORCA's look-ahead, the command is ORCA's velocity
-//! nearest it among the strangers ([`yana_actor::shield::Shield::filter_one`]; the node has no
-//! map of the room, so unlike the simulator's shield it does not avoid walls then).
+//! nearest it that avoids the strangers, the neighbours and what the scan sees
+//! ([`yana_actor::shield::Shield::filter_one`]: the node has no map of the room; the scan's
+//! beams, joined where the robot could not pass between them, are its walls).
 //!
 //! The goal, the path and every `odom` must be in one frame (the node does no tf lookups):
 //! the odometry's frame, or `map` where a localiser publishes the pose there.
@@ -31,9 +32,9 @@
 
 use yana_actor::sim::follow::PathFollower;
 use super::msgs::{LaserScan, Odometry, Path, PoseStamped};
-use super::scan::{Scan, ScanError, sectors};
+use super::scan::{Scan, ScanError, beams, sectors};
 use yana_actor::policy::Policy;
-use yana_actor::shield::{Shield, Stranger};
+use yana_actor::shield::{Disc, Near, ScanWalls, Shield};
 use yana_actor::sim::robot::command_from_action;
 use yana_shared::config::SimConfig;
 use yana_shared::features::{Edge, edge_features, node_features, retarget};
@@ -61,7 +62,7 @@ pub struct PilotConfig {
 impl PilotConfig {
     /// The defaults of `launcher drive` for a model's `sim` settings.
     pub fn new(sim: SimConfig) -> Self {
-        Self { sim, timeout_s: 0.5, neighbour_timeout_s: 1.0, lookahead_m: 1.0, sync_wait_s: 0.05, stranger_radius_m: 0.5 }
+        Self { sim, timeout_s: 0.5, neighbour_timeout_s: 1.0, lookahead_m: 1.0, sync_wait_s: 0.05, stranger_radius_m: yana_actor::shield::NODE_STRANGER_RADIUS_M }
     }
 }
 
@@ -178,16 +179,17 @@ pub struct Pilot {
     /// When a stop for a stale input was last sent (arrival-time clock).
     last_stop: Option<f64>,
     edges: Vec<Edge>,
-    /// Behind the shield: it, and the strangers' latest odometry.
+    /// Behind the shield: it, the strangers' latest odometry, the newest scan's beams.
     shield: Option<Shield>,
     strangers: Vec<Option<Odom>>,
+    beams: Vec<(f32, f32)>,
 }
 
 impl Pilot {
     /// A pilot driving with `policy`, taking edges from `neighbours` robots (their indices
     /// are those of [`Pilot::neighbour_odom`]).
     pub fn new(cfg: PilotConfig, policy: Policy, neighbours: usize) -> Self {
-        Self { cfg, policy, own: None, neighbours: vec![None; neighbours], scan: None, last_scan: None, goal: None, last: None, last_stop: None, edges: Vec::new(), shield: None, strangers: Vec::new() }
+        Self { cfg, policy, own: None, neighbours: vec![None; neighbours], scan: None, last_scan: None, goal: None, last: None, last_stop: None, edges: Vec::new(), shield: None, strangers: Vec::new(), beams: Vec::new() }
     }
 
     /// The same pilot behind the stranger `shield`, told of `strangers` strangers (their
@@ -249,6 +251,9 @@ impl Pilot {
     pub fn scan(&mut self, s: &LaserScan, now: f64) -> Result<(), MessageError> {
         let scan = Scan { angle_min: s.angle_min, angle_increment: s.angle_increment, range_min: s.range_min, range_max: s.range_max, ranges: &s.ranges };
         let sectors = sectors(&scan, self.cfg.sim.lidar_range)?;
+        if self.shield.is_some() {
+            self.beams = beams(&scan, self.cfg.sim.lidar_range);
+        }
         self.scan = Some(PendingScan { sectors, stamp: s.header.stamp.as_secs(), received: now });
         self.last_scan = Some(now);
         Ok(())
@@ -339,16 +344,20 @@ impl Pilot {
         let mut action = self.policy.act_one(&node_features(&me), &self.edges);
         let mut why = Why::Driving;
         if let Some(shield) = self.shield.as_mut() {
-            let r = self.cfg.stranger_radius_m;
-            let near: Vec<Stranger> = self
-                .strangers
-                .iter()
-                .flatten()
-                .filter(|s| now - s.received <= self.cfg.neighbour_timeout_s)
-                .map(|s| Stranger { position: [s.x, s.y], velocity: [s.v * s.yaw.cos(), s.v * s.yaw.sin()], radius: r })
-                .collect();
-            if let Some(a) = shield.filter_one(p, own.yaw, me.v_prev, &near, action) {
-                (action, why) = (a, Why::Shielded);
+            let fresh = |list: &[Option<Odom>], radius: f32| -> Vec<Disc> {
+                list.iter()
+                    .flatten()
+                    .filter(|s| now - s.received <= self.cfg.neighbour_timeout_s)
+                    .map(|s| Disc { position: [s.x, s.y], velocity: [s.v * s.yaw.cos(), s.v * s.yaw.sin()], radius })
+                    .collect()
+            };
+            let strangers = fresh(&self.strangers, self.cfg.stranger_radius_m);
+            if !strangers.is_empty() {
+                let robots = fresh(&self.neighbours, self.cfg.sim.robot_radius);
+                let walls = ScanWalls::from_beams(p, own.yaw, &self.beams, self.cfg.sim.lidar_range, shield.disc_across());
+                if let Some(a) = shield.filter_one(p, own.yaw, me.v_prev, Near { strangers: &strangers, robots: &robots, walls: &walls }, action) {
+                    (action, why) = (a, Why::Shielded);
+                }
             }
         }
         let (v, omega) = command_from_action(action, &self.cfg.sim);

@@ -86,6 +86,29 @@ pub fn sectors(scan: &Scan<'_>, cap: f32) -> Result<[f32; LIDAR_SECTORS], ScanEr
     Ok(out.map(|v| v.min(cap)))
 }
 
+/// Every beam of `scan` as (angle from the scan's x axis, radians in (−π, π]; range, metres),
+/// for the stranger shield's [`yana_actor::shield::ScanWalls`]: a beam with no return, one
+/// beyond `cap` or the sensor's range, and a NaN see nothing (`+inf`); a `-inf` reading (too
+/// close) is `range_min`.
+pub fn beams(scan: &Scan<'_>, cap: f32) -> Vec<(f32, f32)> {
+    scan.ranges
+        .iter()
+        .enumerate()
+        .map(|(i, &r)| {
+            let angle = f64::from(scan.angle_min) + i as f64 * f64::from(scan.angle_increment);
+            let angle = (angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            let range = if r == f32::NEG_INFINITY {
+                scan.range_min.max(0.0)
+            } else if r.is_nan() || r < scan.range_min || r > scan.range_max || r >= cap {
+                f32::INFINITY
+            } else {
+                r
+            };
+            (angle as f32, range)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
