@@ -132,6 +132,7 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "strangers 0.175 / 0.278 / 0.443 mean collisions", From::Table("results/shield/node/standard/eval.csv", "YANA-nodeshield,2,random-strangers,1500,0.8890,")),
     ("RESULTS.md", "strangers 0.175 / 0.278 / 0.443 mean collisions", From::Table("results/shield/node/standard/eval.csv", "YANA-nodeshield,4,random-strangers,1500,0.8402,")),
     ("RESULTS.md", "`deploy/scenarios-shared/` 2.18 [0.80, 4.45] summed collisions", From::Table("results/shield/node/shared-spaces/eval.md", "YANA-nodeshield 2.18 [0.80, 4.45], ORCA 5.60.")),
+    ("RESULTS.md", "| 0.814 ± 0.007 shielded (0.875 / 0.060 / 0.065) | 0.050 ± 0.008 below", From::Table("results/recipes/validation-shielded-training.csv", "YANA-shielded-training,2000,6040,0.8745033,0.060099337,0.065397")),
     ("RESULTS.md", "| 4 robots among 16 walkers (half ignore them) | 0.01 | 3.65 (all with walkers) | 0.15 | 2.60 (2.30 with walls) |", From::Table("results/crowd/eval.csv", "YANA-shield,4,walkers-16,20,0.1500,")),
     ("README.md", "p50\n141 µs, p99 268 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p50", 0)),
     ("README.md", "p50\n141 µs, p99 268 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
