@@ -41,6 +41,8 @@ pub struct Shield {
     orca: Orca,
     sim: SimConfig,
     counts: ShieldCounts,
+    /// It steps in for the other robots too (`[shield] robots`).
+    robots: bool,
 }
 
 /// A controller driven through the stranger shield.
@@ -77,6 +79,12 @@ impl<C: Controller> Shielded<C> {
         Self { inner, shield: Shield::new(sim, reward) }
     }
 
+    /// The same, stepping in for the other robots too if `on` ([`Shield::with_robots`]).
+    pub fn with_robots(mut self, on: bool) -> Self {
+        self.shield.robots = on;
+        self
+    }
+
     /// How often its shield stepped in so far.
     pub fn counts(&self) -> ShieldCounts {
         self.shield.counts
@@ -86,7 +94,20 @@ impl<C: Controller> Shielded<C> {
 impl Shield {
     /// A shield for robots of `sim`'s limits that keep out of `reward.eta_c`.
     pub fn new(sim: &SimConfig, reward: &RewardConfig) -> Self {
-        Self { orca: Orca::new(sim, reward), sim: sim.clone(), counts: ShieldCounts::default() }
+        Self { orca: Orca::new(sim, reward), sim: sim.clone(), counts: ShieldCounts::default(), robots: false }
+    }
+
+    /// The same shield, stepping in for the other robots too if `on` (`[shield] robots`): a
+    /// robot whose command would run into another within ORCA's look-ahead takes its half of
+    /// ORCA's reciprocal avoidance. Among robots alone it then acts too.
+    pub fn with_robots(mut self, on: bool) -> Self {
+        self.robots = on;
+        self
+    }
+
+    /// The shield `cfg.shield` asks for, for `cfg`'s robots.
+    pub fn of(cfg: &yana_shared::config::RunConfig) -> Self {
+        Self::new(&cfg.sim, &cfg.reward).with_robots(cfg.shield.robots)
     }
 
     /// How often it stepped in so far.
@@ -102,12 +123,13 @@ impl Shield {
     /// `actions` (one per robot of `scene`) with every one that would run into a stranger
     /// replaced by ORCA's.
     pub fn filter(&mut self, scene: &Scene, mut actions: Vec<[f32; ACTION_DIM]>) -> Vec<[f32; ACTION_DIM]> {
-        if scene.machines().is_empty() && scene.walkers().is_empty() {
+        if scene.machines().is_empty() && scene.walkers().is_empty() && !self.robots {
             return actions;
         }
         let agents = self.orca.agents(scene);
+        let avoid = if self.robots { Avoid::Everyone } else { Avoid::Strangers };
         for (i, a) in actions.iter_mut().enumerate() {
-            let Some(s) = self.orca.surroundings(scene, &agents, i, Avoid::Strangers) else { continue };
+            let Some(s) = self.orca.surroundings(scene, &agents, i, avoid) else { continue };
             self.counts.steps += 1;
             let Some((preferred, u)) = self.trigger(&s.me, s.heading, &s.neighbours, *a) else { continue };
             // It steps in: the velocity that avoids everyone and the room, or where ORCA finds
@@ -128,17 +150,23 @@ impl Shield {
     /// velocity nearest the policy's that avoids the strangers (there is no map of the room
     /// here to avoid too).
     pub fn filter_one(&mut self, position: [f32; 2], heading: f32, v_prev: f32, near: Near<'_>, action: [f32; ACTION_DIM]) -> Option<[f32; ACTION_DIM]> {
-        if near.strangers.is_empty() {
+        if near.strangers.is_empty() && !(self.robots && !near.robots.is_empty()) {
             return None;
         }
         self.counts.steps += 1;
         let me = Agent { position: v2(Vector2::new(position[0], position[1])), velocity: v2(velocity(heading, v_prev)), radius: self.orca.radius(), avoidance_responsibility: 1.0 };
         let agent = |d: &Disc, responsibility: f32| Cow::Owned(Agent { position: v2(Vector2::new(d.position[0], d.position[1])), velocity: v2(Vector2::new(d.velocity[0], d.velocity[1])), radius: d.radius, avoidance_responsibility: responsibility });
         let mut neighbours: Vec<Cow<'_, Agent>> = near.strangers.iter().map(|d| agent(d, 0.0)).collect();
+        if self.robots {
+            neighbours.extend(near.robots.iter().map(|d| agent(d, 1.0)));
+        }
         let (preferred, u) = self.trigger(&me, heading, &neighbours, action)?;
         // It steps in: the velocity that avoids the strangers, the other robots and what the
-        // lidar sees, or where ORCA finds none, the one that avoids the strangers.
-        neighbours.extend(near.robots.iter().map(|d| agent(d, 1.0)));
+        // lidar sees, or where ORCA finds none, the one that avoids the strangers (and the
+        // robots, if it steps in for them).
+        if !self.robots {
+            neighbours.extend(near.robots.iter().map(|d| agent(d, 1.0)));
+        }
         let all = me.compute_avoiding_velocity(&neighbours, &near.walls.0, v2(preferred), self.sim.v_max, self.sim.dt, &self.orca.options());
         let all = Vector2::new(all.x, all.y);
         let u = if all.iter().all(|c| c.is_finite()) { all } else { u };
@@ -267,6 +295,12 @@ impl<C: Controller> NodeShielded<C> {
         Self { inner, shield: Shield::new(sim, reward), sim: sim.clone() }
     }
 
+    /// The same, stepping in for the other robots too if `on` ([`Shield::with_robots`]).
+    pub fn with_robots(mut self, on: bool) -> Self {
+        self.shield.robots = on;
+        self
+    }
+
     /// How often its shield stepped in so far.
     pub fn counts(&self) -> ShieldCounts {
         self.shield.counts
@@ -275,7 +309,7 @@ impl<C: Controller> NodeShielded<C> {
     fn filter(&mut self, scene: &Scene, mut actions: Vec<[f32; ACTION_DIM]>) -> Vec<[f32; ACTION_DIM]> {
         let disc = |x: f32, y: f32, heading: f32, v: f32, radius: f32| Disc { position: [x, y], velocity: [v * heading.cos(), v * heading.sin()], radius };
         let strangers: Vec<Disc> = scene.strangers().iter().map(|s| disc(s.x, s.y, s.heading, s.v, NODE_STRANGER_RADIUS_M)).collect();
-        if strangers.is_empty() {
+        if strangers.is_empty() && !self.shield.robots {
             return actions;
         }
         let records = scene.records();
@@ -475,7 +509,7 @@ mod tests {
     fn without_strangers_the_shield_changes_nothing() {
         let cfg = RunConfig::default();
         // Two robots head-on: they collide, and the shield leaves that to the policy.
-        let layout = Layout { room_size: 10.0, obstacles: vec![], robots: vec![spawn(-3.0, 0.0, 0.0, 3.0, 0.0), spawn(3.0, 0.0, std::f32::consts::PI, -3.0, 0.0)], machinery: vec![], walkers: vec![] };
+        let layout = layout_head_on();
         let (mut plain, mut shielded) = (Scene::with_layout(&cfg, layout.clone(), 1), Scene::with_layout(&cfg, layout, 1));
         let mut inner = Headlong(cfg.sim.clone());
         let mut shield = Shielded::new(Headlong(cfg.sim.clone()), &cfg.sim, &cfg.reward);
@@ -488,5 +522,14 @@ mod tests {
         assert!(shielded.episode_over());
         assert_eq!(shield.counts().changed, 0);
         assert_eq!(plain.stats()[0].collision, Some(CollisionKind::Robot));
+        // Stepping in for the robots too (`[shield] robots`), it keeps them apart.
+        let mut both = Shielded::new(Headlong(cfg.sim.clone()), &cfg.sim, &cfg.reward).with_robots(true);
+        let endings = run(&mut both, &cfg, layout_head_on());
+        assert!(endings.iter().all(|e| e.1.is_none()), "no collision: {endings:?}");
+        assert!(both.counts().changed > 0);
+    }
+
+    fn layout_head_on() -> Layout {
+        Layout { room_size: 10.0, obstacles: vec![], robots: vec![spawn(-3.0, 0.0, 0.0, 3.0, 0.0), spawn(3.0, 0.0, std::f32::consts::PI, -3.0, 0.0)], machinery: vec![], walkers: vec![] }
     }
 }

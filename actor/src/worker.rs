@@ -80,7 +80,7 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
     let mut scene = Scene::new(&cfg, seed)?;
     let mut exploration = Exploration::new(&cfg.exploration, Rng::of(seed, Stream::Exploration));
     // `shield.in_training`: the robots explore behind the stranger shield.
-    let mut shield = cfg.shield.in_training.then(|| Shield::new(&cfg.sim, &cfg.reward));
+    let mut shield = cfg.shield.in_training.then(|| Shield::of(&cfg));
     let mut policy = Policy::new(NetConfig::from(&cfg.td3));
     let mut report = ActorReport {
         actor_id: args.actor_id,

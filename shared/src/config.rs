@@ -478,6 +478,10 @@ pub struct ShieldConfig {
     /// The actors explore through it too: the transitions hold the shielded actions (the
     /// critics learn the value of what the robots did). Needs `enabled`.
     pub in_training: bool,
+    /// It steps in for the other robots too (reciprocally: each of two robots in conflict
+    /// takes half), not for the machinery and walkers only; `best/model.toml` then says
+    /// `shield_robots = true`. Needs `enabled`.
+    pub robots: bool,
 }
 
 /// A whole run's configuration: one TOML file, one section per concern.
@@ -720,6 +724,9 @@ impl RunConfig {
         if t.edge_types && !t.edge_embedder {
             return err("td3.edge_types", "edge types are features of the edge embedder's input: they need td3.edge_embedder = true".into());
         }
+        if self.shield.robots && !self.shield.enabled {
+            return err("shield.robots", "a shield for the other robots too needs shield.enabled = true".into());
+        }
         if self.shield.in_training && !self.shield.enabled {
             return err("shield.in_training", "training behind the stranger shield needs shield.enabled = true (the run's evaluations and best/ use it too)".into());
         }
@@ -831,6 +838,8 @@ mod tests {
         assert!(e.contains("bad.toml") && e.contains("td3.edge_types"), "{e}");
         let e = RunConfig::from_toml("[shield]\nin_training = true\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("shield.in_training"), "{e}");
+        let e = RunConfig::from_toml("[shield]\nrobots = true\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("shield.robots"), "{e}");
         let ok = RunConfig::from_toml("[shield]\nenabled = true\nin_training = true\n", "ok.toml").expect("both");
         assert!(ok.shield.enabled && ok.shield.in_training);
         let e = RunConfig::load(Path::new("/nonexistent/run.toml")).unwrap_err().to_string();

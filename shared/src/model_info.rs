@@ -33,6 +33,10 @@ pub struct ModelInfo {
     /// shield that chose it); absent: it drives alone.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub shield: bool,
+    /// Its shield steps in for the other robots too (`shield.robots` of its run); absent:
+    /// for the machinery and walkers only.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub shield_robots: bool,
     /// The weights version the learner broadcast (the evaluator's models).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub version: Option<u64>,
@@ -165,6 +169,7 @@ mod tests {
             edge_embedder: true,
             edge_types: true,
             shield: true,
+            shield_robots: true,
             version: Some(12),
             epoch: Some(4),
             updates: Some(2000),
@@ -178,7 +183,7 @@ mod tests {
         let text = std::fs::read_to_string(&path).expect("read");
         assert!(text.starts_with("# the best evaluation so far; weights in actor.bpk\n"), "{text}");
         assert!(text.contains("score = 0.3\n"), "f32 values are written as they print: {text}");
-        assert!(text.contains("shield = true\n"), "{text}");
+        assert!(text.contains("shield = true\n") && text.contains("shield_robots = true\n"), "{text}");
         assert_eq!(ModelInfo::load(&path).expect("load"), best);
         let export = ModelInfo { edge_embedder: false, updates: Some(7), ..ModelInfo::default() };
         assert_eq!(ModelInfo::from_toml(&export.to_toml(""), &path).expect("parse"), export);

@@ -410,6 +410,7 @@ fn model_info_parser() {
         edge_embedder: true,
         edge_types: false,
         shield: true,
+        shield_robots: true,
         version: Some(12),
         epoch: Some(4),
         updates: Some(2000),

@@ -159,7 +159,9 @@ fn a_robot_on_cyclone_dds_gets_yanas_own_action_for_0_1_and_3_neighbours_and_a_s
     std::fs::write(&spec_path, spec.to_string()).expect("write cases");
     let mcap = dir.join("drive.mcap");
     let mut c = launcher();
-    c.args(["drive", "--model"]).arg(&model).args(["--namespace", "robot_1", "--neighbours", &neighbours.join(","), "--domain-id", &d.to_string(), "--record"]).arg(&mcap);
+    // The network alone (`+noshield`: the recommended model's shield would step in for the
+    // neighbours): its action is what crosses DDS here.
+    c.args(["drive", "--model"]).arg(format!("{}+noshield", model.display())).args(["--namespace", "robot_1", "--neighbours", &neighbours.join(","), "--domain-id", &d.to_string(), "--record"]).arg(&mcap);
     c.stdout(Stdio::null()).stderr(Stdio::piped());
     let node = Running::spawn(c, "launcher drive");
     let out_path = dir.join("out.json");
@@ -230,7 +232,8 @@ fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_crossing_and_a_wall_
             .map(|k| {
                 let others: Vec<&str> = names.iter().enumerate().filter(|&(j, _)| j != k).map(|(_, n)| *n).collect();
                 let mut c = launcher();
-                c.args(["drive", "--model"]).arg(&model).args(["--namespace", names[k], "--neighbours", &others.join(","), "--domain-id", &d.to_string()]);
+                // The network alone, as in-process: the local planner over DDS.
+                c.args(["drive", "--model"]).arg(format!("{}+noshield", model.display())).args(["--namespace", names[k], "--neighbours", &others.join(","), "--domain-id", &d.to_string()]);
                 c.stdout(Stdio::null()).stderr(Stdio::piped());
                 Running::spawn(c, "launcher drive")
             })
@@ -266,7 +269,8 @@ fn drive_nodes_behind_the_shield_let_two_loaders_pass_over_dds_as_in_process_whe
     // stranger a 0.5 m disc, as `drive`'s default; the walls its scan sees) both arrive.
     let alone = yana_actor::trial::run_trial(&mut network(&model), &cfg, &layout, 1, &EXACT);
     assert_eq!(alone.collided_with[0], Some(yana_actor::sim::CollisionKind::Machinery), "{alone:?}");
-    let mut inproc = yana_actor::shield::NodeShielded::new(network(&model), &cfg.sim, &cfg.reward);
+    // The recommended model's shield steps in for the other robots too (`shield_robots`).
+    let mut inproc = yana_actor::shield::NodeShielded::new(network(&model), &cfg.sim, &cfg.reward).with_robots(cfg.shield.robots);
     let trial = yana_actor::trial::run_trial(&mut inproc, &cfg, &layout, 1, &EXACT);
     assert_eq!((trial.reached, trial.collisions), (2, 0), "in-process behind the shield");
     assert!(inproc.counts().changed > 0);
@@ -293,7 +297,7 @@ fn drive_nodes_behind_the_shield_let_two_loaders_pass_over_dds_as_in_process_whe
     // About as long as in-process: the first step over DDS may see a neighbour or a stranger a
     // step late, and a robot that waits for a loader to pass then waits a little longer.
     assert!(steps.abs_diff(trial.steps) <= 15, "{steps} scene steps over DDS, {} in-process", trial.steps);
-    assert!(node_logs.contains("3 stranger(s) behind the stranger shield") && node_logs.contains("shielded: a stranger in the way"), "{node_logs}");
+    assert!(node_logs.contains("3 stranger(s) behind the stranger shield") && node_logs.contains("shielded: ORCA's velocity instead of the policy's"), "{node_logs}");
     let rec = python("check_mcap.py", &[&mcap]).unwrap_or_else(|e| panic!("check_mcap.py: {e}"));
     assert!(rec.contains("\"/stranger_3/odom\"") && rec.contains("\"/robot_2/cmd_vel\""), "{rec}");
     // A model that is not evaluated behind the shield takes no --strangers.

@@ -27,17 +27,36 @@ pub enum Method {
     Orca,
 }
 
-/// Which stranger shield a network drives behind, if any.
+/// Which stranger shield a network drives behind, if any, and whether it steps in for the
+/// other robots too (`[shield] robots`, `model.toml`'s `shield_robots`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Shield {
     /// None: the network alone.
     Off,
     /// The simulator's ([`yana_actor::shield::Shielded`]: every agent's state, the room's
     /// shapes): what `[shield] enabled` and `model.toml`'s `shield = true` mean.
-    Scene,
+    Scene {
+        /// For the other robots too.
+        robots: bool,
+    },
     /// The drive node's ([`yana_actor::shield::NodeShielded`]: strangers as 0.5 m discs, the
     /// walls the lidar sees): what a ROS 2 robot behind `launcher drive --strangers` gets.
-    Node,
+    Node {
+        /// For the other robots too.
+        robots: bool,
+    },
+}
+
+impl Shield {
+    /// The shield a run's `[shield]` evaluates with.
+    pub fn of(cfg: &yana_shared::config::ShieldConfig) -> Self {
+        if cfg.enabled { Self::Scene { robots: cfg.robots } } else { Self::Off }
+    }
+
+    /// Whether it steps in for the other robots too.
+    pub fn robots(self) -> bool {
+        matches!(self, Self::Scene { robots: true } | Self::Node { robots: true })
+    }
 }
 
 /// A method to evaluate: a trained model (actor weights and the network variant) or ORCA.
@@ -78,10 +97,16 @@ pub fn own_config(dir: &Path) -> Option<PathBuf> {
 pub const ORCA: &str = "ORCA";
 
 /// What ends a `--model` DIR to drive the model through the stranger shield
-/// (`NAME=DIR+shield`), through the drive node's (`NAME=DIR+nodeshield`), or without one
-/// whatever its `model.toml` says (`NAME=DIR+noshield`); a directory of that very name is
-/// taken as it is.
-pub const SHIELD_SUFFIXES: [(&str, Shield); 3] = [("+shield", Shield::Scene), ("+nodeshield", Shield::Node), ("+noshield", Shield::Off)];
+/// (`NAME=DIR+shield`; `+shield+robots`: stepping in for the other robots too), through the
+/// drive node's (`NAME=DIR+nodeshield`, `+nodeshield+robots`), or without one whatever its
+/// `model.toml` says (`NAME=DIR+noshield`); a directory of that very name is taken as it is.
+pub const SHIELD_SUFFIXES: [(&str, Shield); 5] = [
+    ("+shield", Shield::Scene { robots: false }),
+    ("+shield+robots", Shield::Scene { robots: true }),
+    ("+nodeshield", Shield::Node { robots: false }),
+    ("+nodeshield+robots", Shield::Node { robots: true }),
+    ("+noshield", Shield::Off),
+];
 
 /// `dir` without a [`SHIELD_SUFFIXES`] suffix, and the suffix with what it asks for.
 pub fn shield_suffix(dir: &Path) -> (PathBuf, Option<(&'static str, Shield)>) {
@@ -113,21 +138,21 @@ impl Model {
         let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
         let info_path = dir.join("model.toml");
         let info = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?;
-        let own = if info.shield { Shield::Scene } else { Shield::Off };
+        let own = if info.shield { Shield::Scene { robots: info.shield_robots } } else { Shield::Off };
         let (net, shield) = (info.net_config(), asked.map_or(own, |(_, kind)| kind));
         let curve = [dir.join("epochs.csv"), dir.join("..").join("epochs.csv")].into_iter().find(|p| p.exists());
         let model = Self::network(name, weights, net).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
         match shield {
-            Shield::Scene => tracing::info!("--model {spec}: drives through the stranger shield{}", if asked.is_none() { " (its model.toml says shield = true)" } else { "" }),
-            Shield::Node => tracing::info!("--model {spec}: drives through the drive node's stranger shield"),
+            Shield::Scene { robots } => tracing::info!(
+                "--model {spec}: drives through the stranger shield{}{}",
+                if robots { ", for the other robots too" } else { "" },
+                if asked.is_none() { " (as its model.toml says)" } else { "" }
+            ),
+            Shield::Node { robots } => tracing::info!("--model {spec}: drives through the drive node's stranger shield{}", if robots { ", for the other robots too" } else { "" }),
             Shield::Off if info.shield => tracing::info!("--model {spec}: drives without the stranger shield its model.toml asks for"),
             Shield::Off => {}
         }
-        let mut model = model;
-        if let Method::Network { shield: s, .. } = &mut model.method {
-            *s = shield;
-        }
-        Ok(Self { curve, ..model })
+        Ok(Self { curve, ..model.shielded(shield) })
     }
 
     /// A trained network of `weights` (checked to load), named `name`, with no curve and no
@@ -137,18 +162,17 @@ impl Model {
         Ok(Self { name, method: Method::Network { weights, net, shield: Shield::Off }, curve: None, group: None })
     }
 
-    /// This model, driven through the stranger shield if `on`, else without it (a network
-    /// only; ORCA stays).
-    pub fn shielded(mut self, on: bool) -> Self {
-        if let Method::Network { shield, .. } = &mut self.method {
-            *shield = if on { Shield::Scene } else { Shield::Off };
+    /// This model, driven through `shield` (a network only; ORCA stays).
+    pub fn shielded(mut self, shield: Shield) -> Self {
+        if let Method::Network { shield: s, .. } = &mut self.method {
+            *s = shield;
         }
         self
     }
 
     /// Whether it drives through a stranger shield (the simulator's or the drive node's).
     pub fn is_shielded(&self) -> bool {
-        matches!(self.method, Method::Network { shield: Shield::Scene | Shield::Node, .. })
+        matches!(self.method, Method::Network { shield: Shield::Scene { .. } | Shield::Node { .. }, .. })
     }
 
     /// [`Model::load`], or for a DIR of several seeds (`seed-K/` run directories, as
@@ -188,8 +212,8 @@ impl Model {
                 p.load(1, weights).expect("checked at load");
                 match shield {
                     Shield::Off => Box::new(p),
-                    Shield::Scene => Box::new(Shielded::new(p, &cfg.sim, &cfg.reward)),
-                    Shield::Node => Box::new(NodeShielded::new(p, &cfg.sim, &cfg.reward)),
+                    Shield::Scene { robots } => Box::new(Shielded::new(p, &cfg.sim, &cfg.reward).with_robots(*robots)),
+                    Shield::Node { robots } => Box::new(NodeShielded::new(p, &cfg.sim, &cfg.reward).with_robots(*robots)),
                 }
             }
             Method::Orca => Box::new(Orca::new(&cfg.sim, &cfg.reward)),

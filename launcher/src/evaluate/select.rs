@@ -167,7 +167,7 @@ pub fn choose(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
     for r in &nominated {
         let path = paths.snapshot(r.epoch);
         let weights = std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
-        let model = Model::network(format!("epoch {}", r.epoch), weights, net).with_context(|| path.display().to_string())?.shielded(cfg.shield.enabled);
+        let model = Model::network(format!("epoch {}", r.epoch), weights, net).with_context(|| path.display().to_string())?.shielded(crate::evaluate::model::Shield::of(&cfg.shield));
         runs.push(validate::run_episodes(&model, cfg, EpisodeSet::Validation, episodes).with_context(|| path.display().to_string())?);
     }
     let mut scored: Vec<Scored> = nominated
@@ -232,6 +232,7 @@ pub fn select(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
         edge_embedder: cfg.td3.edge_embedder,
         edge_types: cfg.td3.edge_types,
         shield: cfg.shield.enabled,
+        shield_robots: cfg.shield.robots,
         version: Some(b.version),
         epoch: Some(b.epoch),
         updates: Some(b.updates),

@@ -168,7 +168,11 @@ fn a_directory_of_seeds_loads_as_one_model_per_seed() {
     assert!(Model::load(&one.display().to_string()).expect("loads").is_shielded());
     assert!(!Model::load(&format!("{}+noshield", one.display())).expect("loads").is_shielded(), "+noshield drives it alone");
     let node = Model::load(&format!("{}+nodeshield", one.display())).expect("loads");
-    assert!(matches!(node.method, Method::Network { shield: Shield::Node, .. }), "+nodeshield drives it behind the drive node's shield");
+    assert!(matches!(node.method, Method::Network { shield: Shield::Node { robots: false }, .. }), "+nodeshield drives it behind the drive node's shield");
+    let all = Model::load(&format!("{}+shield+robots", one.display())).expect("loads");
+    assert!(matches!(all.method, Method::Network { shield: Shield::Scene { robots: true }, .. }), "+shield+robots: for the other robots too");
+    ModelInfo { edge_embedder: true, shield: true, shield_robots: true, ..Default::default() }.save(&one.join("model.toml"), "test").expect("info");
+    assert!(matches!(Model::load(&one.display().to_string()).expect("loads").method, Method::Network { shield: Shield::Scene { robots: true }, .. }), "as its model.toml says");
     let err = Model::load("ORCA+shield").expect_err("no shield for ORCA").to_string();
     assert!(err.contains("ORCA has no shield"), "{err}");
     std::fs::remove_dir_all(&dir).expect("clean up");

@@ -133,12 +133,13 @@ fn drain<M: 'static + serde::de::DeserializeOwned>(sub: &Subscription<M>) -> Vec
 }
 
 /// A model directory's weights, variant and config, and whether it drives behind the
-/// stranger shield: `--model` (`DIR+shield`, `DIR+noshield` too) and `--config` of `drive`.
-pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> Result<(Policy, RunConfig, bool)> {
+/// stranger shield (`Some(robots)`: for the other robots too if `robots`): `--model`
+/// (`DIR+shield`, `DIR+noshield`, ... too) and `--config` of `drive`.
+pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> Result<(Policy, RunConfig, Option<bool>)> {
     let m = crate::evaluate::model::Model::load(&model.display().to_string())?;
     let crate::evaluate::model::Method::Network { weights, net, shield } = m.method else { bail!("--model {}: drive needs a trained network, not ORCA", model.display()) };
     // The node has one shield, its own: `DIR+shield` and `DIR+nodeshield` both ask for it.
-    let shield = shield != crate::evaluate::model::Shield::Off;
+    let shield = (shield != crate::evaluate::model::Shield::Off).then_some(shield.robots());
     let (model, _) = crate::evaluate::model::shield_suffix(model);
     let model = model.as_path();
     let mut policy = Policy::new(net);
@@ -305,7 +306,7 @@ impl DriveNode {
         if self.why != Some(c.why) {
             let text = match c.why {
                 Why::Driving => format!("driving ({} neighbour(s) heard from)", c.edges),
-                Why::Shielded => format!("shielded: a stranger in the way, ORCA's velocity instead of the policy's ({} neighbour(s) heard from)", c.edges),
+                Why::Shielded => format!("shielded: ORCA's velocity instead of the policy's ({} neighbour(s) heard from)", c.edges),
                 Why::GoalReached => "goal reached: stopped".into(),
                 Why::NoGoal => "no goal: stopped".into(),
                 Why::NoScan => format!("no scan for {:.2} s: stopped", self.pilot.config().timeout_s),
@@ -364,10 +365,10 @@ pub fn run(args: &DriveArgs) -> Result<()> {
     if !(args.stranger_radius_m > 0.0 && args.stranger_radius_m.is_finite()) {
         bail!("--stranger-radius-m must be positive, got {}", args.stranger_radius_m);
     }
-    if !args.strangers.is_empty() && !shield {
+    if !args.strangers.is_empty() && shield.is_none() {
         bail!("--strangers: --model {} drives without the stranger shield (its model.toml says no shield); give --model DIR+shield to drive it behind one", args.model.display());
     }
-    if shield && args.strangers.is_empty() {
+    if shield == Some(false) && args.strangers.is_empty() {
         tracing::warn!("--model {} is evaluated behind the stranger shield, but no --strangers are given: it has nothing to keep out of the way of, and the network drives alone", args.model.display());
     }
     let pilot_cfg = PilotConfig {
@@ -378,8 +379,9 @@ pub fn run(args: &DriveArgs) -> Result<()> {
         ..PilotConfig::new(cfg.sim.clone())
     };
     let mut pilot = Pilot::new(pilot_cfg, policy, args.neighbours.len());
-    if shield && !args.strangers.is_empty() {
-        pilot = pilot.with_shield(yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward), args.strangers.len());
+    let shielded = shield.is_some_and(|robots| robots || !args.strangers.is_empty());
+    if let Some(robots) = shield.filter(|_| shielded) {
+        pilot = pilot.with_shield(yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward).with_robots(robots), args.strangers.len());
     }
     let domain = topics::domain_id(args.domain_id)?;
     let node = DriveNode::open(pilot, domain, &args.namespace, &args.neighbours, &args.strangers, args.record.as_deref())?;
@@ -389,7 +391,11 @@ pub fn run(args: &DriveArgs) -> Result<()> {
         args.model.display(),
         args.neighbours.len(),
         args.strangers.len(),
-        if shield && !args.strangers.is_empty() { " behind the stranger shield" } else { "" },
+        match shield {
+            Some(true) => " behind the stranger shield, for the neighbours too",
+            Some(false) if shielded => " behind the stranger shield",
+            _ => "",
+        },
         cfg.sim.v_min,
         cfg.sim.v_max,
         cfg.sim.omega_min,

@@ -352,8 +352,8 @@ impl Pilot {
                     .collect()
             };
             let strangers = fresh(&self.strangers, self.cfg.stranger_radius_m);
-            if !strangers.is_empty() {
-                let robots = fresh(&self.neighbours, self.cfg.sim.robot_radius);
+            let robots = fresh(&self.neighbours, self.cfg.sim.robot_radius);
+            if !strangers.is_empty() || !robots.is_empty() {
                 let walls = ScanWalls::from_beams(p, own.yaw, &self.beams, self.cfg.sim.lidar_range, shield.disc_across());
                 if let Some(a) = shield.filter_one(p, own.yaw, me.v_prev, Near { strangers: &strangers, robots: &robots, walls: &walls }, action) {
                     (action, why) = (a, Why::Shielded);
