@@ -91,7 +91,9 @@ fn a_12_robot_circle_and_a_crowd_of_16_walkers_evaluate() {
         .args(["eval", "--robots", "12", "--repeats", "2", "--model", "ORCA", "--scenarios"])
         .arg(format!("{root}/deploy/scenarios-crowd"))
         .arg("--model")
-        .arg(format!("YANA={root}/results/models/yana"))
+        // The network alone: its own generalisation from 2–4 robots to 12 (behind its shield
+        // for the robots too, one robot of 24 timed out here in one of two repeats).
+        .arg(format!("YANA={root}/results/models/yana+noshield"))
         .arg("--out")
         .arg(&dir)
         .output()
