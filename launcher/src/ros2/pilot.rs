@@ -465,6 +465,14 @@ mod tests {
         // Heard from 2 s ago (more than neighbour_timeout_s): not there any more.
         let (stale, counts) = drive(true, 3.0);
         assert_eq!((stale, counts.steps), (alone, 0));
+        // Stepping in for the robots too: a neighbour coming head-on, no stranger told of.
+        let mut p = Pilot::new(PilotConfig::new(sim.clone()), policy(), 1).with_shield(Shield::new(&sim, &reward).with_robots(true), 0);
+        p.goal(&goal(3.0, 0.0)).expect("goal");
+        p.neighbour_odom(0, &odom(1.2, 0.0, std::f64::consts::PI, 0.5, 0.0, 5.0), 5.0).expect("neighbour");
+        p.odom(&odom(0.0, 0.0, 0.0, 0.5, 0.0, 5.0), 5.0).expect("odom");
+        p.scan(&scan([5.0; LIDAR_SECTORS], 5.0), 5.0).expect("scan");
+        let c = p.poll(5.001).expect("a command");
+        assert_eq!((c.why, c.edges, p.shield_counts().changed), (Why::Shielded, 1, 1), "{c:?}");
     }
 
     #[test]
