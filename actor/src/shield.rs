@@ -7,8 +7,10 @@
 //! preferred velocity and asks ORCA ([`crate::orca`], the same agents, discs and horizons as
 //! the baseline) whether it avoids the strangers: a machine, which never yields, entirely by
 //! the robot; a walker that sees robots reciprocally. Where it does, the policy's action goes
-//! through unchanged, bit for bit: among robots alone the shield never acts, and a learned
-//! policy there collides no more than ORCA and does not deadlock (RESULTS.md). Where it does
+//! through unchanged, bit for bit: among robots alone this shield never acts, and a learned
+//! policy there collides no more than ORCA and does not deadlock (RESULTS.md). With
+//! [`Shield::with_robots`] (`[shield] robots`, the recommended model's) it asks the same of
+//! every other robot, reciprocally, and then acts among robots too. Where it does
 //! not, the robot drives the velocity nearest the preferred one that avoids everyone, the
 //! strangers, the other robots and the room's walls and obstacles (ORCA's answer with the
 //! policy's wish for its goal), turning toward it within its limits as the ORCA baseline
