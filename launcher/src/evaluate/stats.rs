@@ -6,7 +6,9 @@
 //!   (`eval.csv`'s `*_ci_lo`/`*_ci_hi`, the sums' intervals in `eval.md`);
 //! - [`bootstrap_se`]: standard errors (sample deviation, n − 1) of scores over episodes,
 //!   2,000 resamples shared by every model so that differences are paired (`launcher
-//!   validate`, `selection.csv`).
+//!   validate`, `selection.csv`);
+//! - [`sum_of_means_ci`], [`mean_of_rates_ci`]: normal-approximation 95 % intervals over
+//!   episodes of a sum of experiments' means and of a mean of their rates (`launcher check`).
 //!
 //! Each draws from a fixed seed of its own, so the same inputs give the same numbers.
 
@@ -35,6 +37,33 @@ pub(crate) fn mean_std(v: &[f64]) -> (f64, f64) {
     let n = v.len().max(1) as f64;
     let m = v.iter().sum::<f64>() / n;
     (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt())
+}
+
+/// The 95 % normal-approximation interval over episodes of a sum of means: `parts` holds
+/// each experiment's mean, population standard deviation and episode count; the sum's
+/// standard error is the root of the summed squared standard errors (sample deviation,
+/// n − 1; experiments independent). Where few or no collisions were seen that has little or
+/// no width, so the half-width is at least the rule of three's: no event in N episodes bounds
+/// a per-episode rate by 3 / N, and the sum of k such means by 3 k / N. Clamped at 0.
+pub fn sum_of_means_ci(parts: &[(f64, f64, usize)]) -> (f64, f64) {
+    let sum: f64 = parts.iter().map(|p| p.0).sum();
+    let var: f64 = parts.iter().map(|&(_, sd, n)| sd * sd / (n.max(2) - 1) as f64).sum();
+    let episodes: usize = parts.iter().map(|p| p.2).sum();
+    let half = (1.96 * var.sqrt()).max(3.0 * parts.len() as f64 / episodes.max(1) as f64);
+    ((sum - half).max(0.0), sum + half)
+}
+
+/// The 95 % normal-approximation interval of a mean of rates: `parts` holds each
+/// experiment's rate and the number of trials it is over (robots of all its episodes); each
+/// rate's variance is the binomial p (1 − p) / n, and the half-width at least the rule of
+/// three's, 3 / (all trials), for a rate seen at 0 or 1. Clamped to [0, 1].
+pub fn mean_of_rates_ci(parts: &[(f64, usize)]) -> (f64, f64) {
+    let k = parts.len().max(1) as f64;
+    let mean = parts.iter().map(|p| p.0).sum::<f64>() / k;
+    let var = parts.iter().map(|&(p, n)| p * (1.0 - p) / n.max(1) as f64).sum::<f64>() / (k * k);
+    let trials: usize = parts.iter().map(|p| p.1).sum();
+    let half = (1.96 * var.sqrt()).max(3.0 / trials.max(1) as f64);
+    ((mean - half).max(0.0), (mean + half).min(1.0))
 }
 
 /// Resamples of [`bootstrap_se`].
