@@ -230,11 +230,17 @@ pub(crate) fn velocity(heading: f32, v: f32) -> Vector2<f32> {
 }
 
 impl Orca {
+    /// The walls and the obstacles of `world` that `agent` could reach within ORCA's obstacle
+    /// look-ahead.
+    pub(crate) fn room_near<'w>(&self, agent: &Agent, world: &'w crate::sim::walkers::OrcaWorld) -> Vec<Cow<'w, dodgy_2d::Obstacle>> {
+        let position = nalgebra::Point2::new(agent.position.x, agent.position.y);
+        world.near(&position, self.sim.v_max * OBSTACLE_HORIZON_S + self.radius + 0.5)
+    }
+
     /// ORCA's velocity nearest `preferred` for `agent` among `neighbours` and the walls and
     /// obstacles near it; `None` where ORCA gives no finite one.
     pub(crate) fn avoid(&self, agent: &Agent, neighbours: &[Cow<'_, Agent>], world: &crate::sim::walkers::OrcaWorld, preferred: Vector2<f32>) -> Option<Vector2<f32>> {
-        let position = nalgebra::Point2::new(agent.position.x, agent.position.y);
-        let obstacles = world.near(&position, self.sim.v_max * OBSTACLE_HORIZON_S + self.radius + 0.5);
+        let obstacles = self.room_near(agent, world);
         let u = agent.compute_avoiding_velocity(neighbours, &obstacles, v2(preferred), self.sim.v_max, self.sim.dt, &self.options());
         let u = Vector2::new(u.x, u.y);
         u.iter().all(|c| c.is_finite()).then_some(u)

@@ -10,8 +10,11 @@
 //! through unchanged, bit for bit: among robots alone this shield never acts, and a learned
 //! policy there collides no more than ORCA and does not deadlock (RESULTS.md). With
 //! [`Shield::with_robots`] (`[shield] robots`, the recommended model's) it asks the same of
-//! every other robot, reciprocally, and then acts among robots too. Where it does
-//! not, the robot drives the velocity nearest the preferred one that avoids everyone, the
+//! every other robot, reciprocally, and then acts among robots too; with
+//! [`Shield::with_room`] (`[shield] room`, the recommended model's too) it also asks whether the
+//! command would, within ORCA's obstacle look-ahead, run into the room's walls and obstacles,
+//! and steps in there as well (wherever it acts at all: with strangers, or with robots under
+//! `robots`). Where it does not, the robot drives the velocity nearest the preferred one that avoids everyone, the
 //! strangers, the other robots and the room's walls and obstacles (ORCA's answer with the
 //! policy's wish for its goal), turning toward it within its limits as the ORCA baseline
 //! does. (Resolving against the strangers alone pushed robots into walls and each other:
@@ -45,6 +48,8 @@ pub struct Shield {
     counts: ShieldCounts,
     /// It steps in for the other robots too (`[shield] robots`).
     robots: bool,
+    /// It steps in for the room's walls and obstacles too (`[shield] room`).
+    room: bool,
 }
 
 /// A controller driven through the stranger shield.
@@ -87,6 +92,12 @@ impl<C: Controller> Shielded<C> {
         self
     }
 
+    /// The same, stepping in for the room too if `on` ([`Shield::with_room`]).
+    pub fn with_room(mut self, on: bool) -> Self {
+        self.shield.room = on;
+        self
+    }
+
     /// How often its shield stepped in so far.
     pub fn counts(&self) -> ShieldCounts {
         self.shield.counts
@@ -96,7 +107,7 @@ impl<C: Controller> Shielded<C> {
 impl Shield {
     /// A shield for robots of `sim`'s limits that keep out of `reward.eta_c`.
     pub fn new(sim: &SimConfig, reward: &RewardConfig) -> Self {
-        Self { orca: Orca::new(sim, reward), sim: sim.clone(), counts: ShieldCounts::default(), robots: false }
+        Self { orca: Orca::new(sim, reward), sim: sim.clone(), counts: ShieldCounts::default(), robots: false, room: false }
     }
 
     /// The same shield, stepping in for the other robots too if `on` (`[shield] robots`): a
@@ -107,9 +118,18 @@ impl Shield {
         self
     }
 
+    /// The same shield, stepping in for the room too if `on` (`[shield] room`): where it acts
+    /// at all, a command that would, within ORCA's obstacle look-ahead, run into a wall or an
+    /// obstacle (in a scene its shapes; outside one what the lidar sees) is replaced as one
+    /// that runs into a stranger is.
+    pub fn with_room(mut self, on: bool) -> Self {
+        self.room = on;
+        self
+    }
+
     /// The shield `cfg.shield` asks for, for `cfg`'s robots.
     pub fn of(cfg: &yana_shared::config::RunConfig) -> Self {
-        Self::new(&cfg.sim, &cfg.reward).with_robots(cfg.shield.robots)
+        Self::new(&cfg.sim, &cfg.reward).with_robots(cfg.shield.robots).with_room(cfg.shield.room)
     }
 
     /// How often it stepped in so far.
@@ -133,7 +153,8 @@ impl Shield {
         for (i, a) in actions.iter_mut().enumerate() {
             let Some(s) = self.orca.surroundings(scene, &agents, i, avoid) else { continue };
             self.counts.steps += 1;
-            let Some((preferred, u)) = self.trigger(&s.me, s.heading, &s.neighbours, *a) else { continue };
+            let room = if self.room { self.orca.room_near(&s.me, scene.orca_world()) } else { Vec::new() };
+            let Some((preferred, u)) = self.trigger(&s.me, s.heading, &s.neighbours, &room, *a) else { continue };
             // It steps in: the velocity that avoids everyone and the room, or where ORCA finds
             // none, the one that avoids the strangers.
             let all = self.orca.surroundings(scene, &agents, i, Avoid::Everyone).expect("a driving robot");
@@ -162,7 +183,8 @@ impl Shield {
         if self.robots {
             neighbours.extend(near.robots.iter().map(|d| agent(d, 1.0)));
         }
-        let (preferred, u) = self.trigger(&me, heading, &neighbours, action)?;
+        let room: &[Cow<'_, Obstacle>] = if self.room { &near.walls.0 } else { &[] };
+        let (preferred, u) = self.trigger(&me, heading, &neighbours, room, action)?;
         // It steps in: the velocity that avoids the strangers, the other robots and what the
         // lidar sees, or where ORCA finds none, the one that avoids the strangers (and the
         // robots, if it steps in for them).
@@ -177,16 +199,17 @@ impl Shield {
     }
 
     /// Whether the shield steps in for a robot (`me`, heading `heading`) whose policy chose
-    /// `action` among `strangers`: `None` where ORCA keeps the policy's velocity (within
-    /// [`UNCHANGED_MPS`]); else that preferred velocity and ORCA's among the strangers.
-    fn trigger(&self, me: &Agent, heading: f32, strangers: &[Cow<'_, Agent>], action: [f32; ACTION_DIM]) -> Option<(Vector2<f32>, Vector2<f32>)> {
+    /// `action` among `strangers` (and `room`, empty unless [`Shield::with_room`]): `None`
+    /// where ORCA keeps the policy's velocity (within [`UNCHANGED_MPS`]); else that preferred
+    /// velocity and ORCA's among them.
+    fn trigger(&self, me: &Agent, heading: f32, strangers: &[Cow<'_, Agent>], room: &[Cow<'_, Obstacle>], action: [f32; ACTION_DIM]) -> Option<(Vector2<f32>, Vector2<f32>)> {
         if strangers.is_empty() {
             return None;
         }
         let (v, omega) = command_from_action(action, &self.sim);
         let heading = heading + omega * self.sim.dt;
         let preferred = Vector2::new(heading.cos(), heading.sin()) * v;
-        let u = me.compute_avoiding_velocity(strangers, &[], v2(preferred), self.sim.v_max, self.sim.dt, &self.orca.options());
+        let u = me.compute_avoiding_velocity(strangers, room, v2(preferred), self.sim.v_max, self.sim.dt, &self.orca.options());
         let u = Vector2::new(u.x, u.y);
         (u.iter().all(|c| c.is_finite()) && (u - preferred).norm() > UNCHANGED_MPS).then_some((preferred, u))
     }
@@ -303,6 +326,12 @@ impl<C: Controller> NodeShielded<C> {
         self
     }
 
+    /// The same, stepping in for the room too if `on` ([`Shield::with_room`]).
+    pub fn with_room(mut self, on: bool) -> Self {
+        self.shield.room = on;
+        self
+    }
+
     /// How often its shield stepped in so far.
     pub fn counts(&self) -> ShieldCounts {
         self.shield.counts
@@ -362,7 +391,7 @@ mod tests {
     use crate::sim::machinery::{Footprint, MachinerySpec, RouteMode};
     use crate::sim::Pose;
     use crate::sim::robot::{action_from_command, wrap_angle};
-    use crate::sim::{CollisionKind, Ending, Layout, Spawn};
+    use crate::sim::{CollisionKind, Ending, Layout, ObstacleSpec, Spawn};
     use nalgebra::Point2;
     use yana_shared::config::RunConfig;
 
@@ -529,6 +558,29 @@ mod tests {
         let endings = run(&mut both, &cfg, layout_head_on());
         assert!(endings.iter().all(|e| e.1.is_none()), "no collision: {endings:?}");
         assert!(both.counts().changed > 0);
+    }
+
+    #[test]
+    fn stepping_in_for_the_room_keeps_a_headlong_robot_off_an_obstacle() {
+        // A box across the robot's way to its goal and a machine far off in a corner: the
+        // shield is on (a stranger is there) but never needs to act for the machine.
+        let cfg = RunConfig::default();
+        let corner = MachinerySpec { route: vec![[-4.2, 4.2], [-3.6, 4.2]], mode: RouteMode::BackAndForth, speed: 0.3, omega_max: 1.0, footprint: Footprint::Disc { radius: 0.3 }, wait_s: 0.0 };
+        let wall = ObstacleSpec::Box { center: [0.0, 0.0], half_extents: [0.3, 1.5], angle_deg: 0.0 };
+        let layout = Layout { room_size: 10.0, obstacles: vec![wall], robots: vec![spawn(-3.0, 0.0, 0.0, 3.0, 0.0)], machinery: vec![corner], walkers: vec![] };
+        let mut strangers_only = Shielded::new(Headlong(cfg.sim.clone()), &cfg.sim, &cfg.reward);
+        let hit = run(&mut strangers_only, &cfg, layout.clone());
+        assert_eq!(hit, vec![(Some(Ending::Collision), Some(CollisionKind::Static))], "stepping in for strangers alone, it drives into the box");
+        assert_eq!(strangers_only.counts().changed, 0, "the machine never came near");
+        let mut room = Shielded::new(Headlong(cfg.sim.clone()), &cfg.sim, &cfg.reward).with_room(true);
+        let kept = run(&mut room, &cfg, layout);
+        assert_eq!(kept[0].1, None, "stepping in for the room too, it keeps off the box: {kept:?}");
+        assert!(room.counts().changed > 0);
+        // Without a stranger in the scene the shield stays out, room or not.
+        let alone = Layout { room_size: 10.0, obstacles: vec![wall], robots: vec![spawn(-3.0, 0.0, 0.0, 3.0, 0.0)], machinery: vec![], walkers: vec![] };
+        let mut quiet = Shielded::new(Headlong(cfg.sim.clone()), &cfg.sim, &cfg.reward).with_room(true);
+        assert_eq!(run(&mut quiet, &cfg, alone)[0].1, Some(CollisionKind::Static));
+        assert_eq!(quiet.counts().changed, 0);
     }
 
     fn layout_head_on() -> Layout {

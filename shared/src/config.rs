@@ -482,6 +482,11 @@ pub struct ShieldConfig {
     /// takes half), not for the machinery and walkers only; `best/model.toml` then says
     /// `shield_robots = true`. Needs `enabled`.
     pub robots: bool,
+    /// Where it acts at all (strangers about, or other robots under `robots`), it steps in for
+    /// the room's walls and obstacles too: a command that would run into one within ORCA's
+    /// 1 s obstacle look-ahead is replaced as one that runs into a stranger is;
+    /// `best/model.toml` then says `shield_room = true`. Needs `enabled`.
+    pub room: bool,
 }
 
 /// A whole run's configuration: one TOML file, one section per concern.
@@ -727,6 +732,9 @@ impl RunConfig {
         if self.shield.robots && !self.shield.enabled {
             return err("shield.robots", "a shield for the other robots too needs shield.enabled = true".into());
         }
+        if self.shield.room && !self.shield.enabled {
+            return err("shield.room", "a shield for the room too needs shield.enabled = true".into());
+        }
         if self.shield.in_training && !self.shield.enabled {
             return err("shield.in_training", "training behind the stranger shield needs shield.enabled = true (the run's evaluations and best/ use it too)".into());
         }
@@ -840,6 +848,8 @@ mod tests {
         assert!(e.contains("bad.toml") && e.contains("shield.in_training"), "{e}");
         let e = RunConfig::from_toml("[shield]\nrobots = true\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("shield.robots"), "{e}");
+        let e = RunConfig::from_toml("[shield]\nroom = true\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("shield.room"), "{e}");
         let ok = RunConfig::from_toml("[shield]\nenabled = true\nin_training = true\n", "ok.toml").expect("both");
         assert!(ok.shield.enabled && ok.shield.in_training);
         let e = RunConfig::load(Path::new("/nonexistent/run.toml")).unwrap_err().to_string();

@@ -37,6 +37,9 @@ pub struct ModelInfo {
     /// for the machinery and walkers only.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub shield_robots: bool,
+    /// Its shield steps in for the room's walls and obstacles too (`shield.room` of its run).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub shield_room: bool,
     /// The weights version the learner broadcast (the evaluator's models).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub version: Option<u64>,
@@ -170,6 +173,7 @@ mod tests {
             edge_types: true,
             shield: true,
             shield_robots: true,
+            shield_room: true,
             version: Some(12),
             epoch: Some(4),
             updates: Some(2000),
@@ -183,7 +187,7 @@ mod tests {
         let text = std::fs::read_to_string(&path).expect("read");
         assert!(text.starts_with("# the best evaluation so far; weights in actor.bpk\n"), "{text}");
         assert!(text.contains("score = 0.3\n"), "f32 values are written as they print: {text}");
-        assert!(text.contains("shield = true\n") && text.contains("shield_robots = true\n"), "{text}");
+        assert!(text.contains("shield = true\n") && text.contains("shield_robots = true\n") && text.contains("shield_room = true\n"), "{text}");
         assert_eq!(ModelInfo::load(&path).expect("load"), best);
         let export = ModelInfo { edge_embedder: false, updates: Some(7), ..ModelInfo::default() };
         assert_eq!(ModelInfo::from_toml(&export.to_toml(""), &path).expect("parse"), export);

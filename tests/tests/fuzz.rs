@@ -411,6 +411,7 @@ fn model_info_parser() {
         edge_types: false,
         shield: true,
         shield_robots: true,
+        shield_room: true,
         version: Some(12),
         epoch: Some(4),
         updates: Some(2000),

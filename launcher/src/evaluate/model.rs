@@ -27,35 +27,54 @@ pub enum Method {
     Orca,
 }
 
-/// Which stranger shield a network drives behind, if any, and whether it steps in for the
-/// other robots too (`[shield] robots`, `model.toml`'s `shield_robots`).
+/// Which stranger shield a network drives behind, if any, and what it steps in for besides
+/// the machinery and walkers (`[shield] robots` and `room`, `model.toml`'s `shield_robots` and
+/// `shield_room`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Shield {
     /// None: the network alone.
     Off,
     /// The simulator's ([`yana_actor::shield::Shielded`]: every agent's state, the room's
     /// shapes): what `[shield] enabled` and `model.toml`'s `shield = true` mean.
-    Scene {
-        /// For the other robots too.
-        robots: bool,
-    },
+    Scene(ShieldFor),
     /// The drive node's ([`yana_actor::shield::NodeShielded`]: strangers as 0.5 m discs, the
     /// walls the lidar sees): what a ROS 2 robot behind `launcher drive --strangers` gets.
-    Node {
-        /// For the other robots too.
-        robots: bool,
-    },
+    Node(ShieldFor),
+}
+
+/// What a shield steps in for besides the machinery and walkers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ShieldFor {
+    /// The other robots (`[shield] robots`).
+    pub robots: bool,
+    /// The room's walls and obstacles (`[shield] room`).
+    pub room: bool,
+}
+
+impl ShieldFor {
+    /// The words a log line adds for it: ", for the other robots too", and so on.
+    fn describe(self) -> String {
+        match (self.robots, self.room) {
+            (false, false) => String::new(),
+            (true, false) => ", for the other robots too".into(),
+            (false, true) => ", for the room too".into(),
+            (true, true) => ", for the other robots and the room too".into(),
+        }
+    }
 }
 
 impl Shield {
     /// The shield a run's `[shield]` evaluates with.
     pub fn of(cfg: &yana_shared::config::ShieldConfig) -> Self {
-        if cfg.enabled { Self::Scene { robots: cfg.robots } } else { Self::Off }
+        if cfg.enabled { Self::Scene(ShieldFor { robots: cfg.robots, room: cfg.room }) } else { Self::Off }
     }
 
-    /// Whether it steps in for the other robots too.
-    pub fn robots(self) -> bool {
-        matches!(self, Self::Scene { robots: true } | Self::Node { robots: true })
+    /// What it steps in for, if it is on.
+    pub fn options(self) -> Option<ShieldFor> {
+        match self {
+            Self::Off => None,
+            Self::Scene(f) | Self::Node(f) => Some(f),
+        }
     }
 }
 
@@ -97,27 +116,36 @@ pub fn own_config(dir: &Path) -> Option<PathBuf> {
 pub const ORCA: &str = "ORCA";
 
 /// What ends a `--model` DIR to drive the model through the stranger shield
-/// (`NAME=DIR+shield`; `+shield+robots`: stepping in for the other robots too), through the
-/// drive node's (`NAME=DIR+nodeshield`, `+nodeshield+robots`), or without one whatever its
-/// `model.toml` says (`NAME=DIR+noshield`); a directory of that very name is taken as it is.
-pub const SHIELD_SUFFIXES: [(&str, Shield); 5] = [
-    ("+shield", Shield::Scene { robots: false }),
-    ("+shield+robots", Shield::Scene { robots: true }),
-    ("+nodeshield", Shield::Node { robots: false }),
-    ("+nodeshield+robots", Shield::Node { robots: true }),
-    ("+noshield", Shield::Off),
-];
-
-/// `dir` without a [`SHIELD_SUFFIXES`] suffix, and the suffix with what it asks for.
-pub fn shield_suffix(dir: &Path) -> (PathBuf, Option<(&'static str, Shield)>) {
-    if !dir.exists() {
-        for (suffix, on) in SHIELD_SUFFIXES {
-            if let Some(plain) = dir.to_str().and_then(|d| d.strip_suffix(suffix)) {
-                return (PathBuf::from(plain), Some((suffix, on)));
-            }
+/// (`NAME=DIR+shield`), through the drive node's (`NAME=DIR+nodeshield`), or without one
+/// whatever its `model.toml` says (`NAME=DIR+noshield`); after `+shield` or `+nodeshield`, in
+/// any order, `+robots` (stepping in for the other robots too) and `+room` (for the room's
+/// walls and obstacles too). A directory of that very name is taken as it is.
+///
+/// Returns `dir` without the suffix, and the suffix as written with what it asks for.
+pub fn shield_suffix(dir: &Path) -> (PathBuf, Option<(String, Shield)>) {
+    let Some(text) = dir.to_str().filter(|_| !dir.exists()) else { return (dir.to_path_buf(), None) };
+    let (mut rest, mut with) = (text, ShieldFor::default());
+    loop {
+        if let Some(r) = rest.strip_suffix("+robots").filter(|_| !with.robots) {
+            (rest, with.robots) = (r, true);
+        } else if let Some(r) = rest.strip_suffix("+room").filter(|_| !with.room) {
+            (rest, with.room) = (r, true);
+        } else {
+            break;
         }
     }
-    (dir.to_path_buf(), None)
+    let flags = with != ShieldFor::default();
+    let shield = if let Some(r) = rest.strip_suffix("+shield") {
+        Some((r, Shield::Scene(with)))
+    } else if let Some(r) = rest.strip_suffix("+nodeshield") {
+        Some((r, Shield::Node(with)))
+    } else {
+        rest.strip_suffix("+noshield").filter(|_| !flags).map(|r| (r, Shield::Off))
+    };
+    match shield {
+        Some((plain, on)) => (PathBuf::from(plain), Some((text[plain.len()..].to_string(), on))),
+        None => (dir.to_path_buf(), None),
+    }
 }
 
 impl Model {
@@ -138,17 +166,17 @@ impl Model {
         let weights = std::fs::read(&weights_path).with_context(|| format!("--model {spec}: cannot read {}", weights_path.display()))?;
         let info_path = dir.join("model.toml");
         let info = ModelInfo::load(&info_path).with_context(|| format!("--model {spec}"))?;
-        let own = if info.shield { Shield::Scene { robots: info.shield_robots } } else { Shield::Off };
-        let (net, shield) = (info.net_config(), asked.map_or(own, |(_, kind)| kind));
+        let own = if info.shield { Shield::Scene(ShieldFor { robots: info.shield_robots, room: info.shield_room }) } else { Shield::Off };
+        let (net, shield) = (info.net_config(), asked.as_ref().map_or(own, |(_, kind)| *kind));
         let curve = [dir.join("epochs.csv"), dir.join("..").join("epochs.csv")].into_iter().find(|p| p.exists());
         let model = Self::network(name, weights, net).map_err(|e| anyhow!("--model {spec}: {}: {e}", weights_path.display()))?;
         match shield {
-            Shield::Scene { robots } => tracing::info!(
+            Shield::Scene(with) => tracing::info!(
                 "--model {spec}: drives through the stranger shield{}{}",
-                if robots { ", for the other robots too" } else { "" },
+                with.describe(),
                 if asked.is_none() { " (as its model.toml says)" } else { "" }
             ),
-            Shield::Node { robots } => tracing::info!("--model {spec}: drives through the drive node's stranger shield{}", if robots { ", for the other robots too" } else { "" }),
+            Shield::Node(with) => tracing::info!("--model {spec}: drives through the drive node's stranger shield{}", with.describe()),
             Shield::Off if info.shield => tracing::info!("--model {spec}: drives without the stranger shield its model.toml asks for"),
             Shield::Off => {}
         }
@@ -172,7 +200,7 @@ impl Model {
 
     /// Whether it drives through a stranger shield (the simulator's or the drive node's).
     pub fn is_shielded(&self) -> bool {
-        matches!(self.method, Method::Network { shield: Shield::Scene { .. } | Shield::Node { .. }, .. })
+        matches!(self.method, Method::Network { shield: Shield::Scene(_) | Shield::Node(_), .. })
     }
 
     /// [`Model::load`], or for a DIR of several seeds (`seed-K/` run directories, as
@@ -181,7 +209,7 @@ impl Model {
     pub fn load_all(spec: &str) -> Result<Vec<Self>> {
         let (name, dir) = name_and_dir(spec);
         let (dir, asked) = shield_suffix(&dir);
-        let suffix = asked.map_or("", |(s, _)| s);
+        let suffix = asked.map_or(String::new(), |(s, _)| s);
         let mut seeds: Vec<(u64, PathBuf)> = std::fs::read_dir(&dir)
             .map(|entries| {
                 entries
@@ -212,8 +240,8 @@ impl Model {
                 p.load(1, weights).expect("checked at load");
                 match shield {
                     Shield::Off => Box::new(p),
-                    Shield::Scene { robots } => Box::new(Shielded::new(p, &cfg.sim, &cfg.reward).with_robots(*robots)),
-                    Shield::Node { robots } => Box::new(NodeShielded::new(p, &cfg.sim, &cfg.reward).with_robots(*robots)),
+                    Shield::Scene(w) => Box::new(Shielded::new(p, &cfg.sim, &cfg.reward).with_robots(w.robots).with_room(w.room)),
+                    Shield::Node(w) => Box::new(NodeShielded::new(p, &cfg.sim, &cfg.reward).with_robots(w.robots).with_room(w.room)),
                 }
             }
             Method::Orca => Box::new(Orca::new(&cfg.sim, &cfg.reward)),

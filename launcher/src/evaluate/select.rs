@@ -233,6 +233,7 @@ pub fn select(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
         edge_types: cfg.td3.edge_types,
         shield: cfg.shield.enabled,
         shield_robots: cfg.shield.robots,
+        shield_room: cfg.shield.room,
         version: Some(b.version),
         epoch: Some(b.epoch),
         updates: Some(b.updates),

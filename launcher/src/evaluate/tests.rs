@@ -168,11 +168,21 @@ fn a_directory_of_seeds_loads_as_one_model_per_seed() {
     assert!(Model::load(&one.display().to_string()).expect("loads").is_shielded());
     assert!(!Model::load(&format!("{}+noshield", one.display())).expect("loads").is_shielded(), "+noshield drives it alone");
     let node = Model::load(&format!("{}+nodeshield", one.display())).expect("loads");
-    assert!(matches!(node.method, Method::Network { shield: Shield::Node { robots: false }, .. }), "+nodeshield drives it behind the drive node's shield");
+    assert!(matches!(node.method, Method::Network { shield: Shield::Node(ShieldFor { robots: false, room: false }), .. }), "+nodeshield drives it behind the drive node's shield");
     let all = Model::load(&format!("{}+shield+robots", one.display())).expect("loads");
-    assert!(matches!(all.method, Method::Network { shield: Shield::Scene { robots: true }, .. }), "+shield+robots: for the other robots too");
-    ModelInfo { edge_embedder: true, shield: true, shield_robots: true, ..Default::default() }.save(&one.join("model.toml"), "test").expect("info");
-    assert!(matches!(Model::load(&one.display().to_string()).expect("loads").method, Method::Network { shield: Shield::Scene { robots: true }, .. }), "as its model.toml says");
+    assert!(matches!(all.method, Method::Network { shield: Shield::Scene(ShieldFor { robots: true, room: false }), .. }), "+shield+robots: for the other robots too");
+    for suffix in ["+shield+robots+room", "+shield+room+robots"] {
+        let both = Model::load(&format!("{}{suffix}", one.display())).expect("loads");
+        assert!(matches!(both.method, Method::Network { shield: Shield::Scene(ShieldFor { robots: true, room: true }), .. }), "{suffix}: for the robots and the room too");
+    }
+    let room = Model::load(&format!("{}+nodeshield+room", one.display())).expect("loads");
+    assert!(matches!(room.method, Method::Network { shield: Shield::Node(ShieldFor { robots: false, room: true }), .. }), "+nodeshield+room");
+    assert!(Model::load(&format!("{}+noshield+room", one.display())).is_err(), "no flags after +noshield: a directory of that name, which is not there");
+    assert!(Model::load(&format!("{}+room", one.display())).is_err(), "a flag without a shield: a directory of that name");
+    ModelInfo { edge_embedder: true, shield: true, shield_robots: true, shield_room: true, ..Default::default() }.save(&one.join("model.toml"), "test").expect("info");
+    assert!(matches!(Model::load(&one.display().to_string()).expect("loads").method, Method::Network { shield: Shield::Scene(ShieldFor { robots: true, room: true }), .. }), "as its model.toml says");
+    let seeds = Model::load_all(&format!("YANA={}+shield+robots+room", dir.display())).expect("seeds");
+    assert!(seeds.iter().all(|m| matches!(m.method, Method::Network { shield: Shield::Scene(ShieldFor { robots: true, room: true }), .. })), "every seed with the suffix's flags");
     let err = Model::load("ORCA+shield").expect_err("no shield for ORCA").to_string();
     assert!(err.contains("ORCA has no shield"), "{err}");
     std::fs::remove_dir_all(&dir).expect("clean up");

@@ -55,6 +55,7 @@ pub fn metadata(actor: &Actor, cfg: &RunConfig, source: &str) -> Vec<(String, St
         // actor/src/shield.rs), which is not in the file: the network here drives alone.
         ("shield", cfg.shield.enabled.to_string()),
         ("shield_robots", cfg.shield.robots.to_string()),
+        ("shield_room", cfg.shield.room.to_string()),
         ("lidar_sectors", yana_shared::LIDAR_SECTORS.to_string()),
         ("lidar_range_m", s.lidar_range.to_string()),
         ("v_min", s.v_min.to_string()),

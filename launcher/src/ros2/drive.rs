@@ -17,6 +17,7 @@ use ros2_client::{Node, Publisher, Subscription};
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
+use crate::evaluate::model::ShieldFor;
 use yana_actor::policy::Policy;
 use yana_shared::config::RunConfig;
 
@@ -133,13 +134,13 @@ fn drain<M: 'static + serde::de::DeserializeOwned>(sub: &Subscription<M>) -> Vec
 }
 
 /// A model directory's weights, variant and config, and whether it drives behind the
-/// stranger shield (`Some(robots)`: for the other robots too if `robots`): `--model`
+/// stranger shield (`Some(what it steps in for besides the strangers)`): `--model`
 /// (`DIR+shield`, `DIR+noshield`, ... too) and `--config` of `drive`.
-pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> Result<(Policy, RunConfig, Option<bool>)> {
+pub fn load_model(model: &std::path::Path, config: Option<&std::path::Path>) -> Result<(Policy, RunConfig, Option<ShieldFor>)> {
     let m = crate::evaluate::model::Model::load(&model.display().to_string())?;
     let crate::evaluate::model::Method::Network { weights, net, shield } = m.method else { bail!("--model {}: drive needs a trained network, not ORCA", model.display()) };
     // The node has one shield, its own: `DIR+shield` and `DIR+nodeshield` both ask for it.
-    let shield = (shield != crate::evaluate::model::Shield::Off).then_some(shield.robots());
+    let shield = shield.options();
     let (model, _) = crate::evaluate::model::shield_suffix(model);
     let model = model.as_path();
     let mut policy = Policy::new(net);
@@ -368,7 +369,7 @@ pub fn run(args: &DriveArgs) -> Result<()> {
     if !args.strangers.is_empty() && shield.is_none() {
         bail!("--strangers: --model {} drives without the stranger shield (its model.toml says no shield); give --model DIR+shield to drive it behind one", args.model.display());
     }
-    if shield == Some(false) && args.strangers.is_empty() {
+    if shield.is_some_and(|w| !w.robots) && args.strangers.is_empty() {
         tracing::warn!("--model {} is evaluated behind the stranger shield, but no --strangers are given: it has nothing to keep out of the way of, and the network drives alone", args.model.display());
     }
     let pilot_cfg = PilotConfig {
@@ -379,9 +380,9 @@ pub fn run(args: &DriveArgs) -> Result<()> {
         ..PilotConfig::new(cfg.sim.clone())
     };
     let mut pilot = Pilot::new(pilot_cfg, policy, args.neighbours.len());
-    let shielded = shield.is_some_and(|robots| robots || !args.strangers.is_empty());
-    if let Some(robots) = shield.filter(|_| shielded) {
-        pilot = pilot.with_shield(yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward).with_robots(robots), args.strangers.len());
+    let shielded = shield.is_some_and(|w| w.robots || !args.strangers.is_empty());
+    if let Some(w) = shield.filter(|_| shielded) {
+        pilot = pilot.with_shield(yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward).with_robots(w.robots).with_room(w.room), args.strangers.len());
     }
     let domain = topics::domain_id(args.domain_id)?;
     let node = DriveNode::open(pilot, domain, &args.namespace, &args.neighbours, &args.strangers, args.record.as_deref())?;
@@ -392,8 +393,10 @@ pub fn run(args: &DriveArgs) -> Result<()> {
         args.neighbours.len(),
         args.strangers.len(),
         match shield {
-            Some(true) => " behind the stranger shield, for the neighbours too",
-            Some(false) if shielded => " behind the stranger shield",
+            Some(ShieldFor { robots: true, room: false }) => " behind the stranger shield, for the neighbours too",
+            Some(ShieldFor { robots: true, room: true }) => " behind the stranger shield, for the neighbours and the walls its scan sees too",
+            Some(ShieldFor { robots: false, room: true }) if shielded => " behind the stranger shield, for the walls its scan sees too",
+            Some(_) if shielded => " behind the stranger shield",
             _ => "",
         },
         cfg.sim.v_min,
