@@ -75,7 +75,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
             std::fs::create_dir_all(paths.snapshots_dir()).with_context(|| format!("cannot create {}", paths.snapshots_dir().display()))?;
             write_atomic(&paths.snapshot(h.epoch), &bytes).with_context(|| format!("cannot write {}", paths.snapshot(h.epoch).display()))?;
             let summary = if cfg.shield.enabled {
-                evaluate_with(&mut Shielded::new(&mut policy, &cfg.sim, &cfg.reward).with_robots(cfg.shield.robots).with_room(cfg.shield.room), &cfg, cfg.runner.eval_episodes, &mut beat)?
+                evaluate_with(&mut Shielded::behind(&mut policy, crate::shield::Shield::of(&cfg)), &cfg, cfg.runner.eval_episodes, &mut beat)?
             } else {
                 evaluate_with(&mut policy, &cfg, cfg.runner.eval_episodes, &mut beat)?
             };

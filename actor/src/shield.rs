@@ -81,21 +81,16 @@ pub struct ShieldCounts {
 }
 
 impl<C: Controller> Shielded<C> {
-    /// `inner` behind a shield for robots of `sim`'s limits that keep out of `reward.eta_c`.
+    /// `inner` behind a shield for robots of `sim`'s limits that keep out of `reward.eta_c`
+    /// (for strangers only).
     pub fn new(inner: C, sim: &SimConfig, reward: &RewardConfig) -> Self {
-        Self { inner, shield: Shield::new(sim, reward) }
+        Self::behind(inner, Shield::new(sim, reward))
     }
 
-    /// The same, stepping in for the other robots too if `on` ([`Shield::with_robots`]).
-    pub fn with_robots(mut self, on: bool) -> Self {
-        self.shield.robots = on;
-        self
-    }
-
-    /// The same, stepping in for the room too if `on` ([`Shield::with_room`]).
-    pub fn with_room(mut self, on: bool) -> Self {
-        self.shield.room = on;
-        self
+    /// `inner` behind `shield` (e.g. [`Shield::of`] a run's config, or
+    /// [`Shield::with_robots`]).
+    pub fn behind(inner: C, shield: Shield) -> Self {
+        Self { inner, shield }
     }
 
     /// How often its shield stepped in so far.
@@ -315,21 +310,15 @@ pub struct NodeShielded<C> {
 
 impl<C: Controller> NodeShielded<C> {
     /// `inner` behind the drive node's shield for robots of `sim`'s limits that keep out of
-    /// `reward.eta_c`.
+    /// `reward.eta_c` (for strangers only).
     pub fn new(inner: C, sim: &SimConfig, reward: &RewardConfig) -> Self {
-        Self { inner, shield: Shield::new(sim, reward), sim: sim.clone() }
+        Self::behind(inner, Shield::new(sim, reward))
     }
 
-    /// The same, stepping in for the other robots too if `on` ([`Shield::with_robots`]).
-    pub fn with_robots(mut self, on: bool) -> Self {
-        self.shield.robots = on;
-        self
-    }
-
-    /// The same, stepping in for the room too if `on` ([`Shield::with_room`]).
-    pub fn with_room(mut self, on: bool) -> Self {
-        self.shield.room = on;
-        self
+    /// `inner` behind `shield` used as the drive node uses it.
+    pub fn behind(inner: C, shield: Shield) -> Self {
+        let sim = shield.sim.clone();
+        Self { inner, shield, sim }
     }
 
     /// How often its shield stepped in so far.
@@ -554,7 +543,7 @@ mod tests {
         assert_eq!(shield.counts().changed, 0);
         assert_eq!(plain.stats()[0].collision, Some(CollisionKind::Robot));
         // Stepping in for the robots too (`[shield] robots`), it keeps them apart.
-        let mut both = Shielded::new(Headlong(cfg.sim.clone()), &cfg.sim, &cfg.reward).with_robots(true);
+        let mut both = Shielded::behind(Headlong(cfg.sim.clone()), Shield::new(&cfg.sim, &cfg.reward).with_robots(true));
         let endings = run(&mut both, &cfg, layout_head_on());
         assert!(endings.iter().all(|e| e.1.is_none()), "no collision: {endings:?}");
         assert!(both.counts().changed > 0);
@@ -572,13 +561,13 @@ mod tests {
         let hit = run(&mut strangers_only, &cfg, layout.clone());
         assert_eq!(hit, vec![(Some(Ending::Collision), Some(CollisionKind::Static))], "stepping in for strangers alone, it drives into the box");
         assert_eq!(strangers_only.counts().changed, 0, "the machine never came near");
-        let mut room = Shielded::new(Headlong(cfg.sim.clone()), &cfg.sim, &cfg.reward).with_room(true);
+        let mut room = Shielded::behind(Headlong(cfg.sim.clone()), Shield::new(&cfg.sim, &cfg.reward).with_room(true));
         let kept = run(&mut room, &cfg, layout);
         assert_eq!(kept[0].1, None, "stepping in for the room too, it keeps off the box: {kept:?}");
         assert!(room.counts().changed > 0);
         // Without a stranger in the scene the shield stays out, room or not.
         let alone = Layout { room_size: 10.0, obstacles: vec![wall], robots: vec![spawn(-3.0, 0.0, 0.0, 3.0, 0.0)], machinery: vec![], walkers: vec![] };
-        let mut quiet = Shielded::new(Headlong(cfg.sim.clone()), &cfg.sim, &cfg.reward).with_room(true);
+        let mut quiet = Shielded::behind(Headlong(cfg.sim.clone()), Shield::new(&cfg.sim, &cfg.reward).with_room(true));
         assert_eq!(run(&mut quiet, &cfg, alone)[0].1, Some(CollisionKind::Static));
         assert_eq!(quiet.counts().changed, 0);
     }

@@ -270,7 +270,7 @@ fn drive_nodes_behind_the_shield_let_two_loaders_pass_over_dds_as_in_process_whe
     let alone = yana_actor::trial::run_trial(&mut network(&model), &cfg, &layout, 1, &EXACT);
     assert_eq!(alone.collided_with[0], Some(yana_actor::sim::CollisionKind::Machinery), "{alone:?}");
     // The recommended model's shield steps in for the other robots too (`shield_robots`).
-    let mut inproc = yana_actor::shield::NodeShielded::new(network(&model), &cfg.sim, &cfg.reward).with_robots(cfg.shield.robots).with_room(cfg.shield.room);
+    let mut inproc = yana_actor::shield::NodeShielded::behind(network(&model), yana_actor::shield::Shield::of(&cfg));
     let trial = yana_actor::trial::run_trial(&mut inproc, &cfg, &layout, 1, &EXACT);
     assert_eq!((trial.reached, trial.collisions), (2, 0), "in-process behind the shield");
     assert!(inproc.counts().changed > 0);

@@ -52,6 +52,11 @@ pub struct ShieldFor {
 }
 
 impl ShieldFor {
+    /// The shield for `cfg`'s robots that steps in for this.
+    pub fn shield(self, cfg: &yana_shared::config::RunConfig) -> yana_actor::shield::Shield {
+        yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward).with_robots(self.robots).with_room(self.room)
+    }
+
     /// The words a log line adds for it: ", for the other robots too", and so on.
     fn describe(self) -> String {
         match (self.robots, self.room) {
@@ -240,8 +245,8 @@ impl Model {
                 p.load(1, weights).expect("checked at load");
                 match shield {
                     Shield::Off => Box::new(p),
-                    Shield::Scene(w) => Box::new(Shielded::new(p, &cfg.sim, &cfg.reward).with_robots(w.robots).with_room(w.room)),
-                    Shield::Node(w) => Box::new(NodeShielded::new(p, &cfg.sim, &cfg.reward).with_robots(w.robots).with_room(w.room)),
+                    Shield::Scene(w) => Box::new(Shielded::behind(p, w.shield(cfg))),
+                    Shield::Node(w) => Box::new(NodeShielded::behind(p, w.shield(cfg))),
                 }
             }
             Method::Orca => Box::new(Orca::new(&cfg.sim, &cfg.reward)),

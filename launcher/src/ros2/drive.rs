@@ -382,7 +382,7 @@ pub fn run(args: &DriveArgs) -> Result<()> {
     let mut pilot = Pilot::new(pilot_cfg, policy, args.neighbours.len());
     let shielded = shield.is_some_and(|w| w.robots || !args.strangers.is_empty());
     if let Some(w) = shield.filter(|_| shielded) {
-        pilot = pilot.with_shield(yana_actor::shield::Shield::new(&cfg.sim, &cfg.reward).with_robots(w.robots).with_room(w.room), args.strangers.len());
+        pilot = pilot.with_shield(w.shield(&cfg), args.strangers.len());
     }
     let domain = topics::domain_id(args.domain_id)?;
     let node = DriveNode::open(pilot, domain, &args.namespace, &args.neighbours, &args.strangers, args.record.as_deref())?;
