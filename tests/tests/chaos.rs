@@ -47,6 +47,9 @@ fn mtime(p: &std::path::Path) -> Option<SystemTime> {
     std::fs::metadata(p).and_then(|m| m.modified()).ok()
 }
 
+/// The fewest faults a soak must have survived to mean anything.
+const MIN_FAULTS: u32 = 5;
+
 fn env_u64(name: &str) -> Option<u64> {
     std::env::var(name).ok().and_then(|v| v.parse().ok())
 }
@@ -57,9 +60,10 @@ fn chaos_soak_kills_and_pauses_every_process_and_the_run_loses_nothing() {
     let long = std::env::var("YANA_CHAOS_LONG").is_ok_and(|v| v == "1");
     let fault_seconds = env_u64("YANA_CHAOS_SECONDS").unwrap_or(if long { 1800 } else { 75 });
     let seed = env_u64("YANA_CHAOS_SEED").unwrap_or(19);
-    // About 100 scene steps per second here under faults (150 without): enough steps that
-    // faults go on for about `fault_seconds`, then the run finishes on its own.
-    let steps = (fault_seconds * 100).max(6000);
+    // The 2-core machines here have run this at 100 to 500 scene steps per second under
+    // faults (500 on 2026-12-24): enough steps that faults go on for about `fault_seconds` on
+    // the fastest, then the run finishes on its own.
+    let steps = (fault_seconds * 300).max(6000);
     let dir = temp_dir("chaos");
     let ipc = IpcFiles::new("chaos");
     let paths = RunPaths::new(&dir);
@@ -121,7 +125,10 @@ fn chaos_soak_kills_and_pauses_every_process_and_the_run_loses_nothing() {
             first_seen.entry(*p).or_insert(now);
         }
         let ripe: Vec<&(u32, String)> = kids.iter().filter(|(p, _)| now.duration_since(first_seen[p]) > Duration::from_secs(3) && !paused.iter().any(|(q, _)| q == p)).collect();
-        if now.duration_since(started) > Duration::from_secs(fault_seconds) || ripe.is_empty() {
+        // Faults for `fault_seconds`, and on past them until there have been enough to mean
+        // anything, as long as the run lives.
+        let enough = faults.values().sum::<u32>() >= MIN_FAULTS;
+        if (enough && now.duration_since(started) > Duration::from_secs(fault_seconds)) || ripe.is_empty() {
             continue;
         }
         // Right after a checkpoint, now and then: kill the learner that just wrote it.
@@ -162,7 +169,7 @@ fn chaos_soak_kills_and_pauses_every_process_and_the_run_loses_nothing() {
     let total: u32 = faults.values().sum();
     eprintln!("chaos soak, seed {seed}: {total} faults in {:.0} s, survived: {faults:?}", started.elapsed().as_secs_f64());
     assert!(status.success(), "the run failed after {total} faults {faults:?}:\n{text}");
-    assert!(total >= 5, "too few faults to mean anything: {faults:?}");
+    assert!(total >= MIN_FAULTS, "too few faults to mean anything: {faults:?}");
 
     // No transition the learner took is lost, none is doubled.
     let cfg = yana_shared::config::RunConfig::load(&paths.config()).expect("config");
