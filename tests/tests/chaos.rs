@@ -61,9 +61,10 @@ fn chaos_soak_kills_and_pauses_every_process_and_the_run_loses_nothing() {
     let fault_seconds = env_u64("YANA_CHAOS_SECONDS").unwrap_or(if long { 1800 } else { 75 });
     let seed = env_u64("YANA_CHAOS_SEED").unwrap_or(19);
     // The 2-core machines here have run this at 100 to 500 scene steps per second under
-    // faults (500 on 2026-12-24): enough steps that faults go on for about `fault_seconds` on
-    // the fastest, then the run finishes on its own.
-    let steps = (fault_seconds * 300).max(6000);
+    // faults (500 on 2026-12-24): 100 steps per second of faults, and never fewer than the
+    // fastest takes for the default 75 s, then the run finishes on its own (and faults go on
+    // past `fault_seconds` until there have been `MIN_FAULTS`).
+    let steps = (fault_seconds * 100).max(22_500);
     let dir = temp_dir("chaos");
     let ipc = IpcFiles::new("chaos");
     let paths = RunPaths::new(&dir);
