@@ -305,7 +305,6 @@ pub const NODE_STRANGER_RADIUS_M: f32 = 0.5;
 pub struct NodeShielded<C> {
     inner: C,
     shield: Shield,
-    sim: SimConfig,
 }
 
 impl<C: Controller> NodeShielded<C> {
@@ -317,8 +316,7 @@ impl<C: Controller> NodeShielded<C> {
 
     /// `inner` behind `shield` used as the drive node uses it.
     pub fn behind(inner: C, shield: Shield) -> Self {
-        let sim = shield.sim.clone();
-        Self { inner, shield, sim }
+        Self { inner, shield }
     }
 
     /// How often its shield stepped in so far.
@@ -338,10 +336,10 @@ impl<C: Controller> NodeShielded<C> {
             if !r.is_driving() {
                 continue;
             }
-            let robots: Vec<Disc> = records.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, o)| disc(o.x, o.y, o.heading, o.v_prev, self.sim.robot_radius)).collect();
+            let robots: Vec<Disc> = records.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, o)| disc(o.x, o.y, o.heading, o.v_prev, self.shield.sim.robot_radius)).collect();
             let me = &records[i];
             let beams: Vec<(f32, f32)> = me.lidar.iter().enumerate().map(|(k, &d)| (-std::f32::consts::FRAC_PI_2 + sector * (k as f32 + 0.5), d)).collect();
-            let walls = ScanWalls::from_beams([me.x, me.y], me.heading, &beams, self.sim.lidar_range, self.shield.disc_across());
+            let walls = ScanWalls::from_beams([me.x, me.y], me.heading, &beams, self.shield.sim.lidar_range, self.shield.disc_across());
             if let Some(b) = self.shield.filter_one([me.x, me.y], me.heading, me.v_prev, Near { strangers: &strangers, robots: &robots, walls: &walls }, *a) {
                 *a = b;
             }
