@@ -129,7 +129,7 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("README.md", "**0.42 among machinery and\nwalkers** (0.41), success 0.90 (0.93)", From::Table("results/default-run/check-eval.md", "all 6 experiments of this part: this run 0.42.")),
     ("README.md", "**0.42 among machinery and\nwalkers** (0.41), success 0.90 (0.93)", From::Table("results/default-run/check.txt", "with machinery and walkers: success                    0.90          0.93 [0.91, 0.94]  worse")),
     ("README.md", "checked **every figure within**: 0.00, 0.00, success 0.97, 0.38\namong machinery and walkers, success 0.94", From::Table("results/default-run/repeat/check.txt", "with machinery and walkers: success                    0.94          0.93 [0.91, 0.94]  within")),
-    ("RESULTS.md", "**0.38 among machinery and\nwalkers, success 0.94**", From::Table("results/default-run/repeat/check-eval.md", "all 6 experiments of this part: this run 0.38.")),
+    ("RESULTS.md", "**0.38 among machinery and walkers,\nsuccess 0.94**", From::Table("results/default-run/repeat/check-eval.md", "all 6 experiments of this part: this run 0.38.")),
     ("RESULTS.md", "with machinery and walkers **0.42 against 0.41**", From::Table("results/default-run/check-eval.md", "all 6 experiments of this part: this run 0.42.")),
     ("RESULTS.md", "`check-room-eval.csv`): 0.00 / 0.00 (success 0.97)\n/ 0.42 (success 0.92)", From::Table("results/default-run-2026-12-22/check-room-eval.md", "all 18 experiments of this part: model 0.00.")),
     ("README.md", "**0.42 among machinery and\nwalkers** (0.41), success 0.90 (0.93)", From::Table("results/models/yana/check.toml", "strangers_collisions = 0.41000000000000003\nstrangers_success = 0.927")),
