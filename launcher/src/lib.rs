@@ -69,6 +69,9 @@ fn exit_status(e: &anyhow::Error, child: bool) -> Exit {
     } else if matches!(e.downcast_ref::<gateway::JoinError>(), Some(gateway::JoinError::Refused(_))) {
         // A gateway refused by the learner host says so, so that its host stops.
         Exit::Refused
+    } else if e.downcast_ref::<gateway::LinkLost>().is_some() {
+        // So does one that gave up on an unreachable learner host (a restart would wait again).
+        Exit::Unreachable
     } else if child && e.chain().filter_map(|c| c.downcast_ref::<std::io::Error>()).any(yana_shared::run::is_recurring) {
         // No space, a read-only file system, a permission: a restart would fail the same way.
         Exit::Recurring

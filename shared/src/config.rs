@@ -408,6 +408,13 @@ pub struct RunnerConfig {
     /// rate limiter's state), restarts the side that is stuck, and stops the run with an
     /// error if it stalls again without progress in between.
     pub progress_timeout_s: f64,
+    /// A multi-host run's patience with a lost link, seconds: an actor host whose learner
+    /// host has been unreachable this long stops with an error (exit status 1; its gateway's
+    /// is 6); a learner host whose run stands still while an actor host is lost stops with an
+    /// error once that host has been lost this long (a checkpoint is kept: `--resume` goes on).
+    /// The link itself is back within seconds of the network: an actor host opens a new
+    /// session as soon as its learner host answers again.
+    pub link_lost_timeout_s: f64,
     /// The replay buffer is checkpointed with the networks every this many epochs (and when
     /// the learner stops); 0 never. A restarted learner refills replay from it and from the
     /// replay journal.
@@ -453,6 +460,7 @@ impl Default for RunnerConfig {
             end_check: true,
             heartbeat_timeout_s: 30.0,
             progress_timeout_s: 120.0,
+            link_lost_timeout_s: 600.0,
             replay_checkpoint_every_epochs: 5,
             replay_journal: true,
             journal_commit_ms: 50,
@@ -771,6 +779,7 @@ impl RunConfig {
         for (field, v) in [
             ("runner.heartbeat_timeout_s", n.heartbeat_timeout_s),
             ("runner.progress_timeout_s", n.progress_timeout_s),
+            ("runner.link_lost_timeout_s", n.link_lost_timeout_s),
             ("runner.restart_window_s", n.restart_window_s),
             ("runner.restart_backoff_max_s", n.restart_backoff_max_s),
         ] {
@@ -898,6 +907,7 @@ mod tests {
         for (text, field) in [
             ("[runner]\nheartbeat_timeout_s = 1e300\n", "runner.heartbeat_timeout_s"),
             ("[runner]\nprogress_timeout_s = 0\n", "runner.progress_timeout_s"),
+            ("[runner]\nlink_lost_timeout_s = -1\n", "runner.link_lost_timeout_s"),
             ("[runner]\nrestart_backoff_s = 100\n", "runner.restart_backoff_s"),
             ("[runner]\njournal_commit_ms = 0\n", "runner.journal_commit_ms"),
         ] {

@@ -21,6 +21,9 @@ pub enum Exit {
     /// An actor host's gateway was refused by the learner host (another run, another version):
     /// the actor host stops.
     Refused,
+    /// An actor host's gateway could not reach its learner host for
+    /// `runner.link_lost_timeout_s`: the actor host stops.
+    Unreachable,
     /// Interrupted (Ctrl-C or SIGTERM; 128 + SIGINT, the shell's convention): every process
     /// stopped cleanly and `launcher --resume RUN_DIR` goes on.
     Interrupted,
@@ -28,7 +31,7 @@ pub enum Exit {
 
 impl Exit {
     /// Every status, in the order of the table.
-    pub const ALL: [Exit; 6] = [Exit::Success, Exit::Failure, Exit::Diverged, Exit::Recurring, Exit::Refused, Exit::Interrupted];
+    pub const ALL: [Exit; 7] = [Exit::Success, Exit::Failure, Exit::Diverged, Exit::Recurring, Exit::Refused, Exit::Unreachable, Exit::Interrupted];
 
     /// The process exit status.
     pub const fn code(self) -> i32 {
@@ -38,6 +41,7 @@ impl Exit {
             Exit::Diverged => 3,
             Exit::Recurring => 4,
             Exit::Refused => 5,
+            Exit::Unreachable => 6,
             Exit::Interrupted => 130,
         }
     }
@@ -55,6 +59,7 @@ impl Exit {
             Exit::Diverged => "the learner diverged (a non-finite loss; nothing non-finite was broadcast or saved; a restart would not help)",
             Exit::Recurring => "a run's own process met a failure a restart would meet again (no space, a read-only file system, a permission); the launcher then stops the run and exits 1",
             Exit::Refused => "an actor host's gateway was refused by the learner host (another run or version); the actor host then stops and exits 1",
+            Exit::Unreachable => "an actor host's gateway could not reach its learner host for `runner.link_lost_timeout_s`; the actor host then stops and exits 1",
             Exit::Interrupted => "interrupted (Ctrl-C or SIGTERM): every process stopped cleanly; `launcher --resume RUN_DIR` goes on",
         }
     }

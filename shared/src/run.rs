@@ -127,6 +127,10 @@ impl RunPaths {
     pub fn hosts(&self) -> PathBuf {
         self.dir.join("hosts.toml")
     }
+    /// The actor hosts' links, as the learner host's gateway sees them (on its learner host).
+    pub fn links(&self) -> PathBuf {
+        self.dir.join("links.toml")
+    }
     /// What the join granted this actor host.
     pub fn grant(&self) -> PathBuf {
         self.dir.join("grant.toml")

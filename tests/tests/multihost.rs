@@ -2,7 +2,11 @@
 //! namespace (a veth pair between them) and its own mount namespace with private
 //! `/dev/shm` and `/tmp/iceoryx2`, so that data can cross only over Zenoh, through the
 //! gateways. Needs root (CI runs as root) and iproute2 (`deploy/setup.sh` installs it).
+//! Every host a test starts is stopped when the test ends, however it ends ([`HostProc`]).
+//!
+//! `YANA_RELINK_REPEAT=N` runs the reconnect drill N times in a row (issue #46 asks for 20).
 
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -67,13 +71,46 @@ impl Drop for Net {
     }
 }
 
+/// A host's launcher, in a process group of its own with everything it started: dropped
+/// (the test passed, failed or panicked), the whole group is stopped, SIGTERM first (a clean
+/// stop), SIGKILL for what is left after [`HostProc::GRACE`]. A failed test used to leave
+/// its actor host running, waiting for a learner host that was long gone (issue #46).
+struct HostProc(Child);
+
+impl HostProc {
+    const GRACE: Duration = Duration::from_secs(10);
+
+    fn try_wait(&mut self) -> Option<std::process::ExitStatus> {
+        self.0.try_wait().expect("wait")
+    }
+
+    fn signal_group(&self, signal: &str) {
+        let _ = Command::new("kill").args([signal, "--", &format!("-{}", self.0.id())]).stderr(Stdio::null()).status();
+    }
+}
+
+impl Drop for HostProc {
+    fn drop(&mut self) {
+        if self.try_wait().is_none() {
+            self.signal_group("-TERM");
+            let deadline = Instant::now() + Self::GRACE;
+            while self.try_wait().is_none() && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        }
+        // The group's members outlive its leader (the shell) when it is killed: end them all.
+        self.signal_group("-KILL");
+        let _ = self.0.wait();
+    }
+}
+
 /// The launcher in namespace `ns` with private shared memory; what iceoryx2 left behind there
 /// when it exited is listed in `leftovers`.
-fn launcher_in(ns: &str, leftovers: &Path, log: &Path, args: &[&str]) -> Child {
+fn launcher_in(ns: &str, leftovers: &Path, log: &Path, args: &[&str]) -> HostProc {
     launcher_in_env(ns, leftovers, log, args, &[])
 }
 
-fn launcher_in_env(ns: &str, leftovers: &Path, log: &Path, args: &[&str], env: &[(&str, &str)]) -> Child {
+fn launcher_in_env(ns: &str, leftovers: &Path, log: &Path, args: &[&str], env: &[(&str, &str)]) -> HostProc {
     std::fs::create_dir_all("/tmp/iceoryx2").expect("mount point");
     let script = format!(
         "mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp/iceoryx2 && \"$0\" \"$@\"; rc=$?; \
@@ -88,18 +125,20 @@ fn launcher_in_env(ns: &str, leftovers: &Path, log: &Path, args: &[&str], env: &
         .stdin(Stdio::null())
         .stdout(log.try_clone().expect("log"))
         .stderr(log)
+        .process_group(0)
         .spawn()
+        .map(HostProc)
         .expect("ip netns exec runs")
 }
 
-fn wait(child: &mut Child, limit: Duration, what: &str, log: &Path) -> std::process::ExitStatus {
+/// Waits for a host to exit; past `limit` the test fails (and the host is stopped with it).
+fn wait(child: &mut HostProc, limit: Duration, what: &str, log: &Path) -> std::process::ExitStatus {
     let deadline = Instant::now() + limit;
     loop {
-        if let Some(s) = child.try_wait().expect("wait") {
+        if let Some(s) = child.try_wait() {
             return s;
         }
         if Instant::now() > deadline {
-            let _ = child.kill();
             panic!("{what} did not finish within {limit:?}:\n{}", read(log));
         }
         std::thread::sleep(Duration::from_millis(100));
@@ -242,28 +281,39 @@ fn actors_on_another_host_train_over_zenoh_and_every_transition_crosses() {
 /// A run whose learner host has no actors of its own (everything it trains on crosses the
 /// link) and an actor host with 2 actors, started and trained until the first epoch closed.
 struct RemoteRun {
+    // Fields drop in order: the hosts stop before their network goes.
+    learner: HostProc,
+    actors: HostProc,
     net: Net,
     d: Hosts,
-    learner: Child,
-    actors: Child,
     llog: PathBuf,
     alog: PathBuf,
 }
 
 impl RemoteRun {
     fn start(tag: &str) -> Option<Self> {
+        Self::start_with(tag, 2400, &[])
+    }
+
+    /// A run of `steps` scene steps, with more `--set`s for the learner host (the actor host
+    /// takes its configuration from the learner host).
+    fn start_with(tag: &str, steps: u32, sets: &[&str]) -> Option<Self> {
         let net = Net::new()?;
         let d = dirs(tag);
         let listen = format!("tcp/{}:7447", net.learner_ip);
         let (llog, alog) = (d.dir.join("learner.log"), d.dir.join("actors.log"));
         let ld = d.learner_dir.display().to_string();
-        let mut args = vec!["--role", "learner", "--listen", &listen, "--insecure", "--actors", "0", "--steps", "2400", "--quiet", "--run-dir", &ld];
+        let steps = steps.to_string();
+        let mut args = vec!["--role", "learner", "--listen", &listen, "--insecure", "--actors", "0", "--steps", &steps, "--quiet", "--run-dir", &ld];
         args.extend(SMALL);
+        for set in sets {
+            args.extend(["--set", set]);
+        }
         let learner = launcher_in(&net.learner, &d.dir.join("learner.left"), &llog, &args);
         let ad = d.actor_dir.display().to_string();
         let host_args = ["--role", "actors", "--connect", &listen, "--insecure", "--actors", "2", "--host", "hostb", "--quiet", "--run-dir", &ad];
         let actors = launcher_in(&net.actors, &d.dir.join("actors.left"), &alog, &host_args);
-        let run = Self { net, d, learner, actors, llog, alog };
+        let run = Self { learner, actors, net, d, llog, alog };
         let metrics = run.d.learner_dir.join("metrics.csv");
         assert!(
             wait_for(&metrics, Duration::from_secs(120), |m| m.contains("charts/epoch")),
@@ -287,33 +337,93 @@ impl RemoteRun {
     }
 }
 
-#[test]
-fn an_actor_host_that_loses_its_link_reconnects_and_the_run_completes() {
-    let _lock = exclusive();
-    let Some(mut run) = RemoteRun::start("relink") else { return };
-    // Training is under way: cut the link for longer than the lease (4 s), so that both ends
-    // drop the session, then restore it.
-    run.net.link(false);
-    // Until both ends have dropped the session (each after its lease), whatever that takes.
-    let gw_log = run.d.actor_dir.join("logs/gateway.log");
-    let lgw_log = run.d.learner_dir.join("logs/gateway.log");
-    assert!(wait_for(&gw_log, Duration::from_secs(60), |t| t.contains("lost the learner host")), "the actor host never noticed the cut:\n{}", read(&gw_log));
-    assert!(wait_for(&lgw_log, Duration::from_secs(60), |t| t.contains("host hostb left or lost its link")), "the learner host never noticed the cut:\n{}", read(&lgw_log));
-    run.net.link(true);
+/// The lease after which both ends of a broken link drop the session (the gateway's
+/// `LEASE_MS`).
+const LEASE: Duration = Duration::from_secs(4);
+
+impl RemoteRun {
+    /// Cuts the actor host's link for `hold` at least, and until both ends have noticed (each
+    /// after its lease), then restores it and waits until the actor host is trading again.
+    fn cut(&self, hold: Duration, nth: usize) {
+        let t = Instant::now();
+        self.net.link(false);
+        let gw_log = self.d.actor_dir.join("logs/gateway.log");
+        let lgw_log = self.d.learner_dir.join("logs/gateway.log");
+        let noticed = |log: &Path, what: &str| wait_for(log, Duration::from_secs(60), |t| t.matches(what).count() >= nth);
+        assert!(noticed(&gw_log, "lost the learner host"), "cut {nth}: the actor host never noticed:\n{}", read(&gw_log));
+        assert!(noticed(&lgw_log, "host hostb left or lost its link"), "cut {nth}: the learner host never noticed:\n{}", read(&lgw_log));
+        std::thread::sleep(hold.saturating_sub(t.elapsed()));
+        self.net.link(true);
+        let back = Instant::now();
+        // However long the cut, the host trades again within seconds of the link.
+        assert!(
+            wait_for(&gw_log, Duration::from_secs(20), |t| t.matches("the learner host is back").count() >= nth),
+            "cut {nth} ({:.0} s): the link came back and the actor host did not:\n{}\n{}",
+            t.elapsed().as_secs_f64(), read(&gw_log), read(&lgw_log)
+        );
+        eprintln!("cut {nth}: {:.1} s down, trading again {:.1} s after the link came back", back.duration_since(t).as_secs_f64(), back.elapsed().as_secs_f64());
+    }
+}
+
+/// The reconnect drill: two cuts in one run, the first just past the lease, the second three
+/// leases long; the run reaches its budget and nothing sent is lost.
+fn relink_drill(round: u32) {
+    let Some(mut run) = RemoteRun::start_with(&format!("relink{round}"), 4800, &[]) else { return };
+    run.cut(Duration::ZERO, 1);
+    run.cut(3 * LEASE, 2);
     let counts = run.finish();
     let gw = read(&run.d.actor_dir.join("logs/gateway.log"));
-    assert!(gw.contains("lost the learner host") && gw.contains("the learner host is back"), "the link never broke or never came back:\n{gw}");
-
     // The run reached its budget, and nothing acknowledged or sent was lost: what the broken
     // link dropped was sent again, and the copies were not counted twice.
     assert_eq!(counts.len(), 2, "{counts:?}");
     let mut total = 0;
     for row in &counts {
         let (sent, received): (u64, u64) = (row["sent"].parse().expect("sent"), row["received"].parse().expect("received"));
-        assert_eq!(sent, received, "actor {} lost transitions across the reconnect: {counts:?}\n{gw}", row["actor"]);
+        assert_eq!(sent, received, "actor {} lost transitions across the reconnects: {counts:?}\n{gw}", row["actor"]);
         total += received;
     }
-    assert!(total >= 2400, "{total} transitions for a 2400-step budget");
+    assert!(total >= 4800, "{total} transitions for a 4800-step budget");
+    std::fs::remove_dir_all(&run.d.dir).ok();
+}
+
+#[test]
+fn an_actor_host_that_loses_its_link_reconnects_and_the_run_completes() {
+    let _lock = exclusive();
+    let rounds: u32 = std::env::var("YANA_RELINK_REPEAT").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
+    for round in 0..rounds {
+        let t = Instant::now();
+        relink_drill(round);
+        eprintln!("relink drill {} of {rounds} passed in {:.1} s", round + 1, t.elapsed().as_secs_f64());
+    }
+}
+
+#[test]
+fn a_host_whose_link_never_comes_back_is_named_and_both_hosts_stop_after_the_link_timeout() {
+    let _lock = exclusive();
+    let limit = 12;
+    let sets = ["runner.progress_timeout_s=3".to_string(), format!("runner.link_lost_timeout_s={limit}")];
+    let Some(mut run) = RemoteRun::start_with("nolink", 48_000, &sets.iter().map(String::as_str).collect::<Vec<_>>()) else { return };
+    let t = Instant::now();
+    run.net.link(false);
+    // The actor host gives up on its learner host, says so, and exits non-zero.
+    let status = wait(&mut run.actors, Duration::from_secs(90), "the actor host without its learner host", &run.alog);
+    let (alog, gw) = (read(&run.alog), read(&run.d.actor_dir.join("logs/gateway.log")));
+    assert_eq!(status.code(), Some(1), "{alog}\n{gw}");
+    assert!(alog.contains("has been unreachable for") && alog.contains("runner.link_lost_timeout_s"), "{alog}");
+    assert!(t.elapsed() >= Duration::from_secs(limit), "gave up after {:?}, before its {limit} s", t.elapsed());
+    // The learner host, whose every step came from that host, names it as what the run waits
+    // for (nothing of its own to restart), then stops too, its checkpoint kept.
+    let status = wait(&mut run.learner, Duration::from_secs(120), "the learner host without its actor host", &run.llog);
+    let llog = read(&run.llog);
+    assert_eq!(status.code(), Some(1), "{llog}");
+    assert!(llog.contains("the run waits for actor host hostb (lost its link") && llog.contains("nothing here to restart"), "{llog}");
+    assert!(!llog.contains("restarting the actors"), "{llog}");
+    assert!(llog.contains("the run stands still without actor host hostb") && llog.contains("--resume"), "{llog}");
+    let links = read(&run.d.learner_dir.join("links.toml"));
+    assert!(links.contains("name = \"hostb\"") && links.contains("sessions = []"), "{links}");
+    for left in ["learner.left", "actors.left"] {
+        assert_eq!(read(&run.d.dir.join(left)).trim(), "", "{left}: iceoryx2 files left behind");
+    }
     std::fs::remove_dir_all(&run.d.dir).ok();
 }
 

@@ -1,24 +1,37 @@
-//! An actor host's gateway. Two threads, each with its own iceoryx2 node:
+//! An actor host's gateway. Two threads, each with its own iceoryx2 node, and one [`Link`]:
 //!
+//! - **link**: the Zenoh session to the learner host. When the learner host is lost (its
+//!   liveliness token goes when the link's lease runs out, or nothing has come down for
+//!   [`QUIET`]), the session is closed and a new one opened, tried until the learner host
+//!   answers again or `--link-lost-timeout-s` (`runner.link_lost_timeout_s`) has passed; then
+//!   the gateway stops with [`yana_shared::exit::Exit::Unreachable`] and its host with it. A
+//!   new session, not Zenoh's own reconnect of the old one: after a lease ran out on both
+//!   ends, Zenoh 1.10's client re-established its transport but the routes of its
+//!   subscribers, publishers and liveliness interests were not restored (the learner host
+//!   saw this host's token again, and nothing else crossed in either direction: issue #46). A
+//!   fresh session declares everything anew, as at the first join.
 //! - **up**: the local actors' transitions and reports, sent up in frames of up to
 //!   [`MAX_FRAME_TRANSITIONS`] (transitions first, then the reports read before them, so a
 //!   goodbye never overtakes its actor's last transitions); every transition stays in the
 //!   [`Outbox`] until the learner's progress acknowledges it, and is sent again when it was
-//!   not acknowledged within [`RTO`];
+//!   not acknowledged within [`RTO`] (so what went out while there was no session goes again
+//!   on the next one);
 //! - **down**: the learner's progress, control and weights, republished locally (the weights
-//!   service keeps the latest for actors that start later); on (re)connecting it asks for the
-//!   latest weights, and checks with the learner host that this host still belongs to its
-//!   run: a learner host that now runs another run refuses it, and the gateway stops with
+//!   service keeps the latest for actors that start later); on every new session it asks for
+//!   the latest weights, and checks with the learner host that this host still belongs to
+//!   its run: a learner host that now runs another run refuses it, and the gateway stops with
 //!   [`yana_shared::exit::Exit::Refused`].
 
 use super::outbox::Outbox;
 use super::wire::{self, Down, JoinRequest, Keys, MAX_FRAME_TRANSITIONS, Up};
-use super::{GatewayArgs, JoinError, connect, join};
+use super::{GatewayArgs, JoinError, LinkLost, Security, connect, join};
 use anyhow::{Result, anyhow};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use yana_shared::ipc::{self, Progress, RunServices, WeightsHeader};
+use iceoryx2::node::Node;
+use iceoryx2::port::publisher::Publisher;
 use zenoh::Wait;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
@@ -30,42 +43,76 @@ pub const RTO: Duration = Duration::from_secs(1);
 const SLICE: Duration = Duration::from_millis(50);
 /// How long a join (or rejoin check) waits for the learner host's answer.
 const JOIN_TIMEOUT: Duration = Duration::from_secs(10);
+/// A session over which nothing came down for this long is taken as lost, whatever its
+/// liveliness says: the learner sends its progress at least every
+/// [`ipc::PROGRESS_HEARTBEAT_MS`], and the learner host's gateway forwards it.
+pub const QUIET: Duration = Duration::from_secs(20);
+
+/// The current session to the learner host, shared by the two threads: `None` while a new
+/// one is being opened. Each session has a number, counted from 1, so that the up thread
+/// knows when to declare its publisher again.
+#[derive(Default)]
+struct Link {
+    current: Mutex<Option<(u64, zenoh::Session)>>,
+}
+
+impl Link {
+    fn get(&self) -> Option<(u64, zenoh::Session)> {
+        self.current.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
+
+    fn set(&self, link: Option<(u64, zenoh::Session)>) -> Option<(u64, zenoh::Session)> {
+        std::mem::replace(&mut *self.current.lock().unwrap_or_else(|p| p.into_inner()), link)
+    }
+}
 
 /// Runs an actor host's gateway until `stop`.
 pub fn run(args: &GatewayArgs, stop: &Arc<AtomicBool>) -> Result<()> {
     ipc::quiet_logs();
-    // The launcher joined already; the link may have gone since, so wait for it however long.
-    let session = connect(&args.endpoint, &super::Security::of(args.tls.as_ref()), Instant::now() + Duration::from_secs(365 * 86400), stop)?;
-    let request = JoinRequest { host: args.host.clone(), launch: args.launch, actors: args.actors, run_id: Some(args.run_id.clone()) };
-    join(&session, &args.endpoint, &request, JOIN_TIMEOUT)?;
-    let keys = Keys::new(&args.run_id);
-    let _alive = session.liveliness().declare_token(keys.host_alive(&args.host)).wait().map_err(|e| anyhow!("declare liveliness: {e}"))?;
+    let link = Arc::new(Link::default());
     let latest = Arc::new(Mutex::new(Progress::default()));
     let up = {
-        let (session, keys, args, stop, latest) = (session.clone(), keys.clone(), args.clone(), stop.clone(), latest.clone());
-        std::thread::Builder::new().name("gateway-up".into()).spawn(move || up_loop(&session, &keys, &args, &stop, &latest))?
+        let (link, args, stop, latest) = (link.clone(), args.clone(), stop.clone(), latest.clone());
+        std::thread::Builder::new().name("gateway-up".into()).spawn(move || up_loop(&link, &args, &stop, &latest))?
     };
-    let down = down_loop(&session, &keys, args, &request, stop, &latest);
+    let down = down_loop(&link, args, stop, &latest);
     stop.store(true, Ordering::SeqCst);
     let up = up.join().map_err(|_| anyhow!("gateway up thread panicked"))?;
-    let _ = session.close().wait();
+    if let Some((_, session)) = link.set(None) {
+        let _ = session.close().wait();
+    }
     down.and(up)
 }
 
 /// Local actors → the learner host.
-fn up_loop(session: &zenoh::Session, keys: &Keys, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Progress>) -> Result<()> {
+fn up_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Progress>) -> Result<()> {
     let node = ipc::node("gateway-up")?;
     let svc = RunServices::open(&node, &args.run_id)?;
     let transitions = ipc::transition_subscriber(&svc.transitions)?;
     let reports = ipc::report_subscriber(&svc.reports)?;
     let wake_me = ipc::wake_listener(&svc.wake_learner)?;
-    let key = keys.up(&args.host);
-    let publisher = session
-        .declare_publisher(key.clone())
-        .congestion_control(CongestionControl::Block)
-        .wait()
-        .map_err(|e| anyhow!("declare publisher {key}: {e}"))?;
-    let send = |up: &Up| publisher.put(wire::encode(up)).wait().map_err(|e| anyhow!("put {key}: {e}"));
+    let key = Keys::new(&args.run_id).up(&args.host);
+    // The publisher of the current session, declared again on each new one.
+    let mut publisher: Option<(u64, zenoh::pubsub::Publisher<'static>)> = None;
+    let mut failed_on = 0u64;
+    let mut send = |up: &Up| {
+        let current = link.get();
+        if current.as_ref().map(|(n, _)| *n) != publisher.as_ref().map(|(n, _)| *n) {
+            publisher = current.and_then(|(n, session)| {
+                let p = session.declare_publisher(key.clone()).congestion_control(CongestionControl::Block).wait();
+                p.map_err(|e| tracing::warn!("declare publisher {key} on session {n}: {e}")).ok().map(|p| (n, p))
+            });
+        }
+        // Without a session, or when a put fails, what was sent stays in the outbox and goes
+        // again after the retransmission timeout.
+        let Some((n, p)) = publisher.as_ref() else { return };
+        if let Err(e) = p.put(wire::encode(up)).wait() {
+            if failed_on != *n {
+                tracing::warn!("cannot send up on session {n} ({e}); what it held goes again on the next");
+                failed_on = *n;
+            }
+        }
+    };
     let mut outbox = Outbox::new(RTO);
     let mut batch = Vec::with_capacity(MAX_FRAME_TRANSITIONS);
     let mut said = Vec::new();
@@ -81,15 +128,15 @@ fn up_loop(session: &zenoh::Session, keys: &Keys, args: &GatewayArgs, stop: &Ato
                 outbox.sent(t, now);
                 batch.push(*t);
                 if batch.len() == MAX_FRAME_TRANSITIONS {
-                    send(&Up::Transitions(std::mem::take(&mut batch)))?;
+                    send(&Up::Transitions(std::mem::take(&mut batch)));
                 }
             }
         }
         if !batch.is_empty() {
-            send(&Up::Transitions(std::mem::take(&mut batch)))?;
+            send(&Up::Transitions(std::mem::take(&mut batch)));
         }
         if !said.is_empty() {
-            send(&Up::Reports(std::mem::take(&mut said)))?;
+            send(&Up::Reports(std::mem::take(&mut said)));
         }
         let progress = *latest.lock().map_err(|_| anyhow!("progress lock poisoned"))?;
         outbox.acknowledge(&progress, now);
@@ -97,81 +144,146 @@ fn up_loop(session: &zenoh::Session, keys: &Keys, args: &GatewayArgs, stop: &Ato
         if !again.is_empty() {
             tracing::warn!("sending {} unacknowledged transition(s) again ({} in all so far)", again.len(), outbox.resent);
             for chunk in again.chunks(MAX_FRAME_TRANSITIONS) {
-                send(&Up::Transitions(chunk.to_vec()))?;
+                send(&Up::Transitions(chunk.to_vec()));
             }
         }
     }
     Ok(())
 }
 
-/// The learner host → local actors.
-fn down_loop(session: &zenoh::Session, keys: &Keys, args: &GatewayArgs, request: &JoinRequest, stop: &AtomicBool, latest: &Mutex<Progress>) -> Result<()> {
+/// How one session ended.
+enum Ended {
+    /// The gateway was told to stop.
+    Stopped,
+    /// The learner host was lost, for this reason.
+    Lost(String),
+}
+
+/// The learner host → local actors, over one session after another.
+fn down_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Progress>) -> Result<()> {
     let node = ipc::node("gateway-down")?;
     let svc = RunServices::open(&node, &args.run_id)?;
-    let progress_pub = ipc::progress_publisher(&svc.progress)?;
-    let control_pub = ipc::control_publisher(&svc.control)?;
-    let weights_pub = ipc::weights_publisher(&svc.weights)?;
-    let wake_actors = ipc::wake_notifier(&svc.wake_actors)?;
-    let sub = session.declare_subscriber(keys.down_all()).wait().map_err(|e| anyhow!("subscribe {}: {e}", keys.down_all()))?;
-    let learner = session.liveliness().declare_subscriber(keys.learner_alive()).history(true).wait().map_err(|e| anyhow!("liveliness: {e}"))?;
-    let publish_weights = |h: &WeightsHeader, bytes: &[u8]| -> Result<()> {
-        let mut s = weights_pub.loan_slice_uninit(bytes.len()).map_err(|e| anyhow!("loan weights: {e:?}"))?;
-        *s.user_header_mut() = *h;
-        s.write_from_slice(bytes).send().map_err(|e| anyhow!("send weights: {e:?}"))?;
-        let _ = wake_actors.notify();
-        Ok(())
+    let local = Local {
+        progress: ipc::progress_publisher(&svc.progress)?,
+        control: ipc::control_publisher(&svc.control)?,
+        weights: ipc::weights_publisher(&svc.weights)?,
+        wake_actors: ipc::wake_notifier(&svc.wake_actors)?,
     };
-    let fetch_latest_weights = || -> Result<()> {
-        let replies = session.get(keys.weights_latest()).timeout(JOIN_TIMEOUT).wait().map_err(|e| anyhow!("get weights: {e}"))?;
-        if let Ok(reply) = replies.recv() {
-            if let Ok(sample) = reply.result() {
-                let bytes = sample.payload().to_bytes();
-                let (h, record) = wire::decode_weights(&bytes)?;
-                publish_weights(&h, record)?;
+    let security = Security::of(args.tls.as_ref());
+    let give_up = Duration::try_from_secs_f64(args.link_lost_timeout_s).unwrap_or(Duration::MAX);
+    let request = JoinRequest { host: args.host.clone(), launch: args.launch, actors: args.actors, run_id: Some(args.run_id.clone()) };
+    // The launcher joined already; the link may have gone since: the first session is
+    // waited for like any other.
+    let mut lost_since = Instant::now();
+    let mut number = 0u64;
+    while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
+        let deadline = lost_since.checked_add(give_up).unwrap_or(lost_since + Duration::from_secs(365 * 86400));
+        let session = match connect(&args.endpoint, &security, deadline, stop) {
+            Ok(s) => s,
+            Err(_) if stop.load(Ordering::SeqCst) => break,
+            Err(e) => return Err(LinkLost { endpoint: args.endpoint.clone(), for_s: lost_since.elapsed().as_secs_f64(), last: format!("{e:#}") }.into()),
+        };
+        // Still this run's host? A learner host that runs another run now refuses it.
+        match join(&session, &args.endpoint, &request, JOIN_TIMEOUT) {
+            Ok(_) => {}
+            Err(e @ JoinError::Refused(_)) => {
+                let _ = session.close().wait();
+                return Err(e.into());
+            }
+            Err(e) => {
+                tracing::warn!("rejoin check at {}: {e}; trying a new session", args.endpoint);
+                let _ = session.close().wait();
+                std::thread::sleep(super::CONNECT_RETRY);
+                continue;
             }
         }
+        number += 1;
+        if number > 1 {
+            tracing::info!("the learner host is back after {:.1} s (session {number}); run {} continues", lost_since.elapsed().as_secs_f64(), args.run_id);
+        }
+        link.set(Some((number, session.clone())));
+        let ended = serve(&session, number, args, &local, &node, stop, latest);
+        link.set(None);
+        let _ = session.close().wait();
+        match ended? {
+            Ended::Stopped => break,
+            Ended::Lost(why) => {
+                lost_since = Instant::now();
+                tracing::warn!(
+                    "lost the learner host at {} ({why}); opening a new session. The actors wait, and what they sent is kept until acknowledged; this host gives up after {:.0} s without it (runner.link_lost_timeout_s)",
+                    args.endpoint, give_up.as_secs_f64()
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// This host's side of the down services.
+struct Local {
+    progress: Publisher<ipc::Ipc, Progress, ()>,
+    control: ipc::ControlPublisher,
+    weights: Publisher<ipc::Ipc, [u8], WeightsHeader>,
+    wake_actors: ipc::WakeNotifier,
+}
+
+impl Local {
+    fn publish_weights(&self, h: &WeightsHeader, bytes: &[u8]) -> Result<()> {
+        let mut s = self.weights.loan_slice_uninit(bytes.len()).map_err(|e| anyhow!("loan weights: {e:?}"))?;
+        *s.user_header_mut() = *h;
+        s.write_from_slice(bytes).send().map_err(|e| anyhow!("send weights: {e:?}"))?;
+        let _ = self.wake_actors.notify();
         Ok(())
-    };
-    fetch_latest_weights()?;
-    let mut connected = true;
+    }
+}
+
+/// Serves one session: declares this host's token (numbered by the session, so that the
+/// learner host tells a new session from the one it lost) and the down subscriptions, fetches
+/// the latest weights, then republishes what comes down until the learner host is lost or the
+/// gateway is told to stop.
+fn serve(session: &zenoh::Session, number: u64, args: &GatewayArgs, local: &Local, node: &Node<ipc::Ipc>, stop: &AtomicBool, latest: &Mutex<Progress>) -> Result<Ended> {
+    let keys = Keys::new(&args.run_id);
+    let _alive = session.liveliness().declare_token(keys.host_alive(&args.host, number)).wait().map_err(|e| anyhow!("declare liveliness: {e}"))?;
+    let sub = session.declare_subscriber(keys.down_all()).wait().map_err(|e| anyhow!("subscribe {}: {e}", keys.down_all()))?;
+    let learner = session.liveliness().declare_subscriber(keys.learner_alive()).history(true).wait().map_err(|e| anyhow!("liveliness: {e}"))?;
+    let replies = session.get(keys.weights_latest()).timeout(JOIN_TIMEOUT).wait().map_err(|e| anyhow!("get weights: {e}"))?;
+    if let Ok(reply) = replies.recv() {
+        if let Ok(sample) = reply.result() {
+            let bytes = sample.payload().to_bytes();
+            let (h, record) = wire::decode_weights(&bytes)?;
+            local.publish_weights(&h, record)?;
+        }
+    }
+    let mut last_heard = Instant::now();
     let mut refused = 0u64;
     while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
         while let Ok(Some(s)) = learner.try_recv() {
-            match s.kind() {
-                SampleKind::Delete => {
-                    connected = false;
-                    tracing::warn!("lost the learner host at {}; the actors wait, and what they sent is kept until acknowledged", args.endpoint);
-                }
-                SampleKind::Put if !connected => {
-                    connected = true;
-                    match join(session, &args.endpoint, request, JOIN_TIMEOUT) {
-                        Ok(_) => tracing::info!("the learner host is back; run {} continues", args.run_id),
-                        Err(e @ JoinError::Refused(_)) => return Err(e.into()),
-                        Err(e) => tracing::warn!("rejoin check: {e}"),
-                    }
-                    fetch_latest_weights()?;
-                }
-                SampleKind::Put => {}
+            if s.kind() == SampleKind::Delete {
+                return Ok(Ended::Lost("its liveliness token went: the link's lease ran out, or its gateway stopped".into()));
             }
         }
+        if last_heard.elapsed() > QUIET {
+            return Ok(Ended::Lost(format!("nothing came down for {:.0} s", QUIET.as_secs_f64())));
+        }
         let Some(sample) = sub.recv_timeout(SLICE).map_err(|e| anyhow!("receive: {e}"))? else { continue };
+        last_heard = Instant::now();
         let bytes = sample.payload().to_bytes();
         let key = sample.key_expr().as_str();
         let outcome = if key == keys.weights() {
-            wire::decode_weights(&bytes).map_err(anyhow::Error::from).and_then(|(h, record)| publish_weights(&h, record))
+            wire::decode_weights(&bytes).map_err(anyhow::Error::from).and_then(|(h, record)| local.publish_weights(&h, record))
         } else {
             match wire::decode_exact::<Down>(&bytes, "down") {
                 Ok(Down::Progress(p)) => {
                     *latest.lock().map_err(|_| anyhow!("progress lock poisoned"))? = p;
-                    progress_pub.send_copy(p).map_err(|e| anyhow!("send progress: {e:?}")).map(|_| ())
+                    local.progress.send_copy(p).map_err(|e| anyhow!("send progress: {e:?}")).map(|_| ())
                 }
-                Ok(Down::Control(c)) => control_pub.send_copy(c).map_err(|e| anyhow!("send control: {e:?}")).map(|_| ()),
+                Ok(Down::Control(c)) => local.control.send_copy(c).map_err(|e| anyhow!("send control: {e:?}")).map(|_| ()),
                 Err(e) => Err(e.into()),
             }
         };
         match outcome {
             Ok(()) => {
-                let _ = wake_actors.notify();
+                let _ = local.wake_actors.notify();
             }
             Err(e) if e.downcast_ref::<wire::WireError>().is_some() => {
                 refused += 1;
@@ -182,5 +294,5 @@ fn down_loop(session: &zenoh::Session, keys: &Keys, args: &GatewayArgs, request:
             Err(e) => return Err(e),
         }
     }
-    Ok(())
+    Ok(Ended::Stopped)
 }

@@ -6,9 +6,11 @@
 //!   transitions that preceded it;
 //! - **down**: the learner's progress (the latest, at most one per learner message),
 //!   control, and each new weights version out to every host; it also answers joins
-//!   ([`super::hosts`]) and requests for the latest weights, and logs hosts that come and go.
+//!   ([`super::hosts`]) and requests for the latest weights, and logs hosts that come and go
+//!   ([`super::links`]: `RUN_DIR/links.toml`, which the launcher's watchdog reads).
 
 use super::hosts::{Hosts, Placement};
+use super::links::{Change, Links, now_unix_ms};
 use super::wire::{self, Down, Grant, JOIN_KEY, JoinReply, JoinRequest, Keys, Up};
 use super::{GatewayArgs, Side, zenoh_config};
 use anyhow::{Context, Result, anyhow};
@@ -130,6 +132,20 @@ fn down_loop(
     let joins = session.declare_queryable(JOIN_KEY).wait().map_err(zerr(format!("declare queryable {JOIN_KEY}")))?;
     let latest_q = session.declare_queryable(keys.weights_latest()).wait().map_err(zerr("declare queryable weights/latest".into()))?;
     let hosts_alive = session.liveliness().declare_subscriber(keys.hosts_alive()).history(true).wait().map_err(zerr("liveliness".into()))?;
+    // What an earlier gateway of this run knew; its sessions are gone with it (the tokens
+    // still alive arrive again, from the subscriber's history).
+    let links_path = RunPaths::new(&args.run_dir).links();
+    let mut links = Links::load(&links_path).unwrap_or_else(|e| {
+        tracing::warn!("{e:#}; starting a new one");
+        Links::default()
+    });
+    let now = now_unix_ms();
+    for h in links.host.clone() {
+        for s in &h.sessions {
+            links.delete(&h.name, s, now);
+        }
+    }
+    save_links(&links, &links_path);
     let mut latest_weights: Option<(u64, Vec<u8>)> = None;
 
     while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
@@ -175,14 +191,29 @@ fn down_loop(
             }
         }
         while let Ok(Some(s)) = hosts_alive.try_recv() {
-            let host = s.key_expr().as_str().rsplit('/').next().unwrap_or("?").to_string();
-            match s.kind() {
-                SampleKind::Put => tracing::info!("host {host} is connected"),
-                SampleKind::Delete => tracing::info!("host {host} left or lost its link; the learner trains on what arrives"),
+            // yana/<run>/alive/host/<host>/<session>
+            let mut parts = s.key_expr().as_str().rsplit('/');
+            let (session, host) = (parts.next().unwrap_or("?").to_string(), parts.next().unwrap_or("?").to_string());
+            let change = match s.kind() {
+                SampleKind::Put => links.put(&host, &session, now_unix_ms()),
+                SampleKind::Delete => links.delete(&host, &session, now_unix_ms()),
+            };
+            match change {
+                Change::Connected => tracing::info!("host {host} is connected (its session {session})"),
+                Change::Lost => tracing::info!("host {host} left or lost its link; the learner trains on what arrives"),
+                Change::None => continue,
             }
+            save_links(&links, &links_path);
         }
     }
     Ok(())
+}
+
+/// Writes `links.toml`; a failure is logged, not fatal: the file serves the watchdog's words.
+fn save_links(links: &Links, path: &std::path::Path) {
+    if let Err(e) = links.save(path) {
+        tracing::warn!("{e:#}");
+    }
 }
 
 /// What the learner host makes of one join request.

@@ -29,6 +29,7 @@ pub(crate) mod actor_host;
 pub(crate) mod bench;
 pub(crate) mod hosts;
 pub(crate) mod learner_host;
+pub(crate) mod links;
 pub(crate) mod outbox;
 pub mod wire;
 
@@ -85,6 +86,11 @@ pub struct GatewayArgs {
     /// TCP (the launcher allows that only with `--insecure`).
     #[arg(long)]
     pub tls: Option<PathBuf>,
+    /// Actor side: stop with [`yana_shared::exit::Exit::Unreachable`] once the learner host
+    /// has been unreachable this long, seconds (the launcher passes
+    /// `runner.link_lost_timeout_s`).
+    #[arg(long, default_value_t = 600.0)]
+    pub link_lost_timeout_s: f64,
 }
 
 /// How the link between hosts is secured.
@@ -262,6 +268,22 @@ pub fn connect(endpoint: &str, security: &Security, deadline: Instant, stop: &At
             }
         }
     }
+}
+
+/// An actor host's gateway gave up on its learner host: unreachable for longer than
+/// `runner.link_lost_timeout_s`. The gateway exits with [`yana_shared::exit::Exit::Unreachable`],
+/// and its host stops.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "the learner host at {endpoint} has been unreachable for {for_s:.0} s (runner.link_lost_timeout_s): this host stops, and what its actors sent that was not acknowledged is lost with it; if the run goes on, the same command rejoins it (last attempt: {last})"
+)]
+pub struct LinkLost {
+    /// Where the learner host was.
+    pub endpoint: String,
+    /// How long it had been unreachable.
+    pub for_s: f64,
+    /// What the last attempt to reach it said.
+    pub last: String,
 }
 
 /// Why a join did not succeed.

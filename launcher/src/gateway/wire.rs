@@ -30,8 +30,9 @@ pub const MAGIC: [u8; 4] = *b"YANA";
 /// machines and walkers (`MAX_AGENTS`, `MAX_STRANGERS`), which a version-4 host refuses.
 /// 6: each agent of a robot's view says what it is (`EgoView::others`, `td3.edge_types`).
 /// 7: an actor's episode report says how often the stranger shield stepped in
-/// (`ActorReport::shield_changed`, `shield.in_training`).
-pub const WIRE_VERSION: u32 = 7;
+/// (`ActorReport::shield_changed`, `shield.in_training`). 8: an actor host's liveliness
+/// token names its session (`Keys::host_alive`), which a version-7 learner host does not see.
+pub const WIRE_VERSION: u32 = 8;
 /// Where a learner host answers joins. Not run-scoped: a joining host learns the run here.
 pub const JOIN_KEY: &str = "yana/join";
 /// The most transitions one `up` frame carries (about 0.5 MB): a gateway batches what its
@@ -83,13 +84,14 @@ impl Keys {
     pub fn learner_alive(&self) -> String {
         format!("yana/{}/alive/learner", self.run_id)
     }
-    /// An actor host's liveliness token.
-    pub fn host_alive(&self, host: &str) -> String {
-        format!("yana/{}/alive/host/{host}", self.run_id)
+    /// The liveliness token of an actor host's session `session` (a host opens a new session
+    /// each time it lost the learner host; the learner host tells them apart by this).
+    pub fn host_alive(&self, host: &str, session: u64) -> String {
+        format!("yana/{}/alive/host/{host}/{session}", self.run_id)
     }
-    /// Every actor host's liveliness token.
+    /// Every actor host's liveliness tokens.
     pub fn hosts_alive(&self) -> String {
-        format!("yana/{}/alive/host/*", self.run_id)
+        format!("yana/{}/alive/host/*/*", self.run_id)
     }
 }
 
@@ -379,6 +381,8 @@ mod tests {
         let k = Keys::new("abc");
         assert_eq!(k.up("host-1"), "yana/abc/up/host-1");
         assert_eq!(k.down_all(), "yana/abc/down/*");
+        assert_eq!(k.host_alive("b", 3), "yana/abc/alive/host/b/3");
+        assert!(k.hosts_alive().ends_with("/alive/host/*/*"));
         assert!(valid_name("lab-pc.2_b"));
         for bad in ["", "a/b", "a*", "$x", "a b", &"x".repeat(65)] {
             assert!(!valid_name(bad), "{bad:?}");

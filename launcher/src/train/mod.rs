@@ -194,6 +194,7 @@ fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<Chi
             if let Some(t) = &g.tls {
                 cmd.arg("--tls").arg(t);
             }
+            cmd.args(["--link-lost-timeout-s", &g.link_lost_timeout_s.to_string()]);
             &mut cmd
         }
     };
@@ -405,6 +406,7 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
         launch: 0,
         actors: cfg.runner.actors as u32,
         tls: args.tls.clone(),
+        link_lost_timeout_s: cfg.runner.link_lost_timeout_s,
     });
     let mut host = Host::new(paths.clone(), run_id.clone(), Some(cfg.runner.learner_threads), gateway)?;
     if let Some(addr) = &args.viewer {
@@ -541,7 +543,17 @@ fn actor_host(args: &TrainArgs) -> Result<()> {
         "host {host_name} joined run {run_id} at {endpoint}: actors {}..{} x {} robots; logs in {}",
         grant.first_actor, grant.first_actor + actors as u32, cfg.sim.robots_label(), dir.display()
     );
-    let gateway = GatewayArgs { side: gateway::Side::Actors, run_dir: dir.clone(), run_id: run_id.clone(), endpoint, host: host_name.clone(), launch, actors: actors as u32, tls: args.tls.clone() };
+    let gateway = GatewayArgs {
+        side: gateway::Side::Actors,
+        run_dir: dir.clone(),
+        run_id: run_id.clone(),
+        endpoint,
+        host: host_name.clone(),
+        launch,
+        actors: actors as u32,
+        tls: args.tls.clone(),
+        link_lost_timeout_s: cfg.runner.link_lost_timeout_s,
+    };
     let host = Host::new(paths, run_id.clone(), None, Some(gateway))?;
     let mut roles = vec![(Role::Gateway, 0)];
     roles.extend((0..actors as u32).map(|i| (Role::Actor(grant.first_actor + i), grant.first_incarnation)));
@@ -626,7 +638,17 @@ fn supervise(host: &Host, cfg: &RunConfig, roles: &[(Role, u32)], quiet: bool) -
 
     let tty = std::io::stderr().is_terminal() && !quiet;
     let mut last_line = Instant::now();
+    // A learner host of a multi-host run: its gateway's view of the actor hosts' links.
+    let links = (host.learner() && host.gateway.is_some()).then(|| host.paths.links());
+    let mut links_read = Instant::now();
     while sup.running() {
+        if let Some(path) = links.as_ref().filter(|_| links_read.elapsed() >= Duration::from_secs(1)) {
+            links_read = Instant::now();
+            match gateway::links::Links::load(path) {
+                Ok(l) => sup.on_links(l.host.len(), &l.lost(gateway::links::now_unix_ms()), Instant::now()),
+                Err(e) => tracing::debug!("{e:#}"),
+            }
+        }
         if node.wait(Duration::from_millis(100)).is_err() {
             sup.interrupt(&mut live, Instant::now());
         }

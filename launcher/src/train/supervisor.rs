@@ -11,7 +11,7 @@
 
 use super::watchdog::{self, Restart, RestartLimit, Stuck, Verdict, Watchdog};
 use anyhow::Result;
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
@@ -24,6 +24,11 @@ pub const STOP_GRACE: Duration = Duration::from_secs(60);
 /// last progress message is at most this old: while the learner is down, actors block on
 /// their lossless sends and cannot report.
 pub const LEARNER_FRESH: Duration = Duration::from_secs(2);
+/// The progress line's update rate is measured over this last stretch of time, so that it
+/// falls to 0 within this long of the run standing still.
+pub const RATE_WINDOW: Duration = Duration::from_secs(10);
+/// The progress line says how long the run has stood still once nothing moved for this long.
+pub const STILL_AFTER: Duration = Duration::from_secs(5);
 
 /// A process of a run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -187,6 +192,14 @@ pub struct Supervisor<C> {
     /// Per actor index, (incarnation, transitions it reported having sent): the in-flight
     /// count of a stall report.
     reported_sent: HashMap<u32, (u32, u64)>,
+    /// Actor hosts of a multi-host run (on its learner host, [`Supervisor::on_links`]): how
+    /// many have connected so far, and the lost ones with when they were lost.
+    remote_hosts: usize,
+    lost_hosts: Vec<(String, Instant)>,
+    /// The learner's update count over the last [`RATE_WINDOW`] (the progress line's rate).
+    recent: VecDeque<(Instant, u64)>,
+    /// When the scene steps or the updates last moved.
+    moved_at: Instant,
     /// Since when the run is stopping.
     stopping: Option<Instant>,
     /// The learner stopped on a divergence.
@@ -230,6 +243,10 @@ impl<C: ChildProcess> Supervisor<C> {
             actors_judged_from: now,
             learner_was_fresh: true,
             reported_sent: HashMap::new(),
+            remote_hosts: 0,
+            lost_hosts: Vec::new(),
+            recent: VecDeque::new(),
+            moved_at: now,
             stopping: None,
             diverged: false,
             interrupted: false,
@@ -288,8 +305,18 @@ impl<C: ChildProcess> Supervisor<C> {
         } else {
             s.heartbeat != self.progress.heartbeat || s.learner_id != self.progress.learner_id
         };
+        if (s.inserted, s.updates) != (self.progress.inserted, self.progress.updates) {
+            self.moved_at = now;
+        }
         self.progress = s;
         self.first_seen.get_or_insert((now, s));
+        if self.recent.back().is_none_or(|(t, _)| now.saturating_duration_since(*t) >= Duration::from_millis(500)) {
+            self.recent.push_back((now, s.updates));
+        }
+        // Keep one sample at or before the window's start, so that the rate spans all of it.
+        while self.recent.len() > 1 && self.recent.get(1).is_some_and(|(t, _)| now.saturating_duration_since(*t) >= RATE_WINDOW) {
+            self.recent.pop_front();
+        }
         if fresh {
             self.learner_beat = now;
             let beat = self.learner_beat;
@@ -297,6 +324,13 @@ impl<C: ChildProcess> Supervisor<C> {
                 p.last_beat = p.last_beat.max(beat);
             }
         }
+    }
+
+    /// The actor hosts' links, as the learner host's gateway sees them (`links.toml`): how
+    /// many hosts have connected so far, and the lost ones with how long they have been.
+    pub fn on_links(&mut self, hosts: usize, lost: &[(String, Duration)], now: Instant) {
+        self.remote_hosts = hosts;
+        self.lost_hosts = lost.iter().map(|(h, d)| (h.clone(), now.checked_sub(*d).unwrap_or(now))).collect();
     }
 
     /// An actor's (or the evaluator's) report: its heartbeat, and what it has sent.
@@ -387,6 +421,35 @@ impl<C: ChildProcess> Supervisor<C> {
             "launcher: no progress for {:.0} s (runner.progress_timeout_s) at {} scene steps, {} updates, every process alive: {why}",
             self.cfg.runner.progress_timeout_s, progress.inserted, progress.updates
         ));
+        // The learner waits for steps while an actor host is lost: whatever the counts say of
+        // the steps in flight, those of that host cannot arrive, and nothing on this host can
+        // bring them. Say which host and since when, restart only this host's own actors (they
+        // are stuck too, or the steps would move), and wait for the host, up to
+        // runner.link_lost_timeout_s.
+        if !self.lost_hosts.is_empty() && !yana_learner::rate_limit::may_update(&self.cfg.rate, counters) {
+            let longest = self.lost_hosts.iter().map(|(_, t)| now.saturating_duration_since(*t)).max().unwrap_or_default();
+            let hosts: Vec<String> = self.lost_hosts.iter().map(|(h, t)| format!("{h} (lost its link {} ago)", clock(now.saturating_duration_since(*t)))).collect();
+            let local = self.procs.iter().any(|p| matches!(p.role, Role::Actor(_)));
+            let limit = self.cfg.runner.link_lost_timeout_s;
+            if longest.as_secs_f64() >= limit {
+                self.failure.get_or_insert(format!(
+                    "the run stands still without actor host {}: lost for longer than runner.link_lost_timeout_s = {limit} s; it stops (checkpoint, journal); `launcher --resume {}` goes on, and the host rejoins with its own command",
+                    hosts.join(", "), self.paths.dir.display()
+                ));
+                return;
+            }
+            self.say(format!(
+                "launcher: the run waits for actor host {}: its steps cannot come from this host{}; it stops if the host is still lost {limit} s after it went (runner.link_lost_timeout_s); see {}",
+                hosts.join(", "),
+                if local { ", so only this host's own actors are restarted" } else { ", which has no actors of its own: nothing here to restart" },
+                self.paths.log("gateway").display()
+            ));
+            self.stall_watch.wait_out();
+            if local {
+                self.restart(|r| matches!(r, Role::Actor(_)));
+            }
+            return;
+        }
         if verdict == Verdict::StalledAgain {
             self.failure.get_or_insert(format!(
                 "the run stalled again at {} scene steps and {} updates after restarting the stuck side, with no progress in between ({why}); see the logs in {}",
@@ -394,14 +457,28 @@ impl<C: ChildProcess> Supervisor<C> {
             ));
             return;
         }
-        let side = if stuck == Stuck::Learner { "learner" } else { "actors" };
+        // Steps that stand still with every actor host connected: the link may carry nothing
+        // (a gateway that lost its routes), so the gateway is restarted with this host's actors.
+        let gateway = self.remote_hosts > 0 && self.procs.iter().any(|p| p.role == Role::Gateway);
+        let local = self.procs.iter().any(|p| matches!(p.role, Role::Actor(_)));
+        let side = match stuck {
+            Stuck::Learner => "learner",
+            Stuck::Actors if gateway && local => "gateway and this host's actors",
+            Stuck::Actors if gateway => "gateway (the actor hosts are connected but their steps do not arrive)",
+            Stuck::Actors => "actors",
+        };
         self.say(format!("launcher: restarting the {side} to get the run moving"));
+        match stuck {
+            Stuck::Learner => self.restart(|r| r == Role::Learner),
+            Stuck::Actors => self.restart(|r| matches!(r, Role::Actor(_)) || (gateway && r == Role::Gateway)),
+        }
+    }
+
+    /// Kills the children of the roles `victim` picks, to be restarted at once (not counted
+    /// as their failures).
+    fn restart(&mut self, victim: impl Fn(Role) -> bool) {
         for p in self.procs.iter_mut() {
-            let victim = match stuck {
-                Stuck::Learner => p.role == Role::Learner,
-                Stuck::Actors => matches!(p.role, Role::Actor(_)),
-            };
-            if let (true, Some(c)) = (victim, p.child.as_mut()) {
+            if let (true, Some(c)) = (victim(p.role), p.child.as_mut()) {
                 p.forced_restart = true;
                 c.kill();
             }
@@ -424,8 +501,8 @@ impl<C: ChildProcess> Supervisor<C> {
                 self.learner_done = true;
                 continue;
             }
-            if role == Role::Gateway && Exit::Refused.is(status.code) {
-                let why = last_error_line(&log).unwrap_or_else(|| "the learner host refused this host".into());
+            if role == Role::Gateway && (Exit::Refused.is(status.code) || Exit::Unreachable.is(status.code)) {
+                let why = last_error_line(&log).unwrap_or_else(|| "the learner host refused this host, or could not be reached".into());
                 self.failure.get_or_insert(format!("{why}; see {}", log.display()));
                 continue;
             }
@@ -555,7 +632,13 @@ impl<C: ChildProcess> Supervisor<C> {
     /// The progress line. The update rate and the ETA are measured from the first progress
     /// of this launch, not from the run's step 0.
     pub fn status_line(&self, now: Instant) -> String {
-        status_line(&self.progress, self.first_seen.map(|(t, p)| (p, now.saturating_duration_since(t))), &self.cfg)
+        let rate = match self.recent.front() {
+            Some(&(t, u)) if now.saturating_duration_since(t) > Duration::ZERO => self.progress.updates.saturating_sub(u) as f64 / now.saturating_duration_since(t).as_secs_f64(),
+            _ => 0.0,
+        };
+        let still = now.saturating_duration_since(self.moved_at);
+        let pace = Pace { launch: self.first_seen.map(|(t, p)| (p, now.saturating_duration_since(t))), rate, still_for: (self.first_seen.is_some() && still >= STILL_AFTER).then_some(still) };
+        status_line(&self.progress, &pace, &self.cfg)
     }
 }
 
@@ -565,27 +648,47 @@ fn last_error_line(path: &Path) -> Option<String> {
     text.lines().rev().find(|l| l.contains("error")).map(|l| l.trim().to_string())
 }
 
-/// The progress line. `since` is the first progress of this launch and the time since it:
-/// the update rate and the ETA are measured over that stretch, not from the run's step 0.
-fn status_line(p: &Progress, since: Option<(Progress, Duration)>, cfg: &RunConfig) -> String {
+/// A duration as `1h02m03s`, `2m05s` or `45s`.
+fn clock(d: Duration) -> String {
+    let s = d.as_secs();
+    match (s / 3600, s / 60 % 60, s % 60) {
+        (0, 0, s) => format!("{s}s"),
+        (0, m, s) => format!("{m}m{s:02}s"),
+        (h, m, s) => format!("{h}h{m:02}m{s:02}s"),
+    }
+}
+
+/// The pace of a run, as the progress line tells it.
+struct Pace {
+    /// The first progress of this launch and the time since it: the ETA is measured over that
+    /// stretch, not from the run's step 0.
+    launch: Option<(Progress, Duration)>,
+    /// Updates per second over the last [`RATE_WINDOW`].
+    rate: f64,
+    /// How long nothing has moved, once that is at least [`STILL_AFTER`].
+    still_for: Option<Duration>,
+}
+
+/// The progress line: the current update rate, and while the run stands still, for how long
+/// (and no ETA).
+fn status_line(p: &Progress, pace: &Pace, cfg: &RunConfig) -> String {
     let total = cfg.train.total_steps().max(1);
     let frac = (p.inserted as f64 / total as f64).min(1.0);
     let width = 24;
     let filled = (frac * width as f64) as usize;
-    let (rate, eta) = match since {
-        Some((p0, dt)) if dt.as_secs_f64() > 0.0 => {
-            let secs = dt.as_secs_f64();
-            let steps_rate = p.inserted.saturating_sub(p0.inserted) as f64 / secs;
-            let left = total.saturating_sub(p.inserted) as f64;
-            (p.updates.saturating_sub(p0.updates) as f64 / secs, if steps_rate > 0.0 { left / steps_rate } else { f64::NAN })
+    let eta = match pace.launch {
+        Some((p0, dt)) if dt.as_secs_f64() > 0.0 && pace.still_for.is_none() => {
+            let steps_rate = p.inserted.saturating_sub(p0.inserted) as f64 / dt.as_secs_f64();
+            if steps_rate > 0.0 { total.saturating_sub(p.inserted) as f64 / steps_rate } else { f64::NAN }
         }
-        _ => (0.0, f64::NAN),
+        _ => f64::NAN,
     };
-    let eta = if eta.is_finite() { format!("{}m{:02}s", (eta / 60.0) as u64, (eta % 60.0) as u64) } else { "--".into() };
+    let eta = if eta.is_finite() { clock(Duration::from_secs_f64(eta)) } else { "--".into() };
+    let still = pace.still_for.map(|d| format!(", standing still for {}", clock(d))).unwrap_or_default();
     format!(
-        "[{}{}] {}/{} steps | epoch {}/{} | {:.0} upd/s | success {:.2} | collisions {:.2} | ETA {eta}",
+        "[{}{}] {}/{} steps | epoch {}/{} | {:.0} upd/s{still} | success {:.2} | collisions {:.2} | ETA {eta}",
         "#".repeat(filled), ".".repeat(width - filled), p.inserted, total, p.epoch.min(cfg.train.epochs_total()), cfg.train.epochs_total(),
-        rate, p.success_rate, p.collision_rate
+        pace.rate, p.success_rate, p.collision_rate
     )
 }
 
@@ -945,17 +1048,98 @@ mod tests {
     }
 
     #[test]
-    fn a_resumed_run_counts_its_rate_and_eta_from_this_launch() {
+    fn a_resumed_run_counts_its_eta_from_this_launch() {
         let cfg = RunConfig::default();
         let total = cfg.train.total_steps();
         let at = |inserted: u64, updates: u64| Progress { inserted, updates, epoch: 2, ..Progress::default() };
-        // Resumed at 80 % of the run; 1000 steps and 1000 updates in the 10 s since.
+        // Resumed at 80 % of the run; 1000 steps in the 10 s since.
         let (p0, p) = (at(total * 4 / 5, total * 4 / 5), at(total * 4 / 5 + 1000, total * 4 / 5 + 1000));
-        let line = status_line(&p, Some((p0, Duration::from_secs(10))), &cfg);
+        let line = status_line(&p, &Pace { launch: Some((p0, Duration::from_secs(10))), rate: 100.0, still_for: None }, &cfg);
         assert!(line.contains("| 100 upd/s |"), "{line}");
         let left_s = (total - p.inserted) / 100;
-        assert!(line.contains(&format!("ETA {}m{:02}s", left_s / 60, left_s % 60)), "{line}");
-        let line = status_line(&p, None, &cfg);
+        assert!(line.contains(&format!("ETA {}", clock(Duration::from_secs(left_s)))), "{line}");
+        let line = status_line(&p, &Pace { launch: None, rate: 0.0, still_for: None }, &cfg);
         assert!(line.contains("| 0 upd/s |") && line.contains("ETA --"), "{line}");
+        assert_eq!((clock(Duration::from_secs(45)), clock(Duration::from_secs(125)), clock(Duration::from_secs(3723))), ("45s".into(), "2m05s".into(), "1h02m03s".into()));
+    }
+
+    #[test]
+    fn the_progress_line_shows_the_current_rate_and_how_long_the_run_has_stood_still() {
+        // Issue #46: during a stall the line kept an average since the launch, decaying from
+        // 68 to 3 upd/s.
+        let mut h = Harness::single_host();
+        let id = h.pid(Role::Learner);
+        let at = |s: f64, n: u64| (Progress { learner_id: id, inserted: n, updates: n, heartbeat: (s * 4.0) as u32, total_steps: 1 << 30, ..Progress::default() }, s);
+        for i in 0..=40 {
+            let (p, s) = at(f64::from(i) * 0.5, 34 * i as u64);
+            h.sup.on_progress(p, h.t(s));
+        }
+        let line = h.sup.status_line(h.t(20.0));
+        assert!(line.contains("| 68 upd/s |") && !line.contains("standing still") && !line.contains("ETA --"), "{line}");
+        // Then nothing moves, while the learner keeps beating.
+        for i in 41..=290 {
+            let (p, s) = at(f64::from(i) * 0.5, 34 * 40);
+            h.sup.on_progress(p, h.t(s));
+        }
+        let line = h.sup.status_line(h.t(145.0));
+        assert!(line.contains("| 0 upd/s, standing still for 2m05s |") && line.contains("ETA --"), "{line}");
+        let line = h.sup.status_line(h.t(23.0));
+        assert!(line.contains("upd/s |"), "3 s without a move is not yet standing still: {line}");
+    }
+
+    /// Progress of a run whose learner has used its updates and waits for steps the actors
+    /// may bring: the actors' side is stuck.
+    fn waiting_for_steps(learner_id: u32, heartbeat: u32) -> Progress {
+        Progress { learner_id, inserted: 2000, updates: 2000, replay_len: 2000, total_steps: 1 << 30, heartbeat, ..Progress::default() }
+    }
+
+    #[test]
+    fn a_learner_host_whose_only_actor_host_is_lost_names_it_waits_and_stops_after_the_link_timeout() {
+        let mut cfg = cfg();
+        (cfg.runner.progress_timeout_s, cfg.runner.link_lost_timeout_s) = (10.0, 35.0);
+        let mut h = Harness::new(&cfg, &[(Role::Learner, 0), (Role::Evaluator, 0), (Role::Gateway, 0)], true);
+        let mut lost_at = None;
+        for s in 0..=80u32 {
+            let now = h.t(f64::from(s));
+            let id = h.pid(Role::Learner);
+            h.sup.on_progress(waiting_for_steps(id, s), now);
+            h.sup.on_report(&ActorReport { actor_id: ipc::EVALUATOR_ID, ..ActorReport::default() }, now);
+            // Host b is lost from t = 3 s on.
+            let lost: Vec<(String, Duration)> = if s >= 3 { vec![("b".into(), Duration::from_secs(u64::from(s - 3)))] } else { vec![] };
+            h.sup.on_links(1, &lost, now);
+            h.step(f64::from(s));
+            let said = h.sup.take_messages();
+            assert!(!said.iter().any(|m| m.contains("restarting the")), "at {s} s: {said:?}");
+            if let Some(m) = said.iter().find(|m| m.contains("waits for actor host")) {
+                assert!(m.contains("b (lost its link") && m.contains("no actors of its own: nothing here to restart") && m.contains("runner.link_lost_timeout_s"), "{m}");
+                lost_at.get_or_insert(s);
+            }
+            if h.sup.stopping() {
+                break;
+            }
+        }
+        assert_eq!(lost_at, Some(10), "named at the first stall");
+        assert!(h.world.borrow().killed.is_empty(), "nothing was restarted");
+        assert_eq!(h.world.borrow().stops, vec![StopReason::Failed], "stopped once b was lost past the limit");
+        let f = h.sup.outcome().failure.expect("a failure");
+        assert!(f.contains("without actor host b") && f.contains("runner.link_lost_timeout_s = 35") && f.contains("--resume"), "{f}");
+    }
+
+    #[test]
+    fn a_stall_with_every_actor_host_connected_restarts_the_gateway() {
+        let mut h = Harness::new(&cfg(), &[(Role::Learner, 0), (Role::Evaluator, 0), (Role::Gateway, 0)], true);
+        let gateway = h.pid(Role::Gateway);
+        for s in 0..=121u32 {
+            let now = h.t(f64::from(s));
+            let id = h.pid(Role::Learner);
+            h.sup.on_progress(waiting_for_steps(id, s), now);
+            h.sup.on_report(&ActorReport { actor_id: ipc::EVALUATOR_ID, ..ActorReport::default() }, now);
+            h.sup.on_links(1, &[], now);
+            h.step(f64::from(s));
+        }
+        assert_eq!(h.world.borrow().killed, vec![gateway], "the gateway, not the learner");
+        let msgs = h.sup.take_messages();
+        assert!(msgs.iter().any(|m| m.contains("restarting the gateway (the actor hosts are connected but their steps do not arrive)")), "{msgs:?}");
+        assert_eq!(h.starts(Role::Gateway).len(), 2, "restarted at once");
     }
 }

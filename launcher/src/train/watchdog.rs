@@ -52,6 +52,12 @@ impl Watchdog {
         self.since = now;
         if std::mem::replace(&mut self.acted, true) { Verdict::StalledAgain } else { Verdict::Stalled }
     }
+
+    /// The stall just reported is waited out, not acted on (the run waits for a lost actor
+    /// host, whose own limit applies): the next one is a stall again, not a second one.
+    pub fn wait_out(&mut self) {
+        self.acted = false;
+    }
 }
 
 /// Which side of a stalled run to restart.
