@@ -166,6 +166,8 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("README.md", "1.47× and 1.13× burn's autodiff update", From::Row(BENCH, "learner_speedup_over_burn_2thread", 2)),
     ("README.md", "1.47× and 1.13× burn's autodiff update", From::Row(BENCH, "learner_speedup_over_burn_1thread", 2)),
     ("README.md", "trains at 227 updates/s", From::Row(BENCH, "e2e_default_run_updates_per_s", 0)),
+    ("README.md", "491 updates/s on this one", From::Table("results/default-run/speed-2026-12-24/epochs.csv", "2,184,9014,100,286,0.1399,0.0035,0.8566,56.038,18.1,ok")),
+    ("README.md", "491 updates/s on this one", From::Table("results/default-run/speed-2026-12-24/epochs.csv", "6,588,29005,100,286,0.1434,0.0035,0.8531,48.343,58.8,ok")),
     ("README.md", "0.26 ms p50 with one actor", From::Row(BENCH, "weights_latency_ms_p50_1actors", 2)),
     ("README.md", "0.25 ms with two", From::Row(BENCH, "weights_latency_ms_p50_2actors", 2)),
     ("README.md", "summed 1.65 [1.54, 1.75] against 2.05 [2.01, 2.06]", From::Table("results/study/eval/eval.md", "YANA 1.65 [1.54, 1.75], YA(n)A 2.05 [2.01, 2.06]")),
