@@ -308,27 +308,38 @@ pub enum JoinError {
     Zenoh(String),
 }
 
-/// Asks the learner host behind `session` to admit `req`.
+/// Asks the learner host behind `session` to admit `req`, until it answers or `timeout` has
+/// passed. A learner host that is starting may be reachable a moment before it answers joins
+/// (its session opens before its join queryable is declared): a query that no one answered
+/// is asked again, so an actor host started beside its learner host does not fail at once.
 pub fn join(session: &zenoh::Session, endpoint: &str, req: &JoinRequest, timeout: Duration) -> Result<Grant, JoinError> {
     use zenoh::Wait;
-    let replies = session
-        .get(JOIN_KEY)
-        .payload(wire::encode(req))
-        .timeout(timeout)
-        .wait()
-        .map_err(|e| JoinError::Zenoh(e.to_string()))?;
-    // The first reply decides (one learner host answers a join).
-    if let Ok(reply) = replies.recv() {
-        let bytes = match reply.result() {
-            Ok(sample) => sample.payload().to_bytes().into_owned(),
-            Err(e) => e.payload().to_bytes().into_owned(),
-        };
-        return match wire::decode_exact::<JoinReply>(&bytes, "join reply")? {
-            JoinReply::Accepted(g) => Ok(g),
-            JoinReply::Refused(why) => Err(JoinError::Refused(why)),
-        };
+    let deadline = Instant::now() + timeout;
+    loop {
+        let wait = deadline.saturating_duration_since(Instant::now()).clamp(Duration::from_millis(100), Duration::from_secs(2));
+        let replies = session
+            .get(JOIN_KEY)
+            .payload(wire::encode(req))
+            .timeout(wait)
+            .wait()
+            .map_err(|e| JoinError::Zenoh(e.to_string()))?;
+        // The first reply decides (one learner host answers a join; a second join of the same
+        // launch is a reconnect, placed the same way).
+        if let Ok(reply) = replies.recv() {
+            let bytes = match reply.result() {
+                Ok(sample) => sample.payload().to_bytes().into_owned(),
+                Err(e) => e.payload().to_bytes().into_owned(),
+            };
+            return match wire::decode_exact::<JoinReply>(&bytes, "join reply")? {
+                JoinReply::Accepted(g) => Ok(g),
+                JoinReply::Refused(why) => Err(JoinError::Refused(why)),
+            };
+        }
+        if Instant::now() >= deadline {
+            return Err(JoinError::NoAnswer { endpoint: endpoint.to_string(), timeout });
+        }
+        std::thread::sleep(CONNECT_RETRY);
     }
-    Err(JoinError::NoAnswer { endpoint: endpoint.to_string(), timeout })
 }
 
 /// A name for this host: the kernel's host name, made fit for a key expression.
