@@ -48,6 +48,10 @@ pub struct LearnerArgs {
 const RATE_WINDOW: usize = 50;
 /// How long the learner waits for the actors' goodbyes at the end of a run.
 const GOODBYE_TIMEOUT: Duration = Duration::from_secs(20);
+/// After every goodbye, how long the learner still waits for transitions an actor said it
+/// sent and that have not arrived: an actor host's gateway sends again, after 1 s, what the
+/// link lost (a run that ended 2 s after its remote host joined counted 8 of 34 as lost).
+const RESEND_GRACE: Duration = Duration::from_secs(3);
 
 /// Training produced a non-finite loss or weight. Nothing non-finite was broadcast, and the
 /// last checkpoint (written before) is left as it was.
@@ -527,6 +531,7 @@ impl Learner {
             .map_err(|e| anyhow!("send stop: {e:?}"))?;
         let _ = ports.wake_actors.notify();
         let deadline = Instant::now() + GOODBYE_TIMEOUT;
+        let mut goodbyes_at = None;
         loop {
             while let Some(r) = ports.reports.receive().map_err(|e| anyhow!("{e:?}"))? {
                 // Counts and goodbyes only: a hello this late is not acknowledged any more.
@@ -538,8 +543,17 @@ impl Learner {
             self.intake.commit()?;
             // An actor flushes its transitions before its goodbye, so once every goodbye was
             // seen (reports are read before transitions) the drain above got the last of them;
-            // what is still missing was lost (in flight to a learner that died, say).
-            let all_done = self.intake.counts.iter().filter(|c| c.acked).all(|c| c.goodbye);
+            // what is still missing was lost (in flight to a learner that died, say), unless it
+            // comes from another host, whose gateway sends again what its link lost: that is
+            // waited for a moment more (RESEND_GRACE).
+            let acked = || self.intake.counts.iter().filter(|c| c.acked);
+            let goodbyes = acked().all(|c| c.goodbye);
+            let complete = acked().all(|c| c.received + c.rejected >= c.sent);
+            let since = *goodbyes_at.get_or_insert_with(Instant::now);
+            if !goodbyes {
+                goodbyes_at = None;
+            }
+            let all_done = goodbyes && (complete || since.elapsed() >= RESEND_GRACE);
             let past_deadline = Instant::now() > deadline;
             if all_done || past_deadline || self.heartbeat_due() {
                 // Still the launcher's heartbeat while the actors say goodbye, and at the end

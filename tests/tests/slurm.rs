@@ -243,6 +243,35 @@ fn assert_hosts_joined(run: &Submitted) {
     }
 }
 
+/// Waits until both actor hosts are in, their sessions up (one may have been started again
+/// by the batch script), and the run's first epoch closed.
+fn wait_first_epoch(cluster: &Cluster, run: &Submitted) {
+    let metrics = run.learner().join("metrics.csv");
+    let gateway_log = run.learner().join("logs/gateway.log");
+    let t = Instant::now();
+    let joined = || ["n2", "n3"].iter().all(|h| read(&gateway_log).contains(&format!("host {h} is connected")));
+    while !(read(&metrics).contains("charts/epoch") && joined()) {
+        assert!(t.elapsed() < Duration::from_secs(180), "no epoch closed, or not both actor hosts in, in 180 s:\n{}", run.report());
+        let state = cluster.job(&run.id).get("JobState").cloned().unwrap_or_default();
+        assert!(state == "RUNNING" || state == "PENDING", "job {} is {state} before its first epoch:\n{}", run.id, run.report());
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// The learner stopped cleanly (its checkpoint written) and, at the stop, every transition
+/// its actors had sent had arrived (the learner's own count, in its log).
+fn assert_clean_stop(run: &Submitted) {
+    assert!(run.learner().join("checkpoint/learner.ckpt").is_file(), "no checkpoint:\n{}", run.report());
+    let learner_log = read(&run.learner().join("logs/learner.log"));
+    let stop = learner_log.lines().rfind(|l| l.contains("interrupted after")).unwrap_or_else(|| panic!("no clean stop in learner.log:\n{learner_log}"));
+    let number_after = |what: &str| -> u64 {
+        let rest = &stop[stop.find(what).unwrap_or_else(|| panic!("{what:?} in {stop:?}")) + what.len()..];
+        rest.chars().take_while(char::is_ascii_digit).collect::<String>().parse().unwrap_or_else(|e| panic!("{stop:?}: {e}"))
+    };
+    let (sent, received) = (number_after("transitions sent "), number_after(", received "));
+    assert!(sent > 0 && sent == received, "at the stop: {stop}");
+}
+
 #[test]
 fn a_run_as_a_slurm_job_trains_on_three_nodes_and_every_transition_crosses() {
     let _lock = exclusive();
@@ -296,21 +325,7 @@ fn a_slurm_job_told_its_time_is_up_requeues_resumes_and_loses_nothing() {
     let steps_arg = steps.to_string();
     let id = cluster.submit(&dir, &[("YANA_STEPS", steps_arg.as_str()), ("YANA_SET", SMALL)], &["--time=15"]);
     let run = Submitted { id, dir };
-    let metrics = run.learner().join("metrics.csv");
-    let gateway_log = run.learner().join("logs/gateway.log");
-    let t = Instant::now();
-    // Both actor hosts in, their sessions up (one may have been started again: a host that
-    // asks before the learner host's gateway answers joins fails, and the batch script
-    // starts it again), and the first epoch closed. A host stopped between its join and its
-    // session would wait for the learner host to come back, until the batch script's
-    // SIGTERM (YANA_ACTORS_STOP_S).
-    let joined = || ["n2", "n3"].iter().all(|h| read(&gateway_log).contains(&format!("host {h} is connected")));
-    while !(read(&metrics).contains("charts/epoch") && joined()) {
-        assert!(t.elapsed() < Duration::from_secs(180), "no epoch closed, or not both actor hosts in, in 180 s:\n{}", run.report());
-        let state = cluster.job(&run.id).get("JobState").cloned().unwrap_or_default();
-        assert!(state == "RUNNING" || state == "PENDING", "job {} is {state} before its first epoch:\n{}", run.id, run.report());
-        std::thread::sleep(Duration::from_millis(200));
-    }
+    wait_first_epoch(&cluster, &run);
     let stopped_at = Instant::now();
     cluster.run("scancel", &["--signal=USR1", "--batch", &run.id]);
     // Slurm holds a requeued job about 120 s (BeginTime) before it may start again.
@@ -325,15 +340,7 @@ fn a_slurm_job_told_its_time_is_up_requeues_resumes_and_loses_nothing() {
         assert!(out.contains(&format!("step {step} ended with status 0")) && !out.contains(&format!("asked step {step} to stop")), "{step}:\n{}", run.report());
     }
     assert!(run.learner().join("checkpoint/learner.ckpt").is_file(), "no checkpoint:\n{}", run.report());
-    // Nothing the first launch's actors sent was lost at the stop.
-    let learner_log = read(&run.learner().join("logs/learner.log"));
-    let stop = learner_log.lines().find(|l| l.contains("interrupted after")).unwrap_or_else(|| panic!("no clean stop in learner.log:\n{learner_log}"));
-    let number_after = |what: &str| -> u64 {
-        let rest = &stop[stop.find(what).unwrap_or_else(|| panic!("{what:?} in {stop:?}")) + what.len()..];
-        rest.chars().take_while(char::is_ascii_digit).collect::<String>().parse().unwrap_or_else(|e| panic!("{stop:?}: {e}"))
-    };
-    let (sent, received) = (number_after("transitions sent "), number_after(", received "));
-    assert!(sent > 0 && sent == received, "at the stop: {stop}");
+    assert_clean_stop(&run);
     // Start it now rather than in 120 s. Not at once: a job started again within the second
     // of its requeue finds its credential still revoked on the node and fails for good
     // ("Killing non-startable batch JobId=...: Job credential revoked", slurm 22.05).
@@ -359,4 +366,42 @@ fn a_slurm_job_told_its_time_is_up_requeues_resumes_and_loses_nothing() {
     assert!(total >= steps, "{total} transitions for a {steps}-step budget: {counts:?}");
     run.assert_no_shared_memory_left();
     run.remove_files();
+}
+
+/// `scancel`: Slurm's SIGTERM reaches every process of the job at once; the run stops
+/// cleanly well within KillWait (30 s on the test cluster, Slurm's default), is not
+/// requeued, and the same `sbatch` with the same run directory resumes it to its budget.
+#[test]
+fn a_cancelled_slurm_job_stops_cleanly_within_kill_wait_and_sbatch_resumes_it() {
+    let _lock = exclusive();
+    let Some(cluster) = Cluster::start("scancel") else { return };
+    let dir = cluster.dir.join("job");
+    std::fs::create_dir_all(&dir).expect("job dir");
+    let env = [("YANA_STEPS", "4000"), ("YANA_SET", SMALL)];
+    let run = Submitted { id: cluster.submit(&dir, &env, &["--time=15"]), dir: dir.clone() };
+    wait_first_epoch(&cluster, &run);
+    let t = Instant::now();
+    cluster.run("scancel", &[&run.id]);
+    let job = cluster.wait_end(&run, Duration::from_secs(60));
+    let took = t.elapsed();
+    eprintln!("job {} stopped {:.1} s after scancel", run.id, took.as_secs_f64());
+    assert_eq!((job["JobState"].as_str(), job["Restarts"].as_str()), ("CANCELLED", "0"), "{}", run.report());
+    // Well within KillWait: the gateway no longer leaves at the signal, so the learner does
+    // not wait for goodbyes that cannot cross (it took about 21 s of the 30 s when it did).
+    assert!(took < Duration::from_secs(20), "{took:?} to stop after scancel:\n{}", run.report());
+    let out = run.output();
+    assert!(out.contains("SIGTERM: stopping cleanly, no requeue") && !out.contains("requeueing job"), "{}", run.report());
+    assert_clean_stop(&run);
+    run.assert_no_shared_memory_left();
+    // The same submission again: it finds the run and resumes it.
+    let again = Submitted { id: cluster.submit(&dir, &env, &["--time=15"]), dir };
+    let job = cluster.wait_end(&again, Duration::from_secs(300));
+    assert_eq!((job["JobState"].as_str(), job["ExitCode"].as_str()), ("COMPLETED", "0:0"), "{}", again.report());
+    assert!(again.output().contains("resuming the run in") && again.output().contains("the run finished: best model in"), "{}", again.report());
+    let counts = again.assert_nothing_lost(4);
+    let total: u64 = counts.iter().map(|r| r["received"].parse::<u64>().expect("received")).sum();
+    assert!(total >= 4000, "{total} transitions for a 4000-step budget: {counts:?}");
+    again.assert_no_shared_memory_left();
+    run.remove_files();
+    again.remove_files();
 }

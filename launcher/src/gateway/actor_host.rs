@@ -30,7 +30,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use yana_shared::ipc::{self, Progress, RunServices, WeightsHeader};
-use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use zenoh::Wait;
 use zenoh::qos::CongestionControl;
@@ -116,8 +115,13 @@ fn up_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Pr
     let mut outbox = Outbox::new(RTO);
     let mut batch = Vec::with_capacity(MAX_FRAME_TRANSITIONS);
     let mut said = Vec::new();
-    while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
-        let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(20));
+    loop {
+        // Once told to stop, one last pass: the actors' goodbyes, published just before they
+        // exited (and the launcher closed this gateway's input), still go up.
+        let last = stop.load(Ordering::SeqCst);
+        if !last {
+            let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(20));
+        }
         // Reports first, so that their transitions (published before them) are read below.
         while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
             said.push(*r);
@@ -147,8 +151,10 @@ fn up_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Pr
                 send(&Up::Transitions(chunk.to_vec()));
             }
         }
+        if last {
+            return Ok(());
+        }
     }
-    Ok(())
 }
 
 /// How one session ended.
@@ -176,7 +182,7 @@ fn down_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<
     // waited for like any other.
     let mut lost_since = Instant::now();
     let mut number = 0u64;
-    while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
+    while !stop.load(Ordering::SeqCst) {
         let deadline = lost_since.checked_add(give_up).unwrap_or(lost_since + Duration::from_secs(365 * 86400));
         let session = match connect(&args.endpoint, &security, deadline, stop) {
             Ok(s) => s,
@@ -202,7 +208,7 @@ fn down_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<
             tracing::info!("the learner host is back after {:.1} s (session {number}); run {} continues", lost_since.elapsed().as_secs_f64(), args.run_id);
         }
         link.set(Some((number, session.clone())));
-        let ended = serve(&session, number, args, &local, &node, stop, latest);
+        let ended = serve(&session, number, args, &local, stop, latest);
         link.set(None);
         let _ = session.close().wait();
         match ended? {
@@ -241,7 +247,7 @@ impl Local {
 /// learner host tells a new session from the one it lost) and the down subscriptions, fetches
 /// the latest weights, then republishes what comes down until the learner host is lost or the
 /// gateway is told to stop.
-fn serve(session: &zenoh::Session, number: u64, args: &GatewayArgs, local: &Local, node: &Node<ipc::Ipc>, stop: &AtomicBool, latest: &Mutex<Progress>) -> Result<Ended> {
+fn serve(session: &zenoh::Session, number: u64, args: &GatewayArgs, local: &Local, stop: &AtomicBool, latest: &Mutex<Progress>) -> Result<Ended> {
     let keys = Keys::new(&args.run_id);
     let _alive = session.liveliness().declare_token(keys.host_alive(&args.host, number)).wait().map_err(|e| anyhow!("declare liveliness: {e}"))?;
     let sub = session.declare_subscriber(keys.down_all()).wait().map_err(|e| anyhow!("subscribe {}: {e}", keys.down_all()))?;
@@ -256,7 +262,7 @@ fn serve(session: &zenoh::Session, number: u64, args: &GatewayArgs, local: &Loca
     }
     let mut last_heard = Instant::now();
     let mut refused = 0u64;
-    while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
+    while !stop.load(Ordering::SeqCst) {
         while let Ok(Some(s)) = learner.try_recv() {
             if s.kind() == SampleKind::Delete {
                 return Ok(Ended::Lost("its liveliness token went: the link's lease ran out, or its gateway stopped".into()));

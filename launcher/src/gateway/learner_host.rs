@@ -76,7 +76,7 @@ fn up_loop(session: &zenoh::Session, keys: &Keys, run_id: &str, stop: &AtomicBoo
     // link that breaks would, to exercise the actor hosts' resends.
     let drop_every = drop_every();
     let mut frames = 0u64;
-    while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
+    while !stop.load(Ordering::SeqCst) {
         let Some(sample) = sub.recv_timeout(SLICE).map_err(|e| anyhow!("receive: {e}"))? else { continue };
         let bytes = sample.payload().to_bytes();
         match wire::decode_exact::<Up>(&bytes, "up") {
@@ -148,7 +148,7 @@ fn down_loop(
     save_links(&links, &links_path);
     let mut latest_weights: Option<(u64, Vec<u8>)> = None;
 
-    while !stop.load(Ordering::SeqCst) && node.wait(Duration::ZERO).is_ok() {
+    while !stop.load(Ordering::SeqCst) {
         let _ = wake_me.timed_wait(|_| {}, SLICE);
         // Only the newest of what arrived, and only if it is another version than the last
         // one sent: each version crosses once.

@@ -22,8 +22,11 @@
 //!   ([`hosts`]): run identity, wire version, actor indices, the run's configuration.
 //!
 //! A single-host run starts no gateway and opens no network port. The gateway stops when
-//! its standard input closes (the launcher closes it once the others are done, and it
-//! closes by itself if the launcher dies), on SIGINT or SIGTERM.
+//! its standard input closes: the launcher closes it once the others are done, and it
+//! closes by itself if the launcher dies. A SIGINT or SIGTERM does not stop it: Ctrl-C,
+//! `scancel` and systemd signal every process of a host at once, and a gateway that left
+//! first cut the learner off from the actor hosts' goodbyes (it then waited 20 s for them);
+//! the launcher, signalled too, stops the host's processes in order and the gateway last.
 
 pub(crate) mod actor_host;
 pub(crate) mod bench;
@@ -137,6 +140,9 @@ pub const TLS_FILES: [&str; 3] = ["ca.pem", "host.pem", "host.key"];
 
 /// Runs a gateway until it is told to stop.
 pub fn run(args: &GatewayArgs) -> Result<()> {
+    // iceoryx2's SIGINT/SIGTERM handler (as in every other yana process): the signal is
+    // caught, and this process goes on until its standard input closes (the module's doc).
+    let _ = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
     let stop = stop_flag();
     match args.side {
         Side::Learner => learner_host::run(args, &stop),
