@@ -248,9 +248,8 @@ for n in "${ACTOR_NODES[@]}"; do ACTOR_STEPS+=("yana-actors-$n"); done
 # Until the learner ends, or a signal says to stop.
 # An actor host that failed while the run goes on is started again under its name (it gets
 # its actor indices back), as the systemd unit restarts it: up to YANA_ACTOR_RESTARTS times
-# each. Among the failures: a host started beside a learner host whose gateway listens but
-# does not answer joins yet ("no learner host answered the join"). Not after a refusal
-# (status 5: another run or version), which a restart would meet again.
+# each (a host that lost its learner host for runner.link_lost_timeout_s, say: status 1). Not
+# after a refusal (status 5: another run or version), which a restart would meet again.
 declare -A TRIES=()
 while [ -z "$STOP" ]; do
   reap
