@@ -7,6 +7,19 @@ use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::{Mutex, MutexGuard};
 
+/// Whether this process is root; if not, says that the tests that need it (`why`: what for)
+/// are skipped. CI runs as root.
+pub fn root_or_skip(why: &str) -> bool {
+    let uid = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("Uid:")).map(|l| l.split_whitespace().nth(1).unwrap_or("").to_string()));
+    if uid.as_deref() != Some("0") {
+        eprintln!("SKIPPED: {why} need root (CI runs as root); uid {uid:?}");
+        return false;
+    }
+    true
+}
+
 /// The tests that start whole runs share two cores: they run one at a time, each holding
 /// this lock (their shared memory is apart, [`IpcFiles`]).
 pub fn exclusive() -> MutexGuard<'static, ()> {

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
-use yana_tests::{exclusive, read_csv, temp_dir};
+use yana_tests::{exclusive, read_csv, root_or_skip, temp_dir};
 
 /// A pair of network namespaces joined by a veth pair: `10.77.N.1` (learner host) and
 /// `10.77.N.2` (actor host). Removed on drop.
@@ -32,11 +32,7 @@ impl Net {
     /// where this process is not root, which network namespaces need.
     fn new() -> Option<Self> {
         static N: AtomicU32 = AtomicU32::new(0);
-        let uid = std::fs::read_to_string("/proc/self/status")
-            .ok()
-            .and_then(|s| s.lines().find(|l| l.starts_with("Uid:")).map(|l| l.split_whitespace().nth(1).unwrap_or("").to_string()));
-        if uid.as_deref() != Some("0") {
-            eprintln!("SKIPPED: the multi-host tests need root for network namespaces (CI runs as root); uid {uid:?}");
+        if !root_or_skip("the multi-host tests (network namespaces)") {
             return None;
         }
         let n = N.fetch_add(1, Ordering::SeqCst);

@@ -14,7 +14,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use yana_tests::{exclusive, read_csv, temp_dir};
+use yana_tests::{exclusive, read_csv, root_or_skip, temp_dir};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -24,16 +24,6 @@ fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_default()
 }
 
-fn is_root() -> bool {
-    let uid = std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("Uid:")).map(|l| l.split_whitespace().nth(1).unwrap_or("").to_string()));
-    if uid.as_deref() != Some("0") {
-        eprintln!("SKIPPED: the Slurm tests need root for the cluster's daemons (CI runs as root); uid {uid:?}");
-        return false;
-    }
-    true
-}
 
 /// A Slurm cluster on this machine, in a directory of its own; stopped on drop (the test
 /// passed, failed or panicked): its jobs cancelled, its daemons ended, nothing left running.
@@ -46,7 +36,7 @@ impl Cluster {
     /// Starts the cluster (installing Slurm where it is missing), or `None` (with a message:
     /// the test is skipped) where this process is not root.
     fn start(tag: &str) -> Option<Self> {
-        if !is_root() {
+        if !root_or_skip("the Slurm tests (the cluster's daemons)") {
             return None;
         }
         let dir = temp_dir(&format!("slurm-{tag}"));
@@ -59,6 +49,13 @@ impl Cluster {
         assert!(out.status.success() && !cluster.conf.is_empty(), "local-cluster.sh start failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
         eprintln!("the Slurm cluster is up in {:.1} s", t.elapsed().as_secs_f64());
         Some(cluster)
+    }
+
+    /// A directory to submit a job from (its output is written there, its run below it).
+    fn job_dir(&self) -> PathBuf {
+        let dir = self.dir.join("job");
+        std::fs::create_dir_all(&dir).expect("job dir");
+        dir
     }
 
     fn script(cmd: &str, dir: &Path) -> Output {
@@ -169,8 +166,9 @@ impl Submitted {
         s
     }
 
-    /// Every actor's row of counts.csv: something sent, and all of it arrived (each once).
-    fn assert_nothing_lost(&self, actors: usize) -> Vec<HashMap<String, String>> {
+    /// Every actor's row of counts.csv: something sent, and all of it arrived (each once),
+    /// at least `steps` in all.
+    fn assert_nothing_lost(&self, actors: usize, steps: u64) -> Vec<HashMap<String, String>> {
         let counts = read_csv(&self.learner().join("counts.csv"));
         assert_eq!(counts.len(), actors, "{counts:?}\n{}", self.report());
         for row in &counts {
@@ -179,6 +177,8 @@ impl Submitted {
             assert_eq!(sent, received, "actor {} lost transitions: {counts:?}\n{}", row["actor"], self.report());
             assert_eq!(row["lost"], "0", "{counts:?}");
         }
+        let total: u64 = counts.iter().map(|r| r["received"].parse::<u64>().expect("received")).sum();
+        assert!(total >= steps, "{total} transitions for a {steps}-step budget: {counts:?}");
         counts
     }
 
@@ -276,8 +276,7 @@ fn assert_clean_stop(run: &Submitted) {
 fn a_run_as_a_slurm_job_trains_on_three_nodes_and_every_transition_crosses() {
     let _lock = exclusive();
     let Some(cluster) = Cluster::start("job") else { return };
-    let dir = cluster.dir.join("job");
-    std::fs::create_dir_all(&dir).expect("job dir");
+    let dir = cluster.job_dir();
     let t = Instant::now();
     let id = cluster.submit(&dir, &[("YANA_STEPS", "1600"), ("YANA_SET", SMALL)], &["--time=10"]);
     let run = Submitted { id, dir };
@@ -301,9 +300,7 @@ fn a_run_as_a_slurm_job_trains_on_three_nodes_and_every_transition_crosses() {
     assert!(run.learner().join("best/model.toml").is_file() && run.learner().join("best/actor.bpk").is_file(), "no best/:\n{}", run.report());
     assert!(run.run_dir().join("finished").is_file());
     assert_hosts_joined(&run);
-    let counts = run.assert_nothing_lost(4);
-    let total: u64 = counts.iter().map(|r| r["received"].parse::<u64>().expect("received")).sum();
-    assert!(total >= 1600, "{total} transitions for a 1600-step budget: {counts:?}");
+    run.assert_nothing_lost(4, 1600);
     // Each actor host kept the learner host's configuration, with its own actor count.
     let cfg = read(&run.run_dir().join("actors-n2/config.toml"));
     assert!(cfg.contains("steps_per_epoch = 400") && cfg.contains("actors = 2"), "{cfg}");
@@ -319,8 +316,7 @@ fn a_run_as_a_slurm_job_trains_on_three_nodes_and_every_transition_crosses() {
 fn a_slurm_job_told_its_time_is_up_requeues_resumes_and_loses_nothing() {
     let _lock = exclusive();
     let Some(cluster) = Cluster::start("requeue") else { return };
-    let dir = cluster.dir.join("job");
-    std::fs::create_dir_all(&dir).expect("job dir");
+    let dir = cluster.job_dir();
     let steps: u64 = 4000;
     let steps_arg = steps.to_string();
     let id = cluster.submit(&dir, &[("YANA_STEPS", steps_arg.as_str()), ("YANA_SET", SMALL)], &["--time=15"]);
@@ -358,12 +354,10 @@ fn a_slurm_job_told_its_time_is_up_requeues_resumes_and_loses_nothing() {
     // (the second join of each: 2 << 16, or later had a host failed and been started again);
     // every transition of both launches arrived, once.
     assert_hosts_joined(&run);
-    let counts = run.assert_nothing_lost(4);
+    let counts = run.assert_nothing_lost(4, steps);
     for row in &counts {
         assert!(row["incarnation"].parse::<u32>().expect("incarnation") >> 16 >= 2, "{counts:?}");
     }
-    let total: u64 = counts.iter().map(|r| r["received"].parse::<u64>().expect("received")).sum();
-    assert!(total >= steps, "{total} transitions for a {steps}-step budget: {counts:?}");
     run.assert_no_shared_memory_left();
     run.remove_files();
 }
@@ -375,8 +369,7 @@ fn a_slurm_job_told_its_time_is_up_requeues_resumes_and_loses_nothing() {
 fn a_cancelled_slurm_job_stops_cleanly_within_kill_wait_and_sbatch_resumes_it() {
     let _lock = exclusive();
     let Some(cluster) = Cluster::start("scancel") else { return };
-    let dir = cluster.dir.join("job");
-    std::fs::create_dir_all(&dir).expect("job dir");
+    let dir = cluster.job_dir();
     let env = [("YANA_STEPS", "4000"), ("YANA_SET", SMALL)];
     let run = Submitted { id: cluster.submit(&dir, &env, &["--time=15"]), dir: dir.clone() };
     wait_first_epoch(&cluster, &run);
@@ -398,9 +391,7 @@ fn a_cancelled_slurm_job_stops_cleanly_within_kill_wait_and_sbatch_resumes_it() 
     let job = cluster.wait_end(&again, Duration::from_secs(300));
     assert_eq!((job["JobState"].as_str(), job["ExitCode"].as_str()), ("COMPLETED", "0:0"), "{}", again.report());
     assert!(again.output().contains("resuming the run in") && again.output().contains("the run finished: best model in"), "{}", again.report());
-    let counts = again.assert_nothing_lost(4);
-    let total: u64 = counts.iter().map(|r| r["received"].parse::<u64>().expect("received")).sum();
-    assert!(total >= 4000, "{total} transitions for a 4000-step budget: {counts:?}");
+    again.assert_nothing_lost(4, 4000);
     again.assert_no_shared_memory_left();
     run.remove_files();
     again.remove_files();
