@@ -549,11 +549,8 @@ impl Learner {
             let acked = || self.intake.counts.iter().filter(|c| c.acked);
             let goodbyes = acked().all(|c| c.goodbye);
             let complete = acked().all(|c| c.received + c.rejected >= c.sent);
-            let since = *goodbyes_at.get_or_insert_with(Instant::now);
-            if !goodbyes {
-                goodbyes_at = None;
-            }
-            let all_done = goodbyes && (complete || since.elapsed() >= RESEND_GRACE);
+            goodbyes_at = if goodbyes { goodbyes_at.or_else(|| Some(Instant::now())) } else { None };
+            let all_done = goodbyes_at.is_some_and(|t| complete || t.elapsed() >= RESEND_GRACE);
             let past_deadline = Instant::now() > deadline;
             if all_done || past_deadline || self.heartbeat_due() {
                 // Still the launcher's heartbeat while the actors say goodbye, and at the end

@@ -10,14 +10,22 @@ use std::sync::{Mutex, MutexGuard};
 /// Whether this process is root; if not, says that the tests that need it (`why`: what for)
 /// are skipped. CI runs as root.
 pub fn root_or_skip(why: &str) -> bool {
-    let uid = std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("Uid:")).map(|l| l.split_whitespace().nth(1).unwrap_or("").to_string()));
-    if uid.as_deref() != Some("0") {
-        eprintln!("SKIPPED: {why} need root (CI runs as root); uid {uid:?}");
+    if !is_root() {
+        eprintln!("SKIPPED: {why} need root (CI runs as root); uid {:?}", uid());
         return false;
     }
     true
+}
+
+/// Whether this process runs as root.
+pub fn is_root() -> bool {
+    uid().as_deref() == Some("0")
+}
+
+/// This process's real user id, from `/proc/self/status`.
+fn uid() -> Option<String> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    status.lines().find(|l| l.starts_with("Uid:")).map(|l| l.split_whitespace().nth(1).unwrap_or("").to_string())
 }
 
 /// The tests that start whole runs share two cores: they run one at a time, each holding

@@ -29,7 +29,7 @@ fn the_scaling_sweep_s_quick_mode_writes_its_csv_with_the_model_beside_each_poin
     let out = temp_dir("scaling");
     let ipc = IpcFiles::new("scaling");
     // As root (CI), a two-host point too: network namespaces over Zenoh.
-    let root = std::fs::read_to_string("/proc/self/status").is_ok_and(|s| s.lines().any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(1) == Some("0")));
+    let root = yana_tests::is_root();
     let run = ipc.command(env!("CARGO_BIN_EXE_yana-test-launcher"))
         .args(["bench", "--scaling", "--quick", "--e2e-seconds", "2", "--out"])
         .arg(&out)

@@ -7,7 +7,7 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 use yana_shared::config::RunConfig;
 use yana_shared::run::RunPaths;
-use yana_tests::{IpcFiles, RunWatch, exclusive, read_csv, temp_dir};
+use yana_tests::{IpcFiles, RunWatch, exclusive, is_root, read_csv, temp_dir};
 
 fn launcher(ipc: &IpcFiles) -> Command {
     ipc.command(env!("CARGO_BIN_EXE_yana-test-launcher"))
@@ -347,10 +347,6 @@ fn a_run_that_stands_still_is_reported_and_its_stuck_side_restarted() {
     }
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-fn is_root() -> bool {
-    std::fs::read_to_string("/proc/self/status").ok().and_then(|s| s.lines().find(|l| l.starts_with("Uid:")).map(|l| l.split_whitespace().nth(1) == Some("0"))).unwrap_or(false)
 }
 
 #[test]

@@ -6,10 +6,11 @@
 //!   answers again or `--link-lost-timeout-s` (`runner.link_lost_timeout_s`) has passed; then
 //!   the gateway stops with [`yana_shared::exit::Exit::Unreachable`] and its host with it. A
 //!   new session, not Zenoh's own reconnect of the old one: after a lease ran out on both
-//!   ends, Zenoh 1.10's client re-established its transport but the routes of its
-//!   subscribers, publishers and liveliness interests were not restored (the learner host
-//!   saw this host's token again, and nothing else crossed in either direction: issue #46). A
-//!   fresh session declares everything anew, as at the first join.
+//!   ends, Zenoh 1.10's client reconnected under the same ZID while the learner host was still
+//!   closing that ZID's old transport ("Unable to find transport for link event"); the learner
+//!   host saw this host's token again, and then both ends' puts blocked for good (issue #46,
+//!   `results/multihost/relink/before-the-fix.txt`). A fresh session has a ZID of its own and
+//!   declares everything anew, as at the first join.
 //! - **up**: the local actors' transitions and reports, sent up in frames of up to
 //!   [`MAX_FRAME_TRANSITIONS`] (transitions first, then the reports read before them, so a
 //!   goodbye never overtakes its actor's last transitions); every transition stays in the

@@ -139,12 +139,7 @@ fn down_loop(
         tracing::warn!("{e:#}; starting a new one");
         Links::default()
     });
-    let now = now_unix_ms();
-    for h in links.host.clone() {
-        for s in &h.sessions {
-            links.delete(&h.name, s, now);
-        }
-    }
+    links.forget_sessions(now_unix_ms());
     save_links(&links, &links_path);
     let mut latest_weights: Option<(u64, Vec<u8>)> = None;
 

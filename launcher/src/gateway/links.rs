@@ -80,6 +80,15 @@ impl Links {
         Change::None
     }
 
+    /// Every session is gone (a new gateway starts: the tokens still alive arrive again);
+    /// the hosts connected until now are lost from `now_ms`.
+    pub fn forget_sessions(&mut self, now_ms: u64) {
+        for h in self.host.iter_mut().filter(|h| h.connected()) {
+            h.sessions.clear();
+            h.since_unix_ms = now_ms;
+        }
+    }
+
     fn entry(&mut self, host: &str, now_ms: u64) -> &mut HostLink {
         if let Some(i) = self.host.iter().position(|h| h.name == host) {
             return &mut self.host[i];
@@ -137,6 +146,10 @@ mod tests {
         assert_eq!(l.delete("b", "1", 9_000), Change::None);
         assert_eq!(l.put("b", "3", 21_000), Change::Connected);
         assert!(l.lost(30_000).is_empty());
+        // A new gateway: every session is gone, the connected host lost from then on.
+        l.forget_sessions(40_000);
+        assert_eq!(l.lost(41_000), vec![("b".to_string(), Duration::from_secs(1))]);
+        assert_eq!(l.put("b", "3", 42_000), Change::Connected);
     }
 
     #[test]

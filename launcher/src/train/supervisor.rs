@@ -426,10 +426,10 @@ impl<C: ChildProcess> Supervisor<C> {
         // bring them. Say which host and since when, restart only this host's own actors (they
         // are stuck too, or the steps would move), and wait for the host, up to
         // runner.link_lost_timeout_s.
+        let local = self.procs.iter().any(|p| matches!(p.role, Role::Actor(_)));
         if !self.lost_hosts.is_empty() && !yana_learner::rate_limit::may_update(&self.cfg.rate, counters) {
             let longest = self.lost_hosts.iter().map(|(_, t)| now.saturating_duration_since(*t)).max().unwrap_or_default();
             let hosts: Vec<String> = self.lost_hosts.iter().map(|(h, t)| format!("{h} (lost its link {} ago)", clock(now.saturating_duration_since(*t)))).collect();
-            let local = self.procs.iter().any(|p| matches!(p.role, Role::Actor(_)));
             let limit = self.cfg.runner.link_lost_timeout_s;
             if longest.as_secs_f64() >= limit {
                 self.failure.get_or_insert(format!(
@@ -460,7 +460,6 @@ impl<C: ChildProcess> Supervisor<C> {
         // Steps that stand still with every actor host connected: the link may carry nothing
         // (a gateway that lost its routes), so the gateway is restarted with this host's actors.
         let gateway = self.remote_hosts > 0 && self.procs.iter().any(|p| p.role == Role::Gateway);
-        let local = self.procs.iter().any(|p| matches!(p.role, Role::Actor(_)));
         let side = match stuck {
             Stuck::Learner => "learner",
             Stuck::Actors if gateway && local => "gateway and this host's actors",
