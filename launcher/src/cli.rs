@@ -64,7 +64,7 @@ pub enum Command {
     /// robot's episode ended: a quick look at the simulator, no learning involved.
     Sim(SimArgs),
     /// Drive one robot with a trained policy as a ROS 2 node over DDS: takes `scan`, `odom`,
-    /// `goal_pose`/`plan` and the neighbours' `odom`, publishes `cmd_vel` (README "On a robot").
+    /// `goal_pose`/`plan` and the neighbours' `odom`, publishes `cmd_vel` (docs/ROS2.md).
     Drive(crate::ros2::drive::DriveArgs),
     /// Evaluate trained models on the experiment scenarios (Tables 4–6 of the paper):
     /// every scenario with each robot count, repeated with a seeded perturbation.

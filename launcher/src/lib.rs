@@ -50,7 +50,7 @@ pub fn main_entry() {
     };
     yana_shared::log::init(&role, run_id.as_deref(), cli.verbosity());
     if let Err(e) = run(cli) {
-        // An interrupted or diverged run says so by its exit status (the table in README).
+        // An interrupted or diverged run says so by its exit status (the table in docs/TRAINING.md).
         if let Some(stopped) = e.downcast_ref::<train::RunStopped>() {
             tracing::info!("{stopped}");
             std::process::exit(stopped.exit().code());

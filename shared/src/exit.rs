@@ -3,7 +3,7 @@
 //! The launcher, and the processes it starts (learner, evaluator, actors, gateway), tell what
 //! kind of failure stopped them by their exit status; the supervisor reads it to decide
 //! between restarting a process and stopping the run. Each status means one thing: the values
-//! are distinct (tested), and README's "Exit status" lists this table (tested too).
+//! are distinct (tested), and docs/TRAINING.md's "Exit status" lists this table (tested too).
 
 /// How a yana process ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -51,7 +51,7 @@ impl Exit {
         code == Some(self.code())
     }
 
-    /// What the status means, one line (README's table).
+    /// What the status means, one line (docs/TRAINING.md's table).
     pub const fn meaning(self) -> &'static str {
         match self {
             Exit::Success => "the command did what it was asked (a training run: its whole budget)",
@@ -80,11 +80,11 @@ mod tests {
     }
 
     #[test]
-    fn readme_lists_the_table() {
-        let readme = include_str!("../../README.md");
+    fn the_training_guide_lists_the_table() {
+        let guide = include_str!("../../docs/TRAINING.md");
         for e in Exit::ALL {
             let row = format!("| {} | {} |", e.code(), e.meaning());
-            assert!(readme.contains(&row), "README's \"Exit status\" lacks the row\n{row}");
+            assert!(guide.contains(&row), "docs/TRAINING.md's \"Exit status\" lacks the row\n{row}");
         }
     }
 }

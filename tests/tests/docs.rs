@@ -1,6 +1,7 @@
 //! Docs that cannot drift from the tree: ARCHITECTURE.md's table of rooms names every source
-//! file of the four crates, and the figures README.md and RESULTS.md quote match the committed
-//! files they come from (`results/bench.csv`, the committed `eval.md` tables).
+//! file of the four crates; the figures README.md, RESULTS.md and the guides in docs/ quote
+//! match the committed files they come from (`results/bench.csv`, the committed `eval.md`
+//! tables); README stays short and its links, and the guides', lead to files that exist.
 
 use std::path::{Path, PathBuf};
 
@@ -120,21 +121,21 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "runs (ORCA 0.875) with 5.25", From::Table("results/shield/shared-spaces-waypoints/lookahead.csv", "1.0,scenarios-shared,ORCA,6.30,0.10,6.05,0.875")),
     ("RESULTS.md", "arrive in 0.866 of their", From::Table("results/shield/shared-spaces-waypoints/lookahead.csv", "1.0,scenarios-shared,YANA-shield,5.25,3.08,1.44,0.866")),
     ("RESULTS.md", "2 m costs YANA success (0.788 against 0.984)", From::Table("results/shield/shared-spaces-waypoints/lookahead.csv", "2.0,scenarios-waypoints,YANA,2.30,0.00,0.00,0.788")),
-    ("README.md", "in 246 scene steps (60 and 57 of the two nodes' commands the\nshield's)", From::Table("results/ros2/two-loaders.txt", "sim --ros2: 2 of 2 at their goals, 0 collided, 246 scene steps")),
+    ("docs/ROS2.md", "in 246 scene steps (60 and 57 of the two nodes' commands the\nshield's)", From::Table("results/ros2/two-loaders.txt", "sim --ros2: 2 of 2 at their goals, 0 collided, 246 scene steps")),
     ("RESULTS.md", "strangers 0.175 / 0.278 / 0.443 mean collisions", From::Table("results/shield/node/standard/eval.csv", "YANA-nodeshield,2,random-strangers,1500,0.8890,")),
     ("RESULTS.md", "strangers 0.175 / 0.278 / 0.443 mean collisions", From::Table("results/shield/node/standard/eval.csv", "YANA-nodeshield,4,random-strangers,1500,0.8402,")),
     ("RESULTS.md", "`deploy/scenarios-shared/` 2.18 [0.80, 4.45] summed collisions", From::Table("results/shield/node/shared-spaces/eval.md", "YANA-nodeshield 2.18 [0.80, 4.45], ORCA 5.60.")),
     ("RESULTS.md", "| 0.814 ± 0.007 shielded (0.875 / 0.060 / 0.065) | 0.050 ± 0.008 below", From::Table("results/recipes/validation-shielded-training.csv", "YANA-shielded-training,2000,6040,0.8745033,0.060099337,0.065397")),
-    ("README.md", "**0.00 summed collisions over the paper's 18 experiments** (the recommended 0.00)", From::Table("results/default-run/check-eval.md", "all 18 experiments of this part: this run 0.00.")),
-    ("README.md", "**0.42 among machinery and\nwalkers** (0.41), success 0.90 (0.93)", From::Table("results/default-run/check-eval.md", "all 6 experiments of this part: this run 0.42.")),
-    ("README.md", "**0.42 among machinery and\nwalkers** (0.41), success 0.90 (0.93)", From::Table("results/default-run/check.txt", "with machinery and walkers: success                    0.90          0.93 [0.91, 0.94]  worse")),
+    ("README.md", "paper's 18 experiments: summed collisions              0.00          0.00 [0.00, 0.60]  within", From::Table("results/default-run/check-eval.md", "all 18 experiments of this part: this run 0.00.")),
+    ("README.md", "with machinery and walkers: summed collisions          0.42          0.41 [0.29, 0.53]  within", From::Table("results/default-run/check-eval.md", "all 6 experiments of this part: this run 0.42.")),
+    ("README.md", "with machinery and walkers: success                    0.90          0.93 [0.91, 0.94]  worse", From::Table("results/default-run/check.txt", "with machinery and walkers: success                    0.90          0.93 [0.91, 0.94]  worse")),
     ("README.md", "checked **every figure within**: 0.00, 0.00, success 0.97, 0.38\namong machinery and walkers, success 0.94", From::Table("results/default-run/repeat/check.txt", "with machinery and walkers: success                    0.94          0.93 [0.91, 0.94]  within")),
     ("RESULTS.md", "**0.38 among machinery and walkers,\nsuccess 0.94**", From::Table("results/default-run/repeat/check-eval.md", "all 6 experiments of this part: this run 0.38.")),
     ("RESULTS.md", "with machinery and walkers **0.42 against 0.41**", From::Table("results/default-run/check-eval.md", "all 6 experiments of this part: this run 0.42.")),
     ("RESULTS.md", "`check-room-eval.csv`): 0.00 / 0.00 (success 0.97)\n/ 0.42 (success 0.92)", From::Table("results/default-run-2026-12-22/check-room-eval.md", "all 18 experiments of this part: model 0.00.")),
-    ("README.md", "**0.42 among machinery and\nwalkers** (0.41), success 0.90 (0.93)", From::Table("results/models/yana/check.toml", "strangers_collisions = 0.41000000000000003\nstrangers_success = 0.927")),
+    ("README.md", "summed collisions          0.42          0.41 [0.29, 0.53]  within\n  with machinery and walkers: success                    0.90          0.93 [0.91, 0.94]", From::Table("results/models/yana/check.toml", "strangers_collisions = 0.41000000000000003\nstrangers_success = 0.927")),
     ("RESULTS.md", "`check-room-eval.csv`): 0.00 / 0.00 (success 0.97)\n/ 0.42 (success 0.92)", From::Table("results/default-run-2026-12-22/check-room-eval.csv", "model,4,random-strangers,100,0.8875,")),
-    ("README.md", "0.43 [0.38, 0.46] summed collisions over the standard suite's 500", From::Table("results/shield/room/robustness/robustness.md", "| YANA-shield-room | random-strangers | 0.43 [0.38, 0.46]; 0.912 | 0.72 [0.67, 0.78]; 0.887 |")),
+    ("README.md", "**0.43 [0.38, 0.46]; 0.912** (`results/shield/room/robustness/robustness.md`)", From::Table("results/shield/room/robustness/robustness.md", "| YANA-shield-room | random-strangers | 0.43 [0.38, 0.46]; 0.912 | 0.72 [0.67, 0.78]; 0.887 |")),
     ("README.md", "summed\ncollisions 0.00 over 5 repeats of the paper's 18 experiments, 0.00 over 100 random test\nepisodes per robot count (success 0.97) and 0.41 among machinery and walkers (success\n0.93)", From::Table("results/models/yana/check.toml", "paper_collisions = 0.0\nrandom_collisions = 0.0\nrandom_success = 0.968")),
     ("RESULTS.md", "YA(n)A sums **0.53** collisions against YANA's 0.43", From::Table("results/shield/room/ablation/eval.csv", "YA(n)A-shield-room,4,random-strangers,1500,0.8348,")),
     ("RESULTS.md", "**0.908 ± 0.005** (success 0.933, collisions 0.025, timeouts 0.041) against 0.879 ± 0.006", From::Table("results/shield/room/validation.csv", "YANA-shield-room,2000,6040,0.9334437,0.025331127,0.041225165,0.9081126,0.0050")),
@@ -150,31 +151,31 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "| **YANA behind the shield for the robots too, 3 seeds** | **1.98 [0.40, 3.25]** | 1.57 | **0.911** | 0.83 / 0.88 / 0.68 |", From::Table("results/shield/robots/shared-spaces-waypoints/eval.md", "all 18 experiments of this part: YANA-shield-robots 1.98 [0.40, 3.25], ORCA 6.30.")),
     ("RESULTS.md", "0.83 / 0.88 / 0.68 |", From::Table("results/shield/robots/shared-spaces-waypoints/eval.csv", "YANA-shield-robots,4,loader-aisle,60,0.6792,")),
     ("RESULTS.md", "(`+nodeshield+robots`) | 2.98 [2.40, 3.35] |", From::Table("results/shield/robots/node-shared-spaces-waypoints/eval.md", "YANA-nodeshield-robots 2.98 [2.40, 3.35], ORCA 6.30.")),
-    ("README.md", "1.67 [0.20, 2.70] collisions against ORCA's 6.30", From::Table("results/shield/room/shared-spaces-waypoints/eval.md", "YANA-shield-room 1.67 [0.20, 2.70], ORCA 6.30.")),
+    ("RESULTS.md", "1.67 [0.20, 2.70] collisions against ORCA's 6.30", From::Table("results/shield/room/shared-spaces-waypoints/eval.md", "YANA-shield-room 1.67 [0.20, 2.70], ORCA 6.30.")),
     ("RESULTS.md", "without strangers 0.12 against 0.17; the\npaper's 18 experiments and circle and square crossing 0.00 (ORCA 0.00)", From::Table("results/shield/robots/standard-waypoints/eval.md", "all 18 experiments of this part: YANA-shield-robots 0.00 [0.00, 0.00], ORCA 0.00.")),
     ("RESULTS.md", "| 4 robots among 16 walkers (half ignore them) | 0.01 | 3.65 (all with walkers) | 0.15 | 2.60 (2.30 with walls) |", From::Table("results/crowd/eval.csv", "YANA-shield,4,walkers-16,20,0.1500,")),
-    ("README.md", "p50\n141 µs, p99 268 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p50", 0)),
-    ("README.md", "p50\n141 µs, p99 268 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
-    ("README.md", "p50 390 µs, p99 606 µs", From::Row(ROS2, "ros2_round_trip_us_p50", 0)),
-    ("README.md", "p50 390 µs, p99 606 µs", From::Row(ROS2, "ros2_round_trip_us_p99", 0)),
+    ("docs/ROS2.md", "p50\n141 µs, p99 268 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p50", 0)),
+    ("docs/ROS2.md", "p50\n141 µs, p99 268 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
+    ("docs/ROS2.md", "p50 390 µs, p99 606 µs", From::Row(ROS2, "ros2_round_trip_us_p50", 0)),
+    ("docs/ROS2.md", "p50 390 µs, p99 606 µs", From::Row(ROS2, "ros2_round_trip_us_p99", 0)),
     ("RESULTS.md", "| wall detour | 0.50 / 0.33 / 0.38 | 1.00 / 1.00 / 1.00 |", From::Table(DIRECT, "YANA,3,wall detour,20,0.3333")),
     ("RESULTS.md", "| two rooms | 0.55 / 0.57 / 0.45 | 1.00 / 0.92 / 0.99 | 0.00 / 0.00 / 0.00 | 1.00 / 1.00 / 0.94 |", From::Table(PLANNED, "YANA,3,two rooms,20,0.9167")),
     ("RESULTS.md", "| two rooms | 0.55 / 0.57 / 0.45 | 1.00 / 0.92 / 0.99 | 0.00 / 0.00 / 0.00 | 1.00 / 1.00 / 0.94 |", From::Table(PLANNED, "ORCA,4,two rooms,20,0.9375")),
-    ("README.md", "arrives in 0.33–0.57 of its\nruns alone and 0.92–1.00 with waypoints", From::Table(DIRECT, "YANA,3,two rooms,20,0.5667")),
-    ("README.md", "30,741 ego samples/s on 2 threads", From::Row(BENCH, "learner_ego_samples_per_s_2thread", 0)),
-    ("README.md", "18,172 on 1 at the paper's batch", From::Row(BENCH, "learner_ego_samples_per_s_1thread", 0)),
-    ("README.md", "1.47× and 1.13× burn's autodiff update", From::Row(BENCH, "learner_speedup_over_burn_2thread", 2)),
-    ("README.md", "1.47× and 1.13× burn's autodiff update", From::Row(BENCH, "learner_speedup_over_burn_1thread", 2)),
-    ("README.md", "trains at 227 updates/s", From::Row(BENCH, "e2e_default_run_updates_per_s", 0)),
-    ("README.md", "491 updates/s on this one", From::Table("results/default-run/speed-2026-12-24/epochs.csv", "2,184,9014,100,286,0.1399,0.0035,0.8566,56.038,18.1,ok")),
-    ("README.md", "491 updates/s on this one", From::Table("results/default-run/speed-2026-12-24/epochs.csv", "6,588,29005,100,286,0.1434,0.0035,0.8531,48.343,58.8,ok")),
-    ("README.md", "0.26 ms p50 with one actor", From::Row(BENCH, "weights_latency_ms_p50_1actors", 2)),
-    ("README.md", "0.25 ms with two", From::Row(BENCH, "weights_latency_ms_p50_2actors", 2)),
-    ("README.md", "summed 1.65 [1.54, 1.75] against 2.05 [2.01, 2.06]", From::Table("results/study/eval/eval.md", "YANA 1.65 [1.54, 1.75], YA(n)A 2.05 [2.01, 2.06]")),
-    ("README.md", "YANA sums 0.08 [0.00, 0.25] against 0.50 [0.10, 0.75]", From::Table("results/study/eval/eval.md", "18 experiments of this part: YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75]")),
+    ("docs/ROS2.md", "arrives in 0.33–0.57 of its\nruns alone and 0.92–1.00 with waypoints", From::Table(DIRECT, "YANA,3,two rooms,20,0.5667")),
+    ("docs/TRAINING.md", "30,741 ego samples/s on 2 threads", From::Row(BENCH, "learner_ego_samples_per_s_2thread", 0)),
+    ("docs/TRAINING.md", "18,172 on 1 at the paper's batch", From::Row(BENCH, "learner_ego_samples_per_s_1thread", 0)),
+    ("docs/TRAINING.md", "1.47× and 1.13× burn's autodiff update", From::Row(BENCH, "learner_speedup_over_burn_2thread", 2)),
+    ("docs/TRAINING.md", "1.47× and 1.13× burn's autodiff update", From::Row(BENCH, "learner_speedup_over_burn_1thread", 2)),
+    ("docs/TRAINING.md", "trains at 227 updates/s", From::Row(BENCH, "e2e_default_run_updates_per_s", 0)),
+    ("docs/TRAINING.md", "491 updates/s on this one", From::Table("results/default-run/speed-2026-12-24/epochs.csv", "2,184,9014,100,286,0.1399,0.0035,0.8566,56.038,18.1,ok")),
+    ("docs/TRAINING.md", "491 updates/s on this one", From::Table("results/default-run/speed-2026-12-24/epochs.csv", "6,588,29005,100,286,0.1434,0.0035,0.8531,48.343,58.8,ok")),
+    ("docs/TRAINING.md", "0.26 ms p50 with one actor", From::Row(BENCH, "weights_latency_ms_p50_1actors", 2)),
+    ("docs/TRAINING.md", "0.25 ms with two", From::Row(BENCH, "weights_latency_ms_p50_2actors", 2)),
+    ("RESULTS.md", "summed 1.65 [1.54, 1.75] against 2.05 [2.01, 2.06]", From::Table("results/study/eval/eval.md", "YANA 1.65 [1.54, 1.75], YA(n)A 2.05 [2.01, 2.06]")),
+    ("RESULTS.md", "YANA sums 0.08 [0.00, 0.25] against 0.50 [0.10, 0.75]", From::Table("results/study/eval/eval.md", "18 experiments of this part: YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75]")),
     ("RESULTS.md", "| **0.08 [0.00, 0.25]** | 0.50 [0.10, 0.75] | 4.75 | 0.00 |", From::Table("results/study/eval/eval.md", "YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75], TD3 4.75, ORCA 0.00.")),
     ("RESULTS.md", "| **1.65 [1.54, 1.75]** | 2.05 [2.01, 2.06] | 2.73 | 1.19 |", From::Table("results/study/eval/eval.md", "YANA 1.65 [1.54, 1.75], YA(n)A 2.05 [2.01, 2.06], TD3 2.73, ORCA 1.19.")),
-    ("README.md", "from 1.65 [1.54, 1.75] to 1.81 [1.64, 1.93] (1.10×), ORCA's from 1.19 to\n3.51", From::Table("results/robustness/perturb/preset=realistic/eval.md", "YANA 1.81 [1.64, 1.93], YA(n)A 2.18 [2.10, 2.26], TD3 2.85, ORCA 3.51.")),
+    ("docs/IMPERFECT-WORLD.md", "from 1.65 [1.54, 1.75] to 1.81 [1.64, 1.93] (1.10×), ORCA's from 1.19 to\n3.51", From::Table("results/robustness/perturb/preset=realistic/eval.md", "YANA 1.81 [1.64, 1.93], YA(n)A 2.18 [2.10, 2.26], TD3 2.85, ORCA 3.51.")),
     ("BENCHMARKS.md", "| exact (the paper's world) | 264,313 |", From::Row(OBS, "sim_robot_steps_per_s_3robots_2machinery_6walkers_exact", 0)),
     ("BENCHMARKS.md", "| realistic, shared edges | 136,186 |", From::Row(OBS, "sim_robot_steps_per_s_3robots_2machinery_6walkers_realistic", 0)),
     ("BENCHMARKS.md", "| realistic, perceived edges | 149,739 |", From::Row(OBS, "sim_robot_steps_per_s_3robots_2machinery_6walkers_perceived", 0)),
@@ -187,13 +188,38 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("BENCHMARKS.md", "| 1,130 bytes | 3,266 bytes |", From::Row(OBS, "transition_encoded_bytes_3robots_2machinery_6walkers_observed", 0)),
     ("BENCHMARKS.md", "| 32,339 | 33,146 (1.02×) |", From::Row(OBS, "learner_ego_samples_per_s_2thread_observed", 0)),
     ("BENCHMARKS.md", "| 32,339 | 33,146 (1.02×) |", From::Row(OBS, "learner_ego_samples_per_s_2thread_exact", 0)),
-    ("README.md", "(2.10 in all, against 6.45 and 15.80)", From::Table("results/appendix/eval.md", "YANA 2.10, YA(n)A 6.45, TD3 15.80,")),
+    ("RESULTS.md", "(2.10 in all, against 6.45 and 15.80)", From::Table("results/appendix/eval.md", "YANA 2.10, YA(n)A 6.45, TD3 15.80,")),
     ("RESULTS.md", "| all | 2.10 | 6.45 | 15.80 | 2.70 | 1.95 | 1.95 | **0.00** | 0.15 | **0.00** |", From::Table("results/appendix/eval.md", "YANA-54ep 2.70, YANA 2.10, YA(n)A 6.45, TD3 15.80, YANA-mixed 1.95, YANA-mixed-lr 1.95, YANA-encounter 0.00, YANA-enc-61ep 0.15, YANA-enc-61ep-best 0.00.")),
     ("docs/SCALING.md", "| rate limiter off: scene steps/s (updates/s) | 14,182 (82.8) |", From::Table("results/scaling/scaling.csv", "rate limiter off,1,1,3,off,2,14182.13,82.79,")),
     ("docs/SCALING.md", "| 275 (314) | 267 (308) |", From::Table("results/scaling/scaling.csv", "\"rate limiter on, 1 update per step (default)\",2,1,3,1,2,267.49,308.11")),
     ("docs/SCALING.md", "| 9,953 (19.9) | 12,343 (25.3) |", From::Table("results/scaling/scaling.csv", "\"rate limiter on, 0.002 updates per step, 8 robots\",1,1,8,0.002,2,9953.19,19.91")),
     ("docs/SCALING.md", "| … two hosts on this machine, one actor each | | 14,552 (29.4) |", From::Table("results/scaling/scaling.csv", "\"two hosts on this machine, 0.002 updates per step, 8 robots\",2,2,8,0.002,2,14551.71,29.38")),
     ("RESULTS.md", "YANA sums 1.73 [1.60, 1.88], below YA(n)A (no edges) at 2.05 [2.01, 2.06]", From::Table("results/robustness/perturb/edges=perceived/eval.md", "YANA 1.73 [1.60, 1.88], YA(n)A 2.05 [2.01, 2.06], TD3 2.73, ORCA 2.13.")),
+    // README's headline table and the wall time of the committed default run.
+    ("README.md", "**0.00 [0.00, 0.00]** (`results/shield/room/standard/eval.md`)", From::Table("results/shield/room/standard/eval.md", "all 18 experiments of this part: YANA-shield-robots 0.00 [0.00, 0.00], YANA-shield-room 0.00 [0.00, 0.00], ORCA 0.00.")),
+    ("README.md", "0.08 [0.00, 0.25] (`results/study/eval/eval.md`) | 0.00 (`results/study/eval/eval.md`)", From::Table("results/study/eval/eval.md", "18 experiments of this part: YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75], TD3 4.75, ORCA 0.00.")),
+    ("README.md", "1.53 [1.43, 1.59]; 0.810 (`results/shield/robustness/robustness.md`)", From::Table("results/shield/robustness/robustness.md", "| YANA | random-strangers | 1.53 [1.43, 1.59]; 0.810 | 1.64 [1.49, 1.76]; 0.799 |")),
+    ("README.md", "1.64 [1.49, 1.76]; 0.799 (`results/shield/robustness/robustness.md`)", From::Table("results/shield/robustness/robustness.md", "| YANA | random-strangers | 1.53 [1.43, 1.59]; 0.810 | 1.64 [1.49, 1.76]; 0.799 |")),
+    ("README.md", "1.03; 0.866 (`results/shield/room/robustness/robustness.md`)", From::Table("results/shield/room/robustness/robustness.md", "| ORCA | random-strangers | 1.03; 0.866 | 2.15; 0.761 |")),
+    ("README.md", "2.15; 0.761 (`results/shield/room/robustness/robustness.md`)", From::Table("results/shield/room/robustness/robustness.md", "| ORCA | random-strangers | 1.03; 0.866 | 2.15; 0.761 |")),
+    ("README.md", "**0.72 [0.67, 0.78]; 0.887** (`results/shield/room/robustness/robustness.md`)", From::Table("results/shield/room/robustness/robustness.md", "| YANA-shield-room | random-strangers | 0.43 [0.38, 0.46]; 0.912 | 0.72 [0.67, 0.78]; 0.887 |")),
+    ("README.md", "2 s of set-up, 686 s (11.4 min) to train", From::Table("results/default-run/wall_time.csv", "training,686,")),
+    ("README.md", "2 s of set-up, 686 s (11.4 min) to train", From::Table("results/default-run/wall_time.csv", "setup,2,")),
+    ("README.md", "22 s to choose `best/`, 3 s to check it", From::Table("results/default-run/wall_time.csv", "selection,22,")),
+    ("README.md", "22 s to choose `best/`, 3 s to check it", From::Table("results/default-run/wall_time.csv", "check,3,")),
+    ("README.md", "The build took 884 s", From::Table("results/default-run/wall_time.csv", "build,884,")),
+    // RESULTS.md's summary table.
+    ("RESULTS.md", "| 0.15 | **0.00 [0.00, 0.00]** | 0.08 [0.00, 0.25] | 0.00 [0.00, 0.00] | 0.00 |", From::Table("results/shield/room/ablation/eval.md", "all 18 experiments of this part: YA(n)A-shield-room 0.00 [0.00, 0.00], YANA-shield-room 0.00 [0.00, 0.00], ORCA 0.00.")),
+    ("RESULTS.md", "| 0.15 | **0.00 [0.00, 0.00]** | 0.08 [0.00, 0.25] | 0.00 [0.00, 0.00] | 0.00 |", From::Table("results/study/eval/eval.md", "18 experiments of this part: YANA 0.08 [0.00, 0.25], YA(n)A 0.50 [0.10, 0.75], TD3 4.75, ORCA 0.00.")),
+    ("RESULTS.md", "| **0.43 [0.38, 0.46]; 0.912** | 1.53 [1.43, 1.59]; 0.810 | 0.53; 0.853 | 1.03; 0.866 |", From::Table("results/shield/room/robustness/robustness.md", "| YANA-shield-room | random-strangers | 0.43 [0.38, 0.46]; 0.912 | 0.72 [0.67, 0.78]; 0.887 |")),
+    ("RESULTS.md", "| **0.43 [0.38, 0.46]; 0.912** | 1.53 [1.43, 1.59]; 0.810 | 0.53; 0.853 | 1.03; 0.866 |", From::Table("results/shield/robustness/robustness.md", "| YANA | random-strangers | 1.53 [1.43, 1.59]; 0.810 |")),
+    ("RESULTS.md", "| **0.43 [0.38, 0.46]; 0.912** | 1.53 [1.43, 1.59]; 0.810 | 0.53; 0.853 | 1.03; 0.866 |", From::Table("results/shield/room/robustness/robustness.md", "| ORCA | random-strangers | 1.03; 0.866 |")),
+    ("RESULTS.md", "| **0.72 [0.67, 0.78]; 0.887** | 1.64 [1.49, 1.76]; 0.799 | | 2.15; 0.761 |", From::Table("results/shield/robustness/robustness.md", "| YANA | random-strangers | 1.53 [1.43, 1.59]; 0.810 | 1.64 [1.49, 1.76]; 0.799 |")),
+    ("RESULTS.md", "| **0.00 [0.00, 0.00]; 0.972** | 0.13 [0.11, 0.16]; 0.962 | | 0.16; 0.937 |", From::Table("results/shield/room/robustness/robustness.md", "| YANA-shield-room | random | 0.00 [0.00, 0.00]; 0.972 |")),
+    ("RESULTS.md", "| **0.00 [0.00, 0.00]; 0.972** | 0.13 [0.11, 0.16]; 0.962 | | 0.16; 0.937 |", From::Table("results/shield/robustness/robustness.md", "| YANA | random | 0.13 [0.11, 0.16]; 0.962 |")),
+    ("RESULTS.md", "| **0.00 [0.00, 0.00]; 0.972** | 0.13 [0.11, 0.16]; 0.962 | | 0.16; 0.937 |", From::Table("results/shield/room/robustness/robustness.md", "| ORCA | random | 0.16; 0.937 |")),
+    ("RESULTS.md", "| **1.67 [0.20, 2.70]; 0.921** | 20.00 [13.45, 24.25] | | 6.30; 0.875 |", From::Table("results/shield/shared-spaces-waypoints/eval.md", "YANA 20.00 [13.45, 24.25], YANA-shield 5.25 [1.05, 8.00], ORCA 6.30.")),
+    ("RESULTS.md", "0.908 ± 0.005 against ORCA's 0.861 ±", From::Table("results/shield/room/validation.csv", "YANA-shield-room,2000,6040,0.9334437,0.025331127,0.041225165,0.9081126,0.0050")),
 ];
 
 /// `v` rounded to `decimals`, with thousands separators when 0.
@@ -262,4 +288,113 @@ fn the_robustness_table_is_the_committed_sweep() {
         let want = format!("YANA {}, YA(n)A {}, TD3 {}, ORCA {}.", cells[1], cells[2], cells[3], cells[4]);
         assert!(sums.ends_with(&want), "RESULTS.md row {row:?} against {}: {sums}", file.display());
     }
+}
+
+/// The lines of `doc` outside fenced code blocks, with their 1-based numbers.
+fn prose(doc: &str) -> Vec<(usize, &str)> {
+    let mut fenced = false;
+    let mut out = Vec::new();
+    for (i, l) in doc.lines().enumerate() {
+        if l.trim_start().starts_with("```") {
+            fenced = !fenced;
+            continue;
+        }
+        if !fenced {
+            out.push((i + 1, l));
+        }
+    }
+    out
+}
+
+/// Issue #45's promises for README.md: under 200 lines, none longer than 200 characters
+/// outside code blocks and tables, and the two commands it starts with unchanged.
+#[test]
+fn readme_reads_in_two_minutes() {
+    let readme = std::fs::read_to_string(root().join("README.md")).expect("README.md");
+    let lines = readme.lines().count();
+    assert!(lines < 200, "README.md has {lines} lines; the guides in docs/ take the rest");
+    let long: Vec<String> = prose(&readme)
+        .into_iter()
+        .filter(|(_, l)| !l.starts_with('|') && l.chars().count() > 200)
+        .map(|(n, l)| format!("line {n}: {} characters", l.chars().count()))
+        .collect();
+    assert!(long.is_empty(), "README.md's lines outside code and tables over 200 characters: {long:?}");
+    let first: Vec<&str> = readme.lines().skip(2).take(4).collect();
+    assert_eq!(
+        first,
+        [
+            "```sh",
+            "bash deploy/setup.sh && cargo run --release -p yana-launcher -- --actors 2   # main job: train YANA on the embedded default config",
+            "bash deploy/setup.sh && cargo test --release --workspace                     # the tests (what CI runs)",
+            "```",
+        ],
+        "README.md starts with its two commands, which CI and the other docs name"
+    );
+}
+
+/// The relative links of `doc` (a path from the root): `[text](target)` and `![alt](target)`
+/// outside code blocks, without web addresses and in-page anchors, the `#anchor` cut off.
+fn relative_links(doc: &str) -> Vec<(usize, String)> {
+    let text = std::fs::read_to_string(root().join(doc)).unwrap_or_else(|e| panic!("{doc}: {e}"));
+    let mut out = Vec::new();
+    for (n, line) in prose(&text) {
+        let mut rest = line;
+        while let Some(i) = rest.find("](") {
+            let after = &rest[i + 2..];
+            let Some(end) = after.find(')') else { break };
+            let target = after[..end].split_whitespace().next().unwrap_or("");
+            let path = target.split('#').next().unwrap_or("");
+            if !path.is_empty() && !target.contains("://") && !target.starts_with("mailto:") {
+                out.push((n, path.to_string()));
+            }
+            rest = &after[end..];
+        }
+    }
+    out
+}
+
+/// Every relative link of README.md, RESULTS.md, ARCHITECTURE.md and the guides in docs/
+/// leads to a file or folder that exists (relative to the doc's own folder).
+#[test]
+fn every_relative_link_leads_somewhere() {
+    let mut docs = vec!["README.md".to_string(), "RESULTS.md".to_string(), "ARCHITECTURE.md".to_string()];
+    let mut guides: Vec<String> = std::fs::read_dir(root().join("docs"))
+        .expect("docs/")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".md"))
+        .map(|n| format!("docs/{n}"))
+        .collect();
+    guides.sort();
+    assert!(guides.len() >= 8, "the guides in docs/: {guides:?}");
+    docs.extend(guides);
+    let mut broken = Vec::new();
+    for doc in &docs {
+        let dir = Path::new(doc).parent().map(|p| root().join(p)).unwrap_or_else(root);
+        for (n, link) in relative_links(doc) {
+            if !dir.join(&link).exists() {
+                broken.push(format!("{doc}:{n}: {link}"));
+            }
+        }
+    }
+    assert!(broken.is_empty(), "links to nothing: {broken:?}");
+    // The README's index leads to a guide for each task.
+    let readme: Vec<String> = relative_links("README.md").into_iter().map(|(_, l)| l).collect();
+    for guide in ["docs/TRAINING.md", "docs/EVALUATION.md", "docs/WATCH.md", "docs/EXPORT.md", "docs/ROS2.md", "deploy/README.md", "BENCHMARKS.md", "docs/SCALING.md", "docs/SIMULATOR.md", "docs/FAULTS.md", "ARCHITECTURE.md", "RESULTS.md"] {
+        assert!(readme.iter().any(|l| l == guide), "README.md's index does not link {guide}");
+    }
+}
+
+/// RESULTS.md answers first: within its first 40 lines, the recommended model's figures beside
+/// the paper's and ORCA's, in a table.
+#[test]
+fn results_answer_first() {
+    let results = std::fs::read_to_string(root().join("RESULTS.md")).expect("RESULTS.md");
+    let head: Vec<&str> = results.lines().take(40).collect();
+    let header = head.iter().find(|l| l.starts_with("| test |")).expect("a table in RESULTS.md's first 40 lines");
+    for column in ["the paper's YANA", "YANA behind its shield", "ORCA"] {
+        assert!(header.contains(column), "the summary table's header lacks {column:?}: {header}");
+    }
+    assert!(head.iter().any(|l| l.contains("results/models/yana")), "the first 40 lines do not name the recommended model");
+    assert!(head.iter().any(|l| l.starts_with("| the paper's 18 experiments")), "the summary has no row for the paper's experiments");
 }
