@@ -81,15 +81,35 @@
 
 set -euo pipefail
 
-log() { printf '%s yana-slurm[%s]: %s\n' "$(date +%FT%T)" "${SLURM_JOB_ID:-?}" "$*"; }
-die() { log "$*"; exit 1; }
-
 # Signals first: SIGUSR1 kills a bash that does not trap it. A handler only records what
-# was asked; the main loop below does the stopping (waits return early on a signal).
+# was asked, in plain assignments; the main loop below does the stopping (waits return early
+# on a signal) and the next log line says which signals came. (A handler that ran a command
+# substitution, as `log` did with `$(date)`, sometimes failed in bash 5.2 with "trap: line 2:
+# unexpected EOF while looking for matching `)'" when scancel's SIGTERM came while the loop
+# was in one; the job then stopped without its clean stop.)
 STOP=""
-trap 'log "SIGUSR1 (time limit near, or preemption): stopping cleanly to requeue"; [ "$STOP" = cancel ] || STOP=requeue' USR1
-trap 'log "SIGTERM: stopping cleanly, no requeue"; STOP=cancel' TERM
-trap 'log "SIGINT: stopping cleanly, no requeue"; STOP=cancel' INT
+SIGS=""
+trap 'SIGS="$SIGS USR1"; [ "$STOP" = cancel ] || STOP=requeue' USR1
+trap 'SIGS="$SIGS TERM"; STOP=cancel' TERM
+trap 'SIGS="$SIGS INT"; STOP=cancel' INT
+
+# A log line (after a line for each signal that came since the last one). No command
+# substitutions: printf's %(...)T is bash's own clock.
+log() {
+  local sig
+  while [ -n "$SIGS" ]; do
+    sig=${SIGS##* }
+    SIGS=${SIGS% *}
+    case $sig in
+      USR1) say "SIGUSR1 (time limit near, or preemption): stopping cleanly to requeue" ;;
+      TERM) say "SIGTERM: stopping cleanly, no requeue" ;;
+      INT) say "SIGINT: stopping cleanly, no requeue" ;;
+    esac
+  done
+  [ "$#" = 0 ] || say "$*"
+}
+say() { printf '%(%FT%T)T yana-slurm[%s]: %s\n' -1 "${SLURM_JOB_ID:-?}" "$*"; }
+die() { log "$*"; exit 1; }
 
 [ -n "${SLURM_JOB_ID:-}" ] || die "not in a Slurm job: submit this with sbatch"
 submit=${SLURM_SUBMIT_DIR:-$PWD}
@@ -207,10 +227,12 @@ reap() {
     fi
   done
 }
+# LEFT: those of the named steps still running (a variable, not output: nothing in the
+# loop runs in a subshell).
 running() {
   local s out=()
   for s in "$@"; do [ -n "${RC[$s]:-}" ] || out+=("$s"); done
-  echo "${out[*]}"
+  LEFT="${out[*]}"
 }
 nap() { sleep "${1:-1}" & wait $! || true; }
 
@@ -234,11 +256,11 @@ wait_steps() {
   local limit=$1 t0=$SECONDS
   shift
   reap
-  LEFT=$(running "$@")
+  running "$@"
   while [ -n "$LEFT" ] && [ $((SECONDS - t0)) -lt "$limit" ]; do
     nap 1
     reap
-    LEFT=$(running "$@")
+    running "$@"
   done
 }
 
@@ -265,7 +287,8 @@ while [ -z "$STOP" ]; do
     start_actors "$n"
   done
   [ -z "$STOP" ] || break
-  if [ "$LEARNER_ACTORS" = 0 ] && [ -z "$(running "${ACTOR_STEPS[@]}")" ]; then
+  running "${ACTOR_STEPS[@]}"
+  if [ "$LEARNER_ACTORS" = 0 ] && [ -z "$LEFT" ]; then
     failed=0
     for s in "${ACTOR_STEPS[@]}"; do [ "${RC[$s]}" = 0 ] || failed=1; done
     # Restartable ones are started again above, on the next round.
@@ -280,6 +303,7 @@ while [ -z "$STOP" ]; do
   fi
   nap 2
 done
+log  # the signal that ended the loop, if one did
 
 case "$STOP" in
   requeue|failed)
@@ -301,8 +325,9 @@ case "$STOP" in
   cancel)
     # Slurm's own SIGTERM reached the steps too (scancel, time limit): make sure, then wait;
     # Slurm kills what is left after KillWait.
-    # shellcheck disable=SC2046
-    signal_steps $(running yana-learner "${ACTOR_STEPS[@]}")
+    running yana-learner "${ACTOR_STEPS[@]}"
+    # shellcheck disable=SC2086
+    signal_steps $LEFT
     wait_steps 600 yana-learner "${ACTOR_STEPS[@]}"
     ;;
 esac
@@ -328,8 +353,9 @@ if [ -z "$STOP" ]; then
   # The learner host ended by itself, without its budget: a failure (or a stop nobody here
   # asked for). The actor hosts have no run left.
   log "the learner host ended with status $lrc before its budget (see $RUN_DIR/logs/slurm-$LEARNER_NODE.log): stopping the actor hosts"
-  # shellcheck disable=SC2046
-  signal_steps $(running "${ACTOR_STEPS[@]}")
+  running "${ACTOR_STEPS[@]}"
+  # shellcheck disable=SC2086
+  signal_steps $LEFT
   wait_steps 60 "${ACTOR_STEPS[@]}"
   exit "${lrc:-1}"
 fi

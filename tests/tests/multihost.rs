@@ -108,8 +108,11 @@ fn launcher_in(ns: &str, leftovers: &Path, log: &Path, args: &[&str]) -> HostPro
 
 fn launcher_in_env(ns: &str, leftovers: &Path, log: &Path, args: &[&str], env: &[(&str, &str)]) -> HostProc {
     std::fs::create_dir_all("/tmp/iceoryx2").expect("mount point");
+    // The shell outlasts a SIGTERM to the group (`trap :`; the launcher, which stops cleanly
+    // on it, does not inherit a handler), so that the launcher's status and what it left
+    // behind are still reported.
     let script = format!(
-        "mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp/iceoryx2 && \"$0\" \"$@\"; rc=$?; \
+        "trap : TERM INT; mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp/iceoryx2 && \"$0\" \"$@\"; rc=$?; \
          find /dev/shm /tmp/iceoryx2 -type f ! -name '*.global_mgmt' > '{}'; exit $rc",
         leftovers.display()
     );
@@ -417,6 +420,45 @@ fn a_host_whose_link_never_comes_back_is_named_and_both_hosts_stop_after_the_lin
     assert!(llog.contains("the run stands still without actor host hostb") && llog.contains("--resume"), "{llog}");
     let links = read(&run.d.learner_dir.join("links.toml"));
     assert!(links.contains("name = \"hostb\"") && links.contains("sessions = []"), "{links}");
+    for left in ["learner.left", "actors.left"] {
+        assert_eq!(read(&run.d.dir.join(left)).trim(), "", "{left}: iceoryx2 files left behind");
+    }
+    std::fs::remove_dir_all(&run.d.dir).ok();
+}
+
+/// An actor host stopped (Ctrl-C, `scancel`) while its link is down: its actors' goodbyes,
+/// said while the gateway had no session, wait for the next one and cross when the link comes
+/// back, so the learner host knows those actors are done and what each sent: stopped next, it
+/// does not wait out the goodbye timeout (20 s), and its counts are the goodbyes' (each sent
+/// transition arrived). Before, a report said without a session was dropped: the CI run of
+/// 2026-12-24 stopped 29.8 s after `scancel` when a link flapped as the job stopped.
+#[test]
+fn goodbyes_said_while_the_link_is_down_cross_when_it_comes_back() {
+    let _lock = exclusive();
+    let Some(mut run) = RemoteRun::start_with("goodbye", 48_000, &[]) else { return };
+    let gw_log = run.d.actor_dir.join("logs/gateway.log");
+    run.net.link(false);
+    assert!(wait_for(&gw_log, Duration::from_secs(60), |t| t.contains("lost the learner host")), "never noticed the cut:\n{}", read(&gw_log));
+    // Every process of the host at once, as scancel and Ctrl-C do; the actors say goodbye
+    // and wait up to 5 s for the learner's count; the link comes back within that.
+    run.actors.signal_group("-TERM");
+    std::thread::sleep(Duration::from_secs(1));
+    run.net.link(true);
+    let status = wait(&mut run.actors, Duration::from_secs(60), "the actor host", &run.alog);
+    assert_eq!(status.code(), Some(130), "{}\n{}", read(&run.alog), read(&gw_log));
+    let t = Instant::now();
+    run.learner.signal_group("-TERM");
+    let status = wait(&mut run.learner, Duration::from_secs(60), "the learner host", &run.llog);
+    let took = t.elapsed();
+    assert_eq!(status.code(), Some(130), "{}", read(&run.llog));
+    assert!(took < Duration::from_secs(12), "the learner host took {took:?} to stop: it waited for goodbyes\n{}\n{}", read(&run.llog), read(&gw_log));
+    let counts = read_csv(&run.d.learner_dir.join("counts.csv"));
+    assert_eq!(counts.len(), 2, "{counts:?}");
+    for row in &counts {
+        assert_eq!(row["sent"], row["received"], "actor {}: the goodbye's count did not arrive: {counts:?}\n{}", row["actor"], read(&gw_log));
+        assert_eq!(row["lost"], "0", "{counts:?}");
+    }
+    eprintln!("learner host stopped {:.1} s after SIGTERM; {counts:?}", took.as_secs_f64());
     for left in ["learner.left", "actors.left"] {
         assert_eq!(read(&run.d.dir.join(left)).trim(), "", "{left}: iceoryx2 files left behind");
     }

@@ -163,6 +163,10 @@ impl Submitted {
             s += &format!("\n--- {}:\n{}", log.display(), read(&log));
         }
         s += &format!("\n--- learner gateway.log:\n{}", read(&self.learner().join("logs/gateway.log")));
+        for node in ["n2", "n3"] {
+            let log = self.run_dir().join(format!("actors-{node}/logs/gateway.log"));
+            s += &format!("\n--- {}:\n{}", log.display(), read(&log));
+        }
         s
     }
 
@@ -378,6 +382,9 @@ fn a_cancelled_slurm_job_stops_cleanly_within_kill_wait_and_sbatch_resumes_it() 
     let job = cluster.wait_end(&run, Duration::from_secs(60));
     let took = t.elapsed();
     eprintln!("job {} stopped {:.1} s after scancel", run.id, took.as_secs_f64());
+    if std::env::var_os("YANA_SLURM_REPORT").is_some() {
+        eprintln!("{}", run.report());
+    }
     assert_eq!((job["JobState"].as_str(), job["Restarts"].as_str()), ("CANCELLED", "0"), "{}", run.report());
     // Well within KillWait: the gateway no longer leaves at the signal, so the learner does
     // not wait for goodbyes that cannot cross (it took about 21 s of the 30 s when it did).

@@ -16,7 +16,8 @@
 //!   goodbye never overtakes its actor's last transitions); every transition stays in the
 //!   [`Outbox`] until the learner's progress acknowledges it, and is sent again when it was
 //!   not acknowledged within [`RTO`] (so what went out while there was no session goes again
-//!   on the next one);
+//!   on the next one); a report waits for a session, and every goodbye goes again on each new
+//!   session (one accepted by a session that was closing was lost with it);
 //! - **down**: the learner's progress, control and weights, republished locally (the weights
 //!   service keeps the latest for actors that start later); on every new session it asks for
 //!   the latest weights, and checks with the learner host that this host still belongs to
@@ -30,7 +31,7 @@ use anyhow::{Result, anyhow};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use yana_shared::ipc::{self, Progress, RunServices, WeightsHeader};
+use yana_shared::ipc::{self, ActorReport, Progress, ReportKind, RunServices, WeightsHeader};
 use iceoryx2::port::publisher::Publisher;
 use zenoh::Wait;
 use zenoh::qos::CongestionControl;
@@ -95,27 +96,38 @@ fn up_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Pr
     // The publisher of the current session, declared again on each new one.
     let mut publisher: Option<(u64, zenoh::pubsub::Publisher<'static>)> = None;
     let mut failed_on = 0u64;
-    let mut send = |up: &Up| {
+    // Whether `up` went out on a session (a put without a session, or one that failed, did
+    // not). Declares the publisher again when the session changed; `renewed` is set then.
+    let mut send = |up: &Up, renewed: &mut bool| -> bool {
         let current = link.get();
         if current.as_ref().map(|(n, _)| *n) != publisher.as_ref().map(|(n, _)| *n) {
             publisher = current.and_then(|(n, session)| {
                 let p = session.declare_publisher(key.clone()).congestion_control(CongestionControl::Block).wait();
                 p.map_err(|e| tracing::warn!("declare publisher {key} on session {n}: {e}")).ok().map(|p| (n, p))
             });
+            *renewed |= publisher.as_ref().is_some_and(|(n, _)| *n > 1);
         }
-        // Without a session, or when a put fails, what was sent stays in the outbox and goes
-        // again after the retransmission timeout.
-        let Some((n, p)) = publisher.as_ref() else { return };
-        if let Err(e) = p.put(wire::encode(up)).wait() {
-            if failed_on != *n {
-                tracing::warn!("cannot send up on session {n} ({e}); what it held goes again on the next");
-                failed_on = *n;
+        let Some((n, p)) = publisher.as_ref() else { return false };
+        match p.put(wire::encode(up)).wait() {
+            Ok(()) => true,
+            Err(e) => {
+                if failed_on != *n {
+                    tracing::warn!("cannot send up on session {n} ({e}); what it held goes again on the next");
+                    failed_on = *n;
+                }
+                false
             }
         }
     };
     let mut outbox = Outbox::new(RTO);
     let mut batch = Vec::with_capacity(MAX_FRAME_TRANSITIONS);
+    // Reports not yet out on a session: the actors send each one once.
     let mut said = Vec::new();
+    // Every goodbye sent so far (the latest per actor): a put accepted by a session that was
+    // closing is lost with it, and the learner waits for an actor's goodbye to the end of the
+    // run, so each goes again on every new session (the learner counts a goodbye once).
+    let mut goodbyes: Vec<ActorReport> = Vec::new();
+    let mut renewed = false;
     loop {
         // Once told to stop, one last pass: the actors' goodbyes, published just before they
         // exited (and the launcher closed this gateway's input), still go up.
@@ -125,6 +137,10 @@ fn up_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Pr
         }
         // Reports first, so that their transitions (published before them) are read below.
         while let Some(r) = reports.receive().map_err(|e| anyhow!("{e:?}"))? {
+            if r.kind() == Some(ReportKind::Goodbye) {
+                goodbyes.retain(|g| g.actor_id != r.actor_id);
+                goodbyes.push(*r);
+            }
             said.push(*r);
         }
         let now = Instant::now();
@@ -133,15 +149,19 @@ fn up_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Pr
                 outbox.sent(t, now);
                 batch.push(*t);
                 if batch.len() == MAX_FRAME_TRANSITIONS {
-                    send(&Up::Transitions(std::mem::take(&mut batch)));
+                    send(&Up::Transitions(std::mem::take(&mut batch)), &mut renewed);
                 }
             }
         }
         if !batch.is_empty() {
-            send(&Up::Transitions(std::mem::take(&mut batch)));
+            send(&Up::Transitions(std::mem::take(&mut batch)), &mut renewed);
         }
-        if !said.is_empty() {
-            send(&Up::Reports(std::mem::take(&mut said)));
+        if std::mem::take(&mut renewed) {
+            said.retain(|r| r.kind() != Some(ReportKind::Goodbye));
+            said.extend_from_slice(&goodbyes);
+        }
+        if !said.is_empty() && send(&Up::Reports(said.clone()), &mut renewed) {
+            said.clear();
         }
         let progress = *latest.lock().map_err(|_| anyhow!("progress lock poisoned"))?;
         outbox.acknowledge(&progress, now);
@@ -149,7 +169,7 @@ fn up_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Pr
         if !again.is_empty() {
             tracing::warn!("sending {} unacknowledged transition(s) again ({} in all so far)", again.len(), outbox.resent);
             for chunk in again.chunks(MAX_FRAME_TRANSITIONS) {
-                send(&Up::Transitions(chunk.to_vec()));
+                send(&Up::Transitions(chunk.to_vec()), &mut renewed);
             }
         }
         if last {

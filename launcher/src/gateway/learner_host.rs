@@ -125,10 +125,15 @@ fn down_loop(
     let weights = ipc::weights_subscriber(&svc.weights)?;
     let wake_me = ipc::wake_listener(&svc.wake_actors)?;
     let zerr = |what: String| move |e: zenoh::Error| anyhow!("{what}: {e}");
-    let publisher = |key: String| {
-        session.declare_publisher(key.clone()).congestion_control(CongestionControl::Block).wait().map_err(zerr(format!("declare publisher {key}")))
+    let publisher = |key: String, cc: CongestionControl| {
+        session.declare_publisher(key.clone()).congestion_control(cc).wait().map_err(zerr(format!("declare publisher {key}")))
     };
-    let (progress_pub, control_pub, weights_pub) = (publisher(keys.progress())?, publisher(keys.control())?, publisher(keys.weights())?);
+    // Progress may be dropped where a host's link is congested (or half closed, as a TLS link
+    // can be for a moment while its client reconnects): each one supersedes the one before
+    // and the next comes within a heartbeat, and a put that waits on one host's link holds
+    // up the others' progress too. Control and weights wait: they come once.
+    let progress_pub = publisher(keys.progress(), CongestionControl::Drop)?;
+    let (control_pub, weights_pub) = (publisher(keys.control(), CongestionControl::Block)?, publisher(keys.weights(), CongestionControl::Block)?);
     let joins = session.declare_queryable(JOIN_KEY).wait().map_err(zerr(format!("declare queryable {JOIN_KEY}")))?;
     let latest_q = session.declare_queryable(keys.weights_latest()).wait().map_err(zerr("declare queryable weights/latest".into()))?;
     let hosts_alive = session.liveliness().declare_subscriber(keys.hosts_alive()).history(true).wait().map_err(zerr("liveliness".into()))?;
