@@ -25,8 +25,8 @@
 //! At each episode start `world` is cleared (recursively), so a live view never shows the
 //! last episode's obstacles.
 //!
-//! Without the `rerun` cargo feature (on by default) the flags are accepted and fail with a
-//! message saying so.
+//! Without the `rerun` cargo feature (off by default: `--features rerun`) the flags are
+//! accepted and fail with a message saying how to rebuild.
 
 pub mod frame;
 pub mod style;
@@ -54,6 +54,6 @@ pub fn available() -> anyhow::Result<()> {
     if cfg!(feature = "rerun") {
         Ok(())
     } else {
-        anyhow::bail!("this launcher was built without the `rerun` feature (`--no-default-features`): rebuild with the default features to record or view episodes")
+        anyhow::bail!("this launcher was built without the `rerun` feature: rebuild with `cargo build --release -p yana-launcher --features rerun` to record or view episodes")
     }
 }
