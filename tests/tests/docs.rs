@@ -204,6 +204,8 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("README.md", "2.15; 0.761 (`results/shield/room/robustness/robustness.md`)", From::Table("results/shield/room/robustness/robustness.md", "| ORCA | random-strangers | 1.03; 0.866 | 2.15; 0.761 |")),
     ("README.md", "**0.72 [0.67, 0.78]; 0.887** (`results/shield/room/robustness/robustness.md`)", From::Table("results/shield/room/robustness/robustness.md", "| YANA-shield-room | random-strangers | 0.43 [0.38, 0.46]; 0.912 | 0.72 [0.67, 0.78]; 0.887 |")),
     ("README.md", "2 s of set-up, 686 s (11.4 min) to train", From::Table("results/default-run/wall_time.csv", "training,686,")),
+    ("README.md", "the build took 860 s and the first progress line came 873 s after", From::Table("results/build-time/README.md", "**860 s**\nof wall clock to the binary; set-up 2.5 s before it, and the first progress line 873 s after")),
+    ("README.md", "burn's CPU backend alone compiled for 361 s of it", From::Table("results/build-time/first-build-units.csv", "burn-flex,0.22.1,,190.1,361.2,551.2")),
     ("README.md", "2 s of set-up, 686 s (11.4 min) to train", From::Table("results/default-run/wall_time.csv", "setup,2,")),
     ("README.md", "22 s to choose `best/`, 3 s to check it", From::Table("results/default-run/wall_time.csv", "selection,22,")),
     ("README.md", "22 s to choose `best/`, 3 s to check it", From::Table("results/default-run/wall_time.csv", "check,3,")),

@@ -28,7 +28,11 @@
 //! Without the `rerun` cargo feature (off by default: `--features rerun`) the flags are
 //! accepted and fail with a message saying how to rebuild.
 
+// What a recording draws; without the `rerun` feature nothing draws it (yet it stays built,
+// and tested with the feature).
+#[cfg_attr(not(feature = "rerun"), allow(dead_code))]
 pub mod frame;
+#[cfg_attr(not(feature = "rerun"), allow(dead_code))]
 pub mod style;
 pub mod summary;
 
