@@ -85,13 +85,15 @@ pub fn run_trial_observed(
     p: &Perturbation,
     observer: Option<&mut dyn SceneObserver>,
 ) -> Trial {
-    run_trial_guided(controller, cfg, layout, seed, p, observer, false)
+    run_trial_guided(controller, cfg, layout, seed, p, observer, None)
 }
 
-/// [`run_trial_observed`]; with `waypoints`, each robot follows a global path on the static
-/// map ([`crate::sim::planner`]) from where it starts: the controller heads for the path's
-/// next waypoint beyond [`crate::sim::follow::LOOKAHEAD_M`] ([`Controller::drive_toward`]),
-/// its goal still ending its episode. A robot with no path keeps its goal.
+/// [`run_trial_observed`]; with `waypoints` (`Some(reach)`), each robot follows a global path
+/// on the static map ([`crate::sim::planner`]) from where it starts: the controller heads
+/// toward the path's next waypoint beyond [`crate::sim::follow::LOOKAHEAD_M`], its goal at
+/// most `reach` metres along that bearing ([`PathFollower::target`]; the default reach is
+/// [`crate::sim::follow::TARGET_REACH_M`]), its goal still ending its episode. A robot with
+/// no path keeps its goal.
 pub fn run_trial_guided(
     controller: &mut dyn Controller,
     cfg: &RunConfig,
@@ -99,7 +101,7 @@ pub fn run_trial_guided(
     seed: u64,
     p: &Perturbation,
     mut observer: Option<&mut dyn SceneObserver>,
-    waypoints: bool,
+    waypoints: Option<f32>,
 ) -> Trial {
     let mut rng = Rng::new(seed);
     let mut layout = layout.clone();
@@ -129,7 +131,7 @@ pub fn run_trial_guided(
     if let Some(o) = observer.as_deref_mut() {
         o.episode_started(&scene);
     }
-    let mut followers: Option<Vec<PathFollower>> = waypoints.then(|| {
+    let mut followers: Option<Vec<PathFollower>> = waypoints.map(|reach| {
         let planner = Planner::new(scene.layout(), &cfg.reward);
         scene
             .robots()
@@ -137,7 +139,7 @@ pub fn run_trial_guided(
             .map(|r| {
                 let goal = [r.goal.x, r.goal.y];
                 let path = planner.path([r.pose.x, r.pose.y], goal).unwrap_or_else(|| vec![goal]);
-                PathFollower::new(path, LOOKAHEAD_M).expect("a path ends at the goal")
+                PathFollower::new(path, LOOKAHEAD_M).expect("a path ends at the goal").with_reach(reach)
             })
             .collect()
     });

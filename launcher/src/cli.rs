@@ -153,6 +153,19 @@ pub struct SimArgs {
     /// static map (the drive nodes then follow it as local planners).
     #[arg(long)]
     pub waypoints: bool,
+    /// With `--ros2`: publish every odometry in the frame `odom`, which lies at (X, Y, YAW)
+    /// (metres, radians) in `map`, the scenario's frame, as a robot's odometry drifts from
+    /// its map; goals and paths stay in `map`, and `/tf` carries `map→odom` every step (as a
+    /// localiser would), unless `--no-tf`.
+    #[arg(long, value_delimiter = ',', value_name = "X,Y,YAW", allow_negative_numbers = true, requires = "ros2")]
+    pub map_to_odom: Option<Vec<f64>>,
+    /// With `--map-to-odom`: publish no `/tf` (a localiser of your own, or a test, does).
+    #[arg(long, requires = "map_to_odom")]
+    pub no_tf: bool,
+    /// With `--ros2`: step no faster than the control period (`sim.dt` of wall time a step),
+    /// as a real robot would, instead of as fast as the nodes answer.
+    #[arg(long, requires = "ros2")]
+    pub real_time: bool,
     /// With `--ros2`: write every message sent and received to this MCAP file.
     #[arg(long, value_name = "FILE")]
     pub mcap: Option<PathBuf>,
@@ -215,6 +228,11 @@ pub struct EvalArgs {
     /// path's next waypoint beyond 1 m, a local planner. Without it nothing changes.
     #[arg(long)]
     pub waypoints: bool,
+    /// With `--waypoints`: the policy's goal lies toward the next waypoint, as far as the
+    /// path still runs but at most this far, metres (chosen by validation: 2;
+    /// `yana_actor::sim::follow::TARGET_REACH_M`).
+    #[arg(long, requires = "waypoints", default_value_t = yana_actor::sim::follow::TARGET_REACH_M)]
+    pub waypoint_reach_m: f32,
 }
 
 /// The suites of `launcher eval --suite`.

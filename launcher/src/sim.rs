@@ -27,6 +27,8 @@ pub fn run(args: &SimArgs) -> Result<()> {
     let mut cfg = RunConfig::load_or_default(args.config.as_deref())?;
     if let Some(n) = args.robots {
         cfg.sim.robots = n;
+        // n robots, every episode: fewer than the config's least is what was asked for.
+        cfg.sim.robots_min = cfg.sim.robots_min.map(|m| m.min(n.max(1)));
     }
     if let Some(s) = args.seed {
         cfg.train.seed = s;

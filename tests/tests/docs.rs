@@ -89,6 +89,8 @@ const OBS: &str = "results/bench-observation.csv";
 const ROS2: &str = "results/ros2/bench-ros2.csv";
 const DIRECT: &str = "results/waypoints/direct/eval.csv";
 const PLANNED: &str = "results/waypoints/planned/eval.csv";
+const ALONE_CROWD_STRAIGHT: &str = "results/waypoints/alone/crowd-straight/eval.csv";
+const ALONE_CROWD_PLANNED: &str = "results/waypoints/alone/crowd-planned/eval.csv";
 
 /// Figures the docs quote, each with the committed file it must match: (doc, the figure as the
 /// doc writes it, where it comes from).
@@ -101,10 +103,14 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "| 1 | 2,097 s beside tests; best/ epoch 59 | 0.765 ± 0.009 (0.873 / 0.108 / 0.019) |", From::Table("results/recipes/validation.csv", "YANA-discomfort-s2,2000,6040,0.873")),
     ("RESULTS.md", "| 1 | 2,663 s beside builds and tests; best/ epoch 54 | 0.744 ± 0.009 (0.854 / 0.110 / 0.035) |", From::Table("results/recipes/validation.csv", "YANA-types,2000,6040,0.854")),
     ("RESULTS.md", "| 1 | 1,822 s; best/ epoch 46 | 0.733 ± 0.009 (0.828 / 0.096 / 0.076) |", From::Table("results/recipes/validation.csv", "YANA-crowded,2000,6040,0.828")),
-    ("BENCHMARKS.md", "| inside the node (sectors, features, forward pass, DDS write) | 141 µs | 268 µs |", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
-    ("BENCHMARKS.md", "| the robot's round trip over DDS (loopback, both ways) | 390 µs | 606 µs |", From::Row(ROS2, "ros2_round_trip_us_p99", 0)),
-    ("BENCHMARKS.md", "| the forward pass alone | 21.5 µs | 44.6 µs |", From::Row(ROS2, "ros2_forward_pass_us_p50", 1)),
-    ("BENCHMARKS.md", "| the forward pass alone | 21.5 µs | 44.6 µs |", From::Row(ROS2, "ros2_forward_pass_us_p99", 1)),
+    ("BENCHMARKS.md", "| inside the node (sectors, features, forward pass, DDS write) | 115 µs | 227 µs |", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p50", 0)),
+    ("BENCHMARKS.md", "| inside the node (sectors, features, forward pass, DDS write) | 115 µs | 227 µs |", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
+    ("BENCHMARKS.md", "| the robot's round trip over DDS (loopback, both ways) | 427 µs | 816 µs |", From::Row(ROS2, "ros2_round_trip_us_p99", 0)),
+    ("BENCHMARKS.md", "| inside the node as Nav2's controller (tf lookups, action feedback) | 108 µs | 182 µs |", From::Row(ROS2, "ros2_nav2_node_scan_to_cmd_vel_us_p50", 0)),
+    ("BENCHMARKS.md", "| inside the node as Nav2's controller (tf lookups, action feedback) | 108 µs | 182 µs |", From::Row(ROS2, "ros2_nav2_node_scan_to_cmd_vel_us_p99", 0)),
+    ("BENCHMARKS.md", "| its round trip over DDS | 391 µs | 597 µs |", From::Row(ROS2, "ros2_nav2_round_trip_us_p50", 0)),
+    ("BENCHMARKS.md", "| the forward pass alone | 28.6 µs | 67.6 µs |", From::Row(ROS2, "ros2_forward_pass_us_p50", 1)),
+    ("BENCHMARKS.md", "| the forward pass alone | 28.6 µs | 67.6 µs |", From::Row(ROS2, "ros2_forward_pass_us_p99", 1)),
     ("RESULTS.md", "| preset = realistic | 1.81 [1.64, 1.93] | 1.79 [1.71, 1.87] | 3.51 |", From::Table("results/robustness-noisy/perturb/preset=realistic/eval.md", "YANA 1.81 [1.64, 1.93], YANA-noisy 1.79 [1.71, 1.87], ORCA 3.51.")),
     ("RESULTS.md", "| preset = exact | 1.65 [1.54, 1.75] | 1.70 [1.61, 1.85] | 1.19 |", From::Table("results/robustness-noisy/perturb/preset=exact/eval.md", "YANA 1.65 [1.54, 1.75], YANA-noisy 1.70 [1.61, 1.85], ORCA 1.19.")),
     ("RESULTS.md", "| … of which with machinery and walkers | 1.64 [1.49, 1.76] | 1.63 [1.55, 1.70] | 2.15 |", From::Table("results/robustness-noisy/robustness.md", "| YANA-noisy | random-strangers | 1.55 [1.48, 1.69]; 0.805 | 1.63 [1.55, 1.70]; 0.796 |")),
@@ -154,14 +160,18 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "1.67 [0.20, 2.70] collisions against ORCA's 6.30", From::Table("results/shield/room/shared-spaces-waypoints/eval.md", "YANA-shield-room 1.67 [0.20, 2.70], ORCA 6.30.")),
     ("RESULTS.md", "without strangers 0.12 against 0.17; the\npaper's 18 experiments and circle and square crossing 0.00 (ORCA 0.00)", From::Table("results/shield/robots/standard-waypoints/eval.md", "all 18 experiments of this part: YANA-shield-robots 0.00 [0.00, 0.00], ORCA 0.00.")),
     ("RESULTS.md", "| 4 robots among 16 walkers (half ignore them) | 0.01 | 3.65 (all with walkers) | 0.15 | 2.60 (2.30 with walls) |", From::Table("results/crowd/eval.csv", "YANA-shield,4,walkers-16,20,0.1500,")),
-    ("docs/ROS2.md", "p50\n141 µs, p99 268 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p50", 0)),
-    ("docs/ROS2.md", "p50\n141 µs, p99 268 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
-    ("docs/ROS2.md", "p50 390 µs, p99 606 µs", From::Row(ROS2, "ros2_round_trip_us_p50", 0)),
-    ("docs/ROS2.md", "p50 390 µs, p99 606 µs", From::Row(ROS2, "ros2_round_trip_us_p99", 0)),
+    ("docs/ROS2.md", "p50\n115 µs, p99 227 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p50", 0)),
+    ("docs/ROS2.md", "p50\n115 µs, p99 227 µs", From::Row(ROS2, "ros2_node_scan_to_cmd_vel_us_p99", 0)),
+    ("docs/ROS2.md", "p50 427 µs, p99 816 µs", From::Row(ROS2, "ros2_round_trip_us_p50", 0)),
+    ("docs/ROS2.md", "p50 427 µs, p99 816 µs", From::Row(ROS2, "ros2_round_trip_us_p99", 0)),
+    ("docs/ROS2.md", "p50 108 µs, p99 182 µs inside the node", From::Row(ROS2, "ros2_nav2_node_scan_to_cmd_vel_us_p50", 0)),
     ("RESULTS.md", "| wall detour | 0.50 / 0.33 / 0.38 | 1.00 / 1.00 / 1.00 |", From::Table(DIRECT, "YANA,3,wall detour,20,0.3333")),
-    ("RESULTS.md", "| two rooms | 0.55 / 0.57 / 0.45 | 1.00 / 0.92 / 0.99 | 0.00 / 0.00 / 0.00 | 1.00 / 1.00 / 0.94 |", From::Table(PLANNED, "YANA,3,two rooms,20,0.9167")),
-    ("RESULTS.md", "| two rooms | 0.55 / 0.57 / 0.45 | 1.00 / 0.92 / 0.99 | 0.00 / 0.00 / 0.00 | 1.00 / 1.00 / 0.94 |", From::Table(PLANNED, "ORCA,4,two rooms,20,0.9375")),
-    ("docs/ROS2.md", "arrives in 0.33–0.57 of its\nruns alone and 0.92–1.00 with waypoints", From::Table(DIRECT, "YANA,3,two rooms,20,0.5667")),
+    ("RESULTS.md", "| two rooms | 0.55 / 0.57 / 0.45 | 1.00 / 1.00 / 1.00 | 0.00 / 0.00 / 0.00 | 1.00 / 1.00 / 0.93 |", From::Table(PLANNED, "YANA,3,two rooms,20,1.0000")),
+    ("RESULTS.md", "| two rooms | 0.55 / 0.57 / 0.45 | 1.00 / 1.00 / 1.00 | 0.00 / 0.00 / 0.00 | 1.00 / 1.00 / 0.93 |", From::Table(PLANNED, "ORCA,4,two rooms,20,0.9250")),
+    ("RESULTS.md", "| 12-robot circle crossing | 0.96 | 0.99 | 0.00 (11.85 of 12 collide) |", From::Table(ALONE_CROWD_STRAIGHT, "YANA,12,circle-crossing-12,20,0.9625")),
+    ("RESULTS.md", "| 12-robot circle crossing | 0.96 | 0.99 | 0.00 (11.85 of 12 collide) |", From::Table(ALONE_CROWD_PLANNED, "YANA,12,circle-crossing-12,20,0.9875")),
+    ("results/waypoints/reach/README.md", "| mean score | 0.653 | 0.821 | **0.966** | 0.925 | 0.924 | 0.822 | 0.516 |", From::Table("results/waypoints/reach/validation.csv", "2,8,circle-crossing-8,20,1.0000")),
+    ("docs/ROS2.md", "arrives in 0.33–0.57 of its\nruns alone and 1.00 with waypoints", From::Table(DIRECT, "YANA,3,two rooms,20,0.5667")),
     ("docs/TRAINING.md", "30,741 ego samples/s on 2 threads", From::Row(BENCH, "learner_ego_samples_per_s_2thread", 0)),
     ("docs/TRAINING.md", "18,172 on 1 at the paper's batch", From::Row(BENCH, "learner_ego_samples_per_s_1thread", 0)),
     ("docs/TRAINING.md", "1.47× and 1.13× burn's autodiff update", From::Row(BENCH, "learner_speedup_over_burn_2thread", 2)),

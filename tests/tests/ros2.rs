@@ -224,7 +224,7 @@ fn three_drive_nodes_and_the_simulator_over_dds_run_head_on_crossing_and_a_wall_
         let sc = yana_launcher::ros2::sim_bridge::scenario(spec, &cfg).expect("the scenario");
         let d = domain(10 + n as u32);
         // In-process: the same layout, the same model.
-        let trial = yana_actor::trial::run_trial_guided(&mut network(&model), &cfg, &sc.layout(3), 1, &EXACT, None, waypoints);
+        let trial = yana_actor::trial::run_trial_guided(&mut network(&model), &cfg, &sc.layout(3), 1, &EXACT, None, waypoints.then_some(yana_actor::sim::follow::TARGET_REACH_M));
         assert_eq!((trial.reached, trial.collisions), (3, 0), "{}: the in-process eval", sc.name);
         // Over DDS: three nodes, each told the other two.
         let names = ["robot_1", "robot_2", "robot_3"];
@@ -309,5 +309,116 @@ fn drive_nodes_behind_the_shield_let_two_loaders_pass_over_dds_as_in_process_whe
         .expect("drive runs");
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("--strangers"), "{}", String::from_utf8_lossy(&refused.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Runs `nav2_bt.py` (Nav2's behaviour tree, the localiser and with `relay` the velocity
+/// smoother, over Cyclone DDS) with `spec` beside `sim`; returns what it saw and what the
+/// simulator said (`sim` is run to its end, or stopped once the script is done if `stop_sim`).
+fn play_nav2(dir: &Path, name: &str, spec: serde_json::Value, mut sim: Command, stop_sim: bool) -> (serde_json::Value, String) {
+    let spec_path = dir.join(format!("{name}.json"));
+    let out_path = dir.join(format!("{name}-out.json"));
+    std::fs::write(&spec_path, spec.to_string()).expect("write the spec");
+    let mut bt = Command::new("python3");
+    bt.arg(repo().join("deploy/python/nav2_bt.py")).arg(&spec_path).arg(&out_path).stdout(Stdio::piped()).stderr(Stdio::piped());
+    let bt = bt.spawn().expect("python3 runs (deploy/setup.sh installs it with cyclonedds)");
+    let said = if stop_sim {
+        sim.stdout(Stdio::piped()).stderr(Stdio::piped());
+        let sim = sim.spawn().expect("sim --ros2 starts");
+        let bt_out = bt.wait_with_output().expect("nav2_bt.py");
+        let _ = Command::new("kill").arg("-TERM").arg(sim.id().to_string()).status();
+        let sim_out = sim.wait_with_output().expect("sim");
+        format!("{}{}\n--- nav2_bt.py:\n{}{}", String::from_utf8_lossy(&sim_out.stdout), String::from_utf8_lossy(&sim_out.stderr), String::from_utf8_lossy(&bt_out.stdout), String::from_utf8_lossy(&bt_out.stderr))
+    } else {
+        let sim_out = sim.output().expect("sim --ros2 runs");
+        let bt_out = bt.wait_with_output().expect("nav2_bt.py");
+        format!("{}{}\n--- nav2_bt.py:\n{}{}", String::from_utf8_lossy(&sim_out.stdout), String::from_utf8_lossy(&sim_out.stderr), String::from_utf8_lossy(&bt_out.stdout), String::from_utf8_lossy(&bt_out.stderr))
+    };
+    let out: serde_json::Value = std::fs::read_to_string(&out_path).ok().and_then(|s| serde_json::from_str(&s).ok()).unwrap_or_else(|| panic!("{name}: nav2_bt.py wrote nothing:\n{said}"));
+    assert!(out["error"].is_null(), "{name}: nav2_bt.py: {}\n{said}\n{out}", out["error"]);
+    (out, said)
+}
+
+#[test]
+fn nav2s_behaviour_tree_on_cyclone_dds_drives_the_robot_through_follow_path_in_map_with_odometry_in_odom_and_a_cancel_or_a_stale_transform_stops_it() {
+    let dir = temp_dir("ros2-nav2");
+    let (model, cfg) = recommended();
+    let wall = repo().join("deploy/scenarios-waypoints/1-wall-detour.toml").display().to_string();
+    let sc = yana_launcher::ros2::sim_bridge::scenario(&wall, &cfg).expect("the scenario");
+    let layout = sc.layout(1);
+    // The global planner's path (what Nav2's planner server would give), in map.
+    let spawn = &layout.robots[0];
+    let planner = yana_actor::sim::planner::Planner::new(&layout, &cfg.reward);
+    let path = planner.path([spawn.start.x, spawn.start.y], [spawn.goal.x, spawn.goal.y]).expect("a path round the wall");
+    // A decoy: the path's first part, ending 3 m or more from the start.
+    let k = path.iter().position(|p| ((p[0] - spawn.start.x).powi(2) + (p[1] - spawn.start.y).powi(2)).sqrt() > 3.0).expect("a path longer than 3 m");
+    let decoy = path[..=k].to_vec();
+    // Odometry drifted from the map: odom lies at (1.5, -0.8), turned 0.6 rad, in map.
+    let map_to_odom = [1.5, -0.8, 0.6];
+    let in_process = yana_actor::trial::run_trial_guided(&mut network(&model), &cfg, &layout, 1, &EXACT, None, Some(yana_actor::sim::follow::TARGET_REACH_M));
+    assert_eq!(in_process.reached, 1, "in-process on waypoints");
+    let sim = |d: u16, real_time: bool| {
+        let mut c = launcher();
+        c.args(["sim", "--ros2", "--scenario", &wall, "--robots", "1", "--domain-id", &d.to_string(), "--map-to-odom", "1.5,-0.8,0.6", "--no-tf", "--answer-timeout-s", "30", "--config"]).arg(model.join("config.toml"));
+        if real_time {
+            c.arg("--real-time");
+        }
+        c
+    };
+    let node = |d: u16, extra: &[&str]| {
+        let mut c = launcher();
+        c.args(["drive", "--model"]).arg(format!("{}+noshield", model.display())).args(["--namespace", "robot_1", "--follow-path", "--domain-id", &d.to_string()]).args(extra);
+        c.stdout(Stdio::null()).stderr(Stdio::piped());
+        Running::spawn(c, "launcher drive --follow-path")
+    };
+
+    // 1. A goal for another controller is aborted; a decoy path is replaced by the path, the
+    //    robot follows it to its end, the result says success.
+    let d = domain(50);
+    let drive = node(d, &[]);
+    let spec = serde_json::json!({"domain": d, "ns": "robot_1", "phase": "follow", "map_to_odom": map_to_odom, "path": path, "decoy": decoy});
+    let (out, said) = play_nav2(&dir, "follow", spec, sim(d, false), false);
+    let (status, log) = drive.stop();
+    assert!(status.success(), "drive: {status:?}\n{log}");
+    assert!(said.contains("1 of 1 at their goals, 0 collided"), "through follow_path:\n{said}\n{log}");
+    assert_eq!(out["wrong_controller"]["status"], "ABORTED", "{out}");
+    assert_eq!(out["wrong_controller"]["error_code"], 101, "INVALID_CONTROLLER: {out}");
+    assert_eq!(out["decoy"]["status"], "ABORTED", "a new goal replaces the one in progress: {out}");
+    assert_eq!((out["goal"]["status"].as_str(), out["goal"]["error_code"].as_u64()), (Some("SUCCEEDED"), Some(0)), "{out}");
+    let goal_id = out["ids"]["goal"].as_str().expect("the goal's id");
+    let statuses: Vec<String> = serde_json::from_value(out["statuses"][goal_id].clone()).expect("statuses");
+    assert_eq!(statuses.first().map(String::as_str), Some("EXECUTING"), "{statuses:?}");
+    assert_eq!(statuses.last().map(String::as_str), Some("SUCCEEDED"), "{statuses:?}");
+    let feedback: Vec<[f64; 3]> = serde_json::from_value(out["feedback"][goal_id].clone()).expect("feedback");
+    assert!(feedback.len() >= 20, "feedback on every command: {}", feedback.len());
+    let (first, last) = (feedback[0][1], feedback[feedback.len() - 1][1]);
+    let length: f32 = path.windows(2).map(|s| ((s[1][0] - s[0][0]).powi(2) + (s[1][1] - s[0][1]).powi(2)).sqrt()).sum();
+    assert!(first > 0.6 * f64::from(length) && last < 0.5, "distance_to_goal from {first} to {last} (the path is {length} m)");
+    let steps: u32 = said.split("collided, ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).expect("scene steps");
+    assert!(steps <= in_process.steps + 15, "{steps} scene steps through the action, {} in-process", in_process.steps);
+    assert!(log.contains("serving follow_path as /robot_1/follow_path") && log.contains("succeeded"), "{log}");
+    println!("follow_path: {steps} scene steps ({} in-process on the plan), {} feedback messages, distance_to_goal {first:.2} to {last:.2} m", in_process.steps, feedback.len());
+
+    // 2. Behind a velocity smoother (TwistStamped on cmd_vel_nav), in real time: a cancel
+    //    stops the robot; a transform that stops coming stops it, and it drives on when the
+    //    transform is back.
+    let d = domain(51);
+    let drive = node(d, &["--cmd-vel", "cmd_vel_nav", "--stamped"]);
+    let spec = serde_json::json!({"domain": d, "ns": "robot_1", "phase": "cancel", "map_to_odom": map_to_odom, "path": path, "decoy": decoy, "relay": true});
+    let (out, said) = play_nav2(&dir, "cancel", spec, sim(d, true), true);
+    let (status, log) = drive.stop();
+    assert!(status.success(), "drive: {status:?}\n{log}");
+    assert_eq!(out["cancel"]["return_code"], 0, "{out}");
+    assert_eq!(out["cancel"]["canceling"].as_array().map(Vec::len), Some(1), "{out}");
+    assert_eq!(out["canceled"]["status"], "CANCELED", "{out}");
+    let commands: Vec<(f64, f64, f64, String)> = serde_json::from_value(out["commands"].clone()).expect("commands");
+    assert!(commands.iter().all(|c| c.3 == "robot_1/base_link"), "TwistStamped in the base frame: {:?}", commands.first());
+    let (off, on) = (out["tf_off_at"].as_f64().expect("tf off"), out["tf_on_at"].as_f64().expect("tf on"));
+    let first_stop = commands.iter().find(|c| c.0 >= off && c.1 == 0.0 && c.2 == 0.0).expect("a stop").0 - off;
+    assert!((0.8..2.5).contains(&first_stop), "stopped {first_stop:.2} s after /tf stopped (--tf-timeout-s 1)");
+    assert!(commands.iter().filter(|c| c.0 > off + first_stop + 0.05 && c.0 < on).all(|c| c.1 == 0.0 && c.2 == 0.0), "stopped until /tf was back");
+    assert!(commands.iter().any(|c| c.0 > on && c.1 != 0.0), "drives again");
+    assert!(log.contains("map → odom is stale") && log.contains("goal canceled"), "{log}\n{said}");
+    println!("cancel → CANCELED; /tf stopped: the first zero command {first_stop:.2} s later (--tf-timeout-s 1)");
     let _ = std::fs::remove_dir_all(&dir);
 }

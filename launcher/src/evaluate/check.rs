@@ -124,7 +124,7 @@ pub fn suite(cfg: &RunConfig) -> Result<Vec<Part>> {
 /// `model`'s figures on the check's suite in `cfg`'s world; its tables go to `out`.
 pub fn measure(model: &Model, cfg: &RunConfig, out: &Path) -> Result<Figures> {
     let parts = suite(cfg)?;
-    let rows = evaluate(&EvalPlan { models: std::slice::from_ref(model), parts: &parts, repeats: REPEATS, seed: SEED, cfg, out, record: None, only: None, waypoints: false })?;
+    let rows = evaluate(&EvalPlan { models: std::slice::from_ref(model), parts: &parts, repeats: REPEATS, seed: SEED, cfg, out, record: None, only: None, waypoints: None })?;
     let of = |scenario: &'static str| -> Vec<&super::metrics::Summary> { rows.iter().filter(|r| r.scenario == scenario).collect() };
     let paper = rows.iter().filter(|r| r.scenario != "random" && r.scenario != "random-strangers");
     let paper: Vec<&super::metrics::Summary> = paper.collect();

@@ -94,7 +94,7 @@ pub fn run(args: &crate::cli::EvalArgs) -> Result<()> {
         out: &args.out,
         record: args.record.as_deref().map(|dir| (dir, crate::record::SceneStyle { robot_radius: cfg.sim.robot_radius, lidar: args.lidar })),
         only: None,
-        waypoints: args.waypoints,
+        waypoints: args.waypoints.then_some(args.waypoint_reach_m),
     })?;
     println!("{}", parts_markdown(&rows, &parts));
     tracing::info!(

@@ -284,7 +284,7 @@ fn figures(knob: &Knob, levels: &[Vec<Point>], out: &Path) -> Result<()> {
 /// its random test episodes) at each level of each knob.
 pub fn run(specs: &[String], models: &[Model], parts: &[Part], only: Option<&str>, cfg: &RunConfig, args: &crate::cli::EvalArgs) -> Result<()> {
     let knobs = specs.iter().map(|s| Knob::parse(s, cfg)).collect::<Result<Vec<_>>>()?;
-    let plan = EvalPlan { models, parts, repeats: args.repeats, seed: args.seed, cfg, out: &args.out, record: None, only, waypoints: args.waypoints };
+    let plan = EvalPlan { models, parts, repeats: args.repeats, seed: args.seed, cfg, out: &args.out, record: None, only, waypoints: args.waypoints.then_some(args.waypoint_reach_m) };
     let start = std::time::Instant::now();
     let all = sweep(&knobs, &plan, &args.out)?;
     for (knob, levels) in &all {

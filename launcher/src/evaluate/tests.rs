@@ -65,7 +65,7 @@ fn the_shared_space_scenarios_load_and_orca_gets_through_them() {
     let out = std::env::temp_dir().join(format!("yana-eval-shared-{}", std::process::id()));
     let orca = Model::load("ORCA").expect("built in");
     let parts = [Part::of_scenarios(scenarios.clone(), &[2])];
-    let rows = evaluate(&EvalPlan { models: &[orca], parts: &parts, repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None, only: None, waypoints: false }).expect("evaluates");
+    let rows = evaluate(&EvalPlan { models: &[orca], parts: &parts, repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None, only: None, waypoints: None }).expect("evaluates");
     assert_eq!(rows.len(), scenarios.len());
     assert!(rows.iter().all(|r| r.min_separation.is_some()));
     let success = rows.iter().map(|r| r.success_rate).sum::<f64>() / rows.len() as f64;
@@ -118,7 +118,7 @@ fn a_suite_runs_its_parts_with_their_robot_counts_and_random_episodes() {
     parts[2].robots = vec![3];
     let out = std::env::temp_dir().join(format!("yana-eval-suite-{}", std::process::id()));
     let orca = Model::load("ORCA").expect("built in");
-    let rows = evaluate(&EvalPlan { models: &[orca], parts: &parts, repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None, only: None, waypoints: false }).expect("evaluates");
+    let rows = evaluate(&EvalPlan { models: &[orca], parts: &parts, repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None, only: None, waypoints: None }).expect("evaluates");
     let got: Vec<(&str, usize, usize)> = rows.iter().map(|r| (r.scenario.as_str(), r.robots, r.runs)).collect();
     let paper: Vec<&str> = parts[0].experiments.iter().map(Experiment::name).collect();
     assert_eq!(
@@ -137,7 +137,7 @@ fn a_suite_runs_its_parts_with_their_robot_counts_and_random_episodes() {
         assert!(out.join(f).exists(), "{f}");
     }
     // The same seed gives the same table.
-    let again = evaluate(&EvalPlan { models: &[Model::load("ORCA").expect("built in")], parts: &parts, repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None, only: None, waypoints: false }).expect("evaluates");
+    let again = evaluate(&EvalPlan { models: &[Model::load("ORCA").expect("built in")], parts: &parts, repeats: 2, seed: 1, cfg: &cfg, out: &out, record: None, only: None, waypoints: None }).expect("evaluates");
     assert_eq!(rows, again);
     std::fs::remove_dir_all(&out).expect("clean up");
 }

@@ -36,9 +36,10 @@ pub struct EvalPlan<'a> {
     /// Run only the part of this name; the others keep their experiments' indices (and so
     /// every trial its seed), as in the whole plan.
     pub only: Option<&'a str>,
-    /// Every robot follows a global path on the static map (`--waypoints`,
+    /// Every robot follows a global path on the static map, its goal at most this far along
+    /// the bearing of the next waypoint (`--waypoints`, `--waypoint-reach-m`;
     /// [`yana_actor::trial::run_trial_guided`]).
-    pub waypoints: bool,
+    pub waypoints: Option<f32>,
 }
 
 /// Runs every experiment (in parallel over runs) and writes `eval.csv`, `eval.md` and a

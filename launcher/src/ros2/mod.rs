@@ -8,14 +8,18 @@
 //!   REP 117 readings);
 //! - [`pilot`]: the node's decisions, pure: messages in, one command per control period out,
 //!   and when to stop;
+//! - [`tf`]: `/tf` and `/tf_static`, frames in the plane;
+//! - [`follow_path`]: Nav2's `follow_path` action, its goals and answers, pure;
 //! - [`drive`]: the node worker (subscriptions, poll loop, shutdown);
 //! - [`sim_bridge`]: `sim --ros2`, the simulator stepping in lockstep with the nodes;
 //! - [`recording`]: what a node or the simulator sent and received, as MCAP.
 
 pub mod drive;
+pub mod follow_path;
 pub mod msgs;
 pub mod pilot;
 pub mod recording;
 pub mod scan;
 pub mod sim_bridge;
+pub mod tf;
 pub mod topics;

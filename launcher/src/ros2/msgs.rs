@@ -1,7 +1,8 @@
 //! The ROS 2 messages the drive node reads and writes, as serde structs whose fields follow
 //! their `.msg` definitions in order (what CDR, the ROS 2 wire encoding, is laid out by), with
 //! each type's DDS name. Only what yana needs: `sensor_msgs/LaserScan`, `nav_msgs/Odometry`,
-//! `nav_msgs/Path`, `geometry_msgs/{PoseStamped, Twist}`, `rosgraph_msgs/Clock`.
+//! `nav_msgs/Path`, `geometry_msgs/{PoseStamped, Twist, TwistStamped}`, `tf2_msgs/TFMessage`,
+//! `rosgraph_msgs/Clock`.
 
 use serde::de::{SeqAccess, Visitor};
 use serde::ser::SerializeTuple;
@@ -275,6 +276,50 @@ pub struct Clock {
     pub clock: Time,
 }
 
+/// `geometry_msgs/TwistStamped`: `cmd_vel` as Nav2 publishes it from Kilted on
+/// (`enable_stamped_cmd_vel`), in the robot's base frame.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TwistStamped {
+    /// Stamp and the base frame.
+    pub header: Header,
+    /// The command.
+    pub twist: Twist,
+}
+
+/// `geometry_msgs/Transform`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    /// Translation, metres.
+    pub translation: Vector3,
+    /// Rotation.
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/TransformStamped`: where `child_frame_id` is in `header.frame_id`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// Stamp and the parent frame.
+    pub header: Header,
+    /// The child frame.
+    pub child_frame_id: String,
+    /// The child frame's pose in the parent frame.
+    pub transform: Transform,
+}
+
+/// `tf2_msgs/TFMessage`: what `/tf` and `/tf_static` carry.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TFMessage {
+    /// The transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+
+impl Stamped for TFMessage {
+    /// The first transform's stamp (a message of none: zero).
+    fn stamp(&self) -> Time {
+        self.transforms.first().map(|t| t.header.stamp).unwrap_or_default()
+    }
+}
+
 /// A message with a header: its stamp.
 pub trait Stamped {
     /// `header.stamp`.
@@ -290,7 +335,7 @@ macro_rules! stamped {
         })*
     };
 }
-stamped!(LaserScan, Odometry, PoseStamped, Path);
+stamped!(LaserScan, Odometry, PoseStamped, Path, TwistStamped);
 
 /// A message's ROS package and name (its DDS type is `<pkg>::msg::dds_::<Name>_`), and its
 /// `.msg` definition with the types it uses (what an MCAP file's `ros2msg` schema holds).
@@ -304,7 +349,7 @@ pub trait RosMessage {
 }
 
 /// The `.msg` text of every type the messages above use.
-pub const MSG_TEXTS: [(&str, &str); 11] = [
+pub const MSG_TEXTS: [(&str, &str); 13] = [
     ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n"),
     ("std_msgs/Header", "builtin_interfaces/Time stamp\nstring frame_id\n"),
     ("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n"),
@@ -316,6 +361,8 @@ pub const MSG_TEXTS: [(&str, &str); 11] = [
     ("geometry_msgs/TwistWithCovariance", "geometry_msgs/Twist twist\nfloat64[36] covariance\n"),
     ("geometry_msgs/PoseStamped", "std_msgs/Header header\ngeometry_msgs/Pose pose\n"),
     ("rosgraph_msgs/Clock", "builtin_interfaces/Time clock\n"),
+    ("geometry_msgs/Transform", "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n"),
+    ("geometry_msgs/TransformStamped", "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n"),
 ];
 
 /// The `ros2msg` schema of `M` as `ros2 bag` writes it into MCAP: its `.msg` text, then each
@@ -379,6 +426,20 @@ ros_type!(
 );
 ros_type!(Twist, "geometry_msgs", "Twist", "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n", ["geometry_msgs/Vector3"]);
 ros_type!(Clock, "rosgraph_msgs", "Clock", "builtin_interfaces/Time clock\n", ["builtin_interfaces/Time"]);
+ros_type!(
+    TwistStamped,
+    "geometry_msgs",
+    "TwistStamped",
+    "std_msgs/Header header\ngeometry_msgs/Twist twist\n",
+    ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Twist", "geometry_msgs/Vector3"]
+);
+ros_type!(
+    TFMessage,
+    "tf2_msgs",
+    "TFMessage",
+    "geometry_msgs/TransformStamped[] transforms\n",
+    ["geometry_msgs/TransformStamped", "std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Transform", "geometry_msgs/Vector3", "geometry_msgs/Quaternion"]
+);
 
 /// The DDS type name of `M`, as ROS 2's RMWs and Cyclone DDS name it.
 pub fn dds_type_name<M: RosMessage>() -> String {

@@ -18,8 +18,12 @@
 //! ([`yana_actor::shield::Shield::filter_one`]: the node has no map of the room; the scan's
 //! beams, joined where the robot could not pass between them, are its walls).
 //!
-//! The goal, the path and every `odom` must be in one frame (the node does no tf lookups):
-//! the odometry's frame, or `map` where a localiser publishes the pose there.
+//! Frames: the goal or path may be in another frame than the odometry (a path in `map`, the
+//! robot's and its neighbours' odometry in `odom`): every pose is brought into the goal's frame
+//! through the transforms heard on `/tf` and `/tf_static` ([`super::tf`]) when the command is
+//! decided. A transform that is missing, or that stopped arriving, stops the robot (zero, every
+//! scan, [`Why::NoTransform`]) until it is back. Frames of the same name, or a message that
+//! names none, need no transform.
 //!
 //! When it acts: on a new scan, once the robot's own odometry of that time has arrived (or
 //! `sync_wait_s` after the scan, with the newest odometry), at most once per 0.9 control
@@ -31,7 +35,8 @@
 //! was moving).
 
 use yana_actor::sim::follow::PathFollower;
-use super::msgs::{LaserScan, Odometry, Path, PoseStamped};
+use super::msgs::{LaserScan, Odometry, Path, PoseStamped, TFMessage};
+use super::tf::{Planar, TfBuffer, TfError};
 use super::scan::{Scan, ScanError, beams, sectors};
 use yana_actor::policy::Policy;
 use yana_actor::shield::{Disc, Near, ScanWalls, Shield};
@@ -57,12 +62,14 @@ pub struct PilotConfig {
     pub sync_wait_s: f64,
     /// Behind the shield: the disc each stranger is kept out of, metres.
     pub stranger_radius_m: f32,
+    /// A transform from `/tf` is good for this long after it arrived, seconds.
+    pub tf_timeout_s: f64,
 }
 
 impl PilotConfig {
     /// The defaults of `launcher drive` for a model's `sim` settings.
     pub fn new(sim: SimConfig) -> Self {
-        Self { sim, timeout_s: 0.5, neighbour_timeout_s: 1.0, lookahead_m: 1.0, sync_wait_s: 0.05, stranger_radius_m: yana_actor::shield::NODE_STRANGER_RADIUS_M }
+        Self { sim, timeout_s: 0.5, neighbour_timeout_s: 1.0, lookahead_m: 1.0, sync_wait_s: 0.05, stranger_radius_m: yana_actor::shield::NODE_STRANGER_RADIUS_M, tf_timeout_s: 1.0 }
     }
 }
 
@@ -81,6 +88,9 @@ pub enum Why {
     NoScan,
     /// No odometry for longer than the timeout: stopped.
     NoOdom,
+    /// A pose cannot be had in the goal's frame (a transform missing or stale): stopped
+    /// ([`Pilot::tf_problem`] says which).
+    NoTransform,
 }
 
 /// One command to publish on `cmd_vel`.
@@ -112,6 +122,9 @@ pub enum MessageError {
     /// A scan whose geometry cannot be mapped to sectors.
     #[error("scan: {0}")]
     Scan(#[from] ScanError),
+    /// A transform that is not finite.
+    #[error("{0}")]
+    Tf(#[from] TfError),
 }
 
 /// A pose and twist from odometry, with its stamp and arrival.
@@ -124,9 +137,19 @@ struct Odom {
     omega: f32,
     stamp: f64,
     received: f64,
+    /// Its frame: an index into [`Pilot`]'s frame names.
+    frame: usize,
 }
 
-fn read_odom(o: &Odometry, topic: &'static str, received: f64) -> Result<Odom, MessageError> {
+impl Odom {
+    /// The same pose and twist in the frame `t` takes its frame to.
+    fn moved(&self, t: &Planar) -> Odom {
+        let [x, y] = t.apply([f64::from(self.x), f64::from(self.y)]);
+        Odom { x: x as f32, y: y as f32, yaw: (f64::from(self.yaw) + t.yaw) as f32, ..*self }
+    }
+}
+
+fn read_odom(o: &Odometry, topic: &'static str, received: f64, frame: usize) -> Result<Odom, MessageError> {
     let p = &o.pose.pose;
     let t = &o.twist.twist;
     let check = |field: &'static str, value: f64| if value.is_finite() { Ok(value) } else { Err(MessageError::NotFinite { topic, field, value }) };
@@ -139,6 +162,7 @@ fn read_odom(o: &Odometry, topic: &'static str, received: f64) -> Result<Odom, M
         omega: check("twist.angular.z", t.angular.z)? as f32,
         stamp: o.header.stamp.as_secs(),
         received,
+        frame,
     })
 }
 
@@ -174,6 +198,15 @@ pub struct Pilot {
     scan: Option<PendingScan>,
     last_scan: Option<f64>,
     goal: Option<Goal>,
+    /// The goal's (or path's) frame.
+    goal_frame: String,
+    /// Every frame an odometry message has named (an `Odom` holds its index).
+    frames: Vec<String>,
+    tf: TfBuffer,
+    /// Why the last command was [`Why::NoTransform`].
+    tf_problem: Option<String>,
+    /// From the robot to the goal, along the path, at the last command, metres.
+    to_goal: Option<f32>,
     /// The last command sent and the scan stamp it answered.
     last: Option<(Command, f64)>,
     /// When a stop for a stale input was last sent (arrival-time clock).
@@ -189,7 +222,27 @@ impl Pilot {
     /// A pilot driving with `policy`, taking edges from `neighbours` robots (their indices
     /// are those of [`Pilot::neighbour_odom`]).
     pub fn new(cfg: PilotConfig, policy: Policy, neighbours: usize) -> Self {
-        Self { cfg, policy, own: None, neighbours: vec![None; neighbours], scan: None, last_scan: None, goal: None, last: None, last_stop: None, edges: Vec::new(), shield: None, strangers: Vec::new(), beams: Vec::new() }
+        let tf = TfBuffer::new(cfg.tf_timeout_s);
+        Self {
+            cfg,
+            policy,
+            own: None,
+            neighbours: vec![None; neighbours],
+            scan: None,
+            last_scan: None,
+            goal: None,
+            goal_frame: String::new(),
+            frames: Vec::new(),
+            tf,
+            tf_problem: None,
+            to_goal: None,
+            last: None,
+            last_stop: None,
+            edges: Vec::new(),
+            shield: None,
+            strangers: Vec::new(),
+            beams: Vec::new(),
+        }
     }
 
     /// The same pilot behind the stranger `shield`, told of `strangers` strangers (their
@@ -210,15 +263,52 @@ impl Pilot {
         &self.cfg
     }
 
+    fn frame_index(&mut self, name: &str) -> usize {
+        let name = name.trim_start_matches('/');
+        match self.frames.iter().position(|f| f == name) {
+            Some(i) => i,
+            None => {
+                self.frames.push(name.to_string());
+                self.frames.len() - 1
+            }
+        }
+    }
+
     /// The robot's own odometry, arrived at `now` (seconds, any monotonic clock).
     pub fn odom(&mut self, o: &Odometry, now: f64) -> Result<(), MessageError> {
-        self.own = Some(read_odom(o, "odom", now)?);
+        let frame = self.frame_index(&o.header.frame_id);
+        self.own = Some(read_odom(o, "odom", now, frame)?);
         Ok(())
+    }
+
+    /// Transforms from `/tf` (`is_static`: `/tf_static`), arrived at `now`; one that is not
+    /// finite is dropped (the error), the others kept.
+    pub fn tf(&mut self, m: &TFMessage, is_static: bool, now: f64) -> Result<(), MessageError> {
+        Ok(self.tf.insert(m, is_static, now)?)
+    }
+
+    /// Why the last command stopped the robot for a transform, if it did.
+    pub fn tf_problem(&self) -> Option<&str> {
+        self.tf_problem.as_deref()
+    }
+
+    /// From the robot to the final goal at the last command (along the path: to the
+    /// waypoint steered for, then the path beyond it), metres.
+    pub fn distance_to_goal(&self) -> Option<f32> {
+        self.to_goal
+    }
+
+    /// No goal any more (a canceled or finished `follow_path` goal): a moving robot gets one
+    /// stop, then nothing.
+    pub fn clear_goal(&mut self) {
+        self.goal = None;
+        self.to_goal = None;
     }
 
     /// Neighbour `i`'s odometry, arrived at `now`.
     pub fn neighbour_odom(&mut self, i: usize, o: &Odometry, now: f64) -> Result<(), MessageError> {
-        let n = read_odom(o, "neighbour odom", now)?;
+        let frame = self.frame_index(&o.header.frame_id);
+        let n = read_odom(o, "neighbour odom", now, frame)?;
         if let Some(slot) = self.neighbours.get_mut(i) {
             *slot = Some(n);
         }
@@ -227,7 +317,8 @@ impl Pilot {
 
     /// Stranger `i`'s odometry, arrived at `now`.
     pub fn stranger_odom(&mut self, i: usize, o: &Odometry, now: f64) -> Result<(), MessageError> {
-        let n = read_odom(o, "stranger odom", now)?;
+        let frame = self.frame_index(&o.header.frame_id);
+        let n = read_odom(o, "stranger odom", now, frame)?;
         if let Some(slot) = self.strangers.get_mut(i) {
             *slot = Some(n);
         }
@@ -237,6 +328,7 @@ impl Pilot {
     /// A new goal (replaces any goal or path).
     pub fn goal(&mut self, g: &PoseStamped) -> Result<(), MessageError> {
         self.goal = Some(Goal::Point(read_point(&g.pose, "goal")?));
+        self.goal_frame = g.header.frame_id.trim_start_matches('/').to_string();
         Ok(())
     }
 
@@ -244,6 +336,7 @@ impl Pilot {
     pub fn path(&mut self, p: &Path) -> Result<(), MessageError> {
         let waypoints = p.poses.iter().map(|w| read_point(&w.pose, "path")).collect::<Result<Vec<_>, _>>()?;
         self.goal = PathFollower::new(waypoints, self.cfg.lookahead_m).map(Goal::Path);
+        self.goal_frame = p.header.frame_id.trim_start_matches('/').to_string();
         Ok(())
     }
 
@@ -326,17 +419,32 @@ impl Pilot {
 
     /// The policy's command for `scan` with the robot at `own`; `None` without a goal.
     fn decide(&mut self, scan: &PendingScan, own: &Odom, now: f64) -> Option<Command> {
-        let p = [own.x, own.y];
-        let (target, goal) = match self.goal.as_mut()? {
-            Goal::Point(g) => (*g, *g),
-            Goal::Path(f) => (f.target(p), f.goal()),
+        self.goal.as_ref()?;
+        // Every pose in the goal's frame; one that cannot be had there stops the robot.
+        let placed = self.in_goal_frame(own, now);
+        let (own, neighbours, strangers) = match placed {
+            Ok(all) => {
+                self.tf_problem = None;
+                all
+            }
+            Err(e) => {
+                self.tf_problem = Some(e.to_string());
+                return Some(Command { v: 0.0, omega: 0.0, why: Why::NoTransform, edges: 0 });
+            }
         };
+        let own = &own;
+        let p = [own.x, own.y];
+        let (target, goal, to_go) = match self.goal.as_mut()? {
+            Goal::Point(g) => (*g, *g, ((g[0] - p[0]).powi(2) + (g[1] - p[1]).powi(2)).sqrt()),
+            Goal::Path(f) => (f.target(p), f.goal(), f.distance_to_goal(p)),
+        };
+        self.to_goal = Some(to_go);
         if ((goal[0] - p[0]).powi(2) + (goal[1] - p[1]).powi(2)).sqrt() < self.cfg.sim.goal_threshold {
             return Some(Command { v: 0.0, omega: 0.0, why: Why::GoalReached, edges: 0 });
         }
         let me = self.record(&scan.sectors, own, target);
         self.edges.clear();
-        for n in self.neighbours.iter().flatten().filter(|n| now - n.received <= self.cfg.neighbour_timeout_s) {
+        for n in neighbours.iter().flatten().filter(|n| now - n.received <= self.cfg.neighbour_timeout_s) {
             let other = AgentRecord { x: n.x, y: n.y, heading: n.yaw, v_prev: n.v, omega_prev: n.omega, ..AgentRecord::default() };
             // Its neighbours are the team's robots, publishing their odometry.
             self.edges.push(edge_features(&me, &other, EdgeKind::Robot));
@@ -351,8 +459,8 @@ impl Pilot {
                     .map(|s| Disc { position: [s.x, s.y], velocity: [s.v * s.yaw.cos(), s.v * s.yaw.sin()], radius })
                     .collect()
             };
-            let strangers = fresh(&self.strangers, self.cfg.stranger_radius_m);
-            let robots = fresh(&self.neighbours, self.cfg.sim.robot_radius);
+            let strangers = fresh(&strangers, self.cfg.stranger_radius_m);
+            let robots = fresh(&neighbours, self.cfg.sim.robot_radius);
             if !strangers.is_empty() || !robots.is_empty() {
                 let walls = ScanWalls::from_beams(p, own.yaw, &self.beams, self.cfg.sim.lidar_range, shield.disc_across());
                 if let Some(a) = shield.filter_one(p, own.yaw, me.v_prev, Near { strangers: &strangers, robots: &robots, walls: &walls }, action) {
@@ -362,6 +470,20 @@ impl Pilot {
         }
         let (v, omega) = command_from_action(action, &self.cfg.sim);
         Some(Command { v, omega, why, edges: self.edges.len() })
+    }
+
+    /// The robot, its neighbours and the strangers in the goal's frame at `now`.
+    #[allow(clippy::type_complexity)]
+    fn in_goal_frame(&self, own: &Odom, now: f64) -> Result<(Odom, Vec<Option<Odom>>, Vec<Option<Odom>>), TfError> {
+        let place = |o: &Odom| -> Result<Odom, TfError> {
+            let t = self.tf.lookup(&self.goal_frame, &self.frames[o.frame], now)?;
+            Ok(if t == Planar::IDENTITY { *o } else { o.moved(&t) })
+        };
+        // Only those the command uses: neighbours and strangers heard from recently.
+        let recent = |list: &[Option<Odom>]| -> Result<Vec<Option<Odom>>, TfError> {
+            list.iter().map(|n| n.filter(|n| now - n.received <= self.cfg.neighbour_timeout_s).map(|n| place(&n)).transpose()).collect()
+        };
+        Ok((place(own)?, recent(&self.neighbours)?, recent(&self.strangers)?))
     }
 
     /// The robot's record as the simulator would hold it: sectors, the goal's distance and

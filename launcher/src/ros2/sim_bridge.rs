@@ -9,18 +9,22 @@
 //!
 //! It steps in lockstep: step t+1 is simulated once every robot still driving has answered
 //! step t's scan (a robot's first command to arrive after the scan), so an episode runs as fast
-//! as the nodes answer and the same way every time. Before the first step it resends the goals
+//! as the nodes answer and the same way every time (with `--real-time`, no faster than one
+//! control period of wall time a step). Before the first step it resends the goals
 //! and the first step's messages every 0.2 s until every node has answered (DDS discovery takes
 //! a moment), then lets late copies settle for 0.3 s.
 //!
 //! Frames: every `odom` pose is in one world frame `map` (the scenario's coordinates: x, y in
-//! metres, yaw counter-clockwise from x), its twist in `robot_k/base_link` (the command the
+//! metres, yaw counter-clockwise from x), or with `--map-to-odom` in a frame `odom` placed in
+//! `map` as given (with `map→odom` on `/tf` every step unless `--no-tf`), its twist in
+//! `robot_k/base_link` (the command the
 //! robot executed last: the simulator's v_{t−1}, ω_{t−1}). The simulator's lidar is exact per
 //! sector ([`yana_actor::sim::lidar`]), so each `scan` holds one beam per 9° sector at the
 //! sector's centre, right to left, `range_max` the lidar's cap: the drive node's sectors are
 //! then the simulator's to the bit.
 
-use super::msgs::{Clock, Header, LaserScan, Odometry, Path, PoseStamped, Time, Twist};
+use super::msgs::{Clock, Header, LaserScan, Odometry, Path, PoseStamped, Quaternion, TFMessage, Time, Transform, TransformStamped, Twist, Vector3};
+use super::tf::Planar;
 use super::recording::{self, Recorder};
 use super::topics;
 use anyhow::{Context as _, Result, bail};
@@ -64,6 +68,9 @@ pub struct SimBridge {
     recorder: Option<Recorder>,
     /// Each robot's path to publish on `plan` (with `--waypoints`).
     paths: Vec<Option<Vec<[f32; 2]>>>,
+    /// With `--map-to-odom`: where `odom` lies in `map`, and `/tf`'s publisher (none with
+    /// `--no-tf`).
+    odom_frame: Option<(Planar, Option<Publisher<TFMessage>>)>,
     steps: u64,
     // Last: dropped after the entities that live on it.
     _node: Node,
@@ -104,7 +111,32 @@ impl SimBridge {
             others.push((ns.clone(), node.create_publisher(&odom_t, Some(reliable.clone())).with_context(|| format!("publishing {ns}/odom"))?));
         }
         let recorder = record.map(Recorder::create).transpose()?;
-        Ok(Self { _node: node, clock, robots: list, strangers: others, poll, events: Events::with_capacity(64), sim: sim.clone(), answer_timeout, recorder, paths: vec![None; robots], steps: 0 })
+        Ok(Self { _node: node, clock, robots: list, strangers: others, poll, events: Events::with_capacity(64), sim: sim.clone(), answer_timeout, recorder, paths: vec![None; robots], odom_frame: None, steps: 0 })
+    }
+
+    /// Odometry in `odom`, which lies at `map_to_odom` in `map`; `map→odom` on `/tf` every
+    /// step if `publish_tf`.
+    pub fn with_odom_frame(mut self, map_to_odom: Planar, publish_tf: bool) -> Result<Self> {
+        let tf = if publish_tf {
+            let t = topics::topic::<TFMessage>(&self._node, "/", topics::TF, &topics::tf_qos())?;
+            Some(self._node.create_publisher(&t, Some(topics::tf_qos())).context("publishing /tf")?)
+        } else {
+            None
+        };
+        self.odom_frame = Some((map_to_odom, tf));
+        Ok(self)
+    }
+
+    /// A pose of the scenario (`map`) as the odometry gives it: its frame's name and x, y, yaw.
+    fn odom_pose(&self, x: f32, y: f32, yaw: f32) -> (&'static str, f64, f64, f64) {
+        match &self.odom_frame {
+            None => ("map", f64::from(x), f64::from(y), f64::from(yaw)),
+            Some((t, _)) => {
+                let inv = t.inverse();
+                let [ox, oy] = inv.apply([f64::from(x), f64::from(y)]);
+                ("odom", ox, oy, f64::from(yaw) + inv.yaw)
+            }
+        }
     }
 
     /// Robot `k` follows `waypoints` (published on its `plan` with its goal).
@@ -139,17 +171,33 @@ impl SimBridge {
         let clock = Clock { clock: stamp };
         self.clock.publish(clock).map_err(|e| anyhow::anyhow!("/clock: {e:?}"))?;
         self.record(topics::full_name("/", topics::CLOCK), &clock, stamp);
+        let tf_sent = if let Some((t, Some(tf))) = &self.odom_frame {
+            let m = TFMessage {
+                transforms: vec![TransformStamped {
+                    header: Header { stamp, frame_id: "map".into() },
+                    child_frame_id: "odom".into(),
+                    transform: Transform { translation: Vector3 { x: t.x, y: t.y, z: 0.0 }, rotation: Quaternion::from_yaw(t.yaw) },
+                }],
+            };
+            tf.publish(m.clone()).map_err(|e| anyhow::anyhow!("/tf: {e:?}"))?;
+            Some(m)
+        } else {
+            None
+        };
+        if let Some(m) = tf_sent {
+            self.record(topics::full_name("/", topics::TF), &m, stamp);
+        }
         for (k, rec) in scene.strangers().iter().enumerate().take(self.strangers.len()) {
-            let (x, y, yaw) = (f64::from(rec.x), f64::from(rec.y), f64::from(rec.heading));
-            let o = Odometry::planar(stamp, "map", &format!("stranger_{}/base_link", k + 1), x, y, yaw, f64::from(rec.v), f64::from(rec.omega));
+            let (frame, x, y, yaw) = self.odom_pose(rec.x, rec.y, rec.heading);
+            let o = Odometry::planar(stamp, frame, &format!("stranger_{}/base_link", k + 1), x, y, yaw, f64::from(rec.v), f64::from(rec.omega));
             let (ns, publisher) = &self.strangers[k];
             publisher.publish(o.clone()).map_err(|e| anyhow::anyhow!("{ns}/odom: {e:?}"))?;
             let topic = topics::full_name(ns, topics::ODOM);
             self.record(topic, &o, stamp);
         }
         for (k, rec) in scene.records().iter().enumerate() {
-            let (x, y, yaw) = (f64::from(rec.x), f64::from(rec.y), f64::from(rec.heading));
-            let o = Odometry::planar(stamp, "map", &format!("robot_{}/base_link", k + 1), x, y, yaw, f64::from(rec.v_prev), f64::from(rec.omega_prev));
+            let (frame, x, y, yaw) = self.odom_pose(rec.x, rec.y, rec.heading);
+            let o = Odometry::planar(stamp, frame, &format!("robot_{}/base_link", k + 1), x, y, yaw, f64::from(rec.v_prev), f64::from(rec.omega_prev));
             self.robots[k].odom.publish(o.clone()).map_err(|e| anyhow::anyhow!("{}/odom: {e:?}", self.robots[k].ns))?;
             self.record(topics::full_name(&self.robots[k].ns, topics::ODOM), &o, stamp);
         }
@@ -247,6 +295,24 @@ impl SimBridge {
         Ok(answers.iter().map(|a| a.map_or([0.0, 0.0], |t| action_from_command(t.linear.x as f32, t.angular.z as f32, &self.sim))).collect())
     }
 
+    /// After the episode: the scene as it ended, once, so that each node sees where its robot
+    /// stopped (a robot at its goal must hear that it is there: a `follow_path` goal succeeds
+    /// on it); waits up to a second for every robot's answer.
+    pub fn last_look(&mut self, scene: &Scene) -> Result<()> {
+        let n = scene.robots().len();
+        let mut answers: Vec<Option<Twist>> = vec![None; n];
+        self.take_commands(&mut answers);
+        answers.iter_mut().for_each(|a| *a = None);
+        self.publish_step(scene)?;
+        let start = Instant::now();
+        while answers.iter().any(Option::is_none) && start.elapsed() < Duration::from_secs(1) {
+            let _ = self.poll.poll(&mut self.events, Some(Duration::from_millis(20)));
+            self.take_commands(&mut answers);
+        }
+        self.record_commands(&answers, self.stamp(scene));
+        Ok(())
+    }
+
     /// Finishes the recording, if any.
     pub fn finish(mut self) -> Result<()> {
         if let Some(r) = self.recorder.take() {
@@ -298,6 +364,13 @@ pub fn run(args: &crate::cli::SimArgs, cfg: &yana_shared::config::RunConfig) -> 
     let n = layout.robots.len();
     let strangers = layout.machinery.len() + layout.walkers.len();
     let mut bridge = SimBridge::open(domain, n, strangers, &cfg.sim, Duration::from_secs_f64(args.answer_timeout_s), args.mcap.as_deref())?;
+    if let Some(m) = &args.map_to_odom {
+        let [x, y, yaw] = m[..] else { bail!("--map-to-odom takes X,Y,YAW, got {} values", m.len()) };
+        if !(x.is_finite() && y.is_finite() && yaw.is_finite()) {
+            bail!("--map-to-odom {x},{y},{yaw}: not finite");
+        }
+        bridge = bridge.with_odom_frame(Planar { x, y, yaw }, !args.no_tf)?;
+    }
     let mut scene = Scene::with_layout(cfg, layout, cfg.train.seed);
     if args.waypoints {
         let planner = yana_actor::sim::planner::Planner::new(scene.layout(), &cfg.reward);
@@ -311,10 +384,18 @@ pub fn run(args: &crate::cli::SimArgs, cfg: &yana_shared::config::RunConfig) -> 
     let others = if others.is_empty() { String::new() } else { format!("; strangers {}", others.join(", ")) };
     println!("sim --ros2: {} with {n} robots on domain {domain}: {}{others} (waiting for their drive nodes)", sc.name, names.join(", "));
     let start = Instant::now();
+    let period = Duration::from_secs_f64(f64::from(cfg.sim.dt));
     while !scene.episode_over() {
+        let step_start = Instant::now();
         let actions = bridge.exchange(&scene)?;
         scene.step(&actions);
+        if args.real_time
+            && let Some(rest) = period.checked_sub(step_start.elapsed())
+        {
+            std::thread::sleep(rest);
+        }
     }
+    bridge.last_look(&scene)?;
     let endings: Vec<RobotEnding> = scene
         .stats()
         .iter()

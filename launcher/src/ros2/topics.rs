@@ -8,7 +8,10 @@
 //! | `odom` | `nav_msgs/msg/Odometry` | reliable, volatile, keep last 10 | the robot base, `sim --ros2` |
 //! | `goal_pose` | `geometry_msgs/msg/PoseStamped` | reliable, volatile, keep last 10 (RViz's "2D Goal Pose") | an operator, `sim --ros2` |
 //! | `plan` | `nav_msgs/msg/Path` | reliable, volatile, keep last 10 (Nav2's planner) | a global planner, `sim --ros2 --waypoints` |
-//! | `cmd_vel` | `geometry_msgs/msg/Twist` | reliable, volatile, keep last 10 | `launcher drive` |
+//! | `cmd_vel` (`--cmd-vel`; Nav2: `cmd_vel_nav`) | `geometry_msgs/msg/Twist`, or `TwistStamped` with `--stamped` | reliable, volatile, keep last 10 | `launcher drive` |
+//! | `follow_path` (action, with `--follow-path`) | `nav2_msgs/action/FollowPath` | services reliable, volatile, keep last 10; `feedback` the same; `status` reliable, transient local, keep last 1 (ROS 2's action defaults) | Nav2's behaviour tree calls `launcher drive` |
+//! | `/tf` (global) | `tf2_msgs/msg/TFMessage` | reliable, volatile, keep last 100 (tf2's listener) | a localiser (`map→odom`), the base (`odom→base_link`), `sim --ros2 --map-to-odom` |
+//! | `/tf_static` (global) | `tf2_msgs/msg/TFMessage` | reliable, transient local, keep last 100 | `robot_state_publisher` |
 //! | `/clock` (global) | `rosgraph_msgs/msg/Clock` | best effort, keep last 1 | `sim --ros2` |
 //!
 //! A subscriber that asks for best effort matches a reliable writer too, so the node takes
@@ -18,6 +21,7 @@
 
 use super::msgs::RosMessage;
 use anyhow::{Context as _, Result, bail};
+use ros2_client::action::ActionServerQosPolicies;
 use ros2_client::{Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
 use ros2_client::dds::rustdds::Topic;
 use ros2_client::qos::{Durability, History, WhenFull};
@@ -32,8 +36,17 @@ pub const GOAL: &str = "goal_pose";
 pub const PLAN: &str = "plan";
 /// A robot's velocity command.
 pub const CMD_VEL: &str = "cmd_vel";
+/// A robot's velocity command where Nav2's velocity smoother and collision monitor come
+/// after the controller (Nav2's name for the controller's output).
+pub const CMD_VEL_NAV: &str = "cmd_vel_nav";
 /// The simulated time (global).
 pub const CLOCK: &str = "clock";
+/// The transforms between frames (global).
+pub const TF: &str = "tf";
+/// The transforms that never change (global).
+pub const TF_STATIC: &str = "tf_static";
+/// Nav2's controller action (under the robot's namespace).
+pub const FOLLOW_PATH: &str = "follow_path";
 
 /// The QoS lidar drivers publish `scan` with (ROS 2's `SensorDataQoS`).
 pub fn sensor_qos() -> QosProfile {
@@ -44,6 +57,24 @@ pub fn sensor_qos() -> QosProfile {
 /// keep last 10).
 pub fn reliable_qos() -> QosProfile {
     QosProfile::publisher_default().reliability_reliable(WhenFull::DEFAULT).durability(Durability::Volatile).history(History::KeepLast { depth: 10 })
+}
+
+/// The QoS tf2's listener takes `/tf` with.
+pub fn tf_qos() -> QosProfile {
+    QosProfile::subscription_default().reliability_reliable(WhenFull::DEFAULT).durability(Durability::Volatile).history(History::KeepLast { depth: 100 })
+}
+
+/// The QoS tf2's static listener takes `/tf_static` with (transient local: the transforms
+/// published before the node started arrive too).
+pub fn tf_static_qos() -> QosProfile {
+    QosProfile::subscription_default().reliability_reliable(WhenFull::DEFAULT).durability(Durability::TransientLocal).history(History::KeepLast { depth: 100 })
+}
+
+/// The QoS of an action's services and topics, as ROS 2's `rcl_action` sets them: the
+/// services and `feedback` ROS 2's defaults, `status` transient local with the latest only.
+pub fn action_qos() -> ActionServerQosPolicies {
+    let status = QosProfile::publisher_default().reliability_reliable(WhenFull::DEFAULT).durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
+    ActionServerQosPolicies { goal_service: reliable_qos(), result_service: reliable_qos(), cancel_service: reliable_qos(), feedback_publisher: reliable_qos(), status_publisher: status }
 }
 
 /// The QoS of `/clock`.
