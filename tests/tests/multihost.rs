@@ -526,3 +526,60 @@ fn an_actor_hosts_gateway_killed_mid_run_is_restarted_with_its_actors_and_the_ru
     assert!(total >= 2400, "{total} transitions for a 2400-step budget: {counts:?}");
     std::fs::remove_dir_all(&run.d.dir).ok();
 }
+
+/// SIGTERM to one thread of process `pid` (tgkill(2)): a signal to the process lands on
+/// whichever thread the kernel picks, usually the main one; this reaches each in turn.
+#[allow(unsafe_code)]
+fn signal_thread(pid: u32, tid: u32) -> bool {
+    // SAFETY: a raw syscall with integer arguments; it touches no memory of this process.
+    unsafe { libc::syscall(libc::SYS_tgkill, pid as libc::c_long, tid as libc::c_long, libc::SIGTERM as libc::c_long) == 0 }
+}
+
+fn threads(pid: u32) -> Vec<(u32, String)> {
+    let Ok(dir) = std::fs::read_dir(format!("/proc/{pid}/task")) else { return Vec::new() };
+    dir.flatten()
+        .filter_map(|e| {
+            let tid = e.file_name().to_str()?.parse::<u32>().ok()?;
+            let name = std::fs::read_to_string(e.path().join("comm")).unwrap_or_default().trim().to_string();
+            Some((tid, name))
+        })
+        .collect()
+}
+
+#[test]
+fn a_sigterm_on_any_thread_of_either_gateway_is_outlasted_and_the_run_completes() {
+    let _lock = exclusive();
+    let Some(mut run) = RemoteRun::start("gwsignal") else { return };
+    // A gateway outlasts SIGINT/SIGTERM (`scancel` and Ctrl-C signal every process of a host;
+    // its launcher stops it last). Each thread of both gateways gets one, its stdin reader
+    // among them, which once took the interrupted read for the launcher closing its stdin.
+    let (ld, ad) = (run.d.learner_dir.display().to_string(), run.d.actor_dir.display().to_string());
+    let mut signalled = Vec::new();
+    for (side, dir) in [("learner", &ld), ("actors", &ad)] {
+        let pid = find_process(&["gateway", &format!("--side {side}"), dir]).unwrap_or_else(|| panic!("the {side} side's gateway runs"));
+        let all = threads(pid);
+        assert!(all.iter().any(|(_, n)| n == "gateway-stdin"), "{side}: no stdin thread among {all:?}");
+        for (tid, name) in all {
+            if signal_thread(pid, tid) {
+                signalled.push(format!("{side}/{name}"));
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    let counts = run.finish();
+    let lgw = read(&run.d.learner_dir.join("logs/gateway.log"));
+    assert_eq!(lgw.matches("listening on").count(), 1, "the learner host's gateway started again:\n{lgw}");
+    for log in [&run.llog, &run.alog] {
+        let text = read(log);
+        assert!(!text.contains("exited with") && !text.contains("gateway restarted"), "a process left early:\n{text}");
+    }
+    assert_eq!(counts.len(), 2, "{counts:?}");
+    for row in &counts {
+        assert_eq!(row["incarnation"], "65536", "an actor was restarted: {counts:?}");
+        assert_eq!(row["sent"], row["received"], "{counts:?}");
+        assert_eq!(row["lost"], "0", "{counts:?}");
+    }
+    eprintln!("{} threads signalled ({}); {counts:?}", signalled.len(), signalled.join(" "));
+    std::fs::remove_dir_all(&run.d.dir).ok();
+}
+

@@ -248,12 +248,9 @@ fn assert_hosts_joined(run: &Submitted) {
 }
 
 /// Waits until both actor hosts are in, their sessions up (one may have been started again
-/// by the batch script), and the run's first epoch closed; then 2 s more, so that the signal
-/// comes to a run that is trading, not within the first second of its sessions. In that
-/// second Zenoh 1.10.2's TLS link sometimes fails (`TX task failed: handshake not complete`,
-/// docs/FAULTS.md), and a SIGTERM that came just then once left the learner host's gateway
-/// unreachable for the rest of the stop (59 transitions of one actor never acknowledged;
-/// issue #43's note): open, not what these drills are about.
+/// by the batch script), and the run's first epoch closed. The signal may then come within
+/// the first second of the hosts' sessions, while Zenoh 1.10.2's TLS link may still flap
+/// (docs/FAULTS.md); a gateway outlasts it on any of its threads.
 fn wait_first_epoch(cluster: &Cluster, run: &Submitted) {
     let metrics = run.learner().join("metrics.csv");
     let gateway_log = run.learner().join("logs/gateway.log");
@@ -265,7 +262,6 @@ fn wait_first_epoch(cluster: &Cluster, run: &Submitted) {
         assert!(state == "RUNNING" || state == "PENDING", "job {} is {state} before its first epoch:\n{}", run.id, run.report());
         std::thread::sleep(Duration::from_millis(200));
     }
-    std::thread::sleep(Duration::from_secs(2));
 }
 
 /// The learner stopped cleanly (its checkpoint written) and, at the stop, every transition

@@ -155,14 +155,32 @@ pub fn run(args: &GatewayArgs) -> Result<()> {
 fn stop_flag() -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
-    std::thread::spawn(move || {
-        use std::io::Read;
-        let mut sink = [0u8; 64];
-        let mut stdin = std::io::stdin();
-        while matches!(stdin.read(&mut sink), Ok(n) if n > 0) {}
+    let spawned = std::thread::Builder::new().name("gateway-stdin".into()).spawn(move || {
+        wait_for_eof(&mut std::io::stdin());
         s.store(true, Ordering::SeqCst);
     });
+    if spawned.is_err() {
+        // Without the thread nothing would ever stop this gateway but its launcher's SIGKILL.
+        stop.store(true, Ordering::SeqCst);
+    }
     stop
+}
+
+/// Reads `input` until it ends (or fails). A read interrupted by a signal is not an end:
+/// `Stdin::read` returns `ErrorKind::Interrupted` when a SIGTERM lands on the reading thread
+/// (iceoryx2's handler is installed without `SA_RESTART`), and a gateway that took that for
+/// its launcher's word left its host first, the very thing it outlasts signals for (FAULTS.md:
+/// a `scancel` once left the learner host's gateway stopped and 59 transitions unacknowledged).
+fn wait_for_eof(input: &mut impl std::io::Read) {
+    let mut sink = [0u8; 64];
+    loop {
+        match input.read(&mut sink) {
+            Ok(0) => return,
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(_) => return,
+        }
+    }
 }
 
 /// The Zenoh configuration of one end: TLS with mutual authentication (or, asked for, plain
@@ -397,5 +415,25 @@ mod tests {
         zenoh_config(Side::Actors, "tcp/127.0.0.1:7447", Duration::from_secs(1), &Security::Insecure).expect("actors");
         zenoh_config(Side::Actors, "tls/127.0.0.1:7447", Duration::from_secs(1), &Security::Tls("/etc/yana/tls".into())).expect("tls");
         assert_eq!(serde_json_string("a\"b"), "\"a\\\"b\"");
+    }
+    /// Stdin as a signal leaves it: bytes, a read interrupted by SIGTERM, more bytes, the end.
+    struct Interrupted(Vec<std::io::Result<usize>>, usize);
+
+    impl std::io::Read for Interrupted {
+        fn read(&mut self, _: &mut [u8]) -> std::io::Result<usize> {
+            self.1 += 1;
+            if self.0.is_empty() { Ok(0) } else { self.0.remove(0) }
+        }
+    }
+
+    #[test]
+    fn a_read_interrupted_by_a_signal_is_not_the_end_of_stdin() {
+        use std::io::{Error, ErrorKind};
+        let mut input = Interrupted(vec![Ok(3), Err(Error::from(ErrorKind::Interrupted)), Err(Error::from(ErrorKind::Interrupted)), Ok(1)], 0);
+        wait_for_eof(&mut input);
+        assert_eq!(input.1, 5, "read on through both interruptions to the end");
+        let mut broken = Interrupted(vec![Err(Error::from(ErrorKind::BrokenPipe)), Ok(1)], 0);
+        wait_for_eof(&mut broken);
+        assert_eq!(broken.1, 1, "any other error ends it");
     }
 }
