@@ -275,31 +275,40 @@ fn drive_nodes_behind_the_shield_let_two_loaders_pass_over_dds_as_in_process_whe
     assert_eq!((trial.reached, trial.collisions), (2, 0), "in-process behind the shield");
     assert!(inproc.counts().changed > 0);
     // Over DDS: two nodes, each told of the other robot and of the two loaders and the walker
-    // (`stranger_1..3`, whose `odom` the simulator publishes).
-    let d = domain(40);
-    let names = ["robot_1", "robot_2"];
-    let nodes: Vec<Running> = (0..2)
-        .map(|k| {
-            let mut c = launcher();
-            c.args(["drive", "--model"]).arg(&model).args(["--namespace", names[k], "--neighbours", names[1 - k], "--strangers", "stranger_1,stranger_2,stranger_3"]);
-            c.args(["--domain-id", &d.to_string()]).stdout(Stdio::null()).stderr(Stdio::piped());
-            Running::spawn(c, "launcher drive")
-        })
-        .collect();
-    let mcap = dir.join("two-loaders.mcap");
-    let mut sim = launcher();
-    sim.args(["sim", "--ros2", "--scenario", &spec, "--robots", "2", "--domain-id", &d.to_string(), "--config"]).arg(model.join("config.toml")).arg("--mcap").arg(&mcap);
-    let (out, said, node_logs) = run_sim(sim, nodes);
-    assert!(out.status.success(), "sim --ros2 failed:\n{said}\nnodes:\n{node_logs}");
-    assert!(said.contains("strangers /stranger_1, /stranger_2, /stranger_3"), "{said}");
-    assert!(said.contains("2 of 2 at their goals, 0 collided"), "over DDS\n{said}\nnodes:\n{node_logs}");
-    let steps: u32 = said.split("collided, ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).expect("scene steps");
-    // About as long as in-process: the first step over DDS may see a neighbour or a stranger a
-    // step late, and a robot that waits for a loader to pass then waits a little longer.
-    assert!(steps.abs_diff(trial.steps) <= 15, "{steps} scene steps over DDS, {} in-process", trial.steps);
-    assert!(node_logs.contains("3 stranger(s) behind the stranger shield") && node_logs.contains("shielded: ORCA's velocity instead of the policy's"), "{node_logs}");
-    let rec = python("check_mcap.py", &[&mcap]).unwrap_or_else(|e| panic!("check_mcap.py: {e}"));
-    assert!(rec.contains("\"/stranger_3/odom\"") && rec.contains("\"/robot_2/cmd_vel\""), "{rec}");
+    // (`stranger_1..3`, whose `odom` the simulator publishes); then the same with the walker
+    // from a people tracker's `people_msgs/People` (`/people`, which the simulator publishes
+    // for its walkers) instead of its odometry.
+    for (n, (strangers, people)) in [("stranger_1,stranger_2,stranger_3", None), ("stranger_1,stranger_2", Some("/people"))].into_iter().enumerate() {
+        let d = domain(40 + n as u32);
+        let names = ["robot_1", "robot_2"];
+        let nodes: Vec<Running> = (0..2)
+            .map(|k| {
+                let mut c = launcher();
+                c.args(["drive", "--model"]).arg(&model).args(["--namespace", names[k], "--neighbours", names[1 - k], "--strangers", strangers]);
+                if let Some(p) = people {
+                    c.args(["--people", p]);
+                }
+                c.args(["--domain-id", &d.to_string()]).stdout(Stdio::null()).stderr(Stdio::piped());
+                Running::spawn(c, "launcher drive")
+            })
+            .collect();
+        let mcap = dir.join(format!("two-loaders-{n}.mcap"));
+        let mut sim = launcher();
+        sim.args(["sim", "--ros2", "--scenario", &spec, "--robots", "2", "--domain-id", &d.to_string(), "--config"]).arg(model.join("config.toml")).arg("--mcap").arg(&mcap);
+        let (out, said, node_logs) = run_sim(sim, nodes);
+        assert!(out.status.success(), "sim --ros2 failed:\n{said}\nnodes:\n{node_logs}");
+        assert!(said.contains("strangers /stranger_1, /stranger_2, /stranger_3"), "{said}");
+        assert!(said.contains("2 of 2 at their goals, 0 collided"), "over DDS ({strangers}, people {people:?})\n{said}\nnodes:\n{node_logs}");
+        let steps: u32 = said.split("collided, ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).expect("scene steps");
+        // About as long as in-process: the first step over DDS may see a neighbour or a stranger a
+        // step late, and a robot that waits for a loader to pass then waits a little longer.
+        assert!(steps.abs_diff(trial.steps) <= 15, "{steps} scene steps over DDS, {} in-process", trial.steps);
+        let told = if people.is_some() { "2 stranger(s) and the people on /people behind the stranger shield" } else { "3 stranger(s) behind the stranger shield" };
+        assert!(node_logs.contains(told) && node_logs.contains("shielded: ORCA's velocity instead of the policy's"), "{node_logs}");
+        let rec = python("check_mcap.py", &[&mcap]).unwrap_or_else(|e| panic!("check_mcap.py: {e}"));
+        assert!(rec.contains("\"/stranger_3/odom\"") && rec.contains("\"/robot_2/cmd_vel\"") && rec.contains("\"/people\""), "{rec}");
+        println!("two loaders over DDS, strangers {strangers}, people {people:?}: {steps} scene steps ({} in-process)", trial.steps);
+    }
     // A model that is not evaluated behind the shield takes no --strangers.
     let refused = launcher()
         .args(["drive", "--model"])

@@ -76,7 +76,7 @@ fn measure(model: &std::path::Path, domain: u16, n: usize, nav2: bool) -> Result
     // Both ends are ros2-client's here, so the services' mapping is its own (Enhanced); the
     // node's Cyclone mapping is tested against Cyclone DDS in tests/tests/ros2.rs.
     let wiring = if nav2 {
-        Wiring { cmd_vel: topics::CMD_VEL_NAV.into(), stamped: true, follow_path: Some((topics::FOLLOW_PATH.into(), "FollowPath".into(), ServiceMapping::Enhanced)) }
+        Wiring { cmd_vel: topics::CMD_VEL_NAV.into(), stamped: true, follow_path: Some((topics::FOLLOW_PATH.into(), "FollowPath".into(), ServiceMapping::Enhanced)), people: None }
     } else {
         Wiring::default()
     };

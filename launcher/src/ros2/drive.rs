@@ -4,12 +4,12 @@
 //!
 //! Under the robot's namespace it takes `scan`, `odom`, `goal_pose` and `plan` (or, with
 //! `--follow-path`, serves Nav2's `follow_path` action instead of those two: [`super::follow_path`]),
-//! each neighbour's `<ns>/odom`, behind the stranger shield each stranger's `<ns>/odom`, and
-//! `/tf` and `/tf_static`; it publishes `cmd_vel` (`--cmd-vel`, a `Twist` or with `--stamped`
+//! each neighbour's `<ns>/odom`, behind the stranger shield each stranger's `<ns>/odom` and a
+//! people tracker's `people_msgs/People` (`--people`), and `/tf` and `/tf_static`; it publishes `cmd_vel` (`--cmd-vel`, a `Twist` or with `--stamped`
 //! a `TwistStamped`). [`super::topics`] has the QoS of each.
 
 use super::follow_path::{self, FollowPathFeedback, FollowPathGoal, FollowPathResult, Goals, Start};
-use super::msgs::{Header, LaserScan, Odometry, Path, PoseStamped, Stamped, TFMessage, Time, Twist, TwistStamped, Vector3};
+use super::msgs::{Header, LaserScan, Odometry, Path, People, PoseStamped, Stamped, TFMessage, Time, Twist, TwistStamped, Vector3};
 use super::pilot::{Command, MessageError, Pilot, PilotConfig, Why};
 use super::recording::{self, Recorder};
 use super::topics;
@@ -49,6 +49,12 @@ pub struct DriveArgs {
     /// or `--model DIR+shield`); `DIR+noshield` drives the network alone.
     #[arg(long, value_delimiter = ',')]
     pub strangers: Vec<String>,
+    /// A people tracker's topic of `people_msgs/msg/People` (the ROS `people` stack's message,
+    /// which its leg-detector tracker and Nav2's social costmap layers use; a name without a
+    /// leading `/` is under the namespace): every person on it is a stranger for the shield,
+    /// its velocity its heading and speed. Needs a model behind the shield, as `--strangers`.
+    #[arg(long, value_name = "TOPIC")]
+    pub people: Option<String>,
     /// The disc each stranger is kept out of, metres (a person's, with room to spare; the
     /// simulator's walkers are 0.25 m, its machines' footprints 0.3–0.6 m across).
     #[arg(long, default_value_t = yana_actor::shield::NODE_STRANGER_RADIUS_M)]
@@ -113,11 +119,13 @@ pub struct Wiring {
     /// Serve `follow_path` under this name, accepting this controller id, over this service
     /// mapping.
     pub follow_path: Option<(String, String, ServiceMapping)>,
+    /// Take a people tracker's `People` from this topic (absolute, or under the namespace).
+    pub people: Option<String>,
 }
 
 impl Default for Wiring {
     fn default() -> Self {
-        Self { cmd_vel: topics::CMD_VEL.into(), stamped: false, follow_path: None }
+        Self { cmd_vel: topics::CMD_VEL.into(), stamped: false, follow_path: None, people: None }
     }
 }
 
@@ -160,6 +168,7 @@ const TF_STATIC: Token = Token(5);
 const SEND_GOAL: Token = Token(6);
 const CANCEL_GOAL: Token = Token(7);
 const GET_RESULT: Token = Token(8);
+const PEOPLE: Token = Token(9);
 const NEIGHBOUR: usize = 16;
 
 /// What one node did.
@@ -185,6 +194,8 @@ pub struct DriveNode {
     plan: Option<Subscription<Path>>,
     tf: Subscription<TFMessage>,
     tf_static: Subscription<TFMessage>,
+    /// The people tracker's topic (full name) and subscription.
+    people: Option<(String, Subscription<People>)>,
     action: Option<FollowPathServer>,
     neighbours: Vec<(String, Subscription<Odometry>)>,
     strangers: Vec<(String, Subscription<Odometry>)>,
@@ -270,6 +281,17 @@ impl DriveNode {
         let mut tf = node.create_subscription(&tf_t, Some(topics::tf_qos())).context("subscribing /tf")?;
         let tf_static_t = topics::topic::<TFMessage>(&node, "/", topics::TF_STATIC, &topics::tf_static_qos())?;
         let mut tf_static = node.create_subscription(&tf_static_t, Some(topics::tf_static_qos())).context("subscribing /tf_static")?;
+        let mut people = match &wiring.people {
+            None => None,
+            Some(t) => {
+                let (pns, name) = match t.strip_prefix('/') {
+                    Some(abs) => abs.rsplit_once('/').map_or(("/".to_string(), abs.to_string()), |(n, b)| (format!("/{n}"), b.to_string())),
+                    None => (ns.clone(), t.clone()),
+                };
+                let topic = topics::topic::<People>(&node, &pns, &name, &sensor).with_context(|| format!("--people {t}"))?;
+                Some((topics::full_name(&pns, &name), node.create_subscription(&topic, Some(sensor.clone())).with_context(|| format!("subscribing {t}"))?))
+            }
+        };
         let mut action = match &wiring.follow_path {
             None => None,
             Some((name, controller_id, mapping)) => {
@@ -314,6 +336,9 @@ impl DriveNode {
         }
         reg.register(&mut tf, TF, Interest::READABLE)?;
         reg.register(&mut tf_static, TF_STATIC, Interest::READABLE)?;
+        if let Some((_, p)) = people.as_mut() {
+            reg.register(p, PEOPLE, Interest::READABLE)?;
+        }
         if let Some(a) = action.as_mut() {
             reg.register(a.server.goal_server(), SEND_GOAL, Interest::READABLE)?;
             reg.register(a.server.cancel_server(), CANCEL_GOAL, Interest::READABLE)?;
@@ -337,6 +362,7 @@ impl DriveNode {
             plan,
             tf,
             tf_static,
+            people,
             action,
             neighbours: subs,
             strangers: stranger_subs,
@@ -429,6 +455,9 @@ impl DriveNode {
         for i in 0..self.neighbours.len() {
             let topic = self.neighbours[i].0.clone();
             self.take(|n| Some(&n.neighbours[i].1), "neighbour odom", &topic, |n, m| n.pilot.neighbour_odom(i, m, n.now()));
+        }
+        if let Some(topic) = self.people.as_ref().map(|(t, _)| t.clone()) {
+            self.take(|n| n.people.as_ref().map(|(_, s)| s), "people", &topic, |n, m| n.pilot.people(m, n.now()));
         }
         for j in 0..self.strangers.len() {
             let topic = self.strangers[j].0.clone();
@@ -622,6 +651,7 @@ pub fn run(args: &DriveArgs) -> Result<()> {
     let wiring = Wiring {
         cmd_vel: args.cmd_vel.trim_start_matches('/').to_string(),
         stamped: args.stamped,
+        people: args.people.clone(),
         follow_path: if args.follow_path { Some((args.action_name.clone(), args.controller_id.clone(), service_mapping(args.rmw.as_deref())?)) } else { None },
     };
     if !args.follow_path && args.rmw.is_some() {
@@ -630,11 +660,11 @@ pub fn run(args: &DriveArgs) -> Result<()> {
     if !(args.stranger_radius_m > 0.0 && args.stranger_radius_m.is_finite()) {
         bail!("--stranger-radius-m must be positive, got {}", args.stranger_radius_m);
     }
-    if !args.strangers.is_empty() && shield.is_none() {
-        bail!("--strangers: --model {} drives without the stranger shield (its model.toml says no shield); give --model DIR+shield to drive it behind one", args.model.display());
+    if (!args.strangers.is_empty() || args.people.is_some()) && shield.is_none() {
+        bail!("--strangers, --people: --model {} drives without the stranger shield (its model.toml says no shield); give --model DIR+shield to drive it behind one", args.model.display());
     }
-    if shield.is_some_and(|w| !w.robots) && args.strangers.is_empty() {
-        tracing::warn!("--model {} is evaluated behind the stranger shield, but no --strangers are given: it has nothing to keep out of the way of, and the network drives alone", args.model.display());
+    if shield.is_some_and(|w| !w.robots) && args.strangers.is_empty() && args.people.is_none() {
+        tracing::warn!("--model {} is evaluated behind the stranger shield, but no --strangers or --people are given: it has nothing to keep out of the way of, and the network drives alone", args.model.display());
     }
     let pilot_cfg = PilotConfig {
         timeout_s: args.timeout_s,
@@ -645,18 +675,19 @@ pub fn run(args: &DriveArgs) -> Result<()> {
         ..PilotConfig::new(cfg.sim.clone())
     };
     let mut pilot = Pilot::new(pilot_cfg, policy, args.neighbours.len());
-    let shielded = shield.is_some_and(|w| w.robots || !args.strangers.is_empty());
+    let shielded = shield.is_some_and(|w| w.robots || !args.strangers.is_empty() || args.people.is_some());
     if let Some(w) = shield.filter(|_| shielded) {
         pilot = pilot.with_shield(w.shield(&cfg), args.strangers.len());
     }
     let domain = topics::domain_id(args.domain_id)?;
     let node = DriveNode::open(pilot, domain, &args.namespace, &args.neighbours, &args.strangers, &wiring, args.record.as_deref())?;
     tracing::info!(
-        "drive: {} on domain {domain}, model {}, {} neighbour(s), {} stranger(s){}; {}{} on {}; v in [{}, {}] m/s, omega in [{}, {}] rad/s, every {} s",
+        "drive: {} on domain {domain}, model {}, {} neighbour(s), {} stranger(s){}{}; {}{} on {}; v in [{}, {}] m/s, omega in [{}, {}] rad/s, every {} s",
         node.ns,
         args.model.display(),
         args.neighbours.len(),
         args.strangers.len(),
+        args.people.as_ref().map(|p| format!(" and the people on {p}")).unwrap_or_default(),
         match shield {
             Some(ShieldFor { robots: true, room: false }) => " behind the stranger shield, for the neighbours too",
             Some(ShieldFor { robots: true, room: true }) => " behind the stranger shield, for the neighbours and the walls its scan sees too",

@@ -2,7 +2,7 @@
 //! their `.msg` definitions in order (what CDR, the ROS 2 wire encoding, is laid out by), with
 //! each type's DDS name. Only what yana needs: `sensor_msgs/LaserScan`, `nav_msgs/Odometry`,
 //! `nav_msgs/Path`, `geometry_msgs/{PoseStamped, Twist, TwistStamped}`, `tf2_msgs/TFMessage`,
-//! `rosgraph_msgs/Clock`.
+//! `people_msgs/People`, `rosgraph_msgs/Clock`.
 
 use serde::de::{SeqAccess, Visitor};
 use serde::ser::SerializeTuple;
@@ -320,6 +320,33 @@ impl Stamped for TFMessage {
     }
 }
 
+/// `people_msgs/Person` (the ROS `people` stack's, which leg detectors, its tracker and
+/// Nav2's social costmap layers speak): a tracked person's position and velocity.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Person {
+    /// The track's name or id.
+    pub name: String,
+    /// Where, metres, in the message's frame.
+    pub position: Point,
+    /// How fast, m/s, in the message's frame.
+    pub velocity: Point,
+    /// The tracker's confidence, 0..1.
+    pub reliability: f64,
+    /// Extra tags' names.
+    pub tagnames: Vec<String>,
+    /// Extra tags' values.
+    pub tags: Vec<String>,
+}
+
+/// `people_msgs/People`: every person a tracker follows, in `header.frame_id`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct People {
+    /// Stamp and frame.
+    pub header: Header,
+    /// The people.
+    pub people: Vec<Person>,
+}
+
 /// A message with a header: its stamp.
 pub trait Stamped {
     /// `header.stamp`.
@@ -335,7 +362,7 @@ macro_rules! stamped {
         })*
     };
 }
-stamped!(LaserScan, Odometry, PoseStamped, Path, TwistStamped);
+stamped!(LaserScan, Odometry, PoseStamped, Path, TwistStamped, People);
 
 /// A message's ROS package and name (its DDS type is `<pkg>::msg::dds_::<Name>_`), and its
 /// `.msg` definition with the types it uses (what an MCAP file's `ros2msg` schema holds).
@@ -349,7 +376,7 @@ pub trait RosMessage {
 }
 
 /// The `.msg` text of every type the messages above use.
-pub const MSG_TEXTS: [(&str, &str); 13] = [
+pub const MSG_TEXTS: [(&str, &str); 14] = [
     ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n"),
     ("std_msgs/Header", "builtin_interfaces/Time stamp\nstring frame_id\n"),
     ("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n"),
@@ -361,6 +388,7 @@ pub const MSG_TEXTS: [(&str, &str); 13] = [
     ("geometry_msgs/TwistWithCovariance", "geometry_msgs/Twist twist\nfloat64[36] covariance\n"),
     ("geometry_msgs/PoseStamped", "std_msgs/Header header\ngeometry_msgs/Pose pose\n"),
     ("rosgraph_msgs/Clock", "builtin_interfaces/Time clock\n"),
+    ("people_msgs/Person", "string name\ngeometry_msgs/Point position\ngeometry_msgs/Point velocity\nfloat64 reliability\nstring[] tagnames\nstring[] tags\n"),
     ("geometry_msgs/Transform", "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n"),
     ("geometry_msgs/TransformStamped", "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n"),
 ];
@@ -433,6 +461,7 @@ ros_type!(
     "std_msgs/Header header\ngeometry_msgs/Twist twist\n",
     ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Twist", "geometry_msgs/Vector3"]
 );
+ros_type!(People, "people_msgs", "People", "std_msgs/Header header\npeople_msgs/Person[] people\n", ["std_msgs/Header", "builtin_interfaces/Time", "people_msgs/Person", "geometry_msgs/Point"]);
 ros_type!(
     TFMessage,
     "tf2_msgs",

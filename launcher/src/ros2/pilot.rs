@@ -11,8 +11,9 @@
 //!   paper's shared states), one edge per neighbour heard from within `neighbour_timeout_s`.
 //!
 //! Behind the stranger shield ([`Pilot::with_shield`], a model evaluated behind it): each
-//! stranger's `odom` (a machine's own, or a tracker's for a person), heard from within
-//! `neighbour_timeout_s`, is a disc of `stranger_radius_m` that yields to nobody; where the
+//! stranger's `odom` (a machine's own, or a tracker's for a person) and each person of the
+//! newest `people_msgs/People` ([`Pilot::people`]), heard from within `neighbour_timeout_s`,
+//! is a disc of `stranger_radius_m` that yields to nobody; where the
 //! policy's command would run into one within ORCA's look-ahead, the command is ORCA's velocity
 //! nearest it that avoids the strangers, the neighbours and what the scan sees
 //! ([`yana_actor::shield::Shield::filter_one`]: the node has no map of the room; the scan's
@@ -35,7 +36,7 @@
 //! was moving).
 
 use yana_actor::sim::follow::PathFollower;
-use super::msgs::{LaserScan, Odometry, Path, PoseStamped, TFMessage};
+use super::msgs::{LaserScan, Odometry, Path, People, PoseStamped, TFMessage};
 use super::tf::{Planar, TfBuffer, TfError};
 use super::scan::{Scan, ScanError, beams, sectors};
 use yana_actor::policy::Policy;
@@ -215,6 +216,8 @@ pub struct Pilot {
     /// Behind the shield: it, the strangers' latest odometry, the newest scan's beams.
     shield: Option<Shield>,
     strangers: Vec<Option<Odom>>,
+    /// Behind the shield: the people of the newest `People` message.
+    people: Vec<Option<Odom>>,
     beams: Vec<(f32, f32)>,
 }
 
@@ -241,6 +244,7 @@ impl Pilot {
             edges: Vec::new(),
             shield: None,
             strangers: Vec::new(),
+            people: Vec::new(),
             beams: Vec::new(),
         }
     }
@@ -322,6 +326,26 @@ impl Pilot {
         if let Some(slot) = self.strangers.get_mut(i) {
             *slot = Some(n);
         }
+        Ok(())
+    }
+
+    /// A people tracker's newest `People`, arrived at `now`: each person is a stranger for the
+    /// shield (its velocity as a heading and a speed), in place of the previous message's.
+    /// One whose position or velocity is not finite makes the message an error (dropped).
+    pub fn people(&mut self, m: &People, now: f64) -> Result<(), MessageError> {
+        let frame = self.frame_index(&m.header.frame_id);
+        let stamp = m.header.stamp.as_secs();
+        let mut out = Vec::with_capacity(m.people.len());
+        for p in &m.people {
+            for (field, value) in [("position.x", p.position.x), ("position.y", p.position.y), ("velocity.x", p.velocity.x), ("velocity.y", p.velocity.y)] {
+                if !value.is_finite() {
+                    return Err(MessageError::NotFinite { topic: "people", field, value });
+                }
+            }
+            let (vx, vy) = (p.velocity.x, p.velocity.y);
+            out.push(Some(Odom { x: p.position.x as f32, y: p.position.y as f32, yaw: vy.atan2(vx) as f32, v: vx.hypot(vy) as f32, omega: 0.0, stamp, received: now, frame }));
+        }
+        self.people = out;
         Ok(())
     }
 
@@ -483,7 +507,9 @@ impl Pilot {
         let recent = |list: &[Option<Odom>]| -> Result<Vec<Option<Odom>>, TfError> {
             list.iter().map(|n| n.filter(|n| now - n.received <= self.cfg.neighbour_timeout_s).map(|n| place(&n)).transpose()).collect()
         };
-        Ok((place(own)?, recent(&self.neighbours)?, recent(&self.strangers)?))
+        let mut strangers = recent(&self.strangers)?;
+        strangers.extend(recent(&self.people)?);
+        Ok((place(own)?, recent(&self.neighbours)?, strangers))
     }
 
     /// The robot's record as the simulator would hold it: sectors, the goal's distance and
@@ -595,6 +621,45 @@ mod tests {
         p.scan(&scan([5.0; LIDAR_SECTORS], 5.0), 5.0).expect("scan");
         let c = p.poll(5.001).expect("a command");
         assert_eq!((c.why, c.edges, p.shield_counts().changed), (Why::Shielded, 1, 1), "{c:?}");
+    }
+
+    #[test]
+    fn a_person_from_a_people_tracker_is_a_stranger_in_the_goal_frame_through_tf() {
+        use crate::ros2::msgs::{People, Person, Point, Quaternion, TFMessage, Transform, TransformStamped, Vector3};
+        let sim = SimConfig::default();
+        let reward = yana_shared::config::RewardConfig::default();
+        let drive = |people: Option<People>| {
+            let mut p = Pilot::new(PilotConfig::new(sim.clone()), policy(), 0).with_shield(Shield::new(&sim, &reward), 0);
+            // The goal in map; map→odom a quarter turn about the origin; the robot at odom's
+            // origin facing odom's −y, which is map's +x, toward the goal.
+            let tf = TransformStamped { header: Header { frame_id: "map".into(), ..Default::default() }, child_frame_id: "odom".into(), transform: Transform { translation: Vector3::default(), rotation: Quaternion::from_yaw(std::f64::consts::FRAC_PI_2) } };
+            p.tf(&TFMessage { transforms: vec![tf] }, false, 5.0).expect("tf");
+            p.goal(&PoseStamped::at(Header { frame_id: "map".into(), ..Default::default() }, 3.0, 0.0)).expect("goal");
+            if let Some(m) = &people {
+                p.people(m, 5.0).expect("people");
+            }
+            let mut o = odom(0.0, 0.0, -std::f64::consts::FRAC_PI_2, 0.5, 0.0, 5.0);
+            o.header.frame_id = "odom".into();
+            p.odom(&o, 5.0).expect("odom");
+            p.scan(&scan([5.0; LIDAR_SECTORS], 5.0), 5.0).expect("scan");
+            let c = p.poll(5.001).expect("a command");
+            (c, p.shield_counts())
+        };
+        let (alone, none) = drive(None);
+        assert_eq!((alone.why, none.steps), (Why::Driving, 0), "{alone:?}");
+        // A person 1.2 m ahead in map, coming head-on at 0.5 m/s, as a tracker says in map.
+        let person = Person { name: "p1".into(), position: Point { x: 1.2, y: 0.0, z: 0.0 }, velocity: Point { x: -0.5, y: 0.0, z: 0.0 }, reliability: 0.9, ..Default::default() };
+        let m = People { header: Header { frame_id: "map".into(), ..Default::default() }, people: vec![person.clone()] };
+        let (shielded, counts) = drive(Some(m));
+        assert_eq!((shielded.why, counts.changed), (Why::Shielded, 1), "{shielded:?}");
+        // The same person said in odom (map's (1.2, 0) is odom's (0, −1.2)): the same command.
+        let in_odom = Person { position: Point { x: 0.0, y: -1.2, z: 0.0 }, velocity: Point { x: 0.0, y: 0.5, z: 0.0 }, ..person };
+        let (again, _) = drive(Some(People { header: Header { frame_id: "odom".into(), ..Default::default() }, people: vec![in_odom.clone()] }));
+        assert!((again.v - shielded.v).abs() < 1e-4 && (again.omega - shielded.omega).abs() < 1e-4, "{again:?} vs {shielded:?}");
+        // Not finite: dropped as an error.
+        let mut p = Pilot::new(PilotConfig::new(sim.clone()), policy(), 0);
+        let bad = Person { velocity: Point { x: f64::NAN, y: 0.0, z: 0.0 }, ..in_odom };
+        assert!(matches!(p.people(&People { people: vec![bad], ..Default::default() }, 1.0), Err(MessageError::NotFinite { topic: "people", .. })));
     }
 
     #[test]

@@ -2,7 +2,8 @@
 //! `robot_k`; each step the simulator publishes `/clock`, every robot's `odom` and then its
 //! `scan`, and takes each driving robot's `cmd_vel`. Machinery and walkers, where the scenario
 //! has them, are `stranger_k` (the machines first, then the walkers, as in the scene's stranger
-//! records), each publishing its `odom` before the robots' (what a machine's base or a person
+//! records), each publishing its `odom` before the robots' (and the walkers together on
+//! `/people` as a people tracker's `people_msgs/People`) (what a machine's base or a person
 //! tracker would give a drive node's `--strangers`). Goals go out on `goal_pose` (and with
 //! `--waypoints` a `plan`), so `drive` nodes that talk to it through DDS only run a whole
 //! episode.
@@ -23,7 +24,7 @@
 //! sector's centre, right to left, `range_max` the lidar's cap: the drive node's sectors are
 //! then the simulator's to the bit.
 
-use super::msgs::{Clock, Header, LaserScan, Odometry, Path, PoseStamped, Quaternion, TFMessage, Time, Transform, TransformStamped, Twist, Vector3};
+use super::msgs::{Clock, Header, LaserScan, Odometry, Path, People, Person, Point, PoseStamped, Quaternion, TFMessage, Time, Transform, TransformStamped, Twist, Vector3};
 use super::tf::Planar;
 use super::recording::{self, Recorder};
 use super::topics;
@@ -71,6 +72,8 @@ pub struct SimBridge {
     /// With `--map-to-odom`: where `odom` lies in `map`, and `/tf`'s publisher (none with
     /// `--no-tf`).
     odom_frame: Option<(Planar, Option<Publisher<TFMessage>>)>,
+    /// The walkers (the strangers from this index on) on `/people`.
+    people: Option<(usize, Publisher<People>)>,
     steps: u64,
     // Last: dropped after the entities that live on it.
     _node: Node,
@@ -111,7 +114,14 @@ impl SimBridge {
             others.push((ns.clone(), node.create_publisher(&odom_t, Some(reliable.clone())).with_context(|| format!("publishing {ns}/odom"))?));
         }
         let recorder = record.map(Recorder::create).transpose()?;
-        Ok(Self { _node: node, clock, robots: list, strangers: others, poll, events: Events::with_capacity(64), sim: sim.clone(), answer_timeout, recorder, paths: vec![None; robots], odom_frame: None, steps: 0 })
+        Ok(Self { _node: node, clock, robots: list, strangers: others, poll, events: Events::with_capacity(64), sim: sim.clone(), answer_timeout, recorder, paths: vec![None; robots], odom_frame: None, people: None, steps: 0 })
+    }
+
+    /// The strangers from `first_walker` on (the walkers) also on `/people`, each step.
+    pub fn with_people(mut self, first_walker: usize) -> Result<Self> {
+        let t = topics::topic::<People>(&self._node, "/", topics::PEOPLE, &topics::reliable_qos())?;
+        self.people = Some((first_walker, self._node.create_publisher(&t, Some(topics::reliable_qos())).context("publishing /people")?));
+        Ok(self)
     }
 
     /// Odometry in `odom`, which lies at `map_to_odom` in `map`; `map→odom` on `/tf` every
@@ -186,6 +196,19 @@ impl SimBridge {
         };
         if let Some(m) = tf_sent {
             self.record(topics::full_name("/", topics::TF), &m, stamp);
+        }
+        if let Some(first) = self.people.as_ref().map(|(f, _)| *f) {
+            let mut m = People { header: Header { stamp, frame_id: String::new() }, people: Vec::new() };
+            for (k, rec) in scene.strangers().iter().enumerate().skip(first).take(self.strangers.len().saturating_sub(first)) {
+                let (frame, x, y, yaw) = self.odom_pose(rec.x, rec.y, rec.heading);
+                m.header.frame_id = frame.into();
+                let v = f64::from(rec.v);
+                m.people.push(Person { name: format!("stranger_{}", k + 1), position: Point { x, y, z: 0.0 }, velocity: Point { x: v * yaw.cos(), y: v * yaw.sin(), z: 0.0 }, reliability: 1.0, ..Default::default() });
+            }
+            if let Some((_, p)) = &self.people {
+                p.publish(m.clone()).map_err(|e| anyhow::anyhow!("/people: {e:?}"))?;
+            }
+            self.record(topics::full_name("/", topics::PEOPLE), &m, stamp);
         }
         for (k, rec) in scene.strangers().iter().enumerate().take(self.strangers.len()) {
             let (frame, x, y, yaw) = self.odom_pose(rec.x, rec.y, rec.heading);
@@ -370,6 +393,9 @@ pub fn run(args: &crate::cli::SimArgs, cfg: &yana_shared::config::RunConfig) -> 
             bail!("--map-to-odom {x},{y},{yaw}: not finite");
         }
         bridge = bridge.with_odom_frame(Planar { x, y, yaw }, !args.no_tf)?;
+    }
+    if !layout.walkers.is_empty() {
+        bridge = bridge.with_people(layout.machinery.len())?;
     }
     let mut scene = Scene::with_layout(cfg, layout, cfg.train.seed);
     if args.waypoints {

@@ -13,6 +13,7 @@
 //! | `/tf` (global) | `tf2_msgs/msg/TFMessage` | reliable, volatile, keep last 100 (tf2's listener) | a localiser (`map→odom`), the base (`odom→base_link`), `sim --ros2 --map-to-odom` |
 //! | `/tf_static` (global) | `tf2_msgs/msg/TFMessage` | reliable, transient local, keep last 100 | `robot_state_publisher` |
 //! | `/clock` (global) | `rosgraph_msgs/msg/Clock` | best effort, keep last 1 | `sim --ros2` |
+//! | `--people TOPIC` (`/people` from `sim --ros2`) | `people_msgs/msg/People` | taken best effort (matches a reliable tracker) | a people tracker, `sim --ros2` (its walkers) |
 //!
 //! A subscriber that asks for best effort matches a reliable writer too, so the node takes
 //! `odom` best effort (a base that publishes it either way reaches it) and everything else as
@@ -45,6 +46,8 @@ pub const CLOCK: &str = "clock";
 pub const TF: &str = "tf";
 /// The transforms that never change (global).
 pub const TF_STATIC: &str = "tf_static";
+/// The walkers as a people tracker gives them (global; `sim --ros2`).
+pub const PEOPLE: &str = "people";
 /// Nav2's controller action (under the robot's namespace).
 pub const FOLLOW_PATH: &str = "follow_path";
 
