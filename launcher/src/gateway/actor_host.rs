@@ -17,7 +17,9 @@
 //!   [`Outbox`] until the learner's progress acknowledges it, and is sent again when it was
 //!   not acknowledged within [`RTO`] (so what went out while there was no session goes again
 //!   on the next one); a report waits for a session, and every goodbye goes again on each new
-//!   session (one accepted by a session that was closing was lost with it);
+//!   session (one accepted by a session that was closing was lost with it); told to stop with
+//!   goodbyes not yet said (the link down as the host stops), it waits up to
+//!   [`GOODBYE_LINGER`] for a session to say them on, the down loop still connecting;
 //! - **down**: the learner's progress, control and weights, republished locally (the weights
 //!   service keeps the latest for actors that start later); on every new session it asks for
 //!   the latest weights, and checks with the learner host that this host still belongs to
@@ -36,6 +38,10 @@ use iceoryx2::port::publisher::Publisher;
 use zenoh::Wait;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
+
+/// How long a gateway told to stop still waits for a session to say its actors' goodbyes on
+/// (a link that is down as the host stops; well inside Slurm's default `KillWait` of 30 s).
+const GOODBYE_LINGER: Duration = Duration::from_secs(10);
 
 /// How long a sent transition may wait for the learner's acknowledgement before it is sent
 /// again (the learner acknowledges within milliseconds while the link is up).
@@ -72,11 +78,18 @@ pub fn run(args: &GatewayArgs, stop: &Arc<AtomicBool>) -> Result<()> {
     ipc::quiet_logs();
     let link = Arc::new(Link::default());
     let latest = Arc::new(Mutex::new(Progress::default()));
+    // The down loop (and the session) lasts until the up loop is done: after the launcher's
+    // stop, the up loop may still need a session for the actors' goodbyes.
+    let up_done = Arc::new(AtomicBool::new(false));
     let up = {
-        let (link, args, stop, latest) = (link.clone(), args.clone(), stop.clone(), latest.clone());
-        std::thread::Builder::new().name("gateway-up".into()).spawn(move || up_loop(&link, &args, &stop, &latest))?
+        let (link, args, stop, latest, up_done) = (link.clone(), args.clone(), stop.clone(), latest.clone(), up_done.clone());
+        std::thread::Builder::new().name("gateway-up".into()).spawn(move || {
+            let r = up_loop(&link, &args, &stop, &latest);
+            up_done.store(true, Ordering::SeqCst);
+            r
+        })?
     };
-    let down = down_loop(&link, args, stop, &latest);
+    let down = down_loop(&link, args, &up_done, &latest);
     stop.store(true, Ordering::SeqCst);
     let up = up.join().map_err(|_| anyhow!("gateway up thread panicked"))?;
     if let Some((_, session)) = link.set(None) {
@@ -122,17 +135,24 @@ fn up_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Pr
     let mut outbox = Outbox::new(RTO);
     let mut batch = Vec::with_capacity(MAX_FRAME_TRANSITIONS);
     // Reports not yet out on a session: the actors send each one once.
-    let mut said = Vec::new();
+    let mut said: Vec<ActorReport> = Vec::new();
     // Every goodbye sent so far (the latest per actor): a put accepted by a session that was
     // closing is lost with it, and the learner waits for an actor's goodbye to the end of the
     // run, so each goes again on every new session (the learner counts a goodbye once).
     let mut goodbyes: Vec<ActorReport> = Vec::new();
     let mut renewed = false;
+    let mut stopping: Option<Instant> = None;
+    let mut told_linger = false;
     loop {
-        // Once told to stop, one last pass: the actors' goodbyes, published just before they
-        // exited (and the launcher closed this gateway's input), still go up.
+        // Once told to stop, a last pass: the actors' goodbyes, published just before they
+        // exited (and the launcher closed this gateway's input), still go up; with no session
+        // to say them on, it waits for one (up to GOODBYE_LINGER, the down loop still
+        // connecting), for the learner host waits for each actor's goodbye.
         let last = stop.load(Ordering::SeqCst);
-        if !last {
+        if last && stopping.is_none() {
+            stopping = Some(Instant::now());
+        }
+        if !last || said.iter().any(|r| r.kind() == Some(ReportKind::Goodbye)) {
             let _ = wake_me.timed_wait(|_| {}, Duration::from_millis(20));
         }
         // Reports first, so that their transitions (published before them) are read below.
@@ -172,8 +192,18 @@ fn up_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<Pr
                 send(&Up::Transitions(chunk.to_vec()), &mut renewed);
             }
         }
-        if last {
-            return Ok(());
+        if let Some(since) = stopping {
+            let owed = said.iter().filter(|r| r.kind() == Some(ReportKind::Goodbye)).count();
+            if owed == 0 {
+                return Ok(());
+            }
+            if since.elapsed() >= GOODBYE_LINGER {
+                tracing::warn!("stopping with {owed} actor goodbye(s) not said: no session to the learner host for {:.0} s (it waits for them until its goodbye timeout)", GOODBYE_LINGER.as_secs_f64());
+                return Ok(());
+            }
+            if !std::mem::replace(&mut told_linger, true) {
+                tracing::info!("told to stop with {owed} actor goodbye(s) not yet said (no session to the learner host): waiting up to {:.0} s for one", GOODBYE_LINGER.as_secs_f64());
+            }
         }
     }
 }
@@ -230,6 +260,11 @@ fn down_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<
         }
         link.set(Some((number, session.clone())));
         let ended = serve(&session, number, args, &local, stop, latest);
+        if matches!(ended, Ok(Ended::Stopped)) {
+            // The up loop is done; `run` closes the session after it, which flushes what that
+            // loop put last.
+            break;
+        }
         link.set(None);
         let _ = session.close().wait();
         match ended? {
