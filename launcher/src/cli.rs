@@ -240,6 +240,11 @@ pub struct EvalArgs {
 pub enum Suite {
     /// The paper's scenarios, circle and square crossing, and random test episodes.
     Standard,
+    /// Crowds (issue #42): circle and square crossing with 5, 10 and 16 walkers, 1 and 4
+    /// robots, 500 test episodes each.
+    Crowd,
+    /// The crowd suite's validation episodes (the same distribution, other episodes).
+    CrowdValidation,
 }
 
 /// Arguments of `launcher export-model`.

@@ -71,6 +71,8 @@ pub fn run(args: &crate::cli::EvalArgs) -> Result<()> {
     let models: Vec<Model> = args.models.iter().map(|m| Model::load_all(m)).collect::<Result<Vec<_>>>()?.into_iter().flatten().collect();
     let parts = match args.suite {
         Some(crate::cli::Suite::Standard) => suite::standard(&cfg)?,
+        Some(crate::cli::Suite::Crowd) => suite::crowd(false),
+        Some(crate::cli::Suite::CrowdValidation) => suite::crowd(true),
         None => vec![suite::Part::of_scenarios(load_scenarios(args.scenarios.as_deref(), &cfg)?, &args.robots)],
     };
     if args.suite.is_none() {

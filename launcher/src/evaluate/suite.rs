@@ -23,13 +23,30 @@
 //! study drew through its config (`deploy/configs/study/*.toml`); before issue #28 they
 //! followed `--config`'s training episodes, so that without a config they had no encounters.
 //!
+//! `--suite crowd` is CrowdNav's protocol in yana's room (issue #42):
+//!
+//! | part | experiments | robots | repeats |
+//! |---|---|---|---|
+//! | `crowd` | circle and square crossing with [`CROWD_WALKERS`] walkers | 1, 4 | [`CROWD_EPISODES`] |
+//!
+//! Each episode is drawn from its own seed ([`CrowdTests::layout`]): the robots evenly spaced
+//! on a circle of [`CROWD_RADIUS_M`] (the first at the bottom, as CrowdNav's robot), each going
+//! to the point opposite; the walkers, every other one blind to the robots (CrowdNav's
+//! invisible robot), at random on the same circle going to its opposite point (circle
+//! crossing), or on one side of a [`CROWD_SQUARE_M`] square going to a random point on the
+//! other (square crossing), back and forth until the episode ends, at 0.8–1.0 m/s; an empty
+//! room (CrowdNav has no obstacles). `--suite crowd-validation` draws the same distribution
+//! from another random domain: the episodes to choose on, never the test ones.
+//!
 //! `--config` still sets the world the trials run in: the robots' limits and size, the time
 //! step, the step limit, the thresholds (`[sim]`'s physics, `[reward]`'s η_c); and a trial's
 //! perturbation depends only on the experiment, the robot count, the repeat and `--seed`.
 
 use anyhow::{Context, Result};
 use std::borrow::Cow;
-use yana_actor::sim::layout::{Layout, LayoutError, random_layout, random_strangers};
+use yana_actor::sim::layout::{Layout, LayoutError, Spawn, random_layout, random_strangers};
+use yana_actor::sim::robot::Pose;
+use yana_actor::sim::walkers::WalkerSpec;
 use yana_actor::sim::scenario::Scenario;
 use yana_shared::config::{RunConfig, SimConfig, StrangersConfig};
 use yana_shared::rng::{Rng, Stream};
@@ -46,6 +63,94 @@ pub const TEST_ENCOUNTER_RATE: f32 = 0.5;
 /// default curriculum).
 pub const TEST_MAX_GOAL_DISTANCE: f32 = 4.5;
 
+/// Episodes per setting of the crowd suite (CrowdNav's test phase has 500).
+pub const CROWD_EPISODES: usize = 500;
+/// Walkers of the crowd suite's settings.
+pub const CROWD_WALKERS: [usize; 3] = [5, 10, 16];
+/// Robots of the crowd suite's settings.
+pub const CROWD_ROBOTS: [usize; 2] = [1, 4];
+/// The circle the robots (and, circle crossing, the walkers) start on, metres (CrowdNav's 4 m).
+pub const CROWD_RADIUS_M: f32 = 4.0;
+/// The square of square crossing, metres (CrowdNav's 10 m, less our room's margin).
+pub const CROWD_SQUARE_M: f32 = 8.0;
+/// The first random-domain set of the crowd suite's validation episodes (its test sets are
+/// 10..16; the standard suite's 0 and 1).
+pub const CROWD_VALIDATION_SET: u32 = 100;
+
+/// How the walkers of a crowd episode cross.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Crossing {
+    /// From a random point of the circle to the opposite one.
+    Circle,
+    /// From one side of the square to a random point on the other.
+    Square,
+}
+
+/// A set of crowd episodes (the module docs).
+#[derive(Clone, Debug)]
+pub struct CrowdTests {
+    /// Name in tables (`circle-5`, `square-16`).
+    pub name: String,
+    /// The episodes' random domain: `Stream::Test { set }`.
+    pub set: u32,
+    /// Episodes per robot count.
+    pub episodes: usize,
+    /// Walkers in every episode.
+    pub walkers: usize,
+    /// How they cross.
+    pub crossing: Crossing,
+}
+
+impl CrowdTests {
+    /// Episode `episode` with `k` robots, drawn from `seed`.
+    pub fn layout(&self, k: usize, episode: usize, seed: u64) -> Layout {
+        let mut rng = Rng::of(seed, Stream::Test { set: self.set, robots: k as u32, episode: episode as u32 });
+        let r = CROWD_RADIUS_M;
+        let robots: Vec<Spawn> = (0..k)
+            .map(|j| {
+                let a = -std::f32::consts::FRAC_PI_2 + j as f32 * std::f32::consts::TAU / k as f32;
+                let (s, c) = a.sin_cos();
+                Spawn { start: Pose { x: r * c, y: r * s, heading: yana_actor::sim::robot::wrap_angle(a + std::f32::consts::PI) }, goal: [-r * c, -r * s].into() }
+            })
+            .collect();
+        let radius = 0.25;
+        // Starts and goals apart from the robots' and each other's (a disc, a robot and room).
+        let clear = 2.0 * radius + 0.3;
+        let mut taken: Vec<[f32; 2]> = robots.iter().flat_map(|s| [[s.start.x, s.start.y], [s.goal.x, s.goal.y]]).collect();
+        let mut walkers = Vec::with_capacity(self.walkers);
+        for i in 0..self.walkers {
+            let mut pick = || -> ([f32; 2], [f32; 2]) {
+                match self.crossing {
+                    Crossing::Circle => {
+                        let a = rng.range(0.0, std::f32::consts::TAU);
+                        let (nx, ny) = (rng.range(-0.5, 0.5), rng.range(-0.5, 0.5));
+                        let p = [r * a.cos() + nx, r * a.sin() + ny];
+                        (p, [-p[0], -p[1]])
+                    }
+                    Crossing::Square => {
+                        let w = CROWD_SQUARE_M / 2.0;
+                        let side = if rng.range(0.0, 1.0) < 0.5 { -1.0 } else { 1.0 };
+                        let p = [side * rng.range(0.0, w), rng.range(-w, w)];
+                        (p, [-side * rng.range(0.0, w), rng.range(-w, w)])
+                    }
+                }
+            };
+            // Redraw until both ends are clear (a crowd of 16 fits: the circle holds 30).
+            let mut ends = pick();
+            for _ in 0..200 {
+                if taken.iter().all(|q| (q[0] - ends.0[0]).hypot(q[1] - ends.0[1]) > clear && (q[0] - ends.1[0]).hypot(q[1] - ends.1[1]) > clear) {
+                    break;
+                }
+                ends = pick();
+            }
+            taken.extend([ends.0, ends.1]);
+            let speed = rng.range(0.8, 1.0);
+            walkers.push(WalkerSpec { start: ends.0, goals: vec![ends.1, ends.0], speed, sees_robots: i % 2 == 0, radius });
+        }
+        Layout { room_size: SimConfig::default().room_size, obstacles: Vec::new(), robots, machinery: Vec::new(), walkers }
+    }
+}
+
 /// Where an experiment's scenes come from.
 #[derive(Clone, Debug)]
 pub enum Experiment {
@@ -53,6 +158,8 @@ pub enum Experiment {
     Scenario(Scenario),
     /// Seeded random test episodes: every repeat a scene of its own.
     Random(RandomTests),
+    /// Seeded crowd episodes: every repeat a crowd of its own.
+    Crowd(CrowdTests),
 }
 
 /// A set of seeded random test episodes (see the module docs).
@@ -74,6 +181,7 @@ impl Experiment {
         match self {
             Experiment::Scenario(s) => &s.name,
             Experiment::Random(r) => &r.name,
+            Experiment::Crowd(c) => &c.name,
         }
     }
 
@@ -82,6 +190,7 @@ impl Experiment {
         match self {
             Experiment::Scenario(_) => repeats,
             Experiment::Random(r) => r.episodes,
+            Experiment::Crowd(c) => c.episodes,
         }
     }
 
@@ -89,7 +198,7 @@ impl Experiment {
     pub fn robots(&self, k: usize) -> usize {
         match self {
             Experiment::Scenario(s) => k.min(s.robots.len()),
-            Experiment::Random(_) => k,
+            Experiment::Random(_) | Experiment::Crowd(_) => k,
         }
     }
 
@@ -99,6 +208,7 @@ impl Experiment {
         match self {
             Experiment::Scenario(s) => Ok(Cow::Borrowed(s)),
             Experiment::Random(r) => Ok(Cow::Owned(Scenario::of_layout(&r.name, &r.layout(k, repeat, seed)?))),
+            Experiment::Crowd(c) => Ok(Cow::Owned(Scenario::of_layout(&c.name, &c.layout(k, repeat, seed)))),
         }
     }
 }
@@ -185,9 +295,63 @@ pub fn standard(cfg: &RunConfig) -> Result<Vec<Part>> {
     ])
 }
 
+/// `--suite crowd` (test) or `--suite crowd-validation`: circle and square crossing with
+/// [`CROWD_WALKERS`] walkers, [`CROWD_EPISODES`] episodes each, with [`CROWD_ROBOTS`] robots.
+pub fn crowd(validation: bool) -> Vec<Part> {
+    let base = if validation { CROWD_VALIDATION_SET } else { 10 };
+    let mut experiments = Vec::new();
+    for (c, crossing) in [(0u32, Crossing::Circle), (1, Crossing::Square)] {
+        for (w, &walkers) in CROWD_WALKERS.iter().enumerate() {
+            let name = format!("{}-{walkers}", if crossing == Crossing::Circle { "circle" } else { "square" });
+            experiments.push(Experiment::Crowd(CrowdTests { name, set: base + c * 3 + w as u32, episodes: CROWD_EPISODES, walkers, crossing }));
+        }
+    }
+    let what = if validation { "validation" } else { "test" };
+    vec![Part {
+        name: Some(if validation { "crowd-validation".into() } else { "crowd".into() }),
+        title: format!("Crowds: circle and square crossing with 5, 10 and 16 walkers (half blind to the robots), {CROWD_EPISODES} {what} episodes per setting"),
+        experiments,
+        robots: CROWD_ROBOTS.to_vec(),
+    }]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_crowd_suite_draws_its_crowds_seeded_apart_and_clear_of_the_robots() {
+        let parts = crowd(false);
+        let names: Vec<&str> = parts[0].experiments.iter().map(Experiment::name).collect();
+        assert_eq!(names, ["circle-5", "circle-10", "circle-16", "square-5", "square-10", "square-16"]);
+        assert_eq!(parts[0].robots, vec![1, 4]);
+        let Experiment::Crowd(c16) = &parts[0].experiments[2] else { panic!("crowd") };
+        let a = c16.layout(4, 3, 42);
+        assert_eq!(a, c16.layout(4, 3, 42), "seeded");
+        assert_ne!(a.walkers, c16.layout(4, 4, 42).walkers);
+        assert_eq!((a.robots.len(), a.walkers.len(), a.obstacles.len()), (4, 16, 0));
+        assert_eq!(a.walkers.iter().filter(|w| !w.sees_robots).count(), 8, "half blind");
+        // The robots on the circle, each bound for the opposite point; the first at the bottom.
+        assert!((a.robots[0].start.y + CROWD_RADIUS_M).abs() < 1e-5 && (a.robots[0].goal.y - CROWD_RADIUS_M).abs() < 1e-5);
+        for s in &a.robots {
+            assert!((s.start.x + s.goal.x).abs() < 1e-5 && (s.start.y + s.goal.y).abs() < 1e-5);
+        }
+        // No walker starts on a robot or on another walker.
+        for (i, w) in a.walkers.iter().enumerate() {
+            for s in &a.robots {
+                assert!((w.start[0] - s.start.x).hypot(w.start[1] - s.start.y) > 0.5, "walker {i} on a robot");
+            }
+            for v in &a.walkers[..i] {
+                assert!((w.start[0] - v.start[0]).hypot(w.start[1] - v.start[1]) > 0.5, "walker {i} on another");
+            }
+        }
+        // Validation draws other crowds.
+        let Experiment::Crowd(v16) = &crowd(true)[0].experiments[2] else { panic!("crowd") };
+        assert_ne!(v16.layout(4, 3, 42).walkers, a.walkers);
+        let Experiment::Crowd(sq) = &parts[0].experiments[3] else { panic!("crowd") };
+        let b = sq.layout(1, 0, 42);
+        assert!(b.walkers.iter().all(|w| w.start[0].abs() <= CROWD_SQUARE_M / 2.0 && w.start[0] * w.goals[0][0] <= 0.0), "square crossing: from one side to the other");
+    }
 
     #[test]
     fn the_standard_suite_has_its_parts_and_its_random_episodes_are_seeded() {
