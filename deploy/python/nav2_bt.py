@@ -10,19 +10,24 @@ velocity smoother (a `TwistStamped` on `cmd_vel_nav` goes on as a `Twist` on `cm
     nav2_bt.py SPEC.json OUT.json
 
 SPEC.json: {"domain": D, "ns": "robot_1", "phase": "follow" | "cancel", "map_to_odom":
-[x, y, yaw], "path": [[x, y], ...] (in map), "decoy": [[x, y], ...], "relay": bool}.
+[x, y, yaw], "path": [[x, y], ...] (in map), "decoy": [[x, y], ...], "relay": bool}, or
+{"domain": D, "phase": "plans", "robots": ["robot_1", ...]}.
 
 - "follow": sends the decoy path, waits for its feedback, sends the path (which replaces the
   decoy: the decoy's result must be ABORTED), waits for the path's result.
 - "cancel": sends the path, waits until the robot moves, cancels it (result CANCELED, a zero
   command); sends it again, waits until the robot moves, stops publishing `/tf` (the node must
   stop the robot), then publishes it again (it must drive again).
+- "plans": for each robot, as Nav2's navigator does with its planner's path: takes the
+  robot's `plan` (`sim --ros2 --waypoints` publishes it) and sends it as a `follow_path` goal;
+  waits for every result. No `/tf` (everything is in `map`).
 
 OUT.json: what it saw (statuses, results, feedback, the commands and when).
 """
 import json
 import math
 import os
+import signal
 import sys
 import time
 import uuid
@@ -221,7 +226,7 @@ class BehaviourTree:
             self.cmd_w = DataWriter(dp, Topic(dp, f"rt/{ns}/cmd_vel", Twist), qos=services)
         else:
             self.cmd_r = DataReader(dp, Topic(dp, f"rt/{ns}/cmd_vel", Twist), qos=services)
-        self.tf_on = True
+        self.tf_on = "map_to_odom" in spec
         self.last_tf = 0.0
         self.t0 = time.monotonic()
         self.commands = []  # [t, v, w, frame]
@@ -312,9 +317,55 @@ class BehaviourTree:
         sys.exit(f"nav2_bt: {error}" if error else 0)
 
 
+def plans(spec):
+    """Each robot's `plan` as its `follow_path` goal; every result."""
+    bts = [BehaviourTree(dict(spec, ns=ns)) for ns in spec["robots"]]
+    reliable = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.Volatile, Policy.History.KeepLast(10))
+    plan_r = [DataReader(bt.dp, Topic(bt.dp, f"rt/{bt.spec['ns']}/plan", Path), qos=reliable) for bt in bts]
+    for bt in bts:
+        wait_matched("the requests", list(bt.w.values()), lambda w: w.get_matched_subscriptions(), 60.0)
+        wait_matched("the replies", list(bt.r.values()), lambda r: r.get_matched_publications(), 60.0)
+    goals = [None] * len(bts)
+    deadline = time.monotonic() + 60.0
+    while any(g is None for g in goals):
+        if time.monotonic() > deadline:
+            bts[0].finish(error="no plan for every robot within 60 s")
+        for k, (bt, r) in enumerate(zip(bts, plan_r)):
+            got = r.take(N=16)
+            if got and goals[k] is None:
+                points = [[p.pose.position.x, p.pose.position.y] for p in got[-1].poses]
+                goals[k] = bt.send_goal(points)[0]
+        time.sleep(0.01)
+    results = {}
+    # A robot whose episode ended without reaching its goal never gets a result: whoever runs
+    # the simulator stops this script with SIGTERM once it is done, and the results so far
+    # are written.
+    signal.signal(signal.SIGTERM, lambda *_: bts[0].finish(results=results))
+    pending = {bt.spec["ns"]: (bt, g) for bt, g in zip(bts, goals)}
+    # Ask for every result, then wait for all of them (each robot ends on its own).
+    asked = {}
+    for ns, (bt, g) in pending.items():
+        bt.seq += 1
+        bt.w["get_result"].write(GetResultRequest(client_guid=bt.guid, seq=bt.seq, goal_id=UUID(uuid=list(g))))
+        asked[ns] = bt.seq
+    deadline = time.monotonic() + 300.0
+    while len(results) < len(pending):
+        if time.monotonic() > deadline:
+            bts[0].finish(error=f"results for {sorted(results)} only, within 300 s", results=results)
+        for ns, (bt, g) in pending.items():
+            bt.pump()
+            reply = bt.replies.pop(("get_result", asked[ns]), None)
+            if reply is not None:
+                results[ns] = {"status": STATUS.get(reply.status, str(reply.status)), "error_code": reply.result.error_code}
+        time.sleep(0.01)
+    bts[0].finish(results=results)
+
+
 def main():
     os.environ.setdefault("CYCLONEDDS_URI", LOCAL_PEERS)
     spec = json.load(open(sys.argv[1]))
+    if spec["phase"] == "plans":
+        return plans(spec)
     bt = BehaviourTree(spec)
     wait_matched("the requests", list(bt.w.values()), lambda w: w.get_matched_subscriptions(), 60.0)
     wait_matched("the replies and feedback", list(bt.r.values()) + [bt.feedback_r], lambda r: r.get_matched_publications(), 60.0)
