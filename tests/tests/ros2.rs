@@ -331,18 +331,18 @@ fn play_nav2(dir: &Path, name: &str, spec: serde_json::Value, mut sim: Command, 
     let mut bt = Command::new("python3");
     bt.arg(repo().join("deploy/python/nav2_bt.py")).arg(&spec_path).arg(&out_path).stdout(Stdio::piped()).stderr(Stdio::piped());
     let bt = bt.spawn().expect("python3 runs (deploy/setup.sh installs it with cyclonedds)");
-    let said = if stop_sim {
+    let (sim_out, bt_out) = if stop_sim {
         sim.stdout(Stdio::piped()).stderr(Stdio::piped());
         let sim = sim.spawn().expect("sim --ros2 starts");
         let bt_out = bt.wait_with_output().expect("nav2_bt.py");
         let _ = Command::new("kill").arg("-TERM").arg(sim.id().to_string()).status();
-        let sim_out = sim.wait_with_output().expect("sim");
-        format!("{}{}\n--- nav2_bt.py:\n{}{}", String::from_utf8_lossy(&sim_out.stdout), String::from_utf8_lossy(&sim_out.stderr), String::from_utf8_lossy(&bt_out.stdout), String::from_utf8_lossy(&bt_out.stderr))
+        (sim.wait_with_output().expect("sim"), bt_out)
     } else {
         let sim_out = sim.output().expect("sim --ros2 runs");
-        let bt_out = bt.wait_with_output().expect("nav2_bt.py");
-        format!("{}{}\n--- nav2_bt.py:\n{}{}", String::from_utf8_lossy(&sim_out.stdout), String::from_utf8_lossy(&sim_out.stderr), String::from_utf8_lossy(&bt_out.stdout), String::from_utf8_lossy(&bt_out.stderr))
+        (sim_out, bt.wait_with_output().expect("nav2_bt.py"))
     };
+    let text = |o: &std::process::Output| format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let said = format!("{}\n--- nav2_bt.py:\n{}", text(&sim_out), text(&bt_out));
     let out: serde_json::Value = std::fs::read_to_string(&out_path).ok().and_then(|s| serde_json::from_str(&s).ok()).unwrap_or_else(|| panic!("{name}: nav2_bt.py wrote nothing:\n{said}"));
     assert!(out["error"].is_null(), "{name}: nav2_bt.py: {}\n{said}\n{out}", out["error"]);
     (out, said)

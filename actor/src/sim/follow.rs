@@ -14,6 +14,11 @@ pub const LOOKAHEAD_M: f32 = 1.0;
 /// `results/waypoints/reach/validation.csv`), never the test scenes.
 pub const TARGET_REACH_M: f32 = 2.0;
 
+/// The distance between two points, metres.
+fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
 /// Follows one path: its waypoints in the world frame, and how far along the robot has come.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PathFollower {
@@ -55,28 +60,31 @@ impl PathFollower {
     /// the whole distance still to go, it drove as if the goal were far in the bearing of the
     /// next waypoint and overshot the path's corners (u-turn and zigzag scenes: 0.00–0.50).
     pub fn target(&mut self, p: [f32; 2]) -> [f32; 2] {
-        let (k, w) = self.advance(p);
-        let (dx, dy) = (w[0] - p[0], w[1] - p[1]);
-        let near = (dx * dx + dy * dy).sqrt();
-        if near < 1e-4 {
-            return w;
-        }
-        let rest = self.beyond(k);
-        let far = (near + rest).min(self.reach).max(near);
-        let scale = far / near;
-        [p[0] + dx * scale, p[1] + dy * scale]
+        self.target_and_distance(p).0
     }
 
     /// How far the robot at `p` still has to go along the path: to the waypoint it steers for,
     /// then the path beyond it (Nav2's `distance_to_goal`).
     pub fn distance_to_goal(&mut self, p: [f32; 2]) -> f32 {
+        self.target_and_distance(p).1
+    }
+
+    /// [`PathFollower::target`] and [`PathFollower::distance_to_goal`] from one step along
+    /// the path.
+    pub fn target_and_distance(&mut self, p: [f32; 2]) -> ([f32; 2], f32) {
         let (k, w) = self.advance(p);
-        ((w[0] - p[0]).powi(2) + (w[1] - p[1]).powi(2)).sqrt() + self.beyond(k)
+        let near = dist(w, p);
+        let to_go = near + self.beyond(k);
+        if near < 1e-4 {
+            return (w, to_go);
+        }
+        let scale = to_go.min(self.reach).max(near) / near;
+        ([p[0] + (w[0] - p[0]) * scale, p[1] + (w[1] - p[1]) * scale], to_go)
     }
 
     /// The path's length from waypoint `k` to its end.
     fn beyond(&self, k: usize) -> f32 {
-        self.waypoints[k..].windows(2).map(|s| ((s[1][0] - s[0][0]).powi(2) + (s[1][1] - s[0][1]).powi(2)).sqrt()).sum()
+        self.waypoints[k..].windows(2).map(|s| dist(s[1], s[0])).sum()
     }
 
     /// The waypoint the robot at `p` steers for: the first after the nearest one that lies at
@@ -88,7 +96,7 @@ impl PathFollower {
     /// Progress to the nearest waypoint from here on (a path that loops back on itself is
     /// followed in order, not short-cut), and the steered-for waypoint with its index.
     fn advance(&mut self, p: [f32; 2]) -> (usize, [f32; 2]) {
-        let d = |w: &[f32; 2]| ((w[0] - p[0]).powi(2) + (w[1] - p[1]).powi(2)).sqrt();
+        let d = |w: &[f32; 2]| dist(*w, p);
         let nearest = (self.progress..self.waypoints.len()).min_by(|&a, &b| d(&self.waypoints[a]).total_cmp(&d(&self.waypoints[b]))).unwrap_or(self.progress);
         self.progress = nearest;
         let last = self.waypoints.len() - 1;

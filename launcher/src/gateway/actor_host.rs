@@ -260,22 +260,19 @@ fn down_loop(link: &Link, args: &GatewayArgs, stop: &AtomicBool, latest: &Mutex<
         }
         link.set(Some((number, session.clone())));
         let ended = serve(&session, number, args, &local, stop, latest);
-        if matches!(ended, Ok(Ended::Stopped)) {
+        if let Ok(Ended::Stopped) = ended {
             // The up loop is done; `run` closes the session after it, which flushes what that
             // loop put last.
             break;
         }
         link.set(None);
         let _ = session.close().wait();
-        match ended? {
-            Ended::Stopped => break,
-            Ended::Lost(why) => {
-                lost_since = Instant::now();
-                tracing::warn!(
-                    "lost the learner host at {} ({why}); opening a new session. The actors wait, and what they sent is kept until acknowledged; this host gives up after {:.0} s without it (runner.link_lost_timeout_s)",
-                    args.endpoint, give_up.as_secs_f64()
-                );
-            }
+        if let Ended::Lost(why) = ended? {
+            lost_since = Instant::now();
+            tracing::warn!(
+                "lost the learner host at {} ({why}); opening a new session. The actors wait, and what they sent is kept until acknowledged; this host gives up after {:.0} s without it (runner.link_lost_timeout_s)",
+                args.endpoint, give_up.as_secs_f64()
+            );
         }
     }
     Ok(())

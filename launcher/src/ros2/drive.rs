@@ -223,10 +223,16 @@ pub struct DriveNode {
 /// the first error (RustDDS moves past a sample that fails to decode; the rest is taken at
 /// the next turn of the loop, at most 10 ms later).
 fn drain<M: 'static + serde::de::DeserializeOwned>(sub: &Subscription<M>) -> Vec<Result<M, ros2_client::ReadError>> {
+    drain_with(|| sub.take().map(|m| m.map(|(m, _)| m)))
+}
+
+/// Everything `next` has ready (a subscription's messages, a service's requests), stopping at
+/// the first error, which is the last item.
+fn drain_with<T, E>(mut next: impl FnMut() -> Result<Option<T>, E>) -> Vec<Result<T, E>> {
     let mut out = Vec::new();
     loop {
-        match sub.take() {
-            Ok(Some((m, _))) => out.push(Ok(m)),
+        match next() {
+            Ok(Some(m)) => out.push(Ok(m)),
             Ok(None) => break,
             Err(e) => {
                 out.push(Err(e));
@@ -469,9 +475,9 @@ impl DriveNode {
     fn serve_follow_path(&mut self) {
         let Some(a) = self.action.as_mut() else { return };
         let mut bad: Vec<(&'static str, String)> = Vec::new();
-        loop {
-            match a.server.receive_goal() {
-                Ok(Some((req, goal))) => {
+        for got in drain_with(|| a.server.receive_goal()) {
+            match got {
+                Ok((req, goal)) => {
                     let stamp = ros2_client::builtin_interfaces::Time::now();
                     let start = a.goals.goal(goal.goal_id, &goal.goal, stamp);
                     if let Err(e) = a.server.send_goal_response(req, SendGoalResponse { accepted: true, stamp }) {
@@ -488,16 +494,12 @@ impl DriveNode {
                         Start::Aborted(code, msg) => tracing::warn!("{}: follow_path: goal {:?} aborted ({code}): {msg}", self.ns, goal.goal_id),
                     }
                 }
-                Ok(None) => break,
-                Err(e) => {
-                    bad.push(("follow_path goal", e.to_string()));
-                    break;
-                }
+                Err(e) => bad.push(("follow_path goal", e.to_string())),
             }
         }
-        loop {
-            match a.server.receive_cancel_request() {
-                Ok(Some((req, cancel))) => {
+        for got in drain_with(|| a.server.receive_cancel_request()) {
+            match got {
+                Ok((req, cancel)) => {
                     // ros2-client keeps the request's fields to itself: read them from its CDR.
                     let info = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&cancel).ok().and_then(|b| cdr_encoding::from_bytes::<GoalInfo, byteorder::LittleEndian>(&b).ok()).map(|(g, _)| g);
                     let Some(info) = info else {
@@ -513,21 +515,13 @@ impl DriveNode {
                         tracing::info!("{}: follow_path: goal canceled: stopping", self.ns);
                     }
                 }
-                Ok(None) => break,
-                Err(e) => {
-                    bad.push(("follow_path cancel", e.to_string()));
-                    break;
-                }
+                Err(e) => bad.push(("follow_path cancel", e.to_string())),
             }
         }
-        loop {
-            match a.server.receive_result_request() {
-                Ok(Some((req, r))) => a.goals.result_request(req, r.goal_id),
-                Ok(None) => break,
-                Err(e) => {
-                    bad.push(("follow_path get_result", e.to_string()));
-                    break;
-                }
+        for got in drain_with(|| a.server.receive_result_request()) {
+            match got {
+                Ok((req, r)) => a.goals.result_request(req, r.goal_id),
+                Err(e) => bad.push(("follow_path get_result", e.to_string())),
             }
         }
         self.answer_follow_path();
@@ -567,25 +561,29 @@ impl DriveNode {
 
     fn send(&mut self, c: Command) {
         let twist = Twist { linear: Vector3 { x: f64::from(c.v), ..Default::default() }, angular: Vector3 { z: f64::from(c.omega), ..Default::default() } };
+        // What went out: the Twist, or the TwistStamped it went out in.
         let sent = match &self.cmd_vel {
-            CmdVel::Plain(p) => p.publish(twist).map_err(|e| format!("{e:?}")),
+            CmdVel::Plain(p) => p.publish(twist).map(|()| None).map_err(|e| format!("{e:?}")),
             CmdVel::Stamped(p) => {
                 let m = TwistStamped { header: Header { stamp: self.scan_stamp, frame_id: self.base_frame.clone() }, twist };
-                recording::write_or_stop(&mut self.recorder, &self.cmd_topic, &m, Some(m.header.stamp));
-                p.publish(m).map_err(|e| format!("{e:?}"))
+                p.publish(m.clone()).map(|()| Some(m)).map_err(|e| format!("{e:?}"))
             }
         };
-        if let Err(e) = sent {
-            tracing::warn!("{}: {} not sent: {e}", self.ns, self.cmd_topic);
-            return;
-        }
+        let stamped = match sent {
+            Ok(s) => s,
+            Err(e) => {
+                tracing::warn!("{}: {} not sent: {e}", self.ns, self.cmd_topic);
+                return;
+            }
+        };
         self.summary.commands += 1;
         self.summary.shielded += u64::from(c.why == Why::Shielded);
         if let Some(t) = self.scan_taken.take() {
             self.summary.answer_us.push(t.elapsed().as_secs_f64() * 1e6);
         }
-        if matches!(self.cmd_vel, CmdVel::Plain(_)) {
-            recording::write_or_stop(&mut self.recorder, &self.cmd_topic, &twist, None);
+        match stamped {
+            Some(m) => recording::write_or_stop(&mut self.recorder, &self.cmd_topic, &m, Some(m.header.stamp)),
+            None => recording::write_or_stop(&mut self.recorder, &self.cmd_topic, &twist, None),
         }
         if self.why != Some(c.why) {
             let text = match c.why {

@@ -460,7 +460,10 @@ impl Pilot {
         let p = [own.x, own.y];
         let (target, goal, to_go) = match self.goal.as_mut()? {
             Goal::Point(g) => (*g, *g, ((g[0] - p[0]).powi(2) + (g[1] - p[1]).powi(2)).sqrt()),
-            Goal::Path(f) => (f.target(p), f.goal(), f.distance_to_goal(p)),
+            Goal::Path(f) => {
+                let (target, to_go) = f.target_and_distance(p);
+                (target, f.goal(), to_go)
+            }
         };
         self.to_goal = Some(to_go);
         if ((goal[0] - p[0]).powi(2) + (goal[1] - p[1]).powi(2)).sqrt() < self.cfg.sim.goal_threshold {
@@ -468,7 +471,8 @@ impl Pilot {
         }
         let me = self.record(&scan.sectors, own, target);
         self.edges.clear();
-        for n in neighbours.iter().flatten().filter(|n| now - n.received <= self.cfg.neighbour_timeout_s) {
+        // Those not heard from within neighbour_timeout_s are None already (in_goal_frame).
+        for n in neighbours.iter().flatten() {
             let other = AgentRecord { x: n.x, y: n.y, heading: n.yaw, v_prev: n.v, omega_prev: n.omega, ..AgentRecord::default() };
             // Its neighbours are the team's robots, publishing their odometry.
             self.edges.push(edge_features(&me, &other, EdgeKind::Robot));
@@ -476,15 +480,14 @@ impl Pilot {
         let mut action = self.policy.act_one(&node_features(&me), &self.edges);
         let mut why = Why::Driving;
         if let Some(shield) = self.shield.as_mut() {
-            let fresh = |list: &[Option<Odom>], radius: f32| -> Vec<Disc> {
+            let discs = |list: &[Option<Odom>], radius: f32| -> Vec<Disc> {
                 list.iter()
                     .flatten()
-                    .filter(|s| now - s.received <= self.cfg.neighbour_timeout_s)
                     .map(|s| Disc { position: [s.x, s.y], velocity: [s.v * s.yaw.cos(), s.v * s.yaw.sin()], radius })
                     .collect()
             };
-            let strangers = fresh(&strangers, self.cfg.stranger_radius_m);
-            let robots = fresh(&neighbours, self.cfg.sim.robot_radius);
+            let strangers = discs(&strangers, self.cfg.stranger_radius_m);
+            let robots = discs(&neighbours, self.cfg.sim.robot_radius);
             if !strangers.is_empty() || !robots.is_empty() {
                 let walls = ScanWalls::from_beams(p, own.yaw, &self.beams, self.cfg.sim.lidar_range, shield.disc_across());
                 if let Some(a) = shield.filter_one(p, own.yaw, me.v_prev, Near { strangers: &strangers, robots: &robots, walls: &walls }, action) {
