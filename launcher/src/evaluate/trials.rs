@@ -115,7 +115,7 @@ fn evaluate_part(plan: &EvalPlan, part: &Part, first: usize, model: &Model, k: u
     }
     let tag = part.name.as_ref().map(|n| format!("{n}_")).unwrap_or_default();
     let fig = plan.out.join(format!("trajectories_{}_{tag}{k}robots.png", file_safe(&model.name)));
-    let title = format!("{}: {k} robots, first repeat of each experiment", model.name);
+    let title = format!("{}: {k} robot{}, first repeat of each experiment", model.name, if k == 1 { "" } else { "s" });
     let panels: Vec<(&Scenario, &Trial)> = panels.iter().map(|(s, t)| (s, t)).collect();
     crate::plot::trajectory_figure(&fig, &title, plan.cfg.sim.robot_radius, &panels)?;
     Ok(rows)
