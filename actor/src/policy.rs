@@ -6,6 +6,9 @@ use yana_shared::config::ExplorationConfig;
 use crate::sim::Scene;
 use crate::sim::perception::Observation;
 use yana_shared::features::{Edge, ego_sample, retarget, view_sample};
+use yana_shared::dense::actor::{self as dense_actor, ActorActs};
+use yana_shared::dense::layout::ActorLayout;
+use yana_shared::dense::ObsView;
 use yana_shared::flat_weights;
 use yana_shared::model::{Actor, NetConfig, ObsBatch};
 use yana_shared::rng::Rng;
@@ -23,18 +26,32 @@ pub struct LoadError {
 }
 
 /// The deterministic policy: an inference copy of the actor network and its version.
+///
+/// The network runs on the dense pass of `yana_shared::dense` (the learner's own forward, on
+/// the weights as one flat buffer), which gives burn's `Actor::forward` values bit for bit
+/// (`yana_shared::dense`'s tests) without burn's per-operation overhead, and keeps the actors'
+/// inference off burn's backend, which the workspace compiles unoptimised (its `Cargo.toml`,
+/// issue #45). Flat weights (the learner's broadcasts) are adopted without burn; a burnpack
+/// record (an exported file) loads through the burn module `template` first.
 pub struct Policy {
-    actor: Option<Actor>,
-    device: Device,
+    /// The network's structure, for burnpack records (its own values are not used).
+    template: Actor,
+    net: NetConfig,
     version: u64,
     edges: Vec<Edge>,
+    layout: ActorLayout,
+    /// The weights in use, in `layout`.
+    flat: Vec<f32>,
+    acts: ActorActs,
 }
 
 impl Policy {
     /// A policy of the given variant with freshly initialised weights, version 0.
     pub fn new(net: NetConfig) -> Self {
-        let device = Device::flex();
-        Self { actor: Some(net.init_actor(&device)), device, version: 0, edges: Vec::new() }
+        let template = net.init_actor(&Device::flex());
+        let layout = ActorLayout::new(net);
+        let flat = layout.read(&template);
+        Self { template, net, version: 0, edges: Vec::new(), layout, flat, acts: ActorActs::default() }
     }
 
     /// The version of the weights in use (0: not yet received from the learner).
@@ -44,34 +61,30 @@ impl Policy {
 
     /// Which variant it is.
     pub fn net_config(&self) -> NetConfig {
-        self.actor().net_config()
+        self.net
     }
 
     /// Values per edge its network reads.
     fn edge_width(&self) -> usize {
-        self.net_config().edge_width()
-    }
-
-    fn actor(&self) -> &Actor {
-        self.actor.as_ref().expect("actor is always present between calls")
+        self.net.edge_width()
     }
 
     /// Adopts weights broadcast by the learner: flat weights (`yana_shared::flat_weights`,
-    /// what the learner publishes, copied straight into the tensors) or a burnpack record
-    /// (`Actor::to_bytes`, as exported files hold). On failure the old weights stay in use.
+    /// what the learner publishes, taken as they are) or a burnpack record (`Actor::to_bytes`,
+    /// as exported files hold). On failure the old weights stay in use.
     pub fn load(&mut self, version: u64, bytes: &[u8]) -> Result<(), LoadError> {
-        let current = self.actor.take().expect("actor present");
-        let fallback = current.clone();
-        match flat_weights::load_any(current, bytes) {
-            Ok(a) => {
-                self.actor = Some(a);
+        let flat = if flat_weights::is_flat(bytes) {
+            flat_weights::decode(self.net, self.layout.len, bytes).map_err(|e| e.to_string())
+        } else {
+            self.template.clone().load_bytes(bytes).map(|a| self.layout.read(&a)).map_err(|e| e.to_string())
+        };
+        match flat {
+            Ok(f) => {
+                self.flat = f;
                 self.version = version;
                 Ok(())
             }
-            Err(e) => {
-                self.actor = Some(fallback);
-                Err(LoadError { version, message: e.to_string() })
-            }
+            Err(message) => Err(LoadError { version, message }),
         }
     }
 
@@ -145,9 +158,8 @@ impl Policy {
     }
 
     fn forward(&mut self, batch: &ObsBatch) -> Vec<[f32; ACTION_DIM]> {
-        let out = self.actor().forward(&batch.to_tensors(&self.device));
-        let flat = out.into_data().try_to_vec::<f32>().unwrap_or_default();
-        flat.chunks_exact(ACTION_DIM).map(|c| [c[0], c[1]]).collect()
+        dense_actor::forward(&self.flat, &self.layout, ObsView::of(batch), &mut self.acts);
+        self.acts.pre.chunks_exact(ACTION_DIM).map(|c| [c[0].tanh(), c[1].tanh()]).collect()
     }
 }
 

@@ -129,6 +129,29 @@ pub fn encode_actor(actor: &Actor) -> Vec<u8> {
     encode(actor.net_config(), &v)
 }
 
+/// The values of flat weights of variant `net` whose actor has `expected` values, checked as
+/// [`load`] checks them, without a burn module: what an actor's policy adopts (it runs on the
+/// flat values, `yana_shared::dense`).
+pub fn decode(net: NetConfig, expected: usize, bytes: &[u8]) -> Result<Vec<f32>, FlatWeightsError> {
+    if !is_flat(bytes) || bytes.len() < HEADER {
+        return Err(FlatWeightsError::NotFlat);
+    }
+    let u32_at = |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
+    let (in_bytes, have) = (u32_at(8), variant(net));
+    if in_bytes != have {
+        return Err(FlatWeightsError::Variant { in_bytes, actor: have });
+    }
+    let (found, body) = (u32_at(12) as usize, &bytes[HEADER..]);
+    if found != expected || body.len() != 4 * expected {
+        return Err(FlatWeightsError::Size { found, bytes: body.len(), expected });
+    }
+    #[cfg(target_endian = "little")]
+    let v: Vec<f32> = bytemuck::pod_collect_to_vec(body);
+    #[cfg(not(target_endian = "little"))]
+    let v: Vec<f32> = body.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    if v.iter().all(|x| x.is_finite()) { Ok(v) } else { Err(FlatWeightsError::NonFinite) }
+}
+
 /// `actor` with its weights replaced by the flat weights in `bytes` (parameter ids kept).
 /// Fails, with `actor` unchanged in the caller's copy, if the bytes are not flat weights of
 /// this variant and size or hold a non-finite value.
@@ -212,6 +235,18 @@ mod tests {
             nan[HEADER..HEADER + 4].copy_from_slice(&f32::NAN.to_le_bytes());
             assert_eq!(load(net.init_actor(&dev), &nan).err(), Some(FlatWeightsError::NonFinite));
             assert_eq!(load(net.init_actor(&dev), &trained.to_bytes().expect("burnpack")).err(), Some(FlatWeightsError::NotFlat));
+            // `decode` gives the values in the format's order and refuses what `load` refuses.
+            let n = len(&trained);
+            let want: Vec<f32> = layers(&trained).iter().flat_map(|l| {
+                let mut v: Vec<f32> = l.weight.val().into_data().iter::<f32>().collect();
+                v.extend(l.bias.iter().flat_map(|b| b.val().into_data().iter::<f32>().collect::<Vec<_>>()));
+                v
+            }).collect();
+            assert_eq!(decode(net, n, &bytes).expect("decode"), want);
+            assert!(matches!(decode(other_net, len(&other_net.init_actor(&dev)), &bytes), Err(FlatWeightsError::Variant { .. })));
+            assert!(matches!(decode(net, n, &bytes[..bytes.len() - 4]), Err(FlatWeightsError::Size { .. })));
+            assert_eq!(decode(net, n, &nan).err(), Some(FlatWeightsError::NonFinite));
+            assert_eq!(decode(net, n, b"neither form").err(), Some(FlatWeightsError::NotFlat));
             // `load_any` takes both forms, to the same actions, and refuses either form of the
             // other variant and bytes that are neither.
             let record = trained.to_bytes().expect("burnpack");

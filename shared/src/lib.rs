@@ -9,6 +9,7 @@
 
 pub mod config;
 pub mod csv_file;
+pub mod dense;
 pub mod exit;
 pub mod features;
 pub mod flat_weights;

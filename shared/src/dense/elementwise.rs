@@ -1,15 +1,15 @@
 //! The elementwise passes of the dense TD3 pass: the layers' epilogues (bias and CELU in one
 //! pass over a product's output), CELU's backward, bias gradients, and the flat-buffer
 //! updates (gradient sums, soft target updates). Each loop is compiled for the widest vector
-//! unit of the CPU (`yana_shared::kernels::simd`); the heavy ones are `pulp::WithSimd` types so that
+//! unit of the CPU (`crate::kernels::simd`); the heavy ones are `pulp::WithSimd` types so that
 //! their bodies are sure to be inlined into the feature-compiled function.
 //!
 //! Matrices are row-major with a row stride (`stride ≥ cols`), so a loop can run over the
 //! first columns of a wider matrix (the node block of the state embedding).
 
 use pulp::{Simd, WithSimd};
-use yana_shared::kernels::celu::{celu_derivative_from_output, celu_scalar};
-use yana_shared::kernels::simd::vectorized;
+use crate::kernels::celu::{celu_derivative_from_output, celu_scalar};
+use crate::kernels::simd::vectorized;
 
 /// Rows `0..rows` of a strided matrix, each `cols` wide.
 #[inline(always)]

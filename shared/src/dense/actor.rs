@@ -6,8 +6,8 @@ use super::encoder::{self, dense_param_grads, sized, EncoderActs, EncoderScratch
 use super::gemm::{matmul, MatMut, MatRef, Write};
 use super::layout::ActorLayout;
 use super::ObsView;
-use yana_shared::model::DECODER_HIDDEN;
-use yana_shared::ACTION_DIM;
+use crate::model::DECODER_HIDDEN;
+use crate::ACTION_DIM;
 
 /// What the actor's forward pass keeps for its backward pass.
 #[derive(Clone, Debug, Default)]

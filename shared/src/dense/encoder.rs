@@ -3,7 +3,7 @@
 //! then the max over them), written side by side into the state embedding `s = [node | edge]`.
 //!
 //! The max over agents keeps, for every output element, the first slot that attains it
-//! (burn's `max_dim` tie rule, and `yana_shared::kernels::agent_max`'s): the backward routes the
+//! (burn's `max_dim` tie rule, and `crate::kernels::agent_max`'s): the backward routes the
 //! gradient there. Masked-out slots (a sample with no other agents, `ObsBatch::mask`) enter
 //! the max as `h · m + (m − 1)`, i.e. −1 for `m = 0`, and their gradient is multiplied by `m`,
 //! so a sample alone gets an edge embedding of −1 and no gradient through the edge embedder.
@@ -13,10 +13,10 @@ use super::gemm::{matmul, MatMut, MatRef, Write};
 use super::layout::{Dense, EncoderLayout};
 use super::ObsView;
 use pulp::{Simd, WithSimd};
-use yana_shared::kernels::celu::celu_derivative_from_output;
-use yana_shared::model::{EDGE_EMBED, EDGE_HIDDEN, NODE_EMBED};
-use yana_shared::kernels::simd::vectorized;
-use yana_shared::NODE_DIM;
+use crate::kernels::celu::celu_derivative_from_output;
+use crate::model::{EDGE_EMBED, EDGE_HIDDEN, NODE_EMBED};
+use crate::kernels::simd::vectorized;
+use crate::NODE_DIM;
 
 /// What the encoder's forward pass keeps for its backward pass. Buffers grow to the largest
 /// batch seen and are reused.
@@ -43,7 +43,7 @@ pub struct EncoderScratch {
 }
 
 /// `v.len() = n`, keeping its allocation.
-pub(crate) fn sized<T: Copy + Default>(v: &mut Vec<T>, n: usize) -> &mut [T] {
+pub fn sized<T: Copy + Default>(v: &mut Vec<T>, n: usize) -> &mut [T] {
     v.resize(n, T::default());
     &mut v[..n]
 }

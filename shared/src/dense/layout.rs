@@ -11,8 +11,8 @@
 use burn::module::Param;
 use burn::nn::Linear;
 use burn::tensor::{Tensor, TensorData};
-use yana_shared::model::{Actor, NetConfig, TwinCritic, TwinLinear, DECODER_HIDDEN, EDGE_EMBED, EDGE_HIDDEN, NODE_EMBED};
-use yana_shared::{ACTION_DIM, NODE_DIM};
+use crate::model::{Actor, NetConfig, TwinCritic, TwinLinear, DECODER_HIDDEN, EDGE_EMBED, EDGE_HIDDEN, NODE_EMBED};
+use crate::{ACTION_DIM, NODE_DIM};
 
 /// One dense layer's place in a flat buffer: weight `[d_in, d_out]` at `w`, bias `[d_out]` at
 /// `b` (if it has one).
