@@ -65,7 +65,12 @@ pub enum Command {
     Sim(SimArgs),
     /// Drive one robot with a trained policy as a ROS 2 node over DDS: takes `scan`, `odom`,
     /// `goal_pose`/`plan` and the neighbours' `odom`, publishes `cmd_vel` (docs/ROS2.md).
+    #[cfg(feature = "ros2")]
     Drive(crate::ros2::drive::DriveArgs),
+    /// Drive one robot with a trained policy as a ROS 2 node (docs/ROS2.md): this launcher
+    /// was built without the `ros2` feature, which the node needs.
+    #[cfg(not(feature = "ros2"))]
+    Drive(crate::unbuilt::Unbuilt),
     /// Evaluate trained models on the experiment scenarios (Tables 4–6 of the paper):
     /// every scenario with each robot count, repeated with a seeded perturbation.
     Eval(EvalArgs),
@@ -93,7 +98,12 @@ pub enum Command {
     BenchPublisher(crate::bench::PublisherArgs),
     /// (internal) A publisher process of the Zenoh link bench.
     #[command(hide = true)]
+    #[cfg(feature = "hosts")]
     BenchZenohPublisher(crate::gateway::bench::ZenohPublisherArgs),
+    /// (internal) A publisher process of the Zenoh link bench (needs the `hosts` feature).
+    #[command(hide = true)]
+    #[cfg(not(feature = "hosts"))]
+    BenchZenohPublisher(crate::unbuilt::Unbuilt),
     /// (internal) An actor process of the weights-latency bench.
     #[command(hide = true)]
     BenchWeightsActor(crate::bench::WeightsActorArgs),

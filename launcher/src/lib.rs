@@ -23,9 +23,11 @@ pub mod gateway;
 pub(crate) mod overrides;
 pub(crate) mod plot;
 pub(crate) mod record;
+#[cfg(feature = "ros2")]
 pub mod ros2;
 pub(crate) mod sim;
 pub(crate) mod train;
+pub mod unbuilt;
 
 use anyhow::Result;
 use cli::{Cli, Command};
@@ -104,7 +106,10 @@ pub fn run(cli: Cli) -> Result<()> {
         None => train::train(&cli.train),
         Some(Command::Train(args)) => train::train(&args),
         Some(Command::Sim(args)) => sim::run(&args),
+        #[cfg(feature = "ros2")]
         Some(Command::Drive(args)) => ros2::drive::run(&args),
+        #[cfg(not(feature = "ros2"))]
+        Some(Command::Drive(_)) => unbuilt::ros2(),
         Some(Command::Eval(args)) => evaluate::run(&args),
         Some(Command::ExportModel(args)) => export::run(&args),
         Some(Command::Validate(args)) => evaluate::validate::run(&args),
@@ -113,7 +118,10 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Bench(args)) => bench::run(&args),
         Some(Command::BenchPublisher(a)) => bench::publisher(&a),
         Some(Command::BenchWeightsActor(a)) => bench::weights_actor(&a),
+        #[cfg(feature = "hosts")]
         Some(Command::BenchZenohPublisher(a)) => gateway::bench::publisher(&a, bench::template()),
+        #[cfg(not(feature = "hosts"))]
+        Some(Command::BenchZenohPublisher(_)) => unbuilt::hosts(),
         Some(Command::Actor(a)) => actor_command(a),
         Some(Command::Learner(a)) => {
             yana_learner::worker::run(&yana_learner::worker::LearnerArgs { run_dir: a.run_dir, run_id: a.run_id })

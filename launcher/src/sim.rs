@@ -35,7 +35,10 @@ pub fn run(args: &SimArgs) -> Result<()> {
     }
     cfg.validate("command line").context("--robots/--seed")?;
     if args.ros2 {
+        #[cfg(feature = "ros2")]
         return crate::ros2::sim_bridge::run(args, &cfg);
+        #[cfg(not(feature = "ros2"))]
+        return crate::unbuilt::ros2();
     }
     let mut recorder = match &args.record {
         Some(dir) => Some(RrdRecorder::per_episode(dir, SceneStyle { robot_radius: cfg.sim.robot_radius, lidar: args.lidar })?),

@@ -261,32 +261,36 @@ pub fn matmul_at_shape(m: usize, k: usize, n: usize, runs: usize) -> (f64, f64) 
 
 /// Milliseconds to adopt published actor weights into an inference actor and act once with
 /// them (what an actor process does with a new version: `actor::policy::Policy::load`, then
-/// the next scene's forward pass), p50 of `reps`: `(burnpack record, flat weights, the
-/// forward pass alone)`, for the paper's actor with the edge embedder and a 3-robot scene.
-/// The forward pass is timed in: burn reads a burnpack record's tensors lazily, at first use.
+/// the next scene's forward pass on the dense pass), p50 of `reps`: `(burnpack record, flat
+/// weights, the forward pass alone)`, for the paper's actor with the edge embedder and a
+/// 3-robot scene. Flat weights are decoded and checked straight into the flat buffer; a
+/// burnpack record loads into the burn module and is read out of it.
 pub fn weight_adoption_ms(reps: usize) -> (f64, f64, f64) {
+    use crate::dense::actor::{forward, ActorActs};
+    use crate::dense::layout::ActorLayout;
+    use crate::dense::ObsView;
     let device = Device::flex();
     let net = NetConfig::new(true);
     let td3 = Td3::new(Td3Config::default(), 3, &device);
     let (burnpack, flat) = (td3.actor_weights_bytes().expect("burnpack"), td3.actor_weights_flat());
     let (scene_batch, _) = batches(3, 1, 1);
-    let obs = scene_batch[0].obs.to_tensors(&device);
-    let mut actor = Some(net.init_actor(&device));
+    let obs = &scene_batch[0].obs;
+    let (template, layout) = (net.init_actor(&device), ActorLayout::new(net));
+    let mut weights = layout.read(&template);
+    let mut acts = ActorActs::default();
     let mut time = |bytes: Option<&[u8]>| {
         median(
             (0..reps)
                 .map(|_| {
-                    let current = actor.take().expect("actor");
                     let t = Instant::now();
-                    let loaded = match bytes {
-                        Some(b) if yana_shared::flat_weights::is_flat(b) => yana_shared::flat_weights::load(current, b).expect("flat"),
-                        Some(b) => current.load_bytes(b).expect("burnpack"),
-                        None => current,
-                    };
-                    std::hint::black_box(loaded.forward(&obs).into_data());
-                    let ms = t.elapsed().as_secs_f64() * 1e3;
-                    actor = Some(loaded);
-                    ms
+                    match bytes {
+                        Some(b) if yana_shared::flat_weights::is_flat(b) => weights = yana_shared::flat_weights::decode(net, layout.len, b).expect("flat"),
+                        Some(b) => weights = layout.read(&template.clone().load_bytes(b).expect("burnpack")),
+                        None => {}
+                    }
+                    forward(&weights, &layout, ObsView::of(obs), &mut acts);
+                    std::hint::black_box(acts.pre.iter().map(|p| p.tanh()).sum::<f32>());
+                    t.elapsed().as_secs_f64() * 1e3
                 })
                 .collect(),
         )

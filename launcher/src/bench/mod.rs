@@ -30,6 +30,7 @@ mod learner;
 mod markdown;
 mod model;
 mod observation;
+#[cfg(feature = "ros2")]
 mod ros2;
 mod report;
 mod scaling;
@@ -168,7 +169,10 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         return observation::run(a);
     }
     if a.ros2 {
+        #[cfg(feature = "ros2")]
         return ros2::run(a);
+        #[cfg(not(feature = "ros2"))]
+        return crate::unbuilt::ros2();
     }
     let q = a.quick;
     let runs = if q { 1 } else { 5 };

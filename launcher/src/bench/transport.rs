@@ -271,7 +271,12 @@ pub(super) fn rows(t: &mut Table, quick: bool, runs: usize) -> Result<()> {
         t.push(format!("socket_transitions_per_s_{pubs}pub"), uds, "transitions/s");
     }
     t.push("transport_vs_socket_ratio_1pub", shm1 / uds1, "x");
-    // Between hosts: the gateways' frames over Zenoh, loopback TCP, one publisher process.
+    // Between hosts: the gateways' frames over Zenoh, loopback TCP, one publisher process
+    // (a launcher built without the `hosts` feature has no Zenoh: no such rows).
+    if !cfg!(feature = "hosts") {
+        tracing::info!("no Zenoh rows: this launcher was built without the `hosts` feature");
+        return Ok(());
+    }
     let zcount = if quick { 2_000 } else { 200_000 };
     let z: Vec<(f64, f64)> = (0..runs.min(3)).map(|_| crate::gateway::bench::transport(zcount)).collect::<Result<Vec<_>>>()?;
     t.push("zenoh_bytes_per_transition", z[0].1, "bytes");

@@ -28,27 +28,50 @@
 //! first cut the learner off from the actor hosts' goodbyes (it then waited 20 s for them);
 //! the launcher, signalled too, stops the host's processes in order and the gateway last.
 
+#[cfg(feature = "hosts")]
 pub(crate) mod actor_host;
+#[cfg(feature = "hosts")]
 pub(crate) mod bench;
+/// Without the `hosts` feature: the Zenoh link bench says which feature it needs.
+#[cfg(not(feature = "hosts"))]
+pub(crate) mod bench {
+    /// Fails: no Zenoh in this build.
+    pub fn transport(_count: usize) -> anyhow::Result<(f64, f64)> {
+        crate::unbuilt::hosts().map(|()| (f64::NAN, f64::NAN))
+    }
+}
+#[cfg(feature = "hosts")]
 pub(crate) mod hosts;
+#[cfg(feature = "hosts")]
 pub(crate) mod learner_host;
+// Without `hosts` only the supervisor reads the links file (`Links::load`).
+#[cfg_attr(not(feature = "hosts"), allow(dead_code))]
 pub(crate) mod links;
+#[cfg(feature = "hosts")]
 pub(crate) mod outbox;
 pub mod wire;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
-use wire::{Grant, JOIN_KEY, JoinReply, JoinRequest};
+use std::time::Duration;
+use wire::Grant;
+#[cfg(feature = "hosts")]
+use {
+    anyhow::anyhow,
+    std::sync::Arc,
+    std::sync::atomic::{AtomicBool, Ordering},
+    std::time::Instant,
+    wire::{JOIN_KEY, JoinReply, JoinRequest},
+};
 
 /// How long an actor host waits between attempts to reach its learner host.
+#[cfg(feature = "hosts")]
 const CONNECT_RETRY: Duration = Duration::from_millis(100);
 
 /// A link is declared broken after this long without any message (Zenoh's lease); keep-alives
 /// go out four times as often.
+#[cfg(feature = "hosts")]
 const LEASE_MS: u64 = 4000;
 
 /// Which end of the link a gateway is.
@@ -139,6 +162,7 @@ impl Security {
 pub const TLS_FILES: [&str; 3] = ["ca.pem", "host.pem", "host.key"];
 
 /// Runs a gateway until it is told to stop.
+#[cfg(feature = "hosts")]
 pub fn run(args: &GatewayArgs) -> Result<()> {
     // iceoryx2's SIGINT/SIGTERM handler (as in every other yana process): the signal is
     // caught, and this process goes on until its standard input closes (the module's doc).
@@ -150,8 +174,15 @@ pub fn run(args: &GatewayArgs) -> Result<()> {
     }
 }
 
+/// Without the `hosts` feature there is no gateway: says which feature it needs.
+#[cfg(not(feature = "hosts"))]
+pub fn run(_args: &GatewayArgs) -> Result<()> {
+    crate::unbuilt::hosts()
+}
+
 /// A flag that goes up when standard input closes (the launcher's way to stop a gateway,
 /// and what happens when the launcher dies).
+#[cfg(feature = "hosts")]
 fn stop_flag() -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
@@ -171,6 +202,7 @@ fn stop_flag() -> Arc<AtomicBool> {
 /// (iceoryx2's handler is installed without `SA_RESTART`), and a gateway that took that for
 /// its launcher's word left its host first, the very thing it outlasts signals for (FAULTS.md:
 /// a `scancel` once left the learner host's gateway stopped and 59 transitions unacknowledged).
+#[cfg(feature = "hosts")]
 fn wait_for_eof(input: &mut impl std::io::Read) {
     let mut sink = [0u8; 64];
     loop {
@@ -192,6 +224,7 @@ fn wait_for_eof(input: &mut impl std::io::Read) {
 /// run's CA signed (`enable_mtls`). Host names are not checked against the certificates
 /// (`verify_name_on_connect` off): hosts are often reached by address, and what admits a host
 /// is the run's CA, whose key stays with whoever makes the certificates.
+#[cfg(feature = "hosts")]
 pub fn zenoh_config(side: Side, endpoint: &str, connect_timeout: Duration, security: &Security) -> Result<zenoh::Config> {
     let mut c = zenoh::Config::default();
     let set = |c: &mut zenoh::Config, k: &str, v: String| c.insert_json5(k, &v).map_err(|e| anyhow!("zenoh config {k} = {v}: {e}"));
@@ -230,6 +263,7 @@ pub fn zenoh_config(side: Side, endpoint: &str, connect_timeout: Duration, secur
 }
 
 /// `s` as a JSON string literal.
+#[cfg(feature = "hosts")]
 fn serde_json_string(s: &str) -> String {
     let mut out = String::from("\"");
     for ch in s.chars() {
@@ -266,6 +300,7 @@ pub fn check_endpoint(flag: &str, endpoint: &str, security: &Security) -> Result
 }
 
 /// Opens a session to the learner host at `endpoint`, trying until `deadline` (or `stop`).
+#[cfg(feature = "hosts")]
 pub fn connect(endpoint: &str, security: &Security, deadline: Instant, stop: &AtomicBool) -> Result<zenoh::Session> {
     use zenoh::Wait;
     let mut said = false;
@@ -336,6 +371,7 @@ pub enum JoinError {
 /// passed. A learner host that is starting may be reachable a moment before it answers joins
 /// (its session opens before its join queryable is declared): a query that no one answered
 /// is asked again, so an actor host started beside its learner host does not fail at once.
+#[cfg(feature = "hosts")]
 pub fn join(session: &zenoh::Session, endpoint: &str, req: &JoinRequest, timeout: Duration) -> Result<Grant, JoinError> {
     use zenoh::Wait;
     let deadline = Instant::now() + timeout;
@@ -410,15 +446,19 @@ mod tests {
     }
 
     #[test]
+    #[cfg(feature = "hosts")]
     fn configs_build_for_both_sides() {
         zenoh_config(Side::Learner, "tcp/127.0.0.1:0", Duration::ZERO, &Security::Insecure).expect("learner");
         zenoh_config(Side::Actors, "tcp/127.0.0.1:7447", Duration::from_secs(1), &Security::Insecure).expect("actors");
         zenoh_config(Side::Actors, "tls/127.0.0.1:7447", Duration::from_secs(1), &Security::Tls("/etc/yana/tls".into())).expect("tls");
         assert_eq!(serde_json_string("a\"b"), "\"a\\\"b\"");
     }
+
     /// Stdin as a signal leaves it: bytes, a read interrupted by SIGTERM, more bytes, the end.
+    #[cfg(feature = "hosts")]
     struct Interrupted(Vec<std::io::Result<usize>>, usize);
 
+    #[cfg(feature = "hosts")]
     impl std::io::Read for Interrupted {
         fn read(&mut self, _: &mut [u8]) -> std::io::Result<usize> {
             self.1 += 1;
@@ -427,6 +467,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(feature = "hosts")]
     fn a_read_interrupted_by_a_signal_is_not_the_end_of_stdin() {
         use std::io::{Error, ErrorKind};
         let mut input = Interrupted(vec![Ok(3), Err(Error::from(ErrorKind::Interrupted)), Err(Error::from(ErrorKind::Interrupted)), Ok(1)], 0);

@@ -230,6 +230,9 @@ fn host_role(args: &TrainArgs) -> Result<Option<HostRole>> {
     if role.is_none() && (args.tls.is_some() || args.insecure) {
         bail!("--tls and --insecure secure the link between hosts: they go with --listen (learner host) or --connect (actor host)");
     }
+    if role.is_some() {
+        crate::unbuilt::hosts()?;
+    }
     let security = gateway::Security::of(args.tls.as_ref());
     match role {
         Some(HostRole::Actors) => {
@@ -506,8 +509,15 @@ fn evaluation_warning(paths: &RunPaths) -> Option<String> {
     (!out.is_empty()).then(|| out.join("; "))
 }
 
+/// An actor host without the `hosts` feature: says which feature it needs.
+#[cfg(not(feature = "hosts"))]
+fn actor_host(_args: &TrainArgs) -> Result<()> {
+    crate::unbuilt::hosts()
+}
+
 /// An actor host: joins the learner host's run, then runs a gateway and `--actors` actors
 /// until the run ends (or Ctrl-C).
+#[cfg(feature = "hosts")]
 fn actor_host(args: &TrainArgs) -> Result<()> {
     use std::sync::atomic::AtomicBool;
     let endpoint = args.connect.clone().context("--connect")?;
