@@ -42,14 +42,14 @@ line, out, commit, target = sys.argv[5:9]
 rows = [("set-up (deploy/setup.sh)", t1 - t0), ("build (cargo, to `Running`)", built - t1),
         ("start to the first progress line", first - built), ("total: the first progress line", first - t0)]
 with open(f"{out}/first-run.csv", "w", newline="") as f:
-    w = csv.writer(f)
+    w = csv.writer(f, lineterminator="\n")
     w.writerow(["stage", "seconds", "commit"])
     for name, s in rows:
         w.writerow([name, f"{s:.1f}", commit])
 html = open(sorted(glob.glob(f"{target}/cargo-timings/cargo-timing-*.html"))[-1]).read()
 units = json.loads(re.search(r"const UNIT_DATA = (\[.*?\]);", html, re.S).group(1))
 with open(f"{out}/first-build-units.csv", "w", newline="") as f:
-    w = csv.writer(f)
+    w = csv.writer(f, lineterminator="\n")
     w.writerow(["unit", "version", "target", "start_s", "duration_s", "end_s"])
     for u in sorted(units, key=lambda u: -u["duration"]):
         w.writerow([u["name"], u["version"], u.get("target", "").strip(), round(u["start"], 1), round(u["duration"], 1), round(u["start"] + u["duration"], 1)])

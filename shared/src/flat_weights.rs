@@ -2,8 +2,8 @@
 //!
 //! A burnpack record (`Actor::to_bytes`) took about 12 ms to adopt in an actor process, nearly
 //! all of it burn deserialising 637 KB; the learner keeps its weights flat anyway
-//! (`learner/src/dense/layout.rs`), so it publishes them as they are and an actor copies them
-//! straight into its network's tensors.
+//! (`shared/src/dense/layout.rs`), so it publishes them as they are and an actor takes them
+//! straight into the flat buffer its policy runs on.
 //!
 //! # Format, all little-endian
 //! ```text
@@ -156,48 +156,27 @@ pub fn decode(net: NetConfig, expected: usize, bytes: &[u8]) -> Result<Vec<f32>,
 /// Fails, with `actor` unchanged in the caller's copy, if the bytes are not flat weights of
 /// this variant and size or hold a non-finite value.
 pub fn load(actor: Actor, bytes: &[u8]) -> Result<Actor, FlatWeightsError> {
-    if !is_flat(bytes) || bytes.len() < HEADER {
-        return Err(FlatWeightsError::NotFlat);
-    }
-    let u32_at = |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
-    let (in_bytes, have) = (u32_at(8), variant(actor.net_config()));
-    if in_bytes != have {
-        return Err(FlatWeightsError::Variant { in_bytes, actor: have });
-    }
-    let (found, body, expected) = (u32_at(12) as usize, &bytes[HEADER..], len(&actor));
-    if found != expected || body.len() != 4 * expected {
-        return Err(FlatWeightsError::Size { found, bytes: body.len(), expected });
-    }
+    let values = decode(actor.net_config(), len(&actor), bytes)?;
     let mut at = 0;
-    let mut finite = true;
     let mut lin = |l: Linear| {
-        let weight = l.weight.map(|t| next(t, body, &mut at, &mut finite));
-        let bias = l.bias.map(|b| b.map(|t| next(t, body, &mut at, &mut finite)));
+        let weight = l.weight.map(|t| next(t, &values, &mut at));
+        let bias = l.bias.map(|b| b.map(|t| next(t, &values, &mut at)));
         Linear { weight, bias }
     };
-    let loaded = Actor {
+    Ok(Actor {
         edge1: actor.edge1.map(&mut lin),
         edge2: actor.edge2.map(&mut lin),
         node: lin(actor.node),
         hidden: lin(actor.hidden),
         out: lin(actor.out),
-    };
-    if finite { Ok(loaded) } else { Err(FlatWeightsError::NonFinite) }
+    })
 }
 
-/// The next `t.shape()` values of `body` (little-endian f32) from value `*at`, as a tensor on
-/// `t`'s device, decoded in one pass that also notes a non-finite value in `finite`.
-fn next<const D: usize>(t: Tensor<D>, body: &[u8], at: &mut usize, finite: &mut bool) -> Tensor<D> {
+/// The next `t.shape()` of `values` from `*at`, as a tensor on `t`'s device.
+fn next<const D: usize>(t: Tensor<D>, values: &[f32], at: &mut usize) -> Tensor<D> {
     let shape = t.shape();
     let n = shape.num_elements();
-    let bytes = &body[4 * *at..4 * (*at + n)];
-    // One copy (the bytes need not be aligned for f32); the values are little-endian, as
-    // this machine's f32s are.
-    #[cfg(target_endian = "little")]
-    let v: Vec<f32> = bytemuck::pod_collect_to_vec(bytes);
-    #[cfg(not(target_endian = "little"))]
-    let v: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
-    *finite &= v.iter().all(|x| x.is_finite());
+    let v = values[*at..*at + n].to_vec();
     *at += n;
     Tensor::from_data(TensorData::new(v, shape), &t.device())
 }
