@@ -51,4 +51,25 @@ mod tests {
         assert!(m.contains("`ros2` feature") && m.contains("--features ros2"), "{m}");
         assert!(super::need(true, "ros2", "").is_ok());
     }
+
+    /// A left-out command still parses whatever it is given (flags included), so that it can
+    /// say which feature it needs.
+    #[test]
+    fn a_left_out_command_takes_any_arguments() {
+        use clap::{CommandFactory, Parser, Subcommand};
+        #[derive(Parser)]
+        struct Cli {
+            #[command(subcommand)]
+            command: Command,
+        }
+        #[derive(Subcommand)]
+        enum Command {
+            Drive(super::Unbuilt),
+        }
+        Cli::command().debug_assert();
+        let Command::Drive(u) = Cli::try_parse_from(["launcher", "drive", "--model", "m", "--follow-path", "x"]).expect("parses").command;
+        assert_eq!(u.args, ["--model", "m", "--follow-path", "x"]);
+        let Command::Drive(u) = Cli::try_parse_from(["launcher", "drive"]).expect("parses").command;
+        assert!(u.args.is_empty());
+    }
 }

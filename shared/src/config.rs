@@ -190,11 +190,15 @@ pub struct RewardConfig {
     /// Weight of the discomfort term, per metre inside `discomfort_m` (CrowdNav: 0.5 per
     /// metre and second at its 0.25 s step; 0 off).
     pub discomfort_penalty: f32,
+    /// Not in the paper: a time penalty, subtracted from a moving robot's reward every step
+    /// (issue #42: in a crowd the paper's reward pays nothing for waiting, so a robot learned
+    /// to stand still until the timeout rather than risk a collision). 0 (the default): off.
+    pub step_penalty: f32,
 }
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { goal: 100.0, collision: -100.0, eta_c: 0.35, eta_l: 1.0, beta_v: 1.0, beta_omega: 0.5, beta_l: 0.5, discomfort_m: 0.0, discomfort_penalty: 0.0 }
+        Self { goal: 100.0, collision: -100.0, eta_c: 0.35, eta_l: 1.0, beta_v: 1.0, beta_omega: 0.5, beta_l: 0.5, discomfort_m: 0.0, discomfort_penalty: 0.0, step_penalty: 0.0 }
     }
 }
 
@@ -631,6 +635,9 @@ impl RunConfig {
             if !(v >= 0.0) {
                 return err(field, format!("must be ≥ 0 (0 turns the discomfort term off), got {v}"));
             }
+        }
+        if !(self.reward.step_penalty >= 0.0 && self.reward.step_penalty.is_finite()) {
+            return err("reward.step_penalty", format!("must be ≥ 0 (0 turns the time penalty off), got {}", self.reward.step_penalty));
         }
         let s = &self.sim;
         if s.robots == 0 || s.robots > MAX_AGENTS {

@@ -1,4 +1,5 @@
-//! The reward of Eqs. (8)–(10).
+//! The reward of Eqs. (8)–(10), and the terms beyond the paper a recipe may add (discomfort,
+//! a time penalty), each off by default.
 
 use yana_shared::config::RewardConfig;
 
@@ -31,7 +32,7 @@ pub fn reward(cfg: &RewardConfig, event: StepEvent, v: f32, omega: f32, lidar_mi
         StepEvent::Goal => cfg.goal,
         StepEvent::Collision => cfg.collision,
         StepEvent::Moving => {
-            cfg.beta_v * v - cfg.beta_omega * omega.abs() - cfg.beta_l * closeness(cfg, lidar_min)
+            cfg.beta_v * v - cfg.beta_omega * omega.abs() - cfg.beta_l * closeness(cfg, lidar_min) - cfg.step_penalty
         }
     }
 }
@@ -52,6 +53,13 @@ mod tests {
         assert!((reward(&c, StepEvent::Moving, 0.5, 0.0, 0.85) - 0.25).abs() < 1e-6);
         // At the band's edge the penalty is zero.
         assert_eq!(closeness(&c, 1.35), 0.0);
+        // The time penalty (off by default) costs every moving step, standing still included,
+        // and nothing at the goal or a collision.
+        let t = RewardConfig { step_penalty: 0.2, ..c };
+        assert!((reward(&t, StepEvent::Moving, 0.0, 0.0, 3.0) + 0.2).abs() < 1e-6);
+        assert!((reward(&t, StepEvent::Moving, 0.4, -0.6, 3.0) - (0.1 - 0.2)).abs() < 1e-6);
+        assert_eq!(reward(&t, StepEvent::Goal, 0.0, 0.0, 3.0), 100.0);
+        assert_eq!(reward(&t, StepEvent::Collision, 0.0, 0.0, 3.0), -100.0);
     }
 
     #[test]
