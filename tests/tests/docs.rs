@@ -168,6 +168,8 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "| circle-16, 1 robot | 0.34 / 0.11 / 0.55 | 0.30 / 0.49 / 0.21 | 0.35 / 0.65 / 0.00 |", From::Table("results/crowd/suite/eval.csv", "YANA-alone,1,circle-16,500,0.3000")),
     ("RESULTS.md", "| circle-16, 4 robots | 0.37 / 0.56 / 0.49 | 0.32 / 2.08 / 0.16 | 0.23 / 3.08 / 0.01 |", From::Table("results/crowd/suite/eval.csv", "ORCA,4,circle-16,500,0.2255")),
     ("results/crowd/validation/README.md", "| `crowded` (`strangers-crowded.toml`) | 1–2 machines, 1–6 walkers, discomfort | **0.374** | 0.39 / 0.61 |", From::Table("results/crowd/validation/eval.csv", "crowded,1,square-16,500,0.6080")),
+    ("results/crowd/validation/README.md", "the same, with a time penalty of 0.1 a step | 0.082 | 0.37 / 0.39 |", From::Table("results/crowd/validation/crowd-16-time.csv", "crowd-16-time,1,circle-16,500,0.3740,")),
+    ("results/crowd/validation/README.md", "the same, with a time penalty of 0.1 a step | 0.082 | 0.37 / 0.39 |", From::Table("results/crowd/validation/crowd-16-time.csv", "crowd-16-time,1,square-16,500,0.3920,")),
     ("docs/ROS2.md", "every one of the 18 robots at its goal", From::Table("results/ros2/follow-path-vs-plan.csv", "2-two-rooms,4,follow_path,4,0,225,4")),
     ("RESULTS.md", "| wall detour | 0.50 / 0.33 / 0.38 | 1.00 / 1.00 / 1.00 |", From::Table(DIRECT, "YANA,3,wall detour,20,0.3333")),
     ("RESULTS.md", "| two rooms | 0.55 / 0.57 / 0.45 | 1.00 / 1.00 / 1.00 | 0.00 / 0.00 / 0.00 | 1.00 / 1.00 / 0.93 |", From::Table(PLANNED, "YANA,3,two rooms,20,1.0000")),
