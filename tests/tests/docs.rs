@@ -171,6 +171,8 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("results/crowd/validation/README.md", "the same, with a time penalty of 0.1 a step | 0.082 | 0.37 / 0.39 |", From::Table("results/crowd/validation/crowd-16-time.csv", "crowd-16-time,1,circle-16,500,0.3740,")),
     ("results/crowd/validation/README.md", "the same, with a time penalty of 0.1 a step | 0.082 | 0.37 / 0.39 |", From::Table("results/crowd/validation/crowd-16-time.csv", "crowd-16-time,1,square-16,500,0.3920,")),
     ("results/crowd/validation/README.md", "chose epoch 2 (score 0.3221 ± 0.0331 on 300", From::Table("results/recipes/crowd-16-warm/selection.csv", "2,184,9000,0.2759,300,916,0.6299,0.3079,0.0622,0.3221,0.0331,true")),
+    ("results/crowd/validation/README.md", "(epoch 11: success 0.40, collisions 0.57)", From::Table("results/recipes/crowd-16-warm-critic/epochs.csv", "11,1093,54006,30,87,0.4023,0.5747,")),
+    ("results/crowd/validation/README.md", "over epoch\n30 (0.1594)", From::Table("results/recipes/crowd-16-warm-critic/selection.csv", "30,3012,149016,0.1609,300,916,0.5742,0.4148,0.0109,0.1594,")),
     ("results/crowd/validation/README.md", "epochs 28 and 30 (0.1408, 0.1583;", From::Table("results/recipes/crowd-16-warm/selection.csv", "28,2810,139004,0.2069,300,916,0.5502,0.4094,0.0404,0.1408,")),
     ("results/crowd/validation/README.md", "(in-training success 0.13, collisions\n0.86", From::Table("results/recipes/crowd-16-warm/epochs.csv", "3,285,14010,30,87,0.1264,0.8621,")),
     ("docs/ROS2.md", "every one of the 18 robots at its goal", From::Table("results/ros2/follow-path-vs-plan.csv", "2-two-rooms,4,follow_path,4,0,225,4")),
