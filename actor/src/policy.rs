@@ -73,19 +73,10 @@ impl Policy {
     /// what the learner publishes, taken as they are) or a burnpack record (`Actor::to_bytes`,
     /// as exported files hold). On failure the old weights stay in use.
     pub fn load(&mut self, version: u64, bytes: &[u8]) -> Result<(), LoadError> {
-        let flat = if flat_weights::is_flat(bytes) {
-            flat_weights::decode(self.net, self.layout.len, bytes).map_err(|e| e.to_string())
-        } else {
-            self.template.clone().load_bytes(bytes).map(|a| self.layout.read(&a)).map_err(|e| e.to_string())
-        };
-        match flat {
-            Ok(f) => {
-                self.flat = f;
-                self.version = version;
-                Ok(())
-            }
-            Err(message) => Err(LoadError { version, message }),
-        }
+        let flat = flat_weights::decode_any(&self.template, bytes).map_err(|e| LoadError { version, message: e.to_string() })?;
+        self.flat = flat;
+        self.version = version;
+        Ok(())
     }
 
     /// The network's normalised action for every robot of the scene, each in [−1, 1]²; the

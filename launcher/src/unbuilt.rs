@@ -23,7 +23,7 @@ pub struct Unbuilt {
 }
 
 /// `Ok` when this launcher was built with `feature`, else the error saying how to build it.
-fn need(built: bool, feature: &str, what: &str) -> Result<()> {
+pub(crate) fn need(built: bool, feature: &str, what: &str) -> Result<()> {
     if built {
         return Ok(());
     }
@@ -35,6 +35,11 @@ fn need(built: bool, feature: &str, what: &str) -> Result<()> {
 /// The gateways between hosts (Zenoh).
 pub fn hosts() -> Result<()> {
     need(cfg!(feature = "hosts"), "hosts", "a run over several hosts needs (--listen, --connect)")
+}
+
+/// The Rerun SDK (recordings and the live viewer).
+pub fn rerun() -> Result<()> {
+    need(cfg!(feature = "rerun"), "rerun", "recording or viewing episodes needs (--record, --viewer)")
 }
 
 /// The ROS 2 node and bridge (ros2-client, RustDDS).

@@ -263,8 +263,7 @@ pub fn matmul_at_shape(m: usize, k: usize, n: usize, runs: usize) -> (f64, f64) 
 /// them (what an actor process does with a new version: `actor::policy::Policy::load`, then
 /// the next scene's forward pass on the dense pass), p50 of `reps`: `(burnpack record, flat
 /// weights, the forward pass alone)`, for the paper's actor with the edge embedder and a
-/// 3-robot scene. Flat weights are decoded and checked straight into the flat buffer; a
-/// burnpack record loads into the burn module and is read out of it.
+/// 3-robot scene (`yana_shared::flat_weights::decode_any`, as the policy does).
 pub fn weight_adoption_ms(reps: usize) -> (f64, f64, f64) {
     use crate::dense::actor::{forward, ActorActs};
     use crate::dense::layout::ActorLayout;
@@ -283,10 +282,8 @@ pub fn weight_adoption_ms(reps: usize) -> (f64, f64, f64) {
             (0..reps)
                 .map(|_| {
                     let t = Instant::now();
-                    match bytes {
-                        Some(b) if yana_shared::flat_weights::is_flat(b) => weights = yana_shared::flat_weights::decode(net, layout.len, b).expect("flat"),
-                        Some(b) => weights = layout.read(&template.clone().load_bytes(b).expect("burnpack")),
-                        None => {}
+                    if let Some(b) = bytes {
+                        weights = yana_shared::flat_weights::decode_any(&template, b).expect("either form");
                     }
                     forward(&weights, &layout, ObsView::of(obs), &mut acts);
                     std::hint::black_box(acts.pre.iter().map(|p| p.tanh()).sum::<f32>());

@@ -19,6 +19,7 @@
 use burn::nn::Linear;
 use burn::tensor::{Tensor, TensorData};
 
+use crate::dense::layout::ActorLayout;
 use crate::model::{Actor, NetConfig};
 
 /// The first 8 bytes of flat actor weights.
@@ -92,6 +93,19 @@ pub enum WeightsError {
 /// `export-model` and the checkpoints write).
 pub fn load_any(actor: Actor, bytes: &[u8]) -> Result<Actor, WeightsError> {
     if is_flat(bytes) { Ok(load(actor, bytes)?) } else { Ok(actor.load_bytes(bytes)?) }
+}
+
+/// The weights in `bytes`, in either form [`load_any`] takes, as flat values in the format's
+/// order (which is [`ActorLayout`]'s): flat weights decoded and checked without burn
+/// ([`decode`]), a burnpack record loaded into a copy of `template` (whose structure it needs;
+/// its values are not used) and read out of it. What an actor's policy adopts.
+pub fn decode_any(template: &Actor, bytes: &[u8]) -> Result<Vec<f32>, WeightsError> {
+    let layout = ActorLayout::new(template.net_config());
+    if is_flat(bytes) {
+        Ok(decode(template.net_config(), layout.len, bytes)?)
+    } else {
+        Ok(layout.read(&template.clone().load_bytes(bytes)?))
+    }
 }
 
 /// The layers of `actor` in the format's order.
@@ -214,14 +228,10 @@ mod tests {
             nan[HEADER..HEADER + 4].copy_from_slice(&f32::NAN.to_le_bytes());
             assert_eq!(load(net.init_actor(&dev), &nan).err(), Some(FlatWeightsError::NonFinite));
             assert_eq!(load(net.init_actor(&dev), &trained.to_bytes().expect("burnpack")).err(), Some(FlatWeightsError::NotFlat));
-            // `decode` gives the values in the format's order and refuses what `load` refuses.
+            // `decode` gives the values in the format's order (encoding them again gives the
+            // same bytes) and refuses what `load` refuses.
             let n = len(&trained);
-            let want: Vec<f32> = layers(&trained).iter().flat_map(|l| {
-                let mut v: Vec<f32> = l.weight.val().into_data().iter::<f32>().collect();
-                v.extend(l.bias.iter().flat_map(|b| b.val().into_data().iter::<f32>().collect::<Vec<_>>()));
-                v
-            }).collect();
-            assert_eq!(decode(net, n, &bytes).expect("decode"), want);
+            assert_eq!(encode(net, &decode(net, n, &bytes).expect("decode")), bytes);
             assert!(matches!(decode(other_net, len(&other_net.init_actor(&dev)), &bytes), Err(FlatWeightsError::Variant { .. })));
             assert!(matches!(decode(net, n, &bytes[..bytes.len() - 4]), Err(FlatWeightsError::Size { .. })));
             assert_eq!(decode(net, n, &nan).err(), Some(FlatWeightsError::NonFinite));
@@ -235,6 +245,14 @@ mod tests {
             assert!(matches!(load_any(other(), &bytes), Err(WeightsError::Flat(FlatWeightsError::Variant { .. }))));
             assert!(matches!(load_any(other(), &record), Err(WeightsError::Record(_))));
             assert!(matches!(load_any(net.init_actor(&dev), b"neither form"), Err(WeightsError::Record(_))));
+            // `decode_any` gives both forms' values, the same ones, and refuses what `load_any`
+            // refuses.
+            let template = net.init_actor(&dev);
+            assert_eq!(encode(net, &decode_any(&template, &bytes).expect("flat")), bytes);
+            assert_eq!(encode(net, &decode_any(&template, &record).expect("burnpack")), bytes);
+            assert!(matches!(decode_any(&other(), &bytes), Err(WeightsError::Flat(FlatWeightsError::Variant { .. }))));
+            assert!(matches!(decode_any(&other(), &record), Err(WeightsError::Record(_))));
+            assert!(matches!(decode_any(&template, b"neither form"), Err(WeightsError::Record(_))));
         }
     }
 }

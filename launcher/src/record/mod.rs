@@ -55,9 +55,5 @@ pub use style::{LidarRays, SceneStyle};
 
 /// Whether this build can record (the `rerun` feature); an error saying so if not.
 pub fn available() -> anyhow::Result<()> {
-    if cfg!(feature = "rerun") {
-        Ok(())
-    } else {
-        anyhow::bail!("this launcher was built without the `rerun` feature: rebuild with `cargo build --release -p yana-launcher --features rerun` to record or view episodes")
-    }
+    crate::unbuilt::rerun()
 }
