@@ -41,19 +41,28 @@ pub fn mean_and_band(curves: &[Vec<(f64, f64)>]) -> (Vec<(f64, f64)>, Vec<(f64, 
 /// `learning_collisions.png`, the rate of each epoch's seeded evaluation, one line per model
 /// in model order (colours in [`crate::plot::COLOURS`] order); the seeds of a method trained
 /// with several (models with a `group`) as one line, their mean, over a band from their
-/// least to their greatest rate (epochs that every seed evaluated).
+/// least to their greatest rate (epochs that every seed evaluated); models whose curve is one
+/// file (one run, alone and shielded) as one line named after all of them.
 pub fn learning_curves(models: &[Model], out: &Path) -> Result<()> {
-    // (legend name, group, one curve per seed)
-    let mut lines: Vec<(String, Option<&str>, Vec<Vec<(f64, f64, f64)>>)> = Vec::new();
+    // (legend name, group, one curve per seed, the file of an ungrouped model's curve)
+    let mut lines: Vec<(String, Option<&str>, Vec<Vec<(f64, f64, f64)>>, Option<&Path>)> = Vec::new();
     for m in models {
         let Some(path) = &m.curve else { continue };
+        // Models from one run (the same network alone and behind its shield) trained once:
+        // one line, named after all of them, rather than lines drawn over each other.
+        if m.group.is_none() {
+            if let Some(l) = lines.iter_mut().find(|l| l.3 == Some(path.as_path())) {
+                l.0 = format!("{}, {} (one run)", l.0.trim_end_matches(" (one run)"), m.name);
+                continue;
+            }
+        }
         let curve = read_curve(path)?;
         match m.group.as_deref() {
             Some(g) => match lines.iter_mut().find(|l| l.1 == Some(g)) {
                 Some(l) => l.2.push(curve),
-                None => lines.push((g.to_string(), Some(g), vec![curve])),
+                None => lines.push((g.to_string(), Some(g), vec![curve], None)),
             },
-            None => lines.push((m.name.clone(), None, vec![curve])),
+            None => lines.push((m.name.clone(), None, vec![curve], Some(path.as_path()))),
         }
     }
     if lines.is_empty() {
@@ -67,7 +76,7 @@ pub fn learning_curves(models: &[Model], out: &Path) -> Result<()> {
         let series = lines
             .iter()
             .enumerate()
-            .map(|(i, (name, group, curves))| {
+            .map(|(i, (name, group, curves, _))| {
                 let pick: Vec<Vec<(f64, f64)>> = curves.iter().map(|c| c.iter().map(|p| (p.0, if metric == 0 { p.1 } else { p.2 })).collect()).collect();
                 let (points, band) = mean_and_band(&pick);
                 let markers = points.len() < 2;
