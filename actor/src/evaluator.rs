@@ -86,6 +86,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
                 let info = ModelInfo {
                     edge_embedder: h.edge_embedder == 1,
                     edge_types: cfg.td3.edge_types,
+                    edge_prediction: cfg.td3.edge_prediction,
                     shield: cfg.shield.enabled,
                     shield_robots: cfg.shield.robots,
                     shield_room: cfg.shield.room,

@@ -64,11 +64,6 @@ impl Policy {
         self.net
     }
 
-    /// Values per edge its network reads.
-    fn edge_width(&self) -> usize {
-        self.net.edge_width()
-    }
-
     /// Adopts weights broadcast by the learner: flat weights (`yana_shared::flat_weights`,
     /// what the learner publishes, taken as they are) or a burnpack record (`Actor::to_bytes`,
     /// as exported files hold). On failure the old weights stay in use.
@@ -82,7 +77,7 @@ impl Policy {
     /// The network's normalised action for every robot of the scene, each in [−1, 1]²; the
     /// non-learning agents are edges of every robot.
     pub fn act(&mut self, records: &[AgentRecord], strangers: &[StrangerRecord]) -> Vec<[f32; ACTION_DIM]> {
-        let mut batch = ObsBatch::with_capacity(records.len(), records.len().saturating_sub(1) + strangers.len(), self.edge_width());
+        let mut batch = ObsBatch::for_net(records.len(), records.len().saturating_sub(1) + strangers.len(), self.net);
         for ego in 0..records.len() {
             let node = ego_sample(records, strangers, ego, &mut self.edges);
             batch.push(&node, &self.edges);
@@ -94,7 +89,7 @@ impl Policy {
     /// (one per other agent, [`yana_shared::features::edge_features`]): a robot that builds its
     /// own input, as the ROS 2 drive node does from its messages.
     pub fn act_one(&mut self, node: &[f32; yana_shared::NODE_DIM], edges: &[Edge]) -> [f32; ACTION_DIM] {
-        let mut batch = ObsBatch::with_capacity(1, edges.len(), self.edge_width());
+        let mut batch = ObsBatch::for_net(1, edges.len(), self.net);
         batch.push(node, edges);
         self.forward(&batch)[0]
     }
@@ -110,7 +105,7 @@ impl Policy {
     /// it, through the one function the learner builds the actor's input with.
     pub fn observed_batch(&mut self, observations: &[Observation]) -> ObsBatch {
         let k = observations.iter().map(|o| o.others.len()).max().unwrap_or(0);
-        let mut batch = ObsBatch::with_capacity(observations.len(), k, self.edge_width());
+        let mut batch = ObsBatch::for_net(observations.len(), k, self.net);
         for o in observations {
             let node = view_sample(&o.view(), &mut self.edges);
             batch.push(&node, &self.edges);

@@ -2,8 +2,9 @@
 """How a robot stack feeds an exported yana policy (`launcher export-model --format onnx`):
 from what a robot has, a laser scan, its pose and velocity, its goal, and the poses and
 velocities of the agents around it, to the network's 25 + 7*K inputs (25 + 10*K for a model
-trained with `td3.edge_types`: each edge then ends in a one-hot of what it is), then to (v, w) in m/s
-and rad/s. The feature code mirrors shared/src/features.rs (Eqs. 3-6 of the paper); yana's
+trained with `td3.edge_types`: each edge then ends in a one-hot of what it is; 4 more values an edge
+with `td3.edge_prediction`: where it will be after 1 s and 2 s at constant velocity), then to (v, w)
+in m/s and rad/s. The feature code mirrors shared/src/features.rs (Eqs. 3-6 of the paper); yana's
 tests check the two agree on observations recorded in its simulator.
 
     policy = Policy("actor.onnx")
@@ -24,6 +25,8 @@ LIDAR_SECTORS = 20
 EDGE_DIM = 7
 # What an agent is, for a model with edge types (shared/src/state.rs, EdgeKind).
 ROBOT, MACHINE, PERSON = 0, 1, 2
+# Horizons of the constant-velocity prediction, seconds (PREDICTION_HORIZONS_S, shared/src/lib.rs).
+HORIZONS_S = (1.0, 2.0)
 
 
 def lidar_sectors(ranges, angle_min, angle_increment, range_max=10.0):
@@ -59,10 +62,12 @@ def node_features(sectors, pose, last_cmd, goal):
     return np.concatenate([np.asarray(sectors, dtype=np.float32), np.array([math.hypot(tx, ty), c, s, last_cmd[0], last_cmd[1]], dtype=np.float32)])
 
 
-def edge_features(pose, other, types=False):
+def edge_features(pose, other, types=False, prediction=False):
     """Eq. (6) of agent `other` = (x, y, heading, v, w[, kind]) seen from `pose`: its v and w,
     the distance, cos and sin of its bearing from the ego's heading, cos and sin of its heading
-    minus the ego's; with `types`, then 1 at 7 + kind and 0 at the other two kinds."""
+    minus the ego's; with `types`, then 1 at 7 + kind and 0 at the other two kinds; with
+    `prediction`, then for each horizon h its position after h seconds straight on at v, in
+    the ego's frame (forward, left)."""
     x, y, heading = pose
     ox, oy, oh, ov, ow = other[:5]
     kind = int(other[5]) if len(other) > 5 else ROBOT
@@ -70,9 +75,13 @@ def edge_features(pose, other, types=False):
     dx, dy = ox - x, oy - y
     co, so = relative_bearing(hc, hs, dx, dy)
     oc, os_ = math.cos(oh), math.sin(oh)
-    e = [ov, ow, math.hypot(dx, dy), co, so, hc * oc + hs * os_, hc * os_ - hs * oc]
+    d, ca, sa = math.hypot(dx, dy), hc * oc + hs * os_, hc * os_ - hs * oc
+    e = [ov, ow, d, co, so, ca, sa]
     if types:
         e += [1.0 if kind == k else 0.0 for k in (ROBOT, MACHINE, PERSON)]
+    if prediction:
+        for h in HORIZONS_S:
+            e += [d * co + h * ov * ca, d * so + h * ov * sa]
     return np.array(e, dtype=np.float32)
 
 
@@ -88,6 +97,7 @@ class Policy:
         self.w = (float(meta.get("omega_min", -1.0)), float(meta.get("omega_max", 1.0)))
         self.range_max = float(meta.get("lidar_range_m", 10.0))
         self.types = meta.get("edge_types", "false") == "true"
+        self.prediction = meta.get("edge_prediction", "false") == "true"
         self.edge_width = int(meta.get("edge_dim", EDGE_DIM))
         if meta.get("shield", "false") == "true":
             # yana evaluates this actor behind its stranger shield (ORCA's velocity where the
@@ -98,7 +108,7 @@ class Policy:
     def command(self, ranges, angle_min, angle_increment, pose, last_cmd, goal, others):
         """(v, w) in m/s and rad/s for one robot."""
         node = node_features(lidar_sectors(ranges, angle_min, angle_increment, self.range_max), pose, last_cmd, goal)[None, :]
-        edges = np.array([edge_features(pose, o, self.types) for o in others], dtype=np.float32).reshape(1, len(others), self.edge_width)
+        edges = np.array([edge_features(pose, o, self.types, self.prediction) for o in others], dtype=np.float32).reshape(1, len(others), self.edge_width)
         mask = np.ones((1, len(others)), dtype=np.float32)
         (a,) = self.session.run(["action"], {"node": node, "edges": edges, "mask": mask})
         lerp = lambda t, lo, hi: lo + (float(np.clip(t, -1.0, 1.0)) + 1.0) * 0.5 * (hi - lo)
@@ -116,7 +126,8 @@ def check_recorded(path):
         sectors = lidar_sectors(r["lidar"], sector_angles[0], math.pi / LIDAR_SECTORS)
         node = node_features(sectors, r["pose"], r["last_cmd"], r["goal"])
         width = r.get("edge_width", EDGE_DIM)
-        edges = np.array([edge_features(r["pose"], o, width > EDGE_DIM) for o in r["others"]], dtype=np.float32).reshape(-1, width)
+        types, prediction = r.get("edge_types", False), r.get("edge_prediction", False)
+        edges = np.array([edge_features(r["pose"], o, types, prediction) for o in r["others"]], dtype=np.float32).reshape(-1, width)
         want_node = np.array(r["node"], dtype=np.float32)
         want_edges = np.array(r["edges"], dtype=np.float32).reshape(-1, width)
         worst = max(worst, float(np.abs(node - want_node).max()), float(np.abs(edges - want_edges).max()) if len(edges) else 0.0)

@@ -4,7 +4,7 @@
 
 use std::borrow::Borrow;
 use yana_shared::features::{Edge, edges_of, node_features, view_sample};
-use yana_shared::model::ObsBatch;
+use yana_shared::model::{NetConfig, ObsBatch};
 use yana_shared::state::SceneTransition;
 use yana_shared::{ACTION_DIM, MAX_AGENTS, MAX_STRANGERS};
 
@@ -45,20 +45,20 @@ impl EgoBatch {
 /// its non-learning agents (at least 1).
 /// Where any scene carries the robots' observed views, the actor's input is built from them
 /// (and from the true states for a scene without views).
-/// Each edge is the first `edge_width` of its values (`NetConfig::edge_width`: the paper's 7,
-/// or 10 with the kinds one-hot).
+/// Each edge is the values `net` reads (`NetConfig::edge_columns`: the paper's 7, with the
+/// kinds one-hot and the predicted positions where the variant has them).
 /// Transitions must have passed [`SceneTransition::validate`].
-pub fn build<T: Borrow<SceneTransition>>(scenes: &[T], edge_width: usize) -> EgoBatch {
+pub fn build<T: Borrow<SceneTransition>>(scenes: &[T], net: NetConfig) -> EgoBatch {
     let scenes: Vec<&SceneTransition> = scenes.iter().map(Borrow::borrow).collect();
     let egos: usize = scenes.iter().map(|t| t.active_agents().count()).sum();
     let k = scenes.iter().map(|t| t.n_agents().saturating_sub(1) + t.n_strangers()).max().unwrap_or(0).max(1);
     let mut b = EgoBatch {
         scenes: scenes.len(),
-        obs: ObsBatch::with_capacity(egos, k, edge_width),
+        obs: ObsBatch::for_net(egos, k, net),
         action: Vec::with_capacity(egos * ACTION_DIM),
         reward: Vec::with_capacity(egos),
         terminal: Vec::with_capacity(egos),
-        next_obs: ObsBatch::with_capacity(egos, k, edge_width),
+        next_obs: ObsBatch::for_net(egos, k, net),
         observed: None,
     };
     let mut edges = Vec::with_capacity(MAX_AGENTS + MAX_STRANGERS);
@@ -71,7 +71,7 @@ pub fn build<T: Borrow<SceneTransition>>(scenes: &[T], edge_width: usize) -> Ego
         }
     }
     if scenes.iter().any(|t| t.views.is_set()) {
-        b.observed = Some(observed(&scenes, egos, edge_width));
+        b.observed = Some(observed(&scenes, egos, net));
     }
     b
 }
@@ -88,7 +88,7 @@ fn push_truth(t: &SceneTransition, i: usize, edges: &mut Vec<Edge>, obs: &mut Ob
 
 /// The actor's input of each ego sample of `scenes`, of s and of s': the robot's view where the
 /// scene has views, else its true sample.
-fn observed(scenes: &[&SceneTransition], egos: usize, edge_width: usize) -> (ObsBatch, ObsBatch) {
+fn observed(scenes: &[&SceneTransition], egos: usize, net: NetConfig) -> (ObsBatch, ObsBatch) {
     let k = scenes
         .iter()
         .flat_map(|t| {
@@ -98,7 +98,7 @@ fn observed(scenes: &[&SceneTransition], egos: usize, edge_width: usize) -> (Obs
         .max()
         .unwrap_or(0)
         .max(1);
-    let (mut obs, mut next) = (ObsBatch::with_capacity(egos, k, edge_width), ObsBatch::with_capacity(egos, k, edge_width));
+    let (mut obs, mut next) = (ObsBatch::for_net(egos, k, net), ObsBatch::for_net(egos, k, net));
     let mut edges = Vec::with_capacity(k);
     for t in scenes {
         for i in t.active_agents() {
@@ -121,7 +121,7 @@ mod tests {
     use yana_shared::features::edge_features;
     use yana_shared::rng::Rng;
     use yana_shared::state::{EdgeKind, StrangerKind, StrangerRecord};
-    use yana_shared::{EDGE_DIM, EDGE_WIDTH, NODE_DIM};
+    use yana_shared::{EDGE_DIM, EDGE_KINDS, EDGE_PREDICTION, EDGE_WIDTH, NODE_DIM};
     const ROBOT: EdgeKind = EdgeKind::Robot;
 
     fn scene(rng: &mut Rng, n: usize) -> SceneTransition {
@@ -151,7 +151,7 @@ mod tests {
         let mut b = scene(&mut rng, 2);
         b.completed = [1; MAX_AGENTS];
         let c = scene(&mut rng, 1);
-        let batch = build(&[&a, &b, &c], EDGE_DIM);
+        let batch = build(&[&a, &b, &c], NetConfig::new(true));
         assert_eq!(batch.scenes, 3);
         // Scene a gives agents 0 and 2, scene b none, scene c its lone agent.
         assert_eq!(batch.len(), 3);
@@ -178,7 +178,7 @@ mod tests {
         (a.strangers[0], a.strangers[1]) = (walker(1.0, 1.2), walker(-2.0, 0.7));
         (a.next_strangers[0], a.next_strangers[1]) = (walker(1.1, 1.2), walker(-2.1, 0.7));
         a.validate().expect("valid");
-        let b = build(&[&a], EDGE_DIM);
+        let b = build(&[&a], NetConfig::new(true));
         assert_eq!((b.len(), b.obs.k), (2, 3), "each ego: one robot and two strangers");
         let e = &b.next_obs.edges[3 * EDGE_DIM..];
         let walker = EdgeKind::Walker;
@@ -186,12 +186,23 @@ mod tests {
         assert_eq!(&e[EDGE_DIM..2 * EDGE_DIM], &edge_features(&a.next_state[1], &a.next_strangers[0].as_agent(), walker)[..EDGE_DIM]);
         assert_eq!(e[EDGE_DIM], 1.2, "the walker's speed in the place of v");
         assert_eq!(&e[2 * EDGE_DIM..], &edge_features(&a.next_state[1], &a.next_strangers[1].as_agent(), walker)[..EDGE_DIM]);
-        // With edge types each edge is 10 values: the same 7, then what it is.
-        let typed = build(&[&a], EDGE_WIDTH);
-        assert_eq!(typed.obs.d, EDGE_WIDTH);
-        let e = &typed.next_obs.edges[3 * EDGE_WIDTH..];
-        assert_eq!(&e[..EDGE_WIDTH], &edge_features(&a.next_state[1], &a.next_state[0], ROBOT)[..]);
-        assert_eq!(&e[EDGE_WIDTH + EDGE_DIM..2 * EDGE_WIDTH], &[0.0, 0.0, 1.0], "a walker");
+        // With edge types each edge is 10 values: the same 7, then what it is; with the
+        // prediction too, 14: then where it will be.
+        const TYPED: usize = EDGE_DIM + EDGE_KINDS;
+        let typed = build(&[&a], NetConfig::ALL[2]);
+        assert_eq!(typed.obs.d, TYPED);
+        let e = &typed.next_obs.edges[3 * TYPED..];
+        assert_eq!(&e[..TYPED], &edge_features(&a.next_state[1], &a.next_state[0], ROBOT)[..TYPED]);
+        assert_eq!(&e[TYPED + EDGE_DIM..2 * TYPED], &[0.0, 0.0, 1.0], "a walker");
+        let all = build(&[&a], NetConfig::ALL[4]);
+        assert_eq!(all.obs.d, EDGE_WIDTH);
+        assert_eq!(&all.next_obs.edges[4 * EDGE_WIDTH..5 * EDGE_WIDTH], &edge_features(&a.next_state[1], &a.next_strangers[0].as_agent(), walker)[..]);
+        // The prediction without the kinds: the paper's 7 then the 4 predicted values.
+        let predicted = build(&[&a], NetConfig::ALL[3]);
+        let w = EDGE_DIM + EDGE_PREDICTION;
+        let full = edge_features(&a.next_state[1], &a.next_strangers[0].as_agent(), walker);
+        assert_eq!(predicted.next_obs.d, w);
+        assert_eq!(&predicted.next_obs.edges[4 * w..5 * w], &[&full[..EDGE_DIM], &full[TYPED..]].concat()[..]);
     }
 
     #[test]
@@ -199,7 +210,7 @@ mod tests {
         let mut rng = Rng::new(2);
         let scenes: Vec<_> = (0..60).map(|_| scene(&mut rng, 3)).collect();
         let refs: Vec<_> = scenes.iter().collect();
-        let b = build(&refs, EDGE_DIM);
+        let b = build(&refs, NetConfig::new(true));
         assert_eq!((b.len(), b.obs.k, b.obs.mask.is_none()), (180, 2, true));
         assert_eq!(b.obs.edges.len(), 180 * 2 * EDGE_DIM);
         assert_eq!(b.next_obs.edges.len(), 180 * 2 * EDGE_DIM);

@@ -145,13 +145,13 @@ fn batches_of(robots: usize, scenes: usize, count: usize, observed: bool) -> (Ve
     let batches: Vec<_> = (0..count)
         .map(|_| {
             replay.sample(scenes, &mut rng, &mut sampled);
-            batch::build(&sampled, EDGE_DIM)
+            batch::build(&sampled, yana_shared::model::NetConfig::new(true))
         })
         .collect();
     let t = Instant::now();
     for _ in 0..200 {
         replay.sample(scenes, &mut rng, &mut sampled);
-        std::hint::black_box(batch::build(&sampled, EDGE_DIM));
+        std::hint::black_box(batch::build(&sampled, yana_shared::model::NetConfig::new(true)));
     }
     (batches, t.elapsed().as_secs_f64() / 200.0 * 1e6)
 }

@@ -217,7 +217,13 @@ pub fn initial_actor(dir: &std::path::Path, cfg: &RunConfig) -> Result<Actor> {
     let (actor, info) = load_actor(&weights).with_context(|| format!("train.init_actor = {}", dir.display()))?;
     let (saved, run) = (info.net_config(), yana_shared::model::NetConfig::from(&cfg.td3));
     if saved != run {
-        let field = if saved.edge_embedder != run.edge_embedder { "td3.edge_embedder" } else { "td3.edge_types" };
+        let field = if saved.edge_embedder != run.edge_embedder {
+            "td3.edge_embedder"
+        } else if saved.edge_types != run.edge_types {
+            "td3.edge_types"
+        } else {
+            "td3.edge_prediction"
+        };
         return Err(anyhow!("train.init_actor = {}: {} is an actor {}, the run trains one {} ({field})", dir.display(), weights.join("actor.bpk").display(), saved.describe(), run.describe()));
     }
     Ok(actor)
@@ -429,7 +435,7 @@ impl Learner {
     fn train_step(&mut self, ports: &Ports) -> Result<bool> {
         let mut sampled = Vec::with_capacity(self.cfg.td3.batch_scenes);
         self.intake.replay.sample(self.cfg.td3.batch_scenes, &mut self.rng, &mut sampled);
-        let b = batch::build(&sampled, yana_shared::model::NetConfig::from(&self.cfg.td3).edge_width());
+        let b = batch::build(&sampled, yana_shared::model::NetConfig::from(&self.cfg.td3));
         let observed = b.observed.is_some();
         let stats = match self.td3.update(&b) {
             Ok(s) => s,

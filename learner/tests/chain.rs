@@ -42,7 +42,7 @@ fn td3_learns_the_values_and_the_policy_of_a_ten_step_chain() {
     for _ in 0..3000 {
         let mut s = Vec::new();
         replay.sample(128, &mut rng, &mut s);
-        td3.update(&batch::build(&s, yana_shared::EDGE_DIM)).expect("finite");
+        td3.update(&batch::build(&s, yana_shared::model::NetConfig::new(true))).expect("finite");
     }
     let xs: Vec<f32> = (0..20).map(|i| 0.025 + 0.05 * i as f32).collect();
     let nodes: Vec<[f32; NODE_DIM]> = xs.iter().map(|&x| { let mut n = [0.0; NODE_DIM]; n[0] = x; n }).collect();

@@ -251,6 +251,11 @@ pub struct Td3Config {
     /// values (`false`, the paper's 7). Not in the paper: a robot running the same policy
     /// yields, a machine never does. Needs the edge embedder.
     pub edge_types: bool,
+    /// Append to each edge where the other agent will be at constant velocity after 1 s and
+    /// 2 s, in the ego's frame (4 values, `yana_shared::PREDICTION_HORIZONS_S`; `false`).
+    /// Not in the paper: CrowdNav++ (Liu et al., ICRA 2023) gives its network the humans'
+    /// predicted positions. Needs the edge embedder.
+    pub edge_prediction: bool,
     /// γ: discount factor (0.99).
     pub gamma: f32,
     /// Scenes per batch (60); each yields one ego sample per agent still driving.
@@ -294,6 +299,7 @@ impl Default for Td3Config {
         Self {
             edge_embedder: true,
             edge_types: false,
+            edge_prediction: false,
             gamma: 0.99,
             batch_scenes: 60,
             tau: 0.005,
@@ -744,6 +750,9 @@ impl RunConfig {
         if t.edge_types && !t.edge_embedder {
             return err("td3.edge_types", "edge types are features of the edge embedder's input: they need td3.edge_embedder = true".into());
         }
+        if t.edge_prediction && !t.edge_embedder {
+            return err("td3.edge_prediction", "predicted positions are features of the edge embedder's input: they need td3.edge_embedder = true".into());
+        }
         if self.shield.robots && !self.shield.enabled {
             return err("shield.robots", "a shield for the other robots too needs shield.enabled = true".into());
         }
@@ -860,6 +869,8 @@ mod tests {
         assert!(e.contains("batch_scenes"), "{e}");
         let e = RunConfig::from_toml("[td3]\nedge_embedder = false\nedge_types = true\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("td3.edge_types"), "{e}");
+        let e = RunConfig::from_toml("[td3]\nedge_embedder = false\nedge_prediction = true\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("td3.edge_prediction"), "{e}");
         let e = RunConfig::from_toml("[shield]\nin_training = true\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("shield.in_training"), "{e}");
         let e = RunConfig::from_toml("[shield]\nrobots = true\n", "bad.toml").unwrap_err().to_string();

@@ -8,13 +8,15 @@
 //! are invariant to any rotation and translation of the whole scene.
 //!
 //! Each edge is computed [`EDGE_WIDTH`] values wide: the paper's 7, then a one-hot of what
-//! the other agent is (robot, machine, walker; not in the paper). A network reads the first
-//! 7, or all 10 with `td3.edge_types` (`model::ObsBatch::push` copies what it reads).
+//! the other agent is (robot, machine, walker; not in the paper), then where it will be at
+//! constant velocity after each of [`PREDICTION_HORIZONS_S`] (not in the paper). A network
+//! reads the paper's 7, with `td3.edge_types` the kinds and with `td3.edge_prediction` the
+//! prediction too (`model::NetConfig::edge_columns`; `model::ObsBatch::push` copies those).
 
 use crate::state::{AgentRecord, EdgeKind, EgoView, StrangerRecord};
-use crate::{EDGE_DIM, EDGE_WIDTH, LIDAR_SECTORS, NODE_DIM};
+use crate::{EDGE_DIM, EDGE_KINDS, EDGE_WIDTH, LIDAR_SECTORS, NODE_DIM, PREDICTION_HORIZONS_S};
 
-/// One edge's values: Eq. (6)'s 7, then the kinds one-hot.
+/// One edge's values: Eq. (6)'s 7, the kinds one-hot, the constant-velocity prediction.
 pub type Edge = [f32; EDGE_WIDTH];
 
 /// Node features N, Eq. (5): `(l, d, cos θ, sin θ, v_{t−1}, ω_{t−1})`.
@@ -51,7 +53,11 @@ pub fn retarget(rec: &mut AgentRecord, target: [f32; 2]) {
 /// Edge features E_i, Eq. (6), of agent `other` (a `kind`) seen from `ego`:
 /// `(v_i, ω_i, d_i, cos θ_o, sin θ_o, cos θ_α, sin θ_α)` where θ_o is the bearing of the other
 /// agent from the ego's heading and θ_α the other's heading minus the ego's; then 1 at
-/// `7 + kind` and 0 at the other two kinds.
+/// `7 + kind` and 0 at the other two kinds; then, for each horizon h of
+/// [`PREDICTION_HORIZONS_S`], the other's position after h seconds at its present velocity
+/// (straight on along its heading at `v_i`: CrowdNav++'s constant-velocity prediction), in the
+/// ego's present frame: `d_i (cos θ_o, sin θ_o) + h v_i (cos θ_α, sin θ_α)`, metres forward and
+/// to the left.
 pub fn edge_features(ego: &AgentRecord, other: &AgentRecord, kind: EdgeKind) -> Edge {
     let (hs, hc) = ego.heading.sin_cos();
     let (dx, dy) = (other.x - ego.x, other.y - ego.y);
@@ -60,8 +66,14 @@ pub fn edge_features(ego: &AgentRecord, other: &AgentRecord, kind: EdgeKind) -> 
     let (os, oc) = other.heading.sin_cos();
     let cos_a = hc * oc + hs * os;
     let sin_a = hc * os - hs * oc;
-    let mut e = [other.v_prev, other.omega_prev, dist, cos_o, sin_o, cos_a, sin_a, 0.0, 0.0, 0.0];
+    let mut e = [0.0; EDGE_WIDTH];
+    e[..EDGE_DIM].copy_from_slice(&[other.v_prev, other.omega_prev, dist, cos_o, sin_o, cos_a, sin_a]);
     e[EDGE_DIM + kind as usize] = 1.0;
+    for (i, h) in PREDICTION_HORIZONS_S.iter().enumerate() {
+        let at = EDGE_DIM + EDGE_KINDS + 2 * i;
+        e[at] = dist * cos_o + h * other.v_prev * cos_a;
+        e[at + 1] = dist * sin_o + h * other.v_prev * sin_a;
+    }
     e
 }
 
@@ -197,17 +209,17 @@ mod tests {
         assert_eq!(e.len(), 2 + 2, "two robots, then two strangers");
         assert_eq!(e[2], edge_features(&scene[1], &others[0].as_agent(), EdgeKind::Walker));
         assert_eq!((e[3][0], e[3][1]), (1.1, -0.3), "the measured speed and turn rate in the place of the last command");
-        assert_eq!([&e[0][EDGE_DIM..], &e[2][EDGE_DIM..]], [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], "a robot's one-hot, a walker's");
+        assert_eq!([&e[0][EDGE_DIM..EDGE_DIM + EDGE_KINDS], &e[2][EDGE_DIM..EDGE_DIM + EDGE_KINDS]], [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], "a robot's one-hot, a walker's");
         let machine = StrangerRecord { kind: crate::state::StrangerKind::Machinery as u32, ..others[0] };
         ego_sample(&scene, &[machine], 1, &mut e);
-        assert_eq!(e[2][EDGE_DIM..], [0.0, 1.0, 0.0], "a machine's");
+        assert_eq!(e[2][EDGE_DIM..EDGE_DIM + EDGE_KINDS], [0.0, 1.0, 0.0], "a machine's");
         assert_eq!(e[2][..EDGE_DIM], edge_features(&scene[1], &others[0].as_agent(), EdgeKind::Walker)[..EDGE_DIM], "the paper's 7 values do not depend on the kind");
         // A view says what each agent is: its edges carry the same one-hot.
         let mut view = EgoView { me: scene[1], ..EgoView::default() };
         view.set_others([(&scene[0], EdgeKind::Robot), (&others[0].as_agent(), EdgeKind::Walker), (&machine.as_agent(), EdgeKind::Machinery)]);
         let mut from_view = Vec::new();
         view_sample(&view, &mut from_view);
-        assert_eq!(from_view.iter().map(|e| e[EDGE_DIM..].to_vec()).collect::<Vec<_>>(), vec![vec![1.0, 0.0, 0.0], vec![0.0, 0.0, 1.0], vec![0.0, 1.0, 0.0]]);
+        assert_eq!(from_view.iter().map(|e| e[EDGE_DIM..EDGE_DIM + EDGE_KINDS].to_vec()).collect::<Vec<_>>(), vec![vec![1.0, 0.0, 0.0], vec![0.0, 0.0, 1.0], vec![0.0, 1.0, 0.0]]);
         ego_sample(&scene, &others, 1, &mut e);
         // Moving the whole scene, strangers included, changes none of the edges.
         let (phi, tx, ty) = (1.3, -4.0, 2.5);
@@ -217,6 +229,26 @@ mod tests {
         ego_sample(&moved, &moved_others, 1, &mut e2);
         for (a, b) in e.iter().flatten().zip(e2.iter().flatten()) {
             assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn the_prediction_is_where_the_other_will_be_at_constant_velocity_in_the_egos_frame() {
+        // The ego at (1, 1) facing +y; a walker 2 m ahead of it at (1, 3) walking at 1 m/s
+        // toward -x, i.e. to the ego's left: after 1 s it is 1 m to the left of straight
+        // ahead, after 2 s 2 m.
+        let ego = AgentRecord { x: 1.0, y: 1.0, heading: std::f32::consts::FRAC_PI_2, ..AgentRecord::default() };
+        let walker = AgentRecord { x: 1.0, y: 3.0, heading: std::f32::consts::PI, v_prev: 1.0, ..AgentRecord::default() };
+        let e = edge_features(&ego, &walker, EdgeKind::Walker);
+        let p = &e[EDGE_DIM + EDGE_KINDS..];
+        for (got, want) in p.iter().zip([2.0, 1.0, 2.0, 2.0]) {
+            assert!((got - want).abs() < 1e-5, "{p:?}");
+        }
+        // Standing still, it stays where it is: its present position forward and left.
+        let still = AgentRecord { v_prev: 0.0, omega_prev: 0.7, ..walker };
+        let e = edge_features(&ego, &still, EdgeKind::Walker);
+        for (got, want) in e[EDGE_DIM + EDGE_KINDS..].iter().zip([2.0, 0.0, 2.0, 0.0]) {
+            assert!((got - want).abs() < 1e-5, "{e:?}");
         }
     }
 

@@ -57,15 +57,17 @@ pub enum FlatWeightsError {
 
 /// The format's variant number of `net`.
 pub fn variant(net: NetConfig) -> u32 {
-    match (net.edge_embedder, net.edge_types) {
-        (false, _) => 0,
-        (true, false) => 1,
-        (true, true) => 2,
+    match (net.edge_embedder, net.edge_types, net.edge_prediction) {
+        (false, _, _) => 0,
+        (true, false, false) => 1,
+        (true, true, false) => 2,
+        (true, false, true) => 3,
+        (true, true, true) => 4,
     }
 }
 
 fn variant_name(v: u32) -> &'static str {
-    [NetConfig::new(false), NetConfig::new(true), NetConfig { edge_embedder: true, edge_types: true }]
+    NetConfig::ALL
         .into_iter()
         .find(|&n| variant(n) == v)
         .map_or("unknown", |n| n.describe())
@@ -206,21 +208,20 @@ mod tests {
     fn flat_weights_give_the_same_actor_as_its_burnpack_record() {
         let dev = Device::flex();
         let mut rng = Rng::new(1);
-        let typed = NetConfig { edge_embedder: true, edge_types: true };
-        for net in [NetConfig::new(true), NetConfig::new(false), typed] {
+        for net in NetConfig::ALL {
             let trained = net.init_actor(&dev);
             let bytes = encode_actor(&trained);
             assert!(is_flat(&bytes) && !is_flat(&trained.to_bytes().expect("burnpack")));
             let loaded = load(net.init_actor(&dev), &bytes).expect("load");
             let nodes: Vec<[f32; crate::NODE_DIM]> = (0..4).map(|_| std::array::from_fn(|_| rng.range(-1.0, 1.0))).collect();
             let edges: Vec<Vec<[f32; crate::EDGE_WIDTH]>> = (0..4).map(|i| (0..i).map(|_| std::array::from_fn(|_| rng.range(-1.0, 1.0))).collect()).collect();
-            let mut obs = ObsBatch::with_capacity(4, 3, net.edge_width());
+            let mut obs = ObsBatch::for_net(4, 3, net);
             nodes.iter().zip(&edges).for_each(|(n, e)| obs.push(n, e));
             let obs = obs.to_tensors(&dev);
             let out = |a: &Actor| a.forward(&obs).into_data().try_to_vec::<f32>().expect("f32");
             assert_eq!(out(&trained), out(&loaded));
             // The other variant, a short body, a NaN and a burnpack record are refused.
-            let other_net = if net == typed { NetConfig::new(true) } else if net.edge_embedder { typed } else { NetConfig::new(true) };
+            let other_net = NetConfig::ALL.into_iter().find(|&o| o != net && o.edge_embedder).expect("another variant");
             let other = other_net.init_actor(&dev);
             assert!(matches!(load(other, &bytes), Err(FlatWeightsError::Variant { .. })));
             assert!(matches!(load(net.init_actor(&dev), &bytes[..bytes.len() - 4]), Err(FlatWeightsError::Size { .. })));

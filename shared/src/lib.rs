@@ -32,10 +32,17 @@ pub const EDGE_DIM: usize = 7;
 /// Edge kinds of the optional one-hot after the paper's 7 values (`td3.edge_types`, not in the
 /// paper): robot, machine, walker.
 pub const EDGE_KINDS: usize = 3;
-/// Width of an edge as [`features::edge_features`] computes it: the paper's [`EDGE_DIM`] values
-/// then the [`EDGE_KINDS`] one-hot. A network without edge types reads the first
-/// [`EDGE_DIM`]; one with them reads all (`model::NetConfig::edge_width`).
-pub const EDGE_WIDTH: usize = EDGE_DIM + EDGE_KINDS;
+/// Values of the optional prediction after the kinds (`td3.edge_prediction`, not in the paper):
+/// the other agent's position after each of [`PREDICTION_HORIZONS_S`] at constant velocity, in
+/// the ego's frame, (forward, left) each.
+pub const EDGE_PREDICTION: usize = 2 * PREDICTION_HORIZONS_S.len();
+/// The horizons of the edges' constant-velocity prediction, seconds.
+pub const PREDICTION_HORIZONS_S: [f32; 2] = [1.0, 2.0];
+/// Width of an edge as [`features::edge_features`] computes it: the paper's [`EDGE_DIM`] values,
+/// the [`EDGE_KINDS`] one-hot, then the [`EDGE_PREDICTION`] values. A network reads the first
+/// [`EDGE_DIM`], and the kinds and the prediction where its variant has them
+/// (`model::NetConfig::edge_columns`).
+pub const EDGE_WIDTH: usize = EDGE_DIM + EDGE_KINDS + EDGE_PREDICTION;
 /// Action width: linear and angular velocity, both normalised to [−1, 1].
 pub const ACTION_DIM: usize = 2;
 /// The most robots one scene (and so one transition) can hold: a 12-robot circle. Fixed so

@@ -26,7 +26,7 @@ use burn::tensor::{Bytes, Device, Tensor, TensorData};
 use burn::store::{ModuleRecord, RecordError};
 
 use crate::config::Td3Config;
-use crate::{ACTION_DIM, EDGE_DIM, EDGE_WIDTH, NODE_DIM};
+use crate::{ACTION_DIM, EDGE_DIM, EDGE_KINDS, EDGE_WIDTH, NODE_DIM};
 
 /// Width of the edge encoder's hidden layer (Table 1: 40).
 pub const EDGE_HIDDEN: usize = 40;
@@ -42,6 +42,28 @@ pub use crate::kernels::celu::celu;
 /// The max over other agents: one backend operation with its own backward (`crate::kernels::agent_max`).
 pub use crate::kernels::agent_max::agent_max;
 
+/// Which values of a computed edge a batch copies: up to two `(start, end)` column ranges,
+/// in order (an empty one is `(0, 0)`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EdgeColumns(pub [(usize, usize); 2]);
+
+impl EdgeColumns {
+    /// The first `d` values.
+    pub const fn first(d: usize) -> Self {
+        Self([(0, d), (0, 0)])
+    }
+
+    /// How many values these are.
+    pub fn width(&self) -> usize {
+        self.0.iter().map(|(a, b)| b - a).sum()
+    }
+
+    /// One past the last column read.
+    fn end(&self) -> usize {
+        self.0.iter().map(|&(_, b)| b).max().unwrap_or(0)
+    }
+}
+
 /// A batch of ego observations: node features and padded edge features.
 ///
 /// Built from plain `f32` buffers with [`ObsBatch::pack`] (or by hand), then moved to a device
@@ -52,9 +74,11 @@ pub struct ObsBatch {
     pub n: usize,
     /// Edge slots per sample K, at least 1.
     pub k: usize,
-    /// Values per edge D: the paper's 7, or 10 with the kinds one-hot
-    /// ([`NetConfig::edge_width`]).
+    /// Values per edge D: the paper's 7, 10 with the kinds one-hot, 11 with the prediction, 14
+    /// with both ([`NetConfig::edge_width`]).
     pub d: usize,
+    /// Which of each pushed edge's values [`ObsBatch::push`] copies (`d` of them).
+    pub columns: EdgeColumns,
     /// Node features, row-major `[B, 25]`.
     pub node: Vec<f32>,
     /// Edge features, row-major `[B, K, D]`.
@@ -67,7 +91,7 @@ pub struct ObsBatch {
 
 impl Default for ObsBatch {
     fn default() -> Self {
-        Self { n: 0, k: 1, d: EDGE_DIM, node: Vec::new(), edges: Vec::new(), mask: None }
+        Self { n: 0, k: 1, d: EDGE_DIM, columns: EdgeColumns::first(EDGE_DIM), node: Vec::new(), edges: Vec::new(), mask: None }
     }
 }
 
@@ -84,30 +108,43 @@ impl ObsBatch {
         out
     }
 
-    /// An empty batch with room for `n` samples of `k` edge slots of `d` values.
+    /// An empty batch for `net`'s networks with room for `n` samples of `k` edge slots: each
+    /// pushed edge gives the values `net` reads ([`NetConfig::edge_columns`]).
+    pub fn for_net(n: usize, k: usize, net: NetConfig) -> Self {
+        Self::with_columns(n, k, net.edge_columns())
+    }
+
+    /// An empty batch with room for `n` samples of `k` edge slots of the first `d` values of
+    /// each pushed edge.
     pub fn with_capacity(n: usize, k: usize, d: usize) -> Self {
+        Self::with_columns(n, k, EdgeColumns::first(d))
+    }
+
+    fn with_columns(n: usize, k: usize, columns: EdgeColumns) -> Self {
+        let d = columns.width();
         Self {
             n: 0,
             k: k.max(1),
             d,
+            columns,
             node: Vec::with_capacity(n * NODE_DIM),
             edges: Vec::with_capacity(n * k.max(1) * d),
             mask: None,
         }
     }
 
-    /// Appends one sample: its node features and the first `self.d` values of each edge.
-    /// `edges.len()` must not exceed `self.k`, nor `self.d` the edges' width.
+    /// Appends one sample: its node features and the [`Self::columns`] of each edge.
+    /// `edges.len()` must not exceed `self.k`, nor the columns the edges' width.
     pub fn push<const W: usize>(&mut self, node: &[f32; NODE_DIM], edges: &[[f32; W]]) {
         assert!(edges.len() <= self.k, "{} edges in a batch of {} slots", edges.len(), self.k);
-        assert!(self.d <= W, "edges of {W} values in a batch of {}", self.d);
+        assert!(self.columns.end() <= W, "edges of {W} values in a batch of {:?}", self.columns);
         self.node.extend_from_slice(node);
         if let Some(first) = edges.first() {
-            for e in edges {
-                self.edges.extend_from_slice(&e[..self.d]);
-            }
-            for _ in edges.len()..self.k {
-                self.edges.extend_from_slice(&first[..self.d]);
+            let cols = self.columns.0;
+            for e in edges.iter().chain(std::iter::repeat_n(first, self.k - edges.len())) {
+                for (a, b) in cols {
+                    self.edges.extend_from_slice(&e[a..b]);
+                }
             }
             if let Some(mask) = &mut self.mask {
                 mask.extend(std::iter::repeat_n(1.0, self.k));
@@ -160,7 +197,7 @@ fn apply_mask<const D: usize>(h: Tensor<D>, mask: &Option<Tensor<3>>) -> Tensor<
 }
 
 /// Which network variant: with the edge embedder (YANA) or without it (YA(n)A and TD3), and
-/// whether the edge embedder reads the kinds one-hot.
+/// whether the edge embedder reads the kinds one-hot and the constant-velocity prediction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct NetConfig {
     /// Use the edge embedder; `false` drops it and the decoder sees only the 400 node features.
@@ -168,11 +205,14 @@ pub struct NetConfig {
     /// The edge embedder's first layer reads 10 values per edge, the paper's 7 then the kinds
     /// one-hot (`td3.edge_types`); `false`: the paper's 7.
     pub edge_types: bool,
+    /// The edge embedder's first layer also reads where the other agent will be at constant
+    /// velocity (`td3.edge_prediction`, [`crate::EDGE_PREDICTION`] values after the kinds).
+    pub edge_prediction: bool,
 }
 
 impl From<&Td3Config> for NetConfig {
     fn from(t: &Td3Config) -> Self {
-        Self { edge_embedder: t.edge_embedder, edge_types: t.edge_types }
+        Self { edge_embedder: t.edge_embedder, edge_types: t.edge_types, edge_prediction: t.edge_prediction }
     }
 }
 
@@ -180,27 +220,48 @@ impl NetConfig {
     /// The paper's variants: with the edge embedder (YANA) or without (YA(n)A, TD3), the
     /// edges' 7 values.
     pub const fn new(edge_embedder: bool) -> Self {
-        Self { edge_embedder, edge_types: false }
+        Self { edge_embedder, edge_types: false, edge_prediction: false }
     }
+
+    /// Every variant: without the edge embedder, then with it and each choice of edge inputs.
+    pub const ALL: [Self; 5] = [
+        Self::new(false),
+        Self::new(true),
+        Self { edge_embedder: true, edge_types: true, edge_prediction: false },
+        Self { edge_embedder: true, edge_types: false, edge_prediction: true },
+        Self { edge_embedder: true, edge_types: true, edge_prediction: true },
+    ];
 
     /// The variant in words, for messages.
     pub fn describe(&self) -> &'static str {
-        match (self.edge_embedder, self.edge_types) {
-            (false, _) => "without the edge embedder",
-            (true, false) => "with the edge embedder",
-            (true, true) => "with the edge embedder and edge types",
+        match (self.edge_embedder, self.edge_types, self.edge_prediction) {
+            (false, _, _) => "without the edge embedder",
+            (true, false, false) => "with the edge embedder",
+            (true, true, false) => "with the edge embedder and edge types",
+            (true, false, true) => "with the edge embedder and predicted positions",
+            (true, true, true) => "with the edge embedder, edge types and predicted positions",
         }
     }
 
-    /// Values per edge the networks read: 7, or 10 with edge types.
+    /// The values of a computed edge ([`crate::features::Edge`]) the networks read, in order:
+    /// up to two ranges of columns, the paper's 7 (and the kinds), then the prediction.
+    pub fn edge_columns(&self) -> EdgeColumns {
+        let first = EDGE_DIM + if self.edge_types { EDGE_KINDS } else { 0 };
+        let prediction = if self.edge_prediction { (EDGE_DIM + EDGE_KINDS, EDGE_WIDTH) } else { (0, 0) };
+        EdgeColumns([(0, first), prediction])
+    }
+
+    /// Values per edge the networks read: 7, 10 with edge types, 11 with the prediction, 14
+    /// with both.
     pub fn edge_width(&self) -> usize {
-        if self.edge_types { EDGE_WIDTH } else { EDGE_DIM }
+        self.edge_columns().width()
     }
 
     /// The variant whose edge embedder's first layer takes `edge_inputs` values per edge
-    /// (`None`: no edge embedder), as read back from a network's weights.
-    fn of_edge_inputs(edge_inputs: Option<usize>) -> Self {
-        Self { edge_embedder: edge_inputs.is_some(), edge_types: edge_inputs == Some(EDGE_WIDTH) }
+    /// (`None`: no edge embedder), as read back from a network's weights; `None` for a width
+    /// no variant has.
+    fn of_edge_inputs(edge_inputs: Option<usize>) -> Option<Self> {
+        Self::ALL.into_iter().find(|n| if n.edge_embedder { Some(n.edge_width()) == edge_inputs } else { edge_inputs.is_none() })
     }
 
     /// Width of the state embedding the decoders see: 480 with the edge embedder, 400 without.
@@ -255,7 +316,7 @@ pub struct Actor {
 impl Actor {
     /// Which variant this actor is.
     pub fn net_config(&self) -> NetConfig {
-        NetConfig::of_edge_inputs(self.edge1.as_ref().map(|l| l.weight.dims()[0]))
+        NetConfig::of_edge_inputs(self.edge1.as_ref().map(|l| l.weight.dims()[0])).expect("an actor is built from a NetConfig")
     }
 
     /// The normalised action of each ego sample.
@@ -394,7 +455,7 @@ pub struct TwinCritic {
 impl TwinCritic {
     /// Which variant these critics are.
     pub fn net_config(&self) -> NetConfig {
-        NetConfig::of_edge_inputs(self.edge1.as_ref().map(|l| l.weight.dims()[1]))
+        NetConfig::of_edge_inputs(self.edge1.as_ref().map(|l| l.weight.dims()[1])).expect("critics are built from a NetConfig")
     }
 
     /// Both critics' Q values.
@@ -590,7 +651,7 @@ mod tests {
         assert!(cfg.init_actor(&dev()).load_bytes(&garbage).is_err());
         assert!(cfg.init_actor(&dev()).load_bytes(&bytes[..bytes.len() / 2]).is_err());
         // Nor do an actor with edge types and one without take each other's weights.
-        let typed = NetConfig { edge_embedder: true, edge_types: true };
+        let typed = NetConfig { edge_embedder: true, edge_types: true, edge_prediction: false };
         assert!(typed.init_actor(&dev()).load_bytes(&bytes).is_err());
         assert!(cfg.init_actor(&dev()).load_bytes(&typed.init_actor(&dev()).to_bytes().expect("serialise")).is_err());
     }
@@ -598,12 +659,15 @@ mod tests {
     #[test]
     fn with_edge_types_the_networks_read_ten_values_an_edge_and_tell_the_kinds_apart() {
         let mut rng = Rng::new(13);
-        let typed = NetConfig { edge_embedder: true, edge_types: true };
+        let typed = NetConfig { edge_embedder: true, edge_types: true, edge_prediction: false };
         let actor = typed.init_actor(&dev());
         let critics = typed.init_critics(&dev());
         assert_eq!((actor.net_config(), critics.net_config()), (typed, typed), "the variant reads back from the weights");
         assert_eq!(NetConfig::new(true).init_actor(&dev()).net_config(), NetConfig::new(true));
-        assert_eq!(typed.edge_width(), crate::EDGE_WIDTH);
+        assert_eq!(typed.edge_width(), EDGE_DIM + EDGE_KINDS);
+        for net in NetConfig::ALL {
+            assert_eq!((net.init_actor(&dev()).net_config(), net.init_critics(&dev()).net_config()), (net, net), "{}", net.describe());
+        }
         // One other agent: the same 7 values as a robot, a machine, a walker.
         let (node, e) = random_sample(&mut rng, 1);
         let kinds: Vec<[f32; crate::EDGE_WIDTH]> = (0..3)
@@ -614,9 +678,9 @@ mod tests {
                 w
             })
             .collect();
-        let mut b = ObsBatch::with_capacity(3, 1, typed.edge_width());
+        let mut b = ObsBatch::for_net(3, 1, typed);
         kinds.iter().for_each(|w| b.push(&node, std::slice::from_ref(w)));
-        assert_eq!(b.edges.len(), 3 * crate::EDGE_WIDTH);
+        assert_eq!(b.edges.len(), 3 * (EDGE_DIM + EDGE_KINDS));
         let obs = b.to_tensors(&dev());
         let a = values(actor.forward(&obs));
         assert!(a[..2] != a[2..4] && a[2..4] != a[4..6] && a[..2] != a[4..6], "the kind changes the action: {a:?}");

@@ -29,6 +29,10 @@ pub struct ModelInfo {
     /// (`td3.edge_types`); absent: it does not.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub edge_types: bool,
+    /// The edge embedder also reads the other agents' constant-velocity predicted positions
+    /// (`td3.edge_prediction`); absent: it does not.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub edge_prediction: bool,
     /// The model drives through the stranger shield (`shield.enabled` of its run, the
     /// shield that chose it); absent: it drives alone.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
@@ -132,7 +136,7 @@ pub fn load_actor(dir: &Path) -> Result<(crate::model::Actor, ModelInfo), SavedA
 impl ModelInfo {
     /// The network these weights are.
     pub fn net_config(&self) -> crate::model::NetConfig {
-        crate::model::NetConfig { edge_embedder: self.edge_embedder, edge_types: self.edge_types }
+        crate::model::NetConfig { edge_embedder: self.edge_embedder, edge_types: self.edge_types, edge_prediction: self.edge_prediction }
     }
 
     /// Parses the text of `path` (which only names it in errors).
@@ -171,6 +175,7 @@ mod tests {
         let best = ModelInfo {
             edge_embedder: true,
             edge_types: true,
+            edge_prediction: true,
             shield: true,
             shield_robots: true,
             shield_room: true,

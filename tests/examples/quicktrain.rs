@@ -55,13 +55,13 @@ fn main() {
         if replay.len() >= starts {
             let mut s = Vec::new();
             replay.sample(60, &mut rng, &mut s);
-            let st = td3.update(&batch::build(&s, yana_shared::EDGE_DIM)).unwrap();
+            let st = td3.update(&batch::build(&s, yana_shared::model::NetConfig::new(true))).unwrap();
             if step % 50 == 0 {
                 policy.load(step, &td3.actor_weights_bytes().unwrap()).unwrap();
             }
             if step % 2500 == 0 {
                 let probe = policy.act(scene.records(), scene.strangers());
-                let obs = batch::build(&s, yana_shared::EDGE_DIM).obs.to_tensors(&dev);
+                let obs = batch::build(&s, yana_shared::model::NetConfig::new(true)).obs.to_tensors(&dev);
                 let a = td3.actor().valid();
                 let node = yana_shared::model::celu(a.node.forward(obs.node.clone()));
                 let state = match a.edge_embedding(&obs) { Some(e) => burn::tensor::Tensor::cat(vec![node, e], 1), None => node };

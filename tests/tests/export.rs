@@ -29,11 +29,11 @@ fn cases(actor: &yana_shared::model::Actor, rng: &mut Rng) -> serde_json::Value 
         let nodes: Vec<[f32; NODE_DIM]> = (0..n).map(|_| std::array::from_fn(|_| rng.range(-1.0, 5.0))).collect();
         let d = actor.net_config().edge_width();
         let edges: Vec<Vec<[f32; EDGE_WIDTH]>> = (0..n).map(|_| (0..k).map(|_| std::array::from_fn(|_| rng.range(-1.0, 3.0))).collect()).collect();
-        let mut batch = ObsBatch::with_capacity(n, k, d);
+        let mut batch = ObsBatch::for_net(n, k, actor.net_config());
         nodes.iter().zip(&edges).for_each(|(a, e)| batch.push(a, e));
         let action: Vec<f32> = actor.forward(&batch.to_tensors(&Device::flex())).into_data().iter::<f32>().collect();
         // The batch as its inputs, K slots (none for K = 0), every slot a real agent.
-        let flat_edges: Vec<f32> = edges.iter().flatten().flat_map(|e| e[..d].to_vec()).collect();
+        let flat_edges: Vec<f32> = if k == 0 { Vec::new() } else { batch.edges.clone() };
         out.push(serde_json::json!({
             "n": n, "k": k, "d": d,
             "node": nodes.iter().flatten().collect::<Vec<_>>(),
@@ -50,8 +50,7 @@ fn exported_safetensors_reproduce_yanas_actions_in_numpy() {
     let dir = temp_dir("export");
     std::fs::create_dir_all(&dir).expect("dir");
     let mut rng = Rng::new(17);
-    let typed = NetConfig { edge_embedder: true, edge_types: true };
-    for (net, name) in [(NetConfig::new(true), "true"), (NetConfig::new(false), "false"), (typed, "true-types")] {
+    for (net, name) in NetConfig::ALL.into_iter().zip(["false", "true", "true-types", "true-prediction", "true-types-prediction"]) {
         let (edge_embedder, actor) = (net.edge_embedder, net.init_actor(&Device::flex()));
         let cfg = yana_shared::config::RunConfig::default();
         let file = dir.join(format!("actor-{name}.safetensors"));
@@ -132,12 +131,16 @@ fn run_policy_py_computes_the_features_yana_computes_on_recorded_observations() 
                 .map(|(_, o)| [o.x, o.y, o.heading, o.v_prev, o.omega_prev, 0.0])
                 .chain(strangers.iter().map(|s| [s.x, s.y, s.heading, s.v, s.omega, s.kind as f32]))
                 .collect();
-            // Every other record the paper's 7 values, the rest the 10 with the one-hot.
-            let width = if records.len() % 2 == 0 { yana_shared::EDGE_DIM } else { yana_shared::EDGE_WIDTH };
+            // The records take turns over the edge embedder's variants: the paper's 7 values,
+            // with the one-hot, with the predicted positions, with both.
+            let net = NetConfig::ALL[1 + records.len() % 4];
+            let mut batch = yana_shared::model::ObsBatch::for_net(1, edges.len(), net);
+            batch.push(&node, &edges);
             records.push(serde_json::json!({
                 "lidar": r.lidar, "pose": [r.x, r.y, r.heading], "last_cmd": [r.v_prev, r.omega_prev],
-                "goal": [robot.goal.x, robot.goal.y], "others": others, "edge_width": width,
-                "node": node.to_vec(), "edges": edges.iter().flat_map(|e| e[..width].to_vec()).collect::<Vec<f32>>(),
+                "goal": [robot.goal.x, robot.goal.y], "others": others, "edge_width": net.edge_width(),
+                "edge_types": net.edge_types, "edge_prediction": net.edge_prediction,
+                "node": node.to_vec(), "edges": if edges.is_empty() { Vec::new() } else { batch.edges },
             }));
         }
     }

@@ -409,6 +409,7 @@ fn model_info_parser() {
     let info = ModelInfo {
         edge_embedder: true,
         edge_types: false,
+        edge_prediction: true,
         shield: true,
         shield_robots: true,
         shield_room: true,
@@ -568,7 +569,7 @@ fn transition_payload_validation() {
                 Ok(()) if usable(&t) => {
                     accepted = true;
                     // The batch builder takes it without a panic.
-                    let _ = yana_learner::batch::build(&[&t], yana_shared::EDGE_WIDTH);
+                    let _ = yana_learner::batch::build(&[&t], yana_shared::model::NetConfig::ALL[4]);
                 }
                 Ok(()) => return Err("validate accepted an unusable transition".into()),
                 Err(_) if usable(&t) => return Err("validate refused a usable transition".into()),

@@ -58,7 +58,7 @@ fn the_learner_rebuilds_the_actors_observation_bit_for_bit_with_noise_on() {
             replay.push(decoded);
             let mut sampled: Vec<SceneTransition> = Vec::new();
             replay.sample(1, &mut rng, &mut sampled);
-            let batch = yana_learner::batch::build(&sampled, EDGE_DIM);
+            let batch = yana_learner::batch::build(&sampled, yana_shared::model::NetConfig::new(true));
             let (seen, next_seen) = batch.observed.as_ref().expect("the actor's input from the views");
             for (row, i) in t.active_agents().enumerate() {
                 let k = t.views.views[i].n_others as usize;
@@ -85,7 +85,7 @@ fn the_paper_s_world_carries_no_views_and_its_batches_train_the_actor_on_the_tru
     let mut bytes = Vec::new();
     transition_codec::encode(&t, &mut bytes);
     assert_eq!(bytes.len(), transition_codec::encoded_len(&t));
-    assert!(yana_learner::batch::build(&[t], EDGE_DIM).observed.is_none());
+    assert!(yana_learner::batch::build(&[t], yana_shared::model::NetConfig::new(true)).observed.is_none());
 }
 
 #[test]

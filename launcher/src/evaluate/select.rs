@@ -231,6 +231,7 @@ pub fn select(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
     let info = ModelInfo {
         edge_embedder: cfg.td3.edge_embedder,
         edge_types: cfg.td3.edge_types,
+        edge_prediction: cfg.td3.edge_prediction,
         shield: cfg.shield.enabled,
         shield_robots: cfg.shield.robots,
         shield_room: cfg.shield.room,

@@ -421,7 +421,12 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
         "run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}{}",
         dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots_label(), cfg.train.total_steps(),
         if cfg.td3.edge_embedder { "on (YANA)" } else { "off" },
-        if cfg.td3.edge_types { ", edges typed robot / machine / walker" } else { "" },
+        match (cfg.td3.edge_types, cfg.td3.edge_prediction) {
+            (false, false) => "",
+            (true, false) => ", edges typed robot / machine / walker",
+            (false, true) => ", edges with predicted positions",
+            (true, true) => ", edges typed robot / machine / walker, with predicted positions",
+        },
         args.listen.as_ref().map(|l| format!("; actor hosts join at {l}")).unwrap_or_default()
     );
     let mut roles = vec![(Role::Learner, 0), (Role::Evaluator, 0)];

@@ -83,11 +83,11 @@ fn critic_ranges(l: &CriticLayout) -> Vec<(&'static str, std::ops::Range<usize>)
     both
 }
 
-/// `n` random samples of edges `d` values wide.
-fn batch(rng: &mut Rng, n: usize, d: usize, others: impl Fn(usize) -> usize) -> ObsBatch {
+/// `n` random samples of edges as `net` reads them.
+fn batch(rng: &mut Rng, n: usize, net: NetConfig, others: impl Fn(usize) -> usize) -> ObsBatch {
     let nodes: Vec<[f32; NODE_DIM]> = (0..n).map(|_| std::array::from_fn(|_| rng.range(-2.0, 3.0))).collect();
     let edges: Vec<Vec<[f32; EDGE_WIDTH]>> = (0..n).map(|i| (0..others(i)).map(|_| std::array::from_fn(|_| rng.range(-3.0, 3.0))).collect()).collect();
-    let mut b = ObsBatch::with_capacity(n, edges.iter().map(Vec::len).max().unwrap_or(0), d);
+    let mut b = ObsBatch::for_net(n, edges.iter().map(Vec::len).max().unwrap_or(0), net);
     nodes.iter().zip(&edges).for_each(|(n, e)| b.push(n, e));
     b
 }
@@ -98,14 +98,15 @@ fn gradients_equal_burns_autodiff() {
     let mut rng = Rng::new(31);
     let l2 = 0.05f32;
     let mut worst = (0.0f32, 0.0f32);
-    // The paper's two variants, and YANA whose edges end in the kinds one-hot.
-    for net in [NetConfig::new(true), NetConfig::new(false), NetConfig { edge_embedder: true, edge_types: true }] {
+    // The paper's two variants, and YANA whose edges add the kinds one-hot, the predicted
+    // positions, or both.
+    for net in NetConfig::ALL {
         let (edge_embedder, d) = (net.edge_embedder, net.edge_width());
         let (al, cl) = (ActorLayout::new(net), CriticLayout::new(net));
         for (case, n) in [("0 others", 23), ("7 others", 31), ("mixed", 180), ("mixed", 1), ("0 others", 1), ("7 others", 4)] {
             dev.seed(rng.below(1 << 30) as u64);
             let (burn_actor, burn_critic) = (net.init_actor(&dev), net.init_critics(&dev));
-            let ob = batch(&mut rng, n, d, |i| match case {
+            let ob = batch(&mut rng, n, net, |i| match case {
                 "0 others" => 0,
                 "7 others" => 7,
                 _ => (i * 5 + 3) % 8,

@@ -78,14 +78,14 @@ mod tests {
         let dev = Device::flex();
         let mut rng = Rng::new(17);
         let (mut compared, mut cases) = (0, 0);
-        for net in [NetConfig::new(true), NetConfig::new(false), NetConfig { edge_embedder: true, edge_types: true }] {
+        for net in NetConfig::ALL {
             let lay = ActorLayout::new(net);
             for n in [1, 2, 3, 4, 7, 12, 16, 33, 64] {
                 for others in [0, 1, 3, 8, 15, 31] {
                     dev.seed(rng.below(1 << 30) as u64);
                     let actor = net.init_actor(&dev);
                     let scale = [0.1, 1.0, 30.0][cases % 3];
-                    let mut batch = ObsBatch::with_capacity(n, others, net.edge_width());
+                    let mut batch = ObsBatch::for_net(n, others, net);
                     for i in 0..n {
                         let node: [f32; NODE_DIM] = std::array::from_fn(|_| scale * rng.range(-1.0, 1.0));
                         // Every other sample has fewer others than the batch's slots (padding),
@@ -107,6 +107,6 @@ mod tests {
                 }
             }
         }
-        assert_eq!(compared, 3 * 6 * 2 * [1, 2, 3, 4, 7, 12, 16, 33, 64].iter().sum::<usize>());
+        assert_eq!(compared, NetConfig::ALL.len() * 6 * 2 * [1, 2, 3, 4, 7, 12, 16, 33, 64].iter().sum::<usize>());
     }
 }
