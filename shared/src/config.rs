@@ -139,12 +139,30 @@ pub struct StrangersConfig {
     /// The share of walkers that avoid the robots (the others ignore them: CrowdNav's
     /// "invisible robot"), in `[0, 1]`.
     pub walkers_see_robots: f32,
+    /// A density curriculum (0: off, every episode draws from `walkers`): a training scene's
+    /// episode `e` draws its walkers in `[lo, lo + ⌈(hi − lo)·e / walkers_ramp_episodes⌉]`, so
+    /// the crowd grows from `walkers[0]` to `walkers[1]` over each scene's first this many
+    /// episodes. Evaluation and validation episodes draw from the whole range. Not in the
+    /// paper; the crowd-navigation literature trains on density curricula.
+    pub walkers_ramp_episodes: u64,
 }
 
 impl StrangersConfig {
     /// Whether any episode can hold a non-learning agent.
     pub fn any(&self) -> bool {
         self.machinery[1] > 0 || self.walkers[1] > 0
+    }
+
+    /// The config a training scene's episode `episode` (counting from 0) draws from: this one,
+    /// with `walkers`' upper end where `walkers_ramp_episodes` has it grown to by then.
+    pub fn at_episode(&self, episode: u64) -> Self {
+        let [lo, hi] = self.walkers;
+        if self.walkers_ramp_episodes == 0 || episode >= self.walkers_ramp_episodes {
+            return self.clone();
+        }
+        let span = (hi - lo) as u64;
+        let grown = (span * episode).div_ceil(self.walkers_ramp_episodes) as usize;
+        Self { walkers: [lo, lo + grown], ..self.clone() }
     }
 }
 
@@ -161,6 +179,7 @@ impl Default for StrangersConfig {
             walker_speed: [0.5, 1.3],
             walker_radius: 0.25,
             walkers_see_robots: 0.5,
+            walkers_ramp_episodes: 0,
         }
     }
 }
@@ -843,6 +862,18 @@ mod tests {
         let p = RunConfig::from_toml("[sim]\nrobots = 4\n", "p.toml").expect("partial");
         assert_eq!(p.sim.robots, 4);
         assert_eq!(p.td3, Td3Config::default());
+    }
+
+    #[test]
+    fn the_density_curriculum_grows_the_walkers_upper_end() {
+        let mut g = StrangersConfig { walkers: [1, 13], walkers_ramp_episodes: 4, ..StrangersConfig::default() };
+        let ends: Vec<[usize; 2]> = (0..6).map(|e| g.at_episode(e).walkers).collect();
+        assert_eq!(ends, [[1, 1], [1, 4], [1, 7], [1, 10], [1, 13], [1, 13]]);
+        assert_eq!(g.at_episode(2).machinery, g.machinery, "nothing else changes");
+        g.walkers_ramp_episodes = 0;
+        assert_eq!(g.at_episode(0), g, "off: the whole range from the start");
+        let cfg = RunConfig::from_toml("[strangers]\nwalkers = [0, 10]\nwalkers_ramp_episodes = 300\n", "ramp.toml").expect("parses");
+        assert_eq!(cfg.strangers.at_episode(150).walkers, [0, 5]);
     }
 
     #[test]

@@ -203,7 +203,7 @@ impl Scene {
     /// as `[strangers]` asks.
     pub fn reset(&mut self) -> Result<(), LayoutError> {
         let mut layout = random_layout(&self.sim, self.curriculum.max_distance(), &mut self.rng)?;
-        random_strangers(&self.sim, &self.strangers, &mut layout, &mut self.rng);
+        random_strangers(&self.sim, &self.strangers.at_episode(self.episodes), &mut layout, &mut self.rng);
         self.reset_to(layout);
         Ok(())
     }
@@ -715,6 +715,29 @@ mod tests {
         let mut none = RunConfig::default();
         (none.strangers.walker_speed, none.strangers.machinery_waypoints) = ([0.7, 0.9], 3);
         assert_eq!(rollout_with(&none, 11, 500), plain);
+    }
+
+    #[test]
+    fn the_density_curriculum_grows_the_crowd_over_a_scenes_first_episodes() {
+        let mut cfg = RunConfig::default();
+        (cfg.strangers.walkers, cfg.strangers.walkers_ramp_episodes) = ([1, 12], 20);
+        let mut scene = Scene::new(&cfg, 5).expect("layout");
+        let mut counts = Vec::new();
+        for _ in 0..60 {
+            counts.push(scene.layout().walkers.len());
+            scene.reset().expect("layout");
+        }
+        for (e, &n) in counts.iter().enumerate() {
+            let bound = if e >= 20 { 12 } else { 1 + (11 * e).div_ceil(20) };
+            assert!((1..=bound).contains(&n), "episode {e}: {n} walkers, at most {bound}");
+        }
+        assert_eq!(counts[0], 1, "the first episode has the range's low end");
+        assert!(counts[20..].iter().any(|&n| n > 9), "after the ramp the whole range: {counts:?}");
+        // Off, the first episodes already draw from the whole range.
+        cfg.strangers.walkers_ramp_episodes = 0;
+        let mut scene = Scene::new(&cfg, 5).expect("layout");
+        let first: Vec<usize> = (0..20).map(|_| { let n = scene.layout().walkers.len(); scene.reset().expect("layout"); n }).collect();
+        assert!(first.iter().any(|&n| n > 6), "{first:?}");
     }
 
     fn strangers_scene(machinery: Vec<MachinerySpec>, walkers: Vec<WalkerSpec>) -> Scene {
