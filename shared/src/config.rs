@@ -145,6 +145,13 @@ pub struct StrangersConfig {
     /// episodes. Evaluation and validation episodes draw from the whole range. Not in the
     /// paper; the crowd-navigation literature trains on density curricula.
     pub walkers_ramp_episodes: u64,
+    /// The share of training episodes drawn as the crowd suite's (0: none, the paper's rooms):
+    /// an empty room, the scene's robots evenly spaced on a 4 m circle each bound for the
+    /// opposite point, `walkers` walkers (as ramped) crossing the circle or a square, half
+    /// blind to the robots, at 0.8–1.0 m/s (`yana_actor::sim::crowd`); no machinery. Not in
+    /// the paper: CrowdNav trains on its test scenario's distribution (other episodes), as
+    /// this does on the crowd suite's. In `[0, 1]`.
+    pub crowd_episodes: f32,
 }
 
 impl StrangersConfig {
@@ -152,6 +159,7 @@ impl StrangersConfig {
     pub fn any(&self) -> bool {
         self.machinery[1] > 0 || self.walkers[1] > 0
     }
+
 
     /// The config a training scene's episode `episode` (counting from 0) draws from: this one,
     /// with `walkers`' upper end where `walkers_ramp_episodes` has it grown to by then.
@@ -180,6 +188,7 @@ impl Default for StrangersConfig {
             walker_radius: 0.25,
             walkers_see_robots: 0.5,
             walkers_ramp_episodes: 0,
+            crowd_episodes: 0.0,
         }
     }
 }
@@ -731,6 +740,9 @@ impl RunConfig {
         if !(0.0..=1.0).contains(&g.walkers_see_robots) {
             return err("strangers.walkers_see_robots", format!("must be a share in [0, 1], got {}", g.walkers_see_robots));
         }
+        if !(0.0..=1.0).contains(&g.crowd_episodes) {
+            return err("strangers.crowd_episodes", format!("must be a share in [0, 1], got {}", g.crowd_episodes));
+        }
         let c = &self.curriculum;
         if !(c.end >= c.start && c.increment >= 0.0 && c.end.is_finite()) {
             return err("curriculum.end", format!("must be >= curriculum.start with a non-negative increment, got start {} end {} increment {}", c.start, c.end, c.increment));
@@ -922,6 +934,7 @@ mod tests {
             ("machinery_wait_s = [-1.0, 2.0]", "strangers.machinery_wait_s"),
             ("walker_radius = 0.0", "strangers.walker_radius"),
             ("walkers_see_robots = 1.5", "strangers.walkers_see_robots"),
+            ("crowd_episodes = -0.1", "strangers.crowd_episodes"),
             ("loaders = 1", "loaders"),
         ] {
             let e = RunConfig::from_toml(&format!("[strangers]\n{text}\n"), "bad.toml").unwrap_err().to_string();

@@ -4,6 +4,7 @@
 //! (no clocks, no I/O), so that it can be tested exactly and run thousands of times faster
 //! than real time.
 
+pub mod crowd;
 pub mod curriculum;
 pub mod follow;
 pub mod layout;

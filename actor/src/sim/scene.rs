@@ -6,6 +6,7 @@
 //! adds (the robots' imperfect observations and actuation, [`super::perception`]) from a
 //! stream of its own under the same seed.
 
+use super::crowd::{Crossing, crowd_layout};
 use super::curriculum::Curriculum;
 use super::layout::{Layout, LayoutError, random_layout, random_strangers};
 use super::lidar::{Disc, scan};
@@ -202,8 +203,20 @@ impl Scene {
     /// Starts a new random episode under the current curriculum, with machinery and walkers
     /// as `[strangers]` asks.
     pub fn reset(&mut self) -> Result<(), LayoutError> {
-        let mut layout = random_layout(&self.sim, self.curriculum.max_distance(), &mut self.rng)?;
-        random_strangers(&self.sim, &self.strangers.at_episode(self.episodes), &mut layout, &mut self.rng);
+        let strangers = self.strangers.at_episode(self.episodes);
+        // Drawn only when asked for, so that other configs' episodes stay draw for draw.
+        let layout = if strangers.crowd_episodes > 0.0 && self.rng.range(0.0, 1.0) < strangers.crowd_episodes {
+            let (lo, hi) = self.sim.robot_counts();
+            let robots = lo + self.rng.below(hi - lo + 1);
+            let [wl, wh] = strangers.walkers;
+            let walkers = wl + self.rng.below(wh - wl + 1);
+            let crossing = if self.rng.range(0.0, 1.0) < 0.5 { Crossing::Circle } else { Crossing::Square };
+            crowd_layout(self.sim.room_size, robots, walkers, crossing, &mut self.rng)
+        } else {
+            let mut layout = random_layout(&self.sim, self.curriculum.max_distance(), &mut self.rng)?;
+            random_strangers(&self.sim, &strangers, &mut layout, &mut self.rng);
+            layout
+        };
         self.reset_to(layout);
         Ok(())
     }
@@ -738,6 +751,39 @@ mod tests {
         let mut scene = Scene::new(&cfg, 5).expect("layout");
         let first: Vec<usize> = (0..20).map(|_| { let n = scene.layout().walkers.len(); scene.reset().expect("layout"); n }).collect();
         assert!(first.iter().any(|&n| n > 6), "{first:?}");
+    }
+
+    #[test]
+    fn a_share_of_training_episodes_is_the_crowd_suites() {
+        use crate::sim::crowd::CROWD_RADIUS_M;
+        let mut cfg = RunConfig::default();
+        (cfg.sim.robots, cfg.sim.robots_min) = (4, Some(2));
+        (cfg.strangers.walkers, cfg.strangers.crowd_episodes) = ([3, 10], 0.5);
+        let mut scene = Scene::new(&cfg, 8).expect("layout");
+        let (mut crowds, mut rooms) = (0, 0);
+        for _ in 0..200 {
+            let l = scene.layout();
+            if l.obstacles.is_empty() {
+                crowds += 1;
+                assert!(l.machinery.is_empty() && (3..=10).contains(&l.walkers.len()) && (2..=4).contains(&l.robots.len()), "{l:?}");
+                for r in &l.robots {
+                    let (start, goal) = (r.start.position(), r.goal);
+                    assert!((start.coords.norm() - CROWD_RADIUS_M).abs() < 1e-4 && (goal.coords + start.coords).norm() < 1e-4, "on the circle, bound for the opposite point");
+                }
+            } else {
+                rooms += 1;
+            }
+            scene.reset().expect("layout");
+        }
+        assert!((70..=130).contains(&crowds), "about half of 200 episodes are crowds: {crowds} ({rooms} rooms)");
+        // The same seed, the same episodes.
+        let mut again = Scene::new(&cfg, 8).expect("layout");
+        let mut first = Scene::new(&cfg, 8).expect("layout");
+        for _ in 0..20 {
+            assert_eq!(again.layout(), first.layout());
+            again.reset().expect("layout");
+            first.reset().expect("layout");
+        }
     }
 
     fn strangers_scene(machinery: Vec<MachinerySpec>, walkers: Vec<WalkerSpec>) -> Scene {

@@ -30,10 +30,10 @@
 //! | `crowd` | circle and square crossing with [`CROWD_WALKERS`] walkers | 1, 4 | [`CROWD_EPISODES`] |
 //!
 //! Each episode is drawn from its own seed ([`CrowdTests::layout`]): the robots evenly spaced
-//! on a circle of [`CROWD_RADIUS_M`] (the first at the bottom, as CrowdNav's robot), each going
-//! to the point opposite; the walkers, every other one blind to the robots (CrowdNav's
+//! on a 4 m circle (`yana_actor::sim::crowd`, which draws them; the first at the bottom, as
+//! CrowdNav's robot), each going to the point opposite; the walkers, every other one blind to the robots (CrowdNav's
 //! invisible robot), at random on the same circle going to its opposite point (circle
-//! crossing), or on one side of a [`CROWD_SQUARE_M`] square going to a random point on the
+//! crossing), or on one side of a `CROWD_SQUARE_M` (8 m) square going to a random point on the
 //! other (square crossing), back and forth until the episode ends, at 0.8–1.0 m/s; an empty
 //! room (CrowdNav has no obstacles). `--suite crowd-validation` draws the same distribution
 //! from another random domain: the episodes to choose on, never the test ones.
@@ -44,9 +44,8 @@
 
 use anyhow::{Context, Result};
 use std::borrow::Cow;
-use yana_actor::sim::layout::{Layout, LayoutError, Spawn, random_layout, random_strangers};
-use yana_actor::sim::robot::Pose;
-use yana_actor::sim::walkers::WalkerSpec;
+use yana_actor::sim::crowd::{Crossing, crowd_layout};
+use yana_actor::sim::layout::{Layout, LayoutError, random_layout, random_strangers};
 use yana_actor::sim::scenario::Scenario;
 use yana_shared::config::{RunConfig, SimConfig, StrangersConfig};
 use yana_shared::rng::{Rng, Stream};
@@ -69,22 +68,9 @@ pub const CROWD_EPISODES: usize = 500;
 pub const CROWD_WALKERS: [usize; 3] = [5, 10, 16];
 /// Robots of the crowd suite's settings.
 pub const CROWD_ROBOTS: [usize; 2] = [1, 4];
-/// The circle the robots (and, circle crossing, the walkers) start on, metres (CrowdNav's 4 m).
-pub const CROWD_RADIUS_M: f32 = 4.0;
-/// The square of square crossing, metres (CrowdNav's 10 m, less our room's margin).
-pub const CROWD_SQUARE_M: f32 = 8.0;
 /// The first random-domain set of the crowd suite's validation episodes (its test sets are
 /// 10..16; the standard suite's 0 and 1).
 pub const CROWD_VALIDATION_SET: u32 = 100;
-
-/// How the walkers of a crowd episode cross.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Crossing {
-    /// From a random point of the circle to the opposite one.
-    Circle,
-    /// From one side of the square to a random point on the other.
-    Square,
-}
 
 /// A set of crowd episodes (the module docs).
 #[derive(Clone, Debug)]
@@ -105,49 +91,7 @@ impl CrowdTests {
     /// Episode `episode` with `k` robots, drawn from `seed`.
     pub fn layout(&self, k: usize, episode: usize, seed: u64) -> Layout {
         let mut rng = Rng::of(seed, Stream::Test { set: self.set, robots: k as u32, episode: episode as u32 });
-        let r = CROWD_RADIUS_M;
-        let robots: Vec<Spawn> = (0..k)
-            .map(|j| {
-                let a = -std::f32::consts::FRAC_PI_2 + j as f32 * std::f32::consts::TAU / k as f32;
-                let (s, c) = a.sin_cos();
-                Spawn { start: Pose { x: r * c, y: r * s, heading: yana_actor::sim::robot::wrap_angle(a + std::f32::consts::PI) }, goal: [-r * c, -r * s].into() }
-            })
-            .collect();
-        let radius = 0.25;
-        // Starts and goals apart from the robots' and each other's (a disc, a robot and room).
-        let clear = 2.0 * radius + 0.3;
-        let mut taken: Vec<[f32; 2]> = robots.iter().flat_map(|s| [[s.start.x, s.start.y], [s.goal.x, s.goal.y]]).collect();
-        let mut walkers = Vec::with_capacity(self.walkers);
-        for i in 0..self.walkers {
-            let mut pick = || -> ([f32; 2], [f32; 2]) {
-                match self.crossing {
-                    Crossing::Circle => {
-                        let a = rng.range(0.0, std::f32::consts::TAU);
-                        let (nx, ny) = (rng.range(-0.5, 0.5), rng.range(-0.5, 0.5));
-                        let p = [r * a.cos() + nx, r * a.sin() + ny];
-                        (p, [-p[0], -p[1]])
-                    }
-                    Crossing::Square => {
-                        let w = CROWD_SQUARE_M / 2.0;
-                        let side = if rng.range(0.0, 1.0) < 0.5 { -1.0 } else { 1.0 };
-                        let p = [side * rng.range(0.0, w), rng.range(-w, w)];
-                        (p, [-side * rng.range(0.0, w), rng.range(-w, w)])
-                    }
-                }
-            };
-            // Redraw until both ends are clear (a crowd of 16 fits: the circle holds 30).
-            let mut ends = pick();
-            for _ in 0..200 {
-                if taken.iter().all(|q| (q[0] - ends.0[0]).hypot(q[1] - ends.0[1]) > clear && (q[0] - ends.1[0]).hypot(q[1] - ends.1[1]) > clear) {
-                    break;
-                }
-                ends = pick();
-            }
-            taken.extend([ends.0, ends.1]);
-            let speed = rng.range(0.8, 1.0);
-            walkers.push(WalkerSpec { start: ends.0, goals: vec![ends.1, ends.0], speed, sees_robots: i % 2 == 0, radius });
-        }
-        Layout { room_size: SimConfig::default().room_size, obstacles: Vec::new(), robots, machinery: Vec::new(), walkers }
+        crowd_layout(SimConfig::default().room_size, k, self.walkers, self.crossing, &mut rng)
     }
 }
 
@@ -318,6 +262,7 @@ pub fn crowd(validation: bool) -> Vec<Part> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use yana_actor::sim::crowd::{CROWD_RADIUS_M, CROWD_SQUARE_M};
 
     #[test]
     fn the_crowd_suite_draws_its_crowds_seeded_apart_and_clear_of_the_robots() {
