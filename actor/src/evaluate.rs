@@ -2,7 +2,7 @@
 //! goals at the curriculum's final distance. The same seeds every epoch, so epochs compare.
 
 use crate::orca::Controller;
-use crate::sim::layout::{Layout, LayoutError, random_layout, random_strangers};
+use crate::sim::layout::{Layout, LayoutError, random_episode};
 use crate::sim::scene::RobotStats;
 use crate::sim::{Ending, Scene};
 use yana_shared::config::RunConfig;
@@ -90,8 +90,9 @@ impl EpisodeSet {
 }
 
 /// The layout of evaluation episode `i` of a run with `cfg`: drawn like a training episode
-/// (robot counts, encounters, machinery and walkers) from the run seed's evaluation stream,
-/// goals at the curriculum's final distance.
+/// (robot counts, encounters, machinery and walkers, the share of crowd episodes) from the run
+/// seed's evaluation stream, goals at the curriculum's final distance, the whole walkers'
+/// range (no density curriculum).
 pub fn eval_layout(cfg: &RunConfig, i: u32) -> Result<Layout, LayoutError> {
     episode_layout(cfg, EpisodeSet::Evaluation, i)
 }
@@ -99,9 +100,7 @@ pub fn eval_layout(cfg: &RunConfig, i: u32) -> Result<Layout, LayoutError> {
 /// The layout of episode `i` of `set` (see [`eval_layout`]).
 pub fn episode_layout(cfg: &RunConfig, set: EpisodeSet, i: u32) -> Result<Layout, LayoutError> {
     let mut rng = Rng::of(cfg.train.seed, set.stream(i));
-    let mut layout = random_layout(&cfg.sim, cfg.curriculum.end, &mut rng)?;
-    random_strangers(&cfg.sim, &cfg.strangers, &mut layout, &mut rng);
-    Ok(layout)
+    random_episode(&cfg.sim, &cfg.strangers, cfg.curriculum.end, &mut rng)
 }
 
 /// Runs evaluation episode `i` in `scene` with every robot driven by `controller` (the
@@ -143,6 +142,20 @@ mod tests {
     use super::*;
     use crate::policy::Policy;
     use yana_shared::model::NetConfig;
+
+    #[test]
+    fn episodes_drawn_like_training_ones_hold_its_share_of_crowds_and_its_whole_range() {
+        let mut cfg = RunConfig::default();
+        (cfg.strangers.walkers, cfg.strangers.walkers_ramp_episodes, cfg.strangers.crowd_episodes) = ([2, 9], 1000, 0.25);
+        let layouts: Vec<Layout> = (0..200).map(|i| episode_layout(&cfg, EpisodeSet::Validation, i).expect("layout")).collect();
+        let crowds = layouts.iter().filter(|l| l.obstacles.is_empty()).count();
+        assert!((30..=70).contains(&crowds), "a quarter of 200 are crowds: {crowds}");
+        assert!(layouts.iter().any(|l| l.walkers.len() == 9), "the whole walkers' range, not the ramp's start");
+        assert_eq!(episode_layout(&cfg, EpisodeSet::Validation, 7).expect("layout"), layouts[7], "the same episode again");
+        // Without the share, the rooms the episodes always were.
+        cfg.strangers.crowd_episodes = 0.0;
+        assert!((0..50).all(|i| !episode_layout(&cfg, EpisodeSet::Validation, i).expect("layout").obstacles.is_empty()));
+    }
 
     #[test]
     fn evaluation_is_repeatable_and_accounts_for_every_robot() {

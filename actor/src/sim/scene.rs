@@ -6,9 +6,8 @@
 //! adds (the robots' imperfect observations and actuation, [`super::perception`]) from a
 //! stream of its own under the same seed.
 
-use super::crowd::{Crossing, crowd_layout};
 use super::curriculum::Curriculum;
-use super::layout::{Layout, LayoutError, random_layout, random_strangers};
+use super::layout::{Layout, LayoutError, random_episode};
 use super::lidar::{Disc, scan};
 use super::machinery::Machine;
 use super::perception::{Observation, Perception, Truth};
@@ -204,19 +203,7 @@ impl Scene {
     /// as `[strangers]` asks.
     pub fn reset(&mut self) -> Result<(), LayoutError> {
         let strangers = self.strangers.at_episode(self.episodes);
-        // Drawn only when asked for, so that other configs' episodes stay draw for draw.
-        let layout = if strangers.crowd_episodes > 0.0 && self.rng.range(0.0, 1.0) < strangers.crowd_episodes {
-            let (lo, hi) = self.sim.robot_counts();
-            let robots = lo + self.rng.below(hi - lo + 1);
-            let [wl, wh] = strangers.walkers;
-            let walkers = wl + self.rng.below(wh - wl + 1);
-            let crossing = if self.rng.range(0.0, 1.0) < 0.5 { Crossing::Circle } else { Crossing::Square };
-            crowd_layout(self.sim.room_size, robots, walkers, crossing, &mut self.rng)
-        } else {
-            let mut layout = random_layout(&self.sim, self.curriculum.max_distance(), &mut self.rng)?;
-            random_strangers(&self.sim, &strangers, &mut layout, &mut self.rng);
-            layout
-        };
+        let layout = random_episode(&self.sim, &strangers, self.curriculum.max_distance(), &mut self.rng)?;
         self.reset_to(layout);
         Ok(())
     }
@@ -557,6 +544,7 @@ impl Gaps {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::layout::random_layout;
     use crate::sim::layout::Spawn;
     use crate::sim::machinery::MachinerySpec;
     use crate::sim::walkers::WalkerSpec;
