@@ -160,7 +160,6 @@ impl StrangersConfig {
         self.machinery[1] > 0 || self.walkers[1] > 0
     }
 
-
     /// The config a training scene's episode `episode` (counting from 0) draws from: this one,
     /// with `walkers`' upper end where `walkers_ramp_episodes` has it grown to by then.
     pub fn at_episode(&self, episode: u64) -> Self {
@@ -778,11 +777,10 @@ impl RunConfig {
         if t.replay_capacity == 0 {
             return err("td3.replay_capacity", "must be at least 1".into());
         }
-        if t.edge_types && !t.edge_embedder {
-            return err("td3.edge_types", "edge types are features of the edge embedder's input: they need td3.edge_embedder = true".into());
-        }
-        if t.edge_prediction && !t.edge_embedder {
-            return err("td3.edge_prediction", "predicted positions are features of the edge embedder's input: they need td3.edge_embedder = true".into());
+        for (field, on, what) in [("td3.edge_types", t.edge_types, "edge types"), ("td3.edge_prediction", t.edge_prediction, "predicted positions")] {
+            if on && !t.edge_embedder {
+                return err(field, format!("{what} are features of the edge embedder's input: they need td3.edge_embedder = true"));
+            }
         }
         if self.shield.robots && !self.shield.enabled {
             return err("shield.robots", "a shield for the other robots too needs shield.enabled = true".into());
