@@ -167,7 +167,7 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("docs/ROS2.md", "p50 108 µs, p99 182 µs inside the node", From::Row(ROS2, "ros2_nav2_node_scan_to_cmd_vel_us_p50", 0)),
     ("RESULTS.md", "| circle-16, 1 robot | 0.34 / 0.11 / 0.55 | 0.30 / 0.49 / 0.21 | 0.35 / 0.65 / 0.00 |", From::Table("results/crowd/suite/eval.csv", "YANA-alone,1,circle-16,500,0.3000")),
     ("RESULTS.md", "| circle-16, 4 robots | 0.37 / 0.56 / 0.49 | 0.32 / 2.08 / 0.16 | 0.23 / 3.08 / 0.01 |", From::Table("results/crowd/suite/eval.csv", "ORCA,4,circle-16,500,0.2255")),
-    ("results/crowd/validation/README.md", "| `crowded` (`strangers-crowded.toml`) | 1–2 machines, 1–6 walkers, discomfort | **0.374** | 0.39 / 0.61 |", From::Table("results/crowd/validation/eval.csv", "crowded,1,square-16,500,0.6080")),
+    ("results/crowd/validation/README.md", "| `crowded` (`strangers-crowded.toml`) | 1–2 machines, 1–6 walkers, discomfort | 0.374 | 0.39 / 0.61 |", From::Table("results/crowd/validation/eval.csv", "crowded,1,square-16,500,0.6080")),
     ("results/crowd/validation/README.md", "the same, with a time penalty of 0.1 a step | 0.082 | 0.37 / 0.39 |", From::Table("results/crowd/validation/crowd-16-time.csv", "crowd-16-time,1,circle-16,500,0.3740,")),
     ("results/crowd/validation/README.md", "the same, with a time penalty of 0.1 a step | 0.082 | 0.37 / 0.39 |", From::Table("results/crowd/validation/crowd-16-time.csv", "crowd-16-time,1,square-16,500,0.3920,")),
     ("results/crowd/validation/README.md", "chose epoch 2 (score 0.3221 ± 0.0331 on 300", From::Table("results/recipes/crowd-16-warm/selection.csv", "2,184,9000,0.2759,300,916,0.6299,0.3079,0.0622,0.3221,0.0331,true")),
