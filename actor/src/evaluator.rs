@@ -87,6 +87,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
                     edge_embedder: h.edge_embedder == 1,
                     edge_types: cfg.td3.edge_types,
                     edge_prediction: cfg.td3.edge_prediction,
+                    edge_attention: cfg.td3.edge_attention,
                     shield: cfg.shield.enabled,
                     shield_robots: cfg.shield.robots,
                     shield_room: cfg.shield.room,

@@ -8,7 +8,10 @@ PyTorch: the same forward pass as yana's own (shared/src/model.rs).
 `node` is the ego's 25 values (20 lidar sectors in metres, goal distance, cos and sin of the
 goal bearing, last v and w), `edges` one row of 7 per other agent (its v and w, distance,
 cos and sin of its bearing, cos and sin of its heading relative to the ego's), `mask` 1 for
-a row that holds an agent, 0 for padding; K may be 0. The metadata (`actor.metadata`) holds
+a row that holds an agent, 0 for padding; K may be 0. A model trained with
+`td3.edge_attention` (metadata `edge_attention = true`, an `attention.weight` tensor and no
+bias) weighs the agents by a softmax over `attention.weight · h` instead of taking the max,
+masked rows at -1e9. The metadata (`actor.metadata`) holds
 the limits that map the action to (v, w): v = v_min + (a0 + 1) / 2 (v_max - v_min), the same
 for w.
 """
@@ -17,7 +20,8 @@ import struct
 
 import numpy as np
 
-LAYERS = ("edge1", "edge2", "node", "hidden", "out")
+LAYERS = ("edge1", "edge2", "attention", "node", "hidden", "out")
+MASKED_SCORE = 1e9
 
 
 def read_metadata(path):
@@ -46,7 +50,8 @@ class NumpyActor:
         return cls(load_file(path), read_metadata(path))
 
     def linear(self, name, x):
-        return x @ self.t[name + ".weight"].T + self.t[name + ".bias"]
+        y = x @ self.t[name + ".weight"].T
+        return y + self.t[name + ".bias"] if name + ".bias" in self.t else y
 
     def __call__(self, node, edges=None, mask=None):
         node = np.asarray(node, dtype=np.float32)
@@ -58,8 +63,15 @@ class NumpyActor:
             else:
                 h = celu(self.linear("edge2", celu(self.linear("edge1", np.asarray(edges, dtype=np.float32)))))
                 m = np.ones(edges.shape[:2], dtype=np.float32) if mask is None else np.asarray(mask, dtype=np.float32)
-                h = h * m[..., None] + (m[..., None] - 1.0)
-                e = h.max(axis=1)
+                if "attention.weight" in self.t:
+                    s = self.linear("attention", h)[..., 0] * m + (m - 1.0) * MASKED_SCORE
+                    h = h * m[..., None] + (m[..., None] - 1.0)
+                    a = np.exp(s - s.max(axis=1, keepdims=True))
+                    a /= a.sum(axis=1, keepdims=True)
+                    e = (a[..., None] * h).sum(axis=1)
+                else:
+                    h = h * m[..., None] + (m[..., None] - 1.0)
+                    e = h.max(axis=1)
             n = np.concatenate([n, e], axis=1)
         return np.tanh(self.linear("out", celu(self.linear("hidden", n))))
 
@@ -76,7 +88,7 @@ def torch_actor(path):
             for name in LAYERS:
                 if name + ".weight" in state:
                     w = state[name + ".weight"]
-                    setattr(self, name, torch.nn.Linear(w.shape[1], w.shape[0]))
+                    setattr(self, name, torch.nn.Linear(w.shape[1], w.shape[0], bias=name + ".bias" in state))
             self.load_state_dict(state)
 
         def forward(self, node, edges=None, mask=None):
@@ -88,8 +100,13 @@ def torch_actor(path):
                 else:
                     h = celu(self.edge2(celu(self.edge1(edges))))
                     m = torch.ones(edges.shape[:2], dtype=node.dtype) if mask is None else mask
-                    h = h * m.unsqueeze(-1) + (m.unsqueeze(-1) - 1.0)
-                    e = h.max(dim=1).values
+                    if hasattr(self, "attention"):
+                        s = self.attention(h).squeeze(-1) * m + (m - 1.0) * MASKED_SCORE
+                        h = h * m.unsqueeze(-1) + (m.unsqueeze(-1) - 1.0)
+                        e = (torch.softmax(s, dim=1).unsqueeze(-1) * h).sum(dim=1)
+                    else:
+                        h = h * m.unsqueeze(-1) + (m.unsqueeze(-1) - 1.0)
+                        e = h.max(dim=1).values
                 n = torch.cat([n, e], dim=1)
             return torch.tanh(self.out(celu(self.hidden(n))))
 

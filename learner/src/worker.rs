@@ -221,8 +221,10 @@ pub fn initial_actor(dir: &std::path::Path, cfg: &RunConfig) -> Result<Actor> {
             "td3.edge_embedder"
         } else if saved.edge_types != run.edge_types {
             "td3.edge_types"
-        } else {
+        } else if saved.edge_prediction != run.edge_prediction {
             "td3.edge_prediction"
+        } else {
+            "td3.edge_attention"
         };
         return Err(anyhow!("train.init_actor = {}: {} is an actor {}, the run trains one {} ({field})", dir.display(), weights.join("actor.bpk").display(), saved.describe(), run.describe()));
     }

@@ -283,6 +283,11 @@ pub struct Td3Config {
     /// Not in the paper: CrowdNav++ (Liu et al., ICRA 2023) gives its network the humans'
     /// predicted positions. Needs the edge embedder.
     pub edge_prediction: bool,
+    /// Aggregate the other agents' edge embeddings by attention (a softmax over one learned
+    /// score of each embedding, then the weighted sum) instead of the paper's max (`false`).
+    /// Not in the paper: SARL (Chen et al., ICRA 2019) pools the humans by attention, against
+    /// max pooling. Needs the edge embedder.
+    pub edge_attention: bool,
     /// γ: discount factor (0.99).
     pub gamma: f32,
     /// Scenes per batch (60); each yields one ego sample per agent still driving.
@@ -327,6 +332,7 @@ impl Default for Td3Config {
             edge_embedder: true,
             edge_types: false,
             edge_prediction: false,
+            edge_attention: false,
             gamma: 0.99,
             batch_scenes: 60,
             tau: 0.005,
@@ -777,9 +783,9 @@ impl RunConfig {
         if t.replay_capacity == 0 {
             return err("td3.replay_capacity", "must be at least 1".into());
         }
-        for (field, on, what) in [("td3.edge_types", t.edge_types, "edge types"), ("td3.edge_prediction", t.edge_prediction, "predicted positions")] {
+        for (field, on, what) in [("td3.edge_types", t.edge_types, "edge types are features of the edge embedder's input"), ("td3.edge_prediction", t.edge_prediction, "predicted positions are features of the edge embedder's input"), ("td3.edge_attention", t.edge_attention, "attention is the edge embedder's aggregation")] {
             if on && !t.edge_embedder {
-                return err(field, format!("{what} are features of the edge embedder's input: they need td3.edge_embedder = true"));
+                return err(field, format!("{what}: it needs td3.edge_embedder = true"));
             }
         }
         if self.shield.robots && !self.shield.enabled {
@@ -912,6 +918,8 @@ mod tests {
         assert!(e.contains("bad.toml") && e.contains("td3.edge_types"), "{e}");
         let e = RunConfig::from_toml("[td3]\nedge_embedder = false\nedge_prediction = true\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("td3.edge_prediction"), "{e}");
+        let e = RunConfig::from_toml("[td3]\nedge_embedder = false\nedge_attention = true\n", "bad.toml").unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("td3.edge_attention") && e.contains("td3.edge_embedder = true"), "{e}");
         let e = RunConfig::from_toml("[shield]\nin_training = true\n", "bad.toml").unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("shield.in_training"), "{e}");
         let e = RunConfig::from_toml("[shield]\nrobots = true\n", "bad.toml").unwrap_err().to_string();

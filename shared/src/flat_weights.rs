@@ -9,10 +9,13 @@
 //! ```text
 //! magic    8 bytes  "YANAFLT1"
 //! variant  u32      1: edge embedder (YANA), 0: without (YA(n)A, TD3), 2: edge embedder
-//!                   reading the kinds one-hot (`td3.edge_types`)
+//!                   reading the kinds one-hot (`td3.edge_types`), 3: reading the predicted
+//!                   positions (`td3.edge_prediction`), 4: both; 5-8: 1-4 aggregated by
+//!                   attention (`td3.edge_attention`)
 //! count    u32      number of f32 values that follow
 //! values   count × f32, layer by layer in the order edge1, edge2 (with the edge embedder),
-//!          node, hidden, out; each layer's weight `[in, out]` row-major, then its bias
+//!          attention (with attention), node, hidden, out; each layer's weight `[in, out]`
+//!          row-major, then its bias
 //! ```
 //! [`is_flat`] tells this format from a burnpack record, so a receiver takes either.
 
@@ -57,13 +60,14 @@ pub enum FlatWeightsError {
 
 /// The format's variant number of `net`.
 pub fn variant(net: NetConfig) -> u32 {
-    match (net.edge_embedder, net.edge_types, net.edge_prediction) {
-        (false, _, _) => 0,
+    let inputs = match (net.edge_embedder, net.edge_types, net.edge_prediction) {
+        (false, _, _) => return 0,
         (true, false, false) => 1,
         (true, true, false) => 2,
         (true, false, true) => 3,
         (true, true, true) => 4,
-    }
+    };
+    if net.edge_attention { inputs + 4 } else { inputs }
 }
 
 fn variant_name(v: u32) -> &'static str {
@@ -182,6 +186,7 @@ pub fn load(actor: Actor, bytes: &[u8]) -> Result<Actor, FlatWeightsError> {
     Ok(Actor {
         edge1: actor.edge1.map(&mut lin),
         edge2: actor.edge2.map(&mut lin),
+        attention: actor.attention.map(&mut lin),
         node: lin(actor.node),
         hidden: lin(actor.hidden),
         out: lin(actor.out),

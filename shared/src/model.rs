@@ -9,6 +9,8 @@
 //! copies cannot change the aggregated embedding (nor its gradient, since every copy is the
 //! same function of the weights), and no mask is needed. A sample with no other agents gets
 //! zero rows and a mask row of zeros, and the masked-out slots are set to −1 before the max.
+//! Attention (`td3.edge_attention`) is not idempotent (a copy would double its agent's
+//! weight), so a batch for it ([`ObsBatch::for_net`]) pads with masked-out zero rows instead.
 //!
 //! **An ego with no other robots gets an edge embedding of −1 in all 80 entries.** CELU
 //! outputs lie in (−1, ∞), so −1 is the identity of max over that range: the embedding of the
@@ -41,6 +43,13 @@ pub const DECODER_HIDDEN: usize = 300;
 pub use crate::kernels::celu::celu;
 /// The max over other agents: one backend operation with its own backward (`crate::kernels::agent_max`).
 pub use crate::kernels::agent_max::agent_max;
+/// Attention over other agents (`td3.edge_attention`): one backend operation with its own
+/// backward (`crate::kernels::agent_attention`).
+pub use crate::kernels::agent_attention::agent_attention;
+
+/// How far below every real score a masked-out slot's attention score is put (its weight is
+/// then exactly 0; a sample with no other agents weighs its masked slots alike).
+pub const MASKED_SCORE: f32 = 1e9;
 
 /// Which values of a computed edge a batch copies: up to two `(start, end)` column ranges,
 /// in order (an empty one is `(0, 0)`).
@@ -85,13 +94,16 @@ pub struct ObsBatch {
     pub edges: Vec<f32>,
     /// `[B, K]`: 1 for a slot whose content takes part in the max, 0 for one that does not.
     /// `None` means every slot takes part (the packer pads with copies, so it is only needed
-    /// when some sample has no other agents at all).
+    /// when some sample has no other agents at all, or with [`Self::pad_masked`]).
     pub mask: Option<Vec<f32>>,
+    /// Pad a sample's free slots with masked-out zero rows rather than copies of its first
+    /// edge (attention's batches: [`NetConfig::edge_attention`]).
+    pub pad_masked: bool,
 }
 
 impl Default for ObsBatch {
     fn default() -> Self {
-        Self { n: 0, k: 1, d: EDGE_DIM, columns: EdgeColumns::first(EDGE_DIM), node: Vec::new(), edges: Vec::new(), mask: None }
+        Self { n: 0, k: 1, d: EDGE_DIM, columns: EdgeColumns::first(EDGE_DIM), node: Vec::new(), edges: Vec::new(), mask: None, pad_masked: false }
     }
 }
 
@@ -109,9 +121,10 @@ impl ObsBatch {
     }
 
     /// An empty batch for `net`'s networks with room for `n` samples of `k` edge slots: each
-    /// pushed edge gives the values `net` reads ([`NetConfig::edge_columns`]).
+    /// pushed edge gives the values `net` reads ([`NetConfig::edge_columns`]), padded as `net`'s
+    /// aggregation needs.
     pub fn for_net(n: usize, k: usize, net: NetConfig) -> Self {
-        Self::with_columns(n, k, net.edge_columns())
+        Self { pad_masked: net.edge_embedder && net.edge_attention, ..Self::with_columns(n, k, net.edge_columns()) }
     }
 
     /// An empty batch with room for `n` samples of `k` edge slots of the first `d` values of
@@ -130,6 +143,7 @@ impl ObsBatch {
             node: Vec::with_capacity(n * NODE_DIM),
             edges: Vec::with_capacity(n * k.max(1) * d),
             mask: None,
+            pad_masked: false,
         }
     }
 
@@ -139,7 +153,22 @@ impl ObsBatch {
         assert!(edges.len() <= self.k, "{} edges in a batch of {} slots", edges.len(), self.k);
         assert!(self.columns.end() <= W, "edges of {W} values in a batch of {:?}", self.columns);
         self.node.extend_from_slice(node);
-        if let Some(first) = edges.first() {
+        if self.pad_masked {
+            let cols = self.columns.0;
+            for e in edges {
+                for (a, b) in cols {
+                    self.edges.extend_from_slice(&e[a..b]);
+                }
+            }
+            let free = self.k - edges.len();
+            self.edges.extend(std::iter::repeat_n(0.0, free * self.d));
+            if free > 0 || self.mask.is_some() {
+                let (n, k) = (self.n, self.k);
+                let mask = self.mask.get_or_insert_with(|| vec![1.0; n * k]);
+                mask.extend(std::iter::repeat_n(1.0, edges.len()));
+                mask.extend(std::iter::repeat_n(0.0, free));
+            }
+        } else if let Some(first) = edges.first() {
             let cols = self.columns.0;
             for e in edges.iter().chain(std::iter::repeat_n(first, self.k - edges.len())) {
                 for (a, b) in cols {
@@ -196,8 +225,21 @@ fn apply_mask<const D: usize>(h: Tensor<D>, mask: &Option<Tensor<3>>) -> Tensor<
     }
 }
 
-/// Which network variant: with the edge embedder (YANA) or without it (YA(n)A and TD3), and
-/// whether the edge embedder reads the kinds one-hot and the constant-velocity prediction.
+/// Sets the attention scores of masked-out slots (`s`: `[.., B, K, 1]`) to −[`MASKED_SCORE`]:
+/// `s · m + (m − 1) · MASKED_SCORE`. `mask` is `[B, K, 1]`.
+fn mask_scores<const D: usize>(s: Tensor<D>, mask: &Option<Tensor<3>>) -> Tensor<D> {
+    match mask {
+        None => s,
+        Some(m) => {
+            let m: Tensor<D> = m.clone().unsqueeze();
+            s * m.clone() + (m - 1.0) * MASKED_SCORE
+        }
+    }
+}
+
+/// Which network variant: with the edge embedder (YANA) or without it (YA(n)A and TD3),
+/// whether the edge embedder reads the kinds one-hot and the constant-velocity prediction,
+/// and whether it aggregates by max (the paper) or by attention.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct NetConfig {
     /// Use the edge embedder; `false` drops it and the decoder sees only the 400 node features.
@@ -208,11 +250,15 @@ pub struct NetConfig {
     /// The edge embedder's first layer also reads where the other agent will be at constant
     /// velocity (`td3.edge_prediction`, [`crate::EDGE_PREDICTION`] values after the kinds).
     pub edge_prediction: bool,
+    /// The edge embedder aggregates the other agents by attention (`td3.edge_attention`: a
+    /// softmax over a learned score of each embedding, then their weighted sum); `false`: by
+    /// the paper's max.
+    pub edge_attention: bool,
 }
 
 impl From<&Td3Config> for NetConfig {
     fn from(t: &Td3Config) -> Self {
-        Self { edge_embedder: t.edge_embedder, edge_types: t.edge_types, edge_prediction: t.edge_prediction }
+        Self { edge_embedder: t.edge_embedder, edge_types: t.edge_types, edge_prediction: t.edge_prediction, edge_attention: t.edge_attention }
     }
 }
 
@@ -220,26 +266,41 @@ impl NetConfig {
     /// The paper's variants: with the edge embedder (YANA) or without (YA(n)A, TD3), the
     /// edges' 7 values.
     pub const fn new(edge_embedder: bool) -> Self {
-        Self { edge_embedder, edge_types: false, edge_prediction: false }
+        Self { edge_embedder, edge_types: false, edge_prediction: false, edge_attention: false }
     }
 
-    /// Every variant: without the edge embedder, then with it and each choice of edge inputs.
-    pub const ALL: [Self; 5] = [
+    /// The edge embedder with edge types (`types`) and predicted positions (`prediction`),
+    /// aggregated by attention (`attention`) or max.
+    pub const fn with_edges(types: bool, prediction: bool, attention: bool) -> Self {
+        Self { edge_embedder: true, edge_types: types, edge_prediction: prediction, edge_attention: attention }
+    }
+
+    /// Every variant: without the edge embedder, then with it and each choice of edge inputs,
+    /// aggregated by max, then the same by attention.
+    pub const ALL: [Self; 9] = [
         Self::new(false),
         Self::new(true),
-        Self { edge_embedder: true, edge_types: true, edge_prediction: false },
-        Self { edge_embedder: true, edge_types: false, edge_prediction: true },
-        Self { edge_embedder: true, edge_types: true, edge_prediction: true },
+        Self::with_edges(true, false, false),
+        Self::with_edges(false, true, false),
+        Self::with_edges(true, true, false),
+        Self::with_edges(false, false, true),
+        Self::with_edges(true, false, true),
+        Self::with_edges(false, true, true),
+        Self::with_edges(true, true, true),
     ];
 
     /// The variant in words, for messages.
     pub fn describe(&self) -> &'static str {
-        match (self.edge_embedder, self.edge_types, self.edge_prediction) {
-            (false, _, _) => "without the edge embedder",
-            (true, false, false) => "with the edge embedder",
-            (true, true, false) => "with the edge embedder and edge types",
-            (true, false, true) => "with the edge embedder and predicted positions",
-            (true, true, true) => "with the edge embedder, edge types and predicted positions",
+        match (self.edge_embedder, self.edge_types, self.edge_prediction, self.edge_attention) {
+            (false, _, _, _) => "without the edge embedder",
+            (true, false, false, false) => "with the edge embedder",
+            (true, true, false, false) => "with the edge embedder and edge types",
+            (true, false, true, false) => "with the edge embedder and predicted positions",
+            (true, true, true, false) => "with the edge embedder, edge types and predicted positions",
+            (true, false, false, true) => "with the edge embedder by attention",
+            (true, true, false, true) => "with the edge embedder by attention and edge types",
+            (true, false, true, true) => "with the edge embedder by attention and predicted positions",
+            (true, true, true, true) => "with the edge embedder by attention, edge types and predicted positions",
         }
     }
 
@@ -258,10 +319,12 @@ impl NetConfig {
     }
 
     /// The variant whose edge embedder's first layer takes `edge_inputs` values per edge
-    /// (`None`: no edge embedder), as read back from a network's weights; `None` for a width
-    /// no variant has.
-    fn of_edge_inputs(edge_inputs: Option<usize>) -> Option<Self> {
-        Self::ALL.into_iter().find(|n| if n.edge_embedder { Some(n.edge_width()) == edge_inputs } else { edge_inputs.is_none() })
+    /// (`None`: no edge embedder) and that has an attention score layer or not, as read back
+    /// from a network's weights; `None` for a combination no variant has.
+    fn of_edge_inputs(edge_inputs: Option<usize>, attention: bool) -> Option<Self> {
+        Self::ALL.into_iter().find(|n| {
+            if n.edge_embedder { Some(n.edge_width()) == edge_inputs && n.edge_attention == attention } else { edge_inputs.is_none() && !attention }
+        })
     }
 
     /// Width of the state embedding the decoders see: 480 with the edge embedder, 400 without.
@@ -275,6 +338,7 @@ impl NetConfig {
         Actor {
             edge1: self.edge_embedder.then(|| lin(self.edge_width(), EDGE_HIDDEN)),
             edge2: self.edge_embedder.then(|| lin(EDGE_HIDDEN, EDGE_EMBED)),
+            attention: (self.edge_embedder && self.edge_attention).then(|| LinearConfig::new(EDGE_EMBED, 1).with_bias(false).init(device)),
             node: lin(NODE_DIM, NODE_EMBED),
             hidden: lin(self.state_width(), DECODER_HIDDEN),
             out: lin(DECODER_HIDDEN, ACTION_DIM),
@@ -287,6 +351,7 @@ impl NetConfig {
         TwinCritic {
             edge1: self.edge_embedder.then(|| TwinLinear::init(self.edge_width(), EDGE_HIDDEN, true, device)),
             edge2: self.edge_embedder.then(|| TwinLinear::init(EDGE_HIDDEN, EDGE_EMBED, true, device)),
+            attention: (self.edge_embedder && self.edge_attention).then(|| TwinLinear::init(EDGE_EMBED, 1, false, device)),
             node: TwinLinear::init(NODE_DIM, NODE_EMBED, true, device),
             state: TwinLinear::init(w, DECODER_HIDDEN, true, device),
             // The TFC sum has one bias: the state path's. The action path has none.
@@ -298,13 +363,17 @@ impl NetConfig {
 
 /// The actor, Table 1: edge encoder 7→40→80 (CELU, shared over agents, max), node encoder
 /// 25→400 (CELU), decoder 480→300 (CELU) →2 (tanh). Without the edge embedder the decoder
-/// starts at 400.
+/// starts at 400. With attention (`td3.edge_attention`) a score 80→1 of each agent's
+/// embedding weighs the agents instead of the max.
 #[derive(Module, Debug)]
 pub struct Actor {
     /// Edge encoder, first layer (7→40).
     pub edge1: Option<Linear>,
     /// Edge encoder, second layer (40→80).
     pub edge2: Option<Linear>,
+    /// Attention score of an agent's embedding (80→1, no bias: a softmax ignores one), with
+    /// `td3.edge_attention` only.
+    pub attention: Option<Linear>,
     /// Node encoder (25→400).
     pub node: Linear,
     /// Action decoder, hidden layer (480→300 or 400→300).
@@ -316,7 +385,7 @@ pub struct Actor {
 impl Actor {
     /// Which variant this actor is.
     pub fn net_config(&self) -> NetConfig {
-        NetConfig::of_edge_inputs(self.edge1.as_ref().map(|l| l.weight.dims()[0])).expect("an actor is built from a NetConfig")
+        NetConfig::of_edge_inputs(self.edge1.as_ref().map(|l| l.weight.dims()[0]), self.attention.is_some()).expect("an actor is built from a NetConfig")
     }
 
     /// The normalised action of each ego sample.
@@ -342,25 +411,35 @@ impl Actor {
         self.out.forward(celu(self.hidden.forward(state)))
     }
 
-    /// The aggregated edge embedding (max over the other agents), `None` without the edge
-    /// embedder.
+    /// The aggregated edge embedding (max over the other agents, or their attention-weighted
+    /// sum), `None` without the edge embedder.
     ///
     /// # Shapes
     /// - `obs` as in [`Actor::forward`]; output `[B, 80]`, −1 everywhere for an ego alone
     pub fn edge_embedding(&self, obs: &Obs) -> Option<Tensor<2>> {
         let (e1, e2) = (self.edge1.as_ref()?, self.edge2.as_ref()?);
         let [b, _, _] = obs.edges.dims();
-        let h = celu(e1.forward(obs.edges.clone()));
-        let h = apply_mask(celu(e2.forward(h)), &obs.mask);
-        Some(agent_max(h).reshape([b, EDGE_EMBED]))
+        let h = celu(e2.forward(celu(e1.forward(obs.edges.clone()))));
+        let e = match &self.attention {
+            None => agent_max(apply_mask(h, &obs.mask)),
+            Some(a) => {
+                let s = mask_scores(a.forward(h.clone()), &obs.mask);
+                agent_attention(apply_mask(h, &obs.mask), s)
+            }
+        };
+        Some(e.reshape([b, EDGE_EMBED]))
     }
 
     /// The layers in forward order with their PyTorch names: `edge1`, `edge2` (with the edge
-    /// embedder), `node`, `hidden`, `out`. The order of flat weights and of exports.
+    /// embedder), `attention` (with attention), `node`, `hidden`, `out`. The order of flat
+    /// weights and of exports.
     pub fn named_layers(&self) -> Vec<(&'static str, &Linear)> {
-        let mut v: Vec<(&'static str, &Linear)> = Vec::with_capacity(5);
+        let mut v: Vec<(&'static str, &Linear)> = Vec::with_capacity(6);
         if let (Some(e1), Some(e2)) = (&self.edge1, &self.edge2) {
             v.extend([("edge1", e1), ("edge2", e2)]);
+        }
+        if let Some(a) = &self.attention {
+            v.push(("attention", a));
         }
         v.extend([("node", &self.node), ("hidden", &self.hidden), ("out", &self.out)]);
         v
@@ -442,6 +521,8 @@ pub struct TwinCritic {
     pub edge1: Option<TwinLinear>,
     /// Edge encoder, second layer (40→80).
     pub edge2: Option<TwinLinear>,
+    /// Attention score of an agent's embedding (80→1, no bias), with `td3.edge_attention`.
+    pub attention: Option<TwinLinear>,
     /// Node encoder (25→400).
     pub node: TwinLinear,
     /// Q decoder, state path (480→300 or 400→300), with the TFC layer's bias.
@@ -455,7 +536,7 @@ pub struct TwinCritic {
 impl TwinCritic {
     /// Which variant these critics are.
     pub fn net_config(&self) -> NetConfig {
-        NetConfig::of_edge_inputs(self.edge1.as_ref().map(|l| l.weight.dims()[1])).expect("critics are built from a NetConfig")
+        NetConfig::of_edge_inputs(self.edge1.as_ref().map(|l| l.weight.dims()[1]), self.attention.is_some()).expect("critics are built from a NetConfig")
     }
 
     /// Both critics' Q values.
@@ -490,9 +571,16 @@ impl TwinCritic {
                 let [_, k, d] = obs.edges.dims();
                 let x: Tensor<3> = obs.edges.clone().reshape([1, b * k, d]);
                 let h = celu(lin(e1, x));
-                let h: Tensor<4> = celu(lin(e2, h)).reshape([groups, b, k, EDGE_EMBED]);
-                let h = apply_mask(h, &obs.mask);
-                let e: Tensor<3> = agent_max(h).reshape([groups, b, EDGE_EMBED]);
+                let h: Tensor<3> = celu(lin(e2, h));
+                let e = match &self.attention {
+                    None => agent_max(apply_mask(h.reshape([groups, b, k, EDGE_EMBED]), &obs.mask)),
+                    Some(a) => {
+                        let s: Tensor<4> = lin(a, h.clone()).reshape([groups, b, k, 1]);
+                        let h: Tensor<4> = h.reshape([groups, b, k, EDGE_EMBED]);
+                        agent_attention(apply_mask(h, &obs.mask), mask_scores(s, &obs.mask))
+                    }
+                };
+                let e: Tensor<3> = e.reshape([groups, b, EDGE_EMBED]);
                 Tensor::cat(vec![node, e], 2)
             }
             _ => node,
@@ -632,6 +720,59 @@ mod tests {
         assert!(a.iter().all(|v| v.is_finite()));
     }
 
+    /// Attention is not idempotent: its batches pad with masked-out rows, and neither the
+    /// padding, nor garbage in it, nor the agents' order changes what a sample gets; an ego
+    /// alone gets −1 as with the max; and the score weighs the agents: the aggregate lies
+    /// between their embeddings and is not their max.
+    #[test]
+    fn attention_pads_with_masked_slots_and_ignores_padding_and_order() {
+        let mut rng = Rng::new(14);
+        let net = NetConfig::with_edges(false, false, true);
+        let (actor, critics) = (net.init_actor(&dev()), net.init_critics(&dev()));
+        assert_eq!((actor.net_config(), critics.net_config()), (net, net));
+        let wide = |e: &[[f32; EDGE_DIM]]| -> Vec<[f32; crate::EDGE_WIDTH]> {
+            e.iter().map(|v| std::array::from_fn(|i| if i < EDGE_DIM { v[i] } else { 0.0 })).collect()
+        };
+        let (node, edges) = random_sample(&mut rng, 3);
+        let (n2, e2) = random_sample(&mut rng, 7);
+        let mut alone = ObsBatch::for_net(1, 3, net);
+        alone.push(&node, &wide(&edges));
+        assert!(alone.mask.is_none(), "no slot is free");
+        let mut padded = ObsBatch::for_net(2, 7, net);
+        padded.push(&node, &wide(&edges));
+        padded.push(&n2, &wide(&e2));
+        assert_eq!(padded.mask.as_deref(), Some(&[[1.0; 3].as_slice(), &[0.0; 4], &[1.0; 7]].concat()[..]));
+        assert!(padded.edges[3 * EDGE_DIM..7 * EDGE_DIM].iter().all(|&v| v == 0.0), "free slots are zeros");
+        let mut garbage = padded.clone();
+        garbage.edges[3 * EDGE_DIM..7 * EDGE_DIM].iter_mut().for_each(|v| *v = 1e3);
+        let perm: Vec<_> = [2, 0, 1].iter().map(|&i| edges[i]).collect();
+        let mut permuted = ObsBatch::for_net(1, 3, net);
+        permuted.push(&node, &wide(&perm));
+        let act = |b: &ObsBatch| values(actor.forward(&b.to_tensors(&dev())))[..2].to_vec();
+        let q = |b: &ObsBatch| {
+            let o = b.to_tensors(&dev());
+            let a = Tensor::from_data(TensorData::new([0.3f32, -0.7].repeat(b.n), [b.n, 2]), &dev());
+            let q = critics.forward(&o, a).into_data().try_to_vec::<f32>().expect("f32");
+            vec![q[0], q[b.n]]
+        };
+        for other in [&padded, &garbage, &permuted] {
+            assert!(close(&act(&alone), &act(other), 1e-6), "{:?} {:?}", act(&alone), act(other));
+            assert!(close(&q(&alone), &q(other), 1e-5));
+        }
+        // The aggregate is a convex combination of the agents' embeddings, not their max.
+        let e = values(actor.edge_embedding(&alone.to_tensors(&dev())).expect("edge embedder"));
+        let max = values(NetConfig::new(true).init_actor(&dev()).edge_embedding(&alone.to_tensors(&dev())).expect("edge embedder"));
+        assert_eq!(e.len(), EDGE_EMBED);
+        assert_ne!(e, max);
+        // An ego alone gets −1 (masked slots alike share the weight of their −1 rows).
+        let mut lone = ObsBatch::for_net(2, 4, net);
+        lone.push::<{ crate::EDGE_WIDTH }>(&node, &[]);
+        lone.push(&n2, &wide(&e2[..4]));
+        let e = values(actor.edge_embedding(&lone.to_tensors(&dev())).expect("edge embedder"));
+        assert!(e[..EDGE_EMBED].iter().all(|&v| (v + 1.0).abs() < 1e-6), "{:?}", &e[..4]);
+        assert!(e[EDGE_EMBED..].iter().all(|&v| v > -1.0));
+    }
+
     #[test]
     fn weights_round_trip_through_bytes_bit_identically() {
         let mut rng = Rng::new(5);
@@ -651,7 +792,7 @@ mod tests {
         assert!(cfg.init_actor(&dev()).load_bytes(&garbage).is_err());
         assert!(cfg.init_actor(&dev()).load_bytes(&bytes[..bytes.len() / 2]).is_err());
         // Nor do an actor with edge types and one without take each other's weights.
-        let typed = NetConfig { edge_embedder: true, edge_types: true, edge_prediction: false };
+        let typed = NetConfig::with_edges(true, false, false);
         assert!(typed.init_actor(&dev()).load_bytes(&bytes).is_err());
         assert!(cfg.init_actor(&dev()).load_bytes(&typed.init_actor(&dev()).to_bytes().expect("serialise")).is_err());
     }
@@ -659,7 +800,7 @@ mod tests {
     #[test]
     fn with_edge_types_the_networks_read_ten_values_an_edge_and_tell_the_kinds_apart() {
         let mut rng = Rng::new(13);
-        let typed = NetConfig { edge_embedder: true, edge_types: true, edge_prediction: false };
+        let typed = NetConfig::with_edges(true, false, false);
         let actor = typed.init_actor(&dev());
         let critics = typed.init_critics(&dev());
         assert_eq!((actor.net_config(), critics.net_config()), (typed, typed), "the variant reads back from the weights");

@@ -33,6 +33,9 @@ pub struct ModelInfo {
     /// (`td3.edge_prediction`); absent: it does not.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub edge_prediction: bool,
+    /// The edge embedder aggregates by attention (`td3.edge_attention`); absent: by max.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub edge_attention: bool,
     /// The model drives through the stranger shield (`shield.enabled` of its run, the
     /// shield that chose it); absent: it drives alone.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
@@ -136,7 +139,12 @@ pub fn load_actor(dir: &Path) -> Result<(crate::model::Actor, ModelInfo), SavedA
 impl ModelInfo {
     /// The network these weights are.
     pub fn net_config(&self) -> crate::model::NetConfig {
-        crate::model::NetConfig { edge_embedder: self.edge_embedder, edge_types: self.edge_types, edge_prediction: self.edge_prediction }
+        crate::model::NetConfig { edge_embedder: self.edge_embedder, edge_types: self.edge_types, edge_prediction: self.edge_prediction, edge_attention: self.edge_attention }
+    }
+
+    /// A model.toml that says `net` and nothing else yet.
+    pub fn of_net(net: crate::model::NetConfig) -> Self {
+        Self { edge_embedder: net.edge_embedder, edge_types: net.edge_types, edge_prediction: net.edge_prediction, edge_attention: net.edge_attention, ..Self::default() }
     }
 
     /// Parses the text of `path` (which only names it in errors).
@@ -176,6 +184,7 @@ mod tests {
             edge_embedder: true,
             edge_types: true,
             edge_prediction: true,
+            edge_attention: true,
             shield: true,
             shield_robots: true,
             shield_room: true,

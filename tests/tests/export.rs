@@ -1,7 +1,7 @@
 //! `launcher export-model --format safetensors|onnx`, read back by the tools their users use:
 //! the `safetensors` package with the NumPy forward pass of deploy/python/yana_policy.py, and
 //! onnxruntime, against yana's own actions on random observations with 0, 1 and 7 other
-//! agents, for both network variants.
+//! agents, for every network variant.
 
 use burn::tensor::Device;
 use std::process::Command;
@@ -50,7 +50,9 @@ fn exported_safetensors_reproduce_yanas_actions_in_numpy() {
     let dir = temp_dir("export");
     std::fs::create_dir_all(&dir).expect("dir");
     let mut rng = Rng::new(17);
-    for (net, name) in NetConfig::ALL.into_iter().zip(["false", "true", "true-types", "true-prediction", "true-types-prediction"]) {
+    let names = ["false", "true", "true-types", "true-prediction", "true-types-prediction"];
+    let attention = names[1..].iter().map(|n| format!("{n}-attention"));
+    for (net, name) in NetConfig::ALL.into_iter().zip(names.iter().map(|n| n.to_string()).chain(attention)) {
         let (edge_embedder, actor) = (net.edge_embedder, net.init_actor(&Device::flex()));
         let cfg = yana_shared::config::RunConfig::default();
         let file = dir.join(format!("actor-{name}.safetensors"));

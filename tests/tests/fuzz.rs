@@ -410,6 +410,7 @@ fn model_info_parser() {
         edge_embedder: true,
         edge_types: false,
         edge_prediction: true,
+        edge_attention: true,
         shield: true,
         shield_robots: true,
         shield_room: true,

@@ -130,7 +130,7 @@ fn a_crowd_of_12_robots_among_16_strangers_trains_on_its_views_with_edge_types_a
     assert!(out.status.success(), "launcher failed:\n{}", String::from_utf8_lossy(&out.stderr));
     let paths = RunPaths::new(&dir);
     assert!(all_arrived(&paths) >= 800);
-    let typed = yana_shared::model::NetConfig { edge_embedder: true, edge_types: true, edge_prediction: false };
+    let typed = yana_shared::model::NetConfig::with_edges(true, false, false);
     let (best, info) = yana_shared::model_info::load_actor(&paths.best_dir()).expect("best/ loads");
     assert!(info.edge_types && best.net_config() == typed, "best/ is an actor with edge types: {info:?}");
     let cfg = RunConfig::load(&paths.config()).expect("config");

@@ -232,6 +232,7 @@ pub fn select(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
         edge_embedder: cfg.td3.edge_embedder,
         edge_types: cfg.td3.edge_types,
         edge_prediction: cfg.td3.edge_prediction,
+        edge_attention: cfg.td3.edge_attention,
         shield: cfg.shield.enabled,
         shield_robots: cfg.shield.robots,
         shield_room: cfg.shield.room,

@@ -51,6 +51,7 @@ pub fn metadata(actor: &Actor, cfg: &RunConfig, source: &str) -> Vec<(String, St
         ("node_dim", yana_shared::NODE_DIM.to_string()),
         ("edge_types", actor.net_config().edge_types.to_string()),
         ("edge_prediction", actor.net_config().edge_prediction.to_string()),
+        ("edge_attention", actor.net_config().edge_attention.to_string()),
         ("edge_dim", actor.net_config().edge_width().to_string()),
         // `true`: yana evaluates this actor behind its stranger shield (`[shield]`,
         // actor/src/shield.rs), which is not in the file: the network here drives alone.
@@ -86,7 +87,7 @@ pub fn run(args: &crate::cli::ExportArgs) -> Result<()> {
             let paths = yana_shared::run::RunPaths::new(run_dir);
             let cfg = yana_shared::config::RunConfig::load(&paths.config())?;
             let td3 = yana_learner::checkpoint::load(&paths.checkpoint(), &cfg.td3, &burn::tensor::Device::flex())?;
-            let info = yana_shared::model_info::ModelInfo { edge_embedder: cfg.td3.edge_embedder, edge_types: cfg.td3.edge_types, edge_prediction: cfg.td3.edge_prediction, updates: Some(td3.updates()), ..Default::default() };
+            let info = yana_shared::model_info::ModelInfo { updates: Some(td3.updates()), ..yana_shared::model_info::ModelInfo::of_net(yana_shared::model::NetConfig::from(&cfg.td3)) };
             (td3.actor(), info, cfg, format!("the latest checkpoint of {} ({} updates)", run_dir.display(), td3.updates()))
         }
         (None, Some(dir)) => {

@@ -7,7 +7,9 @@
 //! edge embedder `h = CELU(CELU(edges·W1ᵀ + b1)·W2ᵀ + b2)`, masked slots set to −1
 //! (`h·m + (m − 1)`), one more slot of −1 appended (so that the max over no agents is −1, as
 //! in yana, and never an empty reduction), `e = ReduceMax over slots`, `s = [n, e]`;
-//! `action = tanh(CELU(s·Whᵀ + bh)·Woᵀ + bo)`. The variants without the edge embedder keep
+//! `action = tanh(CELU(s·Whᵀ + bh)·Woᵀ + bo)`. With attention (`td3.edge_attention`) the
+//! max is instead `α = Softmax over slots of (h·Wa)·m + (m − 1)·10⁹` (the appended slot's
+//! score −10⁹) and `e = ReduceSum over slots of α·(masked h)`. The variants without the edge embedder keep
 //! the `edges` and `mask` inputs (unused) so that every export has one interface.
 //!
 //! Only the messages and fields of `onnx.proto` the graph needs are declared, with its field
@@ -223,13 +225,31 @@ pub fn to_onnx(actor: &Actor, metadata: &[(String, String)]) -> Vec<u8> {
             let fill_shape = g.op("Concat", &[&batch, &rest], "fill_shape", vec![AttributeProto { name: "axis".into(), f: None, i: Some(0), ints: vec![], r#type: 2 }]);
             let minus_one = g.floats("minus_one", vec![1, 1, yana_shared::model::EDGE_EMBED as i64], vec![-1.0; yana_shared::model::EDGE_EMBED]);
             let fill = g.op("Expand", &[&minus_one, &fill_shape], "empty_slot", vec![]);
-            let slots = g.op("Concat", &[&hm, &fill], "slots", vec![AttributeProto { name: "axis".into(), f: None, i: Some(1), ints: vec![], r#type: 2 }]);
-            let attrs = vec![
-                AttributeProto { name: "axes".into(), f: None, i: None, ints: vec![1], r#type: 7 },
-                AttributeProto { name: "keepdims".into(), f: None, i: Some(0), ints: vec![], r#type: 2 },
-            ];
-            let e = g.op("ReduceMax", &[&slots], "edge_embedding", attrs);
-            g.op("Concat", &[&n, &e], "state", vec![AttributeProto { name: "axis".into(), f: None, i: Some(1), ints: vec![], r#type: 2 }])
+            let axis = |i| AttributeProto { name: "axis".into(), f: None, i: Some(i), ints: vec![], r#type: 2 };
+            let slots = g.op("Concat", &[&hm, &fill], "slots", vec![axis(1)]);
+            let keepdims = AttributeProto { name: "keepdims".into(), f: None, i: Some(0), ints: vec![], r#type: 2 };
+            let e = match &actor.attention {
+                None => {
+                    let axes = AttributeProto { name: "axes".into(), f: None, i: None, ints: vec![1], r#type: 7 };
+                    g.op("ReduceMax", &[&slots], "edge_embedding", vec![axes, keepdims])
+                }
+                Some(a) => {
+                    let s = g.linear("attention", a, &h);
+                    let sm = g.op("Mul", &[&s, &m], "scores_masked", vec![]);
+                    let big = g.floats("masked_score", vec![], vec![yana_shared::model::MASKED_SCORE]);
+                    let below = g.op("Mul", &[&m_minus_one, &big], "mask_score_offset", vec![]);
+                    let sm = g.op("Add", &[&sm, &below], "scores_masked_down", vec![]);
+                    let one_score = g.ints("slot_and_one", vec![1, 1]);
+                    let score_shape = g.op("Concat", &[&batch, &one_score], "empty_score_shape", vec![axis(0)]);
+                    let down = g.floats("minus_masked_score", vec![1, 1, 1], vec![-yana_shared::model::MASKED_SCORE]);
+                    let empty = g.op("Expand", &[&down, &score_shape], "empty_slot_score", vec![]);
+                    let scores = g.op("Concat", &[&sm, &empty], "slot_scores", vec![axis(1)]);
+                    let alpha = g.op("Softmax", &[&scores], "attention_weights", vec![axis(1)]);
+                    let weighted = g.op("Mul", &[&alpha, &slots], "slots_weighted", vec![]);
+                    g.op("ReduceSum", &[&weighted, &one_i], "edge_embedding", vec![keepdims])
+                }
+            };
+            g.op("Concat", &[&n, &e], "state", vec![axis(1)])
         }
         _ => n,
     };

@@ -22,8 +22,12 @@ pub fn to_safetensors(actor: &Actor, metadata: &[(String, String)]) -> Result<Ve
         // burn's Linear keeps [in, out]; PyTorch's [out, in].
         let transposed: Vec<f32> = (0..fan_out).flat_map(|o| (0..fan_in).map(move |i| (o, i))).map(|(o, i)| w[i * fan_out + o]).collect();
         put(format!("{name}.weight"), vec![fan_out, fan_in], transposed);
-        let Some(b) = &l.bias else { bail!("layer {name} has no bias") };
-        put(format!("{name}.bias"), vec![fan_out], b.val().into_data().iter::<f32>().collect());
+        // Every layer has a bias but the attention score (a softmax ignores a constant).
+        match &l.bias {
+            Some(b) => put(format!("{name}.bias"), vec![fan_out], b.val().into_data().iter::<f32>().collect()),
+            None if name == "attention" => {}
+            None => bail!("layer {name} has no bias"),
+        }
     }
     let meta: serde_json::Map<String, serde_json::Value> = metadata.iter().map(|(k, v)| (k.clone(), serde_json::Value::String(v.clone()))).collect();
     header.insert("__metadata__".into(), serde_json::Value::Object(meta));

@@ -418,7 +418,7 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
         tracing::info!("actor 0 streams its scenes to the Rerun viewer at {addr}");
     }
     tracing::info!(
-        "run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}{}",
+        "run {run_id} in {}{}: {} actor(s) x {} robots, {} scene steps, edge embedder {}{}{}{}",
         dir.display(), if args.resume.is_some() { " (resumed)" } else { "" }, cfg.runner.actors, cfg.sim.robots_label(), cfg.train.total_steps(),
         if cfg.td3.edge_embedder { "on (YANA)" } else { "off" },
         match (cfg.td3.edge_types, cfg.td3.edge_prediction) {
@@ -427,6 +427,7 @@ fn learner_host(args: &TrainArgs) -> Result<bool> {
             (false, true) => ", edges with predicted positions",
             (true, true) => ", edges typed robot / machine / walker, with predicted positions",
         },
+        if cfg.td3.edge_attention { ", aggregated by attention" } else { "" },
         args.listen.as_ref().map(|l| format!("; actor hosts join at {l}")).unwrap_or_default()
     );
     let mut roles = vec![(Role::Learner, 0), (Role::Evaluator, 0)];

@@ -7,6 +7,11 @@
 //! gradient there. Masked-out slots (a sample with no other agents, `ObsBatch::mask`) enter
 //! the max as `h · m + (m − 1)`, i.e. −1 for `m = 0`, and their gradient is multiplied by `m`,
 //! so a sample alone gets an edge embedding of −1 and no gradient through the edge embedder.
+//!
+//! With attention (`td3.edge_attention`) the aggregation is instead a softmax over one score
+//! per slot (`h · w`, masked-out slots put at −`MASKED_SCORE`) and the weighted sum of the
+//! masked embeddings, the loop of `crate::kernels::agent_attention::pool_row` that burn's
+//! operation runs too. Its backward: `dh = α g m + ds w`, `ds = α (g · h − g · y) m`.
 
 use super::elementwise::{bias_celu, celu_backward, column_sums};
 use super::gemm::{matmul, MatMut, MatRef, Write};
@@ -14,7 +19,8 @@ use super::layout::{Dense, EncoderLayout};
 use super::ObsView;
 use pulp::{Simd, WithSimd};
 use crate::kernels::celu::celu_derivative_from_output;
-use crate::model::{EDGE_EMBED, EDGE_HIDDEN, NODE_EMBED};
+use crate::kernels::agent_attention::pool_row;
+use crate::model::{EDGE_EMBED, EDGE_HIDDEN, MASKED_SCORE, NODE_EMBED};
 use crate::kernels::simd::vectorized;
 use crate::NODE_DIM;
 
@@ -29,8 +35,14 @@ pub struct EncoderActs {
     h1: Vec<f32>,
     /// Edge embeddings per slot `[B·K, 80]` (CELU outputs, before the mask).
     h2: Vec<f32>,
-    /// The slot each aggregated element came from, `[B, 80]`.
+    /// The slot each aggregated element came from, `[B, 80]` (max).
     arg: Vec<u32>,
+    /// Attention scores `[B·K]`, masked (attention).
+    scores: Vec<f32>,
+    /// Attention weights `[B·K]` (attention).
+    alpha: Vec<f32>,
+    /// Masked embeddings `[B·K, 80]` (attention with a mask; without one they are `h2`).
+    hm: Vec<f32>,
 }
 
 /// The encoder backward pass's scratch buffers.
@@ -40,6 +52,8 @@ pub struct EncoderScratch {
     dz2: Vec<f32>,
     /// `[B·K, 40]`.
     dz1: Vec<f32>,
+    /// The attention scores' gradient `[B·K]`.
+    dscore: Vec<f32>,
 }
 
 /// `v.len() = n`, keeping its allocation.
@@ -83,8 +97,35 @@ pub fn forward(p: &[f32], lay: &EncoderLayout, obs: ObsView<'_>, acts: &mut Enco
     dense_celu(p, e1, obs.edges, b * k, h1, EDGE_HIDDEN);
     let h2 = sized(&mut acts.h2, b * k * EDGE_EMBED);
     dense_celu(p, e2, h1, b * k, h2, EDGE_EMBED);
-    let arg = sized(&mut acts.arg, b * EDGE_EMBED);
-    vectorized(MaxOp { h2, mask: obs.mask, s, arg, k, width });
+    let Some(att) = lay.attention else {
+        let arg = sized(&mut acts.arg, b * EDGE_EMBED);
+        vectorized(MaxOp { h2, mask: obs.mask, s, arg, k, width });
+        return;
+    };
+    // One product per sample, `[K, 80] · [80, 1]`, as burn's batched product of `[B, K, 80]`
+    // computes it (one `[B·K, 80]` product sums in another order for some sizes).
+    let scores = sized(&mut acts.scores, b * k);
+    for (sc, h) in scores.chunks_exact_mut(k).zip(h2.chunks_exact(k * EDGE_EMBED)) {
+        matmul(MatMut::new(sc, k, 1), MatRef::new(h, k, EDGE_EMBED), MatRef::new(att.w(p), EDGE_EMBED, 1), Write::Overwrite);
+    }
+    let alpha = sized(&mut acts.alpha, b * k);
+    let hm: &[f32] = match obs.mask {
+        None => h2,
+        Some(mask) => {
+            let hm = sized(&mut acts.hm, b * k * EDGE_EMBED);
+            for ((row, out), (&m, sc)) in h2.chunks_exact(EDGE_EMBED).zip(hm.chunks_exact_mut(EDGE_EMBED)).zip(mask.iter().zip(scores.iter_mut())) {
+                for (o, &v) in out.iter_mut().zip(row) {
+                    *o = v * m + (m - 1.0);
+                }
+                *sc = *sc * m + (m - 1.0) * MASKED_SCORE;
+            }
+            hm
+        }
+    };
+    for (i, s) in s.chunks_exact_mut(width).enumerate() {
+        let r = i * k..(i + 1) * k;
+        pool_row(&hm[r.start * EDGE_EMBED..r.end * EDGE_EMBED], &scores[r.clone()], &mut alpha[r], &mut s[NODE_EMBED..]);
+    }
 }
 
 /// The masked max over slots of every sample, with the slot it came from.
@@ -141,9 +182,17 @@ pub fn backward(p: &[f32], lay: &EncoderLayout, obs: ObsView<'_>, acts: &Encoder
     dense_param_grads(g, lay.node, obs.node, b, ds, width);
     let Some([e1, e2]) = lay.edge else { return };
     let (h1, h2) = (&acts.h1[..b * k * EDGE_HIDDEN], &acts.h2[..b * k * EDGE_EMBED]);
-    // The max: each element's gradient to the slot it came from, times its mask and CELU'.
     let dz2 = sized(&mut scratch.dz2, b * k * EDGE_EMBED);
-    vectorized(RouteOp { ds, arg: &acts.arg[..b * EDGE_EMBED], h2, mask: obs.mask, dz2, k, width });
+    match lay.attention {
+        // The max: each element's gradient to the slot it came from, times its mask and CELU'.
+        None => vectorized(RouteOp { ds, arg: &acts.arg[..b * EDGE_EMBED], h2, mask: obs.mask, dz2, k, width }),
+        Some(att) => {
+            let hm = if obs.mask.is_some() { &acts.hm[..b * k * EDGE_EMBED] } else { h2 };
+            let dscore = sized(&mut scratch.dscore, b * k);
+            attention_backward(AttentionGrad { s, ds, h2, hm, alpha: &acts.alpha[..b * k], mask: obs.mask, w: att.w(p), dz2, dscore, k, width });
+            dense_param_grads(g, att, h2, b * k, dscore, 1);
+        }
+    }
     dense_param_grads(g, e2, h1, b * k, dz2, EDGE_EMBED);
     // Edge encoder's first layer: dh1 = dz2 · W2ᵀ, dz1 = dh1 ⊙ CELU'.
     let dz1 = sized(&mut scratch.dz1, b * k * EDGE_HIDDEN);
@@ -152,6 +201,46 @@ pub fn backward(p: &[f32], lay: &EncoderLayout, obs: ObsView<'_>, acts: &Encoder
     dense_param_grads(g, e1, obs.edges, b * k, dz1, EDGE_HIDDEN);
     debug_assert_eq!(obs.edges.len(), b * k * obs.d);
     debug_assert_eq!(obs.node.len(), b * NODE_DIM);
+}
+
+/// What attention's backward reads and writes.
+struct AttentionGrad<'a> {
+    /// The state embedding (the aggregate `y` in columns 400..480).
+    s: &'a [f32],
+    /// Its gradient `g` in the same columns.
+    ds: &'a [f32],
+    h2: &'a [f32],
+    hm: &'a [f32],
+    alpha: &'a [f32],
+    mask: Option<&'a [f32]>,
+    /// The score's weight `[80, 1]`.
+    w: &'a [f32],
+    dz2: &'a mut [f32],
+    /// The scores' gradient (before the mask's factor, after it: the same slots are zero).
+    dscore: &'a mut [f32],
+    k: usize,
+    width: usize,
+}
+
+/// `ds_k = α_k (g · hm_k − g · y) m_k`; `dz2[k, c] = (α_k g_c m_k + ds_k w_c) · CELU'(h2[k, c])`.
+fn attention_backward(a: AttentionGrad<'_>) {
+    let AttentionGrad { s, ds, h2, hm, alpha, mask, w, dz2, dscore, k, width } = a;
+    for i in 0..s.len() / width {
+        let (y, g) = (&s[i * width + NODE_EMBED..(i + 1) * width], &ds[i * width + NODE_EMBED..(i + 1) * width]);
+        let gy: f32 = g.iter().zip(y).map(|(a, b)| a * b).sum();
+        for slot in 0..k {
+            let j = i * k + slot;
+            let rows = j * EDGE_EMBED..(j + 1) * EDGE_EMBED;
+            let m = mask.map_or(1.0, |m| m[j]);
+            let gx: f32 = g.iter().zip(&hm[rows.clone()]).map(|(a, b)| a * b).sum();
+            let d = alpha[j] * (gx - gy) * m;
+            dscore[j] = d;
+            let am = alpha[j] * m;
+            for (((dz, &h), &gc), &wc) in dz2[rows.clone()].iter_mut().zip(&h2[rows]).zip(g).zip(w) {
+                *dz = (am * gc + d * wc) * celu_derivative_from_output(h);
+            }
+        }
+    }
 }
 
 /// `dz2[i, slot, c] = ds[i, 400 + c] · m[i, slot] · CELU'(h2[i, slot, c])` where `slot` is the

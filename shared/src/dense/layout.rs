@@ -75,6 +75,9 @@ impl Dense {
 pub struct EncoderLayout {
     /// Edge encoder 7→40 (10→40 with edge types) and 40→80, `None` without the edge embedder.
     pub edge: Option<[Dense; 2]>,
+    /// The attention score 80→1 (no bias), with `td3.edge_attention` only: the edge
+    /// embedder aggregates by attention instead of max.
+    pub attention: Option<Dense>,
     /// Node encoder 25→400.
     pub node: Dense,
 }
@@ -82,7 +85,8 @@ pub struct EncoderLayout {
 impl EncoderLayout {
     fn at(at: &mut usize, net: NetConfig) -> Self {
         let edge = net.edge_embedder.then(|| [Dense::at(at, net.edge_width(), EDGE_HIDDEN, true), Dense::at(at, EDGE_HIDDEN, EDGE_EMBED, true)]);
-        Self { edge, node: Dense::at(at, NODE_DIM, NODE_EMBED, true) }
+        let attention = (net.edge_embedder && net.edge_attention).then(|| Dense::at(at, EDGE_EMBED, 1, false));
+        Self { edge, attention, node: Dense::at(at, NODE_DIM, NODE_EMBED, true) }
     }
 
     /// Width of the state embedding: 480 with the edge embedder, 400 without.
@@ -116,9 +120,12 @@ impl ActorLayout {
 
     /// The layers paired with the module's, in one order.
     fn pairs<'a>(&self, a: &'a Actor) -> Vec<(Dense, &'a Linear)> {
-        let mut v = Vec::with_capacity(5);
+        let mut v = Vec::with_capacity(6);
         if let (Some([e1, e2]), Some(l1), Some(l2)) = (self.enc.edge, &a.edge1, &a.edge2) {
             v.extend([(e1, l1), (e2, l2)]);
+        }
+        if let (Some(d), Some(l)) = (self.enc.attention, &a.attention) {
+            v.push((d, l));
         }
         v.extend([(self.enc.node, &a.node), (self.hidden, &a.hidden), (self.out, &a.out)]);
         v
@@ -130,6 +137,7 @@ impl ActorLayout {
     /// If `actor` is another variant than this layout's.
     pub fn read(&self, actor: &Actor) -> Vec<f32> {
         assert_eq!(actor.net_config().edge_embedder, self.enc.edge.is_some(), "actor variant");
+        assert_eq!(actor.attention.is_some(), self.enc.attention.is_some(), "actor variant");
         let mut flat = vec![0.0; self.len];
         for (d, l) in self.pairs(actor) {
             d.w_mut(&mut flat).copy_from_slice(&values(&l.weight));
@@ -147,6 +155,7 @@ impl ActorLayout {
     pub fn write(&self, template: Actor, flat: &[f32]) -> Actor {
         assert_eq!(flat.len(), self.len, "flat actor length");
         assert_eq!(template.net_config().edge_embedder, self.enc.edge.is_some(), "actor variant");
+        assert_eq!(template.attention.is_some(), self.enc.attention.is_some(), "actor variant");
         let lin = |l: Linear, d: Dense| Linear {
             weight: replaced(l.weight, d.w(flat)),
             bias: l.bias.map(|b| replaced(b, d.b(flat))),
@@ -155,6 +164,7 @@ impl ActorLayout {
         Actor {
             edge1: template.edge1.zip(edge).map(|(l, [d, _])| lin(l, d)),
             edge2: template.edge2.zip(edge).map(|(l, [_, d])| lin(l, d)),
+            attention: template.attention.zip(self.enc.attention).map(|(l, d)| lin(l, d)),
             node: lin(template.node, self.enc.node),
             hidden: lin(template.hidden, self.hidden),
             out: lin(template.out, self.out),
@@ -189,9 +199,12 @@ impl CriticLayout {
     }
 
     fn pairs<'a>(&self, c: &'a TwinCritic) -> Vec<(Dense, &'a TwinLinear)> {
-        let mut v = Vec::with_capacity(6);
+        let mut v = Vec::with_capacity(7);
         if let (Some([e1, e2]), Some(l1), Some(l2)) = (self.enc.edge, &c.edge1, &c.edge2) {
             v.extend([(e1, l1), (e2, l2)]);
+        }
+        if let (Some(d), Some(l)) = (self.enc.attention, &c.attention) {
+            v.push((d, l));
         }
         v.extend([(self.enc.node, &c.node), (self.state, &c.state), (self.action, &c.action), (self.out, &c.out)]);
         v
@@ -204,6 +217,7 @@ impl CriticLayout {
     /// If `critics` is another variant than this layout's.
     pub fn read_twin(&self, critics: &TwinCritic) -> Vec<f32> {
         assert_eq!(critics.net_config().edge_embedder, self.enc.edge.is_some(), "critic variant");
+        assert_eq!(critics.attention.is_some(), self.enc.attention.is_some(), "critic variant");
         let mut flat = vec![0.0; 2 * self.len];
         let (c0, c1) = flat.split_at_mut(self.len);
         for (d, l) in self.pairs(critics) {
@@ -229,6 +243,7 @@ impl CriticLayout {
     pub fn write_twin(&self, template: TwinCritic, flat: &[f32]) -> TwinCritic {
         assert_eq!(flat.len(), 2 * self.len, "flat twin critic length");
         assert_eq!(template.net_config().edge_embedder, self.enc.edge.is_some(), "critic variant");
+        assert_eq!(template.attention.is_some(), self.enc.attention.is_some(), "critic variant");
         let (c0, c1) = flat.split_at(self.len);
         let both = |a: &[f32], b: &[f32]| [a, b].concat();
         let lin = |l: TwinLinear, d: Dense| TwinLinear {
@@ -239,6 +254,7 @@ impl CriticLayout {
         TwinCritic {
             edge1: template.edge1.zip(edge).map(|(l, [d, _])| lin(l, d)),
             edge2: template.edge2.zip(edge).map(|(l, [_, d])| lin(l, d)),
+            attention: template.attention.zip(self.enc.attention).map(|(l, d)| lin(l, d)),
             node: lin(template.node, self.enc.node),
             state: lin(template.state, self.state),
             action: lin(template.action, self.action),
@@ -269,8 +285,7 @@ mod tests {
     #[test]
     fn layouts_cover_every_parameter_once_and_round_trip() {
         let dev = Device::flex();
-        for edge_embedder in [true, false] {
-            let net = NetConfig::new(edge_embedder);
+        for net in [NetConfig::new(true), NetConfig::new(false), NetConfig::with_edges(true, false, true)] {
             let (actor, critics) = (net.init_actor(&dev), net.init_critics(&dev));
             let (al, cl) = (ActorLayout::new(net), CriticLayout::new(net));
             assert_eq!(al.len, actor.num_params());

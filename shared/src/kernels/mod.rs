@@ -6,6 +6,7 @@
 //! feature (enabled by the learner's `reference` feature, i.e. its burn oracle, and in tests);
 //! no process of a training run uses burn's autodiff.
 
+pub mod agent_attention;
 pub mod agent_max;
 pub mod celu;
 pub mod flex;
