@@ -181,12 +181,12 @@ fn rel_err(a: &[f32], b: &[f32]) -> f32 {
 /// (at most 0.1 %) where Adam's step, ±lr-sized wherever a gradient is near 0, took the other
 /// sign in one of them: those differ by at most 2 lr per update. The same with the actors on
 /// observations of their own (an asymmetric actor–critic), with other edge counts than the
-/// critics' true states.
+/// critics' true states, aggregated by max and by attention.
 #[test]
 fn updates_match_the_burn_reference() {
     let mut rng = Rng::new(12);
-    for (edge_embedder, observed) in [(true, false), (false, false), (true, true)] {
-        let cfg = Td3Config { edge_embedder, ..Td3Config::default() };
+    for (edge_embedder, observed, edge_attention) in [(true, false, false), (false, false, false), (true, true, false), (true, true, true)] {
+        let cfg = Td3Config { edge_embedder, edge_attention, ..Td3Config::default() };
         let mut burn = BurnTd3::new(cfg.clone(), 21, &Device::flex());
         // The same initial weights (taken from burn's modules: `Device::seed` is shared by the
         // tests running beside this one).
@@ -223,7 +223,7 @@ fn updates_match_the_burn_reference() {
             (&dense.target_critic, cl.read_twin(&burn.target_critic)),
         ];
         let e: Vec<f32> = pairs.iter().map(|(a, b)| rel_err(a, b)).collect();
-        eprintln!("edge_embedder {edge_embedder}, observed {observed}: weight errors (relative to the largest weight) {e:?}");
+        eprintln!("edge_embedder {edge_embedder}, observed {observed}, attention {edge_attention}: weight errors (relative to the largest weight) {e:?}");
         for (a, b) in &pairs {
             let scale = b.iter().fold(1e-30f32, |m, v| m.max(v.abs()));
             let off: Vec<f32> = a.iter().zip(b.iter()).map(|(x, y)| (x - y).abs()).filter(|d| *d > 2e-5 * scale).collect();
