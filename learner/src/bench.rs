@@ -136,6 +136,10 @@ fn batches(robots: usize, scenes: usize, count: usize) -> (Vec<EgoBatch>, f64) {
 }
 
 fn batches_of(robots: usize, scenes: usize, count: usize, observed: bool) -> (Vec<EgoBatch>, f64) {
+    batches_for(robots, scenes, count, observed, yana_shared::model::NetConfig::new(true))
+}
+
+fn batches_for(robots: usize, scenes: usize, count: usize, observed: bool, net: NetConfig) -> (Vec<EgoBatch>, f64) {
     let mut rng = Rng::new(42);
     let mut replay = Replay::new(10_000);
     for _ in 0..2_000 {
@@ -145,13 +149,13 @@ fn batches_of(robots: usize, scenes: usize, count: usize, observed: bool) -> (Ve
     let batches: Vec<_> = (0..count)
         .map(|_| {
             replay.sample(scenes, &mut rng, &mut sampled);
-            batch::build(&sampled, yana_shared::model::NetConfig::new(true))
+            batch::build(&sampled, net)
         })
         .collect();
     let t = Instant::now();
     for _ in 0..200 {
         replay.sample(scenes, &mut rng, &mut sampled);
-        std::hint::black_box(batch::build(&sampled, yana_shared::model::NetConfig::new(true)));
+        std::hint::black_box(batch::build(&sampled, net));
     }
     (batches, t.elapsed().as_secs_f64() / 200.0 * 1e6)
 }
@@ -175,8 +179,22 @@ pub fn td3_update(robots: usize, scenes: usize, runs: usize, per_run: usize) -> 
 /// [`td3_update`] on batches whose scenes carry the robots' views (`observed`), so that the
 /// actors train on observations and the critics on the true states; or on plain ones.
 pub fn td3_update_of(robots: usize, scenes: usize, runs: usize, per_run: usize, observed: bool) -> UpdateRate {
-    let (batches, build_us) = batches_of(robots, scenes, 32, observed);
-    let mut td3 = Td3::new(Td3Config { batch_scenes: scenes, ..Td3Config::default() }, 42, &Device::flex());
+    td3_update_for(robots, scenes, runs, per_run, observed, NetConfig::new(true))
+}
+
+/// [`td3_update_of`] for the networks of `net` (a variant of the edge embedder: edge types,
+/// predicted positions, attention), on batches built for them.
+pub fn td3_update_for(robots: usize, scenes: usize, runs: usize, per_run: usize, observed: bool, net: NetConfig) -> UpdateRate {
+    let (batches, build_us) = batches_for(robots, scenes, 32, observed, net);
+    let cfg = Td3Config {
+        batch_scenes: scenes,
+        edge_embedder: net.edge_embedder,
+        edge_types: net.edge_types,
+        edge_prediction: net.edge_prediction,
+        edge_attention: net.edge_attention,
+        ..Td3Config::default()
+    };
+    let mut td3 = Td3::new(cfg, 42, &Device::flex());
     for b in batches.iter().take(20) {
         td3.update(b).expect("finite warm-up update");
     }

@@ -78,3 +78,19 @@ fn the_imperfect_world_s_bench_writes_its_rows_each_beside_the_exact_world_s() {
     assert_eq!(value("transition_slot_bytes"), std::mem::size_of::<yana_shared::state::SceneTransition>() as f64);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn the_variants_bench_writes_attention_beside_max() {
+    let _lock = exclusive();
+    let out = temp_dir("variants-bench");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_yana-test-launcher")).args(["bench", "--variants", "--quick", "--out"]).arg(&out).output().expect("launcher runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let t = yana_shared::csv_file::read(&out.join("bench-variants.csv")).expect("bench-variants.csv parses");
+    let value = |name: &str| -> f64 { t.rows.iter().find(|r| r[0] == name).unwrap_or_else(|| panic!("no row {name}"))[1].parse().expect("a number") };
+    for robots in [3, 6] {
+        let (max, attention) = (value(&format!("learner_ego_samples_per_s_2thread_{robots}robots_max")), value(&format!("learner_ego_samples_per_s_2thread_{robots}robots_attention")));
+        assert!(max > 0.0 && attention > 0.0, "{robots} robots: {max} {attention}");
+        assert!((value(&format!("learner_attention_over_max_{robots}robots")) - attention / max).abs() < 1e-9 * (attention / max));
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -30,6 +30,7 @@ mod learner;
 mod markdown;
 mod model;
 mod observation;
+mod variants;
 #[cfg(feature = "ros2")]
 mod ros2;
 mod report;
@@ -87,6 +88,11 @@ pub struct BenchArgs {
     /// update with the actor on observations; writes `bench-observation.csv` in `--out`.
     #[arg(long)]
     pub observation: bool,
+    /// Only the network variants' costs: the learner's update with the edge embedder by max
+    /// (the paper) and by attention (`td3.edge_attention`), interleaved, at 3 and 6 robots a
+    /// scene; writes `bench-variants.csv` in `--out`.
+    #[arg(long)]
+    pub variants: bool,
     /// Only the ROS 2 drive node's latency: scan in to `cmd_vel` out (inside the node and the
     /// robot's round trip over DDS), p50 and p99 over 1,000 scans; writes `bench-ros2.csv`.
     #[arg(long)]
@@ -167,6 +173,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     }
     if a.observation {
         return observation::run(a);
+    }
+    if a.variants {
+        return variants::run(a);
     }
     if a.ros2 {
         #[cfg(feature = "ros2")]
