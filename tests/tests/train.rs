@@ -240,10 +240,26 @@ fn several_seeds_train_one_after_the_other_go_on_where_they_stood_and_evaluate_t
     // The same command again finds both seeds finished and trains nothing.
     let again = run(&[]);
     assert_eq!(again.matches("finished already").count(), 2, "{again}");
-    // A seed that is missing is trained, the finished one skipped.
+    // A seed that is missing is trained, the finished one skipped; and by the executable the
+    // run began with, although its file is deleted as soon as the launcher has started (a
+    // rebuild during a multi-seed run replaces it).
     std::fs::remove_dir_all(dir.join("seed-9")).expect("remove seed 9");
-    let third = run(&[]);
+    let copy = dir.join("launcher-copy");
+    std::fs::copy(env!("CARGO_BIN_EXE_yana-test-launcher"), &copy).expect("copy the launcher");
+    let child = ipc
+        .command(&copy)
+        .args(["--actors", "1", "--steps", "800", "--quiet", "--seeds", "4,9", "--run-dir"])
+        .arg(&dir)
+        .args(SMALL)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("launcher starts");
+    std::fs::remove_file(&copy).expect("delete the launcher's file");
+    let out = child.wait_with_output().expect("launcher runs");
+    let third = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "launcher from a deleted file failed:\n{third}");
     assert!(third.contains("seed 4 (1 of 2): finished already") && third.contains("seed 9 (2 of 2): training into"), "{third}");
+    assert!(RunPaths::new(&dir.join("seed-9")).best_actor().exists(), "{third}");
 
     // launcher eval takes the directory as one method of two seeds.
     let out_dir = dir.join("eval");

@@ -57,6 +57,24 @@ impl Host {
         Ok(Self { exe, paths, run_id, learner_threads, gateway, viewer: None })
     }
 
+    /// A command that starts this very executable, even where its file has since been
+    /// replaced or deleted (a rebuild during a multi-seed run: each seed's processes, and
+    /// every restart, are the binary the run began with). On Linux through `/proc/self/exe`,
+    /// named as the executable in `ps`; elsewhere by its path.
+    fn command(&self) -> Command {
+        #[cfg(target_os = "linux")]
+        {
+            use std::os::unix::process::CommandExt;
+            let own = std::path::Path::new("/proc/self/exe");
+            if own.exists() {
+                let mut cmd = Command::new(own);
+                cmd.arg0(&self.exe);
+                return cmd;
+            }
+        }
+        Command::new(&self.exe)
+    }
+
     /// Whether the learner (and the evaluator) run here.
     fn learner(&self) -> bool {
         self.learner_threads.is_some()
@@ -172,7 +190,7 @@ fn spawn(host: &Host, role: Role, incarnation: u32) -> Result<(Child, Option<Chi
     let log_path = paths.log(&role.name());
     let log = std::fs::OpenOptions::new().create(true).append(true).open(&log_path)
         .with_context(|| format!("cannot open {}", log_path.display()))?;
-    let mut cmd = Command::new(&host.exe);
+    let mut cmd = host.command();
     match role {
         Role::Learner => cmd.arg("learner"),
         Role::Evaluator => cmd.arg("evaluator"),
