@@ -87,6 +87,7 @@ enum From {
 const BENCH: &str = "results/bench.csv";
 const OBS: &str = "results/bench-observation.csv";
 const ROS2: &str = "results/ros2/bench-ros2.csv";
+const VARIANTS: &str = "results/bench-variants.csv";
 const DIRECT: &str = "results/waypoints/direct/eval.csv";
 const PLANNED: &str = "results/waypoints/planned/eval.csv";
 const ALONE_CROWD_STRAIGHT: &str = "results/waypoints/alone/crowd-straight/eval.csv";
@@ -213,6 +214,12 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "| **1.65 [1.54, 1.75]** | 2.05 [2.01, 2.06] | 2.73 | 1.19 |", From::Table("results/study/eval/eval.md", "YANA 1.65 [1.54, 1.75], YA(n)A 2.05 [2.01, 2.06], TD3 2.73, ORCA 1.19.")),
     ("docs/IMPERFECT-WORLD.md", "from 1.65 [1.54, 1.75] to 1.81 [1.64, 1.93] (1.10×), ORCA's from 1.19 to\n3.51", From::Table("results/robustness/perturb/preset=realistic/eval.md", "YANA 1.81 [1.64, 1.93], YA(n)A 2.18 [2.10, 2.26], TD3 2.85, ORCA 3.51.")),
     ("BENCHMARKS.md", "| exact (the paper's world) | 264,313 |", From::Row(OBS, "sim_robot_steps_per_s_3robots_2machinery_6walkers_exact", 0)),
+    ("BENCHMARKS.md", "| 3 | 25,054 |", From::Row(VARIANTS, "learner_ego_samples_per_s_2thread_3robots_max", 0)),
+    ("BENCHMARKS.md", "| 25,054 | 24,962 | 1.00 |", From::Row(VARIANTS, "learner_ego_samples_per_s_2thread_3robots_attention", 0)),
+    ("BENCHMARKS.md", "| 24,962 | 1.00 |", From::Row(VARIANTS, "learner_attention_over_max_3robots", 2)),
+    ("BENCHMARKS.md", "| 6 | 29,260 |", From::Row(VARIANTS, "learner_ego_samples_per_s_2thread_6robots_max", 0)),
+    ("BENCHMARKS.md", "| 29,260 | 28,844 |", From::Row(VARIANTS, "learner_ego_samples_per_s_2thread_6robots_attention", 0)),
+    ("BENCHMARKS.md", "| 28,844 | 0.99 |", From::Row(VARIANTS, "learner_attention_over_max_6robots", 2)),
     ("BENCHMARKS.md", "| realistic, shared edges | 136,186 |", From::Row(OBS, "sim_robot_steps_per_s_3robots_2machinery_6walkers_realistic", 0)),
     ("BENCHMARKS.md", "| realistic, perceived edges | 149,739 |", From::Row(OBS, "sim_robot_steps_per_s_3robots_2machinery_6walkers_perceived", 0)),
     ("BENCHMARKS.md", "| iceoryx2 into replay, 1 publisher, transitions/s | 876,723 | 422,955 | 0.48× |", From::Row("results/limits/transport-8-robots-8-strangers.csv", "transport_transitions_per_s_1pub", 0)),
