@@ -92,7 +92,7 @@ pub struct ObsBatch {
     pub node: Vec<f32>,
     /// Edge features, row-major `[B, K, D]`.
     pub edges: Vec<f32>,
-    /// `[B, K]`: 1 for a slot whose content takes part in the max, 0 for one that does not.
+    /// `[B, K]`: 1 for a slot whose content takes part in the aggregation (max or attention), 0 for one that does not.
     /// `None` means every slot takes part (the packer pads with copies, so it is only needed
     /// when some sample has no other agents at all, or with [`Self::pad_masked`]).
     pub mask: Option<Vec<f32>>,
@@ -209,7 +209,7 @@ pub struct Obs {
     pub node: Tensor<2>,
     /// `[B, K, D]` edge features (D = 7, or 10 with edge types).
     pub edges: Tensor<3>,
-    /// `[B, K, 1]`: 1 where a slot takes part in the max, 0 where not; `None`: all take part.
+    /// `[B, K, 1]`: 1 where a slot takes part in the aggregation, 0 where not; `None`: all take part.
     pub mask: Option<Tensor<3>>,
 }
 

@@ -28,13 +28,13 @@ pub struct ObsView<'a> {
     pub n: usize,
     /// Edge slots per sample K.
     pub k: usize,
-    /// Values per edge D (7, or 10 with edge types).
+    /// Values per edge D (7, 10 with edge types, 11 with the prediction, 14 with both).
     pub d: usize,
     /// `[B, 25]`.
     pub node: &'a [f32],
     /// `[B, K, D]`.
     pub edges: &'a [f32],
-    /// `[B, K]`, `None`: every slot takes part in the max.
+    /// `[B, K]`, `None`: every slot takes part in the aggregation.
     pub mask: Option<&'a [f32]>,
 }
 
