@@ -612,6 +612,19 @@ mod tests {
         (node, edges)
     }
 
+    /// The action of a batch's first sample.
+    fn first_action(actor: &Actor, b: &ObsBatch) -> Vec<f32> {
+        values(actor.forward(&b.to_tensors(&dev())))[..2].to_vec()
+    }
+
+    /// Both critics' values of a batch's first sample at a fixed action.
+    fn first_values(critics: &TwinCritic, b: &ObsBatch) -> Vec<f32> {
+        let o = b.to_tensors(&dev());
+        let a = Tensor::from_data(TensorData::new([0.3f32, -0.7].repeat(b.n), [b.n, 2]), &dev());
+        let q = critics.forward(&o, a).into_data().try_to_vec::<f32>().expect("f32");
+        vec![q[0], q[b.n]]
+    }
+
     fn close(a: &[f32], b: &[f32], tol: f32) -> bool {
         a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
     }
@@ -672,13 +685,8 @@ mod tests {
         let mut mask = vec![1.0; 12];
         mask[2..6].iter_mut().for_each(|m| *m = 0.0);
         garbage.mask = Some(mask);
-        let act = |b: &ObsBatch| values(actor.forward(&b.to_tensors(&dev())))[..2].to_vec();
-        let q = |b: &ObsBatch| {
-            let o = b.to_tensors(&dev());
-            let a = Tensor::from_data(TensorData::new([0.3f32, -0.7].repeat(b.n), [b.n, 2]), &dev());
-            let q = critics.forward(&o, a).into_data().try_to_vec::<f32>().expect("f32");
-            vec![q[0], q[b.n]]
-        };
+        let act = |b: &ObsBatch| first_action(&actor, b);
+        let q = |b: &ObsBatch| first_values(&critics, b);
         for other in [&padded, &garbage] {
             assert!(close(&act(&alone), &act(other), 1e-6));
             assert!(close(&q(&alone), &q(other), 1e-5));
@@ -748,13 +756,8 @@ mod tests {
         let perm: Vec<_> = [2, 0, 1].iter().map(|&i| edges[i]).collect();
         let mut permuted = ObsBatch::for_net(1, 3, net);
         permuted.push(&node, &wide(&perm));
-        let act = |b: &ObsBatch| values(actor.forward(&b.to_tensors(&dev())))[..2].to_vec();
-        let q = |b: &ObsBatch| {
-            let o = b.to_tensors(&dev());
-            let a = Tensor::from_data(TensorData::new([0.3f32, -0.7].repeat(b.n), [b.n, 2]), &dev());
-            let q = critics.forward(&o, a).into_data().try_to_vec::<f32>().expect("f32");
-            vec![q[0], q[b.n]]
-        };
+        let act = |b: &ObsBatch| first_action(&actor, b);
+        let q = |b: &ObsBatch| first_values(&critics, b);
         for other in [&padded, &garbage, &permuted] {
             assert!(close(&act(&alone), &act(other), 1e-6), "{:?} {:?}", act(&alone), act(other));
             assert!(close(&q(&alone), &q(other), 1e-5));
