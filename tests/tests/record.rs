@@ -5,6 +5,7 @@
 //! --viewer` streaming actor 0 live into a headless Rerun server (`rerun --save`).
 
 use std::path::Path;
+use std::os::unix::process::CommandExt;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use yana_tests::{IpcFiles, exclusive, temp_dir};
@@ -79,8 +80,11 @@ fn train_viewer_streams_actor_0_to_a_running_rerun_server() {
     let ipc = IpcFiles::new("rerunlive");
     let port = free_port();
     let saved = dir.join("live.rrd");
-    // The SDK's own server, headless: it takes what SDKs send and writes it to a file.
+    // The SDK's own server, headless: it takes what SDKs send and writes it to a file. `rerun`
+    // is pip's Python wrapper, which runs the native server as its child: in a process group
+    // of their own, so that stopping it stops both and leaves no server behind.
     let mut server = Command::new("rerun")
+        .process_group(0)
         .args(["--port", &port.to_string(), "--save"])
         .arg(&saved)
         .stdout(Stdio::null())
@@ -114,15 +118,21 @@ fn train_viewer_streams_actor_0_to_a_running_rerun_server() {
 }
 
 /// Stops the `rerun --save` server the way a user would (Ctrl-C: it then closes its file),
-/// then SIGTERM, then SIGKILL, each only if the one before did not stop it within its time. A
-/// process started with SIGINT ignored (`cargo test` from a background subshell without job
-/// control) keeps running on SIGINT; the test then goes on after the SIGTERM, or fails saying
-/// so, instead of waiting forever.
+/// then SIGTERM, then SIGKILL, each only if the one before did not stop it within its time,
+/// each sent to its whole process group (the Python wrapper and the native server it runs:
+/// signalling the wrapper alone left the server running, orphaned, where SIGINT is ignored),
+/// and done only when no process of the group is left. A process started with SIGINT ignored
+/// (`cargo test` from a background subshell without job control) keeps running on SIGINT;
+/// the test then goes on after the SIGTERM, or fails saying so, instead of waiting forever.
 fn stop_server(server: &mut std::process::Child) {
+    let group = format!("-{}", server.id());
     let wait = |server: &mut std::process::Child, secs: u64| {
         let until = Instant::now() + Duration::from_secs(secs);
         while Instant::now() < until {
-            if let Ok(Some(_)) = server.try_wait() {
+            let _ = server.try_wait();
+            // `kill -0` fails once no process of the group is left (the wrapper reaped above).
+            let left = Command::new("kill").args(["-0", "--", &group]).stderr(Stdio::null()).status().is_ok_and(|s| s.success());
+            if !left {
                 return true;
             }
             std::thread::sleep(Duration::from_millis(100));
@@ -130,7 +140,7 @@ fn stop_server(server: &mut std::process::Child) {
         false
     };
     for (signal, secs) in [("-INT", 10), ("-TERM", 10)] {
-        let _ = Command::new("kill").args([signal, &server.id().to_string()]).status();
+        let _ = Command::new("kill").args([signal, "--", &group]).status();
         if wait(server, secs) {
             if signal != "-INT" {
                 eprintln!("the rerun server ignored SIGINT and stopped on SIGTERM: is SIGINT ignored where the tests run (a background shell without job control)?");
@@ -138,7 +148,7 @@ fn stop_server(server: &mut std::process::Child) {
             return;
         }
     }
-    let _ = server.kill();
+    let _ = Command::new("kill").args(["-KILL", "--", &group]).status();
     let _ = server.wait();
     panic!("the rerun server stopped neither on SIGINT nor on SIGTERM; killed");
 }
