@@ -198,6 +198,8 @@ const QUOTES: &[(&str, &str, From)] = &[
     ("RESULTS.md", "| 0.705 ± 0.006 | 0.71 / 0.66 |", From::Table("results/crowd/validation/scores.csv", "crowded-crowds-ramp-attention-seed3,results/crowd/validation/crowded-crowds-ramp-attention-seed3.csv,12,0.7054,0.0061")),
     ("RESULTS.md", "| 0.705 ± 0.006 | 0.71 / 0.66 |", From::Table("results/crowd/validation/crowded-crowds-ramp-attention-seed3.csv", "crowded-crowds-ramp-attention-seed3,1,square-16,500,0.6580,")),
     ("results/crowd/validation/README.md", "scores **0.705 ±\n0.006**", From::Table("results/crowd/validation/scores.csv", "crowded-crowds-ramp-attention-seed3,results/crowd/validation/crowded-crowds-ramp-attention-seed3.csv,12,0.7054,0.0061")),
+    ("RESULTS.md", "| 0.414 ± 0.007 | 0.29 / 0.27 |", From::Table("results/crowd/validation/scores.csv", "crowded-crowds-ramp-seed3,results/crowd/validation/crowded-crowds-ramp-seed3.csv,12,0.4143,0.0066")),
+    ("RESULTS.md", "| 0.414 ± 0.007 | 0.29 / 0.27 |", From::Table("results/crowd/validation/crowded-crowds-ramp-seed3.csv", "crowded-crowds-ramp-seed3,1,circle-16,500,0.2860,")),
     ("results/crowd/validation/README.md", "scores **0.607 ± 0.007**, against seed 1's 0.726", From::Table("results/crowd/validation/scores.csv", "crowded-crowds-ramp-seed2,results/crowd/validation/crowded-crowds-ramp-seed2.csv,12,0.6071,0.0074")),
     ("RESULTS.md", "| 0.252 ± 0.008 | 0.41 / 0.47 |", From::Table("results/crowd/validation/scores.csv", "crowded-far,results/crowd/validation/crowded-far.csv,12,0.2520,0.0080")),
     ("RESULTS.md", "| 0.196 ± 0.009 | 0.37 / 0.44 |", From::Table("results/crowd/validation/scores.csv", "crowded-far-predicted,results/crowd/validation/crowded-far-predicted.csv,12,0.1957,0.0088")),
