@@ -85,9 +85,6 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
                 write_atomic(&paths.best_actor(), &bytes)?;
                 let info = ModelInfo {
                     edge_embedder: h.edge_embedder == 1,
-                    edge_types: cfg.td3.edge_types,
-                    edge_prediction: cfg.td3.edge_prediction,
-                    edge_attention: cfg.td3.edge_attention,
                     shield: cfg.shield.enabled,
                     shield_robots: cfg.shield.robots,
                     shield_room: cfg.shield.room,
@@ -99,6 +96,7 @@ pub fn run(run_dir: &std::path::Path, run_id: &str) -> Result<()> {
                     collision_rate: Some(summary.collision_rate()),
                     sources: None,
                     chosen_by: None,
+                    ..ModelInfo::of_net(NetConfig::from(&cfg.td3))
                 };
                 info.save(&paths.best_info(), "the best evaluation so far; weights in actor.bpk")?;
             }

@@ -783,9 +783,13 @@ impl RunConfig {
         if t.replay_capacity == 0 {
             return err("td3.replay_capacity", "must be at least 1".into());
         }
-        for (field, on, what) in [("td3.edge_types", t.edge_types, "edge types are features of the edge embedder's input"), ("td3.edge_prediction", t.edge_prediction, "predicted positions are features of the edge embedder's input"), ("td3.edge_attention", t.edge_attention, "attention is the edge embedder's aggregation")] {
+        for (field, on, what) in [
+            ("td3.edge_types", t.edge_types, "edge types are features of the edge embedder's input: they need"),
+            ("td3.edge_prediction", t.edge_prediction, "predicted positions are features of the edge embedder's input: they need"),
+            ("td3.edge_attention", t.edge_attention, "attention is the edge embedder's aggregation: it needs"),
+        ] {
             if on && !t.edge_embedder {
-                return err(field, format!("{what}: it needs td3.edge_embedder = true"));
+                return err(field, format!("{what} td3.edge_embedder = true"));
             }
         }
         if self.shield.robots && !self.shield.enabled {

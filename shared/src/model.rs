@@ -153,37 +153,23 @@ impl ObsBatch {
         assert!(edges.len() <= self.k, "{} edges in a batch of {} slots", edges.len(), self.k);
         assert!(self.columns.end() <= W, "edges of {W} values in a batch of {:?}", self.columns);
         self.node.extend_from_slice(node);
-        if self.pad_masked {
-            let cols = self.columns.0;
-            for e in edges {
-                for (a, b) in cols {
-                    self.edges.extend_from_slice(&e[a..b]);
-                }
-            }
-            let free = self.k - edges.len();
-            self.edges.extend(std::iter::repeat_n(0.0, free * self.d));
-            if free > 0 || self.mask.is_some() {
-                let (n, k) = (self.n, self.k);
-                let mask = self.mask.get_or_insert_with(|| vec![1.0; n * k]);
-                mask.extend(std::iter::repeat_n(1.0, edges.len()));
-                mask.extend(std::iter::repeat_n(0.0, free));
-            }
-        } else if let Some(first) = edges.first() {
-            let cols = self.columns.0;
-            for e in edges.iter().chain(std::iter::repeat_n(first, self.k - edges.len())) {
-                for (a, b) in cols {
-                    self.edges.extend_from_slice(&e[a..b]);
-                }
-            }
-            if let Some(mask) = &mut self.mask {
-                mask.extend(std::iter::repeat_n(1.0, self.k));
-            }
-        } else {
-            self.edges.extend(std::iter::repeat_n(0.0, self.k * self.d));
-            let n = self.n;
-            let k = self.k;
+        let (cols, free) = (self.columns.0, self.k - edges.len());
+        // Free slots hold copies of the first edge where the aggregation allows it (the max),
+        // else masked-out zeros (attention, or a sample with no edge to copy).
+        let copied = edges.first().filter(|_| !self.pad_masked);
+        let out = &mut self.edges;
+        let mut put = |e: &[f32; W]| cols.iter().for_each(|&(a, b)| out.extend_from_slice(&e[a..b]));
+        edges.iter().for_each(&mut put);
+        match copied {
+            Some(first) => (0..free).for_each(|_| put(first)),
+            None => out.extend(std::iter::repeat_n(0.0, free * self.d)),
+        }
+        let masked = if copied.is_some() { 0 } else { free };
+        if masked > 0 || self.mask.is_some() {
+            let (n, k) = (self.n, self.k);
             let mask = self.mask.get_or_insert_with(|| vec![1.0; n * k]);
-            mask.extend(std::iter::repeat_n(0.0, k));
+            mask.extend(std::iter::repeat_n(1.0, k - masked));
+            mask.extend(std::iter::repeat_n(0.0, masked));
         }
         self.n += 1;
     }

@@ -219,14 +219,13 @@ fn several_seeds_train_one_after_the_other_go_on_where_they_stood_and_evaluate_t
     let _lock = exclusive();
     let dir = temp_dir("seeds");
     let ipc = IpcFiles::new("seeds");
+    let seeds = |cmd: &mut Command| {
+        cmd.args(["--actors", "1", "--steps", "800", "--quiet", "--seeds", "4,9", "--run-dir"]).arg(&dir).args(SMALL);
+    };
     let run = |extra: &[&str]| {
-        let out = launcher(&ipc)
-            .args(["--actors", "1", "--steps", "800", "--quiet", "--seeds", "4,9", "--run-dir"])
-            .arg(&dir)
-            .args(SMALL)
-            .args(extra)
-            .output()
-            .expect("launcher runs");
+        let mut cmd = launcher(&ipc);
+        seeds(&mut cmd);
+        let out = cmd.args(extra).output().expect("launcher runs");
         assert!(out.status.success(), "launcher failed:\n{}", String::from_utf8_lossy(&out.stderr));
         String::from_utf8_lossy(&out.stderr).into_owned()
     };
@@ -246,14 +245,9 @@ fn several_seeds_train_one_after_the_other_go_on_where_they_stood_and_evaluate_t
     std::fs::remove_dir_all(dir.join("seed-9")).expect("remove seed 9");
     let copy = dir.join("launcher-copy");
     std::fs::copy(env!("CARGO_BIN_EXE_yana-test-launcher"), &copy).expect("copy the launcher");
-    let child = ipc
-        .command(&copy)
-        .args(["--actors", "1", "--steps", "800", "--quiet", "--seeds", "4,9", "--run-dir"])
-        .arg(&dir)
-        .args(SMALL)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("launcher starts");
+    let mut cmd = ipc.command(&copy);
+    seeds(&mut cmd);
+    let child = cmd.stderr(std::process::Stdio::piped()).spawn().expect("launcher starts");
     std::fs::remove_file(&copy).expect("delete the launcher's file");
     let out = child.wait_with_output().expect("launcher runs");
     let third = String::from_utf8_lossy(&out.stderr).into_owned();

@@ -229,10 +229,6 @@ pub fn select(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
     std::fs::create_dir_all(paths.best_dir()).with_context(|| format!("cannot create {}", paths.best_dir().display()))?;
     write_atomic(&paths.best_actor(), &weights).with_context(|| format!("cannot write {}", paths.best_actor().display()))?;
     let info = ModelInfo {
-        edge_embedder: cfg.td3.edge_embedder,
-        edge_types: cfg.td3.edge_types,
-        edge_prediction: cfg.td3.edge_prediction,
-        edge_attention: cfg.td3.edge_attention,
         shield: cfg.shield.enabled,
         shield_robots: cfg.shield.robots,
         shield_room: cfg.shield.room,
@@ -244,6 +240,7 @@ pub fn select(paths: &RunPaths, cfg: &RunConfig, candidates: u32, episodes: u32)
         collision_rate: Some(b.summary.collision_rate()),
         sources: None,
         chosen_by: Some(s.describe()),
+        ..ModelInfo::of_net(NetConfig::from(&cfg.td3))
     };
     info.save(&paths.best_info(), "chosen by the validation set after training (selection.csv); weights in actor.bpk")?;
     write_atomic(&paths.selection(), to_csv(&s).as_bytes()).with_context(|| format!("cannot write {}", paths.selection().display()))?;

@@ -222,10 +222,10 @@ pub fn to_onnx(actor: &Actor, metadata: &[(String, String)]) -> Vec<u8> {
             let (zero, one_i) = (g.ints("index_0", vec![0]), g.ints("index_1", vec![1]));
             let batch = g.op("Slice", &[&shape, &zero, &one_i], "batch", vec![]);
             let rest = g.ints("slot_and_width", vec![1, yana_shared::model::EDGE_EMBED as i64]);
-            let fill_shape = g.op("Concat", &[&batch, &rest], "fill_shape", vec![AttributeProto { name: "axis".into(), f: None, i: Some(0), ints: vec![], r#type: 2 }]);
+            let axis = |i| AttributeProto { name: "axis".into(), f: None, i: Some(i), ints: vec![], r#type: 2 };
+            let fill_shape = g.op("Concat", &[&batch, &rest], "fill_shape", vec![axis(0)]);
             let minus_one = g.floats("minus_one", vec![1, 1, yana_shared::model::EDGE_EMBED as i64], vec![-1.0; yana_shared::model::EDGE_EMBED]);
             let fill = g.op("Expand", &[&minus_one, &fill_shape], "empty_slot", vec![]);
-            let axis = |i| AttributeProto { name: "axis".into(), f: None, i: Some(i), ints: vec![], r#type: 2 };
             let slots = g.op("Concat", &[&hm, &fill], "slots", vec![axis(1)]);
             let keepdims = AttributeProto { name: "keepdims".into(), f: None, i: Some(0), ints: vec![], r#type: 2 };
             let e = match &actor.attention {

@@ -136,8 +136,7 @@ impl ActorLayout {
     /// # Panics
     /// If `actor` is another variant than this layout's.
     pub fn read(&self, actor: &Actor) -> Vec<f32> {
-        assert_eq!(actor.net_config().edge_embedder, self.enc.edge.is_some(), "actor variant");
-        assert_eq!(actor.attention.is_some(), self.enc.attention.is_some(), "actor variant");
+        assert_eq!(Self::new(actor.net_config()), *self, "actor variant");
         let mut flat = vec![0.0; self.len];
         for (d, l) in self.pairs(actor) {
             d.w_mut(&mut flat).copy_from_slice(&values(&l.weight));
@@ -154,8 +153,7 @@ impl ActorLayout {
     /// If `flat` is not `self.len` long or `template` is another variant.
     pub fn write(&self, template: Actor, flat: &[f32]) -> Actor {
         assert_eq!(flat.len(), self.len, "flat actor length");
-        assert_eq!(template.net_config().edge_embedder, self.enc.edge.is_some(), "actor variant");
-        assert_eq!(template.attention.is_some(), self.enc.attention.is_some(), "actor variant");
+        assert_eq!(Self::new(template.net_config()), *self, "actor variant");
         let lin = |l: Linear, d: Dense| Linear {
             weight: replaced(l.weight, d.w(flat)),
             bias: l.bias.map(|b| replaced(b, d.b(flat))),
@@ -216,8 +214,7 @@ impl CriticLayout {
     /// # Panics
     /// If `critics` is another variant than this layout's.
     pub fn read_twin(&self, critics: &TwinCritic) -> Vec<f32> {
-        assert_eq!(critics.net_config().edge_embedder, self.enc.edge.is_some(), "critic variant");
-        assert_eq!(critics.attention.is_some(), self.enc.attention.is_some(), "critic variant");
+        assert_eq!(Self::new(critics.net_config()), *self, "critic variant");
         let mut flat = vec![0.0; 2 * self.len];
         let (c0, c1) = flat.split_at_mut(self.len);
         for (d, l) in self.pairs(critics) {
@@ -242,8 +239,7 @@ impl CriticLayout {
     /// If `flat` is not `2 * self.len` long or `template` is another variant.
     pub fn write_twin(&self, template: TwinCritic, flat: &[f32]) -> TwinCritic {
         assert_eq!(flat.len(), 2 * self.len, "flat twin critic length");
-        assert_eq!(template.net_config().edge_embedder, self.enc.edge.is_some(), "critic variant");
-        assert_eq!(template.attention.is_some(), self.enc.attention.is_some(), "critic variant");
+        assert_eq!(Self::new(template.net_config()), *self, "critic variant");
         let (c0, c1) = flat.split_at(self.len);
         let both = |a: &[f32], b: &[f32]| [a, b].concat();
         let lin = |l: TwinLinear, d: Dense| TwinLinear {
