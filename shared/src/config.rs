@@ -152,24 +152,34 @@ pub struct StrangersConfig {
     /// the paper: CrowdNav trains on its test scenario's distribution (other episodes), as
     /// this does on the crowd suite's. In `[0, 1]`.
     pub crowd_episodes: f32,
+    /// Walkers of a crowd episode, `[lo, hi]`, grown by `walkers_ramp_episodes` as `walkers`
+    /// is; unset: `walkers`. Lets one recipe train the rooms with the standard suite's few
+    /// walkers and the crowd episodes with the crowd suite's many. Needs `crowd_episodes`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crowd_walkers: Option<[usize; 2]>,
 }
 
 impl StrangersConfig {
     /// Whether any episode can hold a non-learning agent.
     pub fn any(&self) -> bool {
-        self.machinery[1] > 0 || self.walkers[1] > 0
+        self.machinery[1] > 0 || self.walkers[1] > 0 || (self.crowd_episodes > 0.0 && self.crowd_walkers().1 > 0)
+    }
+
+    /// The walkers' range of a crowd episode: `crowd_walkers`, else `walkers`.
+    pub fn crowd_walkers(&self) -> (usize, usize) {
+        let [lo, hi] = self.crowd_walkers.unwrap_or(self.walkers);
+        (lo, hi)
     }
 
     /// The config a training scene's episode `episode` (counting from 0) draws from: this one,
-    /// with `walkers`' upper end where `walkers_ramp_episodes` has it grown to by then.
+    /// with the upper ends of `walkers` and `crowd_walkers` where `walkers_ramp_episodes` has
+    /// them grown to by then.
     pub fn at_episode(&self, episode: u64) -> Self {
-        let [lo, hi] = self.walkers;
         if self.walkers_ramp_episodes == 0 || episode >= self.walkers_ramp_episodes {
             return self.clone();
         }
-        let span = (hi - lo) as u64;
-        let grown = (span * episode).div_ceil(self.walkers_ramp_episodes) as usize;
-        Self { walkers: [lo, lo + grown], ..self.clone() }
+        let ramp = |[lo, hi]: [usize; 2]| [lo, lo + ((hi - lo) as u64 * episode).div_ceil(self.walkers_ramp_episodes) as usize];
+        Self { walkers: ramp(self.walkers), crowd_walkers: self.crowd_walkers.map(ramp), ..self.clone() }
     }
 }
 
@@ -188,6 +198,7 @@ impl Default for StrangersConfig {
             walkers_see_robots: 0.5,
             walkers_ramp_episodes: 0,
             crowd_episodes: 0.0,
+            crowd_walkers: None,
         }
     }
 }
@@ -748,6 +759,14 @@ impl RunConfig {
         if !(0.0..=1.0).contains(&g.crowd_episodes) {
             return err("strangers.crowd_episodes", format!("must be a share in [0, 1], got {}", g.crowd_episodes));
         }
+        if let Some([lo, hi]) = g.crowd_walkers {
+            if lo > hi || hi > MAX_STRANGERS {
+                return err("strangers.crowd_walkers", format!("must be [lo, hi] with lo <= hi <= {MAX_STRANGERS}, got [{lo}, {hi}]"));
+            }
+            if g.crowd_episodes == 0.0 {
+                return err("strangers.crowd_walkers", "sets the walkers of crowd episodes, and strangers.crowd_episodes = 0 draws none".to_string());
+            }
+        }
         let c = &self.curriculum;
         if !(c.end >= c.start && c.increment >= 0.0 && c.end.is_finite()) {
             return err("curriculum.end", format!("must be >= curriculum.start with a non-negative increment, got start {} end {} increment {}", c.start, c.end, c.increment));
@@ -894,6 +913,13 @@ mod tests {
         assert_eq!(g.at_episode(0), g, "off: the whole range from the start");
         let cfg = RunConfig::from_toml("[strangers]\nwalkers = [0, 10]\nwalkers_ramp_episodes = 300\n", "ramp.toml").expect("parses");
         assert_eq!(cfg.strangers.at_episode(150).walkers, [0, 5]);
+        assert_eq!(cfg.strangers.at_episode(150).crowd_walkers, None, "unset stays unset: the crowds take walkers' ramp");
+        let text = "[strangers]\nwalkers = [0, 4]\ncrowd_walkers = [1, 14]\ncrowd_episodes = 0.5\nwalkers_ramp_episodes = 300\n";
+        let cfg = RunConfig::from_toml(text, "ramp.toml").expect("parses");
+        let half = cfg.strangers.at_episode(150);
+        assert_eq!((half.walkers, half.crowd_walkers, half.crowd_walkers()), ([0, 2], Some([1, 8]), (1, 8)), "both ranges grow together");
+        assert_eq!(cfg.strangers.at_episode(300), cfg.strangers);
+        assert_eq!(RunConfig::from_toml(&cfg.to_toml(), "x").expect("round trip"), cfg);
     }
 
     #[test]
@@ -945,6 +971,9 @@ mod tests {
             ("walker_radius = 0.0", "strangers.walker_radius"),
             ("walkers_see_robots = 1.5", "strangers.walkers_see_robots"),
             ("crowd_episodes = -0.1", "strangers.crowd_episodes"),
+            ("crowd_episodes = 0.5\ncrowd_walkers = [3, 2]", "strangers.crowd_walkers"),
+            ("crowd_episodes = 0.5\ncrowd_walkers = [0, 17]", "strangers.crowd_walkers"),
+            ("crowd_walkers = [1, 14]", "strangers.crowd_walkers"),
             ("loaders = 1", "loaders"),
         ] {
             let e = RunConfig::from_toml(&format!("[strangers]\n{text}\n"), "bad.toml").unwrap_err().to_string();

@@ -742,6 +742,27 @@ mod tests {
     }
 
     #[test]
+    fn crowd_episodes_draw_their_own_walkers_range() {
+        let mut cfg = RunConfig::default();
+        (cfg.sim.robots, cfg.sim.robots_min) = (4, Some(2));
+        (cfg.strangers.walkers, cfg.strangers.crowd_walkers, cfg.strangers.crowd_episodes) = ([0, 2], Some([10, 12]), 0.5);
+        let mut scene = Scene::new(&cfg, 8).expect("layout");
+        let (mut crowds, mut rooms) = (0, 0);
+        for _ in 0..100 {
+            let l = scene.layout();
+            if l.obstacles.is_empty() {
+                crowds += 1;
+                assert!((10..=12).contains(&l.walkers.len()), "a crowd episode holds crowd_walkers: {}", l.walkers.len());
+            } else {
+                rooms += 1;
+                assert!(l.walkers.len() <= 2, "a room holds walkers: {}", l.walkers.len());
+            }
+            scene.reset().expect("layout");
+        }
+        assert!(crowds > 20 && rooms > 20, "{crowds} crowds, {rooms} rooms");
+    }
+
+    #[test]
     fn a_share_of_training_episodes_is_the_crowd_suites() {
         use crate::sim::crowd::CROWD_RADIUS_M;
         let mut cfg = RunConfig::default();
