@@ -232,11 +232,18 @@ pub struct RewardConfig {
     /// (issue #42: in a crowd the paper's reward pays nothing for waiting, so a robot learned
     /// to stand still until the timeout rather than risk a collision). 0 (the default): off.
     pub step_penalty: f32,
+    /// Not in the paper: CrowdNav++'s intrusion penalty on the strangers' predicted positions.
+    /// A moving robot whose disc overlaps a machine's or walker's footprint where it will be
+    /// at constant velocity after `yana_shared::PREDICTION_HORIZONS_S[k]` (1 s, 2 s) loses
+    /// `intrusion_penalty / 2^(k+1)` that step, for the earliest such horizon: standing in a
+    /// stranger's way costs before the collision does (a blind walker does not step aside).
+    /// 0 (the default): off.
+    pub intrusion_penalty: f32,
 }
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { goal: 100.0, collision: -100.0, eta_c: 0.35, eta_l: 1.0, beta_v: 1.0, beta_omega: 0.5, beta_l: 0.5, discomfort_m: 0.0, discomfort_penalty: 0.0, step_penalty: 0.0 }
+        Self { goal: 100.0, collision: -100.0, eta_c: 0.35, eta_l: 1.0, beta_v: 1.0, beta_omega: 0.5, beta_l: 0.5, discomfort_m: 0.0, discomfort_penalty: 0.0, step_penalty: 0.0, intrusion_penalty: 0.0 }
     }
 }
 
@@ -685,6 +692,9 @@ impl RunConfig {
             if !(v >= 0.0) {
                 return err(field, format!("must be ≥ 0 (0 turns the discomfort term off), got {v}"));
             }
+        }
+        if !(self.reward.intrusion_penalty >= 0.0 && self.reward.intrusion_penalty.is_finite()) {
+            return err("reward.intrusion_penalty", format!("must be ≥ 0 (0 turns the intrusion penalty off), got {}", self.reward.intrusion_penalty));
         }
         if !(self.reward.step_penalty >= 0.0 && self.reward.step_penalty.is_finite()) {
             return err("reward.step_penalty", format!("must be ≥ 0 (0 turns the time penalty off), got {}", self.reward.step_penalty));

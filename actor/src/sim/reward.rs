@@ -26,6 +26,17 @@ pub fn discomfort(cfg: &RewardConfig, walker_gap: f32) -> f32 {
     if cfg.discomfort_m > 0.0 && walker_gap < cfg.discomfort_m { -cfg.discomfort_penalty * (cfg.discomfort_m - walker_gap.max(0.0)) } else { 0.0 }
 }
 
+/// The intrusion term for a moving robot whose disc first overlaps a stranger's predicted
+/// footprint at horizon `first_horizon` (an index into `yana_shared::PREDICTION_HORIZONS_S`;
+/// `None`: at none): `−intrusion_penalty / 2^(k+1)`, CrowdNav++'s `r_c / 2^k` with k from 1
+/// (not in the paper; 0 when `intrusion_penalty` is 0).
+pub fn intrusion(cfg: &RewardConfig, first_horizon: Option<usize>) -> f32 {
+    match first_horizon {
+        Some(k) if cfg.intrusion_penalty > 0.0 => -cfg.intrusion_penalty / (1u32 << (k + 1).min(31)) as f32,
+        _ => 0.0,
+    }
+}
+
 /// r(s_t, a_t) of Eq. (8), with the immediate reward of Eq. (9) for executed command (v, ω).
 pub fn reward(cfg: &RewardConfig, event: StepEvent, v: f32, omega: f32, lidar_min: f32) -> f32 {
     match event {
@@ -60,6 +71,14 @@ mod tests {
         assert!((reward(&t, StepEvent::Moving, 0.4, -0.6, 3.0) - (0.1 - 0.2)).abs() < 1e-6);
         assert_eq!(reward(&t, StepEvent::Goal, 0.0, 0.0, 3.0), 100.0);
         assert_eq!(reward(&t, StepEvent::Collision, 0.0, 0.0, 3.0), -100.0);
+    }
+
+    #[test]
+    fn the_intrusion_term_is_off_by_default_and_halves_with_each_horizon() {
+        let off = RewardConfig::default();
+        assert_eq!(intrusion(&off, Some(0)), 0.0);
+        let c = RewardConfig { intrusion_penalty: 8.0, ..off };
+        assert_eq!((intrusion(&c, Some(0)), intrusion(&c, Some(1)), intrusion(&c, None)), (-4.0, -2.0, 0.0));
     }
 
     #[test]

@@ -11,7 +11,7 @@ use super::layout::{Layout, LayoutError, random_episode};
 use super::lidar::{Disc, scan};
 use super::machinery::Machine;
 use super::perception::{Observation, Perception, Truth};
-use super::reward::{StepEvent, discomfort, reward};
+use super::reward::{StepEvent, discomfort, intrusion, reward};
 use super::robot::{Pose, Robot, Status, command_from_action, integrate};
 use super::walkers::{self, Mover, Walker};
 use super::world::{Obstacle, World};
@@ -20,7 +20,7 @@ use yana_shared::config::{ObservationConfig, RewardConfig, RunConfig, SimConfig,
 use yana_shared::features::retarget;
 use yana_shared::rng::{Rng, Stream};
 use yana_shared::state::{AgentRecord, SceneTransition, StrangerKind, StrangerRecord};
-use yana_shared::{ACTION_DIM, MAX_AGENTS, MAX_STRANGERS};
+use yana_shared::{ACTION_DIM, MAX_AGENTS, MAX_STRANGERS, PREDICTION_HORIZONS_S};
 
 /// A robot is "near" a walker (CrowdNav's discomfort) while the gap between their discs is
 /// below this, metres.
@@ -370,6 +370,9 @@ impl Scene {
             let mut r = reward(&self.reward, event, v, omega, lidar_min);
             if event == StepEvent::Moving {
                 r += discomfort(&self.reward, gaps.walker);
+                if self.reward.intrusion_penalty > 0.0 {
+                    r += intrusion(&self.reward, self.first_intrusion(i));
+                }
             }
             t.reward[i] = r;
             let stats = &mut self.stats[i];
@@ -421,6 +424,23 @@ impl Scene {
             walker: min(&mut self.walkers.iter().map(|w| (w.position - p).norm() - r - w.spec.radius)),
             stat: self.world.clearance(&p) - r,
         }
+    }
+
+    /// The earliest horizon of [`PREDICTION_HORIZONS_S`] at which robot `i`'s disc where it
+    /// is overlaps a machine's or walker's footprint where that one will be at its present
+    /// velocity (the constant-velocity prediction of the edges); `None` if at none.
+    fn first_intrusion(&self, i: usize) -> Option<usize> {
+        let p = self.robots[i].pose.position();
+        let r = self.sim.robot_radius;
+        PREDICTION_HORIZONS_S.iter().position(|&h| {
+            let machine = |m: &Machine| {
+                let v = m.world_velocity() * h;
+                let at = Pose { x: m.pose.x + v.x, y: m.pose.y + v.y, heading: m.pose.heading };
+                m.spec.footprint.at(&at).distance(&p) < r
+            };
+            let walker = |w: &Walker| (w.position + w.velocity * h - p).norm() < r + w.spec.radius;
+            self.machines.iter().any(machine) || self.walkers.iter().any(walker)
+        })
     }
 
     /// Moves the machinery along its routes and the walkers by ORCA, seeing the robots where
@@ -800,6 +820,52 @@ mod tests {
         let robots = vec![Spawn { start: Pose { x: -2.0, y: 0.0, heading: 0.0 }, goal: Point2::new(3.0, 0.0) }];
         s.reset_to(Layout { room_size: 10.0, obstacles: vec![], robots, machinery, walkers });
         s
+    }
+
+    #[test]
+    fn the_intrusion_penalty_charges_standing_in_a_strangers_predicted_way() {
+        // A blind walker 3 m ahead walks at 1 m/s into a robot standing still: the step's
+        // reward loses 2 once the walker's 2 s prediction covers the robot, 4 at 1 s, and
+        // nothing before (between the two horizons' discs, nothing too); off, or with the
+        // walker going away, nothing at all.
+        let rewards = |penalty: f32, goal: [f32; 2]| -> Vec<f32> {
+            let mut cfg = RunConfig::default();
+            cfg.reward.intrusion_penalty = penalty;
+            let mut s = Scene::new(&cfg, 0).expect("default layout");
+            let robots = vec![Spawn { start: Pose { x: -2.0, y: 0.0, heading: 0.0 }, goal: Point2::new(3.0, 0.0) }];
+            let walkers = vec![WalkerSpec { start: [1.0, 0.0], goals: vec![goal], speed: 1.0, sees_robots: false, radius: 0.25 }];
+            s.reset_to(Layout { room_size: 10.0, obstacles: vec![], robots, machinery: vec![], walkers });
+            let mut out = Vec::new();
+            while !s.episode_over() && out.len() < 60 {
+                let o = s.step(&[STILL]);
+                out.push(o.transition.reward[0]);
+            }
+            out
+        };
+        let (off, on) = (rewards(0.0, [-4.0, 0.0]), rewards(8.0, [-4.0, 0.0]));
+        assert_eq!(off.len(), on.len(), "the penalty changes no motion");
+        let diff: Vec<f32> = off.iter().zip(&on).map(|(a, b)| b - a).collect();
+        let first = |d: f32| diff.iter().position(|&x| (x - d).abs() < 1e-4);
+        let (two, four) = (first(-2.0).expect("the 2 s prediction"), first(-4.0).expect("the 1 s prediction"));
+        assert!(two > 0 && two < four, "2 s before 1 s: {diff:?}");
+        assert!(diff[..two].iter().all(|&x| x == 0.0) && diff.iter().all(|&x| [0.0, -2.0, -4.0].iter().any(|d| (x - d).abs() < 1e-4)), "{diff:?}");
+        let (away_off, away_on) = (rewards(0.0, [4.0, 0.0]), rewards(8.0, [4.0, 0.0]));
+        assert_eq!(away_off, away_on, "a walker going away is in nobody's way");
+        // A loader driving at the robot: its box where it will be, not a disc.
+        use crate::sim::machinery::{Footprint, RouteMode};
+        let loader = MachinerySpec { route: vec![[1.0, 0.0], [-4.0, 0.0]], mode: RouteMode::BackAndForth, speed: 0.5, omega_max: 1.0, footprint: Footprint::Box { length: 0.8, width: 0.5 }, wait_s: 0.0 };
+        let mut cfg = RunConfig::default();
+        cfg.reward.intrusion_penalty = 8.0;
+        let mut s = Scene::new(&cfg, 0).expect("default layout");
+        let robots = vec![Spawn { start: Pose { x: -2.0, y: 0.0, heading: 0.0 }, goal: Point2::new(3.0, 0.0) }];
+        s.reset_to(Layout { room_size: 10.0, obstacles: vec![], robots, machinery: vec![loader], walkers: vec![] });
+        let mut horizons = Vec::new();
+        while !s.episode_over() && horizons.len() < 60 {
+            s.step(&[STILL]);
+            horizons.push(s.first_intrusion(0));
+        }
+        let (two, one) = (horizons.iter().position(|&k| k == Some(1)), horizons.iter().position(|&k| k == Some(0)));
+        assert!(matches!((two, one), (Some(a), Some(b)) if 0 < a && a < b), "{horizons:?}");
     }
 
     fn run(s: &mut Scene, action: [f32; 2], steps: usize) -> Option<CollisionKind> {
