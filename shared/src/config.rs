@@ -989,6 +989,10 @@ mod tests {
             let e = RunConfig::from_toml(&format!("[strangers]\n{text}\n"), "bad.toml").unwrap_err().to_string();
             assert!(e.contains("bad.toml") && e.contains(field), "{text}: {e}");
         }
+        for text in ["intrusion_penalty = -1.0", "intrusion_penalty = inf"] {
+            let e = RunConfig::from_toml(&format!("[reward]\n{text}\n"), "bad.toml").unwrap_err().to_string();
+            assert!(e.contains("bad.toml") && e.contains("reward.intrusion_penalty"), "{text}: {e}");
+        }
         let ok = RunConfig::from_toml("[strangers]\nmachinery = [0, 2]\nwalkers = [1, 6]\n", "ok.toml").expect("strangers");
         assert!(ok.strangers.any() && !RunConfig::default().strangers.any());
     }
