@@ -162,13 +162,12 @@ pub struct StrangersConfig {
 impl StrangersConfig {
     /// Whether any episode can hold a non-learning agent.
     pub fn any(&self) -> bool {
-        self.machinery[1] > 0 || self.walkers[1] > 0 || (self.crowd_episodes > 0.0 && self.crowd_walkers().1 > 0)
+        self.machinery[1] > 0 || self.walkers[1] > 0 || (self.crowd_episodes > 0.0 && self.crowd_walker_range()[1] > 0)
     }
 
     /// The walkers' range of a crowd episode: `crowd_walkers`, else `walkers`.
-    pub fn crowd_walkers(&self) -> (usize, usize) {
-        let [lo, hi] = self.crowd_walkers.unwrap_or(self.walkers);
-        (lo, hi)
+    pub fn crowd_walker_range(&self) -> [usize; 2] {
+        self.crowd_walkers.unwrap_or(self.walkers)
     }
 
     /// The config a training scene's episode `episode` (counting from 0) draws from: this one,
@@ -688,16 +687,16 @@ impl RunConfig {
                 return err(field, format!("must be a positive number, got {v}"));
             }
         }
-        for (field, v) in [("reward.discomfort_m", self.reward.discomfort_m), ("reward.discomfort_penalty", self.reward.discomfort_penalty)] {
-            if !(v >= 0.0) {
-                return err(field, format!("must be ≥ 0 (0 turns the discomfort term off), got {v}"));
+        let w = &self.reward;
+        for (field, v, term) in [
+            ("reward.discomfort_m", w.discomfort_m, "the discomfort term"),
+            ("reward.discomfort_penalty", w.discomfort_penalty, "the discomfort term"),
+            ("reward.intrusion_penalty", w.intrusion_penalty, "the intrusion penalty"),
+            ("reward.step_penalty", w.step_penalty, "the time penalty"),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return err(field, format!("must be ≥ 0 (0 turns {term} off), got {v}"));
             }
-        }
-        if !(self.reward.intrusion_penalty >= 0.0 && self.reward.intrusion_penalty.is_finite()) {
-            return err("reward.intrusion_penalty", format!("must be ≥ 0 (0 turns the intrusion penalty off), got {}", self.reward.intrusion_penalty));
-        }
-        if !(self.reward.step_penalty >= 0.0 && self.reward.step_penalty.is_finite()) {
-            return err("reward.step_penalty", format!("must be ≥ 0 (0 turns the time penalty off), got {}", self.reward.step_penalty));
         }
         let s = &self.sim;
         if s.robots == 0 || s.robots > MAX_AGENTS {
@@ -735,7 +734,8 @@ impl RunConfig {
             return err("sim.goal_clearance", format!("must be non-negative, got {}", s.goal_clearance));
         }
         let g = &self.strangers;
-        for (field, [lo, hi]) in [("strangers.machinery", g.machinery), ("strangers.walkers", g.walkers)] {
+        let crowd = g.crowd_walkers.map(|r| ("strangers.crowd_walkers", r));
+        for (field, [lo, hi]) in [("strangers.machinery", g.machinery), ("strangers.walkers", g.walkers)].into_iter().chain(crowd) {
             if lo > hi {
                 return err(field, format!("must be [lo, hi] with lo <= hi, got [{lo}, {hi}]"));
             }
@@ -770,8 +770,8 @@ impl RunConfig {
             return err("strangers.crowd_episodes", format!("must be a share in [0, 1], got {}", g.crowd_episodes));
         }
         if let Some([lo, hi]) = g.crowd_walkers {
-            if lo > hi || hi > MAX_STRANGERS {
-                return err("strangers.crowd_walkers", format!("must be [lo, hi] with lo <= hi <= {MAX_STRANGERS}, got [{lo}, {hi}]"));
+            if hi > MAX_STRANGERS {
+                return err("strangers.crowd_walkers", format!("must be at most {MAX_STRANGERS} walkers, got [{lo}, {hi}]"));
             }
             if g.crowd_episodes == 0.0 {
                 return err("strangers.crowd_walkers", "sets the walkers of crowd episodes, and strangers.crowd_episodes = 0 draws none".to_string());
@@ -927,7 +927,7 @@ mod tests {
         let text = "[strangers]\nwalkers = [0, 4]\ncrowd_walkers = [1, 14]\ncrowd_episodes = 0.5\nwalkers_ramp_episodes = 300\n";
         let cfg = RunConfig::from_toml(text, "ramp.toml").expect("parses");
         let half = cfg.strangers.at_episode(150);
-        assert_eq!((half.walkers, half.crowd_walkers, half.crowd_walkers()), ([0, 2], Some([1, 8]), (1, 8)), "both ranges grow together");
+        assert_eq!((half.walkers, half.crowd_walkers, half.crowd_walker_range()), ([0, 2], Some([1, 8]), [1, 8]), "both ranges grow together");
         assert_eq!(cfg.strangers.at_episode(300), cfg.strangers);
         assert_eq!(RunConfig::from_toml(&cfg.to_toml(), "x").expect("round trip"), cfg);
     }

@@ -126,7 +126,7 @@ const STRANGER_START_GAP: f32 = 0.6;
 
 /// A random episode as `sim` and `strangers` ask, goals at most `max_goal_distance` from their
 /// starts: with probability `strangers.crowd_episodes` the crowd suite's
-/// ([`super::crowd::crowd_layout`]: the scene's robot count, `strangers.crowd_walkers()` walkers,
+/// ([`super::crowd::crowd_layout`]: the scene's robot count, `strangers.crowd_walker_range()` walkers,
 /// circle or square crossing at even odds), else a room of [`random_layout`] with
 /// [`random_strangers`]. The crowd's draws are made only when the share is above 0, so that
 /// every other config's episodes stay draw for draw. What training scenes and the episodes
@@ -136,7 +136,7 @@ pub fn random_episode(sim: &SimConfig, strangers: &StrangersConfig, max_goal_dis
     if strangers.crowd_episodes > 0.0 && rng.range(0.0, 1.0) < strangers.crowd_episodes {
         let (lo, hi) = sim.robot_counts();
         let robots = lo + rng.below(hi - lo + 1);
-        let (wl, wh) = strangers.crowd_walkers();
+        let [wl, wh] = strangers.crowd_walker_range();
         let walkers = wl + rng.below(wh - wl + 1);
         let crossing = if rng.range(0.0, 1.0) < 0.5 { Crossing::Circle } else { Crossing::Square };
         return Ok(crowd_layout(sim.room_size, robots, walkers, crossing, rng));

@@ -761,50 +761,43 @@ mod tests {
         assert!(first.iter().any(|&n| n > 6), "{first:?}");
     }
 
+    /// The first `episodes` layouts of a training scene of `cfg` with 2-4 robots and seed 8,
+    /// split into crowd episodes (an empty room) and rooms.
+    fn crowds_and_rooms(cfg: &mut RunConfig, episodes: usize) -> (Vec<Layout>, Vec<Layout>) {
+        (cfg.sim.robots, cfg.sim.robots_min) = (4, Some(2));
+        let mut scene = Scene::new(cfg, 8).expect("layout");
+        let layouts: Vec<Layout> = (0..episodes).map(|_| { let l = scene.layout().clone(); scene.reset().expect("layout"); l }).collect();
+        layouts.into_iter().partition(|l| l.obstacles.is_empty())
+    }
+
     #[test]
     fn crowd_episodes_draw_their_own_walkers_range() {
         let mut cfg = RunConfig::default();
-        (cfg.sim.robots, cfg.sim.robots_min) = (4, Some(2));
         (cfg.strangers.walkers, cfg.strangers.crowd_walkers, cfg.strangers.crowd_episodes) = ([0, 2], Some([10, 12]), 0.5);
-        let mut scene = Scene::new(&cfg, 8).expect("layout");
-        let (mut crowds, mut rooms) = (0, 0);
-        for _ in 0..100 {
-            let l = scene.layout();
-            if l.obstacles.is_empty() {
-                crowds += 1;
-                assert!((10..=12).contains(&l.walkers.len()), "a crowd episode holds crowd_walkers: {}", l.walkers.len());
-            } else {
-                rooms += 1;
-                assert!(l.walkers.len() <= 2, "a room holds walkers: {}", l.walkers.len());
-            }
-            scene.reset().expect("layout");
+        let (crowds, rooms) = crowds_and_rooms(&mut cfg, 100);
+        for l in &crowds {
+            assert!((10..=12).contains(&l.walkers.len()), "a crowd episode holds crowd_walkers: {}", l.walkers.len());
         }
-        assert!(crowds > 20 && rooms > 20, "{crowds} crowds, {rooms} rooms");
+        for l in &rooms {
+            assert!(l.walkers.len() <= 2, "a room holds walkers: {}", l.walkers.len());
+        }
+        assert!(crowds.len() > 20 && rooms.len() > 20, "{} crowds, {} rooms", crowds.len(), rooms.len());
     }
 
     #[test]
     fn a_share_of_training_episodes_is_the_crowd_suites() {
         use crate::sim::crowd::CROWD_RADIUS_M;
         let mut cfg = RunConfig::default();
-        (cfg.sim.robots, cfg.sim.robots_min) = (4, Some(2));
         (cfg.strangers.walkers, cfg.strangers.crowd_episodes) = ([3, 10], 0.5);
-        let mut scene = Scene::new(&cfg, 8).expect("layout");
-        let (mut crowds, mut rooms) = (0, 0);
-        for _ in 0..200 {
-            let l = scene.layout();
-            if l.obstacles.is_empty() {
-                crowds += 1;
-                assert!(l.machinery.is_empty() && (3..=10).contains(&l.walkers.len()) && (2..=4).contains(&l.robots.len()), "{l:?}");
-                for r in &l.robots {
-                    let (start, goal) = (r.start.position(), r.goal);
-                    assert!((start.coords.norm() - CROWD_RADIUS_M).abs() < 1e-4 && (goal.coords + start.coords).norm() < 1e-4, "on the circle, bound for the opposite point");
-                }
-            } else {
-                rooms += 1;
+        let (crowds, rooms) = crowds_and_rooms(&mut cfg, 200);
+        for l in &crowds {
+            assert!(l.machinery.is_empty() && (3..=10).contains(&l.walkers.len()) && (2..=4).contains(&l.robots.len()), "{l:?}");
+            for r in &l.robots {
+                let (start, goal) = (r.start.position(), r.goal);
+                assert!((start.coords.norm() - CROWD_RADIUS_M).abs() < 1e-4 && (goal.coords + start.coords).norm() < 1e-4, "on the circle, bound for the opposite point");
             }
-            scene.reset().expect("layout");
         }
-        assert!((70..=130).contains(&crowds), "about half of 200 episodes are crowds: {crowds} ({rooms} rooms)");
+        assert!((70..=130).contains(&crowds.len()), "about half of 200 episodes are crowds: {} ({} rooms)", crowds.len(), rooms.len());
         // The same seed, the same episodes.
         let mut again = Scene::new(&cfg, 8).expect("layout");
         let mut first = Scene::new(&cfg, 8).expect("layout");
@@ -829,12 +822,8 @@ mod tests {
         // nothing before (between the two horizons' discs, nothing too); off, or with the
         // walker going away, nothing at all.
         let rewards = |penalty: f32, goal: [f32; 2]| -> Vec<f32> {
-            let mut cfg = RunConfig::default();
-            cfg.reward.intrusion_penalty = penalty;
-            let mut s = Scene::new(&cfg, 0).expect("default layout");
-            let robots = vec![Spawn { start: Pose { x: -2.0, y: 0.0, heading: 0.0 }, goal: Point2::new(3.0, 0.0) }];
-            let walkers = vec![WalkerSpec { start: [1.0, 0.0], goals: vec![goal], speed: 1.0, sees_robots: false, radius: 0.25 }];
-            s.reset_to(Layout { room_size: 10.0, obstacles: vec![], robots, machinery: vec![], walkers });
+            let mut s = strangers_scene(vec![], vec![WalkerSpec { start: [1.0, 0.0], goals: vec![goal], speed: 1.0, sees_robots: false, radius: 0.25 }]);
+            s.reward.intrusion_penalty = penalty;
             let mut out = Vec::new();
             while !s.episode_over() && out.len() < 60 {
                 let o = s.step(&[STILL]);
@@ -854,11 +843,7 @@ mod tests {
         // A loader driving at the robot: its box where it will be, not a disc.
         use crate::sim::machinery::{Footprint, RouteMode};
         let loader = MachinerySpec { route: vec![[1.0, 0.0], [-4.0, 0.0]], mode: RouteMode::BackAndForth, speed: 0.5, omega_max: 1.0, footprint: Footprint::Box { length: 0.8, width: 0.5 }, wait_s: 0.0 };
-        let mut cfg = RunConfig::default();
-        cfg.reward.intrusion_penalty = 8.0;
-        let mut s = Scene::new(&cfg, 0).expect("default layout");
-        let robots = vec![Spawn { start: Pose { x: -2.0, y: 0.0, heading: 0.0 }, goal: Point2::new(3.0, 0.0) }];
-        s.reset_to(Layout { room_size: 10.0, obstacles: vec![], robots, machinery: vec![loader], walkers: vec![] });
+        let mut s = strangers_scene(vec![loader], vec![]);
         let mut horizons = Vec::new();
         while !s.episode_over() && horizons.len() < 60 {
             s.step(&[STILL]);
