@@ -163,6 +163,13 @@ impl Exploration {
         Self { cfg: cfg.clone(), variance: cfg.noise_start, rng }
     }
 
+    /// Goes on from a noise of standard deviation `std` (where an earlier incarnation of this
+    /// actor stood, [`yana_shared::ipc::ActorSchedule`]), kept within the configured start and
+    /// end variances.
+    pub fn resume_at(&mut self, std: f32) {
+        self.variance = (std * std).clamp(self.cfg.noise_end, self.cfg.noise_start);
+    }
+
     /// Current standard deviation of the Gaussian noise.
     pub fn noise_std(&self) -> f32 {
         self.variance.sqrt()
@@ -188,6 +195,20 @@ impl Exploration {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exploration_resumes_where_it_stood_within_its_range() {
+        let cfg = ExplorationConfig::default();
+        let mut e = Exploration::new(&cfg, Rng::new(1));
+        e.resume_at(0.5);
+        assert!((e.noise_std() - 0.5).abs() < 1e-6);
+        e.step();
+        assert!((e.variance - (0.25 - 1e-4)).abs() < 1e-7, "it goes on decaying: {}", e.variance);
+        e.resume_at(0.0);
+        assert_eq!(e.variance, 0.1, "never below the end");
+        e.resume_at(3.0);
+        assert_eq!(e.variance, 1.0, "never above the start");
+    }
 
     #[test]
     fn exploration_decays_from_start_to_end_variance() {

@@ -131,6 +131,18 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
         }
     };
     let Some(mut learner) = handshake(&mut progress, 0, 0)? else { return Ok(()) };
+    // A restarted actor (a crash, or a resumed run) goes on with its index's schedules where
+    // the learner last saw them, not from their start: the exploration noise, the goal
+    // curriculum and the walkers' density ramp. A fresh index has none: nothing changes.
+    let resumed = progress.schedule[id];
+    if resumed.is_started() {
+        exploration.resume_at(resumed.noise_std);
+        scene.resume_schedule(resumed.episodes, resumed.max_goal_distance)?;
+        tracing::info!(
+            "actor {}: going on from episode {}, goal distance {:.2} m, noise std {:.3}",
+            args.actor_id, resumed.episodes, resumed.max_goal_distance, resumed.noise_std
+        );
+    }
     if let Some(o) = observer.as_deref_mut() {
         o.episode_started(&scene);
     }
@@ -243,6 +255,7 @@ pub fn run_observed(args: &ActorArgs, mut observer: Option<&mut dyn SceneObserve
             report.episode_return = stats.iter().map(|s| s.episode_return).sum();
             report.max_goal_distance = scene.curriculum().max_distance();
             report.noise_std = exploration.noise_std();
+            report.episodes = scene.episodes();
             report.policy_version = policy.version();
             if let Some(s) = shield.as_mut() {
                 let c = s.take_counts();

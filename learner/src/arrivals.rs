@@ -11,7 +11,7 @@
 
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
-use yana_shared::ipc::{ActorReport, Progress, ReportKind};
+use yana_shared::ipc::{ActorReport, ActorSchedule, Progress, ReportKind};
 use yana_shared::state::SceneTransition;
 
 /// Gaps a [`SeqSet`] keeps open at most, in sequence numbers past its floor: a transition
@@ -102,6 +102,9 @@ pub struct ActorCounts {
     pub duplicates: u64,
     /// When this actor was last heard from (a report or a transition).
     pub last_seen: Option<Instant>,
+    /// Where its schedules stood at its latest episode report, of this incarnation or an
+    /// earlier one: what a new incarnation starts from.
+    pub schedule: ActorSchedule,
 }
 
 /// An actor counts as live (for the actors' shares of the steps) while it was heard from
@@ -146,6 +149,7 @@ pub fn report(counts: &mut [ActorCounts], r: &ActorReport, now: Instant) -> Repo
             rejected: c.rejected,
             duplicates: c.duplicates,
             newest_policy: c.newest_policy,
+            schedule: c.schedule,
             ..ActorCounts::default()
         };
     }
@@ -158,6 +162,7 @@ pub fn report(counts: &mut [ActorCounts], r: &ActorReport, now: Instant) -> Repo
             out.acked = true;
         }
         Some(ReportKind::Goodbye) => c.goodbye = true,
+        Some(ReportKind::Episode) => c.schedule = ActorSchedule::of(r),
         _ => {}
     }
     out
@@ -201,12 +206,13 @@ pub fn arrive(counts: &mut [ActorCounts], t: &SceneTransition, now: Instant) -> 
     true
 }
 
-/// The learner's progress message: `base` with, per actor index, what arrived, and the
-/// number of live actors.
+/// The learner's progress message: `base` with, per actor index, what arrived and where its
+/// schedules stand, and the number of live actors.
 pub fn progress_message(base: Progress, counts: &[ActorCounts], now: Instant) -> Progress {
     let mut p = base;
     for (i, c) in counts.iter().enumerate().take(p.received.len()) {
         (p.received[i], p.next_seq[i], p.incarnation[i], p.acked[i]) = (c.received, c.seqs.floor(), c.incarnation, c.acked as u8);
+        p.schedule[i] = c.schedule;
     }
     p.actors = counts.iter().filter(|c| c.acked && !c.goodbye && c.last_seen.is_some_and(|t| now.duration_since(t) < LIVE_WINDOW)).count() as u32;
     p
@@ -307,6 +313,16 @@ mod tests {
         assert_eq!(key(&again[2]), key(&first[2]));
         assert_eq!(key(&again[2]), (1, 2, 3, 2, 2));
         assert!(!again[2].acked, "the actor must say hello to the restarted learner");
+        // An episode report moves the index's schedule; a new incarnation keeps it (it starts
+        // from there) and the progress message carries it; other reports leave it.
+        let episode = ActorReport { kind: ReportKind::Episode as u32, actor_id: 3, incarnation: 8, episodes: 41, max_goal_distance: 2.7, noise_std: 0.5, ..ActorReport::default() };
+        report(&mut counts, &episode, now);
+        report(&mut counts, &ActorReport { kind: ReportKind::Heartbeat as u32, ..episode }, now);
+        report(&mut counts, &hello(3, 9, 0), now);
+        let want = ActorSchedule { episodes: 41, max_goal_distance: 2.7, noise_std: 0.5 };
+        assert_eq!(counts[3].schedule, want);
+        assert_eq!(progress_message(Progress::default(), &counts, now).schedule[3], want);
+        assert!(!progress_message(Progress::default(), &counts, now).schedule[2].is_started());
         // An actor not heard from within the live window does not count as live.
         let later = now + LIVE_WINDOW * 2;
         assert_eq!(progress_message(Progress::default(), &counts, later).actors, 0);

@@ -1,6 +1,7 @@
 //! The learner's counters at its last checkpoint, `checkpoint/learner_state.toml`, so that a
 //! restarted learner keeps counting where it stopped: scene steps, epochs, the weights
-//! version, the training time, and per actor index its transition counts.
+//! version, the training time, and per actor index its transition counts and where its
+//! schedules stood (episodes, goal distance, exploration noise: what its actor goes on from).
 //!
 //! ```toml
 //! # learner counters at the last checkpoint
@@ -20,6 +21,9 @@
 //! past_received = 0
 //! newest_policy = 3
 //! next_seq = 698
+//! episodes = 12
+//! max_goal_distance = 2.3
+//! noise_std = 0.81
 //! ```
 //!
 //! Read and written through serde: an unknown key, a missing one, a value of the wrong type,
@@ -29,7 +33,7 @@
 use crate::arrivals::{ActorCounts, SeqSet};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use yana_shared::ipc::MAX_ACTORS;
+use yana_shared::ipc::{ActorSchedule, MAX_ACTORS};
 use yana_shared::run::write_atomic;
 
 /// Counters of the learner that a restart must continue from.
@@ -74,6 +78,14 @@ struct ActorEntry {
     past_received: u64,
     newest_policy: u64,
     next_seq: u64,
+    /// [`ActorSchedule`]'s fields; absent in a file written before they were kept (an actor
+    /// then starts its schedules afresh, as it did then).
+    #[serde(default)]
+    episodes: u64,
+    #[serde(default)]
+    max_goal_distance: f32,
+    #[serde(default)]
+    noise_std: f32,
 }
 
 /// Why the learner state could not be read or written. Every variant names the file.
@@ -114,7 +126,7 @@ impl LearnerState {
         let actors = counts
             .iter()
             .enumerate()
-            .filter(|(_, c)| c.sent + c.received + c.past_sent + c.past_received + c.rejected > 0)
+            .filter(|(_, c)| c.sent + c.received + c.past_sent + c.past_received + c.rejected > 0 || c.schedule.is_started())
             .map(|(actor, c)| ActorEntry {
                 actor,
                 incarnation: c.incarnation,
@@ -125,6 +137,9 @@ impl LearnerState {
                 past_received: c.past_received,
                 newest_policy: c.newest_policy,
                 next_seq: c.seqs.floor(),
+                episodes: c.schedule.episodes,
+                max_goal_distance: c.schedule.max_goal_distance,
+                noise_std: c.schedule.noise_std,
             })
             .collect();
         let file = StateFile { inserted: self.inserted, epoch: self.epoch, weights_version: self.weights_version, time_s: self.time_s, replay_saved_at: self.replay_saved_at, actors };
@@ -145,6 +160,11 @@ impl LearnerState {
                 Some(true) => return Err(invalid(k, format!("actor {} is listed twice", a.actor))),
                 Some(s) => *s = true,
             }
+            for (name, v) in [("max_goal_distance", a.max_goal_distance), ("noise_std", a.noise_std)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(LearnerStateError::Invalid { path: path.to_path_buf(), field: format!("actors[{k}].{name}"), problem: format!("must be finite and >= 0, got {v}") });
+                }
+            }
         }
         for a in &file.actors {
             counts[a.actor] = ActorCounts {
@@ -156,6 +176,7 @@ impl LearnerState {
                 past_sent: a.past_sent,
                 past_received: a.past_received,
                 newest_policy: a.newest_policy,
+                schedule: ActorSchedule { episodes: a.episodes, max_goal_distance: a.max_goal_distance, noise_std: a.noise_std },
                 ..ActorCounts::default()
             };
         }
@@ -192,6 +213,9 @@ mod tests {
         let mut c = fresh_counts();
         c[0] = ActorCounts { incarnation: 2, sent: 700, received: 698, rejected: 1, past_sent: 50, past_received: 49, newest_policy: 3, seqs: SeqSet::from_floor(698), ..ActorCounts::default() };
         c[5] = ActorCounts { incarnation: 1 << 16, sent: 9, received: 9, newest_policy: u64::MAX, seqs: SeqSet::from_floor(9), ..ActorCounts::default() };
+        c[0].schedule = ActorSchedule { episodes: 12, max_goal_distance: 2.3, noise_std: 0.81 };
+        // An index that reported an episode before it sent anything counts too.
+        c[7].schedule = ActorSchedule { episodes: 1, max_goal_distance: 1.5, noise_std: 1.0 };
         c
     }
 
@@ -206,9 +230,14 @@ mod tests {
         let mut back = fresh_counts();
         assert_eq!(load(&p, &mut back).expect("load"), Some(s));
         for (a, b) in back.iter().zip(counts()) {
-            assert_eq!((a.incarnation, a.sent, a.received, a.rejected, a.past_sent, a.past_received, a.newest_policy, a.seqs.floor()),
-                (b.incarnation, b.sent, b.received, b.rejected, b.past_sent, b.past_received, b.newest_policy, b.seqs.floor()));
+            assert_eq!((a.incarnation, a.sent, a.received, a.rejected, a.past_sent, a.past_received, a.newest_policy, a.seqs.floor(), a.schedule),
+                (b.incarnation, b.sent, b.received, b.rejected, b.past_sent, b.past_received, b.newest_policy, b.seqs.floor(), b.schedule));
         }
+        // A file written before the schedules were kept loads, every schedule fresh.
+        let old: String = text.lines().filter(|l| !["episodes", "max_goal_distance", "noise_std"].iter().any(|k| l.starts_with(k))).map(|l| format!("{l}\n")).collect();
+        let mut back = fresh_counts();
+        assert_eq!(LearnerState::from_toml(&old, &p, &mut back).expect("an old file loads"), s);
+        assert!(back.iter().all(|c| !c.schedule.is_started()) && back[0].sent == 700);
         // Without actors (a run that has not heard from one yet), and the launcher's view.
         save(&p, &s, &fresh_counts()).expect("save");
         assert_eq!(load(&p, &mut fresh_counts()).expect("load"), Some(s));
@@ -232,6 +261,9 @@ mod tests {
             (actor("").replace("next_seq = 1\n", ""), "next_seq"),
             (actor("").replace("incarnation = 1", "incarnation = 4294967296"), "incarnation"),
             (actor("").replace("actor = 3", "actor = 64"), "actors[0].actor"),
+            (actor("noise_std = nan\n"), "actors[0].noise_std"),
+            (actor("max_goal_distance = -1.0\n"), "actors[0].max_goal_distance"),
+            (actor("episodes = -3\n"), "episodes"),
             (format!("{}{}", actor(""), actor("").trim_start_matches(head)), "actors[1].actor"),
             ("actor_0 = \"1 2 3 4 5 6 7 8\"\n".to_string(), "actor_0"),
         ] {

@@ -302,3 +302,45 @@ fn a_run_shorter_than_one_epoch_is_evaluated_and_has_a_best_model() {
     ipc.assert_none_left();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_resumed_run_goes_on_with_its_actors_exploration_noise_where_it_stood() {
+    let _lock = exclusive();
+    let dir = temp_dir("resume-schedule");
+    let ipc = IpcFiles::new("resume-schedule");
+    let paths = RunPaths::new(&dir);
+    // The noise decays 30 times as fast as the paper's, in episodes of at most 200 steps: its
+    // variance reaches the end's 0.1 (std 0.32) after 300 steps, in the first launch's third
+    // episode or sooner; a schedule started again would be above 1 - 0.003 * 200 = 0.4 (std
+    // 0.63) all through the resumed launch's first episode.
+    let fast = ["--set", "exploration.noise_decrement=0.003", "--set", "sim.max_episode_steps=200"];
+    let out = launcher(&ipc)
+        .args(["--actors", "1", "--steps", "800", "--quiet"])
+        .args(fast)
+        .arg("--run-dir")
+        .arg(&dir)
+        .args(SMALL)
+        .output()
+        .expect("launcher runs");
+    assert!(out.status.success(), "launcher failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    let noise = |rows: &[std::collections::HashMap<String, String>]| -> Vec<f64> {
+        rows.iter().filter(|r| r["name"] == "charts/noise_std").map(|r| r["value"].parse().expect("a number")).collect()
+    };
+    let before = noise(&read_csv(&paths.metrics()));
+    let stood = *before.last().expect("episodes were reported");
+    assert!(stood < 0.33, "the noise decayed to its end in the first launch: {before:?}");
+    let state = std::fs::read_to_string(paths.learner_state()).expect("learner state");
+    assert!(state.contains("noise_std = ") && state.contains("episodes = "), "the checkpoint keeps the actor's schedule:\n{state}");
+
+    let out = launcher(&ipc).arg("--resume").arg(&dir).args(["--quiet", "--set", "train.total_steps=1600"]).output().expect("resume runs");
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && log.contains("(resumed)"), "resume:\n{log}");
+    let after = noise(&read_csv(&paths.metrics()));
+    let resumed = &after[before.len()..];
+    assert!(!resumed.is_empty(), "the resumed launch reported episodes: {after:?}");
+    assert!(resumed[0] <= stood + 1e-6, "the resumed actor went on from noise std {stood}, not from the start: {resumed:?}");
+    assert!(std::fs::read_to_string(paths.log("actor-0")).expect("actor log").contains("going on from episode"));
+    assert!(read_csv(&paths.counts()).iter().all(|r| r["lost"] == "0" && r["sent"] == r["received"]));
+    ipc.assert_none_left();
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -16,9 +16,10 @@ impl Curriculum {
         Self { cfg: cfg.clone(), max_distance: cfg.start }
     }
 
-    /// A curriculum resumed at a given distance (clamped into the configured range).
-    pub fn at(cfg: &CurriculumConfig, max_distance: f32) -> Self {
-        Self { cfg: cfg.clone(), max_distance: max_distance.clamp(cfg.start, cfg.end) }
+    /// Goes on from a given distance (where an earlier incarnation of the actor stood),
+    /// clamped into the configured range.
+    pub fn resume_at(&mut self, max_distance: f32) {
+        self.max_distance = max_distance.clamp(self.cfg.start, self.cfg.end);
     }
 
     /// The maximum goal distance in metres.
@@ -46,5 +47,11 @@ mod tests {
             c.goal_reached();
         }
         assert_eq!(c.max_distance(), 4.5);
+        c.resume_at(2.35);
+        assert_eq!(c.max_distance(), 2.35);
+        c.resume_at(9.0);
+        assert_eq!(c.max_distance(), 4.5);
+        c.resume_at(f32::MIN);
+        assert_eq!(c.max_distance(), 1.5);
     }
 }

@@ -208,6 +208,16 @@ impl Scene {
         Ok(())
     }
 
+    /// Goes on from where an earlier incarnation of this actor left its schedules
+    /// ([`yana_shared::ipc::ActorSchedule`]): `episodes` finished (the walkers' density ramp
+    /// counts them) and the curriculum at `max_goal_distance`; then draws a new episode under
+    /// them in place of the one drawn at the start.
+    pub fn resume_schedule(&mut self, episodes: u64, max_goal_distance: f32) -> Result<(), LayoutError> {
+        self.episodes = episodes;
+        self.curriculum.resume_at(max_goal_distance);
+        self.reset()
+    }
+
     /// Starts an episode from a given layout (an evaluation scenario). The number of robots is
     /// the layout's, up to [`MAX_AGENTS`], and of machinery and walkers together up to
     /// [`MAX_STRANGERS`].
@@ -759,6 +769,34 @@ mod tests {
         let mut scene = Scene::new(&cfg, 5).expect("layout");
         let first: Vec<usize> = (0..20).map(|_| { let n = scene.layout().walkers.len(); scene.reset().expect("layout"); n }).collect();
         assert!(first.iter().any(|&n| n > 6), "{first:?}");
+    }
+
+    #[test]
+    fn a_resumed_scene_goes_on_with_its_ramp_and_curriculum_where_they_stood() {
+        let mut cfg = RunConfig::default();
+        (cfg.strangers.walkers, cfg.strangers.walkers_ramp_episodes) = ([1, 12], 200);
+        let goal_distances = |scene: &Scene| scene.layout().robots.iter().map(|r| (r.goal - r.start.position()).norm()).fold(0.0f32, f32::max);
+        // A fresh scene's first episodes hold one or two walkers, their goals within 1.5 m.
+        let mut fresh = Scene::new(&cfg, 5).expect("layout");
+        let mut first = Vec::new();
+        for _ in 0..10 {
+            first.push(fresh.layout().walkers.len());
+            assert!(goal_distances(&fresh) <= 1.5 + 1e-4, "{}", goal_distances(&fresh));
+            fresh.reset().expect("layout");
+        }
+        assert!(first.iter().all(|&n| n <= 2), "{first:?}");
+        // Resumed after 200 episodes with the curriculum at 4 m: the whole range, goals farther.
+        let mut resumed = Scene::new(&cfg, 5).expect("layout");
+        resumed.resume_schedule(200, 4.0).expect("layout");
+        assert_eq!((resumed.episodes(), resumed.curriculum().max_distance()), (201, 4.0));
+        let (mut walkers, mut far) = (Vec::new(), 0.0f32);
+        for _ in 0..10 {
+            walkers.push(resumed.layout().walkers.len());
+            far = far.max(goal_distances(&resumed));
+            resumed.reset().expect("layout");
+        }
+        assert!(walkers.iter().any(|&n| n > 6), "{walkers:?}");
+        assert!(far > 1.5, "goals beyond the fresh curriculum's 1.5 m: {far}");
     }
 
     /// The first `episodes` layouts of a training scene of `cfg` with 2-4 robots and seed 8,

@@ -32,7 +32,10 @@ pub const MAGIC: [u8; 4] = *b"YANA";
 /// 7: an actor's episode report says how often the stranger shield stepped in
 /// (`ActorReport::shield_changed`, `shield.in_training`). 8: an actor host's liveliness
 /// token names its session (`Keys::host_alive`), which a version-7 learner host does not see.
-pub const WIRE_VERSION: u32 = 8;
+/// 9: an episode report counts the actor's episodes and the progress carries each actor
+/// index's schedules (`ActorReport::episodes`, `Progress::schedule`), so that a restarted
+/// actor goes on from them.
+pub const WIRE_VERSION: u32 = 9;
 /// Where a learner host answers joins. Not run-scoped: a joining host learns the run here.
 pub const JOIN_KEY: &str = "yana/join";
 /// The most transitions one `up` frame carries (about 0.5 MB): a gateway batches what its
@@ -340,6 +343,7 @@ mod tests {
         assert_eq!(decode_exact::<Up>(&frame, "up"), Ok(up));
         let mut p = Progress { updates: 7, actors: 3, ..Progress::default() };
         p.next_seq[31] = 99;
+        p.schedule[31] = yana_shared::ipc::ActorSchedule { episodes: 12, max_goal_distance: 2.5, noise_std: 0.4 };
         let down = Down::Progress(p);
         assert_eq!(decode_exact::<Down>(&encode(&down), "down"), Ok(down));
         let h = WeightsHeader { version: 4, epoch: 2, edge_embedder: 1, updates: 100 };

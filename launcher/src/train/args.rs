@@ -47,10 +47,11 @@ pub struct TrainArgs {
     #[arg(long)]
     pub quiet: bool,
     /// Continue the run in RUN_DIR (after a crash, a kill or Ctrl-C) with its config.toml and
-    /// its latest checkpoint, under a new run id. Of the config options only `--set` combines
-    /// with it, for learning rates, `td3.preactivation_l2`, `sim.encounter_rate`,
-    /// `sim.robots_min`, `runner.eval_episodes` and `train.epochs` (recorded in
-    /// RUN_DIR/resumes.log).
+    /// its latest checkpoint, under a new run id; its actors go on with their exploration
+    /// noise, goal curriculum and walker ramp where they stood. Of the config options only
+    /// `--set` combines with it, for learning rates, `td3.preactivation_l2`,
+    /// `sim.encounter_rate`, `sim.robots_min`, `runner.eval_episodes`, `train.epochs` and
+    /// `train.total_steps` (recorded in RUN_DIR/resumes.log).
     #[arg(long, value_name = "RUN_DIR")]
     pub resume: Option<PathBuf>,
     /// This host's part in a run over several machines (see deploy/README.md): `learner`

@@ -130,6 +130,7 @@ pub const RESUME_SETTABLE: &[&str] = &[
     "runner.select_candidates",
     "runner.select_episodes",
     "train.epochs",
+    "train.total_steps",
 ];
 
 /// The run directory and configuration of `--resume RUN_DIR`: its own config.toml with any

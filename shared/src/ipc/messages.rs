@@ -46,7 +46,7 @@ pub enum ReportKind {
 /// A message from an actor to the learner.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
-#[type_name("yana::ActorReport.v3")]
+#[type_name("yana::ActorReport.v4")]
 pub struct ActorReport {
     /// A [`ReportKind`] as u32.
     pub kind: u32,
@@ -74,6 +74,10 @@ pub struct ActorReport {
     pub noise_std: f32,
     /// Policy version in use.
     pub policy_version: u64,
+    /// Episodes this actor index's scene has finished, over all its incarnations (a restarted
+    /// actor goes on counting from its [`ActorSchedule`]): what `strangers.walkers_ramp_episodes`
+    /// counts.
+    pub episodes: u64,
     /// In a hello: the lowest sequence number this incarnation can still send again (it
     /// keeps every transition the learner has not acknowledged). A learner that restarted
     /// counts those below it that it never received as lost, and the actor sends the rest
@@ -99,10 +103,39 @@ impl ActorReport {
     }
 }
 
+/// Where an actor index's schedules stood at its latest episode report: the exploration
+/// noise, the goal-distance curriculum and the walkers' density ramp. The learner keeps it
+/// over the actor's incarnations and in its checkpoint, so that an actor that restarts (a
+/// crash, or a resumed run) goes on where the index stood instead of from the schedules'
+/// start. All zero: nothing reported yet, start fresh.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[type_name("yana::ActorSchedule.v1")]
+pub struct ActorSchedule {
+    /// Episodes finished ([`ActorReport::episodes`]).
+    pub episodes: u64,
+    /// The curriculum's max goal distance, metres ([`ActorReport::max_goal_distance`]).
+    pub max_goal_distance: f32,
+    /// Standard deviation of the exploration noise ([`ActorReport::noise_std`]).
+    pub noise_std: f32,
+}
+
+impl ActorSchedule {
+    /// The schedule an episode report leaves.
+    pub fn of(r: &ActorReport) -> Self {
+        Self { episodes: r.episodes, max_goal_distance: r.max_goal_distance, noise_std: r.noise_std }
+    }
+
+    /// Whether anything was reported: a fresh actor index has nothing to go on from.
+    pub fn is_started(&self) -> bool {
+        self.episodes > 0
+    }
+}
+
 /// The learner's progress, broadcast after every update batch; actors throttle on it.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
-#[type_name("yana::Progress.v4")]
+#[type_name("yana::Progress.v5")]
 pub struct Progress {
     /// The publishing learner process (its pid): a change tells the actors that a restarted
     /// learner took over and that they must say hello again.
@@ -147,6 +180,9 @@ pub struct Progress {
     pub incarnation: [u32; MAX_ACTORS],
     /// Per actor index, 1 once the learner has accepted its hello.
     pub acked: [u8; MAX_ACTORS],
+    /// Per actor index, where its schedules stood at its latest episode report (of any
+    /// incarnation, or from the checkpoint of a resumed run): a new incarnation starts from it.
+    pub schedule: [ActorSchedule; MAX_ACTORS],
 }
 
 /// A command to every process of the run.
