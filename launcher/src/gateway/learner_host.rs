@@ -278,9 +278,10 @@ mod tests {
         let a = answer_join(Some(&frame), &mut hosts, "run1");
         assert!(matches!(a, Answer::Admitted { place: Placement { first_actor: 1, .. }, .. }), "{a:?}");
         assert!(matches!(a.reply("run1", "[sim]"), JoinReply::Accepted(Grant { ref run_id, .. }) if run_id == "run1"));
-        frame[4] = 9;
-        let Answer::Refused { why, .. } = answer_join(Some(&frame), &mut hosts, "run1") else { panic!("version 9 admitted") };
-        assert!(why.contains("wire version 9"), "{why}");
+        let next = wire::WIRE_VERSION + 1;
+        frame[4..8].copy_from_slice(&next.to_le_bytes());
+        let Answer::Refused { why, .. } = answer_join(Some(&frame), &mut hosts, "run1") else { panic!("version {next} admitted") };
+        assert!(why.contains(&format!("wire version {next}")), "{why}");
         let other = wire::encode(&JoinRequest { run_id: Some("run0".into()), ..req });
         let Answer::Refused { why, .. } = answer_join(Some(&other), &mut hosts, "run1") else { panic!("other run admitted") };
         assert!(why.contains("not run run0"), "{why}");
