@@ -152,17 +152,17 @@ impl LearnerState {
     /// many as indices are allowed); indices it does not list are left as they are.
     pub fn from_toml(text: &str, path: &Path, counts: &mut [ActorCounts]) -> Result<Self, LearnerStateError> {
         let file: StateFile = toml::from_str(text).map_err(|e| LearnerStateError::Parse { path: path.to_path_buf(), message: e.to_string() })?;
-        let invalid = |k: usize, problem: String| LearnerStateError::Invalid { path: path.to_path_buf(), field: format!("actors[{k}].actor"), problem };
+        let invalid = |k: usize, field: &str, problem: String| LearnerStateError::Invalid { path: path.to_path_buf(), field: format!("actors[{k}].{field}"), problem };
         let mut seen = vec![false; counts.len()];
         for (k, a) in file.actors.iter().enumerate() {
             match seen.get_mut(a.actor) {
-                None => return Err(invalid(k, format!("{} is not an actor index (0..{})", a.actor, counts.len()))),
-                Some(true) => return Err(invalid(k, format!("actor {} is listed twice", a.actor))),
+                None => return Err(invalid(k, "actor", format!("{} is not an actor index (0..{})", a.actor, counts.len()))),
+                Some(true) => return Err(invalid(k, "actor", format!("actor {} is listed twice", a.actor))),
                 Some(s) => *s = true,
             }
             for (name, v) in [("max_goal_distance", a.max_goal_distance), ("noise_std", a.noise_std)] {
                 if !(v.is_finite() && v >= 0.0) {
-                    return Err(LearnerStateError::Invalid { path: path.to_path_buf(), field: format!("actors[{k}].{name}"), problem: format!("must be finite and >= 0, got {v}") });
+                    return Err(invalid(k, name, format!("must be finite and >= 0, got {v}")));
                 }
             }
         }
